@@ -1,0 +1,143 @@
+"""Training a grid policy end to end: split, train, save, evaluate, plot — the same for every learner."""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navtactic.artifacts import SIDECAR, atomic_write, atomic_write_text, read_sidecar, write_sidecar
+from navtactic.errors import NavtacticError
+from navtactic.grid.metrics import GridMetrics, evaluate
+from navtactic.grid.world import GridSpec, GridWorld
+from navtactic.learn.policy import TRAINERS, GridPolicy, load_policy, resolve
+
+
+@dataclass
+class GridTrainJob:
+    """Everything a grid learner needs: the task, the split, the seed, the folder and its options."""
+
+    algo: str
+    seed: int
+    out: Path
+    spec: GridSpec = field(default_factory=GridSpec)
+    train_grids: int = 7500
+    test_grids: int = 2500
+    split_seed: int = 0
+    options: dict = field(default_factory=dict)
+    """Learner options given by the user; a learner rejects the ones it does not know."""
+    progress: bool = True
+    resume: bool = False
+
+    def split_config(self) -> dict:
+        return {"train_grids": self.train_grids, "test_grids": self.test_grids, "split_seed": self.split_seed}
+
+
+def check_out_dir(out: Path, resume: bool) -> None:
+    """Refuse to write into a folder that holds something other than a navtactic run."""
+    if out.exists() and not out.is_dir():
+        raise NavtacticError(f"output path {out} exists and is not a directory.")
+    if out.is_dir() and any(out.iterdir()) and not (out / SIDECAR).exists() and not resume:
+        raise NavtacticError(f"output directory {out} is not empty and holds no navtactic policy; "
+                             f"choose another --out.")
+
+
+def split_of(world: GridWorld, config: dict) -> tuple[np.ndarray, np.ndarray]:
+    return world.split(config["train_grids"], config["test_grids"], config["split_seed"])
+
+
+def grid_sets(world: GridWorld, split: dict, name: str) -> np.ndarray:
+    """Indices of the named grid set: 'train', 'test' or 'all'."""
+    if name == "all":
+        return np.arange(len(world))
+    train, test = split_of(world, split)
+    if name == "train":
+        return train
+    if name == "test":
+        return test
+    raise NavtacticError(f"unknown split {name!r}; choose test, train or all.")
+
+
+def plot_curve(curve: list[dict], path: Path, title: str) -> None:
+    """Result value (and MSE or fitness where present) over training, like thesis Figures 4.1 and 4.3."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = [row["grids_seen"] for row in curve]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(x, [100 * row["solved_rate"] for row in curve], color="tab:blue", label="result value (test)")
+    ax.set_xlabel(curve[0].get("x_label", "training grids seen") if curve else "")
+    ax.set_ylabel("result value in %")
+    ax.set_ylim(0, 100)
+    second = next((k for k in ("mse", "fitness") if curve and k in curve[0]), None)
+    if second:
+        ax2 = ax.twinx()
+        ax2.plot(x, [row[second] for row in curve], color="tab:red", alpha=0.7, label=second)
+        ax2.set_ylabel(second)
+        ax2.legend(loc="lower right")
+    ax.legend(loc="lower left")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
+    plt.close(fig)
+
+
+def write_curve_csv(curve: list[dict], path: Path) -> None:
+    if not curve:
+        return
+    keys = sorted({k for row in curve for k in row if not isinstance(row[k], str)})
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(curve)
+    atomic_write_text(path, buf.getvalue())
+
+
+def train_grid_policy(job: GridTrainJob) -> dict:
+    """Train ``job.algo``, save it into ``job.out`` with sidecar, curve and plot; return the summary."""
+    if job.algo not in TRAINERS:
+        raise NavtacticError(f"unknown algorithm {job.algo!r}; choose one of {', '.join(sorted(TRAINERS))}.")
+    check_out_dir(job.out, job.resume)
+    world = GridWorld(job.spec)
+    train, test = world.split(job.train_grids, job.test_grids, job.split_seed)
+    trainer = resolve(TRAINERS[job.algo])
+    start = time.perf_counter()
+    policy, info = trainer(job, world, train, test)
+    train_seconds = info.pop("train_seconds", time.perf_counter() - start)
+    curve = info.pop("curve", [])
+    metrics = {name: evaluate(world, idx, policy.act).to_dict()
+               for name, idx in (("train", train), ("test", test), ("all", np.arange(len(world))))}
+    job.out.mkdir(parents=True, exist_ok=True)
+    policy.save(job.out)
+    write_curve_csv(curve, job.out / "curve.csv")
+    if curve:
+        plot_curve(curve, job.out / "training.png", f"{job.algo}, seed {job.seed}")
+    summary = {"algo": job.algo, "seed": job.seed, "out": str(job.out), "train_seconds": round(train_seconds, 3),
+               **info, "metrics": metrics}
+    write_sidecar(job.out, kind=policy.kind, config=policy_config(policy), seed=job.seed, metrics=metrics,
+                  extra={"grid_spec": job.spec.to_dict(), "split": job.split_config(),
+                         "train_seconds": summary["train_seconds"], "info": info})
+    return summary
+
+
+def policy_config(policy: GridPolicy) -> dict:
+    return dict(getattr(policy, "config", {}))
+
+
+def evaluate_policy_dir(directory: Path, split: str) -> tuple[GridMetrics, dict]:
+    """Load a saved grid policy and compute its Table 4.13 figures on the named grid set."""
+    policy, sidecar = load_policy(directory)
+    spec = GridSpec.from_dict(sidecar["grid_spec"])
+    world = GridWorld(spec)
+    grids = grid_sets(world, sidecar.get("split", {"train_grids": 7500, "test_grids": 2500, "split_seed": 0}), split)
+    return evaluate(world, grids, policy.act), sidecar
+
+
+__all__ = ["GridTrainJob", "train_grid_policy", "evaluate_policy_dir", "grid_sets", "read_sidecar"]
