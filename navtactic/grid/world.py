@@ -226,6 +226,29 @@ class GridWorld:
         truncated = ~terminated & (steps >= self.spec.max_steps)
         return new, rewards, terminated, truncated, hit_plus
 
+    def transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The task as a table: for every grid and action, the next grid, the reward and termination.
+
+        A grid is a state: the player moving to a free cell gives the grid with the same walls, minus
+        and plus and the player on that cell, which is itself one of the grids (it reaches the plus,
+        as the grid it came from did). ``next[g, a]`` is -1 where the move ends the episode. Rewards
+        are the thesis's (+10 / -10 / -1); the step limit is not part of the table.
+        """
+        if not hasattr(self, "_transitions"):
+            layout_keys = np.concatenate([self.walls, self.minus, self.plus], axis=1)
+            _, layout = np.unique(layout_keys, axis=0, return_inverse=True)
+            layout = layout.ravel()
+            index = np.full((layout.max() + 1, self.spec.cells), -1, dtype=np.int64)
+            index[layout, self.player] = np.arange(len(self))
+            new = self.player[:, None] + self.deltas[None, :]
+            rows = np.arange(len(self))[:, None]
+            hit_plus, hit_block = self.plus_mask[rows, new], self.blocked[rows, new]
+            terminal = hit_plus | hit_block
+            nxt = np.where(terminal, -1, index[layout[:, None], new])
+            reward = np.where(hit_plus, REWARD_PLUS, np.where(hit_block, REWARD_HIT, REWARD_STEP)).astype(np.float32)
+            self._transitions = (nxt, reward, terminal)
+        return self._transitions
+
     def optimal_steps(self) -> np.ndarray:
         """A*'s number of steps from the player to the nearest plus, for every grid (cached)."""
         if not hasattr(self, "_optimal"):

@@ -1,0 +1,318 @@
+"""Deep Q-learning on the grid task: the thesis's Algorithm 1 as written, and our fast batched DQN.
+
+``dqn-thesis`` follows thesis 3.3 and Figure 3.5 step by step: online, one SGD step per transition,
+no replay and no target network. ``dqn`` is our best learner for the task: it steps thousands of
+grids at once, learns from a replay of (grid, position) pairs, backs up all four actions of each
+sampled state through the known, deterministic grid dynamics (a full Bellman backup instead of the
+sampled one), uses a target network with double-Q targets, Adam and a cosine learning-rate decay.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from navtactic.artifacts import atomic_write
+from navtactic.errors import NavtacticError
+from navtactic.grid.metrics import evaluate
+from navtactic.grid.world import GridSpec, GridWorld
+
+THESIS_DEFAULTS = {
+    "epochs": 1,
+    "gamma": 0.9,  # not stated in the thesis; 0.9 is the usual choice for this 10-step task
+    "lr": 0.01,
+    "hidden": [150, 200],
+    "optimizer": "sgd",
+    "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
+    "epsilon_start": 1.0,
+    "epsilon_floor": 0.1,
+    "epsilon_decay": "grid",  # ε falls by 1/len(train) per grid ('grid') or per move ('step', step 10 read literally)
+    "curve_every": 250,
+}
+FAST_DEFAULTS = {
+    "updates": 1500,
+    "gamma": 0.9,
+    "lr": 2e-3,
+    "hidden": [256, 256],
+    "optimizer": "adam",
+    "batch": 2048,
+    "envs": 2048,
+    "env_steps_per_update": 1,
+    "target_every": 50,
+    "epsilon_start": 1.0,
+    "epsilon_floor": 0.05,
+    "epsilon_fraction": 0.4,
+    "eval_every": 100,
+    "minutes": None,
+    "threads": 2,
+    "loss": "huber",
+}
+OPTIMIZERS = ("sgd", "momentum", "adam", "rmsprop", "adagrad")
+
+
+class QNet(nn.Module):
+    """An MLP from the observation to one Q-value per action: ReLU hidden layers, identity output."""
+
+    def __init__(self, inputs: int, hidden: list[int], outputs: int = 4) -> None:
+        super().__init__()
+        sizes = [inputs, *hidden]
+        layers: list[nn.Module] = []
+        for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+            layers += [nn.Linear(a, b), nn.ReLU()]
+        layers.append(nn.Linear(sizes[-1], outputs))
+        self.layers = nn.Sequential(*layers)
+        for m in self.layers:
+            if isinstance(m, nn.Linear):  # tiny-dnn's defaults: Xavier-uniform weights, zero biases
+                nn.init.xavier_uniform_(m.weight)
+                nn.init.zeros_(m.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.layers(x)
+
+
+class QPolicy:
+    """A greedy policy over a Q-network; saved as a torch ``state_dict``."""
+
+    WEIGHTS = "qnet.pt"
+
+    def __init__(self, kind: str, spec: GridSpec, config: dict, net: QNet) -> None:
+        self.kind, self.spec, self.config, self.net = kind, spec, config, net
+
+    @torch.no_grad()
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        return self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.q_values(obs).argmax(axis=1)
+
+    def save(self, directory: Path) -> None:
+        atomic_write(Path(directory) / self.WEIGHTS, lambda p: torch.save(self.net.state_dict(), p))
+
+
+def load(directory: Path, sidecar: dict) -> QPolicy:
+    """Load a DQN policy folder written by :meth:`QPolicy.save` and its sidecar."""
+    spec = GridSpec.from_dict(sidecar["grid_spec"])
+    config = sidecar.get("config", {})
+    path = Path(directory) / QPolicy.WEIGHTS
+    if not path.is_file():
+        raise NavtacticError(f"{directory} has no {QPolicy.WEIGHTS}; it is not a complete DQN policy folder.")
+    net = QNet(spec.obs_size, list(config.get("hidden", [150, 200])))
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        net.load_state_dict(state)
+    except Exception as exc:  # torch raises many types for foreign or corrupt files
+        raise NavtacticError(f"{path} is not a DQN state_dict for a {spec.height}x{spec.width} grid "
+                             f"with hidden layers {config.get('hidden')} ({exc.__class__.__name__}).") from None
+    net.eval()
+    return QPolicy(sidecar["kind"], spec, config, net)
+
+
+def _config(defaults: dict, options: dict, algo: str) -> dict:
+    unknown = sorted(set(options) - set(defaults))
+    if unknown:
+        raise NavtacticError(f"{algo} does not take the option(s) {', '.join(unknown)}.")
+    config = {**defaults, **options}
+    if config["optimizer"] not in OPTIMIZERS:
+        raise NavtacticError(f"unknown optimizer {config['optimizer']!r}; choose one of {', '.join(OPTIMIZERS)}.")
+    return config
+
+
+def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
+    return {
+        "sgd": lambda: torch.optim.SGD(params, lr=lr),
+        "momentum": lambda: torch.optim.SGD(params, lr=lr, momentum=0.9),
+        "adam": lambda: torch.optim.Adam(params, lr=lr),
+        "rmsprop": lambda: torch.optim.RMSprop(params, lr=lr),
+        "adagrad": lambda: torch.optim.Adagrad(params, lr=lr),
+    }[name]()
+
+
+def _seed_all(seed: int) -> np.random.Generator:
+    # -- seeding: python's random is unused; numpy Generator and torch carry all randomness -------
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
+
+
+def _progress(enabled: bool, total: int, description: str):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("{task.fields[status]}"), disable=not enabled, transient=False)
+
+
+# ---------------------------------------------------------------------------------------------------
+# dqn-thesis: Algorithm 1 / Figure 3.5
+# ---------------------------------------------------------------------------------------------------
+def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
+    """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
+    cfg = _config(THESIS_DEFAULTS, job.options, "dqn-thesis")
+    rng = _seed_all(job.seed)
+    torch.set_num_threads(1)  # one-sample steps: threads only add overhead
+    net = QNet(world.spec.obs_size, cfg["hidden"])
+    opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
+    loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
+    policy = QPolicy("dqn-thesis", world.spec, cfg, net)
+    gamma, eps = cfg["gamma"], cfg["epsilon_start"]
+    eps_step = 1.0 / len(train)  # step 10: ε falls by 1/7,500 per grid
+    curve, losses, unsolved_train, seen = [], [], 0, 0
+    start = time.perf_counter()
+    total = cfg["epochs"] * len(train)
+    with _progress(job.progress, total, "dqn-thesis") as bar:
+        task = bar.add_task("train", total=total, status="")
+        for _epoch in range(cfg["epochs"]):
+            for g in rng.permutation(train):
+                for _repeat in range(cfg["max_repeats"]):
+                    pos, steps, solved = world.player[g], 0, False
+                    state = torch.from_numpy(world.observe(np.array([g]), np.array([pos])))
+                    while True:
+                        qval = net(state)  # step 1: Qval = φ(s_t)
+                        if rng.random() < eps:  # step 2: random action with probability ε
+                            action = int(rng.integers(4))
+                        else:
+                            action = int(qval.argmax())
+                        new, reward, term, trunc, hit_plus = world.step(  # steps 3-5
+                            np.array([g]), np.array([pos]), np.array([action]), np.array([steps]))
+                        pos, steps, r = int(new[0]), steps + 1, float(reward[0])
+                        state1 = torch.from_numpy(world.observe(np.array([g]), np.array([pos])))
+                        if term[0]:  # step 7: terminal rewards are the update itself
+                            update = r
+                        else:  # steps 6-7: update = r + γ max newQ
+                            with torch.no_grad():
+                                update = r + gamma * float(net(state1).max())
+                        target = qval.detach().clone()  # step 8: trainQ = Qval with the update at a_t
+                        target[0, action] = update
+                        loss = loss_fn(qval, target)  # step 9: one SGD step on (s_t, trainQ)
+                        opt.zero_grad()
+                        loss.backward()
+                        opt.step()
+                        losses.append(float(loss.detach()))
+                        state = state1
+                        if cfg["epsilon_decay"] == "step":
+                            eps = max(cfg["epsilon_floor"], eps - eps_step)
+                        if term[0] or trunc[0]:
+                            solved = bool(hit_plus[0])
+                            break
+                    if solved:
+                        break
+                unsolved_train += not solved
+                if cfg["epsilon_decay"] == "grid":
+                    eps = max(cfg["epsilon_floor"], eps - eps_step)  # step 10
+                seen += 1
+                bar.advance(task)
+                if seen % cfg["curve_every"] == 0 or seen == total:
+                    m = evaluate(world, test, policy.act) if len(test) else None
+                    curve.append({"grids_seen": seen, "solved_rate": m.solved_rate if m else float("nan"),
+                                  "mse": float(np.mean(losses[-2000:])), "epsilon": eps})
+                    bar.update(task, status=f"test {100 * curve[-1]['solved_rate']:.1f}%")
+    net.eval()
+    info = {"train_seconds": time.perf_counter() - start, "curve": curve, "sgd_steps": len(losses),
+            "unsolved_in_training": unsolved_train, "mse_mean": float(np.mean(losses))}
+    return policy, info
+
+
+# ---------------------------------------------------------------------------------------------------
+# dqn: batched play, replay, full backups against a target table
+# ---------------------------------------------------------------------------------------------------
+class _Replay:
+    """The states seen in play, each kept once; sampled uniformly.
+
+    A state of the grid task is a grid index, and with full backups a state's four targets follow
+    from the state alone, so a repeated visit adds nothing: the replay is the set of visited states.
+    """
+
+    def __init__(self, states: int) -> None:
+        self.seen = np.zeros(states, dtype=bool)
+        self.states = np.zeros(states, dtype=np.int64)
+        self.size = 0
+
+    def add(self, states: np.ndarray) -> None:
+        new = np.unique(states[~self.seen[states]])
+        self.seen[new] = True
+        self.states[self.size:self.size + len(new)] = new
+        self.size += len(new)
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return self.states[rng.integers(self.size, size=n)]
+
+
+@torch.no_grad()
+def _q_table(net: QNet, all_obs: torch.Tensor, chunk: int = 16384) -> np.ndarray:
+    """Q-values of every grid (every state of the task) under ``net``."""
+    return torch.cat([net(all_obs[i:i + chunk]) for i in range(0, len(all_obs), chunk)]).numpy()
+
+
+def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
+    """Our fast DQN: ε-greedy play on all training grids at once, replay, full four-action backups.
+
+    The target network is kept as a table of its Q-values over all states (one forward pass each
+    time it is refreshed), so a Bellman target costs two table look-ups instead of network passes.
+    """
+    if world.spec.reward != "thesis":
+        raise NavtacticError("dqn learns the thesis reward only (the 'steps' reward depends on the step count, "
+                             "which is not part of the state); use dqn-thesis for it.")
+    cfg = _config(FAST_DEFAULTS, job.options, "dqn")
+    loss_fn = {"huber": nn.functional.smooth_l1_loss, "mse": nn.functional.mse_loss}[cfg["loss"]]
+    rng = _seed_all(job.seed)
+    torch.set_num_threads(cfg["threads"])
+    net = QNet(world.spec.obs_size, cfg["hidden"])
+    opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
+    updates = cfg["updates"]
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda k: 0.5 * (1 + math.cos(math.pi * min(k, updates) / updates)))
+    policy = QPolicy("dqn", world.spec, cfg, net)
+    nxt, reward, terminal = world.transitions()
+    all_obs = torch.from_numpy(world.observe(np.arange(len(world)), world.player))
+    gamma = cfg["gamma"]
+    replay = _Replay(len(world))
+    n_env = cfg["envs"]
+    env = rng.choice(train, size=n_env)
+    env_steps = np.zeros(n_env, dtype=np.int64)
+    eps_span = max(1, int(cfg["epsilon_fraction"] * updates))
+    deadline = time.perf_counter() + 60 * cfg["minutes"] if cfg["minutes"] else math.inf
+    curve, first_thesis_level, start, done_updates = [], None, time.perf_counter(), 0
+    q_target = _q_table(net, all_obs)
+    with _progress(job.progress, updates, "dqn") as bar:
+        task = bar.add_task("train", total=updates, status="")
+        for k in range(updates):
+            eps = max(cfg["epsilon_floor"],
+                      cfg["epsilon_start"] - (cfg["epsilon_start"] - cfg["epsilon_floor"]) * k / eps_span)
+            for _ in range(cfg["env_steps_per_update"]):  # play ε-greedily on the target table
+                replay.add(env)
+                actions = np.where(rng.random(n_env) < eps, rng.integers(4, size=n_env), q_target[env].argmax(1))
+                env = nxt[env, actions]
+                env_steps += 1
+                reset = np.flatnonzero((env < 0) | (env_steps >= world.spec.max_steps))
+                env[reset] = rng.choice(train, size=len(reset))
+                env_steps[reset] = 0
+            states = replay.sample(rng, cfg["batch"])  # learn: r + γ max_a' Q_target(s', a') for all a
+            follow = nxt[states]
+            boot = np.where(terminal[states], 0.0, q_target[np.maximum(follow, 0)].max(axis=2))
+            y = torch.from_numpy((reward[states] + gamma * boot).astype(np.float32))
+            loss = loss_fn(net(all_obs[states]), y)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            done_updates = k + 1
+            if done_updates % cfg["target_every"] == 0:
+                q_target = _q_table(net, all_obs)
+            bar.advance(task)
+            if done_updates % cfg["eval_every"] == 0 or done_updates == updates:
+                m = evaluate(world, test, policy.act) if len(test) else None
+                elapsed = time.perf_counter() - start
+                rate = m.solved_rate if m else float("nan")
+                curve.append({"grids_seen": done_updates, "x_label": "gradient updates", "solved_rate": rate,
+                              "mse": float(loss.detach()), "epsilon": eps, "seconds": elapsed})
+                if first_thesis_level is None and m and rate >= 0.9848:
+                    first_thesis_level = elapsed
+                bar.update(task, status=f"test {100 * rate:.2f}%")
+            if time.perf_counter() > deadline:
+                break
+    net.eval()
+    info = {"train_seconds": time.perf_counter() - start, "curve": curve, "updates": done_updates,
+            "seconds_to_thesis_level": first_thesis_level, "states_visited": replay.size}
+    return policy, info

@@ -1,0 +1,111 @@
+"""The grid commands through the real CLI: the JSON contract and every bad input of the issue."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import assert_clean_error, run_cli
+
+TINY = ["--train-grids", "400", "--test-grids", "200", "--updates", "40", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "dqn"
+    proc = run_cli("grid", "train", "--algo", "dqn", "--seed", "0", "--out", out, *TINY, "--json")
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_train_json_contract(trained):
+    _, result = trained
+    assert result["train_seconds"] > 0
+    assert set(result["metrics"]) == {"train", "test", "all"}
+    assert result["metrics"]["all"]["grids"] == 43_472
+
+
+@pytest.mark.parametrize("split,grids", [("test", 200), ("all", 43_472), ("train", 400)])
+def test_eval_json_contract(trained, split, grids):
+    out, result = trained
+    proc = run_cli("grid", "eval", out, "--split", split, "--json")
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in ("grids", "unsolved", "solved_rate", "times_more_steps", "difference_steps", "optimal_rate"):
+        assert key in got
+    assert got["grids"] == grids
+    assert 0 <= got["solved_rate"] <= 1 and 0 <= got["optimal_rate"] <= 1
+    assert got["solved_rate"] == result["metrics"][split]["solved_rate"]
+
+
+def test_help_everywhere():
+    for args in (["--help"], ["grid", "--help"], ["grid", "train", "--help"], ["grid", "eval", "--help"],
+                 ["bench", "--help"]):
+        proc = run_cli(*args)
+        assert proc.returncode == 0 and "Usage" in proc.stdout
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--algo", "sarsa"], "unknown algorithm"),
+    (["--algo", "dqn", "--updates", "0"], "must be positive"),
+    (["--algo", "dqn", "--epochs", "-3"], "must be positive"),
+    (["--algo", "dqn", "--train-grids", "40000", "--test-grids", "5000"], "larger than"),
+    (["--algo", "dqn", "--grid-size", "2"], "at least 3x3"),
+    (["--algo", "dqn", "--walls", "14"], "do not fit"),
+    (["--algo", "dqn", "--optimizer", "lbfgs"], "unknown optimizer"),
+    (["--algo", "dqn-thesis", "--updates", "5"], "does not take"),
+    (["--algo", "dqn", "--hidden", "10,x"], "--hidden"),
+])
+def test_bad_train_inputs(tmp_path, args, words):
+    out = tmp_path / "out"
+    assert_clean_error(run_cli("grid", "train", "--out", out, *args), 2, words)
+    assert not out.exists()
+
+
+def test_train_refuses_a_foreign_non_empty_folder(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    assert_clean_error(run_cli("grid", "train", "--algo", "dqn", "--out", tmp_path, *TINY), 2, "not empty")
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_eval_bad_model_dirs(tmp_path, trained):
+    assert_clean_error(run_cli("grid", "eval", tmp_path / "missing"), 2, "does not exist")
+    assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "policy.json")
+    (tmp_path / "policy.json").write_text("{not json")
+    assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "not valid JSON")
+    (tmp_path / "policy.json").write_text(json.dumps({"kind": "sac"}))
+    assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "not a grid policy")
+    out, _ = trained
+    assert_clean_error(run_cli("grid", "eval", out, "--split", "validation"), 2, "unknown split")
+
+
+def test_eval_model_of_another_grid_size_or_corrupt_weights(tmp_path, trained):
+    import shutil
+
+    out, _ = trained
+    foreign = tmp_path / "foreign"
+    shutil.copytree(out, foreign)
+    sidecar = json.loads((foreign / "policy.json").read_text())
+    sidecar["grid_spec"]["height"] = sidecar["grid_spec"]["width"] = 5
+    (foreign / "policy.json").write_text(json.dumps(sidecar))
+    assert_clean_error(run_cli("grid", "eval", foreign), 2, "not a dqn state_dict")
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(out, corrupt)
+    (corrupt / "qnet.pt").write_bytes(b"garbage")
+    assert_clean_error(run_cli("grid", "eval", corrupt), 2, "not a dqn state_dict")
+
+
+def test_retrain_into_same_folder_keeps_old_files_on_error(trained):
+    out, _ = trained
+    before = (out / "qnet.pt").read_bytes()
+    assert_clean_error(run_cli("grid", "train", "--algo", "dqn", "--out", out, "--lr", "-1"), 2, "positive")
+    assert (out / "qnet.pt").read_bytes() == before
+
+
+def test_bench_grid_json():
+    proc = run_cli("bench", "grid", "--seconds", "0.3", "--batch", "512", "--json")
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
+    assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])

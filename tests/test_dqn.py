@@ -1,0 +1,86 @@
+"""The two deep Q-learners: tiny runs beat random play, save/load round trips, same seed same numbers."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from navtactic.grid.metrics import evaluate
+from navtactic.learn.gridjob import GridTrainJob, evaluate_policy_dir, train_grid_policy
+from navtactic.learn.policy import load_policy
+
+FAST = {"updates": 250, "envs": 256, "batch": 256, "eval_every": 125, "target_every": 50, "threads": 1}
+
+
+def random_rate(world, grids):
+    rng = np.random.default_rng(0)
+    return evaluate(world, grids, lambda obs: rng.integers(4, size=len(obs))).solved_rate
+
+
+@pytest.fixture(scope="module")
+def dqn_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dqn")
+    return out, train_grid_policy(GridTrainJob(algo="dqn", seed=1, out=out, train_grids=3000, test_grids=500,
+                                               options=dict(FAST), progress=False))
+
+
+def test_dqn_clearly_beats_random(dqn_run, world):
+    out, summary = dqn_run
+    _, test = world.split(3000, 500, 0)
+    base = random_rate(world, test)
+    assert base < 0.2
+    assert summary["metrics"]["test"]["solved_rate"] > base + 0.4
+    for name in ("qnet.pt", "policy.json", "curve.csv", "training.png"):
+        assert (out / name).is_file()
+    assert (out / "training.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sidecar_and_round_trip(dqn_run, world):
+    out, summary = dqn_run
+    sidecar = json.loads((out / "policy.json").read_text())
+    assert sidecar["kind"] == "dqn" and sidecar["seed"] == 1
+    assert sidecar["split"] == {"train_grids": 3000, "test_grids": 500, "split_seed": 0}
+    assert "torch" in sidecar["versions"] and sidecar["config"]["hidden"] == [256, 256]
+    policy, _ = load_policy(out)
+    metrics, _ = evaluate_policy_dir(out, "test")
+    assert metrics.to_dict() == summary["metrics"]["test"]
+    state = torch.load(out / "qnet.pt", weights_only=True)
+    assert set(state) == set(policy.net.state_dict())
+
+
+def test_dqn_same_seed_same_numbers(dqn_run, tmp_path):
+    _, first = dqn_run
+    again = train_grid_policy(GridTrainJob(algo="dqn", seed=1, out=tmp_path / "again", train_grids=3000,
+                                           test_grids=500, options=dict(FAST), progress=False))
+    assert again["metrics"] == first["metrics"]
+    a = torch.load(dqn_run[0] / "qnet.pt", weights_only=True)
+    b = torch.load(tmp_path / "again" / "qnet.pt", weights_only=True)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_dqn_thesis_learns_and_repeats(tmp_path, world):
+    opts = {"curve_every": 200}
+    run = lambda seed, out: train_grid_policy(GridTrainJob(  # noqa: E731
+        algo="dqn-thesis", seed=seed, out=tmp_path / out, train_grids=600, test_grids=300,
+        options={**opts, "max_repeats": 3}, progress=False))
+    first, second = run(5, "a"), run(5, "b")
+    assert first["metrics"] == second["metrics"]
+    assert first["sgd_steps"] == second["sgd_steps"] > 600
+    _, test = world.split(600, 300, 0)
+    assert first["metrics"]["test"]["solved_rate"] > random_rate(world, test) + 0.1
+    sidecar = json.loads((tmp_path / "a" / "policy.json").read_text())
+    assert sidecar["kind"] == "dqn-thesis" and sidecar["config"]["lr"] == 0.01
+    assert sidecar["config"]["hidden"] == [150, 200] and sidecar["config"]["optimizer"] == "sgd"
+    assert sidecar["info"]["unsolved_in_training"] <= 600
+
+
+def test_thesis_network_shape():
+    from navtactic.learn.dqn import QNet
+
+    net = QNet(144, [150, 200])
+    shapes = [tuple(p.shape) for p in net.parameters()]
+    assert shapes == [(150, 144), (150,), (200, 150), (200,), (4, 200), (4,)]
+    assert all(float(m.bias.abs().sum()) == 0 for m in net.layers if isinstance(m, torch.nn.Linear))
