@@ -147,6 +147,11 @@ def bench_grid(
                      f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
 
 
+from navtactic.nav.cli import register as _register_nav  # noqa: E402
+
+_register_nav(app, bench_app)
+
+
 def main() -> None:
     """Entry point: run the app; library errors become one sentence on stderr and their exit code."""
     try:

@@ -33,8 +33,13 @@ JUNCTION_MODELS = ("first", "cheapest", "none")
 DEFAULT_JUNCTIONS = {"time": "first", "length": "cheapest"}
 # maxSpeed of SUMO's default vehicle type for a class (m/s); a car's time on an edge is
 # length / min(max speed, speed limit), as in MSEdge::getMinimumTravelTime.
-CLASS_MAX_SPEED = {"passenger": 200 / 3.6, "truck": 130 / 3.6, "bus": 100 / 3.6, "bicycle": 20 / 3.6,
-                   "pedestrian": 5.4 / 3.6}
+CLASS_MAX_SPEED = {
+    "passenger": 200 / 3.6,
+    "truck": 130 / 3.6,
+    "bus": 100 / 3.6,
+    "bicycle": 20 / 3.6,
+    "pedestrian": 5.4 / 3.6,
+}
 
 
 @dataclass
@@ -94,11 +99,15 @@ class RoadGraph:
         """Cost of each arc p -> q: the junction between them plus the whole of q."""
         junctions = junctions or DEFAULT_JUNCTIONS[metric]
         if junctions not in JUNCTION_MODELS:
-            raise NavtacticError(f"junction model must be one of {', '.join(JUNCTION_MODELS)}, "
-                                 f"not {junctions!r}.")
-        via = {("first", "length"): self.via_length_first, ("first", "time"): self.via_time_first,
-               ("cheapest", "length"): self.via_length_cheapest, ("cheapest", "time"): self.via_time_cheapest,
-               }.get((junctions, metric), np.zeros(self.n_arcs))
+            raise NavtacticError(
+                f"junction model must be one of {', '.join(JUNCTION_MODELS)}, not {junctions!r}."
+            )
+        via = {
+            ("first", "length"): self.via_length_first,
+            ("first", "time"): self.via_time_first,
+            ("cheapest", "length"): self.via_length_cheapest,
+            ("cheapest", "time"): self.via_time_cheapest,
+        }.get((junctions, metric), np.zeros(self.n_arcs))
         return via + self.edge_cost(metric)[self.head]
 
     def edge(self, edge_id: str, role: str = "edge") -> int:
@@ -191,8 +200,11 @@ def compile_graph(net, source: str | Path, vclass: str = "passenger") -> RoadGra
                     order.setdefault(j, []).append(c)
         if usable[i]:
             for j, conns in order.items():
-                ok = [c for c in conns if c.getFromLane().allows(vclass) and c.getToLane().allows(vclass)
-                      and c.allows(vclass)]
+                ok = [
+                    c
+                    for c in conns
+                    if c.getFromLane().allows(vclass) and c.getToLane().allows(vclass) and c.allows(vclass)
+                ]
                 if not ok:
                     continue
                 via = conns[0].getViaLaneID()
@@ -211,19 +223,34 @@ def compile_graph(net, source: str | Path, vclass: str = "passenger") -> RoadGra
         indptr[i + 1] = len(head)
     internal = frozenset(e.getID() for e in net.getEdges() if e.getFunction() != "")
     return RoadGraph(
-        source=str(source), vclass=vclass, edge_ids=[e.getID() for e in edges], length=length, speed=speed,
-        usable=usable, end_xy=end_xy, shapes=shapes,
+        source=str(source),
+        vclass=vclass,
+        edge_ids=[e.getID() for e in edges],
+        length=length,
+        speed=speed,
+        usable=usable,
+        end_xy=end_xy,
+        shapes=shapes,
         from_junction=np.array([jindex[e.getFromNode().getID()] for e in edges], dtype=np.int32),
         to_junction=np.array([jindex[e.getToNode().getID()] for e in edges], dtype=np.int32),
         junction_ids=[j.getID() for j in junctions],
         junction_xy=np.array([j.getCoord()[:2] for j in junctions], dtype=float).reshape(-1, 2),
-        lane_ptr=lane_ptr, lane_allowed=np.array(lane_allowed, dtype=bool), indptr=indptr,
-        head=np.array(head, dtype=np.int32), via_length_first=np.array(via_lf),
+        lane_ptr=lane_ptr,
+        lane_allowed=np.array(lane_allowed, dtype=bool),
+        indptr=indptr,
+        head=np.array(head, dtype=np.int32),
+        via_length_first=np.array(via_lf),
         via_time_first=np.array(via_tf),
-        via_length_cheapest=np.array(via_lc), via_time_cheapest=np.array(via_tc),
-        conn_ptr=np.array(conn_ptr, dtype=np.int32), conn_from_lane=np.array(conn_from, dtype=np.int32),
-        conn_to_lane=np.array(conn_to, dtype=np.int32), max_speed=max_speed,
-        has_geo=bool(net.hasGeoProj()), index=index, internal_ids=internal)
+        via_length_cheapest=np.array(via_lc),
+        via_time_cheapest=np.array(via_tc),
+        conn_ptr=np.array(conn_ptr, dtype=np.int32),
+        conn_from_lane=np.array(conn_from, dtype=np.int32),
+        conn_to_lane=np.array(conn_to, dtype=np.int32),
+        max_speed=max_speed,
+        has_geo=bool(net.hasGeoProj()),
+        index=index,
+        internal_ids=internal,
+    )
 
 
 def load_graph(spec: str | Path, vclass: str = "passenger") -> RoadGraph:

@@ -70,11 +70,21 @@ def cache_dir() -> Path:
 def known_networks() -> list[KnownNetwork]:
     """Every network with a short name, real ones first."""
     game = sumo_home() / "tools" / "game"
-    out = [KnownNetwork(name, "wheel", about, game / rel) for name, (rel, about) in WHEEL_NETWORKS.items()
-           if (game / rel).exists()]
+    out = [
+        KnownNetwork(name, "wheel", about, game / rel)
+        for name, (rel, about) in WHEEL_NETWORKS.items()
+        if (game / rel).exists()
+    ]
     for name, recipe in _recipes().items():
-        out.append(KnownNetwork(name, "generated", recipe.get("about", ""), cache_dir() / f"{name}.net.xml",
-                                tuple(recipe["args"])))
+        out.append(
+            KnownNetwork(
+                name,
+                "generated",
+                recipe.get("about", ""),
+                cache_dir() / f"{name}.net.xml",
+                tuple(recipe["args"]),
+            )
+        )
     return out
 
 
@@ -108,8 +118,9 @@ def resolve_network(spec: str | Path) -> Path:
 
         close = difflib.get_close_matches(str(spec).lower(), list(names), n=3)
         hint = f" (did you mean {', '.join(names[c].name for c in close)}?)" if close else ""
-        raise NavtacticError(f"network {spec} is neither a file nor a known network name{hint}; "
-                             "see 'navtactic networks list'.")
+        raise NavtacticError(
+            f"network {spec} is neither a file nor a known network name{hint}; see 'navtactic networks list'."
+        )
     return generate(net) if net.kind == "generated" else net.path
 
 
@@ -143,8 +154,22 @@ def read_sumolib_net(path: Path, with_internal: bool = True):
     try:
         net = sumolib.net.readNet(str(path), withInternal=with_internal, maxcache=0)
     except (xml.sax.SAXException, EOFError, OSError, zlib.error, KeyError, ValueError, IndexError) as exc:
-        raise NavtacticError(f"network {path} is truncated or not valid SUMO XML "
-                             f"({exc.__class__.__name__}).") from None
+        raise NavtacticError(
+            f"network {path} is truncated or not valid SUMO XML ({exc.__class__.__name__})."
+        ) from None
     if not any(e.getFunction() == "" for e in net.getEdges()):
         raise NavtacticError(f"{path} is not a SUMO network with roads (no normal edges).")
     return net
+
+
+def network_summary(path: Path) -> dict:
+    """Junctions, normal edges, their lanes, and whether the network has a geo projection."""
+    net = read_sumolib_net(path, with_internal=False)
+    edges = [e for e in net.getEdges() if e.getFunction() == ""]
+    junctions = [n for n in net.getNodes() if n.getType() != "internal"]
+    return {
+        "junctions": len(junctions),
+        "edges": len(edges),
+        "lanes": sum(e.getLaneNumber() for e in edges),
+        "geo": bool(net.hasGeoProj()),
+    }

@@ -20,8 +20,20 @@ PARITY_OPTIONS = ["--weights.minor-penalty", "0", "--weights.turnaround-penalty"
 
 
 def sumo_args(net: str | Path, algorithm: str) -> list[str]:
-    return ["sumo", "-n", str(net), "--routing-algorithm", algorithm, *PARITY_OPTIONS,
-            "--no-step-log", "true", "--no-warnings", "true", "--begin", "0"]
+    return [
+        "sumo",
+        "-n",
+        str(net),
+        "--routing-algorithm",
+        algorithm,
+        *PARITY_OPTIONS,
+        "--no-step-log",
+        "true",
+        "--no-warnings",
+        "true",
+        "--begin",
+        "0",
+    ]
 
 
 def _child(job_path: str) -> None:
@@ -37,23 +49,34 @@ def _child(job_path: str) -> None:
     t0 = time.perf_counter()
     stages = [libsumo.simulation.findRoute(a, b, vtype) for a, b in pairs]
     elapsed = time.perf_counter() - t0
-    out = {"costs": [s.cost if s.edges else None for s in stages], "edges": [list(s.edges) for s in stages],
-           "lengths": [s.length for s in stages], "seconds": elapsed,
-           "max_speed": libsumo.vehicletype.getMaxSpeed(vtype)}
+    out = {
+        "costs": [s.cost if s.edges else None for s in stages],
+        "edges": [list(s.edges) for s in stages],
+        "lengths": [s.length for s in stages],
+        "seconds": elapsed,
+        "max_speed": libsumo.vehicletype.getMaxSpeed(vtype),
+    }
     libsumo.close()
     Path(job["out"]).write_text(json.dumps(out), encoding="utf-8")
 
 
-def libsumo_routes(net: str | Path, pairs: list[tuple[str, str]], algorithm: str = "dijkstra",
-                   timeout: float = 600.0) -> dict:
+def libsumo_routes(
+    net: str | Path, pairs: list[tuple[str, str]], algorithm: str = "dijkstra", timeout: float = 600.0
+) -> dict:
     """Route ``pairs`` with libsumo's ``algorithm`` in a child process: costs (None: no route) and timing."""
     with tempfile.TemporaryDirectory(prefix="navtactic-ref-") as tmp:
         job = Path(tmp) / "job.json"
         out = Path(tmp) / "out.json"
-        job.write_text(json.dumps({"net": str(net), "algorithm": algorithm, "pairs": pairs, "out": str(out)}),
-                       encoding="utf-8")
-        proc = subprocess.run([sys.executable, "-m", "navtactic.nav.reference", str(job)],
-                              capture_output=True, text=True, timeout=timeout)
+        job.write_text(
+            json.dumps({"net": str(net), "algorithm": algorithm, "pairs": pairs, "out": str(out)}),
+            encoding="utf-8",
+        )
+        proc = subprocess.run(
+            [sys.executable, "-m", "navtactic.nav.reference", str(job)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         if proc.returncode != 0 or not out.exists():
             tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
             raise NavtacticError(f"libsumo reference run failed: {tail}")

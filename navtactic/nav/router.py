@@ -25,8 +25,13 @@ class Route:
     algo: str
 
     def to_dict(self) -> dict:
-        return {"edges": self.edges, "cost": self.cost, "settled": self.settled, "metric": self.metric,
-                "algo": self.algo}
+        return {
+            "edges": self.edges,
+            "cost": self.cost,
+            "settled": self.settled,
+            "metric": self.metric,
+            "algo": self.algo,
+        }
 
 
 @dataclass
@@ -92,15 +97,17 @@ class Closures:
         if touched:
             tails = graph.tails()
             for i in touched:
-                if not lane_open[graph.lane_ptr[i]:graph.lane_ptr[i + 1]].any():
+                if not lane_open[graph.lane_ptr[i] : graph.lane_ptr[i + 1]].any():
                     edge_open[i] = 0
             arcs = np.flatnonzero(np.isin(tails, list(touched)) | np.isin(graph.head, list(touched)))
             for k in arcs:
                 a, b = int(tails[k]), int(graph.head[k])
                 ok = False
                 for c in range(graph.conn_ptr[k], graph.conn_ptr[k + 1]):
-                    if lane_open[graph.lane_ptr[a] + graph.conn_from_lane[c]] and \
-                            lane_open[graph.lane_ptr[b] + graph.conn_to_lane[c]]:
+                    if (
+                        lane_open[graph.lane_ptr[a] + graph.conn_from_lane[c]]
+                        and lane_open[graph.lane_ptr[b] + graph.conn_to_lane[c]]
+                    ):
                         ok = True
                         break
                 arc_open[k] = ok
@@ -114,8 +121,14 @@ class Closures:
 class Router:
     """Exact routing for one metric over a RoadGraph; holds reusable workspaces and landmarks."""
 
-    def __init__(self, graph: RoadGraph, metric: str = "time", junctions: str | None = None,
-                 landmarks: int = 0, seed: int = 0) -> None:
+    def __init__(
+        self,
+        graph: RoadGraph,
+        metric: str = "time",
+        junctions: str | None = None,
+        landmarks: int = 0,
+        seed: int = 0,
+    ) -> None:
         check_metric(metric)
         self.graph = graph
         self.metric = metric
@@ -172,8 +185,14 @@ class Router:
             current = int(np.argmax(spread))
         return lm_from, lm_to
 
-    def route(self, source: str, target: str, algo: str = "astar", closures: Closures | None = None,
-              masks: tuple[np.ndarray, np.ndarray] | None = None) -> Route:
+    def route(
+        self,
+        source: str,
+        target: str,
+        algo: str = "astar",
+        closures: Closures | None = None,
+        masks: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Route:
         """The optimal route from the start edge to the target edge (both counted in full)."""
         if algo not in ALGOS:
             raise NavtacticError(f"algorithm must be one of {', '.join(ALGOS)}, not {algo!r}.")
@@ -181,8 +200,9 @@ class Router:
         s, t = g.edge(source, "start edge"), g.edge(target, "target edge")
         for role, i in (("start", s), ("target", t)):
             if not g.usable[i]:
-                raise NavtacticError(f"{role} edge {g.edge_ids[i]} may not be used by vehicle class "
-                                     f"{g.vclass}.")
+                raise NavtacticError(
+                    f"{role} edge {g.edge_ids[i]} may not be used by vehicle class {g.vclass}."
+                )
         if s == t:
             raise NavtacticError(f"start and target are the same edge ({source}); give two different edges.")
         edge_open, arc_open = masks if masks is not None else (closures.masks(g) if closures else self._open)
@@ -195,8 +215,14 @@ class Router:
             raise NoRouteError(f"no route from {source} to {target} for {g.vclass}{why}.")
         return Route([g.edge_ids[i] for i in path], float(cost), int(settled), self.metric, algo)
 
-    def indices(self, s: int, t: int, algo: str = "astar", edge_open: np.ndarray | None = None,
-                arc_open: np.ndarray | None = None) -> tuple[float, int, np.ndarray]:
+    def indices(
+        self,
+        s: int,
+        t: int,
+        algo: str = "astar",
+        edge_open: np.ndarray | None = None,
+        arc_open: np.ndarray | None = None,
+    ) -> tuple[float, int, np.ndarray]:
         """The raw query on edge indices: (cost, settled, path indices); inf cost when unreachable."""
         if edge_open is None or arc_open is None:
             edge_open, arc_open = self._open
@@ -209,9 +235,27 @@ class Router:
             if self._lm_from.shape[0] == 0:
                 self._lm_from, self._lm_to = self._landmarks(16, 0)
             scale, lm_from, lm_to = self.scale, self._lm_from, self._lm_to
-        return shortest_path(self.graph.indptr, self.graph.head, self.arc_cost, self.edge_cost, edge_open,
-                             arc_open, s, t, scale, self._xy, lm_from, lm_to, self._g, self._parent,
-                             self._seen, self._closed, self._stamp, self._heap_keys, self._heap_nodes)
+        return shortest_path(
+            self.graph.indptr,
+            self.graph.head,
+            self.arc_cost,
+            self.edge_cost,
+            edge_open,
+            arc_open,
+            s,
+            t,
+            scale,
+            self._xy,
+            lm_from,
+            lm_to,
+            self._g,
+            self._parent,
+            self._seen,
+            self._closed,
+            self._stamp,
+            self._heap_keys,
+            self._heap_nodes,
+        )
 
     def replan(self, current: str, target: str, closures: Closures, algo: str = "astar") -> Route:
         """Re-plan from the edge the vehicle is on: the current edge stays the first edge of the route.

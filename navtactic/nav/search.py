@@ -71,8 +71,27 @@ def _heuristic(v, target, scale, xy, lm_from, lm_to):
 
 
 @njit(cache=True)
-def shortest_path(indptr, head, arc_cost, edge_cost, edge_open, arc_open, source, target, scale, xy,
-                  lm_from, lm_to, g, parent, seen, closed, stamp, heap_keys, heap_nodes):
+def shortest_path(
+    indptr,
+    head,
+    arc_cost,
+    edge_cost,
+    edge_open,
+    arc_open,
+    source,
+    target,
+    scale,
+    xy,
+    lm_from,
+    lm_to,
+    g,
+    parent,
+    seen,
+    closed,
+    stamp,
+    heap_keys,
+    heap_nodes,
+):
     """One query. Returns (cost, settled, path); cost is inf and path empty when there is no route.
 
     ``g``, ``parent``, ``seen`` and ``closed`` are workspaces reused across queries: an entry is valid

@@ -1,0 +1,252 @@
+"""A libsumo drive: the ego car follows our A* route through real SUMO traffic and re-plans around closures.
+
+libsumo allows one simulation per process: :func:`drive` may run once in a process (the ``navtactic
+drive`` command is such a process); tests and batch jobs call the CLI in a child process.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from navtactic.errors import NavtacticError
+from navtactic.nav.graph import load_graph
+from navtactic.nav.networks import resolve_network, sumo_home
+from navtactic.nav.reference import PARITY_OPTIONS
+from navtactic.nav.router import Closures, Router
+
+EGO = "ego"
+_USED = False
+
+
+@dataclass
+class ClosureEvent:
+    """Close ``edge`` (all lanes, for the ego's class) at simulation time ``time`` (s)."""
+
+    time: float
+    edge: str
+
+    @classmethod
+    def parse(cls, text: str) -> ClosureEvent:
+        t, sep, edge = text.partition(":")
+        try:
+            when = float(t)
+        except ValueError:
+            when = -1.0
+        if not sep or not edge or when < 0:
+            raise NavtacticError(f"--close-at takes TIME:EDGE with a time >= 0 in seconds, not {text!r}.")
+        return cls(when, edge)
+
+
+@dataclass
+class DriveResult:
+    arrived: bool
+    travel_time: float
+    distance: float
+    replans: int
+    edges: list[str]
+    routes: list[list[str]] = field(default_factory=list)
+    closed: list[str] = field(default_factory=list)
+    background: int = 0
+
+    def to_dict(self) -> dict:
+        return {
+            "arrived": self.arrived,
+            "travel_time": self.travel_time,
+            "distance": self.distance,
+            "replans": self.replans,
+            "edges": self.edges,
+            "routes": self.routes,
+            "closed": self.closed,
+            "background": self.background,
+        }
+
+
+def random_trips(net: Path, out: Path, count: int, seed: int, end: float = 300.0) -> Path:
+    """``count`` background trips from SUMO's randomTrips.py (seeded), departing in [0, end)."""
+    tool = sumo_home() / "tools" / "randomTrips.py"
+    cmd = [
+        sys.executable,
+        str(tool),
+        "-n",
+        str(net),
+        "-o",
+        str(out),
+        "--seed",
+        str(seed),
+        "-b",
+        "0",
+        "-e",
+        str(end),
+        "-p",
+        f"{end / count:.6f}",
+        "--validate",
+        "--prefix",
+        "bg",
+        "--min-distance",
+        "200",
+    ]
+    env = {**os.environ, "SUMO_HOME": str(sumo_home())}
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=out.parent)
+    if proc.returncode != 0 or not out.exists():
+        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise NavtacticError(f"randomTrips.py failed: {tail}")
+    return out
+
+
+def drive(
+    spec: str,
+    from_edge: str,
+    to_edge: str,
+    close_at: list[ClosureEvent] | None = None,
+    traffic: int = 0,
+    seed: int = 0,
+    max_time: float = 3600.0,
+    out_dir: Path | None = None,
+) -> DriveResult:
+    """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times."""
+    global _USED
+    if _USED:
+        raise NavtacticError(
+            "libsumo allows one simulation per process; start a new process for another drive."
+        )
+    if traffic < 0:
+        raise NavtacticError(f"--traffic must not be negative, not {traffic}.")
+    path = resolve_network(spec)
+    graph = load_graph(path)
+    router = Router(graph, "time")
+    events = sorted(close_at or [], key=lambda e: e.time)
+    closures = Closures()
+    for ev in events:
+        graph.edge(ev.edge, "closed edge")
+    planned = router.route(from_edge, to_edge).edges
+    import libsumo
+
+    _USED = True
+    with tempfile.TemporaryDirectory(prefix="navtactic-drive-") as tmp:
+        args = [
+            "sumo",
+            "-n",
+            str(path),
+            "--seed",
+            str(seed),
+            "--no-step-log",
+            "true",
+            "--no-warnings",
+            "true",
+            "--ignore-route-errors",
+            "true",
+            "--time-to-teleport",
+            "120",
+            "--begin",
+            "0",
+            *PARITY_OPTIONS,
+        ]
+        if traffic > 0:
+            args += ["-r", str(random_trips(path, Path(tmp) / "trips.xml", traffic, seed))]
+        tripinfo = Path(tmp) / "tripinfo.xml"
+        libsumo.start([*args, "--tripinfo-output", str(tripinfo)])
+        try:
+            result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
+        finally:
+            libsumo.close()
+        if result.arrived:
+            result.travel_time, result.distance = _ego_trip(tripinfo)
+    result.background = traffic
+    if out_dir is not None:
+        _export(graph, result, out_dir)
+    return result
+
+
+def _run(
+    libsumo,
+    router: Router,
+    closures: Closures,
+    planned: list[str],
+    target: str,
+    events: list[ClosureEvent],
+    max_time: float,
+) -> DriveResult:
+    sim, veh = libsumo.simulation, libsumo.vehicle
+    libsumo.route.add("ego_route", planned)
+    veh.add(EGO, "ego_route", depart="now", departLane="best", departSpeed="0")
+    veh.setColor(EGO, (255, 0, 0, 255))
+    routes = [planned]
+    driven: list[str] = []
+    depart = None
+    distance = 0.0
+    replans = 0
+    pending = list(events)
+    arrived = False
+    while sim.getTime() < max_time:
+        sim.step()
+        now = sim.getTime()
+        if EGO in sim.getArrivedIDList():
+            arrived = True
+            break
+        if EGO not in veh.getIDList():
+            continue
+        if depart is None:
+            depart = now - sim.getDeltaT()
+        road = veh.getRoadID(EGO)
+        if road and not road.startswith(":") and (not driven or driven[-1] != road):
+            driven.append(road)
+        distance = veh.getDistance(EGO)
+        due = [ev for ev in pending if ev.time <= now]
+        if not due:
+            continue
+        pending = [ev for ev in pending if ev.time > now]
+        for ev in due:
+            closures.add(ev.edge, router.graph)
+            for lane in range(libsumo.edge.getLaneNumber(ev.edge)):
+                libsumo.lane.setDisallowed(f"{ev.edge}_{lane}", ["passenger"])
+        route = list(veh.getRoute(EGO))
+        idx = veh.getRouteIndex(EGO)
+        ahead = set(route[idx + 1 :])
+        if not any(ev.edge in ahead for ev in due):
+            continue
+        # on a junction the car is committed to the next edge: re-plan from there
+        on_junction = road.startswith(":")
+        start = route[idx + 1] if on_junction and idx + 1 < len(route) else route[idx]
+        new = router.replan(start, target, closures).edges
+        if on_junction and start != route[idx]:
+            new = [route[idx], *new]
+        veh.setRoute(EGO, new)
+        routes.append(new)
+        replans += 1
+    if arrived and (not driven or driven[-1] != target):
+        driven.append(target)
+    travel = (sim.getTime() - depart) if (arrived and depart is not None) else float("nan")
+    return DriveResult(
+        arrived, round(travel, 3), round(distance, 3), replans, driven, routes, sorted(closures.edges)
+    )
+
+
+def _ego_trip(tripinfo: Path) -> tuple[float, float]:
+    """The ego's duration (s) and route length (m) from SUMO's tripinfo output."""
+    import xml.etree.ElementTree as ET
+
+    for trip in ET.parse(tripinfo).getroot().iter("tripinfo"):
+        if trip.get("id") == EGO:
+            return float(trip.get("duration")), float(trip.get("routeLength"))
+    raise NavtacticError("SUMO wrote no trip information for the ego car.")
+
+
+def _export(graph, result: DriveResult, out_dir: Path) -> None:
+    from navtactic.artifacts import atomic_write_json, package_versions
+    from navtactic.nav.export import plot_route, write_routes
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_routes(out_dir / "ego.rou.xml", result.edges)
+    plot_route(
+        graph,
+        result.routes,
+        out_dir / "route.png",
+        closed=result.closed,
+        title=f"{Path(graph.source).name}: {len(result.routes) - 1} re-plans",
+    )
+    atomic_write_json(out_dir / "drive.json", {**result.to_dict(), "versions": package_versions()})

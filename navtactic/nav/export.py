@@ -1,0 +1,76 @@
+"""Route outputs: a SUMO .rou.xml that sumo/sumo-gui can replay, and a PNG of the network with routes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from navtactic.artifacts import atomic_write, atomic_write_text
+from navtactic.nav.graph import RoadGraph
+
+
+def routes_xml(
+    edges: list[str],
+    vehicle: str = "ego",
+    depart: float = 0.0,
+    vtype: str = "DEFAULT_VEHTYPE",
+    color: str = "1,0,0",
+) -> str:
+    """A routes file with one vehicle driving ``edges``."""
+    vt = "" if vtype == "DEFAULT_VEHTYPE" else f" type={quoteattr(vtype)}"
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+        'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/routes_file.xsd">\n'
+        f'    <vehicle id={quoteattr(vehicle)} depart="{depart:.2f}" color="{color}"{vt}>\n'
+        f"        <route edges={quoteattr(' '.join(edges))}/>\n"
+        "    </vehicle>\n</routes>\n"
+    )
+
+
+def write_routes(path: str | Path, edges: list[str], **kwargs) -> Path:
+    return atomic_write_text(path, routes_xml(edges, **kwargs))
+
+
+def plot_route(
+    graph: RoadGraph,
+    routes: list[list[str]],
+    path: str | Path,
+    closed: list[str] | None = None,
+    title: str | None = None,
+) -> Path:
+    """Draw the network in grey, each route in colour (the first in red) and closed edges as black crosses."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    fig, ax = plt.subplots(figsize=(8, 8))
+    ax.add_collection(LineCollection(graph.shapes, colors="#bbbbbb", linewidths=0.6))
+    colors = ["#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd"]
+    for k, edges in enumerate(routes):
+        segs = [graph.shapes[graph.index[e]] for e in edges if e in graph.index]
+        label = "route" if k == 0 else f"re-plan {k}"
+        ax.add_collection(
+            LineCollection(
+                segs, colors=colors[k % len(colors)], linewidths=2.5 - 0.3 * min(k, 3), label=label
+            )
+        )
+        if segs:
+            ax.plot(*segs[0][0], "o", color="green", ms=8)
+            ax.plot(*segs[-1][-1], "*", color="black", ms=12)
+    for e in closed or []:
+        if e in graph.index:
+            shape = graph.shapes[graph.index[e]]
+            mid = shape[len(shape) // 2]
+            ax.plot(mid[0], mid[1], "x", color="black", ms=12, mew=3)
+    ax.autoscale()
+    ax.set_aspect("equal")
+    ax.set_title(title or Path(graph.source).name)
+    ax.legend(loc="best")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    atomic_write(path, lambda p: fig.savefig(p, dpi=110, bbox_inches="tight", format="png"))
+    plt.close(fig)
+    return Path(path)

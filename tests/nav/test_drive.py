@@ -1,0 +1,40 @@
+"""A short libsumo drive (in a child process: one simulation per process) with a closure ahead of the car."""
+
+from __future__ import annotations
+
+import json
+
+
+def test_drive_replans_around_closure_and_arrives(nets, cli, tmp_path):
+    out = tmp_path / "drive"
+    p = cli(
+        "drive",
+        str(nets["detour"]),
+        "--from",
+        "a",
+        "--to",
+        "out",
+        "--close-at",
+        "2:d",
+        "--traffic",
+        "5",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--json",
+    )
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    assert r["arrived"] is True and r["replans"] == 1 and r["closed"] == ["d"]
+    assert r["edges"] == ["a", "b", "c", "out"]  # the fastest route went over d; re-planned over b and c
+    assert r["travel_time"] > 0 and r["distance"] > 300
+    assert 'edges="a b c out"' in (out / "ego.rou.xml").read_text()
+    assert (out / "route.png").read_bytes()[:4] == b"\x89PNG"
+    assert json.loads((out / "drive.json").read_text())["replans"] == 1
+
+
+def test_drive_bad_closure(nets, cli):
+    p = cli("drive", str(nets["detour"]), "--from", "a", "--to", "out", "--close-at", "5:nowhere")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().startswith("error: ") and len(p.stderr.strip().splitlines()) == 1
