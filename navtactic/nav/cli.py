@@ -166,6 +166,30 @@ def bench_routing(
     _emit(r, as_json, format_bench(r))
 
 
+def bench_qlearning(
+    net: NetArg,
+    targets: Annotated[int, typer.Option(help="Random targets to train for.")] = 5,
+    seed: Annotated[int, typer.Option(help="Seed of the targets and the walks.")] = 0,
+    metric: Annotated[str, typer.Option(help="length or time.")] = "time",
+    discount: Annotated[str, typer.Option(help="cost (γ per mean arc cost) or step (the thesis).")] = "cost",
+    epochs: Annotated[int, typer.Option(help="Passes with every edge as a start.")] = 1,
+    as_json: JsonFlag = False,
+) -> None:
+    """The Q-learning router next to A*: arrival and optimality shares, training and query time."""
+    from navtactic.nav.qlearning import q_report
+
+    if targets <= 0 or epochs <= 0:
+        raise NavtacticError("--targets and --epochs must be positive.")
+    r = q_report(net, targets=targets, seed=seed, metric=metric, discount=discount, epochs=epochs)
+    text = (
+        f"{r['network']}: {r['targets']} targets, {r['starts']} starts; greedy Q arrives "
+        f"{r['arrive_share']:.1%}, at A*'s cost {r['optimal_share_of_arrived']:.1%} of those; "
+        f"training {r['train_s_per_target']:.3f} s/target; query Q {r['q_query_ms']:.4f} ms, "
+        f"A* {r['astar_query_ms']:.4f} ms"
+    )
+    _emit(r, as_json, text)
+
+
 def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     """Add the navigation commands to the navtactic app."""
     app.command("route")(route)
@@ -173,3 +197,4 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     app.add_typer(networks_app, name="networks")
     networks_app.command("list")(networks_list)
     bench_app.command("routing")(bench_routing)
+    bench_app.command("qlearning")(bench_qlearning)
