@@ -28,7 +28,8 @@ THESIS_DEFAULTS = {
     "lr": 0.01,
     "hidden": [150, 200],
     "optimizer": "sgd",
-    "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
+    "max_repeats": 1,
+    "view": "flat",  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
     "epsilon_start": 1.0,
     "epsilon_floor": 0.1,
     "epsilon_decay": "grid",  # ε falls by 1/len(train) per grid ('grid') or per move ('step', step 10 read literally)
@@ -51,17 +52,60 @@ FAST_DEFAULTS = {
     "minutes": None,
     "threads": 2,
     "loss": "huber",
+    "view": "ego",
+    "priority_alpha": 0.6,
 }
 OPTIMIZERS = ("sgd", "momentum", "adam", "rmsprop", "adagrad")
 
 
-class QNet(nn.Module):
-    """An MLP from the observation to one Q-value per action: ReLU hidden layers, identity output."""
+class EgoView(nn.Module):
+    """A fixed re-indexing of the observation around the player (no weights).
 
-    def __init__(self, inputs: int, hidden: list[int], outputs: int = 4) -> None:
+    The wall, minus and plus layers are shifted so that the player sits in the middle of a
+    ``(2h-1) x (2w-1)`` canvas; cells outside the grid read 0. A move's value depends on where the
+    items are relative to the player, so an MLP on this view learns one rule for all player cells.
+    """
+
+    def __init__(self, height: int, width: int) -> None:
         super().__init__()
-        sizes = [inputs, *hidden]
+        self.cells = height * width
+        ch, cw = 2 * height - 1, 2 * width - 1
+        index = torch.full((self.cells, ch * cw), self.cells, dtype=torch.long)  # self.cells -> the zero pad
+        for p in range(self.cells):
+            pr, pc = divmod(p, width)
+            for i in range(ch):
+                for j in range(cw):
+                    r, c = pr + i - (height - 1), pc + j - (width - 1)
+                    if 0 <= r < height and 0 <= c < width:
+                        index[p, i * cw + j] = r * width + c
+        self.register_buffer("index", index, persistent=False)
+        self.out_features = 3 * ch * cw
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        n = obs.shape[0]
+        layers = obs.view(n, 4, self.cells)
+        items = torch.cat([layers[:, 1:], obs.new_zeros(n, 3, 1)], dim=2)
+        where = self.index[layers[:, 0].argmax(dim=1)]
+        return torch.gather(items, 2, where.unsqueeze(1).expand(n, 3, where.shape[1])).reshape(n, -1)
+
+
+class QNet(nn.Module):
+    """An MLP from the observation to one Q-value per action: ReLU hidden layers, identity output.
+
+    ``view='flat'`` reads the 144 values as they are (the thesis's network); ``view='ego'`` puts an
+    :class:`EgoView` in front.
+    """
+
+    def __init__(self, inputs: int, hidden: list[int], outputs: int = 4, view: str = "flat",
+                 grid: tuple[int, int] = (6, 6)) -> None:
+        super().__init__()
         layers: list[nn.Module] = []
+        if view == "ego":
+            layers.append(EgoView(*grid))
+            inputs = layers[0].out_features
+        elif view != "flat":
+            raise NavtacticError(f"unknown network view {view!r}; choose flat or ego.")
+        sizes = [inputs, *hidden]
         for a, b in zip(sizes[:-1], sizes[1:], strict=True):
             layers += [nn.Linear(a, b), nn.ReLU()]
         layers.append(nn.Linear(sizes[-1], outputs))
@@ -73,6 +117,12 @@ class QNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.layers(x)
+
+
+def build_net(spec: GridSpec, config: dict) -> QNet:
+    """The Q-network a config describes, for a grid spec (one place for training and loading)."""
+    return QNet(spec.obs_size, list(config.get("hidden", [150, 200])), view=config.get("view", "flat"),
+                grid=(spec.height, spec.width))
 
 
 class QPolicy:
@@ -101,7 +151,7 @@ def load(directory: Path, sidecar: dict) -> QPolicy:
     path = Path(directory) / QPolicy.WEIGHTS
     if not path.is_file():
         raise NavtacticError(f"{directory} has no {QPolicy.WEIGHTS}; it is not a complete DQN policy folder.")
-    net = QNet(spec.obs_size, list(config.get("hidden", [150, 200])))
+    net = build_net(spec, config)
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         net.load_state_dict(state)
@@ -153,7 +203,7 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     cfg = _config(THESIS_DEFAULTS, job.options, "dqn-thesis")
     rng = _seed_all(job.seed)
     torch.set_num_threads(1)  # one-sample steps: threads only add overhead
-    net = QNet(world.spec.obs_size, cfg["hidden"])
+    net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
     loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
     policy = QPolicy("dqn-thesis", world.spec, cfg, net)
@@ -219,16 +269,20 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
 # dqn: batched play, replay, full backups against a target table
 # ---------------------------------------------------------------------------------------------------
 class _Replay:
-    """The states seen in play, each kept once; sampled uniformly.
+    """The states seen in play, each kept once, sampled in proportion to their Bellman error.
 
     A state of the grid task is a grid index, and with full backups a state's four targets follow
     from the state alone, so a repeated visit adds nothing: the replay is the set of visited states.
+    Each time the target table is refreshed, every visited state's priority becomes its largest
+    Bellman error raised to ``alpha`` (prioritised replay with exact, fresh priorities; ``alpha=0``
+    samples uniformly); states first seen after a refresh wait for the next one.
     """
 
-    def __init__(self, states: int) -> None:
+    def __init__(self, states: int, alpha: float) -> None:
         self.seen = np.zeros(states, dtype=bool)
         self.states = np.zeros(states, dtype=np.int64)
-        self.size = 0
+        self.size, self.alpha = 0, alpha
+        self._cdf: np.ndarray | None = None
 
     def add(self, states: np.ndarray) -> None:
         new = np.unique(states[~self.seen[states]])
@@ -236,8 +290,15 @@ class _Replay:
         self.states[self.size:self.size + len(new)] = new
         self.size += len(new)
 
+    def reprioritise(self, bellman_error: np.ndarray) -> None:
+        """Priorities from the Bellman error ``(len(world), 4)`` of the current target table."""
+        err = bellman_error[self.states[:self.size]].max(axis=1)
+        self._cdf = np.cumsum((err + 1e-2) ** self.alpha)
+
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        return self.states[rng.integers(self.size, size=n)]
+        if self._cdf is None or self.alpha == 0:
+            return self.states[rng.integers(self.size, size=n)]
+        return self.states[np.searchsorted(self._cdf, rng.random(n) * self._cdf[-1], side="right")]
 
 
 @torch.no_grad()
@@ -259,7 +320,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     loss_fn = {"huber": nn.functional.smooth_l1_loss, "mse": nn.functional.mse_loss}[cfg["loss"]]
     rng = _seed_all(job.seed)
     torch.set_num_threads(cfg["threads"])
-    net = QNet(world.spec.obs_size, cfg["hidden"])
+    net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
     updates = cfg["updates"]
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda k: 0.5 * (1 + math.cos(math.pi * min(k, updates) / updates)))
@@ -267,7 +328,18 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     nxt, reward, terminal = world.transitions()
     all_obs = torch.from_numpy(world.observe(np.arange(len(world)), world.player))
     gamma = cfg["gamma"]
-    replay = _Replay(len(world))
+    replay = _Replay(len(world), cfg["priority_alpha"])
+
+    def backup(table: np.ndarray, states) -> np.ndarray:  # r + γ max_a' Q(s', a'), all four actions
+        boot = np.where(terminal[states], 0.0, table[np.maximum(nxt[states], 0)].max(axis=-1))
+        return (reward[states] + gamma * boot).astype(np.float32)
+
+    def refresh() -> np.ndarray:
+        table = _q_table(net, all_obs)
+        if replay.size:
+            replay.reprioritise(np.abs(table - backup(table, slice(None))))
+        return table
+
     n_env = cfg["envs"]
     env = rng.choice(train, size=n_env)
     env_steps = np.zeros(n_env, dtype=np.int64)
@@ -289,9 +361,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
                 env[reset] = rng.choice(train, size=len(reset))
                 env_steps[reset] = 0
             states = replay.sample(rng, cfg["batch"])  # learn: r + γ max_a' Q_target(s', a') for all a
-            follow = nxt[states]
-            boot = np.where(terminal[states], 0.0, q_target[np.maximum(follow, 0)].max(axis=2))
-            y = torch.from_numpy((reward[states] + gamma * boot).astype(np.float32))
+            y = torch.from_numpy(backup(q_target, states))
             loss = loss_fn(net(all_obs[states]), y)
             opt.zero_grad()
             loss.backward()
@@ -299,7 +369,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
             sched.step()
             done_updates = k + 1
             if done_updates % cfg["target_every"] == 0:
-                q_target = _q_table(net, all_obs)
+                q_target = refresh()
             bar.advance(task)
             if done_updates % cfg["eval_every"] == 0 or done_updates == updates:
                 m = evaluate(world, test, policy.act) if len(test) else None

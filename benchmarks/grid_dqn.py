@@ -1,0 +1,132 @@
+"""Benchmark of the grid DQN learners against the thesis; writes results/grid-dqn.md and .json.
+
+Run from the project root (resumable: finished runs are read back from their policy folders):
+
+    python benchmarks/grid_dqn.py                     # 10 dqn-thesis seeds, 5 dqn seeds, throughput
+    python benchmarks/grid_dqn.py --thesis-seeds 0    # only the fast learner
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.grid.bench import step_throughput
+from navtactic.learn.gridjob import GridTrainJob, train_grid_policy
+
+THESIS = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88, "final_test": 0.9848,
+          "final_optimal": 0.9952, "final_minutes": "22:55"}
+
+
+def run(algo: str, seed: int, root: Path, options: dict) -> dict:
+    out = root / f"{algo}-seed{seed}"
+    sidecar = out / "policy.json"
+    if sidecar.is_file():
+        data = json.loads(sidecar.read_text())
+        if data.get("config", {}).items() >= options.items():
+            print(f"{algo} seed {seed}: reusing {out}", flush=True)
+            return {"seed": seed, "train_seconds": data["train_seconds"], "metrics": data["metrics"],
+                    **data.get("info", {})}
+    print(f"{algo} seed {seed}: training ...", flush=True)
+    s = train_grid_policy(GridTrainJob(algo=algo, seed=seed, out=out, options=dict(options), progress=False))
+    print(f"  {s['train_seconds']:.1f} s, test {100 * s['metrics']['test']['solved_rate']:.2f}%, "
+          f"all {100 * s['metrics']['all']['solved_rate']:.2f}%", flush=True)
+    return {k: v for k, v in s.items() if k not in ("out", "algo")}
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:.2f}%"
+
+
+def mean_std(values: list[float]) -> str:
+    return f"{100 * np.mean(values):.2f}% ± {100 * np.std(values):.2f}"  # population std, as eq. 4.2
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--thesis-seeds", type=int, default=10)
+    ap.add_argument("--dqn-seeds", type=int, default=5)
+    ap.add_argument("--runs", type=Path, default=Path("runs/bench-grid-dqn"))
+    ap.add_argument("--results", type=Path, default=Path("results"))
+    args = ap.parse_args()
+    load_before = os.getloadavg()
+    thesis = [run("dqn-thesis", s, args.runs, {}) for s in range(args.thesis_seeds)]
+    adam = [run("dqn-thesis", s, args.runs / "adam", {"optimizer": "adam", "lr": 0.001})
+            for s in range(min(3, args.thesis_seeds))]
+    fast = [run("dqn", s, args.runs, {}) for s in range(args.dqn_seeds)]
+    tp = step_throughput(seconds=3.0, batch=4096)
+    load_after = os.getloadavg()
+    env = {"cpus": os.cpu_count(), "python": platform.python_version(), "machine": platform.machine(),
+           "loadavg_1min_before": round(load_before[0], 2), "loadavg_1min_after": round(load_after[0], 2)}
+    data = {"thesis": THESIS, "dqn_thesis": thesis, "dqn_thesis_adam": adam, "dqn": fast, "throughput": tp,
+            "environment": env}
+    args.results.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(args.results / "grid-dqn.json", data)
+    atomic_write_text(args.results / "grid-dqn.md", report(data))
+    print(f"wrote {args.results / 'grid-dqn.md'}")
+
+
+def report(d: dict) -> str:
+    lines = ["# Grid task: deep Q-learning against the thesis", "",
+             "Measured by `python benchmarks/grid_dqn.py` (the numbers below are copied from "
+             "`results/grid-dqn.json`, written by that command).", "",
+             f"Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}; 1-minute load "
+             f"average {d['environment']['loadavg_1min_before']} before and "
+             f"{d['environment']['loadavg_1min_after']} after the benchmark (2.0 means both cores busy "
+             "with other work, which slows every timing below).", ""]
+    if d["dqn_thesis"]:
+        t = d["dqn_thesis"]
+        test = [r["metrics"]["test"]["solved_rate"] for r in t]
+        secs = [r["train_seconds"] for r in t]
+        lines += ["## Faithfulness: `dqn-thesis`, the thesis's default configuration, one epoch of 7,500 grids", "",
+                  "| | navtactic | thesis (4.1.1) |", "|---|---|---|",
+                  f"| runs | {len(t)} seeds | {d['thesis']['runs']} runs |",
+                  f"| result value on the 2,500 test grids | {mean_std(test)} | 83.76% ± 2.77 |",
+                  f"| seconds per run | {np.mean(secs):.1f} | {d['thesis']['seconds']} |",
+                  f"| unsolved grids in training (mean) | {np.mean([r['unsolved_in_training'] for r in t]):.0f} "
+                  "| 4,371 (Table 4.11) |", ""]
+        if d["dqn_thesis_adam"]:
+            a = d["dqn_thesis_adam"]
+            lines += [f"Same algorithm with Adam (lr 0.001) instead of SGD, {len(a)} seeds: result value "
+                      f"{mean_std([r['metrics']['test']['solved_rate'] for r in a])} on the test grids "
+                      "(thesis Table 4.3, tiny-dnn's adam: 24.36%).", ""]
+    if d["dqn"]:
+        f = d["dqn"]
+        lines += ["## `dqn`: our fast learner", "",
+                  "Goal: result value ≥ 99.9% and optimal steps ≥ 99.9% over all 43,472 grids, trained in ≤ 60 s. "
+                  "Thesis final run R1001 (Table 4.13): 98.48% of the 2,500 test grids, 99.52% optimal, "
+                  "after 22:55 min.", "",
+                  "| seed | train s | all: result value | all: optimal steps | test: result value | "
+                  "test: optimal | s to 98.48% on test |", "|---|---|---|---|---|---|---|"]
+        for r in f:
+            m = r["metrics"]
+            first = r.get("seconds_to_thesis_level")
+            lines.append(f"| {r['seed']} | {r['train_seconds']:.1f} | {pct(m['all']['solved_rate'])} | "
+                         f"{pct(m['all']['optimal_rate'])} | {pct(m['test']['solved_rate'])} | "
+                         f"{pct(m['test']['optimal_rate'])} | {'—' if first is None else f'{first:.1f}'} |")
+        lines += ["", f"Mean over {len(f)} seeds: all grids {mean_std([r['metrics']['all']['solved_rate'] for r in f])}, "
+                  f"optimal {mean_std([r['metrics']['all']['optimal_rate'] for r in f])}, "
+                  f"{np.mean([r['train_seconds'] for r in f]):.1f} s of training.", ""]
+        m = f[0]["metrics"]
+        lines += ["Table 4.13 layout, seed 0:", "", "| | train | test | all |", "|---|---|---|---|"]
+        for label, key, fmt in (("Grids", "grids", str), ("Unsolved grids", "unsolved", str),
+                                ("Result value", "solved_rate", pct), ("Times more steps", "times_more_steps", str),
+                                ("Difference steps", "difference_steps", str), ("Optimal steps", "optimal_rate", pct)):
+            lines.append(f"| {label} | " + " | ".join(fmt(m[s][key]) for s in ("train", "test", "all")) + " |")
+        lines.append("")
+    tp = d["throughput"]
+    lines += ["## Throughput (same run)", "",
+              f"Random-action environment steps per second: batched world ({tp['batch']} grids at once) "
+              f"{tp['batched_steps_per_s']:,.0f}, Gymnasium env {tp['gym_steps_per_s']:,.0f}: "
+              f"**{tp['ratio']:.0f}x**. Rerun alone with `navtactic bench grid --json`.", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
