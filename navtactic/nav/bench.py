@@ -134,6 +134,7 @@ def bench_routing(
     for ref in ("libsumo_dijkstra_ms", "libsumo_astar_ms"):
         if ref in result:
             result[f"ratio_{ref[:-3]}"] = result["navtactic_ms"] / result[ref]
+            result[f"ratio_astar_{ref[:-3]}"] = result["navtactic_astar_ms"] / result[ref]
     result["ratio_sumolib"] = result["navtactic_length_ms"] / result["sumolib_ms"]
     return result
 
@@ -151,9 +152,9 @@ def format_bench(r: dict) -> str:
     if "libsumo_dijkstra_ms" in r:
         lines += [
             f"  libsumo dijkstra       {r['libsumo_dijkstra_ms']:.4f} ms  "
-            f"(ratio {r['ratio_libsumo_dijkstra']:.3f})",
+            f"(ratio ALT {r['ratio_libsumo_dijkstra']:.3f}, A* {r['ratio_astar_libsumo_dijkstra']:.3f})",
             f"  libsumo astar          {r['libsumo_astar_ms']:.4f} ms  "
-            f"(ratio {r['ratio_libsumo_astar']:.3f}; "
+            f"(ratio ALT {r['ratio_libsumo_astar']:.3f}, A* {r['ratio_astar_libsumo_astar']:.3f}; "
             f"worse than optimal on {r['libsumo_astar_worse']} pairs)",
         ]
     lines.append(

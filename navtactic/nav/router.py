@@ -9,12 +9,13 @@ import numpy as np
 
 from navtactic.errors import NavtacticError, NoRouteError
 from navtactic.nav.graph import RoadGraph, check_metric
-from navtactic.nav.search import one_to_all, reverse_csr, shortest_path
+from navtactic.nav.search import layout, one_to_all, pack, query, reverse_csr
 
 ALGOS = ("astar", "dijkstra", "alt")
+MODES = {"dijkstra": 0, "astar": 1, "alt": 2}
 
 
-@dataclass
+@dataclass(slots=True)
 class Route:
     """A route as SUMO edge ids, with its cost under the metric and the nodes the search settled."""
 
@@ -134,21 +135,27 @@ class Router:
         self.metric = metric
         self.edge_cost = graph.edge_cost(metric)
         self.arc_cost = graph.arc_cost(metric, junctions)
-        n = graph.n_edges
-        self._g = np.zeros(n)
-        self._parent = np.zeros(n, dtype=np.int32)
-        self._seen = np.zeros(n, dtype=np.int32)
-        self._closed = np.zeros(n, dtype=np.int32)
-        self._stamp = 0
-        self._heap_keys = np.empty(graph.n_arcs + 2)
-        self._heap_nodes = np.empty(graph.n_arcs + 2, dtype=np.int32)
         self._xy = np.ascontiguousarray(graph.end_xy)
         self.scale = self._admissible_scale()
         self._open = (graph.usable.astype(np.uint8), np.ones(graph.n_arcs, dtype=np.uint8))
-        empty = np.zeros((0, n))
-        self._lm_from, self._lm_to = empty, empty
+        self._opens = np.concatenate(self._open)
+        # plain-Python views for the per-query checks (cheaper than indexing numpy arrays)
+        self._index = graph.index
+        self._ids = graph.edge_ids
+        self._usable = bytes(self._open[0])
+        empty = np.zeros((0, graph.n_edges))
+        self.landmarks = 0
+        self._pack(empty, empty)
         if landmarks > 0:
-            self._lm_from, self._lm_to = self._landmarks(landmarks, seed)
+            self._pack(*self._landmarks(landmarks, seed))
+
+    def _pack(self, lm_from: np.ndarray, lm_to: np.ndarray) -> None:
+        g = self.graph
+        self._ints, self._floats = pack(
+            g.indptr, g.head, self.arc_cost, self.edge_cost, self._xy, self.scale, lm_from, lm_to
+        )
+        self.landmarks = lm_from.shape[0]
+        self._path_off = layout(g.n_edges, g.n_arcs, self.landmarks)["i:path"][0]
 
     def _admissible_scale(self) -> float:
         """Largest c with arc_cost >= c * |end(p) - end(q)| for every arc: the straight-line heuristic."""
@@ -194,26 +201,40 @@ class Router:
         masks: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Route:
         """The optimal route from the start edge to the target edge (both counted in full)."""
-        if algo not in ALGOS:
+        mode = MODES.get(algo)
+        if mode is None:
             raise NavtacticError(f"algorithm must be one of {', '.join(ALGOS)}, not {algo!r}.")
         g = self.graph
-        s, t = g.edge(source, "start edge"), g.edge(target, "target edge")
-        for role, i in (("start", s), ("target", t)):
-            if not g.usable[i]:
-                raise NavtacticError(
-                    f"{role} edge {g.edge_ids[i]} may not be used by vehicle class {g.vclass}."
-                )
+        s = self._index.get(source)
+        if s is None:
+            s = g.edge(source, "start edge")
+        t = self._index.get(target)
+        if t is None:
+            t = g.edge(target, "target edge")
+        usable = self._usable
+        if not (usable[s] and usable[t]):
+            role, i = ("start", s) if not usable[s] else ("target", t)
+            raise NavtacticError(f"{role} edge {g.edge_ids[i]} may not be used by vehicle class {g.vclass}.")
         if s == t:
             raise NavtacticError(f"start and target are the same edge ({source}); give two different edges.")
-        edge_open, arc_open = masks if masks is not None else (closures.masks(g) if closures else self._open)
-        for role, i in (("start", s), ("target", t)):
-            if not edge_open[i]:
-                raise NoRouteError(f"no route: the {role} edge {g.edge_ids[i]} is closed.")
-        cost, settled, path = self.indices(s, t, algo, edge_open, arc_open)
-        if not np.isfinite(cost):
-            why = " with the closures in place" if (closures or masks is not None) else ""
+        opens = self._opens
+        if masks is not None or closures:
+            edge_open, arc_open = masks if masks is not None else closures.masks(g)
+            for role, i in (("start", s), ("target", t)):
+                if not edge_open[i]:
+                    raise NoRouteError(f"no route: the {role} edge {g.edge_ids[i]} is closed.")
+            opens = np.concatenate((edge_open, arc_open)).astype(np.uint8, copy=False)
+        if mode == 2 and not self.landmarks:
+            self._pack(*self._landmarks(16, 0))
+        cost, settled, count = query(self._ints, self._floats, opens, s, t, mode)
+        if not count:
+            why = " with the closures in place" if opens is not self._opens else ""
             raise NoRouteError(f"no route from {source} to {target} for {g.vclass}{why}.")
-        return Route([g.edge_ids[i] for i in path], float(cost), int(settled), self.metric, algo)
+        ids = self._ids
+        off = self._path_off
+        return Route(
+            [ids[i] for i in self._ints[off : off + count].tolist()], cost, settled, self.metric, algo
+        )
 
     def indices(
         self,
@@ -224,38 +245,14 @@ class Router:
         arc_open: np.ndarray | None = None,
     ) -> tuple[float, int, np.ndarray]:
         """The raw query on edge indices: (cost, settled, path indices); inf cost when unreachable."""
-        if edge_open is None or arc_open is None:
-            edge_open, arc_open = self._open
-        self._stamp += 1
-        if algo == "dijkstra":
-            scale, lm_from, lm_to = 0.0, self._lm_from[:0], self._lm_to[:0]
-        elif algo == "astar":
-            scale, lm_from, lm_to = self.scale, self._lm_from[:0], self._lm_to[:0]
-        else:
-            if self._lm_from.shape[0] == 0:
-                self._lm_from, self._lm_to = self._landmarks(16, 0)
-            scale, lm_from, lm_to = self.scale, self._lm_from, self._lm_to
-        return shortest_path(
-            self.graph.indptr,
-            self.graph.head,
-            self.arc_cost,
-            self.edge_cost,
-            edge_open,
-            arc_open,
-            s,
-            t,
-            scale,
-            self._xy,
-            lm_from,
-            lm_to,
-            self._g,
-            self._parent,
-            self._seen,
-            self._closed,
-            self._stamp,
-            self._heap_keys,
-            self._heap_nodes,
-        )
+        mode = MODES[algo]
+        if mode == 2 and not self.landmarks:
+            self._pack(*self._landmarks(16, 0))
+        opens = self._opens
+        if edge_open is not None and arc_open is not None:
+            opens = np.concatenate((edge_open, arc_open)).astype(np.uint8, copy=False)
+        cost, settled, count = query(self._ints, self._floats, opens, int(s), int(t), mode)
+        return cost, settled, self._ints[self._path_off : self._path_off + count].copy()
 
     def replan(self, current: str, target: str, closures: Closures, algo: str = "astar") -> Route:
         """Re-plan from the edge the vehicle is on: the current edge stays the first edge of the route.

@@ -1,4 +1,4 @@
-"""Exact shortest paths over the compiled road graph: Dijkstra, A* and ALT with numba inner loops.
+"""Exact shortest paths over the compiled road graph: Dijkstra, A* and ALT in one numba kernel.
 
 All three settle nodes in order of ``g + h`` with an admissible, consistent ``h``, so all three return
 a cost-optimal route. A* uses ``c * |end(v) - end(t)|`` where ``c`` is the smallest ratio of arc cost
@@ -53,57 +53,128 @@ def _pop(keys, nodes, size):
     return key, node, size
 
 
-@njit(cache=True)
-def _heuristic(v, target, scale, xy, lm_from, lm_to):
-    dx = xy[v, 0] - xy[target, 0]
-    dy = xy[v, 1] - xy[target, 1]
-    h = scale * np.sqrt(dx * dx + dy * dy)
-    for k in range(lm_from.shape[0]):
-        a = lm_from[k, target]  # d(L, t) - d(L, v)
-        b = lm_from[k, v]
-        if a < INF and b < INF and a - b > h:
-            h = a - b
-        a = lm_to[k, v]  # d(v, L) - d(t, L)
-        b = lm_to[k, target]
-        if a < INF and b < INF and a - b > h:
-            h = a - b
-    return h
+# Layout of the packed arrays of one Router (see :func:`pack`): a query is one numba call with six
+# arguments, because numba's per-call cost grows with the number of array arguments (about 60 ns each).
+HEADER = 8  # ints[0:8] = n, m, k (landmarks), stamp, unused
+STAMP = 3
+STAMP_LIMIT = 2**31 - 16
 
 
-@njit(cache=True)
-def shortest_path(
-    indptr,
-    head,
-    arc_cost,
-    edge_cost,
-    edge_open,
-    arc_open,
-    source,
-    target,
-    scale,
-    xy,
-    lm_from,
-    lm_to,
-    g,
-    parent,
-    seen,
-    closed,
-    stamp,
-    heap_keys,
-    heap_nodes,
-):
-    """One query. Returns (cost, settled, path); cost is inf and path empty when there is no route.
+def layout(n: int, m: int, k: int) -> dict[str, tuple[int, int]]:
+    """(offset, length) of every region of the packed int32, float64 and uint8 arrays."""
+    ints = [
+        ("indptr", n + 1),
+        ("head", m),
+        ("parent", n),
+        ("seen", n),
+        ("closed", n),
+        ("heap_nodes", m + 2),
+        ("path", n),
+    ]
+    floats = [
+        ("scale", 1),
+        ("arc_cost", m),
+        ("edge_cost", n),
+        ("xy", 2 * n),
+        ("g", n),
+        ("heap_keys", m + 2),
+        ("lm", 2 * k * n),
+    ]
+    out: dict[str, tuple[int, int]] = {}
+    for prefix, regions, start in (("i:", ints, HEADER), ("f:", floats, 0)):
+        off = start
+        for name, size in regions:
+            out[prefix + name] = (off, size)
+            off += size
+        out[prefix + "size"] = (off, 0)
+    out["o:edge_open"] = (0, n)
+    out["o:arc_open"] = (n, m)
+    return out
 
-    ``g``, ``parent``, ``seen`` and ``closed`` are workspaces reused across queries: an entry is valid
-    only where ``seen``/``closed`` equal ``stamp``, so nothing is cleared between queries.
+
+def pack(indptr, head, arc_cost, edge_cost, xy, scale, lm_from, lm_to):
+    """The packed (ints, floats) of a graph: CSR, costs, end points, landmark table and work space.
+
+    The landmark table is stored node-major: row v holds d(L_j, v) for every landmark j, then d(v, L_j),
+    so a heuristic evaluation reads one contiguous row.
     """
-    use_h = scale > 0.0 or lm_from.shape[0] > 0
+    n, m, k = indptr.shape[0] - 1, head.shape[0], lm_from.shape[0]
+    lay = layout(n, m, k)
+    ints = np.zeros(lay["i:size"][0], dtype=np.int32)
+    floats = np.zeros(lay["f:size"][0], dtype=np.float64)
+    ints[:HEADER] = (n, m, k, 0, 0, 0, 0, 0)
+
+    def put(arr, key, values):
+        off, size = lay[key]
+        arr[off : off + size] = np.ravel(values)
+
+    put(ints, "i:indptr", indptr)
+    put(ints, "i:head", head)
+    put(floats, "f:scale", [scale])
+    put(floats, "f:arc_cost", arc_cost)
+    put(floats, "f:edge_cost", edge_cost)
+    put(floats, "f:xy", xy)
+    if k:
+        put(floats, "f:lm", np.hstack((lm_from.T, lm_to.T)))
+    return ints, floats
+
+
+@njit(cache=True)
+def query(ints, floats, opens, source, target, mode):
+    """One query on packed arrays. mode 0 = Dijkstra, 1 = A* (straight line), 2 = ALT (landmarks too).
+
+    Returns (cost, settled, count): the route is ints[path offset : + count], source first; count is 0
+    and cost inf when there is no route. The work arrays are never cleared: an entry of ``g``/``parent``
+    is valid only where ``seen`` (``closed``) equals this query's stamp, kept in ``ints[STAMP]``.
+    """
+    n = ints[0]
+    m = ints[1]
+    k = ints[2] if mode == 2 else 0
+    kk = 2 * ints[2]
+    o = HEADER
+    indptr = ints[o : o + n + 1]
+    o += n + 1
+    head = ints[o : o + m]
+    o += m
+    parent = ints[o : o + n]
+    o += n
+    seen = ints[o : o + n]
+    o += n
+    closed = ints[o : o + n]
+    o += n
+    heap_nodes = ints[o : o + m + 2]
+    o += m + 2
+    path = ints[o : o + n]
+    scale = floats[0] if mode > 0 else 0.0
+    o = 1
+    arc_cost = floats[o : o + m]
+    o += m
+    edge_cost = floats[o : o + n]
+    o += n
+    xy = floats[o : o + 2 * n]
+    o += 2 * n
+    g = floats[o : o + n]
+    o += n
+    heap_keys = floats[o : o + m + 2]
+    o += m + 2
+    lm = floats[o : o + kk * n]
+    edge_open = opens[:n]
+    arc_open = opens[n : n + m]
+
+    stamp = ints[STAMP] + 1
+    if stamp >= STAMP_LIMIT:
+        seen[:] = 0
+        closed[:] = 0
+        stamp = 1
+    ints[STAMP] = stamp
+    tx = xy[2 * target]
+    ty = xy[2 * target + 1]
+    tl = target * kk
+
     g[source] = edge_cost[source]
     parent[source] = -1
     seen[source] = stamp
-    size = 0
-    h0 = _heuristic(source, target, scale, xy, lm_from, lm_to) if use_h else 0.0
-    size = _push(heap_keys, heap_nodes, size, g[source] + h0, source)
+    size = _push(heap_keys, heap_nodes, 0, g[source], source)
     settled = 0
     found = False
     while size > 0:
@@ -116,32 +187,45 @@ def shortest_path(
             found = True
             break
         gu = g[u]
-        for k in range(indptr[u], indptr[u + 1]):
-            if arc_open[k] == 0:
+        for a in range(indptr[u], indptr[u + 1]):
+            if arc_open[a] == 0:
                 continue
-            v = head[k]
+            v = head[a]
             if edge_open[v] == 0 or closed[v] == stamp:
                 continue
-            nv = gu + arc_cost[k]
+            nv = gu + arc_cost[a]
             if seen[v] != stamp or nv < g[v]:
                 seen[v] = stamp
                 g[v] = nv
                 parent[v] = u
-                hv = _heuristic(v, target, scale, xy, lm_from, lm_to) if use_h else 0.0
-                size = _push(heap_keys, heap_nodes, size, nv + hv, v)
+                h = 0.0
+                if mode > 0:
+                    dx = xy[2 * v] - tx
+                    dy = xy[2 * v + 1] - ty
+                    h = scale * np.sqrt(dx * dx + dy * dy)
+                    vl = v * kk
+                    for j in range(k):
+                        x = lm[tl + j]  # d(L, t) - d(L, v)
+                        y = lm[vl + j]
+                        if x < INF and y < INF and x - y > h:
+                            h = x - y
+                        x = lm[vl + k + j]  # d(v, L) - d(t, L)
+                        y = lm[tl + k + j]
+                        if x < INF and y < INF and x - y > h:
+                            h = x - y
+                size = _push(heap_keys, heap_nodes, size, nv + h, v)
     if not found:
-        return INF, settled, np.empty(0, dtype=np.int32)
+        return INF, settled, 0
     count = 0
     v = target
     while v != -1:
         count += 1
         v = parent[v]
-    path = np.empty(count, dtype=np.int32)
     v = target
     for i in range(count - 1, -1, -1):
         path[i] = v
         v = parent[v]
-    return g[target], settled, path
+    return g[target], settled, count
 
 
 @njit(cache=True)

@@ -122,3 +122,22 @@ def test_astar_and_alt_equal_dijkstra_on_generated(name, metric):
                 assert total == pytest.approx(cost)
         found += math.isfinite(ref)
     assert found > 50
+
+
+def test_work_arrays_reused_across_queries_and_stamp_wraparound():
+    """The work arrays are never cleared; a query's stamp tells fresh entries from stale ones, and when
+    the stamp nears the int32 limit the arrays are reset. Answers must not depend on earlier queries."""
+    from navtactic.nav.search import STAMP, STAMP_LIMIT
+
+    g = load_graph("grid-5")
+    rng = np.random.default_rng(5)
+    ids = np.flatnonzero(g.usable)
+    pairs = [tuple(int(x) for x in rng.choice(ids, 2, replace=False)) for _ in range(40)]
+    fresh = [Router(g, "time").indices(a, b, "astar") for a, b in pairs]  # a new router per query
+    r = Router(g, "time")
+    r.indices(*pairs[-1], "dijkstra")  # leaves most entries stamped 1, from another pair
+    r._ints[STAMP] = STAMP_LIMIT - 1  # the next query wraps around to stamp 1
+    for (cost, settled, path), (a, b) in zip(fresh, pairs, strict=True):
+        got = r.indices(a, b, "astar")
+        assert got[0] == cost and got[1] == settled and got[2].tolist() == path.tolist()
+    assert r._ints[STAMP] == len(pairs)
