@@ -21,6 +21,9 @@ The default is ``first`` for ``time`` (the reference is ``libsumo.simulation.fin
 
 from __future__ import annotations
 
+import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -253,12 +256,113 @@ def compile_graph(net, source: str | Path, vclass: str = "passenger") -> RoadGra
     )
 
 
-def load_graph(spec: str | Path, vclass: str = "passenger") -> RoadGraph:
-    """Resolve a network (path or short name), read it once with sumolib and compile it."""
-    from navtactic.nav.networks import read_sumolib_net, resolve_network
+# Compiled graphs of known networks are cached as .npz files of plain arrays (no pickled objects) in
+# networks/cache/graphs/, keyed by the SHA-256 of the network file and the vehicle class. A graph holds
+# the via costs of every junction model, so one file serves all of them. Bump the version when the
+# compiled arrays change meaning.
+GRAPH_CACHE_VERSION = 1
+_ARRAYS = (
+    "length", "speed", "usable", "end_xy", "from_junction", "to_junction", "junction_xy", "lane_ptr",
+    "lane_allowed", "indptr", "head", "via_length_first", "via_time_first", "via_length_cheapest",
+    "via_time_cheapest", "conn_ptr", "conn_from_lane", "conn_to_lane",
+)  # fmt: skip
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes (a changed network gets a new cache entry)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 22), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _strings_to_arrays(items: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Strings as one UTF-8 byte array and offsets (XML ids cannot contain NUL, so no escaping)."""
+    encoded = [x.encode("utf-8") for x in items]
+    ptr = np.zeros(len(encoded) + 1, dtype=np.int64)
+    np.cumsum([len(b) for b in encoded], out=ptr[1:])
+    return np.frombuffer(b"".join(encoded), dtype=np.uint8), ptr
+
+
+def _arrays_to_strings(blob: np.ndarray, ptr: np.ndarray) -> list[str]:
+    data = blob.tobytes()
+    bounds = ptr.tolist()
+    return [data[a:b].decode("utf-8") for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def save_graph(graph: RoadGraph, path: Path, digest: str) -> None:
+    """Write a graph as an .npz of plain arrays, atomically."""
+    from navtactic.artifacts import atomic_write
+
+    arrays = {name: getattr(graph, name) for name in _ARRAYS}
+    for name in ("edge_ids", "junction_ids", "internal_ids"):
+        arrays[f"{name}_blob"], arrays[f"{name}_ptr"] = _strings_to_arrays(
+            sorted(graph.internal_ids) if name == "internal_ids" else getattr(graph, name)
+        )
+    arrays["shape_xy"] = np.concatenate(graph.shapes) if graph.shapes else np.zeros((0, 2))
+    arrays["shape_ptr"] = np.concatenate(([0], np.cumsum([len(x) for x in graph.shapes]))).astype(np.int64)
+    meta = {"version": GRAPH_CACHE_VERSION, "digest": digest, "vclass": graph.vclass}
+    arrays["meta"] = np.array(json.dumps(meta))
+    arrays["scalars"] = np.array([graph.max_speed, float(graph.has_geo)])
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    atomic_write(path, write)
+
+
+def read_cached_graph(path: Path, source: Path, digest: str, vclass: str) -> RoadGraph | None:
+    """The cached graph, or None when the file is missing, unreadable or for another network version."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            if meta != {"version": GRAPH_CACHE_VERSION, "digest": digest, "vclass": vclass}:
+                return None
+            arrays = {name: z[name] for name in _ARRAYS}
+            ids = {
+                name: _arrays_to_strings(z[f"{name}_blob"], z[f"{name}_ptr"])
+                for name in ("edge_ids", "junction_ids", "internal_ids")
+            }
+            shape_xy, shape_ptr = z["shape_xy"], z["shape_ptr"]
+            max_speed, has_geo = (float(x) for x in z["scalars"])
+    except (OSError, KeyError, ValueError, EOFError, zlib.error, zipfile.BadZipFile, UnicodeDecodeError):
+        return None
+    if len(shape_ptr) != len(ids["edge_ids"]) + 1 or len(arrays["indptr"]) != len(ids["edge_ids"]) + 1:
+        return None
+    return RoadGraph(
+        source=str(source),
+        vclass=vclass,
+        edge_ids=ids["edge_ids"],
+        shapes=np.split(shape_xy, shape_ptr[1:-1]),
+        junction_ids=ids["junction_ids"],
+        max_speed=max_speed,
+        has_geo=bool(has_geo),
+        internal_ids=frozenset(ids["internal_ids"]),
+        **arrays,
+    )
+
+
+def graph_cache_path(source: Path, digest: str, vclass: str) -> Path:
+    from navtactic.nav.networks import cache_dir
+
+    stem = source.name.split(".")[0]
+    return cache_dir() / "graphs" / f"{stem}-{digest[:20]}-{vclass}.npz"
+
+
+def load_graph(spec: str | Path, vclass: str = "passenger", cache: bool | None = None) -> RoadGraph:
+    """Resolve a network (path or short name), read it once with sumolib and compile it.
+
+    ``cache`` (default: on for known networks, i.e. the wheel's and generated ones, off for other
+    files) keeps the compiled arrays in networks/cache/graphs/ so that the next load skips sumolib;
+    the entry is keyed by the file's SHA-256, so an edited network is compiled afresh.
+    """
+    from navtactic.nav.networks import is_known_network, read_sumolib_net, resolve_network
 
     path = resolve_network(spec)
-    net = read_sumolib_net(path)
     try:
         import sumolib
 
@@ -267,4 +371,18 @@ def load_graph(spec: str | Path, vclass: str = "passenger") -> RoadGraph:
         known = set()
     if known and vclass not in known:
         raise NavtacticError(f"vehicle class {vclass!r} is not a SUMO class (e.g. passenger, truck, bus).")
-    return compile_graph(net, path, vclass)
+    if cache is None:
+        cache = is_known_network(path)
+    if cache:
+        digest = file_digest(path)
+        entry = graph_cache_path(path, digest, vclass)
+        graph = read_cached_graph(entry, path, digest, vclass) if entry.exists() else None
+        if graph is not None:
+            return graph
+    graph = compile_graph(read_sumolib_net(path), path, vclass)
+    if cache:
+        try:
+            save_graph(graph, entry, digest)
+        except OSError:
+            pass  # a read-only cache only costs the next load its time
+    return graph

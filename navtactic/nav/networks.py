@@ -124,6 +124,15 @@ def resolve_network(spec: str | Path) -> Path:
     return generate(net) if net.kind == "generated" else net.path
 
 
+def is_known_network(path: Path) -> bool:
+    """Whether ``path`` is one of the wheel's networks or a generated one in the cache."""
+    path = path.resolve()
+    if path.parent == cache_dir().resolve():
+        return True
+    game = (sumo_home() / "tools" / "game").resolve()
+    return any(path == (game / rel).resolve() for rel, _ in WHEEL_NETWORKS.values())
+
+
 def check_net_file(path: Path) -> None:
     """Refuse files that are not SUMO networks before sumolib sees them, and any with entity declarations.
 
