@@ -11,7 +11,7 @@ import numpy as np
 
 from navtactic.nav.graph import compile_graph
 from navtactic.nav.networks import read_sumolib_net, resolve_network
-from navtactic.nav.reference import libsumo_routes, sumolib_routes
+from navtactic.nav.reference import best_of, libsumo_routes, sumolib_routes
 from navtactic.nav.router import Router
 
 
@@ -73,10 +73,10 @@ def bench_routing(
         rt.route(a, b, "alt")
         rt.route(a, b, "astar")
         rl.route(a, b, "alt")
-    alt_t, alt_s = _timed(lambda: [rt.route(a, b, "alt") for a, b in ids])
-    astar_t, astar_s = _timed(lambda: [rt.route(a, b, "astar") for a, b in ids])
-    dij_t, dij_s = _timed(lambda: [rt.route(a, b, "dijkstra") for a, b in ids])
-    alt_l, alt_l_s = _timed(lambda: [rl.route(a, b, "alt") for a, b in ids])
+    alt_t, alt_s, passes = best_of(lambda: [rt.route(a, b, "alt") for a, b in ids])
+    astar_t, astar_s, _ = best_of(lambda: [rt.route(a, b, "astar") for a, b in ids])
+    dij_t, dij_s, _ = best_of(lambda: [rt.route(a, b, "dijkstra") for a, b in ids])
+    alt_l, alt_l_s, _ = best_of(lambda: [rl.route(a, b, "alt") for a, b in ids])
     ours_time = [r.cost for r in alt_t]
     result: dict = {
         "network": str(spec) if not Path(str(spec)).exists() else path.name,
@@ -89,6 +89,7 @@ def bench_routing(
         "load_s": round(load_s, 3),
         "compile_s": round(compile_s, 3),
         "prepare_s": round(prep_s, 3),
+        "navtactic_passes": passes,
         "navtactic_ms": 1e3 * alt_s / n,
         "navtactic_astar_ms": 1e3 * astar_s / n,
         "navtactic_dijkstra_ms": 1e3 * dij_s / n,
@@ -111,6 +112,7 @@ def bench_routing(
             {
                 "libsumo_dijkstra_ms": 1e3 * ref_d["seconds"] / n,
                 "libsumo_astar_ms": 1e3 * ref_a["seconds"] / n,
+                "libsumo_passes": [ref_d["passes"], ref_a["passes"]],
                 "time_mismatches": time_mm,
                 "libsumo_astar_worse": sum(
                     r is not None and r > o + 1e-6 for o, r in zip(ours_time, ref_a["costs"], strict=True)
@@ -126,6 +128,7 @@ def bench_routing(
         {
             "sumolib_ms": 1e3 * ref_s["seconds"] / max(m, 1),
             "sumolib_queries": m,
+            "sumolib_passes": ref_s["passes"],
             "length_mismatches": length_mm,
         }
     )

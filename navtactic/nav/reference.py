@@ -36,6 +36,37 @@ def sumo_args(net: str | Path, algorithm: str) -> list[str]:
     ]
 
 
+# Timing rule shared by navtactic and the references: the best of up to TIMING_PASSES passes over all
+# pairs, stopping early once TIMING_BUDGET_S has been spent (so slow references run once). A pass of
+# 1000 micro-second queries lasts a few ms, so one preemption on a busy machine would otherwise double it.
+TIMING_PASSES = 5
+TIMING_BUDGET_S = 1.0
+
+
+def best_of(fn, passes: int = TIMING_PASSES, budget_s: float = TIMING_BUDGET_S) -> tuple[object, float, int]:
+    """Run ``fn`` up to ``passes`` times (garbage collector paused): (last result, best seconds, passes)."""
+    import gc
+
+    best = float("inf")
+    spent = 0.0
+    done = 0
+    out = None
+    while done < passes and (done == 0 or spent < budget_s):
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            t0 = time.perf_counter()
+            out = fn()
+            elapsed = time.perf_counter() - t0
+        finally:
+            if enabled:
+                gc.enable()
+        best = min(best, elapsed)
+        spent += elapsed
+        done += 1
+    return out, best, done
+
+
 def _child(job_path: str) -> None:
     """Run inside the child: start SUMO, route every pair, write costs and the mean time per query."""
     import libsumo
@@ -46,14 +77,14 @@ def _child(job_path: str) -> None:
     vtype = job.get("vtype", "DEFAULT_VEHTYPE")
     for a, b in pairs[:5]:  # warm-up: first queries build the router
         libsumo.simulation.findRoute(a, b, vtype)
-    t0 = time.perf_counter()
-    stages = [libsumo.simulation.findRoute(a, b, vtype) for a, b in pairs]
-    elapsed = time.perf_counter() - t0
+    find = libsumo.simulation.findRoute
+    stages, elapsed, passes = best_of(lambda: [find(a, b, vtype) for a, b in pairs])
     out = {
         "costs": [s.cost if s.edges else None for s in stages],
         "edges": [list(s.edges) for s in stages],
         "lengths": [s.length for s in stages],
         "seconds": elapsed,
+        "passes": passes,
         "max_speed": libsumo.vehicletype.getMaxSpeed(vtype),
     }
     libsumo.close()
@@ -92,12 +123,16 @@ def sumolib_net(path: str | Path):
 
 def sumolib_routes(net, pairs: list[tuple[str, str]], vclass: str = "passenger") -> dict:
     """Route ``pairs`` by length with sumolib's getShortestPath (first and last edge in full)."""
-    costs = []
-    t0 = time.perf_counter()
-    for a, b in pairs:
-        path, cost = net.getShortestPath(net.getEdge(a), net.getEdge(b), vClass=vclass, withInternal=True)
-        costs.append(cost if path is not None else None)
-    return {"costs": costs, "seconds": time.perf_counter() - t0}
+
+    def run() -> list[float | None]:
+        costs = []
+        for a, b in pairs:
+            path, cost = net.getShortestPath(net.getEdge(a), net.getEdge(b), vClass=vclass, withInternal=True)
+            costs.append(cost if path is not None else None)
+        return costs
+
+    costs, seconds, passes = best_of(run)
+    return {"costs": costs, "seconds": seconds, "passes": passes}
 
 
 if __name__ == "__main__":
