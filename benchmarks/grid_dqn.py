@@ -110,7 +110,8 @@ def report(d: dict) -> str:
             lines.append(f"| {r['seed']} | {r['train_seconds']:.1f} | {pct(m['all']['solved_rate'])} | "
                          f"{pct(m['all']['optimal_rate'])} | {pct(m['test']['solved_rate'])} | "
                          f"{pct(m['test']['optimal_rate'])} | {'—' if first is None else f'{first:.1f}'} |")
-        lines += ["", f"Mean over {len(f)} seeds: all grids {mean_std([r['metrics']['all']['solved_rate'] for r in f])}, "
+        all_rates = [r["metrics"]["all"]["solved_rate"] for r in f]
+        lines += ["", f"Mean over {len(f)} seeds: all grids {mean_std(all_rates)}, "
                   f"optimal {mean_std([r['metrics']['all']['optimal_rate'] for r in f])}, "
                   f"{np.mean([r['train_seconds'] for r in f]):.1f} s of training.", ""]
         m = f[0]["metrics"]

@@ -112,7 +112,8 @@ def _enumerate(spec: GridSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
                     plus.append(q)
     k = len(player)
     as_cells = lambda idx, width: inner[np.asarray(idx, dtype=np.int64).reshape(k, width)]  # noqa: E731
-    return inner[np.asarray(player)], as_cells(walls, spec.walls), as_cells(minus, spec.minus), as_cells(plus, spec.plus)
+    return (inner[np.asarray(player)], as_cells(walls, spec.walls), as_cells(minus, spec.minus),
+            as_cells(plus, spec.plus))
 
 
 def _masks(spec: GridSpec, cells: np.ndarray) -> np.ndarray:
