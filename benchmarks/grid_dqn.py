@@ -24,6 +24,14 @@ THESIS = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88, "final_
           "final_optimal": 0.9952, "final_minutes": "22:55"}
 
 
+ABLATIONS = [
+    ("flat-view", {"view": "flat"}),
+    ("uniform-replay", {"priority_alpha": 0}),
+    ("three-layers", {"hidden": [256, 256, 256]}),
+    ("6000-updates", {"updates": 6000}),
+]
+
+
 def run(algo: str, seed: int, root: Path, options: dict) -> dict:
     out = root / f"{algo}-seed{seed}"
     sidecar = out / "policy.json"
@@ -54,18 +62,22 @@ def main() -> None:
     ap.add_argument("--dqn-seeds", type=int, default=5)
     ap.add_argument("--runs", type=Path, default=Path("runs/bench-grid-dqn"))
     ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--no-ablation", dest="ablation", action="store_false",
+                    help="skip the dqn variants on seed 0")
     args = ap.parse_args()
     load_before = os.getloadavg()
     thesis = [run("dqn-thesis", s, args.runs, {}) for s in range(args.thesis_seeds)]
     adam = [run("dqn-thesis", s, args.runs / "adam", {"optimizer": "adam", "lr": 0.001})
             for s in range(min(3, args.thesis_seeds))]
     fast = [run("dqn", s, args.runs, {}) for s in range(args.dqn_seeds)]
+    ablation = [{"name": name, "options": opts, **run("dqn", 0, args.runs / f"ablation-{name}", opts)}
+                for name, opts in (ABLATIONS if args.ablation else [])]
     tp = step_throughput(seconds=3.0, batch=4096)
     load_after = os.getloadavg()
     env = {"cpus": os.cpu_count(), "python": platform.python_version(), "machine": platform.machine(),
            "loadavg_1min_before": round(load_before[0], 2), "loadavg_1min_after": round(load_after[0], 2)}
-    data = {"thesis": THESIS, "dqn_thesis": thesis, "dqn_thesis_adam": adam, "dqn": fast, "throughput": tp,
-            "environment": env}
+    data = {"thesis": THESIS, "dqn_thesis": thesis, "dqn_thesis_adam": adam, "dqn": fast, "ablation": ablation,
+            "throughput": tp, "environment": env}
     args.results.mkdir(parents=True, exist_ok=True)
     atomic_write_json(args.results / "grid-dqn.json", data)
     atomic_write_text(args.results / "grid-dqn.md", report(data))
@@ -121,12 +133,60 @@ def report(d: dict) -> str:
                                 ("Difference steps", "difference_steps", str), ("Optimal steps", "optimal_rate", pct)):
             lines.append(f"| {label} | " + " | ".join(fmt(m[s][key]) for s in ("train", "test", "all")) + " |")
         lines.append("")
+    if d.get("ablation"):
+        lines += ["What each part of `dqn` is worth, and what more capacity or time buys (seed 0, same split; "
+                  "each row is `navtactic grid train --algo dqn --seed 0 --out DIR` plus the options shown):", "",
+                  "| variant | options | train s | all: result value | all: optimal steps | test: result value |",
+                  "|---|---|---|---|---|---|"]
+        if d["dqn"]:
+            m = d["dqn"][0]["metrics"]
+            lines.append(f"| default | | {d['dqn'][0]['train_seconds']:.1f} | {pct(m['all']['solved_rate'])} | "
+                         f"{pct(m['all']['optimal_rate'])} | {pct(m['test']['solved_rate'])} |")
+        for r in d["ablation"]:
+            m = r["metrics"]
+            opts = " ".join(f"--set {k}={json.dumps(v).replace(' ', '')}" for k, v in r["options"].items())
+            lines.append(f"| {r['name']} | `{opts}` | {r['train_seconds']:.1f} | {pct(m['all']['solved_rate'])} | "
+                         f"{pct(m['all']['optimal_rate'])} | {pct(m['test']['solved_rate'])} |")
+        lines.append("")
+    lines += EXPLANATION
     tp = d["throughput"]
     lines += ["## Throughput (same run)", "",
               f"Random-action environment steps per second: batched world ({tp['batch']} grids at once) "
               f"{tp['batched_steps_per_s']:,.0f}, Gymnasium env {tp['gym_steps_per_s']:,.0f}: "
               f"**{tp['ratio']:.0f}x**. Rerun alone with `navtactic bench grid --json`.", ""]
     return "\n".join(lines)
+
+
+EXPLANATION = """## Reading the figures
+
+**Why `dqn-thesis` does not reach the thesis's 83.76%.** Our `dqn-thesis` is Algorithm 1 as written:
+144-150-200-4 MLP, ReLU, identity output, Xavier-uniform weights and zero biases (tiny-dnn's
+defaults), plain SGD with learning rate 0.01 on the mean squared error over the four outputs
+(tiny-dnn's `mse`), one SGD step per transition, no replay, no target network, ε from 1.0 down by
+1/7,500 per grid to 0.1, γ = 0.9 (the thesis does not state γ). With torch's SGD this collapses: the
+network settles on the self-consistent pessimistic answer Q ≈ -9 for every action in every state
+(most early transitions end on a wall at -10, and -1 + 0.9 · (-9) ≈ -9), its greedy action is then
+the same on nearly every grid, and the result value is that of a constant move, about 9%. We
+checked the other ways the text can be read, seed 0, test result value after training on the first
+3,000 training grids: learning rate 0.001, 0.04 or 0.1 at most 10%; ε falling per move instead of
+per grid 9%; momentum 9%; γ = 0.5 10%; γ = 0 (immediate rewards only) 20%; and on all 7,500:
+torch's default initialisation 9%, the training grids in enumeration order instead of shuffled
+24%. None comes near the thesis. Changing only the optimiser to Adam
+(lr 0.001) makes the same loop learn (the row above), near the thesis's figure. So the loop is
+right and the difference lies in the update dynamics of the original tiny-dnn program, which the
+thesis does not describe in enough detail to reproduce (its Table 4.3, where tiny-dnn's Adam
+reached only 24.36%, points the same way).
+
+**Where `dqn` falls short of 99.9%.** The grids it still fails are the ones whose plus is close in
+straight line but walled off by the wall and the minus, so that the shortest path needs 6-8 steps:
+the network over-estimates them from their nearby-looking neighbours and walks back and forth. All
+of them are in the replay; they are a fitting problem, not an exploration one. What we tried, each
+measured on seed 0 while building it: the flat 144-value input (the thesis's) against the
+egocentric view, uniform against prioritised replay, priority exponents 0.6 and 1, γ = 0.97, both
+views side by side (99.14% of all grids), a third hidden layer, twice the updates (the table above).
+Next we would try a value-iteration (convolutional) network over the grid, which represents "the
+path around" directly, and double-Q targets from two generations of the target table.
+""".splitlines()
 
 
 if __name__ == "__main__":

@@ -47,6 +47,20 @@ def parse_hidden(text: str | None) -> list[int] | None:
     return sizes
 
 
+def parse_settings(items: list[str]) -> dict:
+    """``KEY=VALUE`` pairs into options; VALUE is JSON where it parses (numbers, lists, null), else text."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise NavtacticError(f"--set takes KEY=VALUE, not {item!r}.")
+        try:
+            out[key.strip().replace("-", "_")] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip().replace("-", "_")] = value
+    return out
+
+
 @grid_app.command("train")
 def grid_train(
     algo: Annotated[str, typer.Option(help="Learner: dqn (our best), dqn-thesis (Algorithm 1 as written), neat.")],
@@ -70,6 +84,8 @@ def grid_train(
     generations: Annotated[int | None, typer.Option(help="neat: generations to evolve.")] = None,
     minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="Any other learner option as KEY=VALUE "
+                                                   "(VALUE read as JSON, else as text); repeatable.")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
@@ -89,6 +105,7 @@ def grid_train(
     spec = GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus, reward=reward)
     options = {"epochs": epochs, "updates": updates, "gamma": gamma, "lr": lr, "hidden": parse_hidden(hidden),
                "optimizer": optimizer, "max_repeats": max_repeats, "generations": generations, "minutes": minutes}
+    options.update(parse_settings(set_ or []))
     job = GridTrainJob(algo=algo, seed=seed, out=out, spec=spec, train_grids=train_grids, test_grids=test_grids,
                        split_seed=split_seed, options={k: v for k, v in options.items() if v is not None},
                        progress=progress and not as_json, resume=resume)

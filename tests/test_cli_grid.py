@@ -56,6 +56,12 @@ def test_help_everywhere():
     (["--algo", "dqn", "--optimizer", "lbfgs"], "unknown optimizer"),
     (["--algo", "dqn-thesis", "--updates", "5"], "does not take"),
     (["--algo", "dqn", "--hidden", "10,x"], "--hidden"),
+    (["--algo", "dqn", "--set", "batch=abc"], "takes a number"),
+    (["--algo", "dqn", "--set", "batch=0"], "at least 1"),
+    (["--algo", "dqn", "--set", "view=cnn"], "unknown network view"),
+    (["--algo", "dqn", "--set", "warp=9"], "does not take"),
+    (["--algo", "dqn", "--set", "novalue"], "KEY=VALUE"),
+    (["--algo", "dqn", "--reward", "steps"], "thesis reward only"),
 ])
 def test_bad_train_inputs(tmp_path, args, words):
     out = tmp_path / "out"

@@ -53,7 +53,7 @@ FAST_DEFAULTS = {
     "threads": 2,
     "loss": "huber",
     "view": "ego",
-    "priority_alpha": 0.6,
+    "priority_alpha": 1.0,
 }
 OPTIMIZERS = ("sgd", "momentum", "adam", "rmsprop", "adagrad")
 
@@ -66,9 +66,9 @@ class EgoView(nn.Module):
     items are relative to the player, so an MLP on this view learns one rule for all player cells.
     """
 
-    def __init__(self, height: int, width: int) -> None:
+    def __init__(self, height: int, width: int, keep_flat: bool = False) -> None:
         super().__init__()
-        self.cells = height * width
+        self.cells, self.keep_flat = height * width, keep_flat
         ch, cw = 2 * height - 1, 2 * width - 1
         index = torch.full((self.cells, ch * cw), self.cells, dtype=torch.long)  # self.cells -> the zero pad
         for p in range(self.cells):
@@ -79,32 +79,33 @@ class EgoView(nn.Module):
                     if 0 <= r < height and 0 <= c < width:
                         index[p, i * cw + j] = r * width + c
         self.register_buffer("index", index, persistent=False)
-        self.out_features = 3 * ch * cw
+        self.out_features = 3 * ch * cw + (4 * self.cells if keep_flat else 0)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         n = obs.shape[0]
         layers = obs.view(n, 4, self.cells)
         items = torch.cat([layers[:, 1:], obs.new_zeros(n, 3, 1)], dim=2)
         where = self.index[layers[:, 0].argmax(dim=1)]
-        return torch.gather(items, 2, where.unsqueeze(1).expand(n, 3, where.shape[1])).reshape(n, -1)
+        ego = torch.gather(items, 2, where.unsqueeze(1).expand(n, 3, where.shape[1])).reshape(n, -1)
+        return torch.cat([ego, obs], dim=1) if self.keep_flat else ego
 
 
 class QNet(nn.Module):
     """An MLP from the observation to one Q-value per action: ReLU hidden layers, identity output.
 
     ``view='flat'`` reads the 144 values as they are (the thesis's network); ``view='ego'`` puts an
-    :class:`EgoView` in front.
+    :class:`EgoView` in front; ``view='both'`` feeds the egocentric and the flat values side by side.
     """
 
     def __init__(self, inputs: int, hidden: list[int], outputs: int = 4, view: str = "flat",
                  grid: tuple[int, int] = (6, 6)) -> None:
         super().__init__()
         layers: list[nn.Module] = []
-        if view == "ego":
-            layers.append(EgoView(*grid))
+        if view in ("ego", "both"):
+            layers.append(EgoView(*grid, keep_flat=view == "both"))
             inputs = layers[0].out_features
         elif view != "flat":
-            raise NavtacticError(f"unknown network view {view!r}; choose flat or ego.")
+            raise NavtacticError(f"unknown network view {view!r}; choose flat, ego or both.")
         sizes = [inputs, *hidden]
         for a, b in zip(sizes[:-1], sizes[1:], strict=True):
             layers += [nn.Linear(a, b), nn.ReLU()]
@@ -166,7 +167,27 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
     unknown = sorted(set(options) - set(defaults))
     if unknown:
         raise NavtacticError(f"{algo} does not take the option(s) {', '.join(unknown)}.")
+    for key, value in options.items():
+        default = defaults[key]
+        numeric = isinstance(default, int | float) and not isinstance(default, bool)
+        if numeric and (not isinstance(value, int | float) or isinstance(value, bool)):
+            raise NavtacticError(f"{algo} option {key} takes a number, not {value!r}.")
+        if numeric and value < 0:
+            raise NavtacticError(f"{algo} option {key} must not be negative, not {value}.")
+        if isinstance(default, int) and not isinstance(default, bool) and not float(value).is_integer():
+            raise NavtacticError(f"{algo} option {key} takes a whole number, not {value!r}.")
+        if isinstance(default, str) and not isinstance(value, str):
+            raise NavtacticError(f"{algo} option {key} takes a word, not {value!r}.")
+        if isinstance(default, list) and (not isinstance(value, list) or not value
+                                          or not all(isinstance(v, int) and v > 0 for v in value)):
+            raise NavtacticError(f"{algo} option {key} takes a list of positive whole numbers, not {value!r}.")
     config = {**defaults, **options}
+    for key, value in config.items():
+        if isinstance(defaults[key], int) and not isinstance(defaults[key], bool):
+            config[key] = int(value)
+    for key in ("updates", "batch", "envs", "target_every", "eval_every", "epochs", "max_repeats", "curve_every"):
+        if key in config and config[key] < 1:
+            raise NavtacticError(f"{algo} option {key} must be at least 1, not {config[key]}.")
     if config["optimizer"] not in OPTIMIZERS:
         raise NavtacticError(f"unknown optimizer {config['optimizer']!r}; choose one of {', '.join(OPTIMIZERS)}.")
     return config
