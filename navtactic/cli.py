@@ -70,6 +70,12 @@ def grid_train(
     generations: Annotated[int | None, typer.Option(help="neat: generations to evolve.")] = None,
     minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
+    neat_config: Annotated[Path | None, typer.Option(help="neat: a neat-python config file (default: thesis.cfg).")] = None,
+    neat_set: Annotated[list[str] | None, typer.Option(help="neat: override Section.key=value (repeatable).")] = None,
+    encoding: Annotated[str | None, typer.Option(help="neat: thesis (144 one-hot inputs) or compact (16, 5.2).")] = None,
+    weights_first: Annotated[int | None, typer.Option(help="neat: generations of weight-only evolution (5.2).")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations between checkpoints.")] = None,
+    workers: Annotated[int | None, typer.Option(help="neat: processes evaluating genomes.")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
@@ -89,6 +95,8 @@ def grid_train(
     spec = GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus, reward=reward)
     options = {"epochs": epochs, "updates": updates, "gamma": gamma, "lr": lr, "hidden": parse_hidden(hidden),
                "optimizer": optimizer, "max_repeats": max_repeats, "generations": generations, "minutes": minutes}
+    options.update({"neat_config": neat_config, "neat_set": neat_set or None, "encoding": encoding,
+                    "weights_first": weights_first, "checkpoint_every": checkpoint_every, "workers": workers})
     job = GridTrainJob(algo=algo, seed=seed, out=out, spec=spec, train_grids=train_grids, test_grids=test_grids,
                        split_seed=split_seed, options={k: v for k, v in options.items() if v is not None},
                        progress=progress and not as_json, resume=resume)
@@ -145,6 +153,24 @@ def bench_grid(
     r = step_throughput(seconds=seconds, batch=batch)
     emit(r, as_json, f"batched world: {r['batched_steps_per_s']:,.0f} steps/s; gymnasium env: "
                      f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
+
+
+@bench_app.command("neat-eval")
+def bench_neat_eval(
+    genomes: Annotated[int, typer.Option(help="Genomes of the population (evolved a few generations).")] = 10,
+    grids: Annotated[int, typer.Option(help="Grids each genome plays (7,500: the training set size).")] = 7500,
+    seed: Annotated[int, typer.Option(help="Seed of the population and the grid sample.")] = 0,
+    as_json: JsonFlag = False,
+) -> None:
+    """The batched NEAT evaluator against FeedForwardNetwork.activate, same genomes, same grids, same run."""
+    from navtactic.learn.neat.bench import neat_eval_benchmark
+
+    positive("--genomes", genomes)
+    positive("--grids", grids)
+    r = neat_eval_benchmark(genomes=genomes, grids=grids, seed=seed)
+    emit(r, as_json, f"{r['genomes']} genomes x {r['grids']:,} grids: batched {r['batched_s']:.3f} s, "
+                     f"activate loop {r['loop_s']:.1f} s, speedup {r['speedup']:.0f}x, "
+                     f"max |output diff| {r['max_abs_diff']:.2e}")
 
 
 def main() -> None:

@@ -35,12 +35,14 @@ class GridPolicy(Protocol):
 LOADERS: dict[str, str] = {
     "dqn": "navtactic.learn.dqn:load",
     "dqn-thesis": "navtactic.learn.dqn:load",
+    "neat": "navtactic.learn.neat.train:load",
 }
 
 # algorithm name -> "module:function" that trains: (GridTrainJob) -> (GridPolicy, info dict).
 TRAINERS: dict[str, str] = {
     "dqn": "navtactic.learn.dqn:train_dqn",
     "dqn-thesis": "navtactic.learn.dqn:train_thesis",
+    "neat": "navtactic.learn.neat.train:train_neat",
 }
 
 

@@ -1,0 +1,1 @@
+"""NEAT on the grid task (thesis 3.4, 4.2): neat-python config, batched evaluator, training, JSON genomes."""

@@ -1,0 +1,357 @@
+"""NEAT configuration for the grid task: loading and checking a neat-python file, and our MultiNEAT pieces.
+
+neat-python has no dynamic compatibility threshold, no age-dependent species fitness and no
+crossover or mutation rates per baby; MultiNEAT (the thesis's library, Appendix B) has. The two
+classes here add them: :class:`DynamicSpeciesSet` and :class:`ThesisReproduction`. The shipped
+``thesis.cfg`` documents each MultiNEAT parameter and what it maps to.
+"""
+
+from __future__ import annotations
+
+import configparser
+import copy
+import itertools
+import math
+import random
+from importlib import resources
+from pathlib import Path
+
+import neat
+import numpy as np
+from neat.config import ConfigParameter, DefaultClassConfig
+from neat.math_util import mean
+
+from navtactic.errors import NavtacticError
+
+THESIS_CONFIG = "thesis.cfg"
+COMPACT_INPUTS = 16
+"""The compact encoding of 5.2: one value per inner cell of the 4x4 grid."""
+
+
+class DynamicSpeciesSet(neat.DefaultSpeciesSet):
+    """Speciation whose threshold moves to keep the number of species in a range (MultiNEAT's
+    DynamicCompatibility with MinSpecies, MaxSpecies, CompatTresholdModifier, MinCompatTreshold)."""
+
+    @classmethod
+    def parse_config(cls, param_dict):
+        return DefaultClassConfig(param_dict,
+                                  [ConfigParameter("compatibility_threshold", float),
+                                   ConfigParameter("min_species", int),
+                                   ConfigParameter("max_species", int),
+                                   ConfigParameter("threshold_modifier", float),
+                                   ConfigParameter("min_threshold", float)],
+                                  "DynamicSpeciesSet")
+
+    def __init__(self, config, reporters):
+        super().__init__(config, reporters)
+        self.threshold = config.compatibility_threshold
+
+    def speciate(self, config, population, generation):
+        """Speciate at the current threshold, then move the threshold by one step (MultiNEAT). Where the
+        population splits into so many species that neat-python's reproduction cannot give each two
+        members (more than twice MaxSpecies), the threshold is raised and the split redone (ours)."""
+        c = self.species_set_config
+        saved = {sid: copy.copy(s) for sid, s in self.species.items()}
+        next_id = next(self.indexer)
+        while True:
+            self.indexer = itertools.count(next_id)
+            self.species = {sid: copy.copy(s) for sid, s in saved.items()}
+            c.compatibility_threshold = self.threshold
+            super().speciate(config, population, generation)
+            if len(self.species) <= min(2 * c.max_species, len(population) // 3):
+                break
+            self.threshold += c.threshold_modifier
+        if len(self.species) < c.min_species:
+            self.threshold = max(c.min_threshold, self.threshold - c.threshold_modifier)
+        elif len(self.species) > c.max_species:
+            self.threshold += c.threshold_modifier
+
+
+class ThesisReproduction(neat.DefaultReproduction):
+    """neat-python's reproduction with MultiNEAT's CrossoverRate, OverallMutationRate,
+    YoungAgeFitnessBoost and OldAgePenalty (each can be switched off with the value 1.0)."""
+
+    @classmethod
+    def parse_config(cls, param_dict):
+        return DefaultClassConfig(param_dict,
+                                  [ConfigParameter("elitism", int),
+                                   ConfigParameter("survival_threshold", float),
+                                   ConfigParameter("min_species_size", int),
+                                   ConfigParameter("crossover_rate", float),
+                                   ConfigParameter("overall_mutation_rate", float),
+                                   ConfigParameter("young_age_threshold", int),
+                                   ConfigParameter("young_age_fitness_boost", float),
+                                   ConfigParameter("old_age_threshold", int),
+                                   ConfigParameter("old_age_penalty", float)],
+                                  "ThesisReproduction")
+
+    def age_factor(self, species, generation: int) -> float:
+        c = self.reproduction_config
+        age = generation - species.created
+        if age < c.young_age_threshold:
+            return c.young_age_fitness_boost
+        if age > c.old_age_threshold:
+            return c.old_age_penalty
+        return 1.0
+
+    def reproduce(self, config, species, pop_size, generation):
+        """DefaultReproduction.reproduce, with the species' adjusted fitness scaled by age and each
+        baby made by crossover (then maybe mutated) or by mutating a copy of one parent."""
+        c = self.reproduction_config
+        config.genome_config.innovation_tracker = self.innovation_tracker
+        self.innovation_tracker.reset_generation()
+        all_fitnesses, remaining = [], []
+        for sid, s, stagnant in self.stagnation.update(species, generation):
+            if stagnant:
+                self.reporters.species_stagnant(sid, s)
+            else:
+                all_fitnesses.extend(m.fitness for m in s.members.values())
+                remaining.append(s)
+        if not remaining:
+            species.species = {}
+            return {}
+        lo, hi = min(all_fitnesses), max(all_fitnesses)
+        span = max(1.0, hi - lo)
+        for s in remaining:
+            s.adjusted_fitness = (mean(m.fitness for m in s.members.values()) - lo) / span
+            s.adjusted_fitness *= self.age_factor(s, generation)
+        min_size = max(c.min_species_size, c.elitism)
+        spawn_amounts = self.compute_spawn([s.adjusted_fitness for s in remaining],
+                                           [len(s.members) for s in remaining], pop_size, min_size)
+        spawn_amounts = self._adjust_spawn_exact(spawn_amounts, pop_size, min_size)
+        new_population = {}
+        species.species = {}
+        for spawn, s in zip(spawn_amounts, remaining, strict=True):
+            spawn = max(spawn, c.elitism)
+            old = sorted(s.members.items(), reverse=True, key=lambda x: (x[1].fitness, x[0]))
+            s.members = {}
+            species.species[s.key] = s
+            for gid, g in old[:c.elitism]:
+                new_population[gid] = g
+                spawn -= 1
+            parents = old[:max(2, int(math.ceil(c.survival_threshold * len(old))))]
+            for _ in range(max(0, spawn)):
+                p1_id, p1 = random.choice(parents)
+                gid = next(self.genome_indexer)
+                child = config.genome_type(gid)
+                if len(parents) > 1 and random.random() < c.crossover_rate:
+                    p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
+                    child.configure_crossover(p1, p2, config.genome_config)
+                    if random.random() < c.overall_mutation_rate:
+                        child.mutate(config.genome_config)
+                else:
+                    p2_id = p1_id
+                    child.configure_crossover(p1, p1, config.genome_config)
+                    child.mutate(config.genome_config)
+                new_population[gid] = child
+                self.ancestors[gid] = (p1_id, p2_id)
+        return new_population
+
+
+class GridGenome(neat.DefaultGenome):
+    """neat-python's genome with two shortcuts that give the same genomes, only faster on 576+ links.
+
+    - ``distance`` runs on cached numpy arrays of the genes instead of a Python loop per gene.
+    - ``configure_crossover`` skips the per-gene cycle check: a child only inherits link keys of its
+      fitter parent, which is acyclic, so no inherited link can close a cycle. The random draws are
+      the same as neat-python's, in the same order.
+    """
+
+    def configure_new(self, config):
+        self._arrays = None
+        super().configure_new(config)
+
+    def mutate(self, config):
+        self._arrays = None
+        super().mutate(config)
+
+    def configure_crossover(self, genome1, genome2, config):
+        self._arrays = None
+        parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
+        p1 = {cg.innovation: cg for cg in parent1.connections.values()}
+        p2 = {cg.innovation: cg for cg in parent2.connections.values()}
+        for innovation in set(p1) | set(p2):
+            cg1, cg2 = p1.get(innovation), p2.get(innovation)
+            if cg1 is None:
+                continue
+            gene = cg1.crossover(cg2) if cg2 is not None and cg1.key == cg2.key else cg1.copy()
+            self.connections[gene.key] = gene
+        for key, ng1 in parent1.nodes.items():
+            ng2 = parent2.nodes.get(key)
+            self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
+
+    def arrays(self):
+        """Sorted gene keys with their values, cached until the genome changes."""
+        cached = getattr(self, "_arrays", None)
+        if cached is None:
+            nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
+            nodes = [self.nodes[k] for k in nk.tolist()]
+            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
+            ns = [(n.activation, n.aggregation) for n in nodes]
+            ck = sorted(self.connections)
+            code = np.array([((a + (1 << 20)) << 40) + b for a, b in ck], dtype=np.int64)
+            cv = np.array([[self.connections[k].weight, self.connections[k].enabled] for k in ck],
+                          dtype=np.float64).reshape(-1, 2)
+            cached = self._arrays = (nk, nv, ns, code, cv)
+        return cached
+
+    def distance(self, other, config):
+        """Same value as ``DefaultGenome.distance`` (up to summation order)."""
+        nk1, nv1, ns1, ck1, cv1 = self.arrays()
+        nk2, nv2, ns2, ck2, cv2 = other.arrays()
+        coeff, disjoint_coeff = config.compatibility_weight_coefficient, config.compatibility_disjoint_coefficient
+        distance = 0.0
+        if len(nk1) or len(nk2):
+            _, i1, i2 = np.intersect1d(nk1, nk2, assume_unique=True, return_indices=True)
+            d = np.abs(nv1[i1] - nv2[i2]).sum()
+            d += sum(ns1[a][0] != ns2[b][0] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
+            d += sum(ns1[a][1] != ns2[b][1] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
+            disjoint = len(nk1) + len(nk2) - 2 * len(i1)
+            distance += (d * coeff + disjoint_coeff * disjoint) / max(len(nk1), len(nk2))
+        if len(ck1) or len(ck2):
+            _, i1, i2 = np.intersect1d(ck1, ck2, assume_unique=True, return_indices=True)
+            diff = np.abs(cv1[i1, 0] - cv2[i2, 0]).sum() + (cv1[i1, 1] != cv2[i2, 1]).sum()
+            disjoint = len(ck1) + len(ck2) - 2 * len(i1)
+            distance += (diff * coeff + disjoint_coeff * disjoint) / max(len(ck1), len(ck2))
+        return float(distance)
+
+
+SECTION_CLASSES = {"GridGenome": GridGenome, "DynamicSpeciesSet": DynamicSpeciesSet,
+                   "DefaultStagnation": neat.DefaultStagnation, "ThesisReproduction": ThesisReproduction}
+
+
+def default_config_path() -> Path:
+    return Path(str(resources.files("navtactic.learn.neat") / THESIS_CONFIG))
+
+
+def _known_keys(section: str) -> set[str]:
+    if section == "NEAT":
+        return {"pop_size", "fitness_criterion", "fitness_threshold", "reset_on_extinction",
+                "no_fitness_termination", "seed"}
+    if section == "GridGenome":
+        params = [ConfigParameter(n, str) for n in
+                  ("num_inputs", "num_outputs", "num_hidden", "feed_forward", "compatibility_disjoint_coefficient",
+                   "compatibility_weight_coefficient", "conn_add_prob", "conn_delete_prob", "node_add_prob",
+                   "node_delete_prob", "single_structural_mutation", "structural_mutation_surer",
+                   "initial_connection")]
+        params += neat.genes.DefaultNodeGene.get_config_params() + neat.genes.DefaultConnectionGene.get_config_params()
+        return {p.name for p in params}
+    raise KeyError(section)
+
+
+def _section_keys(section: str) -> tuple[set[str], set[str]]:
+    """(all known keys, required keys) of a section."""
+    if section == "NEAT":
+        known = _known_keys(section)
+        return known, known - {"no_fitness_termination", "seed"}
+    if section == "GridGenome":
+        genes = neat.genes.DefaultNodeGene.get_config_params() + neat.genes.DefaultConnectionGene.get_config_params()
+        known = _known_keys(section)
+        optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection"}
+        optional |= {p.name for p in genes if p.default is not None}
+        return known, known - optional
+    captured: list[ConfigParameter] = []
+    original = DefaultClassConfig.__init__
+
+    def capture(self, param_dict, param_list, section_name=None):
+        captured.extend(param_list)
+        raise _Captured
+
+    DefaultClassConfig.__init__ = capture
+    try:
+        SECTION_CLASSES[section].parse_config({})
+    except _Captured:
+        pass
+    finally:
+        DefaultClassConfig.__init__ = original
+    return {p.name for p in captured}, {p.name for p in captured if p.default is None}
+
+
+class _Captured(Exception):
+    pass
+
+
+def check_config_file(path: Path) -> configparser.ConfigParser:
+    """Refuse a file with a missing section, an unknown key or a missing key, in one sentence."""
+    if not path.is_file():
+        raise NavtacticError(f"NEAT config {path} does not exist.")
+    parser = configparser.ConfigParser()
+    try:
+        parser.read(path, encoding="utf-8")
+    except (configparser.Error, UnicodeDecodeError) as exc:
+        raise NavtacticError(f"NEAT config {path} is not an INI file ({exc.__class__.__name__}).") from None
+    for section in ("NEAT", *SECTION_CLASSES):
+        if not parser.has_section(section):
+            raise NavtacticError(f"NEAT config {path} has no [{section}] section.")
+        known, required = _section_keys(section)
+        keys = set(parser[section])
+        unknown = sorted(keys - known)
+        if unknown:
+            raise NavtacticError(f"NEAT config {path} has unknown key(s) in [{section}]: {', '.join(unknown)}.")
+        missing = sorted(required - keys)
+        if missing:
+            raise NavtacticError(f"NEAT config {path} is missing key(s) in [{section}]: {', '.join(missing)}.")
+    extra = sorted(set(parser.sections()) - {"NEAT", *SECTION_CLASSES})
+    if extra:
+        raise NavtacticError(f"NEAT config {path} has unknown section(s): {', '.join(extra)}.")
+    return parser
+
+
+def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None) -> neat.Config:
+    """Load and check a neat-python config for the grid task with ``num_inputs`` inputs.
+
+    ``overrides`` maps section -> key -> value (strings as in the file), applied before parsing;
+    the parameter sweep uses it.
+    """
+    path = Path(path) if path is not None else default_config_path()
+    parser = check_config_file(path)
+    for section, items in (overrides or {}).items():
+        for key, value in items.items():
+            if key not in _section_keys(section)[0]:
+                raise NavtacticError(f"unknown NEAT parameter {section}.{key}.")
+            parser[section][key] = str(value)
+    g = parser["GridGenome"]
+    try:
+        inputs, outputs = int(g["num_inputs"]), int(g["num_outputs"])
+    except ValueError:
+        raise NavtacticError(f"NEAT config {path}: num_inputs and num_outputs must be integers.") from None
+    if inputs != num_inputs or outputs != 4:
+        raise NavtacticError(f"NEAT config {path} has {inputs} inputs and {outputs} outputs, but this grid encoding "
+                             f"needs {num_inputs} inputs and 4 outputs (up, down, left, right).")
+    if g.get("feed_forward", "").strip().lower() not in ("true", "1", "yes", "on"):
+        raise NavtacticError(f"NEAT config {path}: the grid learner evolves feed-forward networks only "
+                             f"(feed_forward = True; the thesis used RecurrentProb = 0).")
+    aggregations = g.get("aggregation_options", "").split()
+    if aggregations != ["sum"]:
+        raise NavtacticError(f"NEAT config {path}: the batched evaluator supports the 'sum' aggregation only, "
+                             f"not {' '.join(aggregations) or 'none'}.")
+    from navtactic.learn.neat.evaluator import ACTIVATIONS
+
+    bad = [a for a in g.get("activation_options", "").split() if a not in ACTIVATIONS]
+    if bad:
+        raise NavtacticError(f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "
+                             f"choose from {', '.join(sorted(ACTIVATIONS))}.")
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".cfg", delete=False, encoding="utf-8") as tmp:
+        parser.write(tmp)
+    try:
+        return neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation,
+                           tmp.name)
+    except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts
+        text = " ".join(str(exc).split()) or exc.__class__.__name__
+        raise NavtacticError(f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}.") from None
+    finally:
+        Path(tmp.name).unlink(missing_ok=True)
+
+
+def config_text(config: neat.Config) -> str:
+    """The resolved configuration as neat-python writes it (for the sidecar and checkpoints)."""
+    import io
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "c.cfg"
+        config.save(str(p))
+        buf = io.StringIO(p.read_text(encoding="utf-8"))
+    return buf.getvalue()
