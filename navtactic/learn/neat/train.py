@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import itertools
+import json
 import multiprocessing as mp
 import random
 import time
@@ -151,7 +152,8 @@ def save_checkpoint(path: Path, pop: neat.Population, state: dict) -> None:
             "generation_innovations": [[*k, v] for k, v in tracker.generation_innovations.items()],
             "random_state": [rstate[0], list(rstate[1]), rstate[2]],
             "best_genome": genome_io.genome_to_dict(pop.best_genome) if pop.best_genome is not None else None}
-    atomic_write_json(path, data)
+    # compact JSON: the C encoder, a fraction of a second for 150 genomes of 600 links
+    atomic_write_text(path, json.dumps(data, separators=(",", ":")))
 
 
 def read_checkpoint(path: Path) -> dict:

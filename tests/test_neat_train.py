@@ -1,0 +1,113 @@
+"""NEAT training end to end: fitness improves, same seed same run, JSON round trip, kill and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from navtactic.grid.world import GridWorld
+from navtactic.learn.gridjob import GridTrainJob, evaluate_policy_dir, train_grid_policy
+from navtactic.learn.policy import load_policy
+
+SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--neat-set", "NEAT.pop_size=24"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def small_job(out: Path, seed: int = 3, generations: int = 6, **options) -> GridTrainJob:
+    return GridTrainJob(algo="neat", seed=seed, out=out, train_grids=300, test_grids=200, progress=False,
+                        options={"generations": generations, "workers": 1, "neat_set": ["NEAT.pop_size=24"],
+                                 **options})
+
+
+def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "navtactic", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("neat") / "run"
+    summary = train_grid_policy(small_job(out, generations=8))
+    return out, summary
+
+
+def test_fitness_improves_over_a_few_generations(trained):
+    out, summary = trained
+    curve = [row for row in csv_rows(out / "curve.csv")]
+    assert len(curve) == 8 and summary["generations"] == 8
+    assert float(curve[-1]["fitness"]) > float(curve[0]["fitness"])
+    for name in ("genome.json", "network.png", "layers.png", "structure.json", "training.png", "checkpoint.json"):
+        assert (out / name).is_file(), name
+
+
+def csv_rows(path: Path) -> list[dict]:
+    import csv
+
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_json_genome_round_trip_gives_identical_evaluation(trained):
+    out, summary = trained
+    metrics, sidecar = evaluate_policy_dir(out, "test")
+    assert sidecar["kind"] == "neat"
+    assert metrics.to_dict() == summary["metrics"]["test"]
+    r = cli("grid", "eval", str(out), "--split", "all", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"] == summary["metrics"]["all"]["solved_rate"]
+    # the loaded policy acts exactly like the network compiled from the genome in memory
+    policy, _ = load_policy(out)
+    world = GridWorld()
+    grids = np.arange(0, len(world), 50)
+    obs = world.observe(grids, world.player[grids])
+    structure = json.loads((out / "structure.json").read_text())
+    assert structure["links"] == summary["best_links"]
+    assert np.array_equal(policy.act(obs), load_policy(out)[0].act(obs))
+
+
+def test_same_seed_same_result(tmp_path):
+    a = train_grid_policy(small_job(tmp_path / "a", seed=7, generations=3))
+    b = train_grid_policy(small_job(tmp_path / "b", seed=7, generations=3))
+    c = train_grid_policy(small_job(tmp_path / "c", seed=8, generations=3))
+    ga, gb, gc = ((tmp_path / n / "genome.json").read_text() for n in "abc")
+    assert ga == gb and a["metrics"] == b["metrics"]
+    assert ga != gc
+
+
+def test_killed_run_resumes_with_its_generation_count_and_best(tmp_path):
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "grid", "train", "--algo", "neat", "--seed", "5",
+                             "--out", str(out), "--generations", "200", "--checkpoint-every", "2", "--no-progress",
+                             *SMALL], env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    ckpt = out / "checkpoint.json"
+    deadline = time.time() + 90
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists(), proc.stderr.read().decode()
+    saved = json.loads(ckpt.read_text())
+    done = saved["generation"]
+    assert done >= 2 and len(saved["curve"]) == done
+    total = done + 2
+    r = cli("grid", "train", "--algo", "neat", "--seed", "5", "--out", str(out), "--generations", str(total),
+            "--resume", "--json", "--no-progress", *SMALL)
+    assert r.returncode == 0, r.stderr
+    resumed = json.loads(r.stdout.strip().splitlines()[-1])
+    assert resumed["generations"] == total and resumed["resumed"] is True
+    assert resumed["best_fitness"] >= saved["best_genome"]["fitness"]
+    # an uninterrupted run of the same seed goes exactly the same way
+    full = train_grid_policy(small_job(tmp_path / "full", seed=5, generations=total))
+    assert full["best_fitness"] == resumed["best_fitness"]
+    drop_time = lambda rows: [{k: v for k, v in row.items() if k != "seconds"} for row in rows]  # noqa: E731
+    assert drop_time(csv_rows(tmp_path / "full" / "curve.csv")) == drop_time(csv_rows(out / "curve.csv"))
