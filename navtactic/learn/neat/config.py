@@ -336,8 +336,19 @@ def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[st
     with tempfile.NamedTemporaryFile("w", suffix=".cfg", delete=False, encoding="utf-8") as tmp:
         parser.write(tmp)
     try:
-        return neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation,
-                           tmp.name)
+        config = neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name)
+        # some values (init types, options) are only read when a genome is made: make one, and mutate it
+        state = random.getstate()
+        try:
+            gc = config.genome_config
+            gc.innovation_tracker = neat.innovation.InnovationTracker()
+            probe = config.genome_type(0)
+            probe.configure_new(gc)
+            probe.mutate(gc)
+        finally:
+            random.setstate(state)
+            gc.innovation_tracker, gc.node_indexer = None, None
+        return config
     except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts
         text = " ".join(str(exc).split()) or exc.__class__.__name__
         raise NavtacticError(f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}.") from None

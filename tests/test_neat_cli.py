@@ -1,0 +1,123 @@
+"""The NEAT command line: bench neat-eval, and bad input ending in one sentence with nothing overwritten."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from navtactic.learn.gridjob import train_grid_policy
+from navtactic.learn.neat.config import default_config_path
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["--train-grids", "200", "--test-grids", "100", "--workers", "1", "--neat-set", "NEAT.pop_size=12",
+         "--no-progress"]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "navtactic", *args], capture_output=True, text=True, timeout=120,
+                          env=env, cwd=ROOT)
+
+
+def snapshot(directory: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()}
+
+
+def assert_one_sentence(r: subprocess.CompletedProcess, *words: str) -> None:
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    assert "Traceback" not in r.stderr + r.stdout
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    from navtactic.learn.gridjob import GridTrainJob
+
+    out = tmp_path_factory.mktemp("cli") / "run"
+    train_grid_policy(GridTrainJob(algo="neat", seed=1, out=out, train_grids=200, test_grids=100, progress=False,
+                                   options={"generations": 2, "workers": 1, "neat_set": ["NEAT.pop_size=12"]}))
+    return out
+
+
+def test_bench_neat_eval_reports_speedup_and_agreement():
+    r = cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
+    assert result["speedup"] > 1 and result["hidden_nodes_max"] > 0
+
+
+def edited_config(tmp_path: Path, old: str, new: str) -> Path:
+    text = default_config_path().read_text()
+    assert old in text
+    path = tmp_path / "bad.cfg"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize("old,new,words", [
+    ("pop_size              = 150", "pop_size              = 150\npopulation_size = 3", ["unknown", "population_size"]),
+    ("conn_add_prob         = 0.05\n", "", ["missing", "conn_add_prob"]),
+    ("num_inputs            = 144", "num_inputs            = 100", ["100 inputs", "144"]),
+    ("num_outputs           = 4", "num_outputs           = 3", ["4 outputs"]),
+    ("weight_init_type      = uniform", "weight_init_type      = triangle", ["not valid for neat-python"]),
+])
+def test_bad_config_is_one_sentence_and_overwrites_nothing(tmp_path, run_dir, old, new, words):
+    out = tmp_path / "out"
+    shutil.copytree(run_dir, out)
+    before = snapshot(out)
+    r = cli("grid", "train", "--algo", "neat", "--out", str(out), "--generations", "2",
+            "--neat-config", str(edited_config(tmp_path, old, new)), *SMALL)
+    assert_one_sentence(r, *words)
+    assert snapshot(out) == before
+
+
+def test_corrupt_or_foreign_checkpoint_refused_on_resume(tmp_path, run_dir):
+    out = tmp_path / "out"
+    shutil.copytree(run_dir, out)
+    for content, words in (("{not json", ["not valid JSON"]), ('{"format": "something-else"}', ["not a navtactic"]),
+                           (None, ["checksum"])):
+        if content is None:
+            data = json.loads((run_dir / "checkpoint.json").read_text())
+            data["config_text"] = data["config_text"].replace("0.4", "0.9")
+            content = json.dumps(data)
+        (out / "checkpoint.json").write_text(content)
+        before = snapshot(out)
+        r = cli("grid", "train", "--algo", "neat", "--seed", "1", "--out", str(out), "--generations", "4", "--resume",
+                *SMALL)
+        assert_one_sentence(r, *words)
+        assert snapshot(out) == before
+
+
+def test_corrupt_or_foreign_genome_refused_by_eval(tmp_path, run_dir):
+    out = tmp_path / "out"
+    shutil.copytree(run_dir, out)
+    genome = json.loads((run_dir / "genome.json").read_text())
+    genome["connections"][0]["out"] = 999
+    for content, words in (("[]", ["not a navtactic NEAT genome"]), (json.dumps(genome), ["corrupt", "999"]),
+                           ('{"format": "navtactic-neat-genome", "version": 1}', ["corrupt"])):
+        (out / "genome.json").write_text(content)
+        r = cli("grid", "eval", str(out), "--split", "test", "--json")
+        assert_one_sentence(r, *words)
+
+
+def test_zero_generations_and_bad_options(tmp_path, run_dir):
+    out = tmp_path / "out"
+    shutil.copytree(run_dir, out)
+    before = snapshot(out)
+    for extra, words in ((["--generations", "0"], ["--generations"]), (["--encoding", "pixels"], ["encoding"]),
+                         (["--neat-set", "nonsense"], ["Section.key=value"]),
+                         (["--neat-set", "GridGenome.no_such_key=1"], ["no_such_key"])):
+        r = cli("grid", "train", "--algo", "neat", "--out", str(out), *SMALL, *extra)
+        assert_one_sentence(r, *words)
+        assert snapshot(out) == before
