@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from navtactic.grid.world import REWARD_HIT, REWARD_PLUS, REWARD_STEP, GridWorld
-from navtactic.learn.neat.config import load_config
+from navtactic.learn.neat.config import GridGenome, load_config
 from navtactic.learn.neat.evaluator import (
     ACTIVATIONS,
     Encoding,
@@ -39,6 +39,7 @@ def random_population(num_inputs: int, seed: int, size: int = 24, generations: i
                        "response_mutate_power": "0.2", "node_add_prob": "0.8", "conn_add_prob": "0.8",
                        "enabled_mutate_rate": "0.05"}})
     random.seed(seed)
+    GridGenome.rng = np.random.default_rng(seed)
     pop = neat.Population(config)
     for _ in range(generations):
         for g in pop.population.values():

@@ -15,13 +15,14 @@ import neat
 import numpy as np
 
 from navtactic.grid.world import GridWorld
-from navtactic.learn.neat.config import load_config
+from navtactic.learn.neat.config import GridGenome, load_config
 from navtactic.learn.neat.evaluator import Encoding, compile_genome, grid_rollout
 
 
 def evolved_population(config: neat.Config, genomes: int, seed: int, generations: int = 6) -> list:
     """A population grown for a few generations under random fitness: hidden nodes, disabled links."""
     random.seed(seed)
+    GridGenome.rng = np.random.default_rng(seed)
     pop = neat.Population(config)
     for _ in range(generations):
         for g in pop.population.values():

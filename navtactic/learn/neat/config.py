@@ -53,11 +53,12 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         c = self.species_set_config
         saved = {sid: copy.copy(s) for sid, s in self.species.items()}
         next_id = next(self.indexer)
+        distances = neat.species.GenomeDistanceCache(config.genome_config)
         while True:
             self.indexer = itertools.count(next_id)
             self.species = {sid: copy.copy(s) for sid, s in saved.items()}
             c.compatibility_threshold = self.threshold
-            super().speciate(config, population, generation)
+            self._speciate_once(population, generation, self.threshold, distances)
             if len(self.species) <= min(2 * c.max_species, len(population) // 3):
                 break
             self.threshold += c.threshold_modifier
@@ -65,6 +66,35 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
             self.threshold = max(c.min_threshold, self.threshold - c.threshold_modifier)
         elif len(self.species) > c.max_species:
             self.threshold += c.threshold_modifier
+
+
+    def _speciate_once(self, population, generation, threshold, distances) -> None:
+        """neat-python's ``DefaultSpeciesSet.speciate`` with a given threshold and a distance cache
+        shared by the retries."""
+        unspeciated = sorted(population)
+        representatives, members = {}, {}
+        for sid in sorted(self.species):
+            s = self.species[sid]
+            _, rep = min(((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0])
+            representatives[sid], members[sid] = rep, [rep]
+            unspeciated.remove(rep)
+        for gid in unspeciated:
+            g = population[gid]
+            candidates = [(distances(population[rid], g), sid) for sid, rid in representatives.items()]
+            candidates = [x for x in candidates if x[0] < threshold]
+            if candidates:
+                members[min(candidates, key=lambda x: x[0])[1]].append(gid)
+            else:
+                sid = next(self.indexer)
+                representatives[sid], members[sid] = gid, [gid]
+        self.genome_to_species = {}
+        for sid in sorted(representatives):
+            s = self.species.get(sid)
+            if s is None:
+                s = self.species[sid] = neat.species.Species(sid, generation)
+            for gid in members[sid]:
+                self.genome_to_species[gid] = sid
+            s.update(population[representatives[sid]], {gid: population[gid] for gid in members[sid]})
 
 
 class ThesisReproduction(neat.DefaultReproduction):
@@ -149,36 +179,106 @@ class ThesisReproduction(neat.DefaultReproduction):
 
 
 class GridGenome(neat.DefaultGenome):
-    """neat-python's genome with two shortcuts that give the same genomes, only faster on 576+ links.
+    """neat-python's genome, made fast for genomes of 576 and more links.
 
-    - ``distance`` runs on cached numpy arrays of the genes instead of a Python loop per gene.
-    - ``configure_crossover`` skips the per-gene cycle check: a child only inherits link keys of its
-      fitter parent, which is acyclic, so no inherited link can close a cycle. The random draws are
-      the same as neat-python's, in the same order.
+    - ``distance`` runs on cached numpy arrays of the genes instead of a Python loop per gene (same
+      value up to summation order).
+    - ``configure_crossover`` skips neat-python's per-gene cycle check: a child only inherits link keys
+      of its fitter parent, which is acyclic, so no inherited link can close a cycle.
+    - The link genes' random choices (crossover picks, the 75% disable rule, weight perturbation and
+      replacement, enable flips) are drawn as numpy arrays from :attr:`rng` instead of one
+      ``random.random()`` per gene: the same distributions as neat-python, other numbers. Structural
+      mutations and node genes use neat-python's own code and ``random``.
     """
+
+    rng: np.random.Generator = np.random.default_rng(0)
+    """Seeded by the trainer; its state is part of every checkpoint."""
 
     def configure_new(self, config):
         self._arrays = None
         super().configure_new(config)
 
-    def mutate(self, config):
-        self._arrays = None
-        super().mutate(config)
-
     def configure_crossover(self, genome1, genome2, config):
         self._arrays = None
         parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
-        p1 = {cg.innovation: cg for cg in parent1.connections.values()}
         p2 = {cg.innovation: cg for cg in parent2.connections.values()}
-        for innovation in set(p1) | set(p2):
-            cg1, cg2 = p1.get(innovation), p2.get(innovation)
-            if cg1 is None:
-                continue
-            gene = cg1.crossover(cg2) if cg2 is not None and cg1.key == cg2.key else cg1.copy()
+        genes = list(parent1.connections.values())
+        picks = self.rng.random((len(genes), 3)).tolist()
+        cls = config.connection_gene_type
+        for (pick_w, pick_e, disable), cg1 in zip(picks, genes, strict=True):
+            gene = object.__new__(cls)
+            gene.key, gene.innovation = cg1.key, cg1.innovation
+            cg2 = p2.get(cg1.innovation)
+            if cg2 is None or cg2.key != cg1.key:
+                gene.weight, gene.enabled = cg1.weight, cg1.enabled
+            else:
+                gene.weight = cg1.weight if pick_w > 0.5 else cg2.weight
+                enabled = cg1.enabled if pick_e > 0.5 else cg2.enabled
+                if (not cg1.enabled or not cg2.enabled) and disable < 0.75:
+                    enabled = False
+                gene.enabled = enabled
             self.connections[gene.key] = gene
         for key, ng1 in parent1.nodes.items():
             ng2 = parent2.nodes.get(key)
             self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
+
+    def mutate(self, config):
+        """neat-python's structural mutations, then all link genes at once, then the node genes."""
+        self._arrays = None
+        c = config
+        if c.single_structural_mutation:
+            div = max(1, c.node_add_prob + c.node_delete_prob + c.conn_add_prob + c.conn_delete_prob)
+            r = random.random()
+            if r < c.node_add_prob / div:
+                self.mutate_add_node(c)
+            elif r < (c.node_add_prob + c.node_delete_prob) / div:
+                self.mutate_delete_node(c)
+            elif r < (c.node_add_prob + c.node_delete_prob + c.conn_add_prob) / div:
+                self.mutate_add_connection(c)
+            elif r < (c.node_add_prob + c.node_delete_prob + c.conn_add_prob + c.conn_delete_prob) / div:
+                self.mutate_delete_connection()
+        else:
+            if random.random() < c.node_add_prob:
+                self.mutate_add_node(c)
+            if random.random() < c.node_delete_prob:
+                self.mutate_delete_node(c)
+            if random.random() < c.conn_add_prob:
+                self.mutate_add_connection(c)
+            if random.random() < c.conn_delete_prob:
+                self.mutate_delete_connection()
+        genes = list(self.connections.values())
+        if genes:
+            self._mutate_links(genes, c)
+        for ng in self.nodes.values():
+            ng.mutate(c)
+
+    def _mutate_links(self, genes: list, c) -> None:
+        n, rng = len(genes), self.rng
+        w = np.fromiter((g.weight for g in genes), dtype=np.float64, count=n)
+        r = rng.random(n)
+        perturb = r < c.weight_mutate_rate
+        replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+        w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+                             c.weight_min_value, c.weight_max_value)
+        k = int(replace.sum())
+        if k:
+            kind = c.weight_init_type.lower()
+            if "gauss" in kind or "normal" in kind:
+                w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
+                                     c.weight_min_value, c.weight_max_value)
+            else:
+                lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
+                hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
+                w[replace] = rng.uniform(lo, hi, k)
+        for g, v in zip(genes, w.tolist(), strict=True):
+            g.weight = v
+        to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
+        to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
+        if to_false > 0 or to_true > 0:
+            flip, coin = rng.random(n).tolist(), rng.random(n).tolist()
+            for g, f, h in zip(genes, flip, coin, strict=True):
+                if f < (to_false if g.enabled else to_true):
+                    g.enabled = h < 0.5
 
     def arrays(self):
         """Sorted gene keys with their values, cached until the genome changes."""
@@ -338,7 +438,7 @@ def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[st
     try:
         config = neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name)
         # some values (init types, options) are only read when a genome is made: make one, and mutate it
-        state = random.getstate()
+        state, rng_state = random.getstate(), GridGenome.rng.bit_generator.state
         try:
             gc = config.genome_config
             gc.innovation_tracker = neat.innovation.InnovationTracker()
@@ -347,6 +447,7 @@ def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[st
             probe.mutate(gc)
         finally:
             random.setstate(state)
+            GridGenome.rng.bit_generator.state = rng_state
             gc.innovation_tracker, gc.node_indexer = None, None
         return config
     except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts

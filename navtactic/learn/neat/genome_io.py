@@ -28,15 +28,16 @@ VERSION = 1
 
 
 def genome_to_dict(genome) -> dict[str, Any]:
-    """The genes of a neat-python genome as JSON-ready lists (keys sorted, floats exact)."""
+    """The genes of a neat-python genome as JSON-ready lists, in the genome's own order (evolution
+    draws random numbers gene by gene, so a resumed run needs the same order), floats exact."""
     return {
         "key": genome.key,
         "fitness": genome.fitness,
         "nodes": [{"key": k, "bias": n.bias, "response": n.response, "activation": n.activation,
                    "aggregation": n.aggregation, "time_constant": n.time_constant}
-                  for k, n in sorted(genome.nodes.items())],
+                  for k, n in genome.nodes.items()],
         "connections": [{"in": k[0], "out": k[1], "weight": c.weight, "enabled": bool(c.enabled),
-                         "innovation": c.innovation} for k, c in sorted(genome.connections.items())],
+                         "innovation": c.innovation} for k, c in genome.connections.items()],
     }
 
 

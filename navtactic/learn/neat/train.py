@@ -26,7 +26,7 @@ from navtactic.artifacts import atomic_write_json, atomic_write_text, read_json
 from navtactic.errors import NavtacticError
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.neat import genome_io
-from navtactic.learn.neat.config import config_text, load_config
+from navtactic.learn.neat.config import GridGenome, config_text, load_config
 from navtactic.learn.neat.evaluator import CompiledNet, Encoding, compile_genome, compile_parts, grid_rollout, max_returns
 
 CHECKPOINT = "checkpoint.json"
@@ -150,7 +150,7 @@ def save_checkpoint(path: Path, pop: neat.Population, state: dict) -> None:
             "species": species, "species_threshold": pop.species.threshold, "next_species_id": sid,
             "next_genome_id": gid, "next_node_id": node_next, "innovation_counter": tracker.global_counter,
             "generation_innovations": [[*k, v] for k, v in tracker.generation_innovations.items()],
-            "random_state": [rstate[0], list(rstate[1]), rstate[2]],
+            "random_state": [rstate[0], list(rstate[1]), rstate[2]], "gene_rng_state": GridGenome.rng.bit_generator.state,
             "best_genome": genome_io.genome_to_dict(pop.best_genome) if pop.best_genome is not None else None}
     # compact JSON: the C encoder, a fraction of a second for 150 genomes of 600 links
     atomic_write_text(path, json.dumps(data, separators=(",", ":")))
@@ -162,7 +162,8 @@ def read_checkpoint(path: Path) -> dict:
         raise NavtacticError(f"{path} is not a navtactic NEAT checkpoint (no format {genome_io.CHECKPOINT_FORMAT!r}).")
     if data.get("version") != genome_io.VERSION:
         raise NavtacticError(f"NEAT checkpoint {path} has version {data.get('version')!r}, not {genome_io.VERSION}.")
-    need = ("config_text", "config_sha", "generation", "population", "species", "random_state", "options", "seed")
+    need = ("config_text", "config_sha", "generation", "population", "species", "random_state", "gene_rng_state",
+            "options", "seed")
     missing = [k for k in need if k not in data]
     if missing:
         raise NavtacticError(f"NEAT checkpoint {path} is corrupt: it misses {', '.join(missing)}.")
@@ -204,6 +205,8 @@ def restore_population(data: dict, config: neat.Config, path: Path) -> neat.Popu
             pop.best_genome = genome_io.genome_from_dict(data["best_genome"], config.genome_type, gc)
         v, state, gauss = data["random_state"]
         random.setstate((v, tuple(state), gauss))
+        GridGenome.rng = np.random.default_rng()
+        GridGenome.rng.bit_generator.state = data["gene_rng_state"]
     except (KeyError, TypeError, ValueError, AssertionError) as exc:
         raise NavtacticError(f"NEAT checkpoint {path} is corrupt: {exc.__class__.__name__} {exc}.") from None
     return pop
@@ -270,6 +273,7 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
         # the run goes on from the resolved text, so a resumed run reads exactly what this one read
         config = _config_from_text(text, encoding.num_inputs)
         random.seed(job.seed)
+        GridGenome.rng = np.random.default_rng(job.seed)
         pop = neat.Population(config)
         state = {"curve": [], "seconds": 0.0, "first_pass": None}
     else:
