@@ -70,11 +70,11 @@ def grid_train(
     generations: Annotated[int | None, typer.Option(help="neat: generations to evolve.")] = None,
     minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
-    neat_config: Annotated[Path | None, typer.Option(help="neat: a neat-python config file (default: thesis.cfg).")] = None,
-    neat_set: Annotated[list[str] | None, typer.Option(help="neat: override Section.key=value (repeatable).")] = None,
-    encoding: Annotated[str | None, typer.Option(help="neat: thesis (144 one-hot inputs) or compact (16, 5.2).")] = None,
-    weights_first: Annotated[int | None, typer.Option(help="neat: generations of weight-only evolution (5.2).")] = None,
-    checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations between checkpoints.")] = None,
+    neat_config: Annotated[Path | None, typer.Option(help="neat: neat-python config file.")] = None,
+    neat_set: Annotated[list[str] | None, typer.Option(help="neat: Section.key=value.")] = None,
+    encoding: Annotated[str | None, typer.Option(help="neat: thesis (144) or compact (16).")] = None,
+    weights_first: Annotated[int | None, typer.Option(help="neat: weight-only generations.")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations per checkpoint.")] = None,
     workers: Annotated[int | None, typer.Option(help="neat: processes evaluating genomes.")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
@@ -121,6 +121,29 @@ def grid_eval(
          f"{sidecar['kind']} policy {model} on the {split} grids\n{format_table({split: metrics})}")
 
 
+@grid_app.command("neat-sweep")
+def grid_neat_sweep(
+    table: Annotated[str, typer.Option(help="Thesis table to rerun: 4.16, 4.17, 4.18 or 4.19.")],
+    out: Annotated[Path, typer.Option(help="Folder for one run per value and seed, and the summary.")],
+    seeds: Annotated[int, typer.Option(help="Seeds per value (0, 1, ...).")] = 3,
+    generations: Annotated[int, typer.Option(help="Generations per run (thesis: 1,000).")] = 1000,
+    train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,
+    workers: Annotated[int, typer.Option(help="Processes evaluating genomes.")] = 2,
+    as_json: JsonFlag = False,
+) -> None:
+    """The thesis's single-parameter NEAT experiments over several seeds (finished runs are reused)."""
+    from navtactic.learn.gridjob import GridTrainJob
+    from navtactic.learn.neat.sweep import run_sweep
+
+    for name, value in (("--seeds", seeds), ("--generations", generations), ("--train-grids", train_grids),
+                        ("--workers", workers)):
+        positive(name, value)
+    job = GridTrainJob(algo="neat", seed=0, out=out, train_grids=train_grids, progress=False,
+                       options={"workers": workers, "checkpoint_every": 50})
+    r = run_sweep(table, list(range(seeds)), generations, out, job)
+    emit({k: v for k, v in r.items() if k != "markdown"}, as_json, r["markdown"])
+
+
 @grid_app.command("info")
 def grid_info(
     grid_size: Annotated[int, typer.Option(help="Grid side length including the border wall.")] = 6,
@@ -158,7 +181,7 @@ def bench_grid(
 @bench_app.command("neat-eval")
 def bench_neat_eval(
     genomes: Annotated[int, typer.Option(help="Genomes of the population (evolved a few generations).")] = 10,
-    grids: Annotated[int, typer.Option(help="Grids each genome plays (7,500: the training set size).")] = 7500,
+    grids: Annotated[int, typer.Option(help="Grids each genome plays (7,500: training set size).")] = 7500,
     seed: Annotated[int, typer.Option(help="Seed of the population and the grid sample.")] = 0,
     as_json: JsonFlag = False,
 ) -> None:

@@ -16,18 +16,35 @@ from navtactic.learn.gridjob import train_grid_policy
 from navtactic.learn.neat.config import default_config_path
 
 ROOT = Path(__file__).resolve().parents[1]
-SMALL = ["--train-grids", "200", "--test-grids", "100", "--workers", "1", "--neat-set", "NEAT.pop_size=12",
-         "--no-progress"]
+SMALL = [
+    "--train-grids",
+    "200",
+    "--test-grids",
+    "100",
+    "--workers",
+    "1",
+    "--neat-set",
+    "NEAT.pop_size=12",
+    "--no-progress",
+]
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "navtactic", *args], capture_output=True, text=True, timeout=120,
-                          env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "navtactic", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        cwd=ROOT,
+    )
 
 
 def snapshot(directory: Path) -> dict[str, str]:
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()}
+    return {
+        p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()
+    }
 
 
 def assert_one_sentence(r: subprocess.CompletedProcess, *words: str) -> None:
@@ -44,8 +61,17 @@ def run_dir(tmp_path_factory) -> Path:
     from navtactic.learn.gridjob import GridTrainJob
 
     out = tmp_path_factory.mktemp("cli") / "run"
-    train_grid_policy(GridTrainJob(algo="neat", seed=1, out=out, train_grids=200, test_grids=100, progress=False,
-                                   options={"generations": 2, "workers": 1, "neat_set": ["NEAT.pop_size=12"]}))
+    train_grid_policy(
+        GridTrainJob(
+            algo="neat",
+            seed=1,
+            out=out,
+            train_grids=200,
+            test_grids=100,
+            progress=False,
+            options={"generations": 2, "workers": 1, "neat_set": ["NEAT.pop_size=12"]},
+        )
+    )
     return out
 
 
@@ -65,19 +91,41 @@ def edited_config(tmp_path: Path, old: str, new: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("old,new,words", [
-    ("pop_size              = 150", "pop_size              = 150\npopulation_size = 3", ["unknown", "population_size"]),
-    ("conn_add_prob         = 0.05\n", "", ["missing", "conn_add_prob"]),
-    ("num_inputs            = 144", "num_inputs            = 100", ["100 inputs", "144"]),
-    ("num_outputs           = 4", "num_outputs           = 3", ["4 outputs"]),
-    ("weight_init_type      = uniform", "weight_init_type      = triangle", ["not valid for neat-python"]),
-])
+@pytest.mark.parametrize(
+    "old,new,words",
+    [
+        (
+            "pop_size              = 150",
+            "pop_size              = 150\npopulation_size = 3",
+            ["unknown", "population_size"],
+        ),
+        ("conn_add_prob         = 0.05\n", "", ["missing", "conn_add_prob"]),
+        ("num_inputs            = 144", "num_inputs            = 100", ["100 inputs", "144"]),
+        ("num_outputs           = 4", "num_outputs           = 3", ["4 outputs"]),
+        (
+            "weight_init_type      = uniform",
+            "weight_init_type      = triangle",
+            ["not valid for neat-python"],
+        ),
+    ],
+)
 def test_bad_config_is_one_sentence_and_overwrites_nothing(tmp_path, run_dir, old, new, words):
     out = tmp_path / "out"
     shutil.copytree(run_dir, out)
     before = snapshot(out)
-    r = cli("grid", "train", "--algo", "neat", "--out", str(out), "--generations", "2",
-            "--neat-config", str(edited_config(tmp_path, old, new)), *SMALL)
+    r = cli(
+        "grid",
+        "train",
+        "--algo",
+        "neat",
+        "--out",
+        str(out),
+        "--generations",
+        "2",
+        "--neat-config",
+        str(edited_config(tmp_path, old, new)),
+        *SMALL,
+    )
     assert_one_sentence(r, *words)
     assert snapshot(out) == before
 
@@ -85,16 +133,31 @@ def test_bad_config_is_one_sentence_and_overwrites_nothing(tmp_path, run_dir, ol
 def test_corrupt_or_foreign_checkpoint_refused_on_resume(tmp_path, run_dir):
     out = tmp_path / "out"
     shutil.copytree(run_dir, out)
-    for content, words in (("{not json", ["not valid JSON"]), ('{"format": "something-else"}', ["not a navtactic"]),
-                           (None, ["checksum"])):
+    for content, words in (
+        ("{not json", ["not valid JSON"]),
+        ('{"format": "something-else"}', ["not a navtactic"]),
+        (None, ["checksum"]),
+    ):
         if content is None:
             data = json.loads((run_dir / "checkpoint.json").read_text())
             data["config_text"] = data["config_text"].replace("0.4", "0.9")
             content = json.dumps(data)
         (out / "checkpoint.json").write_text(content)
         before = snapshot(out)
-        r = cli("grid", "train", "--algo", "neat", "--seed", "1", "--out", str(out), "--generations", "4", "--resume",
-                *SMALL)
+        r = cli(
+            "grid",
+            "train",
+            "--algo",
+            "neat",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--generations",
+            "4",
+            "--resume",
+            *SMALL,
+        )
         assert_one_sentence(r, *words)
         assert snapshot(out) == before
 
@@ -104,8 +167,11 @@ def test_corrupt_or_foreign_genome_refused_by_eval(tmp_path, run_dir):
     shutil.copytree(run_dir, out)
     genome = json.loads((run_dir / "genome.json").read_text())
     genome["connections"][0]["out"] = 999
-    for content, words in (("[]", ["not a navtactic NEAT genome"]), (json.dumps(genome), ["corrupt", "999"]),
-                           ('{"format": "navtactic-neat-genome", "version": 1}', ["corrupt"])):
+    for content, words in (
+        ("[]", ["not a navtactic NEAT genome"]),
+        (json.dumps(genome), ["corrupt", "999"]),
+        ('{"format": "navtactic-neat-genome", "version": 1}', ["corrupt"]),
+    ):
         (out / "genome.json").write_text(content)
         r = cli("grid", "eval", str(out), "--split", "test", "--json")
         assert_one_sentence(r, *words)
@@ -115,9 +181,12 @@ def test_zero_generations_and_bad_options(tmp_path, run_dir):
     out = tmp_path / "out"
     shutil.copytree(run_dir, out)
     before = snapshot(out)
-    for extra, words in ((["--generations", "0"], ["--generations"]), (["--encoding", "pixels"], ["encoding"]),
-                         (["--neat-set", "nonsense"], ["Section.key=value"]),
-                         (["--neat-set", "GridGenome.no_such_key=1"], ["no_such_key"])):
+    for extra, words in (
+        (["--generations", "0"], ["--generations"]),
+        (["--encoding", "pixels"], ["encoding"]),
+        (["--neat-set", "nonsense"], ["Section.key=value"]),
+        (["--neat-set", "GridGenome.no_such_key=1"], ["no_such_key"]),
+    ):
         r = cli("grid", "train", "--algo", "neat", "--out", str(out), *SMALL, *extra)
         assert_one_sentence(r, *words)
         assert snapshot(out) == before

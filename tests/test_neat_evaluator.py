@@ -29,15 +29,32 @@ def world() -> GridWorld:
 
 def random_population(num_inputs: int, seed: int, size: int = 24, generations: int = 10):
     """Genomes grown under random fitness with every activation, biases, and links switched off."""
-    config = load_config(None, num_inputs, {
-        "NEAT": {"pop_size": str(size)},
-        "GridGenome": {"num_inputs": str(num_inputs), "activation_options": " ".join(sorted(ACTIVATIONS)),
-                       "activation_default": "random", "activation_mutate_rate": "0.3",
-                       "bias_mutate_rate": "0.5", "bias_mutate_power": "0.5", "bias_max_value": "2",
-                       "bias_min_value": "-2", "response_init_mean": "1.0", "response_init_stdev": "0.1",
-                       "response_min_value": "-3", "response_max_value": "3", "response_mutate_rate": "0.2",
-                       "response_mutate_power": "0.2", "node_add_prob": "0.8", "conn_add_prob": "0.8",
-                       "enabled_mutate_rate": "0.05"}})
+    config = load_config(
+        None,
+        num_inputs,
+        {
+            "NEAT": {"pop_size": str(size)},
+            "GridGenome": {
+                "num_inputs": str(num_inputs),
+                "activation_options": " ".join(sorted(ACTIVATIONS)),
+                "activation_default": "random",
+                "activation_mutate_rate": "0.3",
+                "bias_mutate_rate": "0.5",
+                "bias_mutate_power": "0.5",
+                "bias_max_value": "2",
+                "bias_min_value": "-2",
+                "response_init_mean": "1.0",
+                "response_init_stdev": "0.1",
+                "response_min_value": "-3",
+                "response_max_value": "3",
+                "response_mutate_rate": "0.2",
+                "response_mutate_power": "0.2",
+                "node_add_prob": "0.8",
+                "conn_add_prob": "0.8",
+                "enabled_mutate_rate": "0.05",
+            },
+        },
+    )
     random.seed(seed)
     GridGenome.rng = np.random.default_rng(seed)
     pop = neat.Population(config)

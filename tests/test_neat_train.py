@@ -22,15 +22,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def small_job(out: Path, seed: int = 3, generations: int = 6, **options) -> GridTrainJob:
-    return GridTrainJob(algo="neat", seed=seed, out=out, train_grids=300, test_grids=200, progress=False,
-                        options={"generations": generations, "workers": 1, "neat_set": ["NEAT.pop_size=24"],
-                                 **options})
+    return GridTrainJob(
+        algo="neat",
+        seed=seed,
+        out=out,
+        train_grids=300,
+        test_grids=200,
+        progress=False,
+        options={"generations": generations, "workers": 1, "neat_set": ["NEAT.pop_size=24"], **options},
+    )
 
 
 def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "navtactic", *args], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "navtactic", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=ROOT,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +57,14 @@ def test_fitness_improves_over_a_few_generations(trained):
     curve = [row for row in csv_rows(out / "curve.csv")]
     assert len(curve) == 8 and summary["generations"] == 8
     assert float(curve[-1]["fitness"]) > float(curve[0]["fitness"])
-    for name in ("genome.json", "network.png", "layers.png", "structure.json", "training.png", "checkpoint.json"):
+    for name in (
+        "genome.json",
+        "network.png",
+        "layers.png",
+        "structure.json",
+        "training.png",
+        "checkpoint.json",
+    ):
         assert (out / name).is_file(), name
 
 
@@ -63,7 +82,10 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
     assert metrics.to_dict() == summary["metrics"]["test"]
     r = cli("grid", "eval", str(out), "--split", "all", "--json")
     assert r.returncode == 0, r.stderr
-    assert json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"] == summary["metrics"]["all"]["solved_rate"]
+    assert (
+        json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"]
+        == summary["metrics"]["all"]["solved_rate"]
+    )
     # the loaded policy acts exactly like the network compiled from the genome in memory
     policy, _ = load_policy(out)
     world = GridWorld()
@@ -77,7 +99,7 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
 def test_same_seed_same_result(tmp_path):
     a = train_grid_policy(small_job(tmp_path / "a", seed=7, generations=3))
     b = train_grid_policy(small_job(tmp_path / "b", seed=7, generations=3))
-    c = train_grid_policy(small_job(tmp_path / "c", seed=8, generations=3))
+    train_grid_policy(small_job(tmp_path / "c", seed=8, generations=3))
     ga, gb, gc = ((tmp_path / n / "genome.json").read_text() for n in "abc")
     assert ga == gb and a["metrics"] == b["metrics"]
     assert ga != gc
@@ -86,9 +108,31 @@ def test_same_seed_same_result(tmp_path):
 def test_killed_run_resumes_with_its_generation_count_and_best(tmp_path):
     out = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "grid", "train", "--algo", "neat", "--seed", "5",
-                             "--out", str(out), "--generations", "200", "--checkpoint-every", "2", "--no-progress",
-                             *SMALL], env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "navtactic",
+            "grid",
+            "train",
+            "--algo",
+            "neat",
+            "--seed",
+            "5",
+            "--out",
+            str(out),
+            "--generations",
+            "200",
+            "--checkpoint-every",
+            "2",
+            "--no-progress",
+            *SMALL,
+        ],
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     ckpt = out / "checkpoint.json"
     deadline = time.time() + 90
     while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
@@ -100,8 +144,22 @@ def test_killed_run_resumes_with_its_generation_count_and_best(tmp_path):
     done = saved["generation"]
     assert done >= 2 and len(saved["curve"]) == done
     total = done + 2
-    r = cli("grid", "train", "--algo", "neat", "--seed", "5", "--out", str(out), "--generations", str(total),
-            "--resume", "--json", "--no-progress", *SMALL)
+    r = cli(
+        "grid",
+        "train",
+        "--algo",
+        "neat",
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+        "--generations",
+        str(total),
+        "--resume",
+        "--json",
+        "--no-progress",
+        *SMALL,
+    )
     assert r.returncode == 0, r.stderr
     resumed = json.loads(r.stdout.strip().splitlines()[-1])
     assert resumed["generations"] == total and resumed["resumed"] is True
@@ -111,3 +169,29 @@ def test_killed_run_resumes_with_its_generation_count_and_best(tmp_path):
     assert full["best_fitness"] == resumed["best_fitness"]
     drop_time = lambda rows: [{k: v for k, v in row.items() if k != "seconds"} for row in rows]  # noqa: E731
     assert drop_time(csv_rows(tmp_path / "full" / "curve.csv")) == drop_time(csv_rows(out / "curve.csv"))
+
+
+def test_compact_encoding_and_weights_first(tmp_path):
+    out = tmp_path / "compact"
+    summary = train_grid_policy(small_job(out, generations=3, encoding="compact", weights_first=2))
+    genome = json.loads((out / "genome.json").read_text())
+    assert genome["num_inputs"] == 16 and genome["encoding"] == "compact"
+    rows = csv_rows(out / "curve.csv")
+    # the populations of generations 1-3 come from weight-only reproduction: 16 x 4 links, no hidden nodes
+    assert all(r["nodes"] == "4" and r["links"] == "64" for r in rows)
+    population = json.loads((out / "checkpoint.json").read_text())["population"]
+    assert any(len(g["nodes"]) > 4 for g in population), "topology did not grow after the weight-only phase"
+    metrics, _ = evaluate_policy_dir(out, "test")
+    assert metrics.to_dict() == summary["metrics"]["test"]
+
+
+@pytest.mark.slow
+def test_sweep_reads_back_finished_runs(tmp_path):
+    from navtactic.learn.neat.sweep import run_sweep
+
+    job = small_job(tmp_path, generations=1)
+    first = run_sweep("4.18", [0, 1], 1, tmp_path, job)
+    mtimes = {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}
+    second = run_sweep("4.18", [0, 1], 1, tmp_path, job)
+    assert first["rows"] == second["rows"] and len(mtimes) == 10
+    assert mtimes == {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}

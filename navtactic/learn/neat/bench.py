@@ -53,7 +53,9 @@ def loop_rollout(genome, config, encoding: Encoding, grids: np.ndarray):
     return returns, visited
 
 
-def neat_eval_benchmark(genomes: int = 10, grids: int = 2500, seed: int = 0, encoding: str = "thesis") -> dict:
+def neat_eval_benchmark(
+    genomes: int = 10, grids: int = 2500, seed: int = 0, encoding: str = "thesis"
+) -> dict:
     world = GridWorld()
     enc = Encoding(world, encoding)
     config = load_config(None, enc.num_inputs, {"NEAT": {"pop_size": str(max(genomes, 10))}})
@@ -75,7 +77,16 @@ def neat_eval_benchmark(genomes: int = 10, grids: int = 2500, seed: int = 0, enc
         max_diff = max(max_diff, float(np.abs(ours - np.array([v[2] for v in visited])).max()))
     hidden = [sum(1 for k in g.nodes if k > 3) for g in population]
     disabled = [sum(1 for c in g.connections.values() if not c.enabled) for g in population]
-    return {"genomes": len(population), "grids": len(idx), "states": sum(len(v) for _, v in loops),
-            "batched_s": round(batched_s, 4), "loop_s": round(loop_s, 3), "speedup": round(loop_s / batched_s, 1),
-            "max_abs_diff": max_diff, "returns_equal": returns_equal, "hidden_nodes_max": max(hidden),
-            "disabled_links_max": max(disabled), "encoding": encoding}
+    return {
+        "genomes": len(population),
+        "grids": len(idx),
+        "states": sum(len(v) for _, v in loops),
+        "batched_s": round(batched_s, 4),
+        "loop_s": round(loop_s, 3),
+        "speedup": round(loop_s / batched_s, 1),
+        "max_abs_diff": max_diff,
+        "returns_equal": returns_equal,
+        "hidden_nodes_max": max(hidden),
+        "disabled_links_max": max(disabled),
+        "encoding": encoding,
+    }

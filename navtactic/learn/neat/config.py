@@ -34,13 +34,17 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
 
     @classmethod
     def parse_config(cls, param_dict):
-        return DefaultClassConfig(param_dict,
-                                  [ConfigParameter("compatibility_threshold", float),
-                                   ConfigParameter("min_species", int),
-                                   ConfigParameter("max_species", int),
-                                   ConfigParameter("threshold_modifier", float),
-                                   ConfigParameter("min_threshold", float)],
-                                  "DynamicSpeciesSet")
+        return DefaultClassConfig(
+            param_dict,
+            [
+                ConfigParameter("compatibility_threshold", float),
+                ConfigParameter("min_species", int),
+                ConfigParameter("max_species", int),
+                ConfigParameter("threshold_modifier", float),
+                ConfigParameter("min_threshold", float),
+            ],
+            "DynamicSpeciesSet",
+        )
 
     def __init__(self, config, reporters):
         super().__init__(config, reporters)
@@ -67,7 +71,6 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         elif len(self.species) > c.max_species:
             self.threshold += c.threshold_modifier
 
-
     def _speciate_once(self, population, generation, threshold, distances) -> None:
         """neat-python's ``DefaultSpeciesSet.speciate`` with a given threshold and a distance cache
         shared by the retries."""
@@ -75,7 +78,9 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         representatives, members = {}, {}
         for sid in sorted(self.species):
             s = self.species[sid]
-            _, rep = min(((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0])
+            _, rep = min(
+                ((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0]
+            )
             representatives[sid], members[sid] = rep, [rep]
             unspeciated.remove(rep)
         for gid in unspeciated:
@@ -103,17 +108,21 @@ class ThesisReproduction(neat.DefaultReproduction):
 
     @classmethod
     def parse_config(cls, param_dict):
-        return DefaultClassConfig(param_dict,
-                                  [ConfigParameter("elitism", int),
-                                   ConfigParameter("survival_threshold", float),
-                                   ConfigParameter("min_species_size", int),
-                                   ConfigParameter("crossover_rate", float),
-                                   ConfigParameter("overall_mutation_rate", float),
-                                   ConfigParameter("young_age_threshold", int),
-                                   ConfigParameter("young_age_fitness_boost", float),
-                                   ConfigParameter("old_age_threshold", int),
-                                   ConfigParameter("old_age_penalty", float)],
-                                  "ThesisReproduction")
+        return DefaultClassConfig(
+            param_dict,
+            [
+                ConfigParameter("elitism", int),
+                ConfigParameter("survival_threshold", float),
+                ConfigParameter("min_species_size", int),
+                ConfigParameter("crossover_rate", float),
+                ConfigParameter("overall_mutation_rate", float),
+                ConfigParameter("young_age_threshold", int),
+                ConfigParameter("young_age_fitness_boost", float),
+                ConfigParameter("old_age_threshold", int),
+                ConfigParameter("old_age_penalty", float),
+            ],
+            "ThesisReproduction",
+        )
 
     def age_factor(self, species, generation: int) -> float:
         c = self.reproduction_config
@@ -146,8 +155,9 @@ class ThesisReproduction(neat.DefaultReproduction):
             s.adjusted_fitness = (mean(m.fitness for m in s.members.values()) - lo) / span
             s.adjusted_fitness *= self.age_factor(s, generation)
         min_size = max(c.min_species_size, c.elitism)
-        spawn_amounts = self.compute_spawn([s.adjusted_fitness for s in remaining],
-                                           [len(s.members) for s in remaining], pop_size, min_size)
+        spawn_amounts = self.compute_spawn(
+            [s.adjusted_fitness for s in remaining], [len(s.members) for s in remaining], pop_size, min_size
+        )
         spawn_amounts = self._adjust_spawn_exact(spawn_amounts, pop_size, min_size)
         new_population = {}
         species.species = {}
@@ -156,10 +166,10 @@ class ThesisReproduction(neat.DefaultReproduction):
             old = sorted(s.members.items(), reverse=True, key=lambda x: (x[1].fitness, x[0]))
             s.members = {}
             species.species[s.key] = s
-            for gid, g in old[:c.elitism]:
+            for gid, g in old[: c.elitism]:
                 new_population[gid] = g
                 spawn -= 1
-            parents = old[:max(2, int(math.ceil(c.survival_threshold * len(old))))]
+            parents = old[: max(2, int(math.ceil(c.survival_threshold * len(old))))]
             for _ in range(max(0, spawn)):
                 p1_id, p1 = random.choice(parents)
                 gid = next(self.genome_indexer)
@@ -258,14 +268,20 @@ class GridGenome(neat.DefaultGenome):
         r = rng.random(n)
         perturb = r < c.weight_mutate_rate
         replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-        w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
-                             c.weight_min_value, c.weight_max_value)
+        w[perturb] = np.clip(
+            w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+            c.weight_min_value,
+            c.weight_max_value,
+        )
         k = int(replace.sum())
         if k:
             kind = c.weight_init_type.lower()
             if "gauss" in kind or "normal" in kind:
-                w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
-                                     c.weight_min_value, c.weight_max_value)
+                w[replace] = np.clip(
+                    rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
+                    c.weight_min_value,
+                    c.weight_max_value,
+                )
             else:
                 lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
                 hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
@@ -286,12 +302,15 @@ class GridGenome(neat.DefaultGenome):
         if cached is None:
             nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
             nodes = [self.nodes[k] for k in nk.tolist()]
-            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
+            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(
+                -1, 3
+            )
             ns = [(n.activation, n.aggregation) for n in nodes]
             ck = sorted(self.connections)
             code = np.array([((a + (1 << 20)) << 40) + b for a, b in ck], dtype=np.int64)
-            cv = np.array([[self.connections[k].weight, self.connections[k].enabled] for k in ck],
-                          dtype=np.float64).reshape(-1, 2)
+            cv = np.array(
+                [[self.connections[k].weight, self.connections[k].enabled] for k in ck], dtype=np.float64
+            ).reshape(-1, 2)
             cached = self._arrays = (nk, nv, ns, code, cv)
         return cached
 
@@ -299,7 +318,10 @@ class GridGenome(neat.DefaultGenome):
         """Same value as ``DefaultGenome.distance`` (up to summation order)."""
         nk1, nv1, ns1, ck1, cv1 = self.arrays()
         nk2, nv2, ns2, ck2, cv2 = other.arrays()
-        coeff, disjoint_coeff = config.compatibility_weight_coefficient, config.compatibility_disjoint_coefficient
+        coeff, disjoint_coeff = (
+            config.compatibility_weight_coefficient,
+            config.compatibility_disjoint_coefficient,
+        )
         distance = 0.0
         if len(nk1) or len(nk2):
             _, i1, i2 = np.intersect1d(nk1, nk2, assume_unique=True, return_indices=True)
@@ -316,8 +338,12 @@ class GridGenome(neat.DefaultGenome):
         return float(distance)
 
 
-SECTION_CLASSES = {"GridGenome": GridGenome, "DynamicSpeciesSet": DynamicSpeciesSet,
-                   "DefaultStagnation": neat.DefaultStagnation, "ThesisReproduction": ThesisReproduction}
+SECTION_CLASSES = {
+    "GridGenome": GridGenome,
+    "DynamicSpeciesSet": DynamicSpeciesSet,
+    "DefaultStagnation": neat.DefaultStagnation,
+    "ThesisReproduction": ThesisReproduction,
+}
 
 
 def default_config_path() -> Path:
@@ -326,15 +352,37 @@ def default_config_path() -> Path:
 
 def _known_keys(section: str) -> set[str]:
     if section == "NEAT":
-        return {"pop_size", "fitness_criterion", "fitness_threshold", "reset_on_extinction",
-                "no_fitness_termination", "seed"}
+        return {
+            "pop_size",
+            "fitness_criterion",
+            "fitness_threshold",
+            "reset_on_extinction",
+            "no_fitness_termination",
+            "seed",
+        }
     if section == "GridGenome":
-        params = [ConfigParameter(n, str) for n in
-                  ("num_inputs", "num_outputs", "num_hidden", "feed_forward", "compatibility_disjoint_coefficient",
-                   "compatibility_weight_coefficient", "conn_add_prob", "conn_delete_prob", "node_add_prob",
-                   "node_delete_prob", "single_structural_mutation", "structural_mutation_surer",
-                   "initial_connection")]
-        params += neat.genes.DefaultNodeGene.get_config_params() + neat.genes.DefaultConnectionGene.get_config_params()
+        params = [
+            ConfigParameter(n, str)
+            for n in (
+                "num_inputs",
+                "num_outputs",
+                "num_hidden",
+                "feed_forward",
+                "compatibility_disjoint_coefficient",
+                "compatibility_weight_coefficient",
+                "conn_add_prob",
+                "conn_delete_prob",
+                "node_add_prob",
+                "node_delete_prob",
+                "single_structural_mutation",
+                "structural_mutation_surer",
+                "initial_connection",
+            )
+        ]
+        params += (
+            neat.genes.DefaultNodeGene.get_config_params()
+            + neat.genes.DefaultConnectionGene.get_config_params()
+        )
         return {p.name for p in params}
     raise KeyError(section)
 
@@ -345,7 +393,10 @@ def _section_keys(section: str) -> tuple[set[str], set[str]]:
         known = _known_keys(section)
         return known, known - {"no_fitness_termination", "seed"}
     if section == "GridGenome":
-        genes = neat.genes.DefaultNodeGene.get_config_params() + neat.genes.DefaultConnectionGene.get_config_params()
+        genes = (
+            neat.genes.DefaultNodeGene.get_config_params()
+            + neat.genes.DefaultConnectionGene.get_config_params()
+        )
         known = _known_keys(section)
         optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection"}
         optional |= {p.name for p in genes if p.default is not None}
@@ -387,17 +438,23 @@ def check_config_file(path: Path) -> configparser.ConfigParser:
         keys = set(parser[section])
         unknown = sorted(keys - known)
         if unknown:
-            raise NavtacticError(f"NEAT config {path} has unknown key(s) in [{section}]: {', '.join(unknown)}.")
+            raise NavtacticError(
+                f"NEAT config {path} has unknown key(s) in [{section}]: {', '.join(unknown)}."
+            )
         missing = sorted(required - keys)
         if missing:
-            raise NavtacticError(f"NEAT config {path} is missing key(s) in [{section}]: {', '.join(missing)}.")
+            raise NavtacticError(
+                f"NEAT config {path} is missing key(s) in [{section}]: {', '.join(missing)}."
+            )
     extra = sorted(set(parser.sections()) - {"NEAT", *SECTION_CLASSES})
     if extra:
         raise NavtacticError(f"NEAT config {path} has unknown section(s): {', '.join(extra)}.")
     return parser
 
 
-def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None) -> neat.Config:
+def load_config(
+    path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None
+) -> neat.Config:
     """Load and check a neat-python config for the grid task with ``num_inputs`` inputs.
 
     ``overrides`` maps section -> key -> value (strings as in the file), applied before parsing;
@@ -416,27 +473,37 @@ def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[st
     except ValueError:
         raise NavtacticError(f"NEAT config {path}: num_inputs and num_outputs must be integers.") from None
     if inputs != num_inputs or outputs != 4:
-        raise NavtacticError(f"NEAT config {path} has {inputs} inputs and {outputs} outputs, but this grid encoding "
-                             f"needs {num_inputs} inputs and 4 outputs (up, down, left, right).")
+        raise NavtacticError(
+            f"NEAT config {path} has {inputs} inputs and {outputs} outputs, but this grid encoding "
+            f"needs {num_inputs} inputs and 4 outputs (up, down, left, right)."
+        )
     if g.get("feed_forward", "").strip().lower() not in ("true", "1", "yes", "on"):
-        raise NavtacticError(f"NEAT config {path}: the grid learner evolves feed-forward networks only "
-                             f"(feed_forward = True; the thesis used RecurrentProb = 0).")
+        raise NavtacticError(
+            f"NEAT config {path}: the grid learner evolves feed-forward networks only "
+            f"(feed_forward = True; the thesis used RecurrentProb = 0)."
+        )
     aggregations = g.get("aggregation_options", "").split()
     if aggregations != ["sum"]:
-        raise NavtacticError(f"NEAT config {path}: the batched evaluator supports the 'sum' aggregation only, "
-                             f"not {' '.join(aggregations) or 'none'}.")
+        raise NavtacticError(
+            f"NEAT config {path}: the batched evaluator supports the 'sum' aggregation only, "
+            f"not {' '.join(aggregations) or 'none'}."
+        )
     from navtactic.learn.neat.evaluator import ACTIVATIONS
 
     bad = [a for a in g.get("activation_options", "").split() if a not in ACTIVATIONS]
     if bad:
-        raise NavtacticError(f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "
-                             f"choose from {', '.join(sorted(ACTIVATIONS))}.")
+        raise NavtacticError(
+            f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "
+            f"choose from {', '.join(sorted(ACTIVATIONS))}."
+        )
     import tempfile
 
     with tempfile.NamedTemporaryFile("w", suffix=".cfg", delete=False, encoding="utf-8") as tmp:
         parser.write(tmp)
     try:
-        config = neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name)
+        config = neat.Config(
+            GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name
+        )
         # some values (init types, options) are only read when a genome is made: make one, and mutate it
         state, rng_state = random.getstate(), GridGenome.rng.bit_generator.state
         try:
@@ -452,7 +519,9 @@ def load_config(path: Path | None, num_inputs: int, overrides: dict[str, dict[st
         return config
     except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts
         text = " ".join(str(exc).split()) or exc.__class__.__name__
-        raise NavtacticError(f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}.") from None
+        raise NavtacticError(
+            f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}."
+        ) from None
     finally:
         Path(tmp.name).unlink(missing_ok=True)
 

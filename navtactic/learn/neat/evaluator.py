@@ -46,9 +46,11 @@ ACTIVATIONS = {
     "relu": lambda z: np.where(z > 0.0, z, 0.0),
     "elu": lambda z: np.where(z > 0.0, z, _safe_exp_minus_one(z)),
     "lelu": lambda z: np.where(z > 0.0, z, 0.005 * z),
-    "selu": lambda z: np.where(z > 0.0, 1.0507009873554804934193349852946 * z,
-                               1.0507009873554804934193349852946 * 1.6732632423543772848170429916717
-                               * _safe_exp_minus_one(z)),
+    "selu": lambda z: np.where(
+        z > 0.0,
+        1.0507009873554804934193349852946 * z,
+        1.0507009873554804934193349852946 * 1.6732632423543772848170429916717 * _safe_exp_minus_one(z),
+    ),
     "softplus": lambda z: 0.2 * np.log(1.0 + np.exp(_clip(5.0 * z, -60.0, 60.0))),
     "identity": lambda z: z,
     "clamped": lambda z: _clip(z, -1.0, 1.0),
@@ -57,8 +59,8 @@ ACTIVATIONS = {
     "exp": lambda z: np.exp(_clip(z, -60.0, 60.0)),
     "abs": np.abs,
     "hat": lambda z: np.maximum(0.0, 1.0 - np.abs(z)),
-    "square": lambda z: z ** 2,
-    "cube": lambda z: z ** 3,
+    "square": lambda z: z**2,
+    "cube": lambda z: z**3,
 }
 """Vectorised twins of neat-python's built-in activations (same clamps, same constants)."""
 
@@ -94,9 +96,9 @@ class CompiledNet:
         n = pre_inputs.shape[0]
         values = np.zeros((n, len(self.nodes)), dtype=np.float64)
         for layer in self.layers:
-            pre = pre_inputs[:, layer.start:layer.stop]
+            pre = pre_inputs[:, layer.start : layer.stop]
             if layer.weights is not None:
-                pre = pre + values[:, :layer.start] @ layer.weights
+                pre = pre + values[:, : layer.start] @ layer.weights
             for name, cols in layer.groups:
                 idx = layer.start + cols
                 values[:, idx] = ACTIVATIONS[name](self.bias[idx] + self.response[idx] * pre[:, cols])
@@ -110,13 +112,20 @@ class CompiledNet:
 def compile_genome(genome, genome_config) -> CompiledNet:
     """Compile a neat-python genome (or anything with ``nodes`` and ``connections`` genes)."""
     input_keys, output_keys = list(genome_config.input_keys), list(genome_config.output_keys)
-    return compile_parts(len(input_keys), output_keys,
-                         {k: (n.bias, n.response, n.activation, n.aggregation) for k, n in genome.nodes.items()},
-                         [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled])
+    return compile_parts(
+        len(input_keys),
+        output_keys,
+        {k: (n.bias, n.response, n.activation, n.aggregation) for k, n in genome.nodes.items()},
+        [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled],
+    )
 
 
-def compile_parts(num_inputs: int, output_keys: list[int], nodes: dict[int, tuple[float, float, str, str]],
-                  links: list[tuple[int, int, float]]) -> CompiledNet:
+def compile_parts(
+    num_inputs: int,
+    output_keys: list[int],
+    nodes: dict[int, tuple[float, float, str, str]],
+    links: list[tuple[int, int, float]],
+) -> CompiledNet:
     """Compile from plain parts: node key -> (bias, response, activation, aggregation), enabled links."""
     input_keys = [-i - 1 for i in range(num_inputs)]
     conns = [(a, b) for a, b, _ in links]
@@ -143,7 +152,9 @@ def compile_parts(num_inputs: int, output_keys: list[int], nodes: dict[int, tupl
         for j, k in enumerate(keys):
             b, r, act, agg = nodes[k]
             if agg != "sum":
-                raise ValueError(f"node {k} aggregates with {agg!r}; the batched evaluator supports 'sum' only")
+                raise ValueError(
+                    f"node {k} aggregates with {agg!r}; the batched evaluator supports 'sum' only"
+                )
             if act not in ACTIVATIONS:
                 raise ValueError(f"node {k} has the unknown activation {act!r}")
             bias[start + j], response[start + j] = b, r
@@ -153,8 +164,14 @@ def compile_parts(num_inputs: int, output_keys: list[int], nodes: dict[int, tupl
                     input_weights[-a - 1, start + j] += w
                 else:
                     weights[pos[a], j] += w
-        compiled_layers.append(Layer(start, stop, weights if weights is not None and weights.any() else None,
-                                     [(name, np.asarray(cols)) for name, cols in sorted(acts.items())]))
+        compiled_layers.append(
+            Layer(
+                start,
+                stop,
+                weights if weights is not None and weights.any() else None,
+                [(name, np.asarray(cols)) for name, cols in sorted(acts.items())],
+            )
+        )
         start = stop
     out_pos = []
     for k in output_keys:
@@ -166,8 +183,15 @@ def compile_parts(num_inputs: int, output_keys: list[int], nodes: dict[int, tupl
             compiled_layers.append(Layer(n - 1, n, None, [("identity", np.asarray([0]))]))
             bias[n - 1], response[n - 1] = 0.0, 0.0
             order.append(k)
-    return CompiledNet(num_inputs, order, input_weights[:, :n], bias[:n], response[:n], compiled_layers,
-                       np.asarray(out_pos, dtype=np.int64))
+    return CompiledNet(
+        num_inputs,
+        order,
+        input_weights[:, :n],
+        bias[:n],
+        response[:n],
+        compiled_layers,
+        np.asarray(out_pos, dtype=np.int64),
+    )
 
 
 # -- the grid task --------------------------------------------------------------------------------
@@ -199,14 +223,19 @@ class Encoding:
             self.player_value = 1.0
         else:
             self.constant_rows = np.zeros(0, dtype=np.int64)
-            self.item_rows = [(self.cell_to_inner[world.walls], self.WALL), (self.cell_to_inner[world.minus], self.MINUS),
-                              (self.cell_to_inner[world.plus], self.PLUS)]
+            self.item_rows = [
+                (self.cell_to_inner[world.walls], self.WALL),
+                (self.cell_to_inner[world.minus], self.MINUS),
+                (self.cell_to_inner[world.plus], self.PLUS),
+            ]
             self.player_rows = self.cell_to_inner
             self.player_value = self.PLAYER
 
     def static(self, input_weights: np.ndarray, grids: np.ndarray) -> np.ndarray:
         """Input part of every node from the grid's fixed items, ``(len(grids), nodes)``."""
-        out = np.broadcast_to(input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1]))
+        out = np.broadcast_to(
+            input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1])
+        )
         out = out.copy()
         for rows, value in self.item_rows:
             for col in range(rows.shape[1]):
@@ -226,8 +255,12 @@ class Encoding:
             return obs
         c = self.world.spec.cells
         layers = obs.reshape(len(obs), 4, c)[:, :, self.inner]
-        return (self.PLAYER * layers[:, 0] + self.WALL * layers[:, 1] + self.MINUS * layers[:, 2]
-                + self.PLUS * layers[:, 3])
+        return (
+            self.PLAYER * layers[:, 0]
+            + self.WALL * layers[:, 1]
+            + self.MINUS * layers[:, 2]
+            + self.PLUS * layers[:, 3]
+        )
 
     def inputs(self, grids: np.ndarray, positions: np.ndarray) -> np.ndarray:
         return self.from_obs(self.world.observe(grids, positions))
@@ -241,8 +274,9 @@ def max_returns(world: GridWorld, grids: np.ndarray) -> np.ndarray:
     return REWARD_PLUS + REWARD_STEP * (steps - 1)
 
 
-def grid_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray,
-                 static: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def grid_rollout(
+    net: CompiledNet, encoding: Encoding, grids: np.ndarray, static: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Greedy episodes of ``net`` on ``grids``: (return, reached plus) per grid, all grids at once."""
     world = encoding.world
     grids = np.asarray(grids, dtype=np.int64)
@@ -257,7 +291,9 @@ def grid_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray,
     while len(alive):
         out = net.forward(static[alive] + player[pos[alive]])
         actions = np.argmax(out, axis=1)
-        new, rewards, terminated, truncated, hit_plus = world.step(grids[alive], pos[alive], actions, steps[alive])
+        new, rewards, terminated, truncated, hit_plus = world.step(
+            grids[alive], pos[alive], actions, steps[alive]
+        )
         pos[alive] = new
         steps[alive] += 1
         returns[alive] += rewards
@@ -266,7 +302,9 @@ def grid_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray,
     return returns, solved
 
 
-def grid_fitness(net: CompiledNet, encoding: Encoding, grids: np.ndarray, max_total: float) -> tuple[float, float]:
+def grid_fitness(
+    net: CompiledNet, encoding: Encoding, grids: np.ndarray, max_total: float
+) -> tuple[float, float]:
     """Thesis 3.4 step 6: the rewards summed over ``grids`` divided by the best possible sum; and the
     share of grids solved."""
     returns, solved = grid_rollout(net, encoding, grids)
@@ -282,7 +320,7 @@ def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray) -> 
     returns = np.zeros(len(grids))
     solved = np.zeros(len(grids), dtype=bool)
     for i, g in enumerate(np.asarray(grids, dtype=np.int64)):
-        pos, steps = world.player[g:g + 1].copy(), np.zeros(1, dtype=np.int64)
+        pos, steps = world.player[g : g + 1].copy(), np.zeros(1, dtype=np.int64)
         while True:
             x = encoding.inputs(np.array([g]), pos)[0]
             action = int(np.argmax(net.activate(x.tolist())))
@@ -294,4 +332,3 @@ def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray) -> 
             if term[0] or trunc[0]:
                 break
     return returns, solved
-

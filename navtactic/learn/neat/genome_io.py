@@ -33,11 +33,27 @@ def genome_to_dict(genome) -> dict[str, Any]:
     return {
         "key": genome.key,
         "fitness": genome.fitness,
-        "nodes": [{"key": k, "bias": n.bias, "response": n.response, "activation": n.activation,
-                   "aggregation": n.aggregation, "time_constant": n.time_constant}
-                  for k, n in genome.nodes.items()],
-        "connections": [{"in": k[0], "out": k[1], "weight": c.weight, "enabled": bool(c.enabled),
-                         "innovation": c.innovation} for k, c in genome.connections.items()],
+        "nodes": [
+            {
+                "key": k,
+                "bias": n.bias,
+                "response": n.response,
+                "activation": n.activation,
+                "aggregation": n.aggregation,
+                "time_constant": n.time_constant,
+            }
+            for k, n in genome.nodes.items()
+        ],
+        "connections": [
+            {
+                "in": k[0],
+                "out": k[1],
+                "weight": c.weight,
+                "enabled": bool(c.enabled),
+                "innovation": c.innovation,
+            }
+            for k, c in genome.connections.items()
+        ],
     }
 
 
@@ -103,8 +119,15 @@ def genome_from_dict(data: dict, genome_type, genome_config):
 def save_genome_file(path: Path, genome, num_inputs: int, encoding: str, extra: dict | None = None) -> None:
     from navtactic.artifacts import atomic_write_json
 
-    data = {"format": GENOME_FORMAT, "version": VERSION, "num_inputs": num_inputs, "output_keys": [0, 1, 2, 3],
-            "encoding": encoding, **genome_to_dict(genome), **(extra or {})}
+    data = {
+        "format": GENOME_FORMAT,
+        "version": VERSION,
+        "num_inputs": num_inputs,
+        "output_keys": [0, 1, 2, 3],
+        "encoding": encoding,
+        **genome_to_dict(genome),
+        **(extra or {}),
+    }
     atomic_write_json(path, data)
 
 
@@ -114,8 +137,10 @@ def load_genome_file(path: Path) -> dict:
     if not isinstance(data, dict) or data.get("format") != GENOME_FORMAT:
         raise NavtacticError(f"{path} is not a navtactic NEAT genome (no format {GENOME_FORMAT!r}).")
     if data.get("version") != VERSION:
-        raise NavtacticError(f"{path} is a NEAT genome of version {data.get('version')!r}; this navtactic "
-                             f"reads version {VERSION}.")
+        raise NavtacticError(
+            f"{path} is a NEAT genome of version {data.get('version')!r}; this navtactic "
+            f"reads version {VERSION}."
+        )
     try:
         num_inputs = _int(data["num_inputs"], "num_inputs")
         output_keys = [_int(k, "an output key") for k in data["output_keys"]]

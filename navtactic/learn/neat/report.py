@@ -1,4 +1,4 @@
-"""Pictures and tables of an evolved network: Figure 4.5 (network), Table 4.25 (structure), Figure 4.4 (layers).
+"""Pictures and tables of an evolved network: Figure 4.5 (network), Table 4.25, Figure 4.4 (layers).
 
 Layers are depths: an input has depth 0, any other node one more than its deepest source (enabled
 links only). Outputs are drawn on their own layer at the right. Table 4.25's "between" neurons are
@@ -53,22 +53,33 @@ def structure(genome: dict, num_inputs: int) -> dict:
     main = {depth for depth, count in per_depth.items() if count >= max(1.0, MAIN_LAYER_SHARE * len(hidden))}
     n_main = sum(per_depth[x] for x in main)
     layers = [{"layer": "input", "neurons": num_inputs}]
-    layers += [{"layer": f"depth {x}" + ("" if x in main else " (between)"), "neurons": per_depth[x]}
-               for x in sorted(per_depth)]
+    layers += [
+        {"layer": f"depth {x}" + ("" if x in main else " (between)"), "neurons": per_depth[x]}
+        for x in sorted(per_depth)
+    ]
     layers.append({"layer": "output", "neurons": len(outputs)})
-    return {"input": num_inputs, "hidden": n_main, "between": len(hidden) - n_main, "output": len(outputs),
-            "sum": num_inputs + len(hidden) + len(outputs),
-            "links": sum(1 for c in genome["connections"] if c["enabled"]), "layers": layers}
+    return {
+        "input": num_inputs,
+        "hidden": n_main,
+        "between": len(hidden) - n_main,
+        "output": len(outputs),
+        "sum": num_inputs + len(hidden) + len(outputs),
+        "links": sum(1 for c in genome["connections"] if c["enabled"]),
+        "layers": layers,
+    }
 
 
 def structure_markdown(s: dict) -> str:
     head = "| Type | Input | Hidden | Between | Output | Sum | Links |\n|---|---|---|---|---|---|---|\n"
-    return head + f"| Count | {s['input']:,} | {s['hidden']:,} | {s['between']:,} | {s['output']} | {s['sum']:,} | " \
-                  f"{s['links']:,} |\n"
+    return (
+        head
+        + f"| Count | {s['input']:,} | {s['hidden']:,} | {s['between']:,} | {s['output']} | {s['sum']:,} | "
+        f"{s['links']:,} |\n"
+    )
 
 
 def plot_network(genome: dict, num_inputs: int, path: Path, title: str = "") -> None:
-    """Figure 4.5: inputs left, hidden nodes by depth, outputs right; links blue (+) / red (-), width by |weight|."""
+    """Figure 4.5: inputs left, hidden nodes by depth, outputs right; links blue (+) / red (-), width |w|."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -81,7 +92,9 @@ def plot_network(genome: dict, num_inputs: int, path: Path, title: str = "") -> 
     column: dict[int, list[int]] = {}
     for k in sorted(d):
         column.setdefault(last if k in outputs else d[k], []).append(k)
-    xy: dict[int, tuple[float, float]] = {-(i + 1): (0.0, 1.0 - (i + 0.5) / num_inputs) for i in range(num_inputs)}
+    xy: dict[int, tuple[float, float]] = {
+        -(i + 1): (0.0, 1.0 - (i + 0.5) / num_inputs) for i in range(num_inputs)
+    }
     for x, keys in column.items():
         for j, k in enumerate(keys):
             xy[k] = (x / last, 1.0 - (j + 0.5) / len(keys))
@@ -94,13 +107,22 @@ def plot_network(genome: dict, num_inputs: int, path: Path, title: str = "") -> 
             widths.append(0.1 + 2.0 * abs(c["weight"]) / wmax)
     fig, ax = plt.subplots(figsize=(9, 7))
     ax.add_collection(LineCollection(segs, colors=colours, linewidths=widths, alpha=0.35))
-    for kind, keys, colour in (("input", [k for k in xy if k < 0], "turquoise"),
-                               ("hidden", [k for k in xy if k >= 0 and k not in outputs], "limegreen"),
-                               ("output", outputs, "orange")):
+    for kind, keys, colour in (
+        ("input", [k for k in xy if k < 0], "turquoise"),
+        ("hidden", [k for k in xy if k >= 0 and k not in outputs], "limegreen"),
+        ("output", outputs, "orange"),
+    ):
         pts = [xy[k] for k in keys if k in xy]
         if pts:
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=8 if kind == "input" else 30, c=colour,
-                       label=f"{kind} ({len(pts)})", zorder=3, edgecolors="none")
+            ax.scatter(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                s=8 if kind == "input" else 30,
+                c=colour,
+                label=f"{kind} ({len(pts)})",
+                zorder=3,
+                edgecolors="none",
+            )
     ax.set_xlim(-0.03, 1.03)
     ax.set_ylim(0, 1)
     ax.axis("off")
@@ -119,7 +141,9 @@ def plot_layers(s: dict, path: Path) -> None:
 
     names = [row["layer"] for row in s["layers"]]
     counts = [row["neurons"] for row in s["layers"]]
-    colours = ["turquoise"] + ["darkgreen" if "between" in n else "limegreen" for n in names[1:-1]] + ["orange"]
+    colours = (
+        ["turquoise"] + ["darkgreen" if "between" in n else "limegreen" for n in names[1:-1]] + ["orange"]
+    )
     fig, ax = plt.subplots(figsize=(max(5, 0.6 * len(names)), 4))
     bars = ax.bar(range(len(names)), counts, color=colours)
     ax.bar_label(bars, fontsize=8)
@@ -135,8 +159,12 @@ def write_network_reports(genome: dict, num_inputs: int, directory: Path) -> dic
     """network.png, layers.png and structure.json (Table 4.25 + Figure 4.4 data) into ``directory``."""
     directory = Path(directory)
     s = structure(genome, num_inputs)
-    plot_network(genome, num_inputs, directory / "network.png",
-                 f"best genome: {s['sum']:,} neurons, {s['links']:,} links")
+    plot_network(
+        genome,
+        num_inputs,
+        directory / "network.png",
+        f"best genome: {s['sum']:,} neurons, {s['links']:,} links",
+    )
     plot_layers(s, directory / "layers.png")
     atomic_write_json(directory / "structure.json", s)
     return s

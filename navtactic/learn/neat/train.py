@@ -27,14 +27,29 @@ from navtactic.errors import NavtacticError
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import GridGenome, config_text, load_config
-from navtactic.learn.neat.evaluator import CompiledNet, Encoding, compile_genome, compile_parts, grid_rollout, max_returns
+from navtactic.learn.neat.evaluator import (
+    CompiledNet,
+    Encoding,
+    compile_genome,
+    compile_parts,
+    grid_rollout,
+    max_returns,
+)
 
 CHECKPOINT = "checkpoint.json"
 GENOME = "genome.json"
 THESIS_RESULT = 0.6996
 """The thesis's final NEAT result value on the 2,500 test grids (Table 4.24, combination 1-2-3)."""
-OPTIONS = {"generations": 100, "minutes": None, "neat_config": None, "encoding": "thesis", "weights_first": 0,
-           "checkpoint_every": 10, "workers": 2, "neat_set": None}
+OPTIONS = {
+    "generations": 100,
+    "minutes": None,
+    "neat_config": None,
+    "encoding": "thesis",
+    "weights_first": 0,
+    "checkpoint_every": 10,
+    "workers": 2,
+    "neat_set": None,
+}
 STRUCTURAL = ("node_add_prob", "conn_add_prob", "node_delete_prob", "conn_delete_prob")
 
 
@@ -61,9 +76,17 @@ class NeatPolicy:
 
     def save(self, directory: Path) -> None:
         directory = Path(directory)
-        atomic_write_json(directory / GENOME, {"format": genome_io.GENOME_FORMAT, "version": genome_io.VERSION,
-                                               "num_inputs": self.net.num_inputs, "output_keys": [0, 1, 2, 3],
-                                               "encoding": self.encoding_name, **self.genome})
+        atomic_write_json(
+            directory / GENOME,
+            {
+                "format": genome_io.GENOME_FORMAT,
+                "version": genome_io.VERSION,
+                "num_inputs": self.net.num_inputs,
+                "output_keys": [0, 1, 2, 3],
+                "encoding": self.encoding_name,
+                **self.genome,
+            },
+        )
         from navtactic.learn.neat.report import write_network_reports
 
         write_network_reports(self.genome, self.net.num_inputs, directory)
@@ -71,10 +94,12 @@ class NeatPolicy:
 
 def net_from_dict(genome: dict) -> CompiledNet:
     num_inputs = genome.get("num_inputs") or max(-c["in"] for c in genome["connections"] if c["in"] < 0)
-    return compile_parts(num_inputs, [0, 1, 2, 3],
-                         {n["key"]: (n["bias"], n["response"], n["activation"], n["aggregation"])
-                          for n in genome["nodes"]},
-                         [(c["in"], c["out"], c["weight"]) for c in genome["connections"] if c["enabled"]])
+    return compile_parts(
+        num_inputs,
+        [0, 1, 2, 3],
+        {n["key"]: (n["bias"], n["response"], n["activation"], n["aggregation"]) for n in genome["nodes"]},
+        [(c["in"], c["out"], c["weight"]) for c in genome["connections"] if c["enabled"]],
+    )
 
 
 def load(directory: Path, sidecar: dict) -> NeatPolicy:
@@ -83,8 +108,10 @@ def load(directory: Path, sidecar: dict) -> NeatPolicy:
     spec = GridSpec.from_dict(sidecar["grid_spec"])
     expected = spec.obs_size if data["encoding"] == "thesis" else spec.inner_cells
     if data["num_inputs"] != expected:
-        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but the "
-                             f"{data['encoding']} encoding of this grid has {expected}.")
+        raise NavtacticError(
+            f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but the "
+            f"{data['encoding']} encoding of this grid has {expected}."
+        )
     try:
         return NeatPolicy(spec, data, data["encoding"], sidecar.get("config"))
     except ValueError as exc:
@@ -140,18 +167,37 @@ def save_checkpoint(path: Path, pop: neat.Population, state: dict) -> None:
     if gc.node_indexer is not None:
         node_next, gc.node_indexer = _next(gc.node_indexer)
     tracker = pop.reproduction.innovation_tracker
-    species = [{"key": s.key, "created": s.created, "last_improved": s.last_improved,
-                "representative": s.representative.key, "members": sorted(s.members),
-                "fitness": s.fitness, "adjusted_fitness": s.adjusted_fitness, "fitness_history": s.fitness_history}
-               for s in pop.species.species.values()]
+    species = [
+        {
+            "key": s.key,
+            "created": s.created,
+            "last_improved": s.last_improved,
+            "representative": s.representative.key,
+            "members": sorted(s.members),
+            "fitness": s.fitness,
+            "adjusted_fitness": s.adjusted_fitness,
+            "fitness_history": s.fitness_history,
+        }
+        for s in pop.species.species.values()
+    ]
     rstate = random.getstate()
-    data = {"format": genome_io.CHECKPOINT_FORMAT, "version": genome_io.VERSION, **state,
-            "generation": pop.generation, "population": [genome_io.genome_to_dict(g) for g in pop.population.values()],
-            "species": species, "species_threshold": pop.species.threshold, "next_species_id": sid,
-            "next_genome_id": gid, "next_node_id": node_next, "innovation_counter": tracker.global_counter,
-            "generation_innovations": [[*k, v] for k, v in tracker.generation_innovations.items()],
-            "random_state": [rstate[0], list(rstate[1]), rstate[2]], "gene_rng_state": GridGenome.rng.bit_generator.state,
-            "best_genome": genome_io.genome_to_dict(pop.best_genome) if pop.best_genome is not None else None}
+    data = {
+        "format": genome_io.CHECKPOINT_FORMAT,
+        "version": genome_io.VERSION,
+        **state,
+        "generation": pop.generation,
+        "population": [genome_io.genome_to_dict(g) for g in pop.population.values()],
+        "species": species,
+        "species_threshold": pop.species.threshold,
+        "next_species_id": sid,
+        "next_genome_id": gid,
+        "next_node_id": node_next,
+        "innovation_counter": tracker.global_counter,
+        "generation_innovations": [[*k, v] for k, v in tracker.generation_innovations.items()],
+        "random_state": [rstate[0], list(rstate[1]), rstate[2]],
+        "gene_rng_state": GridGenome.rng.bit_generator.state,
+        "best_genome": genome_io.genome_to_dict(pop.best_genome) if pop.best_genome is not None else None,
+    }
     # compact JSON: the C encoder, a fraction of a second for 150 genomes of 600 links
     atomic_write_text(path, json.dumps(data, separators=(",", ":")))
 
@@ -159,11 +205,24 @@ def save_checkpoint(path: Path, pop: neat.Population, state: dict) -> None:
 def read_checkpoint(path: Path) -> dict:
     data = read_json(path, "NEAT checkpoint")
     if not isinstance(data, dict) or data.get("format") != genome_io.CHECKPOINT_FORMAT:
-        raise NavtacticError(f"{path} is not a navtactic NEAT checkpoint (no format {genome_io.CHECKPOINT_FORMAT!r}).")
+        raise NavtacticError(
+            f"{path} is not a navtactic NEAT checkpoint (no format {genome_io.CHECKPOINT_FORMAT!r})."
+        )
     if data.get("version") != genome_io.VERSION:
-        raise NavtacticError(f"NEAT checkpoint {path} has version {data.get('version')!r}, not {genome_io.VERSION}.")
-    need = ("config_text", "config_sha", "generation", "population", "species", "random_state", "gene_rng_state",
-            "options", "seed")
+        raise NavtacticError(
+            f"NEAT checkpoint {path} has version {data.get('version')!r}, not {genome_io.VERSION}."
+        )
+    need = (
+        "config_text",
+        "config_sha",
+        "generation",
+        "population",
+        "species",
+        "random_state",
+        "gene_rng_state",
+        "options",
+        "seed",
+    )
     missing = [k for k in need if k not in data]
     if missing:
         raise NavtacticError(f"NEAT checkpoint {path} is corrupt: it misses {', '.join(missing)}.")
@@ -184,7 +243,11 @@ def restore_population(data: dict, config: neat.Config, path: Path) -> neat.Popu
         species_set = config.species_set_type(config.species_set_config, neat.reporting.ReporterSet())
         for s in data["species"]:
             sp = neat.species.Species(s["key"], s["created"])
-            sp.last_improved, sp.fitness, sp.adjusted_fitness = s["last_improved"], s["fitness"], s["adjusted_fitness"]
+            sp.last_improved, sp.fitness, sp.adjusted_fitness = (
+                s["last_improved"],
+                s["fitness"],
+                s["adjusted_fitness"],
+            )
             sp.fitness_history = list(s["fitness_history"])
             sp.representative = population[s["representative"]]
             sp.members = {m: population[m] for m in s["members"]}
@@ -235,8 +298,9 @@ def parse_overrides(items: list[str] | None) -> dict[str, dict[str, str]]:
         name, sep, value = item.partition("=")
         section, dot, key = name.strip().partition(".")
         if not sep or not dot or not key:
-            raise NavtacticError(f"--neat-set takes Section.key=value (e.g. GridGenome.node_add_prob=0.5), "
-                                 f"not {item!r}.")
+            raise NavtacticError(
+                f"--neat-set takes Section.key=value (e.g. GridGenome.node_add_prob=0.5), not {item!r}."
+            )
         out.setdefault(section, {})[key] = value.strip()
     return out
 
@@ -260,15 +324,28 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
         if not ckpt_path.is_file():
             raise NavtacticError(f"--resume: {out} holds no NEAT checkpoint ({CHECKPOINT}).")
         data = read_checkpoint(ckpt_path)
-        if data["seed"] != job.seed or data.get("split") != job.split_config() or data.get("grid_spec") != job.spec.to_dict():
-            raise NavtacticError(f"--resume: the checkpoint in {out} is of another run (seed {data['seed']}, split "
-                                 f"{data.get('split')}); give the same seed, split and grid options.")
+        if (
+            data["seed"] != job.seed
+            or data.get("split") != job.split_config()
+            or data.get("grid_spec") != job.spec.to_dict()
+        ):
+            raise NavtacticError(
+                f"--resume: the checkpoint in {out} is of another run (seed {data['seed']}, split "
+                f"{data.get('split')}); give the same seed, split and grid options."
+            )
         saved = data["options"]
-        opts = {**saved, "generations": opts["generations"] if "generations" in job.options else saved["generations"],
-                "minutes": opts["minutes"], "workers": opts["workers"]}
+        opts = {
+            **saved,
+            "generations": opts["generations"] if "generations" in job.options else saved["generations"],
+            "minutes": opts["minutes"],
+            "workers": opts["workers"],
+        }
     encoding = Encoding(world, opts["encoding"])
     if data is None:
-        config = load_config(opts["neat_config"], encoding.num_inputs, parse_overrides(opts["neat_set"]))
+        overrides = parse_overrides(opts["neat_set"])
+        if opts["neat_config"] is None:  # the shipped file is written for 144 inputs; the encoding decides
+            overrides.setdefault("GridGenome", {}).setdefault("num_inputs", str(encoding.num_inputs))
+        config = load_config(opts["neat_config"], encoding.num_inputs, overrides)
         text = config_text(config)
         # the run goes on from the resolved text, so a resumed run reads exactly what this one read
         config = _config_from_text(text, encoding.num_inputs)
@@ -286,14 +363,25 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
     fitness_pool = FitnessPool(encoding, train_idx, int(opts["workers"]))
     start = time.perf_counter() - state["seconds"]
     deadline = None if opts["minutes"] is None else time.perf_counter() + 60.0 * float(opts["minutes"])
-    ckpt_state = lambda: {"config_text": text, "config_sha": hashlib.sha256(text.encode()).hexdigest(),  # noqa: E731
-                          "options": {k: v for k, v in opts.items() if k not in ("minutes", "workers")},
-                          "seed": job.seed, "split": job.split_config(), "grid_spec": job.spec.to_dict(),
-                          "curve": state["curve"], "seconds": time.perf_counter() - start,
-                          "first_pass": state["first_pass"]}
+
+    def ckpt_state() -> dict:
+        return {
+            "config_text": text,
+            "config_sha": hashlib.sha256(text.encode()).hexdigest(),
+            "options": {k: v for k, v in opts.items() if k not in ("minutes", "workers")},
+            "seed": job.seed,
+            "split": job.split_config(),
+            "grid_spec": job.spec.to_dict(),
+            "curve": state["curve"],
+            "seconds": time.perf_counter() - start,
+            "first_pass": state["first_pass"],
+        }
+
     progress = _progress(job.progress, int(opts["generations"]), pop.generation)
     try:
-        while pop.generation < int(opts["generations"]) and (deadline is None or time.perf_counter() < deadline):
+        while pop.generation < int(opts["generations"]) and (
+            deadline is None or time.perf_counter() < deadline
+        ):
             weights_only = pop.generation < int(opts["weights_first"])
             for k, v in structural.items():
                 setattr(gc, k, 0.0 if weights_only else v)
@@ -310,11 +398,18 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
             net = compile_genome(best, gc)
             _, solved = grid_rollout(net, encoding, test_idx) if len(test_idx) else (None, np.zeros(1))
             seconds = time.perf_counter() - start
-            row = {"grids_seen": pop.generation + 1, "x_label": "generation", "solved_rate": float(solved.mean()),
-                   "fitness": float(best.fitness), "train_solved_rate": results[best_i][1],
-                   "mean_fitness": float(np.mean([g.fitness for g in genomes])), "species": len(pop.species.species),
-                   "nodes": len(best.nodes), "links": sum(c.enabled for c in best.connections.values()),
-                   "seconds": round(seconds, 3)}
+            row = {
+                "grids_seen": pop.generation + 1,
+                "x_label": "generation",
+                "solved_rate": float(solved.mean()),
+                "fitness": float(best.fitness),
+                "train_solved_rate": results[best_i][1],
+                "mean_fitness": float(np.mean([g.fitness for g in genomes])),
+                "species": len(pop.species.species),
+                "nodes": len(best.nodes),
+                "links": sum(c.enabled for c in best.connections.values()),
+                "seconds": round(seconds, 3),
+            }
             state["curve"].append(row)
             if state["first_pass"] is None and row["solved_rate"] > THESIS_RESULT:
                 state["first_pass"] = {"generation": row["grids_seen"], "seconds": round(seconds, 3)}
@@ -329,8 +424,10 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
             if pop.generation % int(opts["checkpoint_every"]) == 0:
                 save_checkpoint(ckpt_path, pop, ckpt_state())
         if not state["curve"]:
-            raise NavtacticError(f"nothing to do: the run in {out} already has {pop.generation} generations; "
-                                 f"ask for more with --generations.")
+            raise NavtacticError(
+                f"nothing to do: the run in {out} already has {pop.generation} generations; "
+                f"ask for more with --generations."
+            )
         save_checkpoint(ckpt_path, pop, ckpt_state())
     finally:
         fitness_pool.close()
@@ -340,13 +437,24 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
         setattr(gc, k, v)
     best = pop.best_genome
     atomic_write_text(out / "neat.cfg", text)
-    policy = NeatPolicy(job.spec, {**genome_io.genome_to_dict(best), "num_inputs": encoding.num_inputs},
-                        opts["encoding"], {k: v for k, v in opts.items() if k not in ("workers",)})
-    info = {"train_seconds": time.perf_counter() - start, "curve": state["curve"], "generations": pop.generation,
-            "best_fitness": best.fitness, "best_nodes": len(best.nodes),
-            "best_links": sum(c.enabled for c in best.connections.values()),
-            "thesis_result_first_passed": state["first_pass"], "encoding": opts["encoding"],
-            "resumed": data is not None, "checkpoint": CHECKPOINT}
+    policy = NeatPolicy(
+        job.spec,
+        {**genome_io.genome_to_dict(best), "num_inputs": encoding.num_inputs},
+        opts["encoding"],
+        {k: v for k, v in opts.items() if k not in ("workers",)},
+    )
+    info = {
+        "train_seconds": time.perf_counter() - start,
+        "curve": state["curve"],
+        "generations": pop.generation,
+        "best_fitness": best.fitness,
+        "best_nodes": len(best.nodes),
+        "best_links": sum(c.enabled for c in best.connections.values()),
+        "thesis_result_first_passed": state["first_pass"],
+        "encoding": opts["encoding"],
+        "resumed": data is not None,
+        "checkpoint": CHECKPOINT,
+    }
     return policy, info
 
 
@@ -366,8 +474,12 @@ class _progress:
         self.task = self.bar.add_task("NEAT generations", total=total, completed=done)
 
     def advance(self, row: dict) -> None:
-        self.bar.update(self.task, advance=1, description=f"gen {row['grids_seen']} fit {row['fitness']:.3f} "
-                                                          f"test {100 * row['solved_rate']:.1f}%")
+        self.bar.update(
+            self.task,
+            advance=1,
+            description=f"gen {row['grids_seen']} fit {row['fitness']:.3f} "
+            f"test {100 * row['solved_rate']:.1f}%",
+        )
 
     def stop(self) -> None:
         self.bar.stop()

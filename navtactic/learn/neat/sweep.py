@@ -1,0 +1,136 @@
+"""The thesis's single-parameter NEAT experiments (Tables 4.16-4.19) over several seeds, mean +- std.
+
+The thesis varied one parameter at a time from its default configuration (Table 4.20's "Default"
+column: MutateAddNeuronProb 0.03, ActivationA 4.9-4.9, SurvivalRate 0.2, YoungAgeFitnessBoost 1.1)
+with one run each. Here every value runs with several seeds; each run has its own folder, so an
+interrupted sweep goes on where it stopped (finished runs are read back, not rerun).
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import replace
+from pathlib import Path
+
+from navtactic.artifacts import SIDECAR, atomic_write_json, atomic_write_text
+from navtactic.errors import NavtacticError
+
+DEFAULTS = {
+    "GridGenome.node_add_prob": "0.03",
+    "GridGenome.response_min_value": "4.9",
+    "GridGenome.response_max_value": "4.9",
+    "GridGenome.response_init_mean": "4.9",
+    "GridGenome.response_init_stdev": "0.0",
+    "ThesisReproduction.survival_threshold": "0.2",
+    "ThesisReproduction.young_age_fitness_boost": "1.1",
+}
+
+
+def _response(lo: float, hi: float) -> dict[str, str]:
+    return {
+        "GridGenome.response_min_value": str(lo),
+        "GridGenome.response_max_value": str(hi),
+        "GridGenome.response_init_mean": str((lo + hi) / 2),
+        "GridGenome.response_init_stdev": str((hi - lo) / 4),
+    }
+
+
+TABLES: dict[str, dict] = {
+    "4.16": {
+        "name": "MutateAddNeuronProb",
+        "values": [
+            (v, {"GridGenome.node_add_prob": v})
+            for v in ("0.01", "0.03", "0.05", "0.10", "0.30", "0.50", "0.75", "1.00")
+        ],
+        "thesis": [45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24],
+    },
+    "4.17": {
+        "name": "MinActivationA-MaxActivationA",
+        "values": [
+            (f"{lo}-{hi}", _response(lo, hi)) for lo, hi in ((4.9, 4.9), (1.0, 4.9), (4.9, 6.0), (1.0, 6.0))
+        ],
+        "thesis": [43.08, 47.80, 53.84, 46.44],
+    },
+    "4.18": {
+        "name": "SurvivalRate",
+        "values": [
+            (v, {"ThesisReproduction.survival_threshold": v}) for v in ("0.1", "0.2", "0.3", "0.4", "0.5")
+        ],
+        "thesis": [46.72, 49.08, 53.48, 60.04, 56.40],
+    },
+    "4.19": {
+        "name": "YoungAgeFitnessBoost",
+        "values": [
+            (v, {"ThesisReproduction.young_age_fitness_boost": v})
+            for v in ("1.0", "1.1", "1.2", "1.3", "1.5", "2.0")
+        ],
+        "thesis": [44.44, 44.24, 49.08, 47.80, 53.44, 45.24],
+    },
+}
+CHECKPOINTS = (100, 250, 500, 750, 1000)
+
+
+def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_template) -> dict:
+    """Run (or read back) every value x seed of ``table``; write ``sweep-<table>.md`` and ``.json``."""
+    from navtactic.learn.gridjob import train_grid_policy
+
+    if table not in TABLES:
+        raise NavtacticError(f"unknown table {table!r}; choose one of {', '.join(TABLES)}.")
+    spec = TABLES[table]
+    marks = [g for g in CHECKPOINTS if g <= generations] or [generations]
+    rows = []
+    for (label, override), thesis in zip(spec["values"], spec["thesis"], strict=True):
+        results = []
+        for seed in seeds:
+            run_dir = out / f"{table}-{label}-seed{seed}"
+            if not (run_dir / SIDECAR).is_file():
+                sets = [f"{k}={v}" for k, v in {**DEFAULTS, **override}.items()]
+                options = {
+                    **job_template.options,
+                    "generations": generations,
+                    "neat_set": [*(job_template.options.get("neat_set") or []), *sets],
+                }
+                train_grid_policy(
+                    replace(job_template, seed=seed, out=run_dir, options=options, resume=False)
+                )
+            results.append(_curve_marks(run_dir, marks))
+        cells = {}
+        for i, g in enumerate(marks):
+            vals = [100 * r[i] for r in results]
+            cells[g] = (statistics.mean(vals), statistics.stdev(vals) if len(vals) > 1 else 0.0)
+        rows.append({"value": label, "thesis_1000": thesis, "by_generation": cells})
+    lines = [
+        f"Table {table} ({spec['name']}), result value on the test grids in %, mean ± std over seeds "
+        f"{', '.join(map(str, seeds))}; thesis: one run at 1,000 generations.",
+        "",
+        f"| {spec['name']} | " + " | ".join(r["value"] for r in rows) + " |",
+        "|---|" + "---|" * len(rows),
+    ]
+    for g in marks:
+        lines.append(
+            f"| gen {g:,} | "
+            + " | ".join(f"{r['by_generation'][g][0]:.2f} ± {r['by_generation'][g][1]:.2f}" for r in rows)
+            + " |"
+        )
+    lines.append("| thesis, gen 1,000 | " + " | ".join(f"{r['thesis_1000']:.2f}" for r in rows) + " |")
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(out / f"sweep-{table}.md", text)
+    result = {
+        "table": table,
+        "seeds": seeds,
+        "generations": generations,
+        "rows": [
+            {**r, "by_generation": {str(g): list(v) for g, v in r["by_generation"].items()}} for r in rows
+        ],
+    }
+    atomic_write_json(out / f"sweep-{table}.json", result)
+    return {**result, "markdown": text}
+
+
+def _curve_marks(run_dir: Path, marks: list[int]) -> list[float]:
+    import csv
+
+    with (run_dir / "curve.csv").open() as f:
+        rates = {int(float(r["grids_seen"])): float(r["solved_rate"]) for r in csv.DictReader(f)}
+    last = max(rates)
+    return [rates[min(g, last)] for g in marks]
