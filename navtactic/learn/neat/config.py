@@ -1,8 +1,9 @@
 """NEAT configuration for the grid task: loading and checking a neat-python file, and our MultiNEAT pieces.
 
 neat-python has no dynamic compatibility threshold, no age-dependent species fitness and no
-crossover or mutation rates per baby; MultiNEAT (the thesis's library, Appendix B) has. The two
-classes here add them: :class:`DynamicSpeciesSet` and :class:`ThesisReproduction`. The shipped
+crossover or mutation rates per baby; MultiNEAT (the thesis's library, Appendix B) has. Two classes
+here add them: :class:`DynamicSpeciesSet` and :class:`ThesisReproduction`. A third,
+:class:`GridGenome`, is neat-python's genome made fast for 576 and more links. The shipped
 ``thesis.cfg`` documents each MultiNEAT parameter and what it maps to.
 """
 
