@@ -195,3 +195,7 @@ def test_sweep_reads_back_finished_runs(tmp_path):
     second = run_sweep("4.18", [0, 1], 1, tmp_path, job)
     assert first["rows"] == second["rows"] and len(mtimes) == 10
     assert mtimes == {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}
+    # a run killed after its checkpoint (no sidecar yet) is resumed, not refused
+    (tmp_path / "4.18-0.3-seed1" / "policy.json").unlink()
+    third = run_sweep("4.18", [0, 1], 1, tmp_path, job)
+    assert third["rows"] == first["rows"]

@@ -3,7 +3,8 @@
 The thesis varied one parameter at a time from its default configuration (Table 4.20's "Default"
 column: MutateAddNeuronProb 0.03, ActivationA 4.9-4.9, SurvivalRate 0.2, YoungAgeFitnessBoost 1.1)
 with one run each. Here every value runs with several seeds; each run has its own folder, so an
-interrupted sweep goes on where it stopped (finished runs are read back, not rerun).
+interrupted sweep goes on where it stopped (finished runs are read back, an interrupted one resumes
+from its checkpoint).
 """
 
 from __future__ import annotations
@@ -90,8 +91,9 @@ def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_tem
                     "generations": generations,
                     "neat_set": [*(job_template.options.get("neat_set") or []), *sets],
                 }
+                resume = (run_dir / "checkpoint.json").is_file()  # an interrupted run goes on
                 train_grid_policy(
-                    replace(job_template, seed=seed, out=run_dir, options=options, resume=False)
+                    replace(job_template, seed=seed, out=run_dir, options=options, resume=resume)
                 )
             results.append(_curve_marks(run_dir, marks))
         cells = {}
