@@ -133,3 +133,40 @@ def test_fitness_of_a_genome_that_always_goes_right(world):
     assert fitness == pytest.approx(sum(expected) / sum(best), abs=1e-12)
     assert solved == pytest.approx(np.mean([e > 0 for e in expected]))
     assert 0 < solved < 0.5  # going right alone solves only the grids with the plus to the right
+
+
+def test_one_mutation_per_baby_keeps_weights_when_a_neuron_is_added():
+    config = load_config(
+        None,
+        144,
+        {
+            "NEAT": {"pop_size": "20"},
+            "GridGenome": {"conn_add_prob": "0.0", "node_add_prob": "1.0"},
+            "ThesisReproduction": {
+                "one_mutation_per_baby": "true",
+                "mutate_weights_prob": "1.0",
+                "crossover_rate": "0.0",
+                "elitism": "0",
+            },
+        },
+    )
+    random.seed(2)
+    GridGenome.rng = np.random.default_rng(2)
+    pop = neat.Population(config)
+    parents = dict(pop.population)
+    for g in parents.values():
+        g.fitness = random.random()
+    children = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
+    grown = reweighted = 0
+    for gid, child in children.items():
+        parent = parents[pop.reproduction.ancestors[gid][0]]
+        new_node = len(child.nodes) > len(parent.nodes)
+        changed = any(
+            child.connections[k].weight != c.weight
+            for k, c in parent.connections.items()
+            if k in child.connections
+        )
+        assert not (new_node and changed)
+        grown += new_node
+        reweighted += changed
+    assert grown > 0 and reweighted > 0

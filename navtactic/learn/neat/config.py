@@ -121,6 +121,8 @@ class ThesisReproduction(neat.DefaultReproduction):
                 ConfigParameter("young_age_fitness_boost", float),
                 ConfigParameter("old_age_threshold", int),
                 ConfigParameter("old_age_penalty", float),
+                ConfigParameter("one_mutation_per_baby", bool, False),
+                ConfigParameter("mutate_weights_prob", float, 0.9),
             ],
             "ThesisReproduction",
         )
@@ -179,14 +181,39 @@ class ThesisReproduction(neat.DefaultReproduction):
                     p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
                     child.configure_crossover(p1, p2, config.genome_config)
                     if random.random() < c.overall_mutation_rate:
-                        child.mutate(config.genome_config)
+                        self.mutate_baby(child, config.genome_config)
                 else:
                     p2_id = p1_id
                     child.configure_crossover(p1, p1, config.genome_config)
-                    child.mutate(config.genome_config)
+                    self.mutate_baby(child, config.genome_config)
                 new_population[gid] = child
                 self.ancestors[gid] = (p1_id, p2_id)
         return new_population
+
+    def mutate_baby(self, child, genome_config) -> None:
+        """neat-python mutates weights and structure together; with ``one_mutation_per_baby`` a
+        roulette over MutateAddNeuronProb, MutateAddLinkProb and MutateWeightsProb picks one kind,
+        as MultiNEAT does, so a baby with a new neuron keeps its parent's weights."""
+        c = self.reproduction_config
+        if not c.one_mutation_per_baby:
+            child.mutate(genome_config)
+            return
+        child._arrays = None
+        weights = [genome_config.node_add_prob, genome_config.conn_add_prob, c.mutate_weights_prob]
+        total = sum(weights)
+        if total <= 0:
+            return
+        r = random.random() * total
+        if r < weights[0]:
+            child.mutate_add_node(genome_config)
+        elif r < weights[0] + weights[1]:
+            child.mutate_add_connection(genome_config)
+        else:
+            genes = list(child.connections.values())
+            if genes:
+                child._mutate_links(genes, genome_config)
+            for ng in child.nodes.values():
+                ng.mutate(genome_config)
 
 
 class GridGenome(neat.DefaultGenome):
