@@ -86,6 +86,12 @@ def grid_train(
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="Any other learner option as KEY=VALUE "
                                                    "(VALUE read as JSON, else as text); repeatable.")] = None,
+    neat_config: Annotated[Path | None, typer.Option(help="neat: neat-python config file.")] = None,
+    neat_set: Annotated[list[str] | None, typer.Option(help="neat: Section.key=value.")] = None,
+    encoding: Annotated[str | None, typer.Option(help="neat: thesis (144) or compact (16).")] = None,
+    weights_first: Annotated[int | None, typer.Option(help="neat: weight-only generations.")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations per checkpoint.")] = None,
+    workers: Annotated[int | None, typer.Option(help="neat: processes evaluating genomes.")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
@@ -105,6 +111,8 @@ def grid_train(
     spec = GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus, reward=reward)
     options = {"epochs": epochs, "updates": updates, "gamma": gamma, "lr": lr, "hidden": parse_hidden(hidden),
                "optimizer": optimizer, "max_repeats": max_repeats, "generations": generations, "minutes": minutes}
+    options.update({"neat_config": neat_config, "neat_set": neat_set or None, "encoding": encoding,
+                    "weights_first": weights_first, "checkpoint_every": checkpoint_every, "workers": workers})
     options.update(parse_settings(set_ or []))
     job = GridTrainJob(algo=algo, seed=seed, out=out, spec=spec, train_grids=train_grids, test_grids=test_grids,
                        split_seed=split_seed, options={k: v for k, v in options.items() if v is not None},
@@ -128,6 +136,29 @@ def grid_eval(
     metrics, sidecar = evaluate_policy_dir(model, split)
     emit({"kind": sidecar["kind"], "split": split, **metrics.to_dict()}, as_json,
          f"{sidecar['kind']} policy {model} on the {split} grids\n{format_table({split: metrics})}")
+
+
+@grid_app.command("neat-sweep")
+def grid_neat_sweep(
+    table: Annotated[str, typer.Option(help="Thesis table to rerun: 4.16, 4.17, 4.18 or 4.19.")],
+    out: Annotated[Path, typer.Option(help="Folder for one run per value and seed, and the summary.")],
+    seeds: Annotated[int, typer.Option(help="Seeds per value (0, 1, ...).")] = 3,
+    generations: Annotated[int, typer.Option(help="Generations per run (thesis: 1,000).")] = 1000,
+    train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,
+    workers: Annotated[int, typer.Option(help="Processes evaluating genomes.")] = 2,
+    as_json: JsonFlag = False,
+) -> None:
+    """The thesis's single-parameter NEAT experiments over several seeds (finished runs are reused)."""
+    from navtactic.learn.gridjob import GridTrainJob
+    from navtactic.learn.neat.sweep import run_sweep
+
+    for name, value in (("--seeds", seeds), ("--generations", generations), ("--train-grids", train_grids),
+                        ("--workers", workers)):
+        positive(name, value)
+    job = GridTrainJob(algo="neat", seed=0, out=out, train_grids=train_grids, progress=False,
+                       options={"workers": workers, "checkpoint_every": 50})
+    r = run_sweep(table, list(range(seeds)), generations, out, job)
+    emit({k: v for k, v in r.items() if k != "markdown"}, as_json, r["markdown"])
 
 
 @grid_app.command("info")
@@ -162,6 +193,24 @@ def bench_grid(
     r = step_throughput(seconds=seconds, batch=batch)
     emit(r, as_json, f"batched world: {r['batched_steps_per_s']:,.0f} steps/s; gymnasium env: "
                      f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
+
+
+@bench_app.command("neat-eval")
+def bench_neat_eval(
+    genomes: Annotated[int, typer.Option(help="Genomes of the population (evolved a few generations).")] = 10,
+    grids: Annotated[int, typer.Option(help="Grids each genome plays (7,500: training set size).")] = 7500,
+    seed: Annotated[int, typer.Option(help="Seed of the population and the grid sample.")] = 0,
+    as_json: JsonFlag = False,
+) -> None:
+    """The batched NEAT evaluator against FeedForwardNetwork.activate, same genomes, same grids, same run."""
+    from navtactic.learn.neat.bench import neat_eval_benchmark
+
+    positive("--genomes", genomes)
+    positive("--grids", grids)
+    r = neat_eval_benchmark(genomes=genomes, grids=grids, seed=seed)
+    emit(r, as_json, f"{r['genomes']} genomes x {r['grids']:,} grids: batched {r['batched_s']:.3f} s, "
+                     f"activate loop {r['loop_s']:.1f} s, speedup {r['speedup']:.0f}x, "
+                     f"max |output diff| {r['max_abs_diff']:.2e}")
 
 
 from navtactic.nav.cli import register as _register_nav  # noqa: E402

@@ -1,0 +1,566 @@
+"""NEAT configuration for the grid task: loading and checking a neat-python file, and our MultiNEAT pieces.
+
+neat-python has no dynamic compatibility threshold, no age-dependent species fitness and no
+crossover or mutation rates per baby; MultiNEAT (the thesis's library, Appendix B) has. Two classes
+here add them: :class:`DynamicSpeciesSet` and :class:`ThesisReproduction`. A third,
+:class:`GridGenome`, is neat-python's genome made fast for 576 and more links. The shipped
+``thesis.cfg`` documents each MultiNEAT parameter and what it maps to.
+"""
+
+from __future__ import annotations
+
+import configparser
+import copy
+import itertools
+import math
+import random
+from importlib import resources
+from pathlib import Path
+
+import neat
+import numpy as np
+from neat.config import ConfigParameter, DefaultClassConfig
+from neat.math_util import mean
+
+from navtactic.errors import NavtacticError
+
+THESIS_CONFIG = "thesis.cfg"
+COMPACT_INPUTS = 16
+"""The compact encoding of 5.2: one value per inner cell of the 4x4 grid."""
+
+
+class DynamicSpeciesSet(neat.DefaultSpeciesSet):
+    """Speciation whose threshold moves to keep the number of species in a range (MultiNEAT's
+    DynamicCompatibility with MinSpecies, MaxSpecies, CompatTresholdModifier, MinCompatTreshold)."""
+
+    @classmethod
+    def parse_config(cls, param_dict):
+        return DefaultClassConfig(
+            param_dict,
+            [
+                ConfigParameter("compatibility_threshold", float),
+                ConfigParameter("min_species", int),
+                ConfigParameter("max_species", int),
+                ConfigParameter("threshold_modifier", float),
+                ConfigParameter("min_threshold", float),
+            ],
+            "DynamicSpeciesSet",
+        )
+
+    def __init__(self, config, reporters):
+        super().__init__(config, reporters)
+        self.threshold = config.compatibility_threshold
+
+    def speciate(self, config, population, generation):
+        """Speciate at the current threshold, then move the threshold by one step (MultiNEAT). Where the
+        population splits into so many species that neat-python's reproduction cannot give each two
+        members (more than twice MaxSpecies), the threshold is raised and the split redone (ours)."""
+        c = self.species_set_config
+        saved = {sid: copy.copy(s) for sid, s in self.species.items()}
+        next_id = next(self.indexer)
+        distances = neat.species.GenomeDistanceCache(config.genome_config)
+        while True:
+            self.indexer = itertools.count(next_id)
+            self.species = {sid: copy.copy(s) for sid, s in saved.items()}
+            c.compatibility_threshold = self.threshold
+            self._speciate_once(population, generation, self.threshold, distances)
+            if len(self.species) <= min(2 * c.max_species, len(population) // 3):
+                break
+            self.threshold += c.threshold_modifier
+        if len(self.species) < c.min_species:
+            self.threshold = max(c.min_threshold, self.threshold - c.threshold_modifier)
+        elif len(self.species) > c.max_species:
+            self.threshold += c.threshold_modifier
+
+    def _speciate_once(self, population, generation, threshold, distances) -> None:
+        """neat-python's ``DefaultSpeciesSet.speciate`` with a given threshold and a distance cache
+        shared by the retries."""
+        unspeciated = sorted(population)
+        representatives, members = {}, {}
+        for sid in sorted(self.species):
+            s = self.species[sid]
+            _, rep = min(
+                ((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0]
+            )
+            representatives[sid], members[sid] = rep, [rep]
+            unspeciated.remove(rep)
+        for gid in unspeciated:
+            g = population[gid]
+            candidates = [(distances(population[rid], g), sid) for sid, rid in representatives.items()]
+            candidates = [x for x in candidates if x[0] < threshold]
+            if candidates:
+                members[min(candidates, key=lambda x: x[0])[1]].append(gid)
+            else:
+                sid = next(self.indexer)
+                representatives[sid], members[sid] = gid, [gid]
+        self.genome_to_species = {}
+        for sid in sorted(representatives):
+            s = self.species.get(sid)
+            if s is None:
+                s = self.species[sid] = neat.species.Species(sid, generation)
+            for gid in members[sid]:
+                self.genome_to_species[gid] = sid
+            s.update(population[representatives[sid]], {gid: population[gid] for gid in members[sid]})
+
+
+class ThesisReproduction(neat.DefaultReproduction):
+    """neat-python's reproduction with MultiNEAT's CrossoverRate, OverallMutationRate,
+    YoungAgeFitnessBoost and OldAgePenalty (each can be switched off with the value 1.0)."""
+
+    @classmethod
+    def parse_config(cls, param_dict):
+        return DefaultClassConfig(
+            param_dict,
+            [
+                ConfigParameter("elitism", int),
+                ConfigParameter("survival_threshold", float),
+                ConfigParameter("min_species_size", int),
+                ConfigParameter("crossover_rate", float),
+                ConfigParameter("overall_mutation_rate", float),
+                ConfigParameter("young_age_threshold", int),
+                ConfigParameter("young_age_fitness_boost", float),
+                ConfigParameter("old_age_threshold", int),
+                ConfigParameter("old_age_penalty", float),
+                ConfigParameter("one_mutation_per_baby", bool, False),
+                ConfigParameter("mutate_weights_prob", float, 0.9),
+            ],
+            "ThesisReproduction",
+        )
+
+    def age_factor(self, species, generation: int) -> float:
+        c = self.reproduction_config
+        age = generation - species.created
+        if age < c.young_age_threshold:
+            return c.young_age_fitness_boost
+        if age > c.old_age_threshold:
+            return c.old_age_penalty
+        return 1.0
+
+    def reproduce(self, config, species, pop_size, generation):
+        """DefaultReproduction.reproduce, with the species' adjusted fitness scaled by age and each
+        baby made by crossover (then maybe mutated) or by mutating a copy of one parent."""
+        c = self.reproduction_config
+        config.genome_config.innovation_tracker = self.innovation_tracker
+        self.innovation_tracker.reset_generation()
+        all_fitnesses, remaining = [], []
+        for sid, s, stagnant in self.stagnation.update(species, generation):
+            if stagnant:
+                self.reporters.species_stagnant(sid, s)
+            else:
+                all_fitnesses.extend(m.fitness for m in s.members.values())
+                remaining.append(s)
+        if not remaining:
+            species.species = {}
+            return {}
+        lo, hi = min(all_fitnesses), max(all_fitnesses)
+        span = max(1.0, hi - lo)
+        for s in remaining:
+            s.adjusted_fitness = (mean(m.fitness for m in s.members.values()) - lo) / span
+            s.adjusted_fitness *= self.age_factor(s, generation)
+        min_size = max(c.min_species_size, c.elitism)
+        spawn_amounts = self.compute_spawn(
+            [s.adjusted_fitness for s in remaining], [len(s.members) for s in remaining], pop_size, min_size
+        )
+        spawn_amounts = self._adjust_spawn_exact(spawn_amounts, pop_size, min_size)
+        new_population = {}
+        species.species = {}
+        for spawn, s in zip(spawn_amounts, remaining, strict=True):
+            spawn = max(spawn, c.elitism)
+            old = sorted(s.members.items(), reverse=True, key=lambda x: (x[1].fitness, x[0]))
+            s.members = {}
+            species.species[s.key] = s
+            for gid, g in old[: c.elitism]:
+                new_population[gid] = g
+                spawn -= 1
+            parents = old[: max(2, int(math.ceil(c.survival_threshold * len(old))))]
+            for _ in range(max(0, spawn)):
+                p1_id, p1 = random.choice(parents)
+                gid = next(self.genome_indexer)
+                child = config.genome_type(gid)
+                if len(parents) > 1 and random.random() < c.crossover_rate:
+                    p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
+                    child.configure_crossover(p1, p2, config.genome_config)
+                    if random.random() < c.overall_mutation_rate:
+                        self.mutate_baby(child, config.genome_config)
+                else:
+                    p2_id = p1_id
+                    child.configure_crossover(p1, p1, config.genome_config)
+                    self.mutate_baby(child, config.genome_config)
+                new_population[gid] = child
+                self.ancestors[gid] = (p1_id, p2_id)
+        return new_population
+
+    def mutate_baby(self, child, genome_config) -> None:
+        """neat-python mutates weights and structure together; with ``one_mutation_per_baby`` a
+        roulette over MutateAddNeuronProb, MutateAddLinkProb and MutateWeightsProb picks one kind,
+        as MultiNEAT does, so a baby with a new neuron keeps its parent's weights."""
+        c = self.reproduction_config
+        if not c.one_mutation_per_baby:
+            child.mutate(genome_config)
+            return
+        child._arrays = None
+        weights = [genome_config.node_add_prob, genome_config.conn_add_prob, c.mutate_weights_prob]
+        total = sum(weights)
+        if total <= 0:
+            return
+        r = random.random() * total
+        if r < weights[0]:
+            child.mutate_add_node(genome_config)
+        elif r < weights[0] + weights[1]:
+            child.mutate_add_connection(genome_config)
+        else:
+            genes = list(child.connections.values())
+            if genes:
+                child._mutate_links(genes, genome_config)
+            for ng in child.nodes.values():
+                ng.mutate(genome_config)
+
+
+class GridGenome(neat.DefaultGenome):
+    """neat-python's genome, made fast for genomes of 576 and more links.
+
+    - ``distance`` runs on cached numpy arrays of the genes instead of a Python loop per gene (same
+      value up to summation order).
+    - ``configure_crossover`` skips neat-python's per-gene cycle check: a child only inherits link keys
+      of its fitter parent, which is acyclic, so no inherited link can close a cycle.
+    - The link genes' random choices (crossover picks, the 75% disable rule, weight perturbation and
+      replacement, enable flips) are drawn as numpy arrays from :attr:`rng` instead of one
+      ``random.random()`` per gene: the same distributions as neat-python, other numbers. Structural
+      mutations and node genes use neat-python's own code and ``random``.
+    """
+
+    rng: np.random.Generator = np.random.default_rng(0)
+    """Seeded by the trainer; its state is part of every checkpoint."""
+
+    def configure_new(self, config):
+        self._arrays = None
+        super().configure_new(config)
+
+    def configure_crossover(self, genome1, genome2, config):
+        self._arrays = None
+        parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
+        p2 = {cg.innovation: cg for cg in parent2.connections.values()}
+        genes = list(parent1.connections.values())
+        picks = self.rng.random((len(genes), 3)).tolist()
+        cls = config.connection_gene_type
+        for (pick_w, pick_e, disable), cg1 in zip(picks, genes, strict=True):
+            gene = object.__new__(cls)
+            gene.key, gene.innovation = cg1.key, cg1.innovation
+            cg2 = p2.get(cg1.innovation)
+            if cg2 is None or cg2.key != cg1.key:
+                gene.weight, gene.enabled = cg1.weight, cg1.enabled
+            else:
+                gene.weight = cg1.weight if pick_w > 0.5 else cg2.weight
+                enabled = cg1.enabled if pick_e > 0.5 else cg2.enabled
+                if (not cg1.enabled or not cg2.enabled) and disable < 0.75:
+                    enabled = False
+                gene.enabled = enabled
+            self.connections[gene.key] = gene
+        for key, ng1 in parent1.nodes.items():
+            ng2 = parent2.nodes.get(key)
+            self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
+
+    def mutate(self, config):
+        """neat-python's structural mutations, then all link genes at once, then the node genes."""
+        self._arrays = None
+        c = config
+        if c.single_structural_mutation:
+            div = max(1, c.node_add_prob + c.node_delete_prob + c.conn_add_prob + c.conn_delete_prob)
+            r = random.random()
+            if r < c.node_add_prob / div:
+                self.mutate_add_node(c)
+            elif r < (c.node_add_prob + c.node_delete_prob) / div:
+                self.mutate_delete_node(c)
+            elif r < (c.node_add_prob + c.node_delete_prob + c.conn_add_prob) / div:
+                self.mutate_add_connection(c)
+            elif r < (c.node_add_prob + c.node_delete_prob + c.conn_add_prob + c.conn_delete_prob) / div:
+                self.mutate_delete_connection()
+        else:
+            if random.random() < c.node_add_prob:
+                self.mutate_add_node(c)
+            if random.random() < c.node_delete_prob:
+                self.mutate_delete_node(c)
+            if random.random() < c.conn_add_prob:
+                self.mutate_add_connection(c)
+            if random.random() < c.conn_delete_prob:
+                self.mutate_delete_connection()
+        genes = list(self.connections.values())
+        if genes:
+            self._mutate_links(genes, c)
+        for ng in self.nodes.values():
+            ng.mutate(c)
+
+    def _mutate_links(self, genes: list, c) -> None:
+        n, rng = len(genes), self.rng
+        w = np.fromiter((g.weight for g in genes), dtype=np.float64, count=n)
+        r = rng.random(n)
+        perturb = r < c.weight_mutate_rate
+        replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+        w[perturb] = np.clip(
+            w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+            c.weight_min_value,
+            c.weight_max_value,
+        )
+        k = int(replace.sum())
+        if k:
+            kind = c.weight_init_type.lower()
+            if "gauss" in kind or "normal" in kind:
+                w[replace] = np.clip(
+                    rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
+                    c.weight_min_value,
+                    c.weight_max_value,
+                )
+            else:
+                lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
+                hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
+                w[replace] = rng.uniform(lo, hi, k)
+        for g, v in zip(genes, w.tolist(), strict=True):
+            g.weight = v
+        to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
+        to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
+        if to_false > 0 or to_true > 0:
+            flip, coin = rng.random(n).tolist(), rng.random(n).tolist()
+            for g, f, h in zip(genes, flip, coin, strict=True):
+                if f < (to_false if g.enabled else to_true):
+                    g.enabled = h < 0.5
+
+    def arrays(self):
+        """Sorted gene keys with their values, cached until the genome changes."""
+        cached = getattr(self, "_arrays", None)
+        if cached is None:
+            nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
+            nodes = [self.nodes[k] for k in nk.tolist()]
+            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(
+                -1, 3
+            )
+            ns = [(n.activation, n.aggregation) for n in nodes]
+            ck = sorted(self.connections)
+            code = np.array([((a + (1 << 20)) << 40) + b for a, b in ck], dtype=np.int64)
+            cv = np.array(
+                [[self.connections[k].weight, self.connections[k].enabled] for k in ck], dtype=np.float64
+            ).reshape(-1, 2)
+            cached = self._arrays = (nk, nv, ns, code, cv)
+        return cached
+
+    def distance(self, other, config):
+        """Same value as ``DefaultGenome.distance`` (up to summation order)."""
+        nk1, nv1, ns1, ck1, cv1 = self.arrays()
+        nk2, nv2, ns2, ck2, cv2 = other.arrays()
+        coeff, disjoint_coeff = (
+            config.compatibility_weight_coefficient,
+            config.compatibility_disjoint_coefficient,
+        )
+        distance = 0.0
+        if len(nk1) or len(nk2):
+            _, i1, i2 = np.intersect1d(nk1, nk2, assume_unique=True, return_indices=True)
+            d = np.abs(nv1[i1] - nv2[i2]).sum()
+            d += sum(ns1[a][0] != ns2[b][0] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
+            d += sum(ns1[a][1] != ns2[b][1] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
+            disjoint = len(nk1) + len(nk2) - 2 * len(i1)
+            distance += (d * coeff + disjoint_coeff * disjoint) / max(len(nk1), len(nk2))
+        if len(ck1) or len(ck2):
+            _, i1, i2 = np.intersect1d(ck1, ck2, assume_unique=True, return_indices=True)
+            diff = np.abs(cv1[i1, 0] - cv2[i2, 0]).sum() + (cv1[i1, 1] != cv2[i2, 1]).sum()
+            disjoint = len(ck1) + len(ck2) - 2 * len(i1)
+            distance += (diff * coeff + disjoint_coeff * disjoint) / max(len(ck1), len(ck2))
+        return float(distance)
+
+
+SECTION_CLASSES = {
+    "GridGenome": GridGenome,
+    "DynamicSpeciesSet": DynamicSpeciesSet,
+    "DefaultStagnation": neat.DefaultStagnation,
+    "ThesisReproduction": ThesisReproduction,
+}
+
+
+def default_config_path() -> Path:
+    return Path(str(resources.files("navtactic.learn.neat") / THESIS_CONFIG))
+
+
+def _known_keys(section: str) -> set[str]:
+    if section == "NEAT":
+        return {
+            "pop_size",
+            "fitness_criterion",
+            "fitness_threshold",
+            "reset_on_extinction",
+            "no_fitness_termination",
+            "seed",
+        }
+    if section == "GridGenome":
+        params = [
+            ConfigParameter(n, str)
+            for n in (
+                "num_inputs",
+                "num_outputs",
+                "num_hidden",
+                "feed_forward",
+                "compatibility_disjoint_coefficient",
+                "compatibility_weight_coefficient",
+                "conn_add_prob",
+                "conn_delete_prob",
+                "node_add_prob",
+                "node_delete_prob",
+                "single_structural_mutation",
+                "structural_mutation_surer",
+                "initial_connection",
+            )
+        ]
+        params += (
+            neat.genes.DefaultNodeGene.get_config_params()
+            + neat.genes.DefaultConnectionGene.get_config_params()
+        )
+        return {p.name for p in params}
+    raise KeyError(section)
+
+
+def _section_keys(section: str) -> tuple[set[str], set[str]]:
+    """(all known keys, required keys) of a section."""
+    if section == "NEAT":
+        known = _known_keys(section)
+        return known, known - {"no_fitness_termination", "seed"}
+    if section == "GridGenome":
+        genes = (
+            neat.genes.DefaultNodeGene.get_config_params()
+            + neat.genes.DefaultConnectionGene.get_config_params()
+        )
+        known = _known_keys(section)
+        optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection"}
+        optional |= {p.name for p in genes if p.default is not None}
+        return known, known - optional
+    captured: list[ConfigParameter] = []
+    original = DefaultClassConfig.__init__
+
+    def capture(self, param_dict, param_list, section_name=None):
+        captured.extend(param_list)
+        raise _Captured
+
+    DefaultClassConfig.__init__ = capture
+    try:
+        SECTION_CLASSES[section].parse_config({})
+    except _Captured:
+        pass
+    finally:
+        DefaultClassConfig.__init__ = original
+    return {p.name for p in captured}, {p.name for p in captured if p.default is None}
+
+
+class _Captured(Exception):
+    pass
+
+
+def check_config_file(path: Path) -> configparser.ConfigParser:
+    """Refuse a file with a missing section, an unknown key or a missing key, in one sentence."""
+    if not path.is_file():
+        raise NavtacticError(f"NEAT config {path} does not exist.")
+    parser = configparser.ConfigParser()
+    try:
+        parser.read(path, encoding="utf-8")
+    except (configparser.Error, UnicodeDecodeError) as exc:
+        raise NavtacticError(f"NEAT config {path} is not an INI file ({exc.__class__.__name__}).") from None
+    for section in ("NEAT", *SECTION_CLASSES):
+        if not parser.has_section(section):
+            raise NavtacticError(f"NEAT config {path} has no [{section}] section.")
+        known, required = _section_keys(section)
+        keys = set(parser[section])
+        unknown = sorted(keys - known)
+        if unknown:
+            raise NavtacticError(
+                f"NEAT config {path} has unknown key(s) in [{section}]: {', '.join(unknown)}."
+            )
+        missing = sorted(required - keys)
+        if missing:
+            raise NavtacticError(
+                f"NEAT config {path} is missing key(s) in [{section}]: {', '.join(missing)}."
+            )
+    extra = sorted(set(parser.sections()) - {"NEAT", *SECTION_CLASSES})
+    if extra:
+        raise NavtacticError(f"NEAT config {path} has unknown section(s): {', '.join(extra)}.")
+    return parser
+
+
+def load_config(
+    path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None
+) -> neat.Config:
+    """Load and check a neat-python config for the grid task with ``num_inputs`` inputs.
+
+    ``overrides`` maps section -> key -> value (strings as in the file), applied before parsing;
+    the parameter sweep uses it.
+    """
+    path = Path(path) if path is not None else default_config_path()
+    parser = check_config_file(path)
+    for section, items in (overrides or {}).items():
+        for key, value in items.items():
+            if key not in _section_keys(section)[0]:
+                raise NavtacticError(f"unknown NEAT parameter {section}.{key}.")
+            parser[section][key] = str(value)
+    g = parser["GridGenome"]
+    try:
+        inputs, outputs = int(g["num_inputs"]), int(g["num_outputs"])
+    except ValueError:
+        raise NavtacticError(f"NEAT config {path}: num_inputs and num_outputs must be integers.") from None
+    if inputs != num_inputs or outputs != 4:
+        raise NavtacticError(
+            f"NEAT config {path} has {inputs} inputs and {outputs} outputs, but this grid encoding "
+            f"needs {num_inputs} inputs and 4 outputs (up, down, left, right)."
+        )
+    if g.get("feed_forward", "").strip().lower() not in ("true", "1", "yes", "on"):
+        raise NavtacticError(
+            f"NEAT config {path}: the grid learner evolves feed-forward networks only "
+            f"(feed_forward = True; the thesis used RecurrentProb = 0)."
+        )
+    aggregations = g.get("aggregation_options", "").split()
+    if aggregations != ["sum"]:
+        raise NavtacticError(
+            f"NEAT config {path}: the batched evaluator supports the 'sum' aggregation only, "
+            f"not {' '.join(aggregations) or 'none'}."
+        )
+    from navtactic.learn.neat.evaluator import ACTIVATIONS
+
+    bad = [a for a in g.get("activation_options", "").split() if a not in ACTIVATIONS]
+    if bad:
+        raise NavtacticError(
+            f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "
+            f"choose from {', '.join(sorted(ACTIVATIONS))}."
+        )
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".cfg", delete=False, encoding="utf-8") as tmp:
+        parser.write(tmp)
+    try:
+        config = neat.Config(
+            GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name
+        )
+        # some values (init types, options) are only read when a genome is made: make one, and mutate it
+        state, rng_state = random.getstate(), GridGenome.rng.bit_generator.state
+        try:
+            gc = config.genome_config
+            gc.innovation_tracker = neat.innovation.InnovationTracker()
+            probe = config.genome_type(0)
+            probe.configure_new(gc)
+            probe.mutate(gc)
+        finally:
+            random.setstate(state)
+            GridGenome.rng.bit_generator.state = rng_state
+            gc.innovation_tracker, gc.node_indexer = None, None
+        return config
+    except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts
+        text = " ".join(str(exc).split()) or exc.__class__.__name__
+        raise NavtacticError(
+            f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}."
+        ) from None
+    finally:
+        Path(tmp.name).unlink(missing_ok=True)
+
+
+def config_text(config: neat.Config) -> str:
+    """The resolved configuration as neat-python writes it (for the sidecar and checkpoints)."""
+    import io
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "c.cfg"
+        config.save(str(p))
+        buf = io.StringIO(p.read_text(encoding="utf-8"))
+    return buf.getvalue()
