@@ -28,7 +28,7 @@ ABLATIONS = [
     ("flat-view", {"view": "flat"}),
     ("uniform-replay", {"priority_alpha": 0}),
     ("three-layers", {"hidden": [256, 256, 256]}),
-    ("6000-updates", {"updates": 6000}),
+    ("3000-updates", {"updates": 3000}),
 ]
 
 
@@ -183,7 +183,7 @@ the network over-estimates them from their nearby-looking neighbours and walks b
 of them are in the replay; they are a fitting problem, not an exploration one. What we tried, each
 measured on seed 0 while building it: the flat 144-value input (the thesis's) against the
 egocentric view, uniform against prioritised replay, priority exponents 0.6 and 1, γ = 0.97, both
-views side by side (99.14% of all grids), a third hidden layer, twice the updates (the table above).
+views side by side (99.14% of all grids), a third hidden layer, half the updates (the table above).
 Next we would try a value-iteration (convolutional) network over the grid, which represents "the
 path around" directly, and double-Q targets from two generations of the target table.
 """.splitlines()

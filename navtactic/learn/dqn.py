@@ -36,7 +36,7 @@ THESIS_DEFAULTS = {
     "curve_every": 250,
 }
 FAST_DEFAULTS = {
-    "updates": 1500,
+    "updates": 6000,
     "gamma": 0.9,
     "lr": 2e-3,
     "hidden": [256, 256],
@@ -142,7 +142,11 @@ class QPolicy:
         return self.q_values(obs).argmax(axis=1)
 
     def save(self, directory: Path) -> None:
-        atomic_write(Path(directory) / self.WEIGHTS, lambda p: torch.save(self.net.state_dict(), p))
+        def write(path: Path) -> None:
+            with open(path, "wb") as f:  # a file object: the archive's inner name does not depend on the path
+                torch.save(self.net.state_dict(), f)
+
+        atomic_write(Path(directory) / self.WEIGHTS, write)
 
 
 def load(directory: Path, sidecar: dict) -> QPolicy:
@@ -206,6 +210,9 @@ def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
 def _seed_all(seed: int) -> np.random.Generator:
     # -- seeding: python's random is unused; numpy Generator and torch carry all randomness -------
     torch.manual_seed(seed)
+    # Adam's moments of weights that rarely see a gradient (inputs that are almost always 0) decay
+    # into subnormal floats, which the CPU handles tens of times slower: flush them to zero.
+    torch.set_flush_denormal(True)
     return np.random.default_rng(seed)
 
 
