@@ -1,10 +1,12 @@
 """Deep Q-learning on the grid task: the thesis's Algorithm 1 as written, and our fast batched DQN.
 
 ``dqn-thesis`` follows thesis 3.3 and Figure 3.5 step by step: online, one SGD step per transition,
-no replay and no target network. ``dqn`` is our best learner for the task: it steps thousands of
-grids at once, learns from a replay of (grid, position) pairs, backs up all four actions of each
-sampled state through the known, deterministic grid dynamics (a full Bellman backup instead of the
-sampled one), uses a target network with double-Q targets, Adam and a cosine learning-rate decay.
+no replay and no target network. ``dqn`` is our best learner for the task: it plays ε-greedily on
+thousands of training grids at once; every grid is a state, so its replay is the set of visited
+states, sampled by their Bellman error; it backs up all four actions of each sampled state through
+the known, deterministic grid dynamics (a full Bellman backup instead of the sampled one) against a
+target network kept as a table over all states; its network reads the grid around the player
+(:class:`EgoView`); Adam with a cosine learning-rate decay.
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ THESIS_DEFAULTS = {
     "lr": 0.01,
     "hidden": [150, 200],
     "optimizer": "sgd",
-    "max_repeats": 1,
-    "view": "flat",  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
+    "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
+    "view": "flat",
     "epsilon_start": 1.0,
     "epsilon_floor": 0.1,
     "epsilon_decay": "grid",  # ε falls by 1/len(train) per grid ('grid') or per move ('step', step 10 read literally)
@@ -56,6 +58,7 @@ FAST_DEFAULTS = {
     "priority_alpha": 1.0,
 }
 OPTIMIZERS = ("sgd", "momentum", "adam", "rmsprop", "adagrad")
+LOSSES = ("huber", "mse")
 
 
 class EgoView(nn.Module):
@@ -192,6 +195,9 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
     for key in ("updates", "batch", "envs", "target_every", "eval_every", "epochs", "max_repeats", "curve_every"):
         if key in config and config[key] < 1:
             raise NavtacticError(f"{algo} option {key} must be at least 1, not {config[key]}.")
+    for key, allowed in (("loss", LOSSES), ("epsilon_decay", ("grid", "step")), ("view", ("flat", "ego", "both"))):
+        if key in config and config[key] not in allowed:
+            raise NavtacticError(f"{algo} option {key} takes one of {', '.join(allowed)}, not {config[key]!r}.")
     if config["optimizer"] not in OPTIMIZERS:
         raise NavtacticError(f"unknown optimizer {config['optimizer']!r}; choose one of {', '.join(OPTIMIZERS)}.")
     return config
@@ -404,7 +410,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
                 elapsed = time.perf_counter() - start
                 rate = m.solved_rate if m else float("nan")
                 curve.append({"grids_seen": done_updates, "x_label": "gradient updates", "solved_rate": rate,
-                              "mse": float(loss.detach()), "epsilon": eps, "seconds": elapsed})
+                              "loss": float(loss.detach()), "epsilon": eps, "seconds": elapsed})
                 if first_thesis_level is None and m and rate >= 0.9848:
                     first_thesis_level = elapsed
                 bar.update(task, status=f"test {100 * rate:.2f}%")

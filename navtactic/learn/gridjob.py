@@ -75,7 +75,7 @@ def plot_curve(curve: list[dict], path: Path, title: str) -> None:
     ax.set_xlabel(curve[0].get("x_label", "training grids seen") if curve else "")
     ax.set_ylabel("result value in %")
     ax.set_ylim(0, 100)
-    second = next((k for k in ("mse", "fitness") if curve and k in curve[0]), None)
+    second = next((k for k in ("mse", "loss", "fitness") if curve and k in curve[0]), None)
     if second:
         ax2 = ax.twinx()
         ax2.plot(x, [row[second] for row in curve], color="tab:red", alpha=0.7, label=second)
