@@ -27,8 +27,8 @@ THESIS = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88, "final_
 ABLATIONS = [
     ("flat-view", {"view": "flat"}),
     ("uniform-replay", {"priority_alpha": 0}),
-    ("three-layers", {"hidden": [256, 256, 256]}),
-    ("3000-updates", {"updates": 3000}),
+    ("half-the-updates", {"updates": 5000}),
+    ("big-batches", {"batch": 2048, "updates": 3000, "target_every": 50, "eval_every": 100}),
 ]
 
 
@@ -177,15 +177,19 @@ right and the difference lies in the update dynamics of the original tiny-dnn pr
 thesis does not describe in enough detail to reproduce (its Table 4.3, where tiny-dnn's Adam
 reached only 24.36%, points the same way).
 
-**Where `dqn` falls short of 99.9%.** The grids it still fails are the ones whose plus is close in
-straight line but walled off by the wall and the minus, so that the shortest path needs 6-8 steps:
-the network over-estimates them from their nearby-looking neighbours and walks back and forth. All
-of them are in the replay; they are a fitting problem, not an exploration one. What we tried, each
-measured on seed 0 while building it: the flat 144-value input (the thesis's) against the
-egocentric view, uniform against prioritised replay, priority exponents 0.6 and 1, γ = 0.97, both
-views side by side (99.14% of all grids), a third hidden layer, half the updates (the table above).
-Next we would try a value-iteration (convolutional) network over the grid, which represents "the
-path around" directly, and double-Q targets from two generations of the target table.
+**What `dqn` is, and what it took.** Every grid is a state of the task (a move gives the grid with
+the player on the next cell), so the replay is the set of grids visited by ε-greedy play on the
+training grids, each state's four Q-targets follow from the known dynamics (full backups), and the
+target network is a table of its Q-values over all states, refreshed every 100 updates. The grids
+that stay hard longest are those whose plus is close in straight line but walled off by the wall and
+the minus, so that the shortest path needs 6-8 steps: the network over-estimates them from
+nearby-looking states and walks back and forth. What moved the all-grid result value, measured on
+seed 0 while building it (first 1,500-3,000 updates of batch 2048): the flat 144-value input 96.9%
+→ the egocentric view 98.1%; uniform → prioritised replay (exponent 0.6) 98.7%, exponent 1 99.3%;
+γ = 0.97, both views side by side (99.1%) and a third hidden layer (99.4%) did not pay for their
+cost; what did was many more, smaller batches (512) at the same wall time. The table above reruns
+the main choices with the final code. Next we would try a value-iteration (convolutional) network
+over the grid, which represents "the path around" directly, to need fewer updates.
 """.splitlines()
 
 
