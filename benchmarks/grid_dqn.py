@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.artifacts import atomic_write, atomic_write_json, atomic_write_text
 from navtactic.grid.bench import step_throughput
 from navtactic.learn.gridjob import GridTrainJob, train_grid_policy
 
@@ -80,6 +80,12 @@ def main() -> None:
             "throughput": tp, "environment": env}
     args.results.mkdir(parents=True, exist_ok=True)
     atomic_write_json(args.results / "grid-dqn.json", data)
+    figures = args.results / "grid-dqn"
+    for name, folder in (("dqn-thesis", args.runs / "dqn-thesis-seed0"), ("dqn-thesis-adam", args.runs / "adam" /
+                         "dqn-thesis-seed0"), ("dqn", args.runs / "dqn-seed0")):
+        if (folder / "training.png").is_file():
+            png = (folder / "training.png").read_bytes()
+            atomic_write(figures / f"{name}-training.png", lambda p, png=png: p.write_bytes(png))
     atomic_write_text(args.results / "grid-dqn.md", report(data))
     print(f"wrote {args.results / 'grid-dqn.md'}")
 
@@ -148,6 +154,8 @@ def report(d: dict) -> str:
             lines.append(f"| {r['name']} | `{opts}` | {r['train_seconds']:.1f} | {pct(m['all']['solved_rate'])} | "
                          f"{pct(m['all']['optimal_rate'])} | {pct(m['test']['solved_rate'])} |")
         lines.append("")
+    lines += ["Training curves of seed 0 (result value on the test grids, and the loss): "
+              "`results/grid-dqn/dqn-training.png`, `dqn-thesis-training.png`, `dqn-thesis-adam-training.png`.", ""]
     lines += EXPLANATION
     tp = d["throughput"]
     lines += ["## Throughput (same run)", "",
