@@ -199,3 +199,58 @@ def test_sweep_reads_back_finished_runs(tmp_path):
     (tmp_path / "4.18-0.3-seed1" / "policy.json").unlink()
     third = run_sweep("4.18", [0, 1], 1, tmp_path, job)
     assert third["rows"] == first["rows"]
+
+
+def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_path):
+    from navtactic.learn.neat.train import _sample
+
+    a = _sample(3, 5, 300, 100)
+    assert len(a) == 100 and len(set(a.tolist())) == 100 and (np.diff(a) > 0).all()
+    assert (a == _sample(3, 5, 300, 100)).all() and not (a == _sample(3, 6, 300, 100)).all()
+    assert _sample(3, 5, 300, 0) is None and _sample(3, 5, 300, 300) is None
+    out = tmp_path / "sample"
+    summary = train_grid_policy(small_job(out, generations=3, train_sample=100))
+    rows = csv_rows(out / "curve.csv")
+    assert len(rows) == 3 and all("sample_fitness" in r for r in rows)
+    # the run's best genome carries its fitness on all 300 training grids, as the curve's best row does
+    assert summary["best_fitness"] == pytest.approx(max(float(r["fitness"]) for r in rows))
+    with pytest.raises(Exception, match="train_sample"):
+        train_grid_policy(small_job(tmp_path / "bad", generations=1, train_sample=-1))
+
+
+def test_distance_matrix_equals_genome_distance(trained):
+    from navtactic.learn.neat import genome_io
+    from navtactic.learn.neat.config import DistanceMatrix, load_config
+    from navtactic.learn.neat.train import CHECKPOINT
+
+    out, _ = trained
+    config = load_config(None, 144, {"NEAT": {"pop_size": "24"}})
+    gc = config.genome_config
+    data = json.loads((out / CHECKPOINT).read_text())
+    genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
+    assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
+    genomes[1].nodes[0].activation = "tanh"  # a differing activation counts too
+    genomes[2].connections[next(iter(genomes[2].connections))].enabled = False
+    d = DistanceMatrix(genomes + genomes[:3], gc)
+    for a in genomes:
+        for b in genomes:
+            assert d(a, b) == pytest.approx(a.distance(b, gc), rel=1e-12, abs=1e-12)
+
+
+def test_matrix_distances_speciation_runs(tmp_path):
+    out = tmp_path / "matrix"
+    train_grid_policy(
+        small_job(out, generations=3, neat_set=["NEAT.pop_size=24", "DynamicSpeciesSet.matrix_distances=true"])
+    )
+    assert len(csv_rows(out / "curve.csv")) == 3
+
+
+def test_fast_config_file_runs_and_checkpoints(tmp_path):
+    from navtactic.learn.neat.config import load_config
+
+    fast = ROOT / "navtactic" / "learn" / "neat" / "fast.cfg"
+    config = load_config(fast, 144)
+    assert config.reproduction_config.one_mutation_per_baby and config.species_set_config.matrix_distances
+    out = tmp_path / "fast"
+    train_grid_policy(small_job(out, generations=2, checkpoint_every=1, neat_config=fast))
+    assert json.loads((out / "checkpoint.json").read_text())["options"]["neat_config"] == str(fast)

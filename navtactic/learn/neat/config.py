@@ -43,6 +43,7 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
                 ConfigParameter("max_species", int),
                 ConfigParameter("threshold_modifier", float),
                 ConfigParameter("min_threshold", float),
+                ConfigParameter("matrix_distances", bool, False),
             ],
             "DynamicSpeciesSet",
         )
@@ -58,7 +59,12 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         c = self.species_set_config
         saved = {sid: copy.copy(s) for sid, s in self.species.items()}
         next_id = next(self.indexer)
-        distances = neat.species.GenomeDistanceCache(config.genome_config)
+        if c.matrix_distances:
+            distances = DistanceMatrix(
+                [s.representative for s in saved.values()] + list(population.values()), config.genome_config
+            )
+        else:
+            distances = neat.species.GenomeDistanceCache(config.genome_config)
         while True:
             self.indexer = itertools.count(next_id)
             self.species = {sid: copy.copy(s) for sid, s in saved.items()}
@@ -101,6 +107,66 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
             for gid in members[sid]:
                 self.genome_to_species[gid] = sid
             s.update(population[representatives[sid]], {gid: population[gid] for gid in members[sid]})
+
+
+class DistanceMatrix:
+    """All pairwise ``GridGenome.distance`` values of a set of genomes, computed at once on dense gene
+    matrices (one row of numpy work per genome instead of one call per pair). Same values up to the
+    summation order (a few ulp), so a run with it is not bit-identical to one without it.
+    Called like neat-python's ``GenomeDistanceCache``: ``distances(genome0, genome1)``."""
+
+    def __init__(self, genomes: list, config) -> None:
+        self.index: dict[int, int] = {}
+        uniq = []
+        for g in genomes:
+            if id(g) not in self.index:
+                self.index[id(g)] = len(uniq)
+                uniq.append(g)
+        self.genomes = uniq  # keeps the objects alive, so their ids stay theirs
+        arrs = [g.arrays() for g in uniq]
+        n = len(uniq)
+        coeff, disjoint_coeff = config.compatibility_weight_coefficient, config.compatibility_disjoint_coefficient
+        # links: weight (0 where absent), enabled flag, presence
+        ckeys = np.unique(np.concatenate([a[3] for a in arrs])) if n else np.zeros(0, np.int64)
+        w = np.zeros((n, len(ckeys)))
+        e = np.zeros((n, len(ckeys)))
+        cp = np.zeros((n, len(ckeys)), dtype=bool)
+        # nodes: bias, response, time constant, activation and aggregation codes, presence
+        nkeys = np.unique(np.concatenate([a[0] for a in arrs])) if n else np.zeros(0, np.int64)
+        nv = np.zeros((n, len(nkeys), 3))
+        act = np.full((n, len(nkeys)), -1, dtype=np.int64)
+        agg = np.full((n, len(nkeys)), -1, dtype=np.int64)
+        npres = np.zeros((n, len(nkeys)), dtype=bool)
+        names: dict[str, int] = {}
+        for i, (nk, nvals, ns, code, cv) in enumerate(arrs):
+            pos = np.searchsorted(ckeys, code)
+            w[i, pos], e[i, pos], cp[i, pos] = cv[:, 0], cv[:, 1], True
+            pos = np.searchsorted(nkeys, nk)
+            nv[i, pos], npres[i, pos] = nvals, True
+            act[i, pos] = [names.setdefault(a, len(names)) for a, _ in ns]
+            agg[i, pos] = [names.setdefault(b, len(names)) for _, b in ns]
+        ccount, ncount = cp.sum(axis=1), npres.sum(axis=1)
+        d = np.zeros((n, n))
+        for i in range(n):
+            both = npres[i] & npres
+            common = both.sum(axis=1)
+            diff = (np.abs(nv[i] - nv).sum(axis=2) * both).sum(axis=1)
+            diff += ((act[i] != act) & both).sum(axis=1) + ((agg[i] != agg) & both).sum(axis=1)
+            size = np.maximum(ncount[i], ncount)
+            d[i] = np.where(
+                size > 0, (diff * coeff + disjoint_coeff * (ncount[i] + ncount - 2 * common)) / np.maximum(size, 1), 0
+            )
+            both = cp[i] & cp
+            common = both.sum(axis=1)
+            diff = (np.abs(w[i] - w) * both).sum(axis=1) + ((e[i] != e) & both).sum(axis=1)
+            size = np.maximum(ccount[i], ccount)
+            d[i] += np.where(
+                size > 0, (diff * coeff + disjoint_coeff * (ccount[i] + ccount - 2 * common)) / np.maximum(size, 1), 0
+            )
+        self.d = d
+
+    def __call__(self, genome0, genome1) -> float:
+        return float(self.d[self.index[id(genome0)], self.index[id(genome1)]])
 
 
 class ThesisReproduction(neat.DefaultReproduction):

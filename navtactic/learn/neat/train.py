@@ -49,6 +49,7 @@ OPTIONS = {
     "checkpoint_every": 10,
     "workers": 2,
     "neat_set": None,
+    "train_sample": 0,
 }
 STRUCTURAL = ("node_add_prob", "conn_add_prob", "node_delete_prob", "conn_delete_prob")
 
@@ -122,29 +123,33 @@ def load(directory: Path, sidecar: dict) -> NeatPolicy:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(encoding: Encoding, train: np.ndarray, max_total: float) -> None:
-    _WORKER.update(encoding=encoding, train=train, max_total=max_total)
+def _init_worker(encoding: Encoding, train: np.ndarray, best: np.ndarray) -> None:
+    _WORKER.update(encoding=encoding, train=train, best=best)
 
 
-def _fitness(net: CompiledNet) -> tuple[float, float]:
+def _fitness(task: tuple[CompiledNet, np.ndarray | None]) -> tuple[float, float]:
+    """(fitness, solved rate) on the training grids, or on the rows ``sel`` of them."""
+    net, sel = task
     w = _WORKER
-    returns, solved = grid_rollout(net, w["encoding"], w["train"])
-    return float(returns.sum() / w["max_total"]), float(solved.mean())
+    grids, best = (w["train"], w["best"]) if sel is None else (w["train"][sel], w["best"][sel])
+    returns, solved = grid_rollout(net, w["encoding"], grids)
+    return float(returns.sum() / best.sum()), float(solved.mean())
 
 
 class FitnessPool:
     """Fitness of many compiled genomes, spread over ``workers`` processes (1: in this process)."""
 
     def __init__(self, encoding: Encoding, train: np.ndarray, workers: int) -> None:
-        self.max_total = float(max_returns(encoding.world, train).sum())
-        args = (encoding, train, self.max_total)
+        args = (encoding, train, max_returns(encoding.world, train))
         _init_worker(*args)
         self.pool = mp.get_context("fork").Pool(workers, _init_worker, args) if workers > 1 else None
 
-    def map(self, nets: list[CompiledNet]) -> list[tuple[float, float]]:
+    def map(self, nets: list[CompiledNet], sel: np.ndarray | None = None) -> list[tuple[float, float]]:
+        """Fitness of each net on all training grids, or on the rows ``sel`` of the training grids."""
+        tasks = [(n, sel) for n in nets]
         if self.pool is None:
-            return [_fitness(n) for n in nets]
-        return self.pool.map(_fitness, nets, chunksize=max(1, len(nets) // 16))
+            return [_fitness(t) for t in tasks]
+        return self.pool.map(_fitness, tasks, chunksize=max(1, len(nets) // 16))
 
     def close(self) -> None:
         if self.pool is not None:
@@ -283,6 +288,10 @@ def resolve_options(options: dict) -> dict:
     opts = {**OPTIONS, **options}
     if opts["encoding"] not in ("thesis", "compact"):
         raise NavtacticError(f"unknown encoding {opts['encoding']!r}; choose thesis or compact.")
+    if opts["neat_config"] is not None:  # a path; kept as text so checkpoints and sidecars are JSON
+        opts["neat_config"] = str(opts["neat_config"])
+    if int(opts["train_sample"]) < 0:
+        raise NavtacticError(f"train_sample must not be negative, not {opts['train_sample']}.")
     for name in ("generations", "checkpoint_every", "workers"):
         if int(opts[name]) < 1:
             raise NavtacticError(f"{name.replace('_', '-')} must be at least 1, not {opts[name]}.")
@@ -385,15 +394,22 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
             weights_only = pop.generation < int(opts["weights_first"])
             for k, v in structural.items():
                 setattr(gc, k, 0.0 if weights_only else v)
-            # steps 1-6: every genome on every training grid
+            # steps 1-6: every genome on every training grid (or on this generation's sample of them)
             genomes = list(pop.population.values())
-            results = fitness_pool.map([compile_genome(g, gc) for g in genomes])
+            sel = _sample(job.seed, pop.generation, len(train_idx), int(opts["train_sample"]))
+            results = fitness_pool.map([compile_genome(g, gc) for g in genomes], sel)
             for g, (fit, _) in zip(genomes, results, strict=True):
                 g.fitness = fit
             best_i = max(range(len(genomes)), key=lambda i: genomes[i].fitness)
             best = genomes[best_i]
-            if pop.best_genome is None or best.fitness > pop.best_genome.fitness:
+            sample_fitness = best.fitness
+            if sel is not None:  # the run's best is judged on all training grids
+                (full_fit, full_solved), = fitness_pool.map([compile_genome(best, gc)])
+                results[best_i] = (full_fit, full_solved)
+            best_fitness = results[best_i][0]
+            if pop.best_genome is None or best_fitness > pop.best_genome.fitness:
                 pop.best_genome = copy.deepcopy(best)
+                pop.best_genome.fitness = best_fitness
             # step 7: the generation's best genome on the test grids
             net = compile_genome(best, gc)
             _, solved = grid_rollout(net, encoding, test_idx) if len(test_idx) else (None, np.zeros(1))
@@ -402,7 +418,7 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
                 "grids_seen": pop.generation + 1,
                 "x_label": "generation",
                 "solved_rate": float(solved.mean()),
-                "fitness": float(best.fitness),
+                "fitness": float(best_fitness),
                 "train_solved_rate": results[best_i][1],
                 "mean_fitness": float(np.mean([g.fitness for g in genomes])),
                 "species": len(pop.species.species),
@@ -410,6 +426,8 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
                 "links": sum(c.enabled for c in best.connections.values()),
                 "seconds": round(seconds, 3),
             }
+            if sel is not None:
+                row["sample_fitness"] = float(sample_fitness)
             state["curve"].append(row)
             if state["first_pass"] is None and row["solved_rate"] > THESIS_RESULT:
                 state["first_pass"] = {"generation": row["grids_seen"], "seconds": round(seconds, 3)}
@@ -456,6 +474,16 @@ def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarra
         "checkpoint": CHECKPOINT,
     }
     return policy, info
+
+
+def _sample(seed: int, generation: int, n: int, size: int) -> np.ndarray | None:
+    """Rows of the training grids that generation ``generation`` is judged on (None: all of them).
+
+    Drawn from the run's seed and the generation alone, so a resumed run draws the same samples."""
+    if size <= 0 or size >= n:
+        return None
+    rng = np.random.default_rng([int(seed), int(generation), 0x5A4D])
+    return np.sort(rng.choice(n, size=size, replace=False))
 
 
 class _progress:
