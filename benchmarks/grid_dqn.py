@@ -18,6 +18,7 @@ import numpy as np
 
 from navtactic.artifacts import atomic_write, atomic_write_json, atomic_write_text
 from navtactic.grid.bench import step_throughput
+from navtactic.learn.dqn import FAST_DEFAULTS, THESIS_DEFAULTS
 from navtactic.learn.gridjob import GridTrainJob, train_grid_policy
 
 THESIS = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88, "final_test": 0.9848,
@@ -27,8 +28,8 @@ THESIS = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88, "final_
 ABLATIONS = [
     ("flat-view", {"view": "flat"}),
     ("uniform-replay", {"priority_alpha": 0}),
-    ("half-the-updates", {"updates": 5000}),
-    ("big-batches", {"batch": 2048, "updates": 3000, "target_every": 50, "eval_every": 100}),
+    ("half-the-updates", {"updates": 4000}),
+    ("big-batches", {"batch": 2048, "updates": 2000, "target_every": 50, "eval_every": 100}),
 ]
 
 
@@ -37,7 +38,8 @@ def run(algo: str, seed: int, root: Path, options: dict) -> dict:
     sidecar = out / "policy.json"
     if sidecar.is_file():
         data = json.loads(sidecar.read_text())
-        if data.get("config", {}).items() >= options.items():
+        defaults = FAST_DEFAULTS if algo == "dqn" else THESIS_DEFAULTS
+        if data.get("config") == json.loads(json.dumps({**defaults, **options})):  # same resolved config
             print(f"{algo} seed {seed}: reusing {out}", flush=True)
             return {"seed": seed, "train_seconds": data["train_seconds"], "metrics": data["metrics"],
                     **data.get("info", {})}
@@ -188,7 +190,7 @@ reached only 24.36%, points the same way).
 **What `dqn` is, and what it took.** Every grid is a state of the task (a move gives the grid with
 the player on the next cell), so the replay is the set of grids visited by ε-greedy play on the
 training grids, each state's four Q-targets follow from the known dynamics (full backups), and the
-target network is a table of its Q-values over all states, refreshed every 100 updates. The grids
+target network is a table of its Q-values over all states, refreshed every 200 updates. The grids
 that stay hard longest are those whose plus is close in straight line but walled off by the wall and
 the minus, so that the shortest path needs 6-8 steps: the network over-estimates them from
 nearby-looking states and walks back and forth. What moved the all-grid result value, measured on

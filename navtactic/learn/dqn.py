@@ -38,7 +38,7 @@ THESIS_DEFAULTS = {
     "curve_every": 250,
 }
 FAST_DEFAULTS = {
-    "updates": 10_000,
+    "updates": 8000,
     "gamma": 0.9,
     "lr": 2e-3,
     "hidden": [256, 256],
@@ -46,11 +46,11 @@ FAST_DEFAULTS = {
     "batch": 512,
     "envs": 2048,
     "env_steps_per_update": 1,
-    "target_every": 100,
+    "target_every": 200,
     "epsilon_start": 1.0,
     "epsilon_floor": 0.05,
     "epsilon_fraction": 0.4,
-    "eval_every": 200,
+    "eval_every": 500,
     "minutes": None,
     "threads": 1,  # small batches: a second thread gains little, and a busy core stalls both
     "loss": "huber",
