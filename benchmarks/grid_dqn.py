@@ -99,7 +99,9 @@ def report(d: dict) -> str:
              f"Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}; 1-minute load "
              f"average {d['environment']['loadavg_1min_before']} before and "
              f"{d['environment']['loadavg_1min_after']} after the benchmark (2.0 means both cores busy "
-             "with other work, which slows every timing below).", ""]
+             "with other work, which slows every timing below). The command is resumable: runs that "
+             "had finished are read back from their folders, and the load figures are those of the "
+             "last invocation (the `dqn-thesis` runs below ran beside other jobs, load average about 4.6).", ""]
     if d["dqn_thesis"]:
         t = d["dqn_thesis"]
         test = [r["metrics"]["test"]["solved_rate"] for r in t]
