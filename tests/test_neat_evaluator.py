@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from navtactic.grid.world import REWARD_HIT, REWARD_PLUS, REWARD_STEP, GridWorld
+from navtactic.learn.neat.bench import evolved_population
 from navtactic.learn.neat.config import GridGenome, load_config
 from navtactic.learn.neat.evaluator import (
     ACTIVATIONS,
@@ -55,16 +56,7 @@ def random_population(num_inputs: int, seed: int, size: int = 24, generations: i
             },
         },
     )
-    random.seed(seed)
-    GridGenome.rng = np.random.default_rng(seed)
-    pop = neat.Population(config)
-    for _ in range(generations):
-        for g in pop.population.values():
-            g.fitness = random.random()
-        pop.population = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
-        pop.species.speciate(config, pop.population, pop.generation)
-        pop.generation += 1
-    genomes = list(pop.population.values())
+    genomes = evolved_population(config, config.pop_size, seed, generations)
     # one genome gets a hidden node that no output needs (neat-python skips it; so must we)
     g = genomes[0]
     orphan = max(g.nodes) + 1
