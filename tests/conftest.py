@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,10 +17,18 @@ def world() -> GridWorld:
     return GridWorld()
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
 def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run ``python -m navtactic ARGS`` in a fresh process and capture what it prints."""
+    """Run ``python -m navtactic ARGS`` from the project root in a fresh process; capture what it prints.
+
+    The root is the working directory (relative paths such as shipped config files resolve) and
+    leads PYTHONPATH, so the checkout under test is the one imported.
+    """
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     return subprocess.run([sys.executable, "-m", "navtactic", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=timeout, env=env, cwd=ROOT)
 
 
 def assert_clean_error(proc: subprocess.CompletedProcess, code: int = 2, words: str = "") -> None:

@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from navtactic.learn.gridjob import train_grid_policy
 from navtactic.learn.neat.config import default_config_path
+from tests.conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -29,16 +29,7 @@ SMALL = [
 ]
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "navtactic", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-        cwd=ROOT,
-    )
+cli = functools.partial(run_cli, timeout=120)
 
 
 def snapshot(directory: Path) -> dict[str, str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -16,6 +17,7 @@ import pytest
 from navtactic.grid.world import GridWorld
 from navtactic.learn.gridjob import GridTrainJob, evaluate_policy_dir, train_grid_policy
 from navtactic.learn.policy import load_policy
+from tests.conftest import run_cli
 
 SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--neat-set", "NEAT.pop_size=24"]
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,16 +35,7 @@ def small_job(out: Path, seed: int = 3, generations: int = 6, **options) -> Grid
     )
 
 
-def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "navtactic", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-        cwd=ROOT,
-    )
+cli = functools.partial(run_cli, timeout=120)
 
 
 @pytest.fixture(scope="module")
