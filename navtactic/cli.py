@@ -88,7 +88,8 @@ def grid_train(
                                                    "(VALUE read as JSON, else as text); repeatable.")] = None,
     neat_config: Annotated[Path | None, typer.Option(help="neat: neat-python config file.")] = None,
     neat_set: Annotated[list[str] | None, typer.Option(help="neat: Section.key=value.")] = None,
-    encoding: Annotated[str | None, typer.Option(help="neat: thesis (144) or compact (16).")] = None,
+    encoding: Annotated[str | None, typer.Option(
+        help="neat: thesis (144), compact (16) or ego (144, seen from the player).")] = None,
     weights_first: Annotated[int | None, typer.Option(help="neat: weight-only generations.")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations per checkpoint.")] = None,
     workers: Annotated[int | None, typer.Option(help="neat: processes evaluating genomes.")] = None,

@@ -61,6 +61,7 @@ def neat_eval_benchmark(
     config = load_config(None, enc.num_inputs, {"NEAT": {"pop_size": str(max(genomes, 10))}})
     population = evolved_population(config, genomes, seed)
     idx = np.sort(np.random.default_rng(seed).choice(len(world), size=min(grids, len(world)), replace=False))
+    grid_rollout(compile_genome(population[0], config.genome_config), enc, idx[:2])  # compiles the kernel
     t = time.perf_counter()
     batched = [grid_rollout(compile_genome(g, config.genome_config), enc, idx)[0] for g in population]
     batched_s = time.perf_counter() - t
@@ -73,7 +74,7 @@ def neat_eval_benchmark(
         net = compile_genome(g, config.genome_config)
         gi = np.array([v[0] for v in visited])
         pos = np.array([v[1] for v in visited])
-        ours = net.forward(enc.static(net.input_weights, gi) + enc.player(net.input_weights)[pos])
+        ours = net.forward(enc.parts(net.input_weights, gi)(np.arange(len(gi)), pos))
         max_diff = max(max_diff, float(np.abs(ours - np.array([v[2] for v in visited])).max()))
     hidden = [sum(1 for k in g.nodes if k > 3) for g in population]
     disabled = [sum(1 for c in g.connections.values() if not c.enabled) for g in population]

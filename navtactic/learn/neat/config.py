@@ -145,28 +145,43 @@ class DistanceMatrix:
             nv[i, pos], npres[i, pos] = nvals, True
             act[i, pos] = [names.setdefault(a, len(names)) for a, _ in ns]
             agg[i, pos] = [names.setdefault(b, len(names)) for _, b in ns]
-        ccount, ncount = cp.sum(axis=1), npres.sum(axis=1)
-        d = np.zeros((n, n))
-        for i in range(n):
-            both = npres[i] & npres
-            common = both.sum(axis=1)
-            diff = (np.abs(nv[i] - nv).sum(axis=2) * both).sum(axis=1)
-            diff += ((act[i] != act) & both).sum(axis=1) + ((agg[i] != agg) & both).sum(axis=1)
-            size = np.maximum(ncount[i], ncount)
-            d[i] = np.where(
-                size > 0, (diff * coeff + disjoint_coeff * (ncount[i] + ncount - 2 * common)) / np.maximum(size, 1), 0
-            )
-            both = cp[i] & cp
-            common = both.sum(axis=1)
-            diff = (np.abs(w[i] - w) * both).sum(axis=1) + ((e[i] != e) & both).sum(axis=1)
-            size = np.maximum(ccount[i], ccount)
-            d[i] += np.where(
-                size > 0, (diff * coeff + disjoint_coeff * (ccount[i] + ccount - 2 * common)) / np.maximum(size, 1), 0
-            )
-        self.d = d
+        self.coeff, self.disjoint_coeff = coeff, disjoint_coeff
+        self.w, self.e, self.cp, self.nv, self.act, self.agg, self.npres = w, e, cp, nv, act, agg, npres
+        self.ccount, self.ncount = cp.sum(axis=1), npres.sum(axis=1)
+        self.rows: dict[int, np.ndarray] = {}
+
+    def row(self, i: int) -> np.ndarray:
+        """Distances of genome ``i`` to all genomes (computed when first asked: speciation needs the
+        rows of the species' representatives only)."""
+        d = self.rows.get(i)
+        if d is not None:
+            return d
+        coeff, disjoint_coeff = self.coeff, self.disjoint_coeff
+        npres, nv, act, agg, ncount = self.npres, self.nv, self.act, self.agg, self.ncount
+        both = npres[i] & npres
+        common = both.sum(axis=1)
+        diff = (np.abs(nv[i] - nv).sum(axis=2) * both).sum(axis=1)
+        diff += ((act[i] != act) & both).sum(axis=1) + ((agg[i] != agg) & both).sum(axis=1)
+        size = np.maximum(ncount[i], ncount)
+        d = np.where(
+            size > 0, (diff * coeff + disjoint_coeff * (ncount[i] + ncount - 2 * common)) / np.maximum(size, 1), 0
+        )
+        cp, w, e, ccount = self.cp, self.w, self.e, self.ccount
+        both = cp[i] & cp
+        common = both.sum(axis=1)
+        diff = (np.abs(w[i] - w) * both).sum(axis=1) + ((e[i] != e) & both).sum(axis=1)
+        size = np.maximum(ccount[i], ccount)
+        d = d + np.where(
+            size > 0, (diff * coeff + disjoint_coeff * (ccount[i] + ccount - 2 * common)) / np.maximum(size, 1), 0
+        )
+        self.rows[i] = d
+        return d
 
     def __call__(self, genome0, genome1) -> float:
-        return float(self.d[self.index[id(genome0)], self.index[id(genome1)]])
+        i, j = self.index[id(genome0)], self.index[id(genome1)]
+        if j in self.rows and i not in self.rows:
+            return float(self.rows[j][i])
+        return float(self.row(i)[j])
 
 
 class ThesisReproduction(neat.DefaultReproduction):
@@ -264,7 +279,7 @@ class ThesisReproduction(neat.DefaultReproduction):
         if not c.one_mutation_per_baby:
             child.mutate(genome_config)
             return
-        child._arrays = None
+        child.changed()
         weights = [genome_config.node_add_prob, genome_config.conn_add_prob, c.mutate_weights_prob]
         total = sum(weights)
         if total <= 0:
@@ -280,6 +295,7 @@ class ThesisReproduction(neat.DefaultReproduction):
                 child._mutate_links(genes, genome_config)
             for ng in child.nodes.values():
                 ng.mutate(genome_config)
+            child.fix_outputs(genome_config)
 
 
 class GridGenome(neat.DefaultGenome):
@@ -298,37 +314,90 @@ class GridGenome(neat.DefaultGenome):
     rng: np.random.Generator = np.random.default_rng(0)
     """Seeded by the trainer; its state is part of every checkpoint."""
 
+    @classmethod
+    def parse_config(cls, param_dict):
+        """neat-python's genome config plus ``output_activation`` (MultiNEAT's OutputActType): the
+        activation of the four output neurons, which then never mutates; empty or absent: the output
+        neurons are drawn like hidden ones (``activation_default`` / ``activation_options``)."""
+        param_dict = dict(param_dict)
+        output_activation = param_dict.pop("output_activation", "").strip()
+        config = super().parse_config(param_dict)
+        config.output_activation = output_activation or None
+        return config
+
+    @classmethod
+    def write_config(cls, f, config):
+        config.save(f)
+        if config.output_activation:
+            f.write(f"output_activation       = {config.output_activation}\n")
+
+    @staticmethod
+    def create_node(config, node_id):
+        node = neat.DefaultGenome.create_node(config, node_id)
+        if config.output_activation and node_id in config.output_keys:
+            node.activation = config.output_activation
+        return node
+
+    def changed(self) -> None:
+        """Forget the cached gene arrays (after any change of the genes)."""
+        self._arrays = self._links = None
+
+    def link_arrays(self):
+        """The link genes in their dict order: keys, innovations, key codes, weights, enabled flags
+        (cached until the genome changes)."""
+        cached = getattr(self, "_links", None)
+        if cached is None:
+            genes = list(self.connections.values())
+            n = len(genes)
+            keys = [g.key for g in genes]
+            inn = np.fromiter((g.innovation for g in genes), dtype=np.int64, count=n)
+            code = np.fromiter((((a + (1 << 20)) << 40) + b for a, b in keys), dtype=np.int64, count=n)
+            w = np.fromiter((g.weight for g in genes), dtype=np.float64, count=n)
+            e = np.fromiter((g.enabled for g in genes), dtype=bool, count=n)
+            cached = self._links = (keys, inn, code, w, e)
+        return cached
+
     def configure_new(self, config):
-        self._arrays = None
+        self.changed()
         super().configure_new(config)
 
+    def add_connection(self, *args, **kwargs):
+        self.changed()
+        return super().add_connection(*args, **kwargs)
+
     def configure_crossover(self, genome1, genome2, config):
-        self._arrays = None
+        self.changed()
         parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
-        p2 = {cg.innovation: cg for cg in parent2.connections.values()}
-        genes = list(parent1.connections.values())
-        picks = self.rng.random((len(genes), 3)).tolist()
+        keys, inn1, code1, w1, e1 = parent1.link_arrays()
+        picks = self.rng.random((len(keys), 3))
+        _, inn2, code2, w2, e2 = parent2.link_arrays()
+        if parent2 is parent1 or not len(inn2):  # a clone (every pick gives the same gene), or nothing to match
+            weights, enabled = w1, e1
+        else:
+            # the gene of parent 2 with the same innovation number, if its key is the same too
+            order = np.argsort(inn2, kind="stable")
+            j = order[np.minimum(np.searchsorted(inn2[order], inn1), len(inn2) - 1)]
+            match = (inn2[j] == inn1) & (code2[j] == code1)
+            weights = np.where(match & (picks[:, 0] <= 0.5), w2[j], w1)
+            enabled = np.where(match & (picks[:, 1] <= 0.5), e2[j], e1)
+            enabled &= ~(match & ~(e1 & e2[j]) & (picks[:, 2] < 0.75))  # NEAT's 75% disable rule
         cls = config.connection_gene_type
-        for (pick_w, pick_e, disable), cg1 in zip(picks, genes, strict=True):
-            gene = object.__new__(cls)
-            gene.key, gene.innovation = cg1.key, cg1.innovation
-            cg2 = p2.get(cg1.innovation)
-            if cg2 is None or cg2.key != cg1.key:
-                gene.weight, gene.enabled = cg1.weight, cg1.enabled
-            else:
-                gene.weight = cg1.weight if pick_w > 0.5 else cg2.weight
-                enabled = cg1.enabled if pick_e > 0.5 else cg2.enabled
-                if (not cg1.enabled or not cg2.enabled) and disable < 0.75:
-                    enabled = False
-                gene.enabled = enabled
-            self.connections[gene.key] = gene
+        genes = [object.__new__(cls) for _ in keys]
+        for gene, key, innovation, weight, on in zip(
+            genes, keys, inn1.tolist(), weights.tolist(), enabled.tolist(), strict=True
+        ):
+            gene.key = key
+            gene.innovation = innovation
+            gene.weight = weight
+            gene.enabled = on
+        self.connections.update(zip(keys, genes, strict=True))
         for key, ng1 in parent1.nodes.items():
             ng2 = parent2.nodes.get(key)
             self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
 
     def mutate(self, config):
         """neat-python's structural mutations, then all link genes at once, then the node genes."""
-        self._arrays = None
+        self.changed()
         c = config
         if c.single_structural_mutation:
             div = max(1, c.node_add_prob + c.node_delete_prob + c.conn_add_prob + c.conn_delete_prob)
@@ -355,6 +424,13 @@ class GridGenome(neat.DefaultGenome):
             self._mutate_links(genes, c)
         for ng in self.nodes.values():
             ng.mutate(c)
+        self.fix_outputs(c)
+
+    def fix_outputs(self, config) -> None:
+        """Give the output neurons ``output_activation`` back after a node-gene mutation."""
+        if config.output_activation:
+            for k in config.output_keys:
+                self.nodes[k].activation = config.output_activation
 
     def _mutate_links(self, genes: list, c) -> None:
         n, rng = len(genes), self.rng
@@ -471,6 +547,7 @@ def _known_keys(section: str) -> set[str]:
                 "single_structural_mutation",
                 "structural_mutation_surer",
                 "initial_connection",
+                "output_activation",
             )
         ]
         params += (
@@ -492,7 +569,8 @@ def _section_keys(section: str) -> tuple[set[str], set[str]]:
             + neat.genes.DefaultConnectionGene.get_config_params()
         )
         known = _known_keys(section)
-        optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection"}
+        optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection",
+                    "output_activation"}
         optional |= {p.name for p in genes if p.default is not None}
         return known, known - optional
     captured: list[ConfigParameter] = []
@@ -584,7 +662,8 @@ def load_config(
         )
     from navtactic.learn.neat.evaluator import ACTIVATIONS
 
-    bad = [a for a in g.get("activation_options", "").split() if a not in ACTIVATIONS]
+    bad = [a for a in g.get("activation_options", "").split() + g.get("output_activation", "").split()
+           if a not in ACTIVATIONS]
     if bad:
         raise NavtacticError(
             f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "

@@ -18,9 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from neat.graphs import feed_forward_layers
 
 from navtactic.grid.world import REWARD_PLUS, REWARD_STEP, GridWorld, border_mask
+from navtactic.learn.neat.kernel import ACTIVATION_CODES, rollout_kernel
 
 
 def _clip(z: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -90,6 +90,13 @@ class CompiledNet:
     layers: list[Layer]
     outputs: np.ndarray
     """Positions of the output nodes in ``nodes``."""
+    act_codes: np.ndarray
+    """Each node's activation as :data:`kernel.ACTIVATION_CODES`."""
+    link_ptr: np.ndarray
+    link_src: np.ndarray
+    link_w: np.ndarray
+    """Each node's links from earlier nodes, compressed by row: node ``j`` reads
+    ``link_src[link_ptr[j]:link_ptr[j + 1]]`` with weights ``link_w[...]``."""
 
     def forward(self, pre_inputs: np.ndarray) -> np.ndarray:
         """Outputs ``(n, num_outputs)`` given the input part of every node, ``(n, len(nodes))``."""
@@ -120,6 +127,52 @@ def compile_genome(genome, genome_config) -> CompiledNet:
     )
 
 
+def feed_forward_layers(
+    input_keys: list[int], output_keys: list[int], conns: list[tuple[int, int]]
+) -> tuple[list[set[int]], set[int]]:
+    """The layers and required nodes of ``neat.graphs.feed_forward_layers``, in linear time.
+
+    neat-python's version rescans every link for every candidate node of every layer (quadratic in
+    the links). Same result: the nodes the outputs need (walking back from the outputs to the
+    inputs), the required nodes without incoming links ("bias neurons") as a first layer of their
+    own, then each node in the layer after its deepest required predecessor.
+    """
+    inputs = set(input_keys)
+    preds: dict[int, list[int]] = {}
+    for a, b in conns:
+        preds.setdefault(b, []).append(a)
+    required = set(output_keys)
+    stack = list(output_keys)
+    while stack:
+        for a in preds.get(stack.pop(), ()):
+            if a not in inputs and a not in required:
+                required.add(a)
+                stack.append(a)
+    bias_neurons = {k for k in required if k not in preds}
+    # depth: 0 for bias neurons, else 1 + the deepest required predecessor (inputs count 0)
+    depth: dict[int, int] = {k: 0 for k in bias_neurons}
+    for root in required:
+        if root in depth:
+            continue
+        stack = [root]
+        while stack:
+            k = stack[-1]
+            todo = [a for a in preds[k] if a in required and a not in depth]
+            if todo:
+                stack.extend(todo)
+                continue
+            stack.pop()
+            if k not in depth:
+                depth[k] = 1 + max((depth[a] for a in preds[k] if a in required), default=0)
+    top = max(depth.values(), default=0)
+    layers: list[set[int]] = [bias_neurons] if bias_neurons else []
+    by_depth: list[set[int]] = [set() for _ in range(top)]
+    for k, d in depth.items():
+        if d:
+            by_depth[d - 1].add(k)
+    return layers + by_depth, required
+
+
 def compile_parts(
     num_inputs: int,
     output_keys: list[int],
@@ -128,26 +181,30 @@ def compile_parts(
 ) -> CompiledNet:
     """Compile from plain parts: node key -> (bias, response, activation, aggregation), enabled links."""
     input_keys = [-i - 1 for i in range(num_inputs)]
-    conns = [(a, b) for a, b, _ in links]
-    layers, required = feed_forward_layers(input_keys, output_keys, conns)
+    layers, required = feed_forward_layers(input_keys, output_keys, [(a, b) for a, b, _ in links])
     order = [k for layer in layers for k in sorted(layer)]
-    # outputs that no layer holds keep neat-python's initial value 0.0: model them as constant nodes
     pos = {k: i for i, k in enumerate(order)}
-    usable = required | set(input_keys)
-    incoming: dict[int, list[tuple[int, float]]] = {}
-    for a, b, w in links:
-        if b in pos and a in usable:
-            incoming.setdefault(b, []).append((a, w))
     n = len(order)
-    input_weights = np.zeros((num_inputs, n + len(output_keys)), dtype=np.float64)
-    bias = np.zeros(n + len(output_keys))
-    response = np.ones(n + len(output_keys))
+    # links into evaluated nodes from inputs or required nodes (others feed nothing the outputs need)
+    kept = [(a, pos[b], w) for a, b, w in links if b in pos and (a < 0 or a in required)]
+    src = np.array([a for a, _, _ in kept], dtype=np.int64)
+    dst = np.array([b for _, b, _ in kept], dtype=np.int64)
+    wts = np.array([w for _, _, w in kept], dtype=np.float64)
+    from_input = src < 0
+    # outputs that no layer holds keep neat-python's initial value 0.0: model them as constant nodes
+    missing = [k for k in output_keys if k not in pos]
+    total = n + len(missing)
+    input_weights = np.zeros((num_inputs, total), dtype=np.float64)
+    np.add.at(input_weights, (-src[from_input] - 1, dst[from_input]), wts[from_input])
+    hsrc = np.array([pos[a] for a in src[~from_input].tolist()], dtype=np.int64)
+    hdst, hw = dst[~from_input], wts[~from_input]
+    bias = np.zeros(total)
+    response = np.ones(total)
     compiled_layers: list[Layer] = []
     start = 0
     for layer in layers:
         keys = sorted(layer)
         stop = start + len(keys)
-        weights = np.zeros((start, stop - start)) if start else None
         acts: dict[str, list[int]] = {}
         for j, k in enumerate(keys):
             b, r, act, agg = nodes[k]
@@ -159,18 +216,15 @@ def compile_parts(
                 raise ValueError(f"node {k} has the unknown activation {act!r}")
             bias[start + j], response[start + j] = b, r
             acts.setdefault(act, []).append(j)
-            for a, w in incoming.get(k, []):
-                if a < 0:
-                    input_weights[-a - 1, start + j] += w
-                else:
-                    weights[pos[a], j] += w
+        weights = None
+        into = (hdst >= start) & (hdst < stop)
+        if start and into.any():
+            weights = np.zeros((start, stop - start))
+            np.add.at(weights, (hsrc[into], hdst[into] - start), hw[into])
+            if not weights.any():
+                weights = None
         compiled_layers.append(
-            Layer(
-                start,
-                stop,
-                weights if weights is not None and weights.any() else None,
-                [(name, np.asarray(cols)) for name, cols in sorted(acts.items())],
-            )
+            Layer(start, stop, weights, [(name, np.asarray(cols)) for name, cols in sorted(acts.items())])
         )
         start = stop
     out_pos = []
@@ -179,34 +233,86 @@ def compile_parts(
             out_pos.append(pos[k])
         else:  # never evaluated by neat-python: its value stays 0.0 (identity of 0 with zero weights)
             out_pos.append(n)
-            n += 1
-            compiled_layers.append(Layer(n - 1, n, None, [("identity", np.asarray([0]))]))
-            bias[n - 1], response[n - 1] = 0.0, 0.0
+            compiled_layers.append(Layer(n, n + 1, None, [("identity", np.asarray([0]))]))
+            bias[n], response[n] = 0.0, 0.0
             order.append(k)
+            n += 1
+    act_codes = np.zeros(total, dtype=np.int64)
+    for layer in compiled_layers:
+        for name, cols in layer.groups:
+            act_codes[layer.start + cols] = ACTIVATION_CODES[name]
+    by_dst = np.argsort(hdst, kind="stable")
     return CompiledNet(
         num_inputs,
         order,
-        input_weights[:, :n],
-        bias[:n],
-        response[:n],
+        input_weights,
+        bias,
+        response,
         compiled_layers,
         np.asarray(out_pos, dtype=np.int64),
+        act_codes,
+        np.searchsorted(hdst[by_dst], np.arange(total + 1)).astype(np.int64),
+        hsrc[by_dst],
+        hw[by_dst],
     )
 
 
 # -- the grid task --------------------------------------------------------------------------------
-class Encoding:
-    """How a grid state becomes network inputs: the thesis's 144 one-hot values, or 16 compact values.
+@dataclass
+class InputParts:
+    """The input part of every node, for episodes ``i`` with the player on ``cell``::
 
-    Both are a constant part per grid (walls, minus, plus) plus the player's part, so the input part of
-    the nodes is ``static[grid] + player_rows[position]``.
+        static[i or 0] + player[cell] + sum over items k of item_rows[item_index[cell, item_layer[k], item_cells[i, k]]]
+
+    (the thesis and compact encodings have no item terms: their items are in ``static``; the
+    egocentric one has nothing in ``static``: everything moves with the player).
     """
 
+    static: np.ndarray
+    player: np.ndarray
+    item_rows: np.ndarray
+    item_cells: np.ndarray
+    item_layer: np.ndarray
+    item_index: np.ndarray
+
+    def __call__(self, rows: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """The input parts ``(len(rows), nodes)`` for episodes ``rows`` with players on ``cells``."""
+        out = self.static[rows if len(self.static) > 1 else np.zeros_like(rows)] + self.player[cells]
+        for k, layer in enumerate(self.item_layer.tolist()):
+            out += self.item_rows[self.item_index[cells, layer, self.item_cells[rows, k]]]
+        return out
+
+
+class Encoding:
+    """How a grid state becomes network inputs.
+
+    - ``thesis``: the 144 one-hot values of Figure 3.4 (player, walls with the border, minus, plus).
+    - ``compact``: one value per inner cell, a different number for each item (thesis 5.2).
+    - ``ego``: the wall, minus and plus layers seen from the player: a 7x7 window centred on the
+      player (offsets -3..3, which reach every inner cell from every inner cell), without the centre
+      cell, which always holds the player: 3 x 48 = 144 binary values. Border cells inside the window
+      count as walls. A rule learned for one player cell holds on all of them, as with the DQN's
+      egocentric view.
+
+    The thesis and compact encodings are a constant part per grid (walls, minus, plus) plus the
+    player's part, so the input part of the nodes is ``static[grid] + player_rows[position]``; the
+    egocentric one is a part per player cell (the border in the window) plus one weight row per item,
+    chosen by the item's offset from the player. :meth:`parts` hides the difference.
+    """
+
+    NAMES = ("thesis", "compact", "ego")
     WALL, MINUS, PLUS, PLAYER = -1.0, -0.5, 0.5, 1.0
     """Cell values of the compact encoding (thesis 5.2: "different numbers for the items")."""
+    EGO_REACH = 3
+
+    @classmethod
+    def input_count(cls, spec, name: str) -> int:
+        """Number of network inputs of encoding ``name`` on a grid of ``spec``."""
+        side = 2 * cls.EGO_REACH + 1
+        return {"thesis": spec.obs_size, "compact": spec.inner_cells, "ego": 3 * (side * side - 1)}[name]
 
     def __init__(self, world: GridWorld, name: str = "thesis") -> None:
-        if name not in ("thesis", "compact"):
+        if name not in self.NAMES:
             raise ValueError(f"unknown encoding {name!r}")
         self.world, self.name = world, name
         s = world.spec
@@ -214,14 +320,15 @@ class Encoding:
         self.inner = inner
         self.cell_to_inner = np.full(s.cells, -1, dtype=np.int64)
         self.cell_to_inner[inner] = np.arange(len(inner))
-        self.num_inputs = s.obs_size if name == "thesis" else len(inner)
         if name == "thesis":
+            self.num_inputs = s.obs_size
             c = s.cells
             self.constant_rows = c + np.flatnonzero(border_mask(s))
             self.item_rows = [(c + world.walls, 1.0), (2 * c + world.minus, 1.0), (3 * c + world.plus, 1.0)]
             self.player_rows = np.arange(c)  # indexed by cell
             self.player_value = 1.0
-        else:
+        elif name == "compact":
+            self.num_inputs = len(inner)
             self.constant_rows = np.zeros(0, dtype=np.int64)
             self.item_rows = [
                 (self.cell_to_inner[world.walls], self.WALL),
@@ -230,9 +337,62 @@ class Encoding:
             ]
             self.player_rows = self.cell_to_inner
             self.player_value = self.PLAYER
+        else:
+            self._init_ego()
+
+    def _init_ego(self) -> None:
+        s, reach = self.world.spec, self.EGO_REACH
+        side = 2 * reach + 1
+        offsets = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1) if (dr, dc) != (0, 0)]
+        window = {o: k for k, o in enumerate(offsets)}
+        per_layer = side * side - 1
+        self.num_inputs = self.input_count(s, "ego")
+        # ego_index[p, layer, cell]: the input that an item of ``layer`` on ``cell`` switches on when the
+        # player is on ``p``; num_inputs (a zero row) where the cell lies outside the window
+        index = np.full((s.cells, 3, s.cells), self.num_inputs, dtype=np.int64)
+        for p in range(s.cells):
+            pr, pc = divmod(p, s.width)
+            for cell in range(s.cells):
+                k = window.get((cell // s.width - pr, cell % s.width - pc))
+                if k is not None:
+                    index[p, :, cell] = np.arange(3) * per_layer + k
+        self.ego_index = index
+        self.border_cells = np.flatnonzero(border_mask(s))
+        self.ego_items = [self.world.walls, self.world.minus, self.world.plus]
+
+    def parts(self, input_weights: np.ndarray, grids: np.ndarray) -> InputParts:
+        """The input part of every node for the players of ``grids``, as :class:`InputParts`."""
+        nodes = input_weights.shape[1]
+        if self.name != "ego":
+            return InputParts(
+                self.static(input_weights, grids),
+                self.player(input_weights),
+                np.zeros((1, nodes)),
+                np.zeros((len(grids), 0), dtype=np.int64),
+                np.zeros(0, dtype=np.int64),
+                np.zeros((1, 1, 1), dtype=np.int64),
+            )
+        w = np.vstack([input_weights, np.zeros((1, nodes))])
+        cells = [c[grids] for c in self.ego_items]
+        return InputParts(
+            np.zeros((1, nodes)),
+            w[self.ego_index[:, 0, self.border_cells]].sum(axis=1),  # the border in the window, per cell
+            w,
+            np.concatenate(cells, axis=1),
+            np.concatenate([np.full(c.shape[1], layer) for layer, c in enumerate(cells)]),
+            self.ego_index,
+        )
+
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The world's transition table as the rollout kernel reads it: next grid (-1: the episode
+        ends) and the reward in float64, per grid and action (cached)."""
+        if not hasattr(self, "_table"):
+            nxt, reward, _ = self.world.transitions()
+            self._table = (nxt, reward.astype(np.float64))
+        return self._table
 
     def static(self, input_weights: np.ndarray, grids: np.ndarray) -> np.ndarray:
-        """Input part of every node from the grid's fixed items, ``(len(grids), nodes)``."""
+        """Input part of every node from the grid's fixed items, ``(len(grids), nodes)`` (thesis, compact)."""
         out = np.broadcast_to(
             input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1])
         )
@@ -254,7 +414,15 @@ class Encoding:
         if self.name == "thesis":
             return obs
         c = self.world.spec.cells
-        layers = obs.reshape(len(obs), 4, c)[:, :, self.inner]
+        layers = obs.reshape(len(obs), 4, c)
+        if self.name == "ego":
+            out = np.zeros((len(obs), self.num_inputs + 1))
+            rows = np.arange(len(obs))[:, None]
+            index = self.ego_index[layers[:, 0].argmax(axis=1)]  # (n, 3, cells)
+            for layer in range(3):
+                np.add.at(out, (rows, index[:, layer]), layers[:, layer + 1])
+            return out[:, :-1]
+        layers = layers[:, :, self.inner]
         return (
             self.PLAYER * layers[:, 0]
             + self.WALL * layers[:, 1]
@@ -274,22 +442,32 @@ def max_returns(world: GridWorld, grids: np.ndarray) -> np.ndarray:
     return REWARD_PLUS + REWARD_STEP * (steps - 1)
 
 
-def grid_rollout(
-    net: CompiledNet, encoding: Encoding, grids: np.ndarray, static: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy episodes of ``net`` on ``grids``: (return, reached plus) per grid, all grids at once."""
+def grid_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy episodes of ``net`` on ``grids``: (return, reached plus) per grid (one numba kernel)."""
     world = encoding.world
     grids = np.asarray(grids, dtype=np.int64)
-    if static is None:
-        static = encoding.static(net.input_weights, grids)
-    player = encoding.player(net.input_weights)
+    parts = encoding.parts(net.input_weights, grids)
+    nxt, reward = encoding.table()
+    return rollout_kernel(
+        grids, parts.static, parts.player, parts.item_rows, parts.item_cells, parts.item_layer,
+        parts.item_index, world.player, net.bias, net.response, net.act_codes, net.link_ptr, net.link_src,
+        net.link_w, net.outputs, nxt, reward, world.spec.reward == "steps", world.spec.max_steps,
+    )
+
+
+def numpy_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The same episodes with numpy: all grids step together through the world's step and
+    :meth:`CompiledNet.forward` (the kernel's check in the tests)."""
+    world = encoding.world
+    grids = np.asarray(grids, dtype=np.int64)
+    pre = encoding.parts(net.input_weights, grids)
     pos = world.player[grids].copy()
     steps = np.zeros(len(grids), dtype=np.int64)
     returns = np.zeros(len(grids), dtype=np.float64)
     solved = np.zeros(len(grids), dtype=bool)
     alive = np.arange(len(grids))
     while len(alive):
-        out = net.forward(static[alive] + player[pos[alive]])
+        out = net.forward(pre(alive, pos[alive]))
         actions = np.argmax(out, axis=1)
         new, rewards, terminated, truncated, hit_plus = world.step(
             grids[alive], pos[alive], actions, steps[alive]

@@ -107,7 +107,7 @@ def load(directory: Path, sidecar: dict) -> NeatPolicy:
     """Loader registered for kind 'neat': the JSON genome of a policy folder."""
     data = genome_io.load_genome_file(Path(directory) / GENOME)
     spec = GridSpec.from_dict(sidecar["grid_spec"])
-    expected = spec.obs_size if data["encoding"] == "thesis" else spec.inner_cells
+    expected = Encoding.input_count(spec, data["encoding"])
     if data["num_inputs"] != expected:
         raise NavtacticError(
             f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but the "
@@ -286,8 +286,8 @@ def resolve_options(options: dict) -> dict:
     if unknown:
         raise NavtacticError(f"the NEAT learner does not take {', '.join(unknown)}.")
     opts = {**OPTIONS, **options}
-    if opts["encoding"] not in ("thesis", "compact"):
-        raise NavtacticError(f"unknown encoding {opts['encoding']!r}; choose thesis or compact.")
+    if opts["encoding"] not in Encoding.NAMES:
+        raise NavtacticError(f"unknown encoding {opts['encoding']!r}; choose {', '.join(Encoding.NAMES)}.")
     if opts["neat_config"] is not None:  # a path; kept as text so checkpoints and sidecars are JSON
         opts["neat_config"] = str(opts["neat_config"])
     if int(opts["train_sample"]) < 0:

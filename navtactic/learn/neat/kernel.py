@@ -1,0 +1,127 @@
+"""The grid rollout of a compiled NEAT network in one numba kernel.
+
+Every training grid is played to its end, one state at a time, with the network evaluated node by
+node in neat-python's order (the input part of each node from the encoding's few weight rows, the
+rest from the links of earlier nodes). States are grid indices: the world's transition table gives
+the next grid, the reward and the end of an episode, so a step is two table reads. This replaces a
+loop of numpy calls per step and per layer, whose overhead dominated once genomes had hidden nodes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+ACTIVATION_CODES = {
+    name: i
+    for i, name in enumerate(
+        ("sigmoid", "tanh", "sin", "gauss", "relu", "elu", "lelu", "selu", "softplus", "identity",
+         "clamped", "inv", "log", "exp", "abs", "hat", "square", "cube")
+    )
+}
+"""Activation names as the kernel's integer codes (the same 18 as neat-python's built-ins)."""
+
+_SELU_LAMBDA = 1.0507009873554804934193349852946
+_SELU_ALPHA = 1.6732632423543772848170429916717
+
+
+@njit(cache=True, inline="always")
+def _clip(z: float, lo: float, hi: float) -> float:
+    return min(max(z, lo), hi)
+
+
+@njit(cache=True, inline="always")
+def _activate(code: int, z: float) -> float:  # noqa: C901 - one branch per activation
+    if code == 4:
+        return z if z > 0.0 else 0.0
+    if code == 9:
+        return z
+    if code == 0:
+        return 1.0 / (1.0 + math.exp(-_clip(5.0 * z, -60.0, 60.0)))
+    if code == 1:
+        return math.tanh(_clip(2.5 * z, -60.0, 60.0))
+    if code == 2:
+        return math.sin(_clip(5.0 * z, -60.0, 60.0))
+    if code == 3:
+        c = _clip(z, -3.4, 3.4)
+        return math.exp(-5.0 * c * c)
+    if code == 5:
+        return z if z > 0.0 else math.exp(min(z, 0.0)) - 1.0
+    if code == 6:
+        return z if z > 0.0 else 0.005 * z
+    if code == 7:
+        return _SELU_LAMBDA * z if z > 0.0 else _SELU_LAMBDA * _SELU_ALPHA * (math.exp(min(z, 0.0)) - 1.0)
+    if code == 8:
+        return 0.2 * math.log(1.0 + math.exp(_clip(5.0 * z, -60.0, 60.0)))
+    if code == 10:
+        return _clip(z, -1.0, 1.0)
+    if code == 11:
+        return 1.0 / z if z != 0.0 else 0.0
+    if code == 12:
+        return math.log(max(z, 1e-7))
+    if code == 13:
+        return math.exp(_clip(z, -60.0, 60.0))
+    if code == 14:
+        return abs(z)
+    if code == 15:
+        return max(0.0, 1.0 - abs(z))
+    if code == 16:
+        return z * z
+    return z * z * z
+
+
+@njit(cache=True)
+def rollout_kernel(
+    starts, static, player, item_rows, item_cells, item_layer, item_index, cell_of, bias, response, act,
+    indptr, src, weights, outputs, nxt, reward, plus_pays_steps, max_steps,
+):
+    """Play every grid of ``starts`` greedily; (return, reached plus) per grid.
+
+    The input part of node ``j`` in a state of episode ``i`` is ``static[i, j] + player[cell, j]``
+    (``static`` may have a single row for all episodes) plus, for every item ``k`` of the grid,
+    ``item_rows[item_index[cell, item_layer[k], item_cells[i, k]], j]`` (the egocentric encoding;
+    ``item_cells`` has no columns for the others), with ``cell`` the player's cell in that state.
+    ``indptr/src/weights`` are each node's links from earlier nodes.
+    """
+    n_nodes = bias.shape[0]
+    n_items = item_cells.shape[1]
+    shared = static.shape[0] == 1
+    returns = np.zeros(starts.shape[0])
+    solved = np.zeros(starts.shape[0], dtype=np.bool_)
+    values = np.empty(n_nodes)
+    rows = np.empty(n_items, dtype=np.int64)
+    for i in range(starts.shape[0]):
+        s = starts[i]
+        total = 0.0
+        for step in range(1, max_steps + 1):
+            cell = cell_of[s]
+            si = 0 if shared else i
+            for k in range(n_items):
+                rows[k] = item_index[cell, item_layer[k], item_cells[i, k]]
+            for j in range(n_nodes):
+                z = static[si, j] + player[cell, j]
+                for k in range(n_items):
+                    z += item_rows[rows[k], j]
+                for e in range(indptr[j], indptr[j + 1]):
+                    z += values[src[e]] * weights[e]
+                values[j] = _activate(act[j], bias[j] + response[j] * z)
+            a = 0
+            best = values[outputs[0]]
+            for o in range(1, outputs.shape[0]):
+                if values[outputs[o]] > best:
+                    best = values[outputs[o]]
+                    a = o
+            r = reward[s, a]
+            nx = nxt[s, a]
+            if nx < 0 and r > 0.0:  # the plus
+                total += (11.0 - step) if plus_pays_steps else r
+                solved[i] = True
+                break
+            total += r
+            if nx < 0:  # a wall or a minus
+                break
+            s = nx
+        returns[i] = total
+    return returns, solved
