@@ -31,11 +31,12 @@ def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
                           timeout=timeout, env=env, cwd=ROOT)
 
 
-def assert_clean_error(proc: subprocess.CompletedProcess, code: int = 2, words: str = "") -> None:
-    """A bad input: the given exit code, one sentence on stderr, no traceback."""
+def assert_clean_error(proc: subprocess.CompletedProcess, code: int = 2, *words: str) -> None:
+    """A bad input: the given exit code, one sentence on stderr naming all ``words``, no traceback."""
     assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr + proc.stdout
     lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("error: "), proc.stderr
-    assert words.lower() in lines[0].lower(), (words, lines[0])
+    for w in words:
+        assert w.lower() in lines[0].lower(), (w, lines[0])

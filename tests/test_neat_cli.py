@@ -6,14 +6,13 @@ import functools
 import hashlib
 import json
 import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from navtactic.learn.gridjob import train_grid_policy
 from navtactic.learn.neat.config import default_config_path
-from tests.conftest import run_cli
+from tests.conftest import assert_clean_error, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -36,15 +35,6 @@ def snapshot(directory: Path) -> dict[str, str]:
     return {
         p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()
     }
-
-
-def assert_one_sentence(r: subprocess.CompletedProcess, *words: str) -> None:
-    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
-    assert "Traceback" not in r.stderr + r.stdout
-    for w in words:
-        assert w in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +107,7 @@ def test_bad_config_is_one_sentence_and_overwrites_nothing(tmp_path, run_dir, ol
         str(edited_config(tmp_path, old, new)),
         *SMALL,
     )
-    assert_one_sentence(r, *words)
+    assert_clean_error(r, 2, *words)
     assert snapshot(out) == before
 
 
@@ -149,7 +139,7 @@ def test_corrupt_or_foreign_checkpoint_refused_on_resume(tmp_path, run_dir):
             "--resume",
             *SMALL,
         )
-        assert_one_sentence(r, *words)
+        assert_clean_error(r, 2, *words)
         assert snapshot(out) == before
 
 
@@ -165,7 +155,7 @@ def test_corrupt_or_foreign_genome_refused_by_eval(tmp_path, run_dir):
     ):
         (out / "genome.json").write_text(content)
         r = cli("grid", "eval", str(out), "--split", "test", "--json")
-        assert_one_sentence(r, *words)
+        assert_clean_error(r, 2, *words)
 
 
 def test_zero_generations_and_bad_options(tmp_path, run_dir):
@@ -179,5 +169,5 @@ def test_zero_generations_and_bad_options(tmp_path, run_dir):
         (["--neat-set", "GridGenome.no_such_key=1"], ["no_such_key"]),
     ):
         r = cli("grid", "train", "--algo", "neat", "--out", str(out), *SMALL, *extra)
-        assert_one_sentence(r, *words)
+        assert_clean_error(r, 2, *words)
         assert snapshot(out) == before

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests.conftest import run_cli
 
 SMALL = Path(__file__).resolve().parents[2] / "networks" / "small"
 
@@ -45,17 +47,7 @@ def nets(tmp_path_factory) -> dict[str, Path]:
     }
 
 
-def _cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "navtactic", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        cwd=Path(__file__).resolve().parents[2],
-    )
-
-
 @pytest.fixture(scope="session")
 def cli():
     """Run the real navtactic CLI in a child process: cli("route", ...) -> CompletedProcess."""
-    return _cli
+    return functools.partial(run_cli, timeout=120)
