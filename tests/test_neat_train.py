@@ -178,6 +178,19 @@ def test_compact_encoding_and_weights_first(tmp_path):
     assert metrics.to_dict() == summary["metrics"]["test"]
 
 
+def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
+    out = tmp_path / "ego"
+    summary = train_grid_policy(small_job(out, generations=4, encoding="ego"))
+    genome = json.loads((out / "genome.json").read_text())
+    assert genome["num_inputs"] == 144 and genome["encoding"] == "ego"
+    # the loaded policy acts on the world's observations (Encoding.from_obs); training used the kernel
+    for split in ("train", "test"):
+        metrics, _ = evaluate_policy_dir(out, split)
+        assert metrics.to_dict() == summary["metrics"][split]
+    rows = csv_rows(out / "curve.csv")
+    assert float(rows[-1]["fitness"]) > float(rows[0]["fitness"])
+
+
 @pytest.mark.slow
 def test_sweep_reads_back_finished_runs(tmp_path):
     from navtactic.learn.neat.sweep import run_sweep

@@ -1,16 +1,18 @@
-"""The batched NEAT evaluator: a genome compiled once into arrays, run on all grids at once in numpy.
+"""The batched NEAT evaluator: a genome compiled once into arrays, run on all grids at once.
 
 A genome becomes a :class:`CompiledNet`: the nodes neat-python's ``FeedForwardNetwork`` would
 evaluate (same ``feed_forward_layers`` order, same pruning of nodes the outputs do not need, disabled
 links dropped), their bias, response and activation, a dense matrix of input weights and, per layer,
-the weights from earlier nodes. ``activate`` gives the same float64 outputs as
-``FeedForwardNetwork.activate`` for any batch of inputs (up to summation order).
+the weights from earlier nodes (also as per-node link lists for the kernel). ``activate`` gives the
+same float64 outputs as ``FeedForwardNetwork.activate`` for any batch of inputs (up to summation
+order).
 
 On the grid task the inputs are one-hot layers, so the input part of every node is a sum of a few
-rows of the input-weight matrix: one row for the player, and rows for walls, minus and plus that do
-not change while the player moves. :func:`grid_fitness` adds the static rows once per grid and only
-the player's row at each step (:class:`Encoding` knows which rows; the compact 16-value encoding of
-thesis 5.2 has the same structure with values other than 1).
+rows of the input-weight matrix (:class:`Encoding` says which: for the thesis's and the compact
+encoding a part fixed per grid plus the player's row, for the egocentric one a part per player cell
+plus one row per item). :func:`grid_rollout` plays all grids in one numba kernel
+(:mod:`navtactic.learn.neat.kernel`); :func:`numpy_rollout` is the same in numpy, stepping all grids
+together.
 """
 
 from __future__ import annotations
