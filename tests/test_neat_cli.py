@@ -88,6 +88,7 @@ def edited_config(tmp_path: Path, old: str, new: str) -> Path:
             "weight_init_type      = triangle",
             ["not valid for neat-python"],
         ),
+        ("output_activation     = relu", "output_activation     = softmax", ["unknown activation", "softmax"]),
     ],
 )
 def test_bad_config_is_one_sentence_and_overwrites_nothing(tmp_path, run_dir, old, new, words):
