@@ -290,12 +290,7 @@ class ThesisReproduction(neat.DefaultReproduction):
         elif r < weights[0] + weights[1]:
             child.mutate_add_connection(genome_config)
         else:
-            genes = list(child.connections.values())
-            if genes:
-                child._mutate_links(genes, genome_config)
-            for ng in child.nodes.values():
-                ng.mutate(genome_config)
-            child.fix_outputs(genome_config)
+            child.mutate_genes(genome_config)
 
 
 class GridGenome(neat.DefaultGenome):
@@ -419,15 +414,17 @@ class GridGenome(neat.DefaultGenome):
                 self.mutate_add_connection(c)
             if random.random() < c.conn_delete_prob:
                 self.mutate_delete_connection()
+        self.mutate_genes(c)
+
+    def mutate_genes(self, config) -> None:
+        """The attribute part of a mutation: all link genes at once, then the node genes (the output
+        neurons keep ``output_activation``)."""
+        self.changed()
         genes = list(self.connections.values())
         if genes:
-            self._mutate_links(genes, c)
+            self._mutate_links(genes, config)
         for ng in self.nodes.values():
-            ng.mutate(c)
-        self.fix_outputs(c)
-
-    def fix_outputs(self, config) -> None:
-        """Give the output neurons ``output_activation`` back after a node-gene mutation."""
+            ng.mutate(config)
         if config.output_activation:
             for k in config.output_keys:
                 self.nodes[k].activation = config.output_activation
