@@ -25,8 +25,6 @@ from neat.math_util import mean
 from navtactic.errors import NavtacticError
 
 THESIS_CONFIG = "thesis.cfg"
-COMPACT_INPUTS = 16
-"""The compact encoding of 5.2: one value per inner cell of the 4x4 grid."""
 
 
 class DynamicSpeciesSet(neat.DefaultSpeciesSet):

@@ -322,15 +322,14 @@ class Encoding:
         self.inner = inner
         self.cell_to_inner = np.full(s.cells, -1, dtype=np.int64)
         self.cell_to_inner[inner] = np.arange(len(inner))
+        self.num_inputs = self.input_count(s, name)
         if name == "thesis":
-            self.num_inputs = s.obs_size
             c = s.cells
             self.constant_rows = c + np.flatnonzero(border_mask(s))
             self.item_rows = [(c + world.walls, 1.0), (2 * c + world.minus, 1.0), (3 * c + world.plus, 1.0)]
             self.player_rows = np.arange(c)  # indexed by cell
             self.player_value = 1.0
         elif name == "compact":
-            self.num_inputs = len(inner)
             self.constant_rows = np.zeros(0, dtype=np.int64)
             self.item_rows = [
                 (self.cell_to_inner[world.walls], self.WALL),
@@ -348,7 +347,6 @@ class Encoding:
         offsets = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1) if (dr, dc) != (0, 0)]
         window = {o: k for k, o in enumerate(offsets)}
         per_layer = side * side - 1
-        self.num_inputs = self.input_count(s, "ego")
         # ego_index[p, layer, cell]: the input that an item of ``layer`` on ``cell`` switches on when the
         # player is on ``p``; num_inputs (a zero row) where the cell lies outside the window
         index = np.full((s.cells, 3, s.cells), self.num_inputs, dtype=np.int64)

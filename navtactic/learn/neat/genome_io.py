@@ -21,6 +21,7 @@ from typing import Any
 
 from navtactic.artifacts import read_json
 from navtactic.errors import NavtacticError
+from navtactic.learn.neat.evaluator import Encoding
 
 GENOME_FORMAT = "navtactic-neat-genome"
 CHECKPOINT_FORMAT = "navtactic-neat-checkpoint"
@@ -146,7 +147,7 @@ def load_genome_file(path: Path) -> dict:
         output_keys = [_int(k, "an output key") for k in data["output_keys"]]
         if output_keys != [0, 1, 2, 3]:
             raise ValueError("the outputs are not the four actions 0..3")
-        if data.get("encoding") not in ("thesis", "compact", "ego"):
+        if data.get("encoding") not in Encoding.NAMES:
             raise ValueError(f"unknown encoding {data.get('encoding')!r}")
         check_genes(data, num_inputs, output_keys)
     except (KeyError, TypeError, ValueError) as exc:
