@@ -10,7 +10,7 @@ import os
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from navtactic.errors import NavtacticError
@@ -54,16 +54,7 @@ class DriveResult:
     background: int = 0
 
     def to_dict(self) -> dict:
-        return {
-            "arrived": self.arrived,
-            "travel_time": self.travel_time,
-            "distance": self.distance,
-            "replans": self.replans,
-            "edges": self.edges,
-            "routes": self.routes,
-            "closed": self.closed,
-            "background": self.background,
-        }
+        return asdict(self)
 
 
 def random_trips(net: Path, out: Path, count: int, seed: int, end: float = 300.0) -> Path:

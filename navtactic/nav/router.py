@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -26,13 +26,7 @@ class Route:
     algo: str
 
     def to_dict(self) -> dict:
-        return {
-            "edges": self.edges,
-            "cost": self.cost,
-            "settled": self.settled,
-            "metric": self.metric,
-            "algo": self.algo,
-        }
+        return asdict(self)
 
 
 @dataclass
