@@ -117,6 +117,10 @@ def bench_routing(
                 "libsumo_astar_worse": sum(
                     r is not None and r > o + 1e-6 for o, r in zip(ours_time, ref_a["costs"], strict=True)
                 ),
+                # ours is exact: SUMO's astar can only be worse, never better, and never miss a route
+                "libsumo_astar_better": sum(
+                    r is None or r < o - 1e-6 for o, r in zip(ours_time, ref_a["costs"], strict=True)
+                ),
             }
         )
         mismatches += time_mm
@@ -158,7 +162,7 @@ def format_bench(r: dict) -> str:
             f"(ratio ALT {r['ratio_libsumo_dijkstra']:.3f}, A* {r['ratio_astar_libsumo_dijkstra']:.3f})",
             f"  libsumo astar          {r['libsumo_astar_ms']:.4f} ms  "
             f"(ratio ALT {r['ratio_libsumo_astar']:.3f}, A* {r['ratio_astar_libsumo_astar']:.3f}; "
-            f"worse than optimal on {r['libsumo_astar_worse']} pairs)",
+            f"worse than optimal on {r['libsumo_astar_worse']} pairs, better on {r['libsumo_astar_better']})",
         ]
     lines.append(
         f"  sumolib (length)       {r['sumolib_ms']:.4f} ms on {r['sumolib_queries']} pairs "

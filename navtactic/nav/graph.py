@@ -257,7 +257,7 @@ def compile_graph(net, source: str | Path, vclass: str = "passenger") -> RoadGra
 
 
 # Compiled graphs of known networks are cached as .npz files of plain arrays (no pickled objects) in
-# networks/cache/graphs/, keyed by the SHA-256 of the network file and the vehicle class. A graph holds
+# the network cache's graphs/ folder, keyed by the SHA-256 of the network file and the vehicle class. A graph holds
 # the via costs of every junction model, so one file serves all of them. Bump the version when the
 # compiled arrays change meaning.
 GRAPH_CACHE_VERSION = 1
@@ -357,7 +357,8 @@ def load_graph(spec: str | Path, vclass: str = "passenger", cache: bool | None =
     """Resolve a network (path or short name), read it once with sumolib and compile it.
 
     ``cache`` (default: on for known networks, i.e. the wheel's and generated ones, off for other
-    files) keeps the compiled arrays in networks/cache/graphs/ so that the next load skips sumolib;
+    files) keeps the compiled arrays in the network cache's ``graphs/`` folder
+    (:func:`~navtactic.nav.networks.cache_dir`) so that the next load skips sumolib;
     the entry is keyed by the file's SHA-256, so an edited network is compiled afresh.
     """
     from navtactic.nav.networks import is_known_network, read_sumolib_net, resolve_network

@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import gzip
+import hashlib
+import json
+import os
 import subprocess
 import tomllib
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 from navtactic.errors import NavtacticError
 
-REPO_NETWORKS = Path(__file__).resolve().parents[2] / "networks"
-RECIPES = REPO_NETWORKS / "recipes.toml"
+DATA = Path(str(resources.files("navtactic.nav") / "data"))
+"""Shipped with the package: ``recipes.toml`` and the small hand-written networks under ``small/``."""
+RECIPES = DATA / "recipes.toml"
+CHECKOUT = Path(__file__).resolve().parents[2]
+CACHE_ENV = "NAVTACTIC_CACHE"
 
 # Real OSM-derived (and a few hand-made) networks shipped in eclipse-sumo under tools/game/.
 WHEEL_NETWORKS: dict[str, tuple[str, str]] = {
@@ -54,17 +61,39 @@ class KnownNetwork:
     about: str
     path: Path
     args: tuple[str, ...] = ()
+    tool: str = "netgenerate"
+    """The SUMO tool that builds a generated network: netgenerate, or netconvert for the small ones."""
 
 
 @lru_cache(maxsize=1)
 def _recipes() -> dict[str, dict]:
-    if not RECIPES.exists():
-        return {}
     return tomllib.loads(RECIPES.read_text(encoding="utf-8"))
 
 
 def cache_dir() -> Path:
-    return REPO_NETWORKS / "cache"
+    """Where generated networks and compiled graphs are kept: ``$NAVTACTIC_CACHE`` when set, else the
+    checkout's ``networks/cache/`` when navtactic runs from a checkout, else the per-user cache folder."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    if (CHECKOUT / "pyproject.toml").is_file() and (CHECKOUT / "networks").is_dir():
+        return CHECKOUT / "networks" / "cache"
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("navtactic")) / "networks"
+
+
+def _recipe_args(recipe: dict) -> tuple[str, ...]:
+    return tuple(str(a).replace("{data}", str(DATA)) for a in recipe["args"])
+
+
+def _recipe_digest(tool: str, recipe: dict) -> str:
+    """A digest of what a recipe builds from (tool, options, shipped input files), so that a changed
+    recipe builds a new file instead of reusing a stale one."""
+    h = hashlib.sha256(json.dumps([tool, list(recipe["args"])]).encode())
+    for a in recipe["args"]:
+        if "{data}" in str(a):
+            h.update(Path(str(a).replace("{data}", str(DATA))).read_bytes())
+    return h.hexdigest()[:12]
 
 
 def known_networks() -> list[KnownNetwork]:
@@ -76,30 +105,32 @@ def known_networks() -> list[KnownNetwork]:
         if (game / rel).exists()
     ]
     for name, recipe in _recipes().items():
+        tool = recipe.get("tool", "netgenerate")
         out.append(
             KnownNetwork(
                 name,
                 "generated",
                 recipe.get("about", ""),
-                cache_dir() / f"{name}.net.xml",
-                tuple(recipe["args"]),
+                cache_dir() / f"{name}-{_recipe_digest(tool, recipe)}.net.xml",
+                _recipe_args(recipe),
+                tool,
             )
         )
     return out
 
 
 def generate(net: KnownNetwork) -> Path:
-    """Run a netgenerate recipe into the cache (once); return the network file."""
+    """Run a recipe's SUMO tool (netgenerate or netconvert) into the cache (once); return the network file."""
     if net.path.exists():
         return net.path
     net.path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = net.path.with_name(f".{net.path.name}.tmp.net.xml")
-    cmd = [str(sumo_binary("netgenerate")), *net.args, "--output-file", str(tmp), "--no-warnings"]
+    tmp = net.path.with_name(f".{net.path.name}.{os.getpid()}.tmp.net.xml")
+    cmd = [str(sumo_binary(net.tool)), *net.args, "--output-file", str(tmp), "--no-warnings"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or not tmp.exists():
         tmp.unlink(missing_ok=True)
         last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        raise NavtacticError(f"netgenerate failed for recipe {net.name}: {last}")
+        raise NavtacticError(f"{net.tool} failed for recipe {net.name}: {last}")
     tmp.replace(net.path)
     return net.path
 

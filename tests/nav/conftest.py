@@ -1,50 +1,33 @@
-"""Shared fixtures for the navigation tests: small networks built with netconvert from networks/small."""
+"""Shared fixtures for the navigation tests: the small hand-written networks, built from their recipes."""
 
 from __future__ import annotations
 
 import functools
-import subprocess
 from pathlib import Path
 
 import pytest
+import sumolib
 
 from tests.conftest import run_cli
 
-SMALL = Path(__file__).resolve().parents[2] / "networks" / "small"
-
-
-def netconvert(out: Path, *extra: str, connections: str | None = None) -> Path:
-    from navtactic.nav.networks import sumo_binary
-
-    cmd = [
-        str(sumo_binary("netconvert")),
-        "-n",
-        str(SMALL / "detour.nod.xml"),
-        "-e",
-        str(SMALL / "detour.edg.xml"),
-        "-o",
-        str(out),
-        "--no-turnarounds",
-        "--no-warnings",
-        *extra,
-    ]
-    if connections:
-        cmd += ["-x", str(SMALL / connections)]
-    subprocess.run(cmd, check=True, capture_output=True)
-    return out
-
 
 @pytest.fixture(scope="session")
-def nets(tmp_path_factory) -> dict[str, Path]:
+def nets() -> dict[str, Path]:
     """detour (with junction lanes), plain (no junction lanes) and noleft (no left turn b -> c)."""
-    d = tmp_path_factory.mktemp("nets")
-    return {
-        "detour": netconvert(d / "detour.net.xml"),
-        "plain": netconvert(d / "plain.net.xml", "--no-internal-links"),
-        "noleft": netconvert(
-            d / "noleft.net.xml", "--no-internal-links", connections="detour_noleft.con.xml"
-        ),
-    }
+    from navtactic.nav.networks import resolve_network
+
+    return {key: resolve_network(name) for key, name in
+            (("detour", "detour"), ("plain", "detour-plain"), ("noleft", "detour-noleft"))}
+
+
+def edge_sum(path: Path, edges: list[str], metric: str) -> float:
+    """Length or free-flow time of ``edges`` summed from their first lanes, read with sumolib."""
+    net = sumolib.net.readNet(str(path))
+    total = 0.0
+    for e in edges:
+        lane = net.getEdge(e).getLanes()[0]
+        total += lane.getLength() if metric == "length" else lane.getLength() / lane.getSpeed()
+    return total
 
 
 @pytest.fixture(scope="session")

@@ -7,15 +7,8 @@ import json
 
 import pytest
 
-
-def one_error(proc, code: int, *words: str) -> str:
-    assert proc.returncode == code, proc.stderr
-    assert "Traceback" not in proc.stderr + proc.stdout
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    for w in words:
-        assert w in lines[0]
-    return lines[0]
+from tests.conftest import assert_clean_error
+from tests.nav.conftest import edge_sum
 
 
 def test_route_json(nets, cli, tmp_path):
@@ -37,7 +30,8 @@ def test_route_json(nets, cli, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout.strip().splitlines()[-1])
-    assert out["edges"] == ["a", "b", "c", "out"] and out["cost"] > 0 and out["settled"] >= 4
+    assert out["edges"] == ["a", "b", "c", "out"] and out["settled"] >= 4
+    assert out["cost"] == pytest.approx(edge_sum(nets["plain"], out["edges"], "length"), abs=1e-6)
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert 'edges="a b c out"' in rou.read_text()
     p = cli("route", str(nets["plain"]), "--from", "a", "--to", "out", "--close", "c", "--json")
@@ -54,24 +48,24 @@ def test_networks_list(cli):
 
 
 def test_missing_file_and_unknown_name(cli, tmp_path):
-    one_error(cli("route", str(tmp_path / "nope.net.xml"), "--from", "a", "--to", "b"), 2, "neither a file")
-    one_error(cli("route", "DRTT", "--from", "a", "--to", "b"), 2, "did you mean DRT")
+    assert_clean_error(cli("route", str(tmp_path / "nope.net.xml"), "--from", "a", "--to", "b"), 2, "neither a file")
+    assert_clean_error(cli("route", "DRTT", "--from", "a", "--to", "b"), 2, "did you mean DRT")
 
 
 def test_truncated_and_non_sumo_files(nets, cli, tmp_path):
     text = nets["plain"].read_text()
     cut = tmp_path / "cut.net.xml"
     cut.write_text(text[: len(text) // 2])
-    one_error(cli("route", str(cut), "--from", "a", "--to", "out"), 2, "truncated")
+    assert_clean_error(cli("route", str(cut), "--from", "a", "--to", "out"), 2, "truncated")
     cutgz = tmp_path / "cut.net.xml.gz"
     cutgz.write_bytes(gzip.compress(text.encode())[:300])
-    one_error(cli("route", str(cutgz), "--from", "a", "--to", "out"), 2)
+    assert_clean_error(cli("route", str(cutgz), "--from", "a", "--to", "out"), 2)
     other = tmp_path / "other.xml"
     other.write_text("<?xml version='1.0'?><routes><vehicle id='x'/></routes>")
-    one_error(cli("route", str(other), "--from", "a", "--to", "out"), 2, "not a SUMO network")
+    assert_clean_error(cli("route", str(other), "--from", "a", "--to", "out"), 2, "not a SUMO network")
     binary = tmp_path / "bin.net.xml"
     binary.write_bytes(bytes(range(256)) * 4)
-    one_error(cli("route", str(binary), "--from", "a", "--to", "out"), 2)
+    assert_clean_error(cli("route", str(binary), "--from", "a", "--to", "out"), 2)
 
 
 def test_entity_expansion_is_refused(cli, tmp_path):
@@ -80,7 +74,7 @@ def test_entity_expansion_is_refused(cli, tmp_path):
         '<?xml version="1.0"?>\n<!DOCTYPE net [<!ENTITY a "aaaaaaaaaa">'
         '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>\n<net><edge id="&b;"/></net>\n'
     )
-    one_error(cli("route", str(bomb), "--from", "a", "--to", "b"), 2, "refusing")
+    assert_clean_error(cli("route", str(bomb), "--from", "a", "--to", "b"), 2, "refusing")
 
 
 @pytest.mark.parametrize(
@@ -99,4 +93,4 @@ def test_entity_expansion_is_refused(cli, tmp_path):
     ],
 )
 def test_bad_route_requests(nets, cli, args, code, words):
-    one_error(cli("route", str(nets["detour"]), *args), code, *words)
+    assert_clean_error(cli("route", str(nets["detour"]), *args), code, *words)

@@ -14,13 +14,14 @@ def check(name: str, queries: int) -> dict:
     assert r["length_mismatches"] == 0, "length costs differ from sumolib getShortestPath"
     assert r["internal_mismatches"] == 0
     assert r["cost_mismatches"] == 0
+    # SUMO's own astar is no reference (slightly non-optimal on some networks), but it can never beat
+    # an exact router: a cheaper SUMO astar route (or one where we found none) means ours is not optimal
+    assert r["libsumo_astar_better"] == 0
     return r
 
 
 def test_parity_small_real_network():
-    r = check("bs3d", 150)
-    # SUMO's own astar is no reference: it is slightly non-optimal on some networks; it is never better
-    assert r["libsumo_astar_worse"] >= 0
+    check("bs3d", 150)
 
 
 @pytest.mark.slow

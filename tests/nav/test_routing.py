@@ -11,15 +11,7 @@ import sumolib
 from navtactic.errors import NavtacticError, NoRouteError
 from navtactic.nav.graph import load_graph
 from navtactic.nav.router import Closures, Router
-
-
-def edge_sum(path, edges, metric):
-    net = sumolib.net.readNet(str(path))
-    total = 0.0
-    for e in edges:
-        lane = net.getEdge(e).getLanes()[0]
-        total += lane.getLength() if metric == "length" else lane.getLength() / lane.getSpeed()
-    return total
+from tests.nav.conftest import edge_sum
 
 
 @pytest.mark.parametrize("algo", ["astar", "alt", "dijkstra"])
