@@ -63,7 +63,8 @@ def parse_settings(items: list[str]) -> dict:
 
 @grid_app.command("train")
 def grid_train(
-    algo: Annotated[str, typer.Option(help="Learner: dqn (our best), dqn-thesis (Algorithm 1 as written), neat.")],
+    algo: Annotated[str, typer.Option(help="Learner: dqn (our best DQN), dqn-thesis (Algorithm 1 as written), "
+                                           "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config).")],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar, curve and plot.")],
     seed: Annotated[int, typer.Option(help="Seed of the learner (weights, exploration, evolution).")] = 0,
     train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,
@@ -86,13 +87,15 @@ def grid_train(
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="Any other learner option as KEY=VALUE "
                                                    "(VALUE read as JSON, else as text); repeatable.")] = None,
-    neat_config: Annotated[Path | None, typer.Option(help="neat: neat-python config file.")] = None,
-    neat_set: Annotated[list[str] | None, typer.Option(help="neat: Section.key=value.")] = None,
+    neat_config: Annotated[Path | None, typer.Option(
+        help="neat*: neat-python config file (default: the shipped fast.cfg for neat, thesis.cfg for "
+             "neat-thesis).")] = None,
+    neat_set: Annotated[list[str] | None, typer.Option(help="neat*: Section.key=value.")] = None,
     encoding: Annotated[str | None, typer.Option(
-        help="neat: thesis (144), compact (16) or ego (144, seen from the player).")] = None,
-    weights_first: Annotated[int | None, typer.Option(help="neat: weight-only generations.")] = None,
-    checkpoint_every: Annotated[int | None, typer.Option(help="neat: generations per checkpoint.")] = None,
-    workers: Annotated[int | None, typer.Option(help="neat: processes evaluating genomes.")] = None,
+        help="neat*: thesis (144), compact (16) or ego (144, seen from the player; neat's default).")] = None,
+    weights_first: Annotated[int | None, typer.Option(help="neat*: weight-only generations.")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="neat*: generations per checkpoint.")] = None,
+    workers: Annotated[int | None, typer.Option(help="neat*: processes evaluating genomes.")] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
@@ -149,14 +152,14 @@ def grid_neat_sweep(
     workers: Annotated[int, typer.Option(help="Processes evaluating genomes.")] = 2,
     as_json: JsonFlag = False,
 ) -> None:
-    """The thesis's single-parameter NEAT experiments over several seeds (finished runs are reused)."""
+    """The thesis's single-parameter NEAT experiments with neat-thesis over several seeds (finished runs are reused)."""
     from navtactic.learn.gridjob import GridTrainJob
     from navtactic.learn.neat.sweep import run_sweep
 
     for name, value in (("--seeds", seeds), ("--generations", generations), ("--train-grids", train_grids),
                         ("--workers", workers)):
         positive(name, value)
-    job = GridTrainJob(algo="neat", seed=0, out=out, train_grids=train_grids, progress=False,
+    job = GridTrainJob(algo="neat-thesis", seed=0, out=out, train_grids=train_grids, progress=False,
                        options={"workers": workers, "checkpoint_every": 50})
     r = run_sweep(table, list(range(seeds)), generations, out, job)
     emit({k: v for k, v in r.items() if k != "markdown"}, as_json, r["markdown"])

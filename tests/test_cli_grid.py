@@ -20,10 +20,11 @@ def trained(tmp_path_factory):
 
 
 def test_train_json_contract(trained):
-    _, result = trained
-    assert result["train_seconds"] > 0
+    out, result = trained
+    sidecar = json.loads((out / "policy.json").read_text())
+    assert result["train_seconds"] == sidecar["train_seconds"] and result["metrics"] == sidecar["metrics"]
     assert set(result["metrics"]) == {"train", "test", "all"}
-    assert result["metrics"]["all"]["grids"] == 43_472
+    assert [result["metrics"][s]["grids"] for s in ("train", "test", "all")] == [400, 200, 43_472]
 
 
 @pytest.mark.parametrize("split,grids", [("test", 200), ("all", 43_472), ("train", 400)])
@@ -32,11 +33,9 @@ def test_eval_json_contract(trained, split, grids):
     proc = run_cli("grid", "eval", out, "--split", split, "--json")
     assert proc.returncode == 0, proc.stderr
     got = json.loads(proc.stdout.strip().splitlines()[-1])
-    for key in ("grids", "unsolved", "solved_rate", "times_more_steps", "difference_steps", "optimal_rate"):
-        assert key in got
-    assert got["grids"] == grids
-    assert 0 <= got["solved_rate"] <= 1 and 0 <= got["optimal_rate"] <= 1
-    assert got["solved_rate"] == result["metrics"][split]["solved_rate"]
+    assert got["grids"] == grids and (got["kind"], got["split"]) == ("dqn", split)
+    # a fresh process evaluates the saved policy to exactly the figures training reported
+    assert {k: v for k, v in got.items() if k not in ("kind", "split")} == result["metrics"][split]
 
 
 def test_help_everywhere():

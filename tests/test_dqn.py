@@ -75,7 +75,23 @@ def test_dqn_thesis_learns_and_repeats(tmp_path, world):
     sidecar = json.loads((tmp_path / "a" / "policy.json").read_text())
     assert sidecar["kind"] == "dqn-thesis" and sidecar["config"]["lr"] == 0.01
     assert sidecar["config"]["hidden"] == [150, 200] and sidecar["config"]["optimizer"] == "sgd"
-    assert sidecar["info"]["unsolved_in_training"] <= 30 * 30
+
+
+def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world):
+    """With lr 0 and no exploration the network never changes and plays greedily: every epoch leaves
+    unsolved exactly the training grids that the initial network fails, however often each is repeated."""
+    from navtactic.learn.dqn import THESIS_DEFAULTS, build_net
+
+    opts = {"lr": 0.0, "epsilon_start": 0.0, "epsilon_floor": 0.0, "epochs": 3, "max_repeats": 2, "curve_every": 1000}
+    summary = train_grid_policy(GridTrainJob(algo="dqn-thesis", seed=5, out=tmp_path / "still", train_grids=200,
+                                             test_grids=50, options=opts, progress=False))
+    train, _ = world.split(200, 50, 0)
+    torch.manual_seed(5)  # the run's initial weights
+    net = build_net(world.spec, {**THESIS_DEFAULTS, **opts})
+    initial = evaluate(world, train, lambda obs: net(torch.as_tensor(obs)).argmax(1).numpy())
+    assert 0 < initial.unsolved < 200
+    assert summary["unsolved_in_training"] == 3 * initial.unsolved
+    assert summary["metrics"]["train"]["unsolved"] == initial.unsolved
 
 
 def test_thesis_network_shape():
@@ -85,3 +101,25 @@ def test_thesis_network_shape():
     shapes = [tuple(p.shape) for p in net.parameters()]
     assert shapes == [(150, 144), (150,), (200, 150), (200,), (4, 200), (4,)]
     assert all(float(m.bias.detach().abs().sum()) == 0 for m in net.layers if isinstance(m, torch.nn.Linear))
+
+
+@pytest.mark.parametrize("algo,options", [("dqn", {**FAST, "updates": 60}), ("dqn-thesis", {"curve_every": 100})])
+def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path, algo, options):
+    """Seed 1, then seed 2, then seed 1 again: the first and the last run are the same; the process's
+    torch generator, thread count, denormal flushing and Python random state are as they were."""
+    import random
+
+    from navtactic.learn.runscope import flushing_denormals
+
+    torch.set_num_threads(2)
+    before = (torch.random.get_rng_state(), torch.get_num_threads(), flushing_denormals(), random.getstate())
+    runs = [train_grid_policy(GridTrainJob(algo=algo, seed=seed, out=tmp_path / f"{i}", train_grids=300,
+                                           test_grids=100, options=dict(options), progress=False))
+            for i, seed in enumerate((1, 2, 1))]
+    after = (torch.random.get_rng_state(), torch.get_num_threads(), flushing_denormals(), random.getstate())
+    assert torch.equal(before[0], after[0]) and before[1:] == after[1:]
+    assert runs[0]["metrics"] == runs[2]["metrics"]
+    first, last = (torch.load(tmp_path / f"{i}" / "qnet.pt", weights_only=True) for i in (0, 2))
+    assert all(torch.equal(first[k], last[k]) for k in first)
+    second = torch.load(tmp_path / "1" / "qnet.pt", weights_only=True)
+    assert not all(torch.equal(first[k], second[k]) for k in first)

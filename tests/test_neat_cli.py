@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from navtactic.learn.gridjob import train_grid_policy
-from navtactic.learn.neat.config import default_config_path
+from navtactic.learn.neat.config import shipped_config_path
 from tests.conftest import assert_clean_error, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,16 +56,17 @@ def run_dir(tmp_path_factory) -> Path:
     return out
 
 
-def test_bench_neat_eval_reports_speedup_and_agreement():
+def test_bench_neat_eval_reports_agreement_with_neat_python():
     r = cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json")
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])
+    # agreement is the test; the speed-up is a benchmark figure, measured, not asserted
     assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
-    assert result["speedup"] > 1 and result["hidden_nodes_max"] > 0
+    assert result["hidden_nodes_max"] > 0 and result["disabled_links_max"] > 0 and result["genomes"] == 3
 
 
 def edited_config(tmp_path: Path, old: str, new: str) -> Path:
-    text = default_config_path().read_text()
+    text = shipped_config_path("thesis.cfg").read_text()
     assert old in text
     path = tmp_path / "bad.cfg"
     path.write_text(text.replace(old, new, 1))
@@ -122,7 +123,7 @@ def test_corrupt_or_foreign_checkpoint_refused_on_resume(tmp_path, run_dir):
     ):
         if content is None:
             data = json.loads((run_dir / "checkpoint.json").read_text())
-            data["config_text"] = data["config_text"].replace("0.4", "0.9")
+            data["config_text"] += "\n# edited after the run\n"  # any change breaks the checksum
             content = json.dumps(data)
         (out / "checkpoint.json").write_text(content)
         before = snapshot(out)

@@ -23,6 +23,7 @@ from navtactic.learn.neat.evaluator import (
     numpy_rollout,
     reference_rollout,
 )
+from navtactic.learn.runscope import RunRandom
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +99,7 @@ def test_batched_rollout_equals_one_grid_at_a_time(world, encoding):
     grids = np.arange(3, len(world), 701)
     for g in genomes[:4]:
         ours, solved = grid_rollout(compile_genome(g, config.genome_config), enc, grids)
-        ref, ref_solved = reference_rollout(g, config, enc, grids)
+        ref, ref_solved, _ = reference_rollout(g, config, enc, grids)
         np.testing.assert_array_equal(ours, ref)
         np.testing.assert_array_equal(solved, ref_solved)
 
@@ -174,7 +175,7 @@ def test_fitness_of_a_genome_that_always_goes_right(world):
     grids = np.arange(0, len(world), 13)
     expected = [walk_right(world, int(g)) for g in grids]
     best = [REWARD_PLUS + REWARD_STEP * (world.optimal_steps()[g] - 1) for g in grids]
-    fitness, solved = grid_fitness(net, enc, grids, float(max_returns(world, grids).sum()))
+    fitness, solved = grid_fitness(net, enc, grids, max_returns(world, grids))
     assert fitness == pytest.approx(sum(expected) / sum(best), abs=1e-12)
     assert solved == pytest.approx(np.mean([e > 0 for e in expected]))
     assert 0 < solved < 0.5  # going right alone solves only the grids with the plus to the right
@@ -195,13 +196,13 @@ def test_one_mutation_per_baby_keeps_weights_when_a_neuron_is_added():
             },
         },
     )
-    random.seed(2)
-    GridGenome.rng = np.random.default_rng(2)
-    pop = neat.Population(config)
-    parents = dict(pop.population)
-    for g in parents.values():
-        g.fitness = random.random()
-    children = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
+    config.genome_config.rng = np.random.default_rng(2)
+    with RunRandom(2).active():
+        pop = neat.Population(config)
+        parents = dict(pop.population)
+        for g in parents.values():
+            g.fitness = random.random()
+        children = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
     grown = reweighted = 0
     for gid, child in children.items():
         parent = parents[pop.reproduction.ancestors[gid][0]]

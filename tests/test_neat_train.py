@@ -5,17 +5,28 @@ from __future__ import annotations
 import functools
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import neat
 import numpy as np
 import pytest
 
+from navtactic.errors import NavtacticError
 from navtactic.grid.world import GridWorld
-from navtactic.learn.gridjob import GridTrainJob, evaluate_policy_dir, train_grid_policy
+from navtactic.learn.gridjob import (
+    GridTrainJob,
+    evaluate_policy_dir,
+    fit_grid_policy,
+    read_curve_csv,
+    train_grid_policy,
+)
+from navtactic.learn.neat import genome_io
+from navtactic.learn.neat.config import load_config
 from navtactic.learn.policy import load_policy
 from tests.conftest import run_cli
 
@@ -23,9 +34,9 @@ SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--nea
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def small_job(out: Path, seed: int = 3, generations: int = 6, **options) -> GridTrainJob:
+def small_job(out: Path, seed: int = 3, generations: int = 6, algo: str = "neat", **options) -> GridTrainJob:
     return GridTrainJob(
-        algo="neat",
+        algo=algo,
         seed=seed,
         out=out,
         train_grids=300,
@@ -39,14 +50,15 @@ cli = functools.partial(run_cli, timeout=120)
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory) -> tuple[Path, dict]:
+def trained(tmp_path_factory) -> tuple[Path, dict, object]:
+    """A small neat-thesis run: its folder, its summary and the trained policy as it was in memory."""
     out = tmp_path_factory.mktemp("neat") / "run"
-    summary = train_grid_policy(small_job(out, generations=8))
-    return out, summary
+    policy, summary = fit_grid_policy(small_job(out, generations=8, algo="neat-thesis"))
+    return out, summary, policy
 
 
 def test_fitness_improves_over_a_few_generations(trained):
-    out, summary = trained
+    out, summary, _ = trained
     curve = [row for row in csv_rows(out / "curve.csv")]
     assert len(curve) == 8 and summary["generations"] == 8
     assert float(curve[-1]["fitness"]) > float(curve[0]["fitness"])
@@ -69,9 +81,9 @@ def csv_rows(path: Path) -> list[dict]:
 
 
 def test_json_genome_round_trip_gives_identical_evaluation(trained):
-    out, summary = trained
+    out, summary, in_memory = trained
     metrics, sidecar = evaluate_policy_dir(out, "test")
-    assert sidecar["kind"] == "neat"
+    assert sidecar["kind"] == "neat-thesis"
     assert metrics.to_dict() == summary["metrics"]["test"]
     r = cli("grid", "eval", str(out), "--split", "all", "--json")
     assert r.returncode == 0, r.stderr
@@ -79,14 +91,22 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
         json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"]
         == summary["metrics"]["all"]["solved_rate"]
     )
-    # the loaded policy acts exactly like the network compiled from the genome in memory
+    # the loaded policy acts exactly like the trained policy that was in memory, and both like
+    # neat-python's own network of the run's best genome (from the checkpoint)
     policy, _ = load_policy(out)
     world = GridWorld()
     grids = np.arange(0, len(world), 50)
     obs = world.observe(grids, world.player[grids])
     structure = json.loads((out / "structure.json").read_text())
     assert structure["links"] == summary["best_links"]
-    assert np.array_equal(policy.act(obs), load_policy(out)[0].act(obs))
+    loaded = policy.act(obs)
+    assert np.array_equal(loaded, in_memory.act(obs))
+    assert len(np.unique(loaded)) > 1  # not a constant policy: the comparisons can tell genomes apart
+    config = load_config(out / "neat.cfg", 144)
+    best = json.loads((out / "checkpoint.json").read_text())["best_genome"]
+    genome = genome_io.genome_from_dict(best, config.genome_type, config.genome_config)
+    ff = neat.nn.FeedForwardNetwork.create(genome, config)
+    assert np.array_equal(loaded, [int(np.argmax(ff.activate(x.tolist()))) for x in obs])
 
 
 def test_same_seed_same_result(tmp_path):
@@ -195,7 +215,7 @@ def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
 def test_sweep_reads_back_finished_runs(tmp_path):
     from navtactic.learn.neat.sweep import run_sweep
 
-    job = small_job(tmp_path, generations=1)
+    job = small_job(tmp_path, generations=1, algo="neat-thesis")
     first = run_sweep("4.18", [0, 1], 1, tmp_path, job)
     mtimes = {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}
     second = run_sweep("4.18", [0, 1], 1, tmp_path, job)
@@ -220,7 +240,7 @@ def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_pa
     assert len(rows) == 3 and all("sample_fitness" in r for r in rows)
     # the run's best genome carries its fitness on all 300 training grids, as the curve's best row does
     assert summary["best_fitness"] == pytest.approx(max(float(r["fitness"]) for r in rows))
-    with pytest.raises(Exception, match="train_sample"):
+    with pytest.raises(NavtacticError, match="train_sample must be at least 0"):
         train_grid_policy(small_job(tmp_path / "bad", generations=1, train_sample=-1))
 
 
@@ -229,7 +249,7 @@ def test_distance_matrix_equals_genome_distance(trained):
     from navtactic.learn.neat.config import DistanceMatrix, load_config
     from navtactic.learn.neat.train import CHECKPOINT
 
-    out, _ = trained
+    out, _, _ = trained
     config = load_config(None, 144, {"NEAT": {"pop_size": "24"}})
     gc = config.genome_config
     data = json.loads((out / CHECKPOINT).read_text())
@@ -243,20 +263,64 @@ def test_distance_matrix_equals_genome_distance(trained):
             assert d(a, b) == pytest.approx(a.distance(b, gc), rel=1e-12, abs=1e-12)
 
 
-def test_matrix_distances_speciation_runs(tmp_path):
-    out = tmp_path / "matrix"
-    train_grid_policy(
-        small_job(out, generations=3, neat_set=["NEAT.pop_size=24", "DynamicSpeciesSet.matrix_distances=true"])
-    )
-    assert len(csv_rows(out / "curve.csv")) == 3
+def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch):
+    from navtactic.learn.neat.config import DistanceMatrix
+
+    rows = []
+    real_row = DistanceMatrix.row
+    monkeypatch.setattr(DistanceMatrix, "row", lambda self, i: rows.append(i) or real_row(self, i))
+    species = {}
+    for flag in ("false", "true"):
+        out = tmp_path / flag
+        sets = ["NEAT.pop_size=24", f"DynamicSpeciesSet.matrix_distances={flag}"]
+        train_grid_policy(small_job(out, generations=4, algo="neat-thesis", neat_set=sets))
+        species[flag] = [r["species"] for r in csv_rows(out / "curve.csv")]
+        assert bool(rows) == (flag == "true")  # the matrix is used exactly when asked for
+    assert species["true"] == species["false"] and len(set(species["true"])) > 1
 
 
-def test_fast_config_file_runs_and_checkpoints(tmp_path):
-    from navtactic.learn.neat.config import load_config
+def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
+    from navtactic.learn.neat.config import config_text, shipped_config_path
 
-    fast = ROOT / "navtactic" / "learn" / "neat" / "fast.cfg"
-    config = load_config(fast, 144)
-    assert config.reproduction_config.one_mutation_per_baby and config.species_set_config.matrix_distances
-    out = tmp_path / "fast"
-    train_grid_policy(small_job(out, generations=2, checkpoint_every=1, neat_config=fast))
-    assert json.loads((out / "checkpoint.json").read_text())["options"]["neat_config"] == str(fast)
+    setups = (("neat", "fast.cfg", "ego", 1500), ("neat-thesis", "thesis.cfg", "thesis", 0))
+    for algo, shipped, encoding, sample in setups:
+        out = tmp_path / algo
+        train_grid_policy(small_job(out, generations=2, algo=algo, checkpoint_every=1))
+        expected = config_text(load_config(shipped_config_path(shipped), 144, {"NEAT": {"pop_size": "24"}}))
+        assert (out / "neat.cfg").read_text() == expected, algo
+        sidecar = json.loads((out / "policy.json").read_text())
+        assert sidecar["kind"] == algo
+        assert (sidecar["config"]["encoding"], sidecar["config"]["train_sample"]) == (encoding, sample)
+    fast = load_config(shipped_config_path("fast.cfg"), 144)
+    assert fast.reproduction_config.one_mutation_per_baby and fast.species_set_config.matrix_distances
+    # an explicit config file is kept as its path (text, so checkpoints stay JSON)
+    given = ROOT / "navtactic" / "learn" / "neat" / "thesis.cfg"
+    train_grid_policy(small_job(tmp_path / "given", generations=1, neat_config=given))
+    assert json.loads((tmp_path / "given" / "checkpoint.json").read_text())["options"]["neat_config"] == str(given)
+
+
+def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, world):
+    """Generation by generation in turns, as a batch runner could; neither run nor the process's own
+    random state notices the other."""
+    from navtactic.learn.neat.train import Evolution
+
+    train, test = world.split(300, 200, 0)
+    seeds = (7, 8)
+    outer = random.getstate()
+    runs = [Evolution(small_job(tmp_path / f"turns{s}", seed=s, algo="neat-thesis"), world, train, test) for s in seeds]
+    try:
+        for _ in range(3):
+            for run in runs:
+                run.step()
+    finally:
+        for run in runs:
+            run.close()
+    assert random.getstate() == outer
+    drop_time = lambda rows: [{k: v for k, v in r.items() if k not in ("seconds", "x_label")} for r in rows]  # noqa: E731
+    for run, seed in zip(runs, seeds, strict=True):
+        alone = tmp_path / f"alone{seed}"
+        train_grid_policy(small_job(alone, seed=seed, generations=3, algo="neat-thesis"))
+        assert drop_time(run.curve) == drop_time(read_curve_csv(alone / "curve.csv"))
+        saved = json.loads((alone / "genome.json").read_text())
+        assert run.policy().genome["connections"] == saved["connections"]
+    assert drop_time(runs[0].curve) != drop_time(runs[1].curve)

@@ -13,20 +13,30 @@ ActFn = Callable[[np.ndarray], np.ndarray]
 """A greedy policy: observations ``(n, obs_size)`` float32 -> actions ``(n,)`` in 0..3."""
 
 
+def share(count: int, total: int) -> float | None:
+    """``count / total``; a share of nothing is not a number: None (JSON null, shown as "—")."""
+    return count / total if total else None
+
+
+def format_rate(rate: float | None, digits: int = 2) -> str:
+    """A share in percent, or "—" where there is none."""
+    return "—" if rate is None else f"{100 * rate:.{digits}f}%"
+
+
 @dataclass(frozen=True)
 class GridMetrics:
     """Table 4.13: grids, unsolved grids, result value, times more steps, difference steps, optimal steps."""
 
     grids: int
     unsolved: int
-    solved_rate: float
-    """The result value: share of grids where the plus is reached within the step limit."""
+    solved_rate: float | None
+    """The result value: share of grids where the plus is reached within the step limit (None: no grids)."""
     times_more_steps: int
     """Solved grids that took more steps than A*."""
     difference_steps: int
     """Extra steps over A*, summed over the solved grids."""
-    optimal_rate: float
-    """Share of the solved grids solved in A*'s number of steps."""
+    optimal_rate: float | None
+    """Share of the solved grids solved in A*'s number of steps (None: no grid solved)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,10 +67,10 @@ def evaluate(world: GridWorld, grids: np.ndarray, act: ActFn) -> GridMetrics:
     return GridMetrics(
         grids=n,
         unsolved=n - k,
-        solved_rate=k / n if n else 0.0,
+        solved_rate=share(k, n),
         times_more_steps=int((extra > 0).sum()),
         difference_steps=int(extra.sum()),
-        optimal_rate=float((extra == 0).sum() / k) if k else 0.0,
+        optimal_rate=share(int((extra == 0).sum()), k),
     )
 
 
@@ -69,10 +79,10 @@ def format_table(rows: dict[str, GridMetrics]) -> str:
     names = list(rows)
     lines = ["| | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     fields = [("Grids", lambda m: f"{m.grids:,}"), ("Unsolved grids", lambda m: f"{m.unsolved:,}"),
-              ("Result value", lambda m: f"{100 * m.solved_rate:.2f}%"),
+              ("Result value", lambda m: format_rate(m.solved_rate)),
               ("Times more steps", lambda m: f"{m.times_more_steps:,}"),
               ("Difference steps", lambda m: f"{m.difference_steps:,}"),
-              ("Optimal steps", lambda m: f"{100 * m.optimal_rate:.2f}%")]
+              ("Optimal steps", lambda m: format_rate(m.optimal_rate))]
     for label, fmt in fields:
         lines.append(f"| {label} | " + " | ".join(fmt(rows[n]) for n in names) + " |")
     return "\n".join(lines)

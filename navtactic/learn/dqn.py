@@ -21,8 +21,10 @@ from torch import nn
 
 from navtactic.artifacts import atomic_write
 from navtactic.errors import NavtacticError
-from navtactic.grid.metrics import evaluate
+from navtactic.grid.metrics import evaluate, format_rate
 from navtactic.grid.world import GridSpec, GridWorld
+from navtactic.learn.progress import TrainingProgress
+from navtactic.learn.runscope import torch_run, torch_settings
 
 THESIS_DEFAULTS = {
     "epochs": 1,
@@ -35,6 +37,8 @@ THESIS_DEFAULTS = {
     "epsilon_start": 1.0,
     "epsilon_floor": 0.1,
     "epsilon_decay": "grid",  # ε falls by 1/len(train) per grid ('grid') or per move ('step', step 10 read literally)
+    "init": "xavier",  # tiny-dnn's Xavier-uniform weights and zero biases, or 'torch' (nn.Linear's own)
+    "order": "shuffled",  # the training grids in a fresh random order each epoch, or 'enumeration' order
     "curve_every": 250,
 }
 FAST_DEFAULTS = {
@@ -101,7 +105,7 @@ class QNet(nn.Module):
     """
 
     def __init__(self, inputs: int, hidden: list[int], outputs: int = 4, view: str = "flat",
-                 grid: tuple[int, int] = (6, 6)) -> None:
+                 grid: tuple[int, int] = (6, 6), init: str = "xavier") -> None:
         super().__init__()
         layers: list[nn.Module] = []
         if view in ("ego", "both"):
@@ -115,7 +119,7 @@ class QNet(nn.Module):
         layers.append(nn.Linear(sizes[-1], outputs))
         self.layers = nn.Sequential(*layers)
         for m in self.layers:
-            if isinstance(m, nn.Linear):  # tiny-dnn's defaults: Xavier-uniform weights, zero biases
+            if isinstance(m, nn.Linear) and init == "xavier":  # tiny-dnn's defaults: Xavier-uniform, zero biases
                 nn.init.xavier_uniform_(m.weight)
                 nn.init.zeros_(m.bias)
 
@@ -126,7 +130,7 @@ class QNet(nn.Module):
 def build_net(spec: GridSpec, config: dict) -> QNet:
     """The Q-network a config describes, for a grid spec (one place for training and loading)."""
     return QNet(spec.obs_size, list(config.get("hidden", [150, 200])), view=config.get("view", "flat"),
-                grid=(spec.height, spec.width))
+                grid=(spec.height, spec.width), init=config.get("init", "xavier"))
 
 
 class QPolicy:
@@ -139,7 +143,10 @@ class QPolicy:
 
     @torch.no_grad()
     def q_values(self, obs: np.ndarray) -> np.ndarray:
-        return self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+        """Q-values ``(n, 4)``, computed on the threads the learner trained with (the same numbers
+        whatever the process's torch settings)."""
+        with torch_settings(int(self.config.get("threads", 1))):
+            return self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.q_values(obs).argmax(axis=1)
@@ -195,7 +202,8 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
     for key in ("updates", "batch", "envs", "target_every", "eval_every", "epochs", "max_repeats", "curve_every"):
         if key in config and config[key] < 1:
             raise NavtacticError(f"{algo} option {key} must be at least 1, not {config[key]}.")
-    for key, allowed in (("loss", LOSSES), ("epsilon_decay", ("grid", "step")), ("view", ("flat", "ego", "both"))):
+    for key, allowed in (("loss", LOSSES), ("epsilon_decay", ("grid", "step")), ("view", ("flat", "ego", "both")),
+                         ("init", ("xavier", "torch")), ("order", ("shuffled", "enumeration"))):
         if key in config and config[key] not in allowed:
             raise NavtacticError(f"{algo} option {key} takes one of {', '.join(allowed)}, not {config[key]!r}.")
     if config["optimizer"] not in OPTIMIZERS:
@@ -213,30 +221,19 @@ def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
     }[name]()
 
 
-def _seed_all(seed: int) -> np.random.Generator:
-    # -- seeding: python's random is unused; numpy Generator and torch carry all randomness -------
-    torch.manual_seed(seed)
-    # Adam's moments of weights that rarely see a gradient (inputs that are almost always 0) decay
-    # into subnormal floats, which the CPU handles tens of times slower: flush them to zero.
-    torch.set_flush_denormal(True)
-    return np.random.default_rng(seed)
-
-
-def _progress(enabled: bool, total: int, description: str):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TextColumn("{task.fields[status]}"), disable=not enabled, transient=False)
-
-
 # ---------------------------------------------------------------------------------------------------
 # dqn-thesis: Algorithm 1 / Figure 3.5
 # ---------------------------------------------------------------------------------------------------
 def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
     cfg = _config(THESIS_DEFAULTS, job.options, "dqn-thesis")
-    rng = _seed_all(job.seed)
-    torch.set_num_threads(1)  # one-sample steps: threads only add overhead
+    # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
+    # from a numpy Generator; one thread (one-sample steps: threads only add overhead)
+    with torch_run(job.seed, threads=1):
+        return _train_thesis(job, cfg, np.random.default_rng(job.seed), world, train, test)
+
+
+def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
     net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
     loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
@@ -246,10 +243,9 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     curve, losses, unsolved_train, seen = [], [], 0, 0
     start = time.perf_counter()
     total = cfg["epochs"] * len(train)
-    with _progress(job.progress, total, "dqn-thesis") as bar:
-        task = bar.add_task("train", total=total, status="")
+    with TrainingProgress(job.progress, "dqn-thesis", total) as bar:
         for _epoch in range(cfg["epochs"]):
-            for g in rng.permutation(train):
+            for g in rng.permutation(train) if cfg["order"] == "shuffled" else np.sort(train):
                 for _repeat in range(cfg["max_repeats"]):
                     pos, steps, solved = world.player[g], 0, False
                     state = torch.from_numpy(world.observe(np.array([g]), np.array([pos])))
@@ -287,12 +283,13 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
                 if cfg["epsilon_decay"] == "grid":
                     eps = max(cfg["epsilon_floor"], eps - eps_step)  # step 10
                 seen += 1
-                bar.advance(task)
+                status = None
                 if seen % cfg["curve_every"] == 0 or seen == total:
-                    m = evaluate(world, test, policy.act) if len(test) else None
-                    curve.append({"grids_seen": seen, "solved_rate": m.solved_rate if m else float("nan"),
+                    rate = evaluate(world, test, policy.act).solved_rate
+                    curve.append({"grids_seen": seen, "solved_rate": rate,
                                   "mse": float(np.mean(losses[-2000:])), "epsilon": eps})
-                    bar.update(task, status=f"test {100 * curve[-1]['solved_rate']:.1f}%")
+                    status = f"test {format_rate(rate, 1)}"
+                bar.advance(status)
     net.eval()
     info = {"train_seconds": time.perf_counter() - start, "curve": curve, "sgd_steps": len(losses),
             "unsolved_in_training": unsolved_train, "mse_mean": float(np.mean(losses))}
@@ -351,9 +348,14 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
         raise NavtacticError("dqn learns the thesis reward only (the 'steps' reward depends on the step count, "
                              "which is not part of the state); use dqn-thesis for it.")
     cfg = _config(FAST_DEFAULTS, job.options, "dqn")
+    # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
+    # and sampling from a numpy Generator
+    with torch_run(job.seed, threads=cfg["threads"]):
+        return _train_dqn(job, cfg, np.random.default_rng(job.seed), world, train, test)
+
+
+def _train_dqn(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
     loss_fn = {"huber": nn.functional.smooth_l1_loss, "mse": nn.functional.mse_loss}[cfg["loss"]]
-    rng = _seed_all(job.seed)
-    torch.set_num_threads(cfg["threads"])
     net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
     updates = cfg["updates"]
@@ -379,10 +381,9 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     env_steps = np.zeros(n_env, dtype=np.int64)
     eps_span = max(1, int(cfg["epsilon_fraction"] * updates))
     deadline = time.perf_counter() + 60 * cfg["minutes"] if cfg["minutes"] else math.inf
-    curve, first_thesis_level, start, done_updates = [], None, time.perf_counter(), 0
+    curve, start, done_updates = [], time.perf_counter(), 0
     q_target = _q_table(net, all_obs)
-    with _progress(job.progress, updates, "dqn") as bar:
-        task = bar.add_task("train", total=updates, status="")
+    with TrainingProgress(job.progress, "dqn", updates) as bar:
         for k in range(updates):
             eps = max(cfg["epsilon_floor"],
                       cfg["epsilon_start"] - (cfg["epsilon_start"] - cfg["epsilon_floor"]) * k / eps_span)
@@ -404,19 +405,17 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
             done_updates = k + 1
             if done_updates % cfg["target_every"] == 0:
                 q_target = refresh()
-            bar.advance(task)
+            status = None
             if done_updates % cfg["eval_every"] == 0 or done_updates == updates:
-                m = evaluate(world, test, policy.act) if len(test) else None
-                elapsed = time.perf_counter() - start
-                rate = m.solved_rate if m else float("nan")
+                rate = evaluate(world, test, policy.act).solved_rate
                 curve.append({"grids_seen": done_updates, "x_label": "gradient updates", "solved_rate": rate,
-                              "loss": float(loss.detach()), "epsilon": eps, "seconds": elapsed})
-                if first_thesis_level is None and m and rate >= 0.9848:
-                    first_thesis_level = elapsed
-                bar.update(task, status=f"test {100 * rate:.2f}%")
+                              "loss": float(loss.detach()), "epsilon": eps,
+                              "seconds": time.perf_counter() - start})
+                status = f"test {format_rate(rate, 2)}"
+            bar.advance(status)
             if time.perf_counter() > deadline:
                 break
     net.eval()
     info = {"train_seconds": time.perf_counter() - start, "curve": curve, "updates": done_updates,
-            "seconds_to_thesis_level": first_thesis_level, "states_visited": replay.size}
+            "states_visited": replay.size}
     return policy, info

@@ -13,6 +13,7 @@ import numpy as np
 from navtactic.artifacts import SIDECAR, atomic_write, atomic_write_text, read_sidecar, write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import GridMetrics, evaluate
+from navtactic.grid.thesis import final_result
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.policy import TRAINERS, GridPolicy, load_policy, resolve
 
@@ -62,8 +63,9 @@ def grid_sets(world: GridWorld, split: dict, name: str) -> np.ndarray:
     raise NavtacticError(f"unknown split {name!r}; choose test, train or all.")
 
 
-def plot_curve(curve: list[dict], path: Path, title: str) -> None:
-    """Result value (and MSE or fitness where present) over training, like thesis Figures 4.1 and 4.3."""
+def plot_curve(curve: list[dict], path: Path, title: str, reference: tuple[float, str] | None = None) -> None:
+    """Result value (and MSE or fitness where present) over training, like thesis Figures 4.1 and 4.3;
+    ``reference`` (value, label) is drawn as a dashed line (the thesis's final result)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -71,7 +73,13 @@ def plot_curve(curve: list[dict], path: Path, title: str) -> None:
 
     x = [row["grids_seen"] for row in curve]
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(x, [100 * row["solved_rate"] for row in curve], color="tab:blue", label="result value (test)")
+    tested = [(xi, 100 * row["solved_rate"]) for xi, row in zip(x, curve, strict=True)
+              if row["solved_rate"] is not None]
+    if tested:
+        ax.plot(*zip(*tested, strict=True), color="tab:blue", label="result value (test)")
+    if reference is not None:
+        ax.axhline(100 * reference[0], color="tab:gray", linestyle="--", linewidth=1,
+                   label=f"{reference[1]}: {100 * reference[0]:.2f}%")
     ax.set_xlabel(curve[0].get("x_label", "training grids seen") if curve else "")
     ax.set_ylabel("result value in %")
     ax.set_ylim(0, 100)
@@ -90,6 +98,7 @@ def plot_curve(curve: list[dict], path: Path, title: str) -> None:
 
 
 def write_curve_csv(curve: list[dict], path: Path) -> None:
+    """The curve's numeric columns as CSV (a missing figure, such as no test grids, is an empty cell)."""
     if not curve:
         return
     keys = sorted({k for row in curve for k in row if not isinstance(row[k], str)})
@@ -100,8 +109,24 @@ def write_curve_csv(curve: list[dict], path: Path) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
+def read_curve_csv(path: Path) -> list[dict]:
+    """A curve written by :func:`write_curve_csv`: numbers as floats, empty cells as None."""
+    with Path(path).open(newline="", encoding="utf-8") as f:
+        return [{k: float(v) if v != "" else None for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def first_reached(curve: list[dict], level: float) -> dict | None:
+    """The first curve row whose test result value reaches ``level`` (a reference figure), or None."""
+    return next((row for row in curve if row["solved_rate"] is not None and row["solved_rate"] >= level), None)
+
+
 def train_grid_policy(job: GridTrainJob) -> dict:
     """Train ``job.algo``, save it into ``job.out`` with sidecar, curve and plot; return the summary."""
+    return fit_grid_policy(job)[1]
+
+
+def fit_grid_policy(job: GridTrainJob) -> tuple[GridPolicy, dict]:
+    """:func:`train_grid_policy`, returning the trained policy object too."""
     if job.algo not in TRAINERS:
         raise NavtacticError(f"unknown algorithm {job.algo!r}; choose one of {', '.join(sorted(TRAINERS))}.")
     check_out_dir(job.out, job.resume)
@@ -118,13 +143,13 @@ def train_grid_policy(job: GridTrainJob) -> dict:
     policy.save(job.out)
     write_curve_csv(curve, job.out / "curve.csv")
     if curve:
-        plot_curve(curve, job.out / "training.png", f"{job.algo}, seed {job.seed}")
+        plot_curve(curve, job.out / "training.png", f"{job.algo}, seed {job.seed}", final_result(job.algo))
     summary = {"algo": job.algo, "seed": job.seed, "out": str(job.out), "train_seconds": round(train_seconds, 3),
                **info, "metrics": metrics}
     write_sidecar(job.out, kind=policy.kind, config=policy_config(policy), seed=job.seed, metrics=metrics,
                   extra={"grid_spec": job.spec.to_dict(), "split": job.split_config(),
                          "train_seconds": summary["train_seconds"], "info": info})
-    return summary
+    return policy, summary
 
 
 def policy_config(policy: GridPolicy) -> dict:
@@ -140,4 +165,4 @@ def evaluate_policy_dir(directory: Path, split: str) -> tuple[GridMetrics, dict]
     return evaluate(world, grids, policy.act), sidecar
 
 
-__all__ = ["GridTrainJob", "train_grid_policy", "evaluate_policy_dir", "grid_sets", "read_sidecar"]
+__all__ = ["GridTrainJob", "train_grid_policy", "fit_grid_policy", "evaluate_policy_dir", "grid_sets", "read_sidecar"]

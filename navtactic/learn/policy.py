@@ -36,6 +36,7 @@ LOADERS: dict[str, str] = {
     "dqn": "navtactic.learn.dqn:load",
     "dqn-thesis": "navtactic.learn.dqn:load",
     "neat": "navtactic.learn.neat.train:load",
+    "neat-thesis": "navtactic.learn.neat.train:load",
 }
 
 # algorithm name -> "module:function" that trains: (GridTrainJob) -> (GridPolicy, info dict).
@@ -43,6 +44,7 @@ TRAINERS: dict[str, str] = {
     "dqn": "navtactic.learn.dqn:train_dqn",
     "dqn-thesis": "navtactic.learn.dqn:train_thesis",
     "neat": "navtactic.learn.neat.train:train_neat",
+    "neat-thesis": "navtactic.learn.neat.train:train_neat",
 }
 
 

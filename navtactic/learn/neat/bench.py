@@ -1,9 +1,10 @@
 """Benchmark of the batched NEAT evaluator against a loop over neat-python's FeedForwardNetwork.activate.
 
-Both sides play the same genomes on the same grids with the same world. The loop side is how the
-thesis evaluated (Algorithm 2): one grid, one step, one ``activate`` at a time. ``max_abs_diff`` is
+Both sides play the same genomes on the same grids with the same world. The loop side is
+:func:`~navtactic.learn.neat.evaluator.reference_rollout`, how the thesis evaluated (Algorithm 2):
+one grid, one step, one ``activate`` at a time. ``max_abs_diff`` is
 the largest difference between the two sides' network outputs over every state the loop visited;
-the returns of both sides must agree exactly.
+the returns and the solved grids of both sides must agree exactly (``returns_equal``).
 """
 
 from __future__ import annotations
@@ -15,42 +16,25 @@ import neat
 import numpy as np
 
 from navtactic.grid.world import GridWorld
-from navtactic.learn.neat.config import GridGenome, load_config
-from navtactic.learn.neat.evaluator import Encoding, compile_genome, grid_rollout
+from navtactic.learn.neat.config import load_config
+from navtactic.learn.neat.evaluator import Encoding, compile_genome, grid_rollout, reference_rollout
+from navtactic.learn.runscope import RunRandom
 
 
 def evolved_population(config: neat.Config, genomes: int, seed: int, generations: int = 6) -> list:
-    """A population grown for a few generations under random fitness: hidden nodes, disabled links."""
-    random.seed(seed)
-    GridGenome.rng = np.random.default_rng(seed)
-    pop = neat.Population(config)
-    for _ in range(generations):
-        for g in pop.population.values():
-            g.fitness = random.random()
-        pop.population = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
-        pop.species.speciate(config, pop.population, pop.generation)
-        pop.generation += 1
+    """A population grown for a few generations under random fitness: hidden nodes, disabled links.
+
+    Its random numbers come from ``seed`` alone (the run's own states; the process's are untouched)."""
+    config.genome_config.rng = np.random.default_rng(seed)
+    with RunRandom(seed).active():
+        pop = neat.Population(config)
+        for _ in range(generations):
+            for g in pop.population.values():
+                g.fitness = random.random()
+            pop.population = pop.reproduction.reproduce(config, pop.species, config.pop_size, pop.generation)
+            pop.species.speciate(config, pop.population, pop.generation)
+            pop.generation += 1
     return sorted(pop.population.values(), key=lambda g: g.key)[:genomes]
-
-
-def loop_rollout(genome, config, encoding: Encoding, grids: np.ndarray):
-    """Reference: returns per grid, and the (grid, position, outputs) of every state visited."""
-    world = encoding.world
-    net = neat.nn.FeedForwardNetwork.create(genome, config)
-    returns = np.zeros(len(grids))
-    visited = []
-    for i, g in enumerate(grids.tolist()):
-        one = np.array([g])
-        pos, steps = world.player[one].copy(), np.zeros(1, dtype=np.int64)
-        while True:
-            out = net.activate(encoding.inputs(one, pos)[0].tolist())
-            visited.append((g, int(pos[0]), out))
-            pos, r, term, trunc, _ = world.step(one, pos, np.array([int(np.argmax(out))]), steps)
-            steps += 1
-            returns[i] += float(r[0])
-            if term[0] or trunc[0]:
-                break
-    return returns, visited
 
 
 def neat_eval_benchmark(
@@ -65,14 +49,14 @@ def neat_eval_benchmark(
     batched_s = float("inf")
     for _ in range(3):  # the batched side takes milliseconds: its best of three (the loop runs once, for seconds)
         t = time.perf_counter()
-        batched = [grid_rollout(compile_genome(g, config.genome_config), enc, idx)[0] for g in population]
+        batched = [grid_rollout(compile_genome(g, config.genome_config), enc, idx) for g in population]
         batched_s = min(batched_s, time.perf_counter() - t)
     t = time.perf_counter()
-    loops = [loop_rollout(g, config, enc, idx) for g in population]
+    loops = [reference_rollout(g, config, enc, idx) for g in population]
     loop_s = time.perf_counter() - t
     max_diff, returns_equal = 0.0, True
-    for g, b, (ref, visited) in zip(population, batched, loops, strict=True):
-        returns_equal &= bool(np.array_equal(b, ref))
+    for g, (ours_returns, ours_solved), (ref, ref_solved, visited) in zip(population, batched, loops, strict=True):
+        returns_equal &= bool(np.array_equal(ours_returns, ref) and np.array_equal(ours_solved, ref_solved))
         net = compile_genome(g, config.genome_config)
         gi = np.array([v[0] for v in visited])
         pos = np.array([v[1] for v in visited])
@@ -83,7 +67,7 @@ def neat_eval_benchmark(
     return {
         "genomes": len(population),
         "grids": len(idx),
-        "states": sum(len(v) for _, v in loops),
+        "states": sum(len(v) for _, _, v in loops),
         "batched_s": round(batched_s, 4),
         "loop_s": round(loop_s, 3),
         "speedup": round(loop_s / batched_s, 1),

@@ -14,6 +14,7 @@ import copy
 import itertools
 import math
 import random
+import tempfile
 from importlib import resources
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from neat.config import ConfigParameter, DefaultClassConfig
 from neat.math_util import mean
 
 from navtactic.errors import NavtacticError
+from navtactic.learn.runscope import RunRandom
 
 THESIS_CONFIG = "thesis.cfg"
 
@@ -299,30 +301,30 @@ class GridGenome(neat.DefaultGenome):
     - ``configure_crossover`` skips neat-python's per-gene cycle check: a child only inherits link keys
       of its fitter parent, which is acyclic, so no inherited link can close a cycle.
     - The link genes' random choices (crossover picks, the 75% disable rule, weight perturbation and
-      replacement, enable flips) are drawn as numpy arrays from :attr:`rng` instead of one
+      replacement, enable flips) are drawn as numpy arrays from the genome config's ``rng`` (one
+      generator per run, seeded by the trainer, its state part of every checkpoint) instead of one
       ``random.random()`` per gene: the same distributions as neat-python, other numbers. Structural
       mutations and node genes use neat-python's own code and ``random``.
     """
-
-    rng: np.random.Generator = np.random.default_rng(0)
-    """Seeded by the trainer; its state is part of every checkpoint."""
 
     @classmethod
     def parse_config(cls, param_dict):
         """neat-python's genome config plus ``output_activation`` (MultiNEAT's OutputActType): the
         activation of the four output neurons, which then never mutates; empty or absent: the output
-        neurons are drawn like hidden ones (``activation_default`` / ``activation_options``)."""
+        neurons are drawn like hidden ones (``activation_default`` / ``activation_options``). The
+        config also carries ``rng``, the run's generator for the link genes (seed 0 until the trainer
+        gives it its own)."""
         param_dict = dict(param_dict)
         output_activation = param_dict.pop("output_activation", "").strip()
         config = super().parse_config(param_dict)
         config.output_activation = output_activation or None
+        config.rng = np.random.default_rng(0)
         return config
 
     @classmethod
     def write_config(cls, f, config):
         config.save(f)
-        if config.output_activation:
-            f.write(f"output_activation       = {config.output_activation}\n")
+        f.write(f"output_activation       = {config.output_activation or ''}\n")
 
     @staticmethod
     def create_node(config, node_id):
@@ -362,7 +364,7 @@ class GridGenome(neat.DefaultGenome):
         self.changed()
         parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
         keys, inn1, code1, w1, e1 = parent1.link_arrays()
-        picks = self.rng.random((len(keys), 3))
+        picks = config.rng.random((len(keys), 3))
         _, inn2, code2, w2, e2 = parent2.link_arrays()
         if parent2 is parent1 or not len(inn2):  # a clone (every pick gives the same gene), or nothing to match
             weights, enabled = w1, e1
@@ -428,7 +430,7 @@ class GridGenome(neat.DefaultGenome):
                 self.nodes[k].activation = config.output_activation
 
     def _mutate_links(self, genes: list, c) -> None:
-        n, rng = len(genes), self.rng
+        n, rng = len(genes), c.rng
         w = np.fromiter((g.weight for g in genes), dtype=np.float64, count=n)
         r = rng.random(n)
         perturb = r < c.weight_mutate_rate
@@ -509,88 +511,17 @@ SECTION_CLASSES = {
     "DefaultStagnation": neat.DefaultStagnation,
     "ThesisReproduction": ThesisReproduction,
 }
+SECTIONS = ("NEAT", *SECTION_CLASSES)
 
 
-def default_config_path() -> Path:
-    return Path(str(resources.files("navtactic.learn.neat") / THESIS_CONFIG))
+def shipped_config_path(name: str = THESIS_CONFIG) -> Path:
+    """A config file shipped with navtactic (``thesis.cfg``, ``fast.cfg``)."""
+    return Path(str(resources.files("navtactic.learn.neat") / name))
 
 
-def _known_keys(section: str) -> set[str]:
-    if section == "NEAT":
-        return {
-            "pop_size",
-            "fitness_criterion",
-            "fitness_threshold",
-            "reset_on_extinction",
-            "no_fitness_termination",
-            "seed",
-        }
-    if section == "GridGenome":
-        params = [
-            ConfigParameter(n, str)
-            for n in (
-                "num_inputs",
-                "num_outputs",
-                "num_hidden",
-                "feed_forward",
-                "compatibility_disjoint_coefficient",
-                "compatibility_weight_coefficient",
-                "conn_add_prob",
-                "conn_delete_prob",
-                "node_add_prob",
-                "node_delete_prob",
-                "single_structural_mutation",
-                "structural_mutation_surer",
-                "initial_connection",
-                "output_activation",
-            )
-        ]
-        params += (
-            neat.genes.DefaultNodeGene.get_config_params()
-            + neat.genes.DefaultConnectionGene.get_config_params()
-        )
-        return {p.name for p in params}
-    raise KeyError(section)
-
-
-def _section_keys(section: str) -> tuple[set[str], set[str]]:
-    """(all known keys, required keys) of a section."""
-    if section == "NEAT":
-        known = _known_keys(section)
-        return known, known - {"no_fitness_termination", "seed"}
-    if section == "GridGenome":
-        genes = (
-            neat.genes.DefaultNodeGene.get_config_params()
-            + neat.genes.DefaultConnectionGene.get_config_params()
-        )
-        known = _known_keys(section)
-        optional = {"single_structural_mutation", "structural_mutation_surer", "initial_connection",
-                    "output_activation"}
-        optional |= {p.name for p in genes if p.default is not None}
-        return known, known - optional
-    captured: list[ConfigParameter] = []
-    original = DefaultClassConfig.__init__
-
-    def capture(self, param_dict, param_list, section_name=None):
-        captured.extend(param_list)
-        raise _Captured
-
-    DefaultClassConfig.__init__ = capture
-    try:
-        SECTION_CLASSES[section].parse_config({})
-    except _Captured:
-        pass
-    finally:
-        DefaultClassConfig.__init__ = original
-    return {p.name for p in captured}, {p.name for p in captured if p.default is None}
-
-
-class _Captured(Exception):
-    pass
-
-
-def check_config_file(path: Path) -> configparser.ConfigParser:
-    """Refuse a file with a missing section, an unknown key or a missing key, in one sentence."""
+def read_config_file(path: Path) -> configparser.ConfigParser:
+    """Read a config file; a missing file, a file that is not INI, or a missing or unknown section is one
+    sentence. Keys are checked by :func:`load_config` against what neat-python reads."""
     if not path.is_file():
         raise NavtacticError(f"NEAT config {path} does not exist.")
     parser = configparser.ConfigParser()
@@ -598,22 +529,10 @@ def check_config_file(path: Path) -> configparser.ConfigParser:
         parser.read(path, encoding="utf-8")
     except (configparser.Error, UnicodeDecodeError) as exc:
         raise NavtacticError(f"NEAT config {path} is not an INI file ({exc.__class__.__name__}).") from None
-    for section in ("NEAT", *SECTION_CLASSES):
-        if not parser.has_section(section):
-            raise NavtacticError(f"NEAT config {path} has no [{section}] section.")
-        known, required = _section_keys(section)
-        keys = set(parser[section])
-        unknown = sorted(keys - known)
-        if unknown:
-            raise NavtacticError(
-                f"NEAT config {path} has unknown key(s) in [{section}]: {', '.join(unknown)}."
-            )
-        missing = sorted(required - keys)
-        if missing:
-            raise NavtacticError(
-                f"NEAT config {path} is missing key(s) in [{section}]: {', '.join(missing)}."
-            )
-    extra = sorted(set(parser.sections()) - {"NEAT", *SECTION_CLASSES})
+    missing = [s for s in SECTIONS if not parser.has_section(s)]
+    if missing:
+        raise NavtacticError(f"NEAT config {path} has no [{missing[0]}] section.")
+    extra = sorted(set(parser.sections()) - set(SECTIONS))
     if extra:
         raise NavtacticError(f"NEAT config {path} has unknown section(s): {', '.join(extra)}.")
     return parser
@@ -624,35 +543,52 @@ def load_config(
 ) -> neat.Config:
     """Load and check a neat-python config for the grid task with ``num_inputs`` inputs.
 
-    ``overrides`` maps section -> key -> value (strings as in the file), applied before parsing;
-    the parameter sweep uses it.
+    ``path`` None is the shipped ``thesis.cfg``; ``overrides`` maps section -> key -> value (strings
+    as in the file, ``--neat-set``), applied before parsing.
     """
-    path = Path(path) if path is not None else default_config_path()
-    parser = check_config_file(path)
+    path = Path(path) if path is not None else shipped_config_path()
+    parser = read_config_file(path)
+    given = set()
     for section, items in (overrides or {}).items():
+        if section not in SECTIONS:
+            raise NavtacticError(f"unknown NEAT config section {section!r}; choose one of {', '.join(SECTIONS)}.")
         for key, value in items.items():
-            if key not in _section_keys(section)[0]:
-                raise NavtacticError(f"unknown NEAT parameter {section}.{key}.")
             parser[section][key] = str(value)
+            given.add((section, key))
+    return _parse(parser, str(path), num_inputs, given)
+
+
+def config_from_text(text: str, num_inputs: int, where: str) -> neat.Config:
+    """A config from its resolved text (:func:`config_text`), as checkpoints keep it."""
+    parser = configparser.ConfigParser()
+    try:
+        parser.read_string(text)
+    except configparser.Error as exc:
+        raise NavtacticError(f"{where}: its NEAT config is not an INI text ({exc.__class__.__name__}).") from None
+    return _parse(parser, where, num_inputs, set())
+
+
+def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given: set) -> neat.Config:
+    """Our checks of the grid task's needs, then neat-python's own parsing, then unknown keys."""
     g = parser["GridGenome"]
     try:
-        inputs, outputs = int(g["num_inputs"]), int(g["num_outputs"])
+        inputs, outputs = int(g.get("num_inputs", "")), int(g.get("num_outputs", ""))
     except ValueError:
-        raise NavtacticError(f"NEAT config {path}: num_inputs and num_outputs must be integers.") from None
+        raise NavtacticError(f"NEAT config {where}: num_inputs and num_outputs must be integers.") from None
     if inputs != num_inputs or outputs != 4:
         raise NavtacticError(
-            f"NEAT config {path} has {inputs} inputs and {outputs} outputs, but this grid encoding "
+            f"NEAT config {where} has {inputs} inputs and {outputs} outputs, but this grid encoding "
             f"needs {num_inputs} inputs and 4 outputs (up, down, left, right)."
         )
     if g.get("feed_forward", "").strip().lower() not in ("true", "1", "yes", "on"):
         raise NavtacticError(
-            f"NEAT config {path}: the grid learner evolves feed-forward networks only "
+            f"NEAT config {where}: the grid learner evolves feed-forward networks only "
             f"(feed_forward = True; the thesis used RecurrentProb = 0)."
         )
     aggregations = g.get("aggregation_options", "").split()
     if aggregations != ["sum"]:
         raise NavtacticError(
-            f"NEAT config {path}: the batched evaluator supports the 'sum' aggregation only, "
+            f"NEAT config {where}: the batched evaluator supports the 'sum' aggregation only, "
             f"not {' '.join(aggregations) or 'none'}."
         )
     from navtactic.learn.neat.evaluator import ACTIVATIONS
@@ -661,46 +597,68 @@ def load_config(
            if a not in ACTIVATIONS]
     if bad:
         raise NavtacticError(
-            f"NEAT config {path}: unknown activation(s) {', '.join(bad)}; "
+            f"NEAT config {where}: unknown activation(s) {', '.join(bad)}; "
             f"choose from {', '.join(sorted(ACTIVATIONS))}."
         )
-    import tempfile
-
-    with tempfile.NamedTemporaryFile("w", suffix=".cfg", delete=False, encoding="utf-8") as tmp:
-        parser.write(tmp)
-    try:
-        config = neat.Config(
-            GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, tmp.name
-        )
-        # some values (init types, options) are only read when a genome is made: make one, and mutate it
-        state, rng_state = random.getstate(), GridGenome.rng.bit_generator.state
+    with tempfile.TemporaryDirectory() as d:
+        file = Path(d) / "config.cfg"
+        with file.open("w", encoding="utf-8") as f:
+            parser.write(f)
         try:
-            gc = config.genome_config
-            gc.innovation_tracker = neat.innovation.InnovationTracker()
+            config = neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, str(file))
+            _probe(config)
+        except Exception as exc:
+            if not _raised_by_neat_python(exc):
+                raise  # a bug of ours, not a bad value
+            text = " ".join(str(exc).split()) or exc.__class__.__name__
+            raise NavtacticError(f"NEAT config {where} is not valid for neat-python: {text.rstrip('.')}.") from None
+    # neat-python ignores unknown keys in the genome section: a key it does not write back is unknown
+    known = configparser.ConfigParser()
+    known.read_string(config_text(config))
+    for section in SECTIONS:
+        unknown = sorted(set(parser[section]) - set(known[section]))
+        if unknown:
+            first = unknown[0]
+            if (section, first) in given:
+                raise NavtacticError(f"unknown NEAT parameter {section}.{first}.")
+            raise NavtacticError(f"NEAT config {where} has unknown key(s) in [{section}]: {', '.join(unknown)}.")
+    return config
+
+
+def _probe(config: neat.Config) -> None:
+    """Make one genome and mutate it: some values (init types, options) are only read then. The probe
+    draws from its own random states and leaves the config as it was."""
+    gc = config.genome_config
+    gc.innovation_tracker = neat.innovation.InnovationTracker()
+    try:
+        with RunRandom(0).active():
             probe = config.genome_type(0)
             probe.configure_new(gc)
             probe.mutate(gc)
-        finally:
-            random.setstate(state)
-            GridGenome.rng.bit_generator.state = rng_state
-            gc.innovation_tracker, gc.node_indexer = None, None
-        return config
-    except Exception as exc:  # neat-python raises bare Exception/RuntimeError/AssertionError with long texts
-        text = " ".join(str(exc).split()) or exc.__class__.__name__
-        raise NavtacticError(
-            f"NEAT config {path} is not valid for neat-python: {text.rstrip('.')}."
-        ) from None
     finally:
-        Path(tmp.name).unlink(missing_ok=True)
+        gc.innovation_tracker, gc.node_indexer, gc.rng = None, None, np.random.default_rng(0)
+
+
+def _raised_by_neat_python(exc: BaseException) -> bool:
+    """Whether the innermost frame of navtactic or neat-python that ``exc`` passed through is
+    neat-python's: neat-python reports bad values with bare Exception, RuntimeError, AssertionError or
+    ValueError, which cannot be told from our own bugs by their type."""
+    ours, theirs = Path(__file__).resolve().parents[2], Path(neat.__file__).resolve().parent
+    verdict = False
+    tb = exc.__traceback__
+    while tb is not None:
+        file = Path(tb.tb_frame.f_code.co_filename).resolve()
+        if file.is_relative_to(theirs):
+            verdict = True
+        elif file.is_relative_to(ours):
+            verdict = False
+        tb = tb.tb_next
+    return verdict
 
 
 def config_text(config: neat.Config) -> str:
     """The resolved configuration as neat-python writes it (for the sidecar and checkpoints)."""
-    import io
-    import tempfile
-
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "c.cfg"
         config.save(str(p))
-        buf = io.StringIO(p.read_text(encoding="utf-8"))
-    return buf.getvalue()
+        return p.read_text(encoding="utf-8")

@@ -481,32 +481,35 @@ def numpy_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray) -> tu
 
 
 def grid_fitness(
-    net: CompiledNet, encoding: Encoding, grids: np.ndarray, max_total: float
+    net: CompiledNet, encoding: Encoding, grids: np.ndarray, best_returns: np.ndarray
 ) -> tuple[float, float]:
-    """Thesis 3.4 step 6: the rewards summed over ``grids`` divided by the best possible sum; and the
-    share of grids solved."""
+    """Thesis 3.4 step 6: the rewards summed over ``grids`` divided by the best possible sum
+    (``best_returns``, :func:`max_returns` of the same grids); and the share of grids solved."""
     returns, solved = grid_rollout(net, encoding, grids)
-    return float(returns.sum() / max_total), float(solved.mean())
+    return float(returns.sum() / best_returns.sum()), float(solved.mean())
 
 
-def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The same episodes, one grid and one step at a time through ``FeedForwardNetwork.activate``."""
+def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray):
+    """The same episodes as :func:`grid_rollout`, one grid and one step at a time through neat-python's
+    ``FeedForwardNetwork.activate`` (as the thesis evaluated, Algorithm 2): the return and whether the
+    plus was reached per grid, and the (grid, position, outputs) of every state visited."""
     import neat
 
     world = encoding.world
     net = neat.nn.FeedForwardNetwork.create(genome, config)
     returns = np.zeros(len(grids))
     solved = np.zeros(len(grids), dtype=bool)
-    for i, g in enumerate(np.asarray(grids, dtype=np.int64)):
-        pos, steps = world.player[g : g + 1].copy(), np.zeros(1, dtype=np.int64)
+    visited = []
+    for i, g in enumerate(np.asarray(grids, dtype=np.int64).tolist()):
+        one = np.array([g])
+        pos, steps = world.player[one].copy(), np.zeros(1, dtype=np.int64)
         while True:
-            x = encoding.inputs(np.array([g]), pos)[0]
-            action = int(np.argmax(net.activate(x.tolist())))
-            pos, r, term, trunc, hit = world.step(np.array([g]), pos, np.array([action]), steps)
+            out = net.activate(encoding.inputs(one, pos)[0].tolist())
+            visited.append((g, int(pos[0]), out))
+            pos, r, term, trunc, hit = world.step(one, pos, np.array([int(np.argmax(out))]), steps)
             steps += 1
             returns[i] += float(r[0])
-            if hit[0]:
-                solved[i] = True
+            solved[i] |= bool(hit[0])
             if term[0] or trunc[0]:
                 break
-    return returns, solved
+    return returns, solved, visited

@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from navtactic.artifacts import read_json
+from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import NavtacticError
 from navtactic.learn.neat.evaluator import Encoding
 
@@ -117,19 +117,19 @@ def genome_from_dict(data: dict, genome_type, genome_config):
     return g
 
 
-def save_genome_file(path: Path, genome, num_inputs: int, encoding: str, extra: dict | None = None) -> None:
-    from navtactic.artifacts import atomic_write_json
-
-    data = {
-        "format": GENOME_FORMAT,
-        "version": VERSION,
-        "num_inputs": num_inputs,
-        "output_keys": [0, 1, 2, 3],
-        "encoding": encoding,
-        **genome_to_dict(genome),
-        **(extra or {}),
-    }
-    atomic_write_json(path, data)
+def save_genome_file(path: Path, genome: dict[str, Any], num_inputs: int, encoding: str) -> None:
+    """Write a genome (:func:`genome_to_dict` output) as a genome file, atomically."""
+    atomic_write_json(
+        path,
+        {
+            **genome,
+            "format": GENOME_FORMAT,
+            "version": VERSION,
+            "num_inputs": num_inputs,
+            "output_keys": [0, 1, 2, 3],
+            "encoding": encoding,
+        },
+    )
 
 
 def load_genome_file(path: Path) -> dict:

@@ -9,12 +9,13 @@ from its checkpoint).
 
 from __future__ import annotations
 
-import statistics
 from dataclasses import replace
 from pathlib import Path
 
 from navtactic.artifacts import SIDECAR, atomic_write_json, atomic_write_text
 from navtactic.errors import NavtacticError
+from navtactic.grid.thesis import NEAT_SWEEPS
+from navtactic.stats import mean_std
 
 DEFAULTS = {
     "GridGenome.node_add_prob": "0.03",
@@ -43,21 +44,18 @@ TABLES: dict[str, dict] = {
             (v, {"GridGenome.node_add_prob": v})
             for v in ("0.01", "0.03", "0.05", "0.10", "0.30", "0.50", "0.75", "1.00")
         ],
-        "thesis": [45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24],
     },
     "4.17": {
         "name": "MinActivationA-MaxActivationA",
         "values": [
             (f"{lo}-{hi}", _response(lo, hi)) for lo, hi in ((4.9, 4.9), (1.0, 4.9), (4.9, 6.0), (1.0, 6.0))
         ],
-        "thesis": [43.08, 47.80, 53.84, 46.44],
     },
     "4.18": {
         "name": "SurvivalRate",
         "values": [
             (v, {"ThesisReproduction.survival_threshold": v}) for v in ("0.1", "0.2", "0.3", "0.4", "0.5")
         ],
-        "thesis": [46.72, 49.08, 53.48, 60.04, 56.40],
     },
     "4.19": {
         "name": "YoungAgeFitnessBoost",
@@ -65,10 +63,10 @@ TABLES: dict[str, dict] = {
             (v, {"ThesisReproduction.young_age_fitness_boost": v})
             for v in ("1.0", "1.1", "1.2", "1.3", "1.5", "2.0")
         ],
-        "thesis": [44.44, 44.24, 49.08, 47.80, 53.44, 45.24],
     },
 }
 CHECKPOINTS = (100, 250, 500, 750, 1000)
+"""Generations at which the table reports the result value (the thesis's runs had 1,000)."""
 
 
 def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_template) -> dict:
@@ -80,7 +78,7 @@ def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_tem
     spec = TABLES[table]
     marks = [g for g in CHECKPOINTS if g <= generations] or [generations]
     rows = []
-    for (label, override), thesis in zip(spec["values"], spec["thesis"], strict=True):
+    for (label, override), thesis in zip(spec["values"], NEAT_SWEEPS[table], strict=True):
         results = []
         for seed in seeds:
             run_dir = out / f"{table}-{label}-seed{seed}"
@@ -99,11 +97,12 @@ def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_tem
         cells = {}
         for i, g in enumerate(marks):
             vals = [100 * r[i] for r in results]
-            cells[g] = (statistics.mean(vals), statistics.stdev(vals) if len(vals) > 1 else 0.0)
+            cells[g] = mean_std(vals)
         rows.append({"value": label, "thesis_1000": thesis, "by_generation": cells})
     lines = [
-        f"Table {table} ({spec['name']}), result value on the test grids in %, mean ± std over seeds "
-        f"{', '.join(map(str, seeds))}; thesis: one run at 1,000 generations.",
+        f"Table {table} ({spec['name']}), `neat-thesis` result value on the test grids in %, mean ± std "
+        f"(population std, thesis eq. 4.2) over seeds {', '.join(map(str, seeds))} at {generations:,} "
+        f"generations; the thesis's figures (Table {table}) are one run each at 1,000 generations.",
         "",
         f"| {spec['name']} | " + " | ".join(r["value"] for r in rows) + " |",
         "|---|" + "---|" * len(rows),
@@ -130,9 +129,8 @@ def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_tem
 
 
 def _curve_marks(run_dir: Path, marks: list[int]) -> list[float]:
-    import csv
+    from navtactic.learn.gridjob import read_curve_csv
 
-    with (run_dir / "curve.csv").open() as f:
-        rates = {int(float(r["grids_seen"])): float(r["solved_rate"]) for r in csv.DictReader(f)}
+    rates = {int(r["grids_seen"]): r["solved_rate"] for r in read_curve_csv(run_dir / "curve.csv")}
     last = max(rates)
     return [rates[min(g, last)] for g in marks]

@@ -1,0 +1,33 @@
+"""The thesis's reported figures for the grid task, quoted beside ours in reports and curves.
+
+Nothing here is used by a learner; reports and plots name each figure as the thesis's.
+"""
+
+from __future__ import annotations
+
+DQN_DEFAULT = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88}
+"""4.1.1: 100 runs of the default configuration (one epoch of 7,500 grids), test result value."""
+DQN_UNSOLVED_IN_TRAINING = 4371
+"""Table 4.11: grids left unsolved during the default configuration's training epoch."""
+DQN_ADAM = 0.2436
+"""Table 4.3: tiny-dnn's adam optimiser in place of gradient descent, test result value."""
+DQN_FINAL = {"test": 0.9848, "optimal": 0.9952, "time": "22:55 min", "run": "R1001"}
+"""Table 4.13: the final MLP run (10 epochs, up to five repeats), on the 2,500 test grids."""
+
+NEAT_FINAL = {"test": 0.6996, "generations": 10_000, "time": "9 d 22 h"}
+"""Table 4.24, combination 1-2-3: the final NEAT run on the 2,500 test grids."""
+NEAT_SWEEPS = {
+    "4.16": [45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24],
+    "4.17": [43.08, 47.80, 53.84, 46.44],
+    "4.18": [46.72, 49.08, 53.48, 60.04, 56.40],
+    "4.19": [44.44, 44.24, 49.08, 47.80, 53.44, 45.24],
+}
+"""Tables 4.16-4.19: test result value in % of one run per parameter value after 1,000 generations."""
+
+FINAL_RESULT = {"dqn": (DQN_FINAL["test"], "thesis R1001"), "neat": (NEAT_FINAL["test"], "thesis final run")}
+"""The thesis's final test result of each learner family (``dqn``, ``dqn-thesis``: dqn), for curves."""
+
+
+def final_result(algo: str) -> tuple[float, str] | None:
+    """(result value, label) of the thesis's final run of the learner family of ``algo``, if any."""
+    return FINAL_RESULT.get(algo.split("-")[0])
