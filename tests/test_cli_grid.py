@@ -115,3 +115,22 @@ def test_bench_grid_json():
     got = json.loads(proc.stdout.strip().splitlines()[-1])
     assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
     assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
+
+
+@pytest.mark.parametrize("algo,budget", [("dqn", ["--updates", "40"]), ("neat-thesis", ["--generations", "2",
+                                         "--workers", "1", "--neat-set", "NEAT.pop_size=10"])])
+def test_no_test_grids_means_no_test_figure_for_every_learner(tmp_path, algo, budget):
+    """One convention: without test grids the result value is null (JSON), empty (CSV) and "—" (tables)."""
+    out = tmp_path / algo
+    proc = run_cli("grid", "train", "--algo", algo, "--out", out, "--train-grids", "300", "--test-grids", "0",
+                   *budget, "--no-progress", "--json")
+    assert proc.returncode == 0, proc.stderr
+    test = json.loads(proc.stdout.strip().splitlines()[-1])["metrics"]["test"]
+    assert test["grids"] == 0 and test["solved_rate"] is None and test["optimal_rate"] is None
+    (line,) = [ln for ln in proc.stdout.splitlines() if ln.startswith("| Result value |")]
+    assert [cell.strip() for cell in line.strip("|").split("|")][2] == "—"  # train | test | all
+    rows = (out / "curve.csv").read_text().splitlines()
+    column = rows[0].split(",").index("solved_rate")
+    assert rows[1:] and all(row.split(",")[column] == "" for row in rows[1:])
+    evaluated = run_cli("grid", "eval", out, "--split", "test", "--json")
+    assert json.loads(evaluated.stdout.strip().splitlines()[-1])["solved_rate"] is None

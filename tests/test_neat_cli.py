@@ -14,7 +14,6 @@ from navtactic.learn.gridjob import train_grid_policy
 from navtactic.learn.neat.config import shipped_config_path
 from tests.conftest import assert_clean_error, run_cli
 
-ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
     "--train-grids",
     "200",
@@ -173,3 +172,13 @@ def test_zero_generations_and_bad_options(tmp_path, run_dir):
         r = cli("grid", "train", "--algo", "neat", "--out", str(out), *SMALL, *extra)
         assert_clean_error(r, 2, *words)
         assert snapshot(out) == before
+
+
+def test_resume_under_the_other_neat_learner_is_refused(tmp_path, run_dir):
+    out = tmp_path / "out"
+    shutil.copytree(run_dir, out)
+    before = snapshot(out)
+    r = cli("grid", "train", "--algo", "neat-thesis", "--seed", "1", "--out", str(out), "--generations", "4",
+            "--resume", *SMALL)
+    assert_clean_error(r, 2, "another run", "neat")
+    assert snapshot(out) == before

@@ -28,10 +28,9 @@ from navtactic.learn.gridjob import (
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import load_config
 from navtactic.learn.policy import load_policy
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--neat-set", "NEAT.pop_size=24"]
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def small_job(out: Path, seed: int = 3, generations: int = 6, algo: str = "neat", **options) -> GridTrainJob:

@@ -225,7 +225,7 @@ def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
 # dqn-thesis: Algorithm 1 / Figure 3.5
 # ---------------------------------------------------------------------------------------------------
 def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
-    """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
+    """Trainer registered for dqn-thesis: Algorithm 1 (:func:`_train_thesis`) inside the run's torch scope."""
     cfg = _config(THESIS_DEFAULTS, job.options, "dqn-thesis")
     # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
     # from a numpy Generator; one thread (one-sample steps: threads only add overhead)
@@ -234,6 +234,7 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
 
 
 def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
+    """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
     net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
     loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
@@ -355,6 +356,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
 
 
 def _train_dqn(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
+    """The learning loop of :func:`train_dqn`: play, replay, backups, target refreshes, test curve."""
     loss_fn = {"huber": nn.functional.smooth_l1_loss, "mse": nn.functional.mse_loss}[cfg["loss"]]
     net = build_net(world.spec, cfg)
     opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])

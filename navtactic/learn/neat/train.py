@@ -394,7 +394,7 @@ class Evolution:
             or data.get("algo", job.algo) != job.algo
         ):
             raise NavtacticError(
-                f"--resume: the checkpoint in {self.out} is of another run ({data.get('algo', 'neat')}, seed "
+                f"--resume: the checkpoint in {self.out} is of another run ({data.get('algo', job.algo)}, seed "
                 f"{data['seed']}, split {data.get('split')}); give the same algorithm, seed, split and grid options."
             )
         return data
