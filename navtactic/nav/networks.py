@@ -90,9 +90,9 @@ def _recipe_digest(tool: str, recipe: dict) -> str:
     """A digest of what a recipe builds from (tool, options, shipped input files), so that a changed
     recipe builds a new file instead of reusing a stale one."""
     h = hashlib.sha256(json.dumps([tool, list(recipe["args"])]).encode())
-    for a in recipe["args"]:
-        if "{data}" in str(a):
-            h.update(Path(str(a).replace("{data}", str(DATA))).read_bytes())
+    for given, resolved in zip(recipe["args"], _recipe_args(recipe), strict=True):
+        if str(given) != resolved:  # a shipped input file
+            h.update(Path(resolved).read_bytes())
     return h.hexdigest()[:12]
 
 
