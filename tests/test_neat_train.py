@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import neat
@@ -323,3 +324,16 @@ def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, worl
         saved = json.loads((alone / "genome.json").read_text())
         assert run.policy().genome["connections"] == saved["connections"]
     assert drop_time(runs[0].curve) != drop_time(runs[1].curve)
+
+
+def test_resume_after_the_last_checkpoint_finishes_the_run(tmp_path):
+    """Killed after its final checkpoint but before the policy was written: --resume writes it from
+    the checkpoint (no generation more, the same best genome), as the sweep relies on."""
+    out = tmp_path / "run"
+    first = train_grid_policy(small_job(out, generations=2, algo="neat-thesis"))
+    genome = (out / "genome.json").read_text()
+    for name in ("policy.json", "genome.json"):
+        (out / name).unlink()
+    again = train_grid_policy(replace(small_job(out, generations=2, algo="neat-thesis"), resume=True))
+    assert again["generations"] == 2 and again["resumed"] is True
+    assert (out / "genome.json").read_text() == genome and again["metrics"] == first["metrics"]

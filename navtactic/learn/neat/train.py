@@ -500,24 +500,21 @@ class Evolution:
 
 
 def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray):
-    """Trainer registered for the NEAT learners: evolve until ``generations`` (or ``minutes`` of wall
-    time, at least one generation); returns (NeatPolicy, info with curve, generations, ...)."""
+    """Trainer registered for the NEAT learners: evolve until ``generations``, or until ``minutes`` of
+    wall time have passed (a fresh run makes at least one generation, so it has a best genome);
+    returns (NeatPolicy, info with curve, generations, ...). A resumed run that already has its
+    generations (killed after its last checkpoint) is finished from the checkpoint."""
     run = Evolution(job, world, train_idx, test_idx)
     try:
         target, minutes = run.opts["generations"], run.opts["minutes"]
-        if run.generation >= target:
-            raise NavtacticError(
-                f"nothing to do: the run in {run.out} already has {run.generation} generations; "
-                f"ask for more with --generations."
-            )
         deadline = None if minutes is None else time.perf_counter() + 60.0 * float(minutes)
         with TrainingProgress(job.progress, "NEAT generations", target, run.generation) as bar:
-            while run.generation < target:
+            while run.generation < target and (
+                run.pop.best_genome is None or deadline is None or time.perf_counter() < deadline
+            ):
                 row = run.step()
                 rate = "-" if row["solved_rate"] is None else f"{100 * row['solved_rate']:.1f}%"
                 bar.advance(f"gen {row['grids_seen']} fitness {row['fitness']:.3f} test {rate}")
-                if deadline is not None and time.perf_counter() >= deadline:
-                    break
         run.save_checkpoint()
     finally:
         run.close()
