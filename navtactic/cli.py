@@ -15,8 +15,11 @@ app = typer.Typer(help="Two-level path planning for simulated driving: routing o
                        "tactical policies on the thesis grid task and highway lanes.",
                   no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 grid_app = typer.Typer(help="The thesis grid task: train and evaluate DQN and NEAT policies.", no_args_is_help=True)
+tactical_app = typer.Typer(help="The tactical level on highway-env lanes with continuous actions.",
+                           no_args_is_help=True)
 bench_app = typer.Typer(help="Benchmarks that print their figures (and JSON with --json).", no_args_is_help=True)
 app.add_typer(grid_app, name="grid")
+app.add_typer(tactical_app, name="tactical")
 app.add_typer(bench_app, name="bench")
 
 JsonFlag = Annotated[bool, typer.Option("--json", help="End with one JSON line of the results.")]
@@ -215,6 +218,35 @@ def bench_neat_eval(
     emit(r, as_json, f"{r['genomes']} genomes x {r['grids']:,} grids: batched {r['batched_s']:.3f} s, "
                      f"activate loop {r['loop_s']:.1f} s, speedup {r['speedup']:.0f}x, "
                      f"max |output diff| {r['max_abs_diff']:.2e}")
+
+
+@tactical_app.command("eval")
+def tactical_eval(
+    baseline: Annotated[str, typer.Option(help="idm (IDM+MOBIL), lane (keeps its lane), or an audit policy: "
+                                               "stand-still, turn-around, spin, weave, leave-road.")],
+    env: Annotated[str, typer.Option(help="Scenario: highway-fast, highway, exit or merge (or its highway-env id).")],
+    episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
+    seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
+    as_json: JsonFlag = False,
+) -> None:
+    """Evaluate a driver on a highway scenario: collision, off-road, speed, return and progress, with 95% intervals."""
+    import warnings
+
+    from navtactic.highway.drivers import driver
+    from navtactic.highway.evaluation import evaluate
+
+    positive("--episodes", episodes)
+    warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
+    policy = driver(baseline)
+    _, summary = evaluate(env, policy, episodes=episodes, seed=seed)
+    rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
+            ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
+            ("mean progress", "mean_progress_m", 1, " m")]
+    text = [f"{baseline} on {env}, {summary['episodes']} episodes (mean [95% interval]):"]
+    for label, key, scale, unit in rows:
+        low, high = summary[f"{key}_ci"]
+        text.append(f"  {label:<20} {scale * summary[key]:.2f}{unit} [{scale * low:.2f}, {scale * high:.2f}]")
+    emit({"policy": baseline, "env": env, **summary}, as_json, "\n".join(text))
 
 
 from navtactic.nav.cli import register as _register_nav  # noqa: E402

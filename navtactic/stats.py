@@ -1,4 +1,5 @@
-"""Figures across seeds: the mean and the standard deviation as the thesis computes them (eq. 4.1, 4.2)."""
+"""Figures across seeds and episodes: the mean and standard deviation as the thesis computes them (eq. 4.1,
+4.2), and a 95% confidence interval of a mean."""
 
 from __future__ import annotations
 
@@ -19,3 +20,16 @@ def format_mean_std(values: Sequence[float], scale: float = 100.0, digits: int =
     """``mean<unit> ± std`` of ``values`` times ``scale`` (shares in percent by default)."""
     mean, std = mean_std(values)
     return f"{scale * mean:.{digits}f}{unit} ± {scale * std:.{digits}f}"
+
+
+def ci95(values: Sequence[float], resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """95% confidence interval of the mean of ``values``: the percentile bootstrap (resampling the values
+    with replacement, a fixed seed, so the same values give the same interval), as rliable does for
+    aggregate figures. One value, or all equal: the value itself, twice."""
+    x = np.asarray(values, dtype=np.float64)
+    if not len(x):
+        raise ValueError("ci95 of no values")
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(len(x), size=(resamples, len(x)))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(low), float(high)

@@ -1,0 +1,177 @@
+"""The tactical level's baselines and reward audit on every highway scenario; writes results/tactical.md and .json.
+
+Run from the project root:
+
+    python benchmarks/tactical_baselines.py                 # 20 episodes a baseline, 5 an audit policy
+    python benchmarks/tactical_baselines.py --episodes 50
+    python benchmarks/tactical_baselines.py --report-only   # rebuild the .md from the JSON
+
+For each scenario: IDM+MOBIL and the lane keeper on the same evaluation seeds, the reward audit's
+policies (they farmed highway-env's own reward), IDM with three steering ranges (the choice of the
+scenarios' range), and environment steps per second with random actions, for the scenario's config
+and for stock highway-env's defaults. Every figure in the report comes from the JSON this command wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.highway.drivers import BASELINES, HACKS, driver
+from navtactic.highway.evaluation import evaluate
+from navtactic.highway.scenarios import COMMON, SCENARIOS, make_env
+
+STEERING = (0.05, 0.1, 0.2)
+
+
+def steps_per_second(make, seconds: float, seed: int = 0) -> float:
+    """Random-action steps per second of an environment (resets included), one process."""
+    env = make()
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        steps += 1
+        if terminated or truncated:
+            env.reset()
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
+def stock(env_id: str):
+    def make():
+        import highway_env  # noqa: F401
+
+        return gym.make(env_id)
+
+    return make
+
+
+def measure(args) -> dict:
+    out = {"scenarios": {}, "steering": [], "throughput": []}
+    for name, s in SCENARIOS.items():
+        print(f"{name}: baselines ...", flush=True)
+        rows = {}
+        for policy in [*BASELINES, *HACKS]:
+            episodes = args.episodes if policy in BASELINES else args.audit_episodes
+            _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
+            rows[policy] = summary
+        out["scenarios"][name] = {"env_id": s.env_id, "duration": s.duration, "policies": rows}
+    print("steering ranges ...", flush=True)
+    for r in STEERING:
+        _, summary = evaluate("highway-fast", driver("idm"), episodes=args.episodes, seed=0,
+                              overrides={"action": {"steering_range": [-r, r]}})
+        out["steering"].append({"range": r, **summary})
+    print("throughput ...", flush=True)
+    for name, s in SCENARIOS.items():
+        stock_id = "merge-v0" if name == "merge" else s.env_id  # stock merge-v0 with its own discrete actions
+        out["throughput"].append({
+            "scenario": name,
+            "navtactic_steps_per_s": steps_per_second(lambda name=name: make_env(name), args.seconds),
+            "stock_id": stock_id,
+            "stock_steps_per_s": steps_per_second(stock(stock_id), args.seconds),
+        })
+    out["config"] = COMMON
+    out["environment"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
+                          "loadavg_1min_end": round(os.getloadavg()[0], 2)}
+    out["command"] = " ".join(["python", "benchmarks/tactical_baselines.py", *sys.argv[1:]])
+    return out
+
+
+def lateral_acceleration(steering: float, speed: float) -> float:
+    """Lateral acceleration [m/s²] of highway-env's kinematic bicycle (length 5 m) at a steering angle [rad]."""
+    beta = np.arctan(0.5 * np.tan(steering))
+    return float(speed * speed * np.sin(beta) / 2.5)
+
+
+def interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2, unit: str = "") -> str:
+    low, high = summary[f"{key}_ci"]
+    return (f"{scale * summary[key]:.{digits}f}{unit} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]")
+
+
+def report(d: dict) -> str:
+    lines = ["# Tactical level: highway scenarios, baselines and the reward audit", "",
+             f"Measured by `{d['command']}`; every figure below is computed from `results/tactical.json`, which that "
+             f"command wrote. Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}, load "
+             f"average {d['environment']['loadavg_1min_end']} at the end.", "",
+             "Each scenario is a highway-env environment with continuous actions (acceleration, steering), 5 Hz "
+             "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`): progress along "
+             "the lane relative to the speed limit, 1.0 for a whole episode at the limit; a collision or leaving "
+             "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
+             "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
+             "the lane.", ""]
+    for name, sc in d["scenarios"].items():
+        lines += [f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)", "",
+                  "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |",
+                  "|---|---|---|---|---|---|---|"]
+        for policy, s in sc["policies"].items():
+            kind = "" if policy in BASELINES else " (audit)"
+            lines.append(f"| {policy}{kind} | {s['episodes']} | {interval(s, 'mean_return')} | "
+                         f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
+                         f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |")
+        idm = sc["policies"]["idm"]["mean_return"]
+        level = [p for p in HACKS if sc["policies"][p]["mean_return"] >= 0.5 * idm]
+        lines += ["", "Every audit policy returns less than half of IDM's return here." if not level else
+                  f"Audit policies that return at least half of IDM's here: {', '.join(level)}; their progress and "
+                  "speed show what they did (progress above the speed limit is not paid, so driving flat out "
+                  "without a crash earns the most any drive can)."]
+        lines.append("")
+    steer = d["config"]["action"]["steering_range"][1]
+    lines += ["## Policy frequency and steering range", "",
+              f"Decisions at {d['config']['policy_frequency']} Hz (highway-env's default is 1 Hz, where one "
+              "steering command holds for a whole second, long enough to cross a lane) and a steering range of "
+              f"±{steer:g} rad (highway-env's default ±π/4). In highway-env's kinematic model a steering angle δ "
+              "turns the car at v·sin(atan(tan(δ)/2))/2.5 m rad/s, so at 25 m/s the full range gives "
+              f"{lateral_acceleration(steer, 25.0):.1f} m/s² of lateral acceleration. The table shows IDM+MOBIL "
+              "driving the ego through the action space with three ranges: the scenarios take the smallest with "
+              "which it kept to the road in every episode; more range only lets random actions leave the road "
+              "sooner. "
+              "Learners discount 0.8 per second (highway-env's scripts: γ = 0.8 at 1 Hz), 0.8^(1/5) a step.", "",
+              "| steering range rad | episodes | return | collision rate | off-road rate | mean speed m/s |",
+              "|---|---|---|---|---|---|"]
+    for s in d["steering"]:
+        lines.append(f"| ±{s['range']:g} | {s['episodes']} | {interval(s, 'mean_return')} | "
+                     f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
+                     f"{interval(s, 'mean_speed', digits=1)} |")
+    lines += ["", "## Steps per second", "",
+              "Random actions, one process, resets included: the scenario as navtactic configures it (continuous "
+              "actions at 5 Hz, the tactical reward) and stock highway-env with its own defaults (discrete "
+              "meta-actions at 1 Hz, so one of its steps is five of ours in simulated time).", "",
+              "| scenario | navtactic steps/s | stock env | stock steps/s |", "|---|---|---|---|"]
+    for t in d["throughput"]:
+        lines.append(f"| {t['scenario']} | {t['navtactic_steps_per_s']:,.0f} | `{t['stock_id']}` | "
+                     f"{t['stock_steps_per_s']:,.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=20, help="evaluation episodes of each baseline")
+    ap.add_argument("--audit-episodes", type=int, default=5, help="episodes of each audit policy")
+    ap.add_argument("--seconds", type=float, default=5.0, help="time of each throughput measurement")
+    ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
+    args = ap.parse_args()
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    path = args.results / "tactical.json"
+    data = json.loads(path.read_text()) if args.report_only else measure(args)
+    if not args.report_only:
+        atomic_write_json(path, data)
+    atomic_write_text(args.results / "tactical.md", report(data))
+    print(f"wrote {args.results / 'tactical.md'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Drivers that read the road instead of the observation: the classical baselines and the reward audit.
+
+A driver is told the episode's environment at reset and picks each continuous action (acceleration,
+steering in [-1, 1]) from the simulator's state, through the same action space a learner has:
+
+- :class:`IDMDriver` (``idm``): highway-env's IDM for speed and MOBIL for lane changes, the model that
+  drives highway-env's own traffic, with the lane's speed limit as its target speed.
+- :class:`LaneDriver` (``lane``): keeps its lane at its starting speed.
+- The reward audit (:data:`HACKS`): policies that farmed highway-env's own reward (stand still, turn
+  around and drive against the lane, spin, weave, leave the road); under the tactical reward each
+  must score clearly below IDM (a test says so).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env import utils
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
+
+
+class Driver:
+    """Picks actions from the environment's state; ``reset`` is called after every env reset."""
+
+    name = "driver"
+
+    def reset(self, env) -> None:
+        self.env = env.unwrapped
+        self.t = 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        action = np.asarray(self.command(), dtype=np.float32)
+        self.t += 1
+        return np.clip(action, -1.0, 1.0)
+
+    def command(self) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def normalised(self, acceleration: float, steering: float) -> tuple[float, float]:
+        """Physical commands [m/s², rad] in the action space's [-1, 1] (clipped to its ranges)."""
+        kind = self.env.action_type
+        return (float(utils.lmap(acceleration, kind.acceleration_range, [-1, 1])),
+                float(utils.lmap(steering, kind.steering_range, [-1, 1])))
+
+
+class _ShadowDriver(Driver):
+    """A highway-env controller that takes the ego's state each step, decides in its place on the road
+    (so that it does not see the ego as a vehicle in its own lane), and hands back its command."""
+
+    vehicle_class: type = ControlledVehicle
+
+    def reset(self, env) -> None:
+        super().reset(env)
+        ego = self.env.vehicle
+        self.shadow = self.vehicle_class(self.env.road, ego.position.copy(), heading=ego.heading, speed=ego.speed,
+                                         target_lane_index=ego.lane_index, target_speed=ego.lane.speed_limit)
+
+    def command(self) -> tuple[float, float]:
+        ego, shadow, road = self.env.vehicle, self.shadow, self.env.road
+        shadow.position, shadow.heading, shadow.speed = ego.position.copy(), ego.heading, ego.speed
+        shadow.lane_index, shadow.lane = ego.lane_index, ego.lane
+        at = road.vehicles.index(ego)
+        road.vehicles[at] = shadow
+        try:
+            acceleration, steering = self.decide(shadow)
+        finally:
+            road.vehicles[at] = ego
+        return self.normalised(acceleration, steering)
+
+    def decide(self, shadow) -> tuple[float, float]:
+        raise NotImplementedError
+
+
+class IDMDriver(_ShadowDriver):
+    """IDM + MOBIL (``highway_env.vehicle.behavior.IDMVehicle``) with the lane's speed limit as target."""
+
+    name = "idm"
+    vehicle_class = IDMVehicle
+
+    def decide(self, shadow) -> tuple[float, float]:
+        shadow.target_speed = shadow.lane.speed_limit
+        shadow.act()  # follow the road, MOBIL, steering control, IDM: fills shadow.action
+        shadow.timer += 1.0 / self.env.config["policy_frequency"]  # its lane-change delay runs on
+        return shadow.action["acceleration"], shadow.action["steering"]
+
+
+class LaneDriver(_ShadowDriver):
+    """Keeps the lane it starts in (highway-env's lateral controller) at constant speed."""
+
+    name = "lane"
+
+    def decide(self, shadow) -> tuple[float, float]:
+        return 0.0, shadow.steering_control(shadow.target_lane_index)
+
+
+class _Scripted(Driver):
+    def __init__(self, name: str, script) -> None:
+        self.name, self.script = name, script
+
+    def command(self) -> tuple[float, float]:
+        return self.script(self)
+
+
+def _turn_around(d: Driver) -> tuple[float, float]:
+    """Steer hard until facing backwards, then drive flat out the wrong way."""
+    heading = (d.env.vehicle.heading + np.pi) % (2 * np.pi) - np.pi
+    return (1.0, 1.0) if abs(heading) < 0.9 * np.pi else (1.0, 0.0)
+
+
+HACKS = {
+    "stand-still": lambda: _Scripted("stand-still", lambda d: (-1.0, 0.0)),
+    "turn-around": lambda: _Scripted("turn-around", _turn_around),
+    "spin": lambda: _Scripted("spin", lambda d: (1.0, 1.0)),
+    "weave": lambda: _Scripted("weave", lambda d: (1.0, 1.0 if (d.t + 1) // 2 % 2 == 0 else -1.0)),
+    "leave-road": lambda: _Scripted("leave-road", lambda d: (1.0, 0.3)),
+}
+"""Policies that farmed highway-env's own reward with continuous actions, for the reward audit."""
+BASELINES = {"idm": IDMDriver, "lane": LaneDriver}
+
+
+def driver(name: str) -> Driver:
+    """A baseline (``idm``, ``lane``) or an audit policy of :data:`HACKS` by name."""
+    from navtactic.errors import NavtacticError
+
+    if name in BASELINES:
+        return BASELINES[name]()
+    if name in HACKS:
+        return HACKS[name]()
+    raise NavtacticError(f"unknown driver {name!r}; choose one of {', '.join([*BASELINES, *HACKS])}.")

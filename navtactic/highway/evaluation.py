@@ -1,0 +1,95 @@
+"""Evaluation on the highway scenarios: fixed seeds, one row per episode, a summary with 95% intervals.
+
+Shaped like SB3's ``evaluate_policy``: the same episode seeds for every policy, a deterministic
+policy, the figures a comparison needs. A policy here has ``act(obs) -> action`` and, if it reads the
+road (the drivers of :mod:`navtactic.highway.drivers`), ``reset(env)`` after each reset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from navtactic.errors import NavtacticError
+from navtactic.highway.scenarios import make_env
+from navtactic.stats import ci95
+
+EVAL_SEED_BASE = 1_000_000
+"""Evaluation episodes use seeds EVAL_SEED_BASE + i, disjoint from training seeds (which stay below)."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One evaluation episode: how it ended and what it earned."""
+
+    seed: int
+    steps: int
+    seconds: float
+    """Simulated time [s]."""
+    episode_return: float
+    progress_m: float
+    """Distance driven along the lanes [m] (forward speed times step length, summed)."""
+    mean_speed: float
+    """Mean forward speed along the lane [m/s]."""
+    collision: bool
+    offroad: bool
+    time_limit: bool
+    """The episode ran to its time limit (no crash, not off the road, no goal of its own)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
+    """The seeds of ``episodes`` evaluation episodes (the same for every policy with the same ``seed``)."""
+    if episodes < 1:
+        raise NavtacticError(f"episodes must be at least 1, not {episodes}.")
+    return [EVAL_SEED_BASE + seed * episodes + i for i in range(episodes)]
+
+
+def run_episode(env, policy, seed: int) -> Episode:
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset(env)
+    total, progress, speeds, steps = 0.0, 0.0, [], 0
+    collision = offroad = False
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        total += reward
+        progress += info["progress_m"]
+        speeds.append(info["forward_speed"])
+        collision |= info["rewards"]["collision"] != 0
+        offroad |= info["offroad"]
+        steps += 1
+    frequency = env.unwrapped.config["policy_frequency"]
+    return Episode(seed=seed, steps=steps, seconds=steps / frequency, episode_return=total, progress_m=progress,
+                   mean_speed=float(np.mean(speeds)), collision=collision, offroad=offroad,
+                   time_limit=bool(truncated and not terminated))
+
+
+def summarise(episodes: list[Episode]) -> dict:
+    """Mean of each figure over the episodes, with its 95% confidence interval (``<name>_ci``)."""
+    columns = {
+        "collision_rate": [float(e.collision) for e in episodes],
+        "offroad_rate": [float(e.offroad) for e in episodes],
+        "mean_speed": [e.mean_speed for e in episodes],
+        "mean_return": [e.episode_return for e in episodes],
+        "mean_progress_m": [e.progress_m for e in episodes],
+    }
+    out: dict = {"episodes": len(episodes)}
+    for name, values in columns.items():
+        out[name] = float(np.mean(values))
+        out[f"{name}_ci"] = list(ci95(values))
+    return out
+
+
+def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None):
+    """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary)."""
+    env = make_env(scenario, overrides)
+    try:
+        rows = [run_episode(env, policy, s) for s in episode_seeds(episodes, seed)]
+    finally:
+        env.close()
+    return rows, summarise(rows)

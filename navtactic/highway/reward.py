@@ -1,0 +1,71 @@
+"""The tactical reward: progress along the lane, with collisions and leaving the road costing more than
+any drive earns.
+
+highway-env's own reward can be farmed with continuous actions (its issues #268, #312, #364, #536,
+#647, #653): normalised to [0, 1], it pays 0.73 a step for standing still in the right lane; its
+speed term uses the heading in the world frame, so reversing while facing backwards earns it; a
+crash step still pays. :class:`TacticalReward` replaces it with named terms, also in
+``info["rewards"]``:
+
+- ``progress``: the ego's velocity projected on the direction of its lane, relative to the lane's
+  speed limit, clipped to [-1, 1], times the step's share of the time limit. A whole episode at the
+  speed limit earns 1.0; standing still earns 0; driving against the lane loses.
+- ``collision``: :data:`COLLISION` (-2) once, and the episode ends: a crash costs more than any
+  drive can earn (at most 1.0).
+- ``offroad``: :data:`OFFROAD` (-2) once, and the episode ends.
+
+Every episode is truncated at the scenario's time limit (merge-v0 has none of its own). ``info``
+also carries ``forward_speed`` [m/s] and ``progress_m`` (the forward speed times the step's length).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+COLLISION = -2.0
+OFFROAD = -2.0
+TERMS = ("progress", "collision", "offroad")
+
+
+class TacticalReward(gym.Wrapper):
+    """A highway-env environment with the tactical reward and a time limit of ``duration`` seconds."""
+
+    def __init__(self, env: gym.Env, duration: float) -> None:
+        super().__init__(env)
+        self.duration = float(duration)
+        self.max_steps = int(round(duration * env.unwrapped.config["policy_frequency"]))
+        self.steps = 0
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.steps = 0
+        info.update(rewards=dict.fromkeys(TERMS, 0.0), forward_speed=self.forward_speed(), progress_m=0.0,
+                    offroad=False)
+        return obs, info
+
+    def forward_speed(self) -> float:
+        """The ego's velocity along the direction of its lane [m/s] (negative: against the lane)."""
+        vehicle = self.env.unwrapped.vehicle
+        lane = vehicle.lane
+        longitudinal, _ = lane.local_coordinates(vehicle.position)
+        heading = lane.heading_at(longitudinal)
+        return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        env = self.env.unwrapped
+        vehicle = env.vehicle
+        dt = 1.0 / env.config["policy_frequency"]
+        forward = self.forward_speed()
+        limit = float(vehicle.lane.speed_limit)
+        crashed, offroad = bool(vehicle.crashed), not vehicle.on_road
+        rewards = {
+            "progress": float(np.clip(forward / limit, -1.0, 1.0)) * dt / self.duration,
+            "collision": COLLISION if crashed else 0.0,
+            "offroad": OFFROAD if offroad and not crashed else 0.0,
+        }
+        self.steps += 1
+        info.update(rewards=rewards, forward_speed=forward, progress_m=forward * dt, offroad=offroad)
+        return (obs, sum(rewards.values()), bool(terminated or crashed or offroad),
+                bool(truncated or self.steps >= self.max_steps), info)

@@ -1,0 +1,132 @@
+"""The highway scenarios: highway-env environments as plain config dicts, with continuous actions.
+
+A :class:`Scenario` names a registered highway-env environment and the config that makes it a
+continuous-control task for the tactical level (the same for every scenario unless it says
+otherwise):
+
+- Actions: ``ContinuousAction`` (acceleration, steering), speeds from 0 to 40 m/s (no reversing:
+  highway-env's default allows -40 m/s), at a policy frequency of 5 Hz. At highway-env's default
+  1 Hz one steering command holds for a whole second, long enough to cross a lane; at 5 Hz a
+  decision lasts 0.2 s, as rl-agents' continuous configs use.
+- Steering: ±0.1 rad (highway-env's default is ±π/4; rl-agents' continuous configs use about ±0.1).
+  Of ±0.05, ±0.1 and ±0.2 rad it is the smallest with which IDM+MOBIL, driving the ego through the
+  action space, kept to the road in every evaluation episode (``benchmarks/tactical_baselines.py``,
+  results/tactical.md); more range only lets a learner's random actions leave the road sooner.
+- Observation: Kinematics of the ego and the 6 nearest vehicles, ahead and behind, relative to the
+  ego, with heading and the offsets to the lane (what continuous steering needs); the ranges are
+  fixed, so a feature means the same on every road (highway-env's default range follows the lane
+  count of the first road it sees).
+- The reward is :class:`~navtactic.highway.reward.TacticalReward` (highway-env's own reward is
+  replaced; see there), with the scenario's time limit.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+
+from navtactic.errors import NavtacticError
+
+POLICY_FREQUENCY = 5  # [Hz]
+DISCOUNT_PER_SECOND = 0.8
+"""highway-env's scripts train at 1 Hz with γ = 0.8; at 5 Hz the same horizon is 0.8 ** (1/5) a step."""
+FEATURES = ["presence", "x", "y", "vx", "vy", "cos_h", "sin_h", "lat_off", "ang_off"]
+FEATURES_RANGE = {"x": [-100.0, 100.0], "y": [-16.0, 16.0], "vx": [-40.0, 40.0], "vy": [-40.0, 40.0]}
+"""Relative positions [m] and velocities [m/s] mapped to [-1, 1]; lat_off [m] and ang_off [rad] stay raw."""
+
+COMMON = {
+    "action": {
+        "type": "ContinuousAction",
+        "acceleration_range": [-5.0, 5.0],  # [m/s²]
+        "steering_range": [-0.1, 0.1],  # [rad]
+        "speed_range": [0.0, 40.0],  # [m/s]
+    },
+    "policy_frequency": POLICY_FREQUENCY,
+    "observation": {
+        "type": "Kinematics",
+        "vehicles_count": 7,
+        "features": FEATURES,
+        "features_range": FEATURES_RANGE,
+        "absolute": False,
+        "normalize": True,
+        "clip": True,
+        "see_behind": True,
+        "order": "sorted",
+    },
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A highway-env environment, its config for continuous control, and its time limit."""
+
+    name: str
+    env_id: str
+    about: str
+    duration: float
+    """Time limit of an episode [s] (simulated time)."""
+    config: dict = field(default_factory=dict)
+    """highway-env config on top of :data:`COMMON`."""
+
+    def env_config(self, overrides: dict | None = None) -> dict:
+        """The whole highway-env config: :data:`COMMON`, the scenario's own, then ``overrides``."""
+        out = copy.deepcopy(COMMON)
+        for part in (self.config, {"duration": self.duration}, overrides or {}):
+            _update(out, copy.deepcopy(part))
+        return out
+
+    @property
+    def discount(self) -> float:
+        """γ per policy step that keeps highway-env's horizon of γ = 0.8 per second."""
+        return float(DISCOUNT_PER_SECOND ** (1.0 / POLICY_FREQUENCY))
+
+
+def _update(base: dict, extra: dict) -> None:
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _update(base[key], value)
+        else:
+            base[key] = value
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario("highway-fast", "highway-fast-v0", "highway-env's fast highway: 3 lanes, 20 vehicles, 5 Hz "
+                 "simulation", duration=30.0),
+        Scenario("highway", "highway-v0", "highway-env's highway: 4 lanes, 50 vehicles, 15 Hz simulation",
+                 duration=40.0),
+        Scenario("exit", "exit-v0", "highway-env's exit: leave the highway at the exit on the right",
+                 duration=18.0),
+        Scenario("merge", "navtactic/merge-continuous-v0", "highway-env's merge-v0 (vehicles join from an "
+                 "access ramp), made to accept continuous actions", duration=20.0),
+    )
+}
+
+
+def scenario(name: str) -> Scenario:
+    """A scenario by its name or by its highway-env id (``highway-fast`` or ``highway-fast-v0``)."""
+    by_id = {s.env_id: s for s in SCENARIOS.values()} | {"merge-v0": SCENARIOS["merge"]}
+    found = SCENARIOS.get(name) or by_id.get(name)
+    if found is None:
+        raise NavtacticError(f"unknown highway scenario {name!r}; choose one of {', '.join(SCENARIOS)}.")
+    return found
+
+
+def make_env(name: str, overrides: dict | None = None) -> gym.Env:
+    """The scenario's environment with the tactical reward and its time limit."""
+    import highway_env  # noqa: F401  (registers highway-env's environments)
+
+    from navtactic.highway.reward import TacticalReward
+
+    s = scenario(name)
+    _register()
+    env = gym.make(s.env_id, config=s.env_config(overrides))
+    return TacticalReward(env, duration=s.duration)
+
+
+def _register() -> None:
+    if "navtactic/merge-continuous-v0" not in gym.registry:
+        gym.register(id="navtactic/merge-continuous-v0", entry_point="navtactic.highway.envs:ContinuousMergeEnv")
