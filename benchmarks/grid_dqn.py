@@ -152,6 +152,11 @@ def rates(runs: list[dict], split: str, key: str = "solved_rate") -> list[float]
     return [r["metrics"][split][key] for r in runs]
 
 
+def set_flags(options: dict) -> str:
+    """The options as the --set flags that give them, in a fixed order."""
+    return " ".join(f"--set {k}={json.dumps(v).replace(' ', '')}" for k, v in sorted(options.items()))
+
+
 def loads(runs: list[dict]) -> str:
     values = [r["loadavg_1min_end"] for r in runs if "loadavg_1min_end" in r]
     if not values:
@@ -191,7 +196,7 @@ def report(d: dict) -> str:
                       "| reading | options | test result value |", "|---|---|---|",
                       f"| as written (above) | | {format_rate(d['dqn_thesis'][0]['metrics']['test']['solved_rate'])} |"]
             for x in d["readings"]:
-                opts = " ".join(f"--set {k}={json.dumps(v).replace(' ', '')}" for k, v in x["options"].items())
+                opts = set_flags(x["options"])
                 lines.append(f"| {x['name']} | `{opts}` | {format_rate(x['metrics']['test']['solved_rate'])} |")
             lines.append("")
     if d["dqn"]:
@@ -228,7 +233,7 @@ def report(d: dict) -> str:
                   "|---|---|---|---|---|---|"]
         for name, r in ([("default", d["dqn"][0])] if d["dqn"] else []) + [(x["name"], x) for x in d["ablation"]]:
             m = r["metrics"]
-            opts = " ".join(f"--set {k}={json.dumps(v).replace(' ', '')}" for k, v in r.get("options", {}).items())
+            opts = set_flags(r.get("options", {}))
             lines.append(f"| {name} | {f'`{opts}`' if opts else ''} | {r['train_seconds']:.1f} | "
                          f"{format_rate(m['all']['solved_rate'])} | {format_rate(m['all']['optimal_rate'])} | "
                          f"{format_rate(m['test']['solved_rate'])} |")

@@ -29,6 +29,7 @@ import numpy as np
 from navtactic.artifacts import atomic_write_json, atomic_write_text
 from navtactic.highway.drivers import BASELINES, HACKS, driver
 from navtactic.highway.evaluation import evaluate
+from navtactic.highway.evaluation import format_interval as interval
 from navtactic.highway.scenarios import COMMON, SCENARIOS, make_env
 
 STEERING = (0.05, 0.1, 0.2)
@@ -96,11 +97,6 @@ def lateral_acceleration(steering: float, speed: float) -> float:
     return float(speed * speed * np.sin(beta) / 2.5)
 
 
-def interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2, unit: str = "") -> str:
-    low, high = summary[f"{key}_ci"]
-    return (f"{scale * summary[key]:.{digits}f}{unit} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]")
-
-
 def report(d: dict) -> str:
     lines = ["# Tactical level: highway scenarios, baselines and the reward audit", "",
              f"Measured by `{d['command']}`; every figure below is computed from `results/tactical.json`, which that "
@@ -112,11 +108,13 @@ def report(d: dict) -> str:
              "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
              "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
              "the lane.", ""]
-    for name, sc in d["scenarios"].items():
+    for name in [n for n in SCENARIOS if n in d["scenarios"]]:  # the JSON's keys are sorted; report in order
+        sc = d["scenarios"][name]
         lines += [f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)", "",
                   "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |",
                   "|---|---|---|---|---|---|---|"]
-        for policy, s in sc["policies"].items():
+        for policy in [*BASELINES, *HACKS]:
+            s = sc["policies"][policy]
             kind = "" if policy in BASELINES else " (audit)"
             lines.append(f"| {policy}{kind} | {s['episodes']} | {interval(s, 'mean_return')} | "
                          f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "

@@ -233,7 +233,7 @@ def tactical_eval(
     import warnings
 
     from navtactic.highway.drivers import driver
-    from navtactic.highway.evaluation import evaluate
+    from navtactic.highway.evaluation import evaluate, format_interval
 
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
@@ -244,8 +244,7 @@ def tactical_eval(
             ("mean progress", "mean_progress_m", 1, " m")]
     text = [f"{baseline} on {env}, {summary['episodes']} episodes (mean [95% interval]):"]
     for label, key, scale, unit in rows:
-        low, high = summary[f"{key}_ci"]
-        text.append(f"  {label:<20} {scale * summary[key]:.2f}{unit} [{scale * low:.2f}, {scale * high:.2f}]")
+        text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")
     emit({"policy": baseline, "env": env, **summary}, as_json, "\n".join(text))
 
 

@@ -85,6 +85,12 @@ def summarise(episodes: list[Episode]) -> dict:
     return out
 
 
+def format_interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2, unit: str = "") -> str:
+    """``mean<unit> [low, high]`` of a summary's figure and its 95% interval, times ``scale``."""
+    low, high = summary[f"{key}_ci"]
+    return f"{scale * summary[key]:.{digits}f}{unit} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
+
+
 def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None):
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary)."""
     env = make_env(scenario, overrides)

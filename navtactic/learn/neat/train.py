@@ -343,7 +343,7 @@ class Evolution:
         self.job, self.out = job, Path(job.out)
         self.ckpt_path = self.out / CHECKPOINT
         opts = resolve_options(job.algo, job.options)
-        data = self._checkpoint(opts) if job.resume else None
+        data = self._checkpoint() if job.resume else None
         if data is not None:
             saved = data["options"]
             opts = {
@@ -382,7 +382,8 @@ class Evolution:
         self.fitness = FitnessPool(self.encoding, train_idx, opts["workers"])
         self.started = time.perf_counter() - seconds
 
-    def _checkpoint(self, opts: dict) -> dict:
+    def _checkpoint(self) -> dict:
+        """The job's checkpoint, read and checked to be of this run."""
         job = self.job
         if not self.ckpt_path.is_file():
             raise NavtacticError(f"--resume: {self.out} holds no NEAT checkpoint ({CHECKPOINT}).")
