@@ -69,7 +69,8 @@ def measure(args) -> dict:
             episodes = args.episodes if policy in BASELINES else args.audit_episodes
             _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
             rows[policy] = summary
-        out["scenarios"][name] = {"env_id": s.env_id, "duration": s.duration, "policies": rows}
+        out["scenarios"][name] = {"env_id": s.env_id, "duration": s.duration, "policies": rows,
+                                  "vehicles_behind": s.config.get("vehicles_behind", 0)}
     print("steering ranges ...", flush=True)
     for r in STEERING:
         _, summary = evaluate("highway-fast", driver("idm"), episodes=args.episodes, seed=0,
@@ -77,7 +78,7 @@ def measure(args) -> dict:
         out["steering"].append({"range": r, **summary})
     print("throughput ...", flush=True)
     for name, s in SCENARIOS.items():
-        stock_id = "merge-v0" if name == "merge" else s.env_id  # stock merge-v0 with its own discrete actions
+        stock_id = s.reference_id or s.env_id  # the stock environment with its own (discrete) actions
         out["throughput"].append({
             "scenario": name,
             "navtactic_steps_per_s": steps_per_second(lambda name=name: make_env(name), args.seconds),
@@ -108,6 +109,12 @@ def report(d: dict) -> str:
              "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
              "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
              "the lane.", ""]
+    behind = [f"{n} ({sc['vehicles_behind']})" for n, sc in d["scenarios"].items() if sc.get("vehicles_behind")]
+    if behind:
+        lines += ["Traffic also comes from behind: in " + ", ".join(behind) + " that many vehicles start behind the "
+                  "ego (highway-env spawns every vehicle ahead of it, its issue #312, so braking was always safe).",
+                  ""]
+    lines += ["The learners on the same scenarios and seeds: `results/tactical-learners.md`.", ""]
     for name in [n for n in SCENARIOS if n in d["scenarios"]]:  # the JSON's keys are sorted; report in order
         sc = d["scenarios"][name]
         lines += [f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)", "",

@@ -220,32 +220,82 @@ def bench_neat_eval(
                      f"max |output diff| {r['max_abs_diff']:.2e}")
 
 
-@tactical_app.command("eval")
-def tactical_eval(
-    baseline: Annotated[str, typer.Option(help="idm (IDM+MOBIL), lane (keeps its lane), or an audit policy: "
-                                               "stand-still, turn-around, spin, weave, leave-road.")],
+@tactical_app.command("train")
+def tactical_train(
+    algo: Annotated[str, typer.Option(help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
+                                           "space quantized), dqn-meta (highway-env's meta-actions), neat.")],
     env: Annotated[str, typer.Option(help="Scenario: highway-fast, highway, exit or merge (or its highway-env id).")],
-    episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
-    seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
+    out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar and checkpoints.")],
+    seed: Annotated[int, typer.Option(help="Seed of the run (weights, exploration, training episodes).")] = 0,
+    steps: Annotated[int | None, typer.Option(help="Environment steps to train (default: the learner's own "
+                                                   "budget); neat: generations.")] = None,
+    minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as "
+                                                   "JSON, else as text); repeatable.")] = None,
+    env_set: Annotated[list[str] | None, typer.Option(help="A highway-env config key as KEY=VALUE on top of the "
+                                                           "scenario's (e.g. vehicles_density=1.5).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")] = False,
+    workers: Annotated[int, typer.Option(help="neat: processes evaluating genomes.")] = 1,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
-    """Evaluate a driver on a highway scenario: collision, off-road, speed, return and progress, with 95% intervals."""
+    """Train a tactical policy on a highway scenario and save it into OUT (evaluate it with `tactical eval OUT`)."""
     import warnings
 
-    from navtactic.highway.drivers import driver
-    from navtactic.highway.evaluation import evaluate, format_interval
+    positive("--steps", steps)
+    positive("--minutes", minutes)
+    positive("--workers", workers)
+    warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
+    options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
+    if algo == "neat":
+        from navtactic.highway.neat import HighwayNeatJob, train_neat
+
+        _, summary = train_neat(HighwayNeatJob(env=env, seed=seed, out=out, generations=steps, minutes=minutes,
+                                               options=options, overrides=overrides, workers=workers,
+                                               progress=progress and not as_json, resume=resume))
+    else:
+        from navtactic.highway.train import HighwayTrainJob, train
+
+        _, summary = train(HighwayTrainJob(algo=algo, env=env, seed=seed, out=out, steps=steps, minutes=minutes,
+                                           options=options, overrides=overrides, progress=progress and not as_json,
+                                           resume=resume))
+    emit(summary, as_json, f"{algo} on {env}, seed {seed}: {summary['train_steps']} steps in "
+                           f"{summary['train_seconds']:.0f} s, saved to {out}")
+
+
+@tactical_app.command("eval")
+def tactical_eval(
+    model: Annotated[Path | None, typer.Argument(help="A folder written by `tactical train`.")] = None,
+    baseline: Annotated[str | None, typer.Option(help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
+                                                      "lane), or an audit policy: stand-still, turn-around, spin, "
+                                                      "weave, leave-road.")] = None,
+    env: Annotated[str | None, typer.Option(help="Scenario for --baseline: highway-fast, highway, exit or merge "
+                                                 "(a model is evaluated on the scenario it was trained on).")] = None,
+    episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
+    seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
+    gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,
+    as_json: JsonFlag = False,
+) -> None:
+    """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
+    import warnings
+
+    from navtactic.highway.evaluation import evaluate, format_interval, task_policy
 
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
-    policy = driver(baseline)
-    _, summary = evaluate(env, policy, episodes=episodes, seed=seed)
+    name, policy, env_name, overrides = task_policy(model, baseline, env)
+    if gif is not None:
+        from navtactic.highway.evaluation import write_gif
+
+        write_gif(env_name, policy, gif, seed=seed, episodes=episodes, overrides=overrides)
+    _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides)
     rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
             ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
             ("mean progress", "mean_progress_m", 1, " m")]
-    text = [f"{baseline} on {env}, {summary['episodes']} episodes (mean [95% interval]):"]
+    text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
     for label, key, scale, unit in rows:
         text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")
-    emit({"policy": baseline, "env": env, **summary}, as_json, "\n".join(text))
+    emit({"policy": name, "env": env_name, **summary}, as_json, "\n".join(text))
 
 
 from navtactic.nav.cli import register as _register_nav  # noqa: E402

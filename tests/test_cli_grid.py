@@ -82,6 +82,8 @@ def test_eval_bad_model_dirs(tmp_path, trained):
     assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "not valid JSON")
     (tmp_path / "policy.json").write_text(json.dumps({"kind": "sac"}))
     assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "not a grid policy")
+    (tmp_path / "policy.json").write_text(json.dumps({"kind": "sac", "level": "highway"}))
+    assert_clean_error(run_cli("grid", "eval", tmp_path), 2, "holds a highway policy, not a grid policy")
     out, _ = trained
     assert_clean_error(run_cli("grid", "eval", out, "--split", "validation"), 2, "unknown split")
 

@@ -302,12 +302,13 @@ def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
 def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, world):
     """Generation by generation in turns, as a batch runner could; neither run nor the process's own
     random state notices the other."""
-    from navtactic.learn.neat.train import Evolution
+    from navtactic.learn.neat.train import grid_evolution, grid_policy
 
     train, test = world.split(300, 200, 0)
     seeds = (7, 8)
     outer = random.getstate()
-    runs = [Evolution(small_job(tmp_path / f"turns{s}", seed=s, algo="neat-thesis"), world, train, test) for s in seeds]
+    jobs = [small_job(tmp_path / f"turns{s}", seed=s, algo="neat-thesis") for s in seeds]
+    runs = [grid_evolution(job, world, train, test) for job in jobs]
     try:
         for _ in range(3):
             for run in runs:
@@ -317,12 +318,12 @@ def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, worl
             run.close()
     assert random.getstate() == outer
     drop_time = lambda rows: [{k: v for k, v in r.items() if k not in ("seconds", "x_label")} for r in rows]  # noqa: E731
-    for run, seed in zip(runs, seeds, strict=True):
+    for run, job, seed in zip(runs, jobs, seeds, strict=True):
         alone = tmp_path / f"alone{seed}"
         train_grid_policy(small_job(alone, seed=seed, generations=3, algo="neat-thesis"))
         assert drop_time(run.curve) == drop_time(read_curve_csv(alone / "curve.csv"))
         saved = json.loads((alone / "genome.json").read_text())
-        assert run.policy().genome["connections"] == saved["connections"]
+        assert grid_policy(run, job).genome["connections"] == saved["connections"]
     assert drop_time(runs[0].curve) != drop_time(runs[1].curve)
 
 

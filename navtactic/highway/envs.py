@@ -1,9 +1,71 @@
-"""highway-env environments that need a change to take continuous actions."""
+"""highway-env environments changed for the tactical level: traffic behind the ego, continuous merge."""
 
 from __future__ import annotations
 
 import numpy as np
+from highway_env import utils
+from highway_env.envs.highway_env import HighwayEnv, HighwayEnvFast
 from highway_env.envs.merge_env import MergeEnv
+from highway_env.vehicle.kinematics import Vehicle
+
+
+class _TrafficAround:
+    """Spawns up to ``config["vehicles_behind"]`` of the traffic behind the ego (highway-env issue #312).
+
+    highway-env places the ego first and every other vehicle ahead of the last one, so nothing comes
+    from behind and braking, even standing still, is always safe. Here the first ``vehicles_behind``
+    vehicles (at most all of them) are placed before the ego, the rest after it, each by highway-env's own
+    ``create_random`` (the same lanes, speeds and spacing as stock); with 0 the road is stock
+    highway-env's, draw for draw.
+    """
+
+    @classmethod
+    def default_config(cls) -> dict:
+        config = super().default_config()
+        config["vehicles_behind"] = 0
+        return config
+
+    def _create_vehicles(self) -> None:
+        if self.config["vehicles_behind"] < 0:
+            raise ValueError(f"vehicles_behind must be at least 0, not {self.config['vehicles_behind']}.")
+        behind = min(int(self.config["vehicles_behind"]), self.config["vehicles_count"])
+        if behind == 0:
+            return super()._create_vehicles()
+        if self.config["controlled_vehicles"] != 1:
+            raise ValueError("vehicles_behind needs exactly one controlled vehicle.")
+        other_type = utils.class_from_path(self.config["other_vehicles_type"])
+        spacing = 1 / self.config["vehicles_density"]
+
+        def spawn_traffic(count: int) -> None:
+            for _ in range(count):
+                vehicle = other_type.create_random(self.road, spacing=spacing)
+                vehicle.randomize_behavior()
+                self.road.vehicles.append(vehicle)
+
+        spawn_traffic(behind)
+        ego = Vehicle.create_random(self.road, speed=25.0, lane_id=self.config["initial_lane_id"],
+                                    spacing=self.config["ego_spacing"])
+        ego = self.action_type.vehicle_class(self.road, ego.position, ego.heading, ego.speed)
+        self.controlled_vehicles = [ego]
+        self.road.vehicles.append(ego)
+        spawn_traffic(self.config["vehicles_count"] - behind)
+        self._after_vehicles()
+
+    def _after_vehicles(self) -> None:
+        pass
+
+
+class HighwayAroundEnv(_TrafficAround, HighwayEnv):
+    """highway-v0 with part of the traffic behind the ego."""
+
+
+class HighwayFastAroundEnv(_TrafficAround, HighwayEnvFast):
+    """highway-fast-v0 with part of the traffic behind the ego (collision checks only for the ego, as stock)."""
+
+    def _after_vehicles(self) -> None:
+        for vehicle in self.road.vehicles:
+            if vehicle not in self.controlled_vehicles:
+                vehicle.check_collisions = False
 
 
 class ContinuousMergeEnv(MergeEnv):
@@ -16,3 +78,22 @@ class ContinuousMergeEnv(MergeEnv):
 
     def _rewards(self, action) -> dict[str, float]:
         return super()._rewards(None if isinstance(action, np.ndarray) else action)
+
+
+ENVS = {
+    "navtactic/highway-v0": "navtactic.highway.envs:HighwayAroundEnv",
+    "navtactic/highway-fast-v0": "navtactic.highway.envs:HighwayFastAroundEnv",
+    "navtactic/merge-continuous-v0": "navtactic.highway.envs:ContinuousMergeEnv",
+}
+"""Our environments' gymnasium ids and entry points (registered by :func:`register`)."""
+
+
+def register() -> None:
+    import gymnasium as gym
+
+    for env_id, entry_point in ENVS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point)
+
+
+__all__ = ["ENVS", "ContinuousMergeEnv", "HighwayAroundEnv", "HighwayFastAroundEnv", "register"]

@@ -91,11 +91,79 @@ def format_interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2
     return f"{scale * summary[key]:.{digits}f}{unit} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
 
 
+def check_fits(env, policy) -> None:
+    """A trained policy must see observations and give actions of the shapes it was trained on."""
+    description = getattr(policy, "description", None)
+    if not description:
+        return
+    obs = tuple(description["observation_space"]["shape"])
+    if tuple(env.observation_space.shape) != obs:
+        raise NavtacticError(f"the model was trained on observations of shape {obs}; this scenario gives "
+                             f"{tuple(env.observation_space.shape)}.")
+    action = description["action_space"]
+    kind = type(env.action_space).__name__
+    if action["type"] != kind or action.get("n", getattr(env.action_space, "n", None)) != getattr(
+            env.action_space, "n", None) or tuple(action.get("shape", ())) != tuple(env.action_space.shape or ()):
+        raise NavtacticError(f"the model acts in a {action['type']} space that this scenario's {kind} action space "
+                             f"is not.")
+
+
 def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None):
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary)."""
+    seeds = episode_seeds(episodes, seed)
     env = make_env(scenario, overrides)
+    check_fits(env, policy)
     try:
-        rows = [run_episode(env, policy, s) for s in episode_seeds(episodes, seed)]
+        rows = [run_episode(env, policy, s) for s in seeds]
     finally:
         env.close()
     return rows, summarise(rows)
+
+
+def task_policy(model, baseline: str | None, env: str | None):
+    """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder or a driver."""
+    from navtactic.highway.drivers import driver
+    from navtactic.highway.scenarios import scenario
+    from navtactic.learn.policy import load_policy
+
+    if (model is None) == (baseline is None):
+        raise NavtacticError("name either a model folder or --baseline, not both or neither.")
+    if baseline is not None:
+        if env is None:
+            raise NavtacticError("--baseline needs --env, the scenario to drive in.")
+        scenario(env)
+        return baseline, driver(baseline), env, {}
+    policy, sidecar = load_policy(model, level="highway")
+    task = sidecar.get("task") or {}
+    if "scenario" not in task:
+        raise NavtacticError(f"{model}'s sidecar names no highway scenario.")
+    return f"{sidecar['kind']} ({model})", policy, env or task["scenario"], task.get("overrides", {})
+
+
+def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None) -> None:
+    """The first evaluation episode of ``policy`` as an animated GIF at ``path`` (one frame per decision)."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    from navtactic.artifacts import atomic_write
+
+    env = make_env(scenario, overrides)
+    env.unwrapped.render_mode = "rgb_array"
+    check_fits(env, policy)
+    frames = []
+    try:
+        obs, _ = env.reset(seed=episode_seeds(episodes, seed)[0])
+        if hasattr(policy, "reset"):
+            policy.reset(env)
+        done = False
+        while not done:
+            frames.append(Image.fromarray(env.render()))
+            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+            done = terminated or truncated
+        frames.append(Image.fromarray(env.render()))
+    finally:
+        env.close()
+    frequency = env.unwrapped.config["policy_frequency"]
+    atomic_write(Path(path), lambda p: frames[0].save(p, format="GIF", save_all=True, append_images=frames[1:],
+                                                       duration=int(1000 / frequency), loop=0))

@@ -16,6 +16,9 @@ otherwise):
   ego, with heading and the offsets to the lane (what continuous steering needs); the ranges are
   fixed, so a feature means the same on every road (highway-env's default range follows the lane
   count of the first road it sees).
+- Traffic: in the highway scenarios a quarter of the vehicles start behind the ego (highway-env
+  spawns all of them ahead, its issue #312, so that braking is always safe); see
+  :mod:`navtactic.highway.envs`.
 - The reward is :class:`~navtactic.highway.reward.TacticalReward` (highway-env's own reward is
   replaced; see there), with the scenario's time limit.
 """
@@ -69,6 +72,8 @@ class Scenario:
     """Time limit of an episode [s] (simulated time)."""
     config: dict = field(default_factory=dict)
     """highway-env config on top of :data:`COMMON`."""
+    reference_id: str = ""
+    """The stock highway-env environment this one is made from (its id, which also names the scenario)."""
 
     def env_config(self, overrides: dict | None = None) -> dict:
         """The whole highway-env config: :data:`COMMON`, the scenario's own, then ``overrides``."""
@@ -80,7 +85,12 @@ class Scenario:
     @property
     def discount(self) -> float:
         """γ per policy step that keeps highway-env's horizon of γ = 0.8 per second."""
-        return float(DISCOUNT_PER_SECOND ** (1.0 / POLICY_FREQUENCY))
+        return self.discount_at(POLICY_FREQUENCY)
+
+    @staticmethod
+    def discount_at(frequency: float) -> float:
+        """γ per policy step at ``frequency`` decisions a second, for γ = 0.8 per second."""
+        return float(DISCOUNT_PER_SECOND ** (1.0 / frequency))
 
 
 def _update(base: dict, extra: dict) -> None:
@@ -94,21 +104,23 @@ def _update(base: dict, extra: dict) -> None:
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
-        Scenario("highway-fast", "highway-fast-v0", "highway-env's fast highway: 3 lanes, 20 vehicles, 5 Hz "
-                 "simulation", duration=30.0),
-        Scenario("highway", "highway-v0", "highway-env's highway: 4 lanes, 50 vehicles, 15 Hz simulation",
-                 duration=40.0),
+        Scenario("highway-fast", "navtactic/highway-fast-v0", "highway-env's highway-fast-v0: 3 lanes, 20 "
+                 "vehicles (5 of them behind the ego), 5 Hz simulation", duration=30.0,
+                 config={"vehicles_behind": 5}, reference_id="highway-fast-v0"),
+        Scenario("highway", "navtactic/highway-v0", "highway-env's highway-v0: 4 lanes, 50 vehicles (12 of them "
+                 "behind the ego), 15 Hz simulation", duration=40.0, config={"vehicles_behind": 12},
+                 reference_id="highway-v0"),
         Scenario("exit", "exit-v0", "highway-env's exit: leave the highway at the exit on the right",
                  duration=18.0),
         Scenario("merge", "navtactic/merge-continuous-v0", "highway-env's merge-v0 (vehicles join from an "
-                 "access ramp), made to accept continuous actions", duration=20.0),
+                 "access ramp), made to accept continuous actions", duration=20.0, reference_id="merge-v0"),
     )
 }
 
 
 def scenario(name: str) -> Scenario:
     """A scenario by its name or by its highway-env id (``highway-fast`` or ``highway-fast-v0``)."""
-    by_id = {s.env_id: s for s in SCENARIOS.values()} | {"merge-v0": SCENARIOS["merge"]}
+    by_id = {i: s for s in SCENARIOS.values() for i in (s.env_id, s.reference_id) if i}
     found = SCENARIOS.get(name) or by_id.get(name)
     if found is None:
         raise NavtacticError(f"unknown highway scenario {name!r}; choose one of {', '.join(SCENARIOS)}.")
@@ -119,14 +131,10 @@ def make_env(name: str, overrides: dict | None = None) -> gym.Env:
     """The scenario's environment with the tactical reward and its time limit."""
     import highway_env  # noqa: F401  (registers highway-env's environments)
 
+    from navtactic.highway.envs import register
     from navtactic.highway.reward import TacticalReward
 
     s = scenario(name)
-    _register()
+    register()
     env = gym.make(s.env_id, config=s.env_config(overrides))
     return TacticalReward(env, duration=s.duration)
-
-
-def _register() -> None:
-    if "navtactic/merge-continuous-v0" not in gym.registry:
-        gym.register(id="navtactic/merge-continuous-v0", entry_point="navtactic.highway.envs:ContinuousMergeEnv")

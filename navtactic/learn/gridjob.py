@@ -15,7 +15,15 @@ from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import GridMetrics, evaluate
 from navtactic.grid.thesis import final_result
 from navtactic.grid.world import GridSpec, GridWorld
-from navtactic.learn.policy import TRAINERS, GridPolicy, load_policy, resolve
+from navtactic.learn.policy import Policy, load_policy, resolve
+
+# algorithm name -> "module:function" that trains: (GridTrainJob, world, train, test) -> (policy, info dict).
+TRAINERS: dict[str, str] = {
+    "dqn": "navtactic.learn.dqn:train_dqn",
+    "dqn-thesis": "navtactic.learn.dqn:train_thesis",
+    "neat": "navtactic.learn.neat.train:train_neat",
+    "neat-thesis": "navtactic.learn.neat.train:train_neat",
+}
 
 
 @dataclass
@@ -125,7 +133,7 @@ def train_grid_policy(job: GridTrainJob) -> dict:
     return fit_grid_policy(job)[1]
 
 
-def fit_grid_policy(job: GridTrainJob) -> tuple[GridPolicy, dict]:
+def fit_grid_policy(job: GridTrainJob) -> tuple[Policy, dict]:
     """:func:`train_grid_policy`, returning the trained policy object too."""
     if job.algo not in TRAINERS:
         raise NavtacticError(f"unknown algorithm {job.algo!r}; choose one of {', '.join(sorted(TRAINERS))}.")
@@ -147,18 +155,18 @@ def fit_grid_policy(job: GridTrainJob) -> tuple[GridPolicy, dict]:
     summary = {"algo": job.algo, "seed": job.seed, "out": str(job.out), "train_seconds": round(train_seconds, 3),
                **info, "metrics": metrics}
     write_sidecar(job.out, kind=policy.kind, config=policy_config(policy), seed=job.seed, metrics=metrics,
-                  extra={"grid_spec": job.spec.to_dict(), "split": job.split_config(),
+                  extra={"level": "grid", "grid_spec": job.spec.to_dict(), "split": job.split_config(),
                          "train_seconds": summary["train_seconds"], "info": info})
     return policy, summary
 
 
-def policy_config(policy: GridPolicy) -> dict:
+def policy_config(policy: Policy) -> dict:
     return dict(getattr(policy, "config", {}))
 
 
 def evaluate_policy_dir(directory: Path, split: str) -> tuple[GridMetrics, dict]:
     """Load a saved grid policy and compute its Table 4.13 figures on the named grid set."""
-    policy, sidecar = load_policy(directory)
+    policy, sidecar = load_policy(directory, level="grid")
     spec = GridSpec.from_dict(sidecar["grid_spec"])
     world = GridWorld(spec)
     grids = grid_sets(world, sidecar.get("split", {"train_grids": 7500, "test_grids": 2500, "split_seed": 0}), split)

@@ -1,8 +1,10 @@
-"""The grid policy contract and the one place where grid policies are saved and loaded.
+"""The policy contract of both tactical levels and the one place where policies are saved and loaded.
 
 A policy folder holds the learner's weights (a torch ``state_dict``, a NEAT genome as JSON, ...) and
-the sidecar ``policy.json`` with its kind, grid spec, split, config, seed, versions and metrics.
-:func:`load_policy` reads the sidecar and hands the folder to the loader registered for its kind.
+the sidecar ``policy.json`` with its kind, the task it was trained for (its ``level``: ``grid`` with
+the grid spec, or ``highway`` with the scenario and its config), config, seed, versions and metrics.
+:func:`load_policy` reads the sidecar and hands the folder to the loader registered for its level
+and kind.
 """
 
 from __future__ import annotations
@@ -15,37 +17,30 @@ import numpy as np
 
 from navtactic.artifacts import read_sidecar
 from navtactic.errors import NavtacticError
-from navtactic.grid.world import GridSpec
 
 
-class GridPolicy(Protocol):
-    """What every grid policy offers: greedy actions for a batch of observations, and saving."""
+class Policy(Protocol):
+    """What every policy offers: deterministic actions for observations of its task, and saving."""
 
     kind: str
-    spec: GridSpec
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Greedy actions ``(n,)`` for observations ``(n, spec.obs_size)``."""
+        """Actions in the task's action space for a batch of observations (or one)."""
 
     def save(self, directory: Path) -> None:
         """Write the policy's own files (weights, genome) into ``directory`` atomically."""
 
 
-# kind -> "module:function" that loads (directory, sidecar) -> GridPolicy; imported lazily.
-LOADERS: dict[str, str] = {
-    "dqn": "navtactic.learn.dqn:load",
-    "dqn-thesis": "navtactic.learn.dqn:load",
-    "neat": "navtactic.learn.neat.train:load",
-    "neat-thesis": "navtactic.learn.neat.train:load",
+# (level, kind) -> "module:function" that loads (directory, sidecar) -> Policy; imported lazily.
+LOADERS: dict[tuple[str, str], str] = {
+    ("grid", "dqn"): "navtactic.learn.dqn:load",
+    ("grid", "dqn-thesis"): "navtactic.learn.dqn:load",
+    ("grid", "neat"): "navtactic.learn.neat.train:load",
+    ("grid", "neat-thesis"): "navtactic.learn.neat.train:load",
+    **{("highway", kind): "navtactic.highway.train:load" for kind in ("sac", "td3", "ppo", "dqn", "dqn-meta")},
+    ("highway", "neat"): "navtactic.highway.neat:load",
 }
-
-# algorithm name -> "module:function" that trains: (GridTrainJob) -> (GridPolicy, info dict).
-TRAINERS: dict[str, str] = {
-    "dqn": "navtactic.learn.dqn:train_dqn",
-    "dqn-thesis": "navtactic.learn.dqn:train_thesis",
-    "neat": "navtactic.learn.neat.train:train_neat",
-    "neat-thesis": "navtactic.learn.neat.train:train_neat",
-}
+LEVELS = ("grid", "highway")
 
 
 def resolve(target: str):
@@ -53,14 +48,24 @@ def resolve(target: str):
     return getattr(importlib.import_module(module), name)
 
 
-def load_policy(directory: str | Path) -> tuple[GridPolicy, dict]:
-    """Load the policy in ``directory``; return it with its sidecar."""
+def level_of(sidecar: dict) -> str | None:
+    """The level a sidecar's policy was trained for (grid sidecars before levels had only a grid spec)."""
+    return sidecar.get("level") or ("grid" if "grid_spec" in sidecar else None)
+
+
+def load_policy(directory: str | Path, level: str | None = None) -> tuple[Policy, dict]:
+    """Load the policy in ``directory`` (refused unless it is of ``level``, when given) with its sidecar."""
     directory = Path(directory)
     sidecar = read_sidecar(directory)
-    kind = sidecar["kind"]
-    if kind not in LOADERS:
-        raise NavtacticError(f"{directory} holds a policy of kind {kind!r}, which is not a grid policy "
-                             f"({', '.join(sorted(LOADERS))}).")
-    if "grid_spec" not in sidecar:
-        raise NavtacticError(f"{directory} is not a grid policy: its sidecar has no grid spec.")
-    return resolve(LOADERS[kind])(directory, sidecar), sidecar
+    found, kind = level_of(sidecar), sidecar["kind"]
+    if found not in LEVELS:
+        what = f"is not a {level} policy" if level else "holds no policy of a known level"
+        raise NavtacticError(f"{directory} {what}: its sidecar names neither a grid spec nor a level "
+                             f"({', '.join(LEVELS)}).")
+    if level is not None and found != level:
+        raise NavtacticError(f"{directory} holds a {found} policy, not a {level} policy.")
+    if (found, kind) not in LOADERS:
+        kinds = sorted(k for lv, k in LOADERS if lv == found)
+        raise NavtacticError(f"{directory} holds a {found} policy of kind {kind!r}, which is not one of "
+                             f"{', '.join(kinds)}.")
+    return resolve(LOADERS[found, kind])(directory, sidecar), sidecar

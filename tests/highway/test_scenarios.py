@@ -140,3 +140,29 @@ def test_unknown_names_are_one_sentence():
         make_env("autobahn")
     with pytest.raises(NavtacticError, match="unknown driver"):
         driver("rally")
+
+
+@pytest.mark.parametrize("name, behind", [("highway-fast", 5), ("highway", 12)])
+def test_part_of_the_traffic_starts_behind_the_ego(name, behind):
+    """highway-env spawns every vehicle ahead of the ego (its issue #312); ours puts some behind."""
+    env = make_env(name)
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        road, ego = env.unwrapped.road, env.unwrapped.vehicle
+        gaps = [v.position[0] - ego.position[0] for v in road.vehicles if v is not ego]
+        assert len(gaps) == env.unwrapped.config["vehicles_count"]
+        assert sum(gap < 0 for gap in gaps) == behind
+    env.close()
+
+
+def test_without_traffic_behind_the_road_is_stock_highway_env():
+    import gymnasium as gym
+
+    config = SCENARIOS["highway-fast"].env_config({"vehicles_behind": 0})
+    ours = make_env("highway-fast", {"vehicles_behind": 0}).unwrapped
+    stock = gym.make("highway-fast-v0", config={k: v for k, v in config.items() if k != "vehicles_behind"}).unwrapped
+    for env in (ours, stock):
+        env.reset(seed=4)
+    positions = [np.array([v.position for v in env.road.vehicles]) for env in (ours, stock)]
+    assert np.array_equal(*positions)
+    assert [v.check_collisions for v in ours.road.vehicles] == [v.check_collisions for v in stock.road.vehicles]

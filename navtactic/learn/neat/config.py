@@ -539,9 +539,10 @@ def read_config_file(path: Path) -> configparser.ConfigParser:
 
 
 def load_config(
-    path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None
+    path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None, num_outputs: int = 4
 ) -> neat.Config:
-    """Load and check a neat-python config for the grid task with ``num_inputs`` inputs.
+    """Load and check a neat-python config for a task with ``num_inputs`` inputs and ``num_outputs``
+    outputs (the grid: 4, up, down, left, right).
 
     ``path`` None is the shipped ``thesis.cfg``; ``overrides`` maps section -> key -> value (strings
     as in the file, ``--neat-set``), applied before parsing.
@@ -555,34 +556,36 @@ def load_config(
         for key, value in items.items():
             parser[section][key] = str(value)
             given.add((section, key))
-    return _parse(parser, str(path), num_inputs, given)
+    return _parse(parser, str(path), num_inputs, given, num_outputs)
 
 
-def config_from_text(text: str, num_inputs: int, where: str) -> neat.Config:
+def config_from_text(text: str, num_inputs: int, where: str, num_outputs: int = 4) -> neat.Config:
     """A config from its resolved text (:func:`config_text`), as checkpoints keep it."""
     parser = configparser.ConfigParser()
     try:
         parser.read_string(text)
     except configparser.Error as exc:
         raise NavtacticError(f"{where}: its NEAT config is not an INI text ({exc.__class__.__name__}).") from None
-    return _parse(parser, where, num_inputs, set())
+    return _parse(parser, where, num_inputs, set(), num_outputs)
 
 
-def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given: set) -> neat.Config:
-    """Our checks of the grid task's needs, then neat-python's own parsing, then unknown keys."""
+def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given: set,
+           num_outputs: int = 4) -> neat.Config:
+    """Our checks of the task's needs, then neat-python's own parsing, then unknown keys."""
     g = parser["GridGenome"]
     try:
         inputs, outputs = int(g.get("num_inputs", "")), int(g.get("num_outputs", ""))
     except ValueError:
         raise NavtacticError(f"NEAT config {where}: num_inputs and num_outputs must be integers.") from None
-    if inputs != num_inputs or outputs != 4:
+    if inputs != num_inputs or outputs != num_outputs:
+        what = "4 outputs (up, down, left, right)" if num_outputs == 4 else f"{num_outputs} outputs"
         raise NavtacticError(
-            f"NEAT config {where} has {inputs} inputs and {outputs} outputs, but this grid encoding "
-            f"needs {num_inputs} inputs and 4 outputs (up, down, left, right)."
+            f"NEAT config {where} has {inputs} inputs and {outputs} outputs, but this task "
+            f"needs {num_inputs} inputs and {what}."
         )
     if g.get("feed_forward", "").strip().lower() not in ("true", "1", "yes", "on"):
         raise NavtacticError(
-            f"NEAT config {where}: the grid learner evolves feed-forward networks only "
+            f"NEAT config {where}: the NEAT learners evolve feed-forward networks only "
             f"(feed_forward = True; the thesis used RecurrentProb = 0)."
         )
     aggregations = g.get("aggregation_options", "").split()

@@ -117,8 +117,9 @@ def genome_from_dict(data: dict, genome_type, genome_config):
     return g
 
 
-def save_genome_file(path: Path, genome: dict[str, Any], num_inputs: int, encoding: str) -> None:
-    """Write a genome (:func:`genome_to_dict` output) as a genome file, atomically."""
+def save_genome_file(path: Path, genome: dict[str, Any], num_inputs: int, encoding: str, num_outputs: int = 4) -> None:
+    """Write a genome (:func:`genome_to_dict` output) as a genome file, atomically; ``encoding`` names
+    how observations become its inputs (a grid encoding, or ``kinematics`` on the highway)."""
     atomic_write_json(
         path,
         {
@@ -126,14 +127,15 @@ def save_genome_file(path: Path, genome: dict[str, Any], num_inputs: int, encodi
             "format": GENOME_FORMAT,
             "version": VERSION,
             "num_inputs": num_inputs,
-            "output_keys": [0, 1, 2, 3],
+            "output_keys": list(range(num_outputs)),
             "encoding": encoding,
         },
     )
 
 
-def load_genome_file(path: Path) -> dict:
-    """Read and check a genome file; anything foreign or corrupt is one NavtacticError sentence."""
+def load_genome_file(path: Path, num_outputs: int = 4, encodings: tuple[str, ...] | None = None) -> dict:
+    """Read and check a genome file of a task with ``num_outputs`` outputs and one of ``encodings``
+    (default: the grid's); anything foreign or corrupt is one NavtacticError sentence."""
     data = read_json(path, "NEAT genome")
     if not isinstance(data, dict) or data.get("format") != GENOME_FORMAT:
         raise NavtacticError(f"{path} is not a navtactic NEAT genome (no format {GENOME_FORMAT!r}).")
@@ -145,9 +147,9 @@ def load_genome_file(path: Path) -> dict:
     try:
         num_inputs = _int(data["num_inputs"], "num_inputs")
         output_keys = [_int(k, "an output key") for k in data["output_keys"]]
-        if output_keys != [0, 1, 2, 3]:
-            raise ValueError("the outputs are not the four actions 0..3")
-        if data.get("encoding") not in Encoding.NAMES:
+        if output_keys != list(range(num_outputs)):
+            raise ValueError(f"the outputs are not the task's {num_outputs} outputs 0..{num_outputs - 1}")
+        if data.get("encoding") not in (encodings or Encoding.NAMES):
             raise ValueError(f"unknown encoding {data.get('encoding')!r}")
         check_genes(data, num_inputs, output_keys)
     except (KeyError, TypeError, ValueError) as exc:

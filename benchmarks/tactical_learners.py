@@ -1,0 +1,260 @@
+"""Every tactical learner and baseline on highway-fast, on the same evaluation seeds; writes
+results/tactical-learners.md and .json.
+
+Run from the project root:
+
+    python benchmarks/tactical_learners.py                  # trains what is missing, evaluates, reports
+    python benchmarks/tactical_learners.py --parallel 1     # one run at a time
+    python benchmarks/tactical_learners.py --report-only    # rebuild the .md from the JSON
+
+Each run is `navtactic tactical train` in its own process (``--parallel`` at a time, one core each),
+into ``--work``/<run>; a finished run (its ``policy.json`` exists) is kept, a run with a checkpoint is
+resumed, anything else starts afresh, so the command can be stopped and started again. Every policy
+is then evaluated with `navtactic tactical eval` on the same ``--episodes`` evaluation seeds (disjoint
+from every training seed); baselines drive the same episodes. Every figure in the report comes from
+the JSON this command wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.highway.evaluation import format_interval as interval
+from navtactic.stats import format_mean_std
+
+ENV = "highway-fast"
+REFERENCE = {"policy_frequency": 1}
+RUNS = [
+    *[{"name": f"sac-s{s}", "algo": "sac", "seed": s, "minutes": 30} for s in range(3)],
+    *[{"name": f"dqn-s{s}", "algo": "dqn", "seed": s, "minutes": 10} for s in range(3)],
+    *[{"name": f"neat-s{s}", "algo": "neat", "seed": s, "minutes": 10} for s in range(3)],
+    {"name": "td3-s0", "algo": "td3", "seed": 0, "minutes": 10},
+    {"name": "ppo-s0", "algo": "ppo", "seed": 0, "minutes": 10},
+    {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0, "minutes": 10},
+    # highway-env's scripts/sb3_highway_dqn.py as it is: 1 Hz, γ = 0.8, target network every 50 steps,
+    # 20,000 steps; in our scenario (observation, tactical reward, traffic behind)
+    {"name": "dqn-meta-reference", "algo": "dqn-meta", "seed": 0, "steps": 20_000, "env_set": REFERENCE,
+     "set": {"gamma": 0.8, "target_update_interval": 50}},
+]
+BASELINES = ("idm", "lane")
+LABELS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO", "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
+          "dqn-meta": "DQN on meta-actions", "dqn-meta-reference": "highway-env's SB3 DQN script (reference)",
+          "neat": "NEAT", "idm": "IDM+MOBIL", "lane": "lane keeper"}
+
+
+def navtactic(*args: str) -> list[str]:
+    return [sys.executable, "-m", "navtactic", *map(str, args)]
+
+
+def train_command(run: dict, out: Path, resume: bool) -> list[str]:
+    args = ["tactical", "train", "--algo", run["algo"], "--env", ENV, "--seed", run["seed"], "--out", out,
+            "--no-progress", "--json"]
+    if "minutes" in run:
+        args += ["--minutes", run["minutes"]]
+    if "steps" in run:
+        args += ["--steps", run["steps"]]
+    for key, value in run.get("set", {}).items():
+        args += ["--set", f"{key}={json.dumps(value)}"]
+    for key, value in run.get("env_set", {}).items():
+        args += ["--env-set", f"{key}={json.dumps(value)}"]
+    return navtactic(*args, *(["--resume"] if resume else []))
+
+
+def resumable(out: Path) -> bool:
+    return (out / "checkpoint" / "checkpoint.json").is_file() or (out / "checkpoint.json").is_file()
+
+
+def claim(lock: Path) -> bool:
+    """Take ``lock`` for this process unless a live process holds it (two benchmark commands on one
+    work folder share the runs out); a lock of a process that has ended is taken over."""
+    try:
+        holder = int(lock.read_text().strip())
+        os.kill(holder, 0)
+        return holder == os.getpid()
+    except (OSError, ValueError):
+        pass
+    lock.write_text(str(os.getpid()))
+    return True
+
+
+def run_pool(commands: list[tuple[str, list[str], Path]], parallel: int) -> None:
+    """Run ``(name, command, log)`` entries, ``parallel`` at a time, each under its lock (entries another
+    live process holds are left to it); a failure stops the benchmark."""
+    waiting, running = list(commands), []
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    while waiting or running:
+        while waiting and len(running) < parallel:
+            name, command, log = waiting.pop(0)
+            if not claim(log.with_suffix(".lock")):
+                print(f"  {name} runs in another process", flush=True)
+                continue
+            print(f"  start {name}", flush=True)
+            running.append((name, subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env),
+                            log, time.perf_counter()))
+        time.sleep(2)
+        for entry in list(running):
+            name, proc, log, started = entry
+            if proc.poll() is None:
+                continue
+            running.remove(entry)
+            log.with_suffix(".lock").unlink(missing_ok=True)
+            if proc.returncode != 0:
+                tail = log.read_text(encoding="utf-8", errors="replace").strip().splitlines()[-1:]
+                for _, other, _, _ in running:
+                    other.terminate()
+                raise SystemExit(f"{name} failed ({tail[0] if tail else 'no output'}); see {log}.")
+            print(f"  done  {name} ({time.perf_counter() - started:.0f} s)", flush=True)
+
+
+def measure(args) -> dict:
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    training = []
+    for run in RUNS:
+        out = work / run["name"]
+        if (out / "policy.json").is_file():
+            continue
+        resume = resumable(out)
+        if out.exists() and not resume:
+            import shutil
+
+            shutil.rmtree(out)
+        training.append((run["name"], train_command(run, out, resume), work / f"{run['name']}.train.log"))
+    print(f"training {len(training)} of {len(RUNS)} runs ...", flush=True)
+    run_pool(training, args.parallel)
+    unfinished = [r["name"] for r in RUNS if not (work / r["name"] / "policy.json").is_file()]
+    if unfinished:
+        raise SystemExit(f"{', '.join(unfinished)} still train in another process; run this command again after.")
+    evaluations, targets = [], {}
+    for name in [r["name"] for r in RUNS] + list(BASELINES):
+        target = work / f"{name}.eval-{args.episodes}.json"
+        targets[name] = target
+        if target.is_file():
+            continue
+        what = ["--baseline", name, "--env", ENV] if name in BASELINES else [work / name]
+        evaluations.append((name, [*navtactic("tactical", "eval", *what, "--episodes", args.episodes, "--json"),
+                                   ], work / f"{name}.eval.log"))
+    print(f"evaluating {len(evaluations)} policies on {args.episodes} episodes ...", flush=True)
+    run_pool(evaluations, args.parallel)
+    out = {"command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]), "env": ENV,
+           "episodes": args.episodes, "runs": [], "baselines": {},
+           "environment": {"python": platform.python_version(), "cpus": os.cpu_count(),
+                           "loadavg_1min_end": round(os.getloadavg()[0], 2)}}
+    for name, target in targets.items():
+        if not target.is_file():  # the evaluation's JSON line is the last line of its log
+            lines = (work / f"{name}.eval.log").read_text(encoding="utf-8").strip().splitlines()
+            try:
+                json.loads(lines[-1])
+            except (IndexError, json.JSONDecodeError):
+                raise SystemExit(f"{name} is still evaluated elsewhere; run this command again after.") from None
+            atomic_write_text(target, lines[-1] + "\n")
+    for run in RUNS:
+        sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
+        evaluation = json.loads(targets[run["name"]].read_text(encoding="utf-8"))
+        out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
+                            "evaluation": evaluation})
+    for name in BASELINES:
+        out["baselines"][name] = json.loads(targets[name].read_text(encoding="utf-8"))
+    return out
+
+
+FIGURES = (("collision rate", "collision_rate", 100, "%", 1), ("off-road rate", "offroad_rate", 100, "%", 1),
+           ("mean speed m/s", "mean_speed", 1, "", 1),
+           ("return", "mean_return", 1, "", 2), ("progress m", "mean_progress_m", 1, "", 0))
+
+
+def group_of(run: dict) -> str:
+    return "dqn-meta-reference" if run["name"] == "dqn-meta-reference" else run["algo"]
+
+
+def report(d: dict) -> str:
+    groups: dict[str, list[dict]] = {}
+    for run in d["runs"]:
+        groups.setdefault(group_of(run), []).append(run)
+    lines = ["# Tactical learners on highway-fast", "",
+             f"Measured by `{d['command']}`; every figure below is computed from `results/tactical-learners.json`, "
+             f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
+             f"{d['environment']['python']}; each training run had one core (two ran side by side).", "",
+             f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
+             "tactical reward, a quarter of the traffic starting behind the ego). Every policy drove the same "
+             f"{d['episodes']} evaluation episodes (seeds disjoint from every training seed), deterministically. "
+             "Learners with several training seeds: mean ± std over the seeds of each seed's figure over the "
+             "evaluation episodes; one seed or a baseline: the figure with its 95% bootstrap interval over the "
+             "episodes.", "",
+             "| policy | training seeds | training time | training steps | collision rate | off-road rate | "
+             "mean speed m/s | return | progress m |", "|---|---|---|---|---|---|---|---|---|"]
+    for group, runs in groups.items():
+        minutes = [r["train_seconds"] / 60 for r in runs]
+        steps = [r["train_steps"] for r in runs]
+        cells = []
+        for _, key, scale, unit, digits in FIGURES:
+            if len(runs) > 1:
+                cells.append(format_mean_std([r["evaluation"][key] for r in runs], scale, digits, unit))
+            else:
+                cells.append(interval(runs[0]["evaluation"], key, scale, digits, unit))
+        lines.append(f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {len(runs)} | {np.mean(minutes):.1f} min "
+                     f"| {np.mean(steps):,.0f} | " + " | ".join(cells) + " |")
+    for name, evaluation in d["baselines"].items():
+        cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in FIGURES]
+        lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
+    lines += ["", "## Per run", "", "| run | training time | steps | collision rate | off-road rate | mean speed m/s "
+              "| return |", "|---|---|---|---|---|---|---|"]
+    for run in d["runs"]:
+        e = run["evaluation"]
+        lines.append(f"| {run['name']} | {run['train_seconds'] / 60:.1f} min | {run['train_steps']:,} | "
+                     f"{interval(e, 'collision_rate', 100, 1, '%')} | {interval(e, 'offroad_rate', 100, 1, '%')} | "
+                     f"{interval(e, 'mean_speed', 1, 1)} | {interval(e, 'mean_return')} |")
+    lines += ["", "## Goals", ""]
+    sac = groups.get("sac", [])
+    idm = d["baselines"].get("idm")
+    if sac and idm:
+        collision = [100 * r["evaluation"]["collision_rate"] for r in sac]
+        offroad = [100 * r["evaluation"]["offroad_rate"] for r in sac]
+        speed = [r["evaluation"]["mean_speed"] for r in sac]
+        minutes = max(r["train_seconds"] for r in sac) / 60
+        checks = [
+            (f"SAC collision rate ≤ 5% on every seed: {', '.join(f'{c:.1f}%' for c in collision)}",
+             max(collision) <= 5),
+            (f"and SAC kept to the road (off-road rate ≤ 5%, leaving the road is no way to avoid a collision): "
+             f"{', '.join(f'{c:.1f}%' for c in offroad)}", max(offroad) <= 5),
+            (f"SAC mean forward speed ≥ 24 m/s on every seed: {', '.join(f'{v:.1f}' for v in speed)} m/s",
+             min(speed) >= 24),
+            (f"SAC trained in ≤ 30 minutes: the longest run took {minutes:.1f} min", minutes <= 30.5),
+            (f"SAC ahead of IDM+MOBIL on speed ({idm['mean_speed']:.1f} m/s) at no more than its collision rate "
+             f"plus two points ({100 * idm['collision_rate'] + 2:.1f}%)",
+             min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
+        ]
+        lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", default="runs/tactical", help="Folder for the runs (kept between calls).")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--parallel", type=int, default=2)
+    parser.add_argument("--out", default="results")
+    parser.add_argument("--report-only", action="store_true")
+    args = parser.parse_args()
+    out = Path(args.out)
+    if args.report_only:
+        data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
+    else:
+        data = measure(args)
+        atomic_write_json(out / "tactical-learners.json", data)
+    atomic_write_text(out / "tactical-learners.md", report(data))
+    print(f"wrote {out / 'tactical-learners.md'}")
+
+
+if __name__ == "__main__":
+    main()

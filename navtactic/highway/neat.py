@@ -1,0 +1,232 @@
+"""NEAT on the highway scenarios: the shared NEAT core with the highway's fitness and output decoding.
+
+The network reads the Kinematics observation flattened (63 inputs) and its two tanh outputs are the
+continuous action (acceleration, steering in [-1, 1]). A generation's fitness is each genome's mean
+tactical return over ``episodes`` training episodes whose seeds come from the run's seed and the
+generation (the same episodes for every genome of the generation, new ones each generation, all
+below the evaluation seeds); the episodes run in ``workers`` processes. The generation's best is
+judged on ``validation_episodes`` fixed episodes, and the run keeps the genome that did best there.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navtactic.artifacts import write_sidecar
+from navtactic.errors import NavtacticError
+from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
+from navtactic.highway.scenarios import make_env, scenario
+from navtactic.learn.neat import genome_io
+from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
+from navtactic.learn.neat.evaluator import CompiledNet
+from navtactic.learn.neat.train import net_from_dict
+
+GENOME = "genome.json"
+ENCODING = "kinematics"
+NUM_OUTPUTS = 2
+OPTIONS = {**CORE_OPTIONS, "generations": 1000, "workers": 1, "episodes": 3, "validation_episodes": 10}
+"""Every option of highway NEAT with its default (``generations`` is a cap; ``--minutes`` usually stops)."""
+
+
+@dataclass
+class HighwayNeatJob:
+    env: str
+    seed: int
+    out: Path
+    generations: int | None = None
+    minutes: float | None = None
+    options: dict = field(default_factory=dict)
+    overrides: dict = field(default_factory=dict)
+    workers: int = 1
+    progress: bool = True
+    resume: bool = False
+
+
+class NetDriver:
+    """A compiled network as a policy: flattened observations in, tanh outputs as the action."""
+
+    def __init__(self, net: CompiledNet) -> None:
+        self.net = net
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        single = obs.ndim == 2
+        x = obs.reshape(1 if single else obs.shape[0], -1)
+        out = np.clip(self.net.activate(x), -1.0, 1.0).astype(np.float32)
+        return out[0] if single else out
+
+
+class HighwayNeatPolicy(NetDriver):
+    """A NEAT genome (JSON) driving on the highway."""
+
+    kind = "neat"
+
+    def __init__(self, genome: dict, observation_shape: tuple[int, ...]) -> None:
+        super().__init__(net_from_dict(genome, NUM_OUTPUTS))
+        self.genome = genome
+        self.description = {"observation_space": {"type": "Box", "shape": list(observation_shape)},
+                            "action_space": {"type": "Box", "shape": [NUM_OUTPUTS]}}
+
+    def save(self, directory: Path) -> None:
+        genome_io.save_genome_file(Path(directory) / GENOME, self.genome, self.net.num_inputs, ENCODING, NUM_OUTPUTS)
+
+
+def load(directory: Path, sidecar: dict) -> HighwayNeatPolicy:
+    """Loader registered for highway NEAT: the JSON genome of a policy folder."""
+    data = genome_io.load_genome_file(Path(directory) / GENOME, NUM_OUTPUTS, (ENCODING,))
+    shape = tuple(sidecar.get("observation_shape") or ())
+    if int(np.prod(shape)) != data["num_inputs"]:
+        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but its "
+                             f"sidecar's observations have shape {shape}.")
+    try:
+        return HighwayNeatPolicy(data, shape)
+    except ValueError as exc:
+        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} cannot be compiled: {exc}.") from None
+
+
+# -- fitness in worker processes -------------------------------------------------------------------
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(env_name: str, overrides: dict) -> None:
+    import warnings
+
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    _WORKER["env"] = make_env(env_name, overrides)
+
+
+def _episodes(task: tuple[CompiledNet, list[int]]) -> list[Episode]:
+    net, seeds = task
+    driver = NetDriver(net)
+    return [run_episode(_WORKER["env"], driver, s) for s in seeds]
+
+
+class HighwayNeatTask:
+    """The highway's fitness for the NEAT core."""
+
+    num_outputs = NUM_OUTPUTS
+
+    def __init__(self, env_name: str, overrides: dict, seed: int, episodes: int, validation: int,
+                 workers: int) -> None:
+        self.env_name, self.overrides, self.seed = env_name, overrides, seed
+        self.episodes, self.validation = episodes, validation
+        probe = make_env(env_name, overrides)
+        self.observation_shape = tuple(probe.observation_space.shape)
+        if not (hasattr(probe.action_space, "shape") and probe.action_space.shape == (NUM_OUTPUTS,)):
+            raise NavtacticError(f"neat drives with continuous (acceleration, steering) actions; this scenario's "
+                                 f"action space is {probe.action_space}.")
+        probe.close()
+        self.num_inputs = int(np.prod(self.observation_shape))
+        self.steps = 0
+        if workers > 1:
+            self.pool = mp.get_context("fork").Pool(workers, _init_worker, (env_name, overrides))
+        else:
+            self.pool = None
+            _init_worker(env_name, overrides)
+
+    def seeds(self, generation: int | str, n: int) -> list[int]:
+        tag = 0x7E57 if generation == "validation" else int(generation)
+        rng = np.random.default_rng([self.seed, tag, 0x4E45])
+        return [int(s) for s in rng.integers(EVAL_SEED_BASE, size=n)]
+
+    def run(self, nets: list[CompiledNet], seeds: list[int]) -> list[list[Episode]]:
+        tasks = [(net, seeds) for net in nets]
+        if self.pool is None:
+            out = [_episodes(t) for t in tasks]
+        else:
+            out = self.pool.map(_episodes, tasks, chunksize=max(1, len(tasks) // 8))
+        self.steps += sum(e.steps for rows in out for e in rows)
+        return out
+
+    def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
+        rows = self.run(nets, self.seeds(generation, self.episodes))
+        return [float(np.mean([e.episode_return for e in r])) for r in rows]
+
+    def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
+        (rows,) = self.run([net], self.seeds("validation", self.validation))
+        score = float(np.mean([e.episode_return for e in rows]))
+        return score, {"generation": generation + 1, "generation_fitness": float(fitness),
+                       "validation_return": score,
+                       "validation_collision_rate": float(np.mean([e.collision for e in rows])),
+                       "validation_speed": float(np.mean([e.mean_speed for e in rows])),
+                       "env_steps": self.steps}
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+
+
+def resolve_options(job: HighwayNeatJob) -> dict:
+    options = dict(job.options)
+    if job.generations is not None:
+        options["generations"] = job.generations
+    options["minutes"], options["workers"] = job.minutes, job.workers
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise NavtacticError(f"neat does not take {', '.join(unknown)}; options: "
+                             f"{', '.join(sorted(set(OPTIONS) - {'minutes', 'workers', 'generations'}))}.")
+    opts = {**OPTIONS, **options}
+    if opts["neat_config"] is not None:
+        opts["neat_config"] = str(opts["neat_config"])
+    check_whole_numbers(opts, {"generations": "--steps (generations)", "checkpoint_every": "checkpoint_every",
+                               "workers": "--workers", "weights_first": "weights_first", "episodes": "episodes",
+                               "validation_episodes": "validation_episodes"}, at_least_zero=("weights_first",))
+    return opts
+
+
+def train_neat(job: HighwayNeatJob) -> tuple[HighwayNeatPolicy, dict]:
+    """Evolve a highway NEAT policy and save it with its sidecar into ``job.out``; return it and the summary."""
+    for name, value in (("--steps", job.generations), ("--minutes", job.minutes)):
+        if value is not None and not value > 0:
+            raise NavtacticError(f"{name} must be positive, not {value}.")
+    s = scenario(job.env)
+    out = Path(job.out)
+    if not job.resume and out.exists() and any(out.iterdir()):
+        raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
+    opts = resolve_options(job)
+    tasks: list[HighwayNeatTask] = []
+
+    def make_task(o: dict) -> HighwayNeatTask:
+        tasks.append(HighwayNeatTask(job.env, job.overrides, job.seed, o["episodes"], o["validation_episodes"],
+                                     o["workers"]))
+        return tasks[-1]
+
+    start = time.perf_counter()
+    run = Evolution(out=out, seed=job.seed, algo="neat", opts=opts, given=set(job.options) | (
+                    {"generations"} if job.generations is not None else set()),
+                    identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
+                    shipped_config="highway.cfg", resume=job.resume, make_task=make_task)
+
+    def describe(row: dict) -> str:
+        return (f"gen {row['generation']} validation return {row['validation_return']:.2f}, "
+                f"collisions {100 * row['validation_collision_rate']:.0f}%")
+
+    try:
+        evolve(run, job.progress, describe)
+    finally:
+        run.close()
+    task = tasks[-1]
+    policy = HighwayNeatPolicy(run.best_genome(), task.observation_shape)
+    policy.save(out)
+    info = run.info()
+    curve = info.pop("curve")
+    from navtactic.artifacts import atomic_write_json
+
+    atomic_write_json(out / "curve.json", curve)
+    steps = curve[-1]["env_steps"] if curve else 0
+    summary = {"algo": "neat", "env": job.env, "seed": job.seed, "out": str(out), "train_steps": int(steps),
+               "train_seconds": round(info["train_seconds"], 3), "generations": info["generations"],
+               "best_fitness": info["best_fitness"], "minutes": job.minutes}
+    write_sidecar(out, kind="neat", config={k: v for k, v in opts.items() if k != "workers"}, seed=job.seed,
+                  metrics={}, extra={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides},
+                                     "observation_shape": list(task.observation_shape),
+                                     "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
+                                     "generations": info["generations"], "wall_seconds": time.perf_counter() - start})
+    return policy, summary

@@ -1,0 +1,321 @@
+"""Training the SB3 learners on a highway scenario: one job, a step or time budget, checkpoints, resume.
+
+Every learner sees the scenario's observation and reward; only the action type differs where the
+algorithm needs it:
+
+- ``sac``, ``td3``, ``ppo``: the scenario's continuous actions (acceleration, steering).
+- ``dqn``: the thesis's MLP-DQN as SB3 ``DQN`` on highway-env's ``DiscreteAction``, the same
+  continuous space quantized (``actions_per_axis`` values per axis, 5 by default: 25 actions).
+- ``dqn-meta``: SB3 ``DQN`` on ``DiscreteMetaAction`` (lane left/right, faster, slower, idle) with the
+  settings of highway-env's ``scripts/sb3_highway_dqn.py``, the reference setup its users know; its
+  target-network period is counted in seconds of driving there (50 steps at 1 Hz), so 250 steps here.
+
+The learners see the tactical reward times ``reward_scale`` (by default the steps of an episode, so
+that a step at the speed limit pays 1, the scale SB3's defaults are tuned for); every reported
+return is in the tactical reward's own units.
+
+Training episodes start from seeds drawn from the run's seed (always below the evaluation seeds of
+:mod:`navtactic.highway.evaluation`), one per episode, so a run is a function of its seed and its
+step count. ``--minutes`` stops on the clock instead; the sidecar records the steps it reached, and
+the same ``--steps`` repeats that run exactly.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
+from navtactic.errors import NavtacticError
+from navtactic.highway.evaluation import EVAL_SEED_BASE
+from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, scenario
+from navtactic.learn import sb3
+from navtactic.learn.progress import TrainingProgress
+from navtactic.learn.runscope import RunRandom, torch_run
+
+CHECKPOINT = "checkpoint"
+
+
+@dataclass(frozen=True)
+class Algo:
+    """An SB3 learner: its class, its action type, its hyperparameters and its default step budget."""
+
+    sb3: str
+    hyper: dict
+    steps: int
+    action: dict | None = None
+    """highway-env action config replacing the scenario's continuous one (None: keep it)."""
+    net_arch: list = field(default_factory=lambda: [256, 256])
+
+
+def _algos() -> dict[str, Algo]:
+    off_policy = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": 1000, "batch_size": 256,
+                  "tau": 0.005, "train_freq": 1, "gradient_steps": 1}
+    return {
+        "sac": Algo("SAC", off_policy, steps=200_000, net_arch=[128, 128]),
+        "td3": Algo("TD3", off_policy | {"action_noise_sigma": 0.1}, steps=200_000, net_arch=[128, 128]),
+        "ppo": Algo("PPO", {"learning_rate": 3e-4, "n_steps": 1024, "batch_size": 64, "n_epochs": 10,
+                            "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0}, steps=200_000),
+        "dqn": Algo("DQN", {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 1000, "batch_size": 32,
+                            "train_freq": 1, "gradient_steps": 1, "target_update_interval": 250,
+                            "exploration_fraction": 0.7}, steps=100_000,
+                    action={"type": "DiscreteAction", "actions_per_axis": 5}),
+        "dqn-meta": Algo("DQN", {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 200,
+                                 "batch_size": 32, "train_freq": 1, "gradient_steps": 1,
+                                 "target_update_interval": 250, "exploration_fraction": 0.7}, steps=100_000,
+                         action={"type": "DiscreteMetaAction"}),
+    }
+
+
+ALGOS = _algos()
+OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.values() for k in a.hyper}, "gamma"}
+
+
+@dataclass
+class HighwayTrainJob:
+    """One training run: learner, scenario, seed, budget, output folder and options."""
+
+    algo: str
+    env: str
+    seed: int
+    out: Path
+    steps: int | None = None
+    minutes: float | None = None
+    options: dict = field(default_factory=dict)
+    overrides: dict = field(default_factory=dict)
+    """highway-env config on top of the scenario's (scenario files set traffic density and the like)."""
+    threads: int = 1
+    progress: bool = True
+    resume: bool = False
+    checkpoint_minutes: float = 5.0
+
+
+class ScaledReward(gym.RewardWrapper):
+    """The learner's reward times ``scale`` (the evaluation's figures stay in the tactical reward's units)."""
+
+    def __init__(self, env: gym.Env, scale: float) -> None:
+        super().__init__(env)
+        self.scale = float(scale)
+
+    def reward(self, reward):
+        return reward * self.scale
+
+
+class EpisodeSeeds(gym.Wrapper):
+    """Every reset starts the next training episode of the run: its seed comes from (run seed, index)."""
+
+    def __init__(self, env: gym.Env, seed: int, start: int = 0) -> None:
+        super().__init__(env)
+        self.run_seed, self.index = int(seed), int(start)
+
+    def episode_seed(self, index: int) -> int:
+        return int(np.random.default_rng([self.run_seed, index]).integers(EVAL_SEED_BASE))
+
+    def reset(self, *, seed=None, options=None):
+        seed = self.episode_seed(self.index)
+        self.index += 1
+        return self.env.reset(seed=seed, options=options)
+
+
+def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
+    """The learner, its hyperparameters (options applied) and the env overrides it trains on."""
+    if job.algo not in ALGOS:
+        raise NavtacticError(f"unknown highway algorithm {job.algo!r}; choose one of {', '.join([*ALGOS, 'neat'])}.")
+    algo = ALGOS[job.algo]
+    unknown = sorted(set(job.options) - OPTIONS)
+    if unknown:
+        raise NavtacticError(f"unknown option {unknown[0]!r} for {job.algo}; options: {', '.join(sorted(OPTIONS))}.")
+    s = scenario(job.env)
+    frequency = job.overrides.get("policy_frequency", POLICY_FREQUENCY)
+    if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
+        raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
+    hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
+                                         "reward_scale": s.duration * frequency}
+    action = copy.deepcopy(algo.action)
+    for key, value in job.options.items():
+        if key == "actions_per_axis":
+            if action is None or action["type"] != "DiscreteAction":
+                raise NavtacticError(f"actions_per_axis is an option of dqn, not of {job.algo}.")
+            if not isinstance(value, int) or value < 2:
+                raise NavtacticError(f"actions_per_axis must be an integer of at least 2, not {value!r}.")
+            action["actions_per_axis"] = value
+        elif key not in hyper:
+            raise NavtacticError(f"{key} is not an option of {job.algo}.")
+        else:
+            hyper[key] = value
+    overrides = copy.deepcopy(job.overrides)
+    if action is not None:
+        overrides["action"] = {**overrides.get("action", {}), **action}
+    return algo, hyper, overrides
+
+
+def check_budget(job: HighwayTrainJob) -> None:
+    for name, value in (("--steps", job.steps), ("--minutes", job.minutes)):
+        if value is not None and not value > 0:
+            raise NavtacticError(f"{name} must be positive, not {value}.")
+
+
+def _check_action_space(algo_name: str, algo: Algo, space: gym.Space) -> None:
+    discrete = algo.sb3 == "DQN"
+    if discrete and not isinstance(space, gym.spaces.Discrete):
+        raise NavtacticError(f"{algo_name} needs discrete actions; this scenario's action space is {space}.")
+    if not discrete and not isinstance(space, gym.spaces.Box):
+        raise NavtacticError(f"{algo_name} needs continuous actions; this scenario's action space is {space}.")
+
+
+def build_model(algo: Algo, hyper: dict, env, seed: int):
+    """The SB3 model for ``hyper`` on ``env`` (a gymnasium env or VecEnv)."""
+    cls = sb3.algorithm_class(algo.sb3)
+    kwargs = {k: v for k, v in hyper.items() if k not in ("net_arch", "action_noise_sigma", "reward_scale")}
+    if "action_noise_sigma" in hyper:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        n = env.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hyper["action_noise_sigma"] * np.ones(n))
+    return cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs(algo, hyper),
+               **kwargs)
+
+
+def policy_kwargs(algo: Algo, hyper: dict) -> dict:
+    arch = list(hyper["net_arch"])
+    return {"net_arch": {"pi": arch, "vf": arch}} if algo.sb3 == "PPO" else {"net_arch": arch}
+
+
+class HighwayPolicy:
+    """A trained SB3 policy on a highway scenario: deterministic actions for observations."""
+
+    def __init__(self, kind: str, policy, description: dict) -> None:
+        self.kind, self.policy, self.description = kind, policy, description
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0]
+
+
+def load(directory: Path, sidecar: dict) -> HighwayPolicy:
+    description = sidecar.get("model")
+    if not isinstance(description, dict):
+        raise NavtacticError(f"{directory}'s sidecar does not describe an SB3 model.")
+    return HighwayPolicy(sidecar["kind"], sb3.rebuild_policy(directory, description), description)
+
+
+def check_out_dir(out: Path, resume: bool) -> None:
+    if resume:
+        if sb3.checkpoint_dir(out / CHECKPOINT) is None:
+            raise NavtacticError(f"{out} has no checkpoint to resume from.")
+    elif out.exists() and any(out.iterdir()):
+        raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
+
+
+def train(job: HighwayTrainJob) -> tuple[HighwayPolicy, dict]:
+    """Train ``job``, save the policy and its sidecar into ``job.out``; return it with the summary."""
+    check_budget(job)
+    algo, hyper, overrides = resolve_algo(job)
+    check_out_dir(job.out, job.resume)
+    total = job.steps or algo.steps
+    random_state = RunRandom(job.seed)
+    numpy_outer = np.random.get_state()
+    with torch_run(job.seed, job.threads), random_state.active():
+        try:
+            return _train(job, algo, hyper, overrides, total)
+        finally:
+            np.random.set_state(numpy_outer)
+
+
+def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    env = EpisodeSeeds(make_env(job.env, overrides), job.seed)
+    _check_action_space(job.algo, algo, env.action_space)
+    off_policy = algo.sb3 != "PPO"
+    scale = float(hyper["reward_scale"])
+    vec = DummyVecEnv([lambda: ScaledReward(env, scale)])
+    model = build_model(algo, hyper, vec, job.seed)
+    done_before, seconds_before = 0, 0.0
+    curve: list[dict] = []
+    """One row per training episode: steps so far, seconds, return (tactical units), crash."""
+    checkpoint_dir = job.out / CHECKPOINT
+    if job.resume:
+        if not off_policy:
+            raise NavtacticError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
+        meta = sb3.load_checkpoint(model, checkpoint_dir)
+        if meta.get("algo") != job.algo or meta.get("env") != job.env or meta.get("seed") != job.seed:
+            raise NavtacticError(f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
+                                 f"{meta.get('env')}, seed {meta.get('seed')}).")
+        env.index = meta["next_episode"]
+        curve[:] = meta.get("curve", [])
+        done_before, seconds_before = model.num_timesteps, meta["train_seconds"]
+        if done_before >= total:
+            raise NavtacticError(f"{job.out} has already trained {done_before} of {total} steps.")
+    start = time.perf_counter()
+    deadline = None if job.minutes is None else job.minutes * 60.0 - seconds_before
+    last_checkpoint = [time.perf_counter()]
+    description = sb3.describe(model, algo.sb3, policy_kwargs(algo, hyper))
+
+    def checkpoint() -> None:
+        sb3.save_checkpoint(model, checkpoint_dir, {
+            "algo": job.algo, "env": job.env, "seed": job.seed, "next_episode": env.index - 1,
+            "train_seconds": seconds_before + time.perf_counter() - start, "curve": curve})
+        last_checkpoint[0] = time.perf_counter()
+
+    with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=done_before) as bar:
+
+        class Callback(BaseCallback):
+            """Progress, the clock, and checkpoints. A checkpoint is due after an episode ends and is
+            written when the next rollout starts: then the last transition is stored, the model has
+            trained on it, and the next episode has begun from its own seed, as on resume."""
+
+            episode_return = 0.0
+            due = False
+
+            def _on_rollout_start(self) -> None:
+                if self.due:
+                    checkpoint()
+                    self.due = False
+
+            def _on_step(self) -> bool:
+                self.episode_return += float(self.locals["rewards"][0]) / scale
+                ended = bool(self.locals["dones"][0])
+                if ended:
+                    crashed = self.locals["infos"][0]["rewards"]["collision"] != 0
+                    curve.append({"steps": int(self.num_timesteps), "seconds": round(
+                        seconds_before + time.perf_counter() - start, 2), "return": round(self.episode_return, 5),
+                        "collision": bool(crashed)})
+                    self.episode_return = 0.0
+                    if off_policy and time.perf_counter() - last_checkpoint[0] >= job.checkpoint_minutes * 60:
+                        self.due = True
+                status = None
+                if self.num_timesteps % 50 == 0 or ended:
+                    recent = [row["return"] for row in curve[-20:]]
+                    status = f"return {np.mean(recent):.2f} (last {len(recent)})" if recent else ""
+                bar.advance(status)
+                return deadline is None or time.perf_counter() - start < deadline
+
+        # SB3 counts total_timesteps from the steps already done when it does not reset them
+        model.learn(total_timesteps=total - done_before, callback=Callback(), reset_num_timesteps=not job.resume,
+                    progress_bar=False)
+    train_seconds = seconds_before + time.perf_counter() - start
+    vec.close()
+    job.out.mkdir(parents=True, exist_ok=True)
+    sb3.save_policy_weights(model, job.out)
+    atomic_write_json(job.out / "curve.json", curve)
+    task = {"scenario": scenario(job.env).name, "overrides": overrides}
+    summary = {"algo": job.algo, "env": job.env, "seed": job.seed, "out": str(job.out),
+               "train_steps": int(model.num_timesteps), "train_seconds": round(train_seconds, 3),
+               "train_episodes": env.index, "step_budget": total, "minutes": job.minutes}
+    write_sidecar(job.out, kind=job.algo, config=hyper, seed=job.seed, metrics={},
+                  extra={"level": "highway", "task": task, "model": description,
+                         "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
+                         "train_episodes": env.index, "step_budget": total, "minutes": job.minutes})
+    return load(job.out, read_json(job.out / "policy.json", "model sidecar")), summary
+
+
+def format_seconds(seconds: float) -> str:
+    minutes, secs = divmod(int(math.floor(seconds)), 60)
+    return f"{minutes} min {secs:02d} s"
