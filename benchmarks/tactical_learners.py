@@ -33,22 +33,21 @@ from navtactic.highway.evaluation import format_interval as interval
 from navtactic.stats import format_mean_std
 
 ENV = "highway-fast"
-REFERENCE = {"policy_frequency": 1}
 RUNS = [
     *[{"name": f"sac-s{s}", "algo": "sac", "seed": s, "minutes": 30} for s in range(3)],
+    # a longer horizon: γ = 0.99 a step (0.95 a second) instead of 0.8 a second
+    {"name": "sac-gamma99-s0", "algo": "sac", "seed": 0, "minutes": 30, "set": {"gamma": 0.99}},
     *[{"name": f"dqn-s{s}", "algo": "dqn", "seed": s, "minutes": 10} for s in range(3)],
     *[{"name": f"neat-s{s}", "algo": "neat", "seed": s, "minutes": 10} for s in range(3)],
     {"name": "td3-s0", "algo": "td3", "seed": 0, "minutes": 10},
     {"name": "ppo-s0", "algo": "ppo", "seed": 0, "minutes": 10},
-    {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0, "minutes": 10},
-    # highway-env's scripts/sb3_highway_dqn.py as it is: 1 Hz, γ = 0.8, target network every 50 steps,
-    # 20,000 steps; in our scenario (observation, tactical reward, traffic behind)
-    {"name": "dqn-meta-reference", "algo": "dqn-meta", "seed": 0, "steps": 20_000, "env_set": REFERENCE,
-     "set": {"gamma": 0.8, "target_update_interval": 50}},
+    # highway-env's scripts/sb3_highway_dqn.py as it is (1 Hz, γ = 0.8, 20,000 steps), in our scenario
+    {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0},
 ]
 BASELINES = ("idm", "lane")
-LABELS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO", "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
-          "dqn-meta": "DQN on meta-actions", "dqn-meta-reference": "highway-env's SB3 DQN script (reference)",
+LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
+          "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
+          "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
           "neat": "NEAT", "idm": "IDM+MOBIL", "lane": "lane keeper"}
 
 
@@ -174,7 +173,8 @@ FIGURES = (("collision rate", "collision_rate", 100, "%", 1), ("off-road rate", 
 
 
 def group_of(run: dict) -> str:
-    return "dqn-meta-reference" if run["name"] == "dqn-meta-reference" else run["algo"]
+    """Runs of one learner and setup: the name without its seed."""
+    return run["name"].rsplit("-s", 1)[0]
 
 
 def report(d: dict) -> str:

@@ -6,9 +6,10 @@ algorithm needs it:
 - ``sac``, ``td3``, ``ppo``: the scenario's continuous actions (acceleration, steering).
 - ``dqn``: the thesis's MLP-DQN as SB3 ``DQN`` on highway-env's ``DiscreteAction``, the same
   continuous space quantized (``actions_per_axis`` values per axis, 5 by default: 25 actions).
-- ``dqn-meta``: SB3 ``DQN`` on ``DiscreteMetaAction`` (lane left/right, faster, slower, idle) with the
-  settings of highway-env's ``scripts/sb3_highway_dqn.py``, the reference setup its users know; its
-  target-network period is counted in seconds of driving there (50 steps at 1 Hz), so 250 steps here.
+- ``dqn-meta``: highway-env's ``scripts/sb3_highway_dqn.py``, the reference setup its users know, in
+  our scenario: SB3 ``DQN`` on ``DiscreteMetaAction`` (lane left/right, faster, slower, idle) at its
+  1 Hz (a meta-action is a manoeuvre; ``--env-set policy_frequency=5`` changes it), γ = 0.8, its
+  hyperparameters and its budget of 20,000 steps.
 
 The learners see the tactical reward times ``reward_scale`` (by default the steps of an episode, so
 that a step at the speed limit pays 1, the scale SB3's defaults are tuned for); every reported
@@ -51,6 +52,8 @@ class Algo:
     steps: int
     action: dict | None = None
     """highway-env action config replacing the scenario's continuous one (None: keep it)."""
+    env: dict = field(default_factory=dict)
+    """highway-env config the learner needs on top of the scenario's (before the job's own overrides)."""
     net_arch: list = field(default_factory=lambda: [256, 256])
 
 
@@ -68,8 +71,8 @@ def _algos() -> dict[str, Algo]:
                     action={"type": "DiscreteAction", "actions_per_axis": 5}),
         "dqn-meta": Algo("DQN", {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 200,
                                  "batch_size": 32, "train_freq": 1, "gradient_steps": 1,
-                                 "target_update_interval": 250, "exploration_fraction": 0.7}, steps=100_000,
-                         action={"type": "DiscreteMetaAction"}),
+                                 "target_update_interval": 50, "exploration_fraction": 0.7}, steps=20_000,
+                         action={"type": "DiscreteMetaAction"}, env={"policy_frequency": 1}),
     }
 
 
@@ -132,7 +135,8 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     if unknown:
         raise NavtacticError(f"unknown option {unknown[0]!r} for {job.algo}; options: {', '.join(sorted(OPTIONS))}.")
     s = scenario(job.env)
-    frequency = job.overrides.get("policy_frequency", POLICY_FREQUENCY)
+    overrides = copy.deepcopy(algo.env) | copy.deepcopy(job.overrides)
+    frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
     hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
@@ -149,7 +153,6 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
             raise NavtacticError(f"{key} is not an option of {job.algo}.")
         else:
             hyper[key] = value
-    overrides = copy.deepcopy(job.overrides)
     if action is not None:
         overrides["action"] = {**overrides.get("action", {}), **action}
     return algo, hyper, overrides
