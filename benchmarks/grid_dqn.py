@@ -26,10 +26,10 @@ import torch
 from navtactic.artifacts import atomic_write, atomic_write_json, atomic_write_text
 from navtactic.grid import thesis
 from navtactic.grid.bench import step_throughput
+from navtactic.grid.dqn import FAST_DEFAULTS, THESIS_DEFAULTS
+from navtactic.grid.job import GridTrainJob, first_reached, read_curve_csv, train_grid_policy
 from navtactic.grid.metrics import format_rate, rollout
 from navtactic.grid.world import GridWorld
-from navtactic.learn.dqn import FAST_DEFAULTS, THESIS_DEFAULTS
-from navtactic.learn.gridjob import GridTrainJob, first_reached, read_curve_csv, train_grid_policy
 from navtactic.learn.policy import load_policy
 from navtactic.stats import format_mean_std
 

@@ -24,10 +24,10 @@ import sys
 from pathlib import Path
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.grid.job import GridTrainJob, first_reached, train_grid_policy
 from navtactic.grid.metrics import format_rate
+from navtactic.grid.neat import CHECKPOINT, read_checkpoint
 from navtactic.grid.thesis import NEAT_FINAL
-from navtactic.learn.gridjob import GridTrainJob, first_reached, train_grid_policy
-from navtactic.learn.neat.train import CHECKPOINT, read_checkpoint
 from navtactic.stats import format_mean_std
 
 OPTIONS = {"generations": 1_000_000, "checkpoint_every": 25}

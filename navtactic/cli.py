@@ -103,9 +103,9 @@ def grid_train(
     as_json: JsonFlag = False,
 ) -> None:
     """Train a grid policy, save it into OUT and print its Table 4.13 figures."""
+    from navtactic.grid.job import GridTrainJob, train_grid_policy
     from navtactic.grid.metrics import GridMetrics, format_table
     from navtactic.grid.world import GridSpec
-    from navtactic.learn.gridjob import GridTrainJob, train_grid_policy
 
     for name, value in (("--train-grids", train_grids), ("--epochs", epochs), ("--updates", updates),
                         ("--lr", lr), ("--generations", generations), ("--minutes", minutes),
@@ -137,8 +137,8 @@ def grid_eval(
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate a saved grid policy: the Table 4.13 figures on the chosen grid set."""
+    from navtactic.grid.job import evaluate_policy_dir
     from navtactic.grid.metrics import format_table
-    from navtactic.learn.gridjob import evaluate_policy_dir
 
     metrics, sidecar = evaluate_policy_dir(model, split)
     emit({"kind": sidecar["kind"], "split": split, **metrics.to_dict()}, as_json,
@@ -156,8 +156,8 @@ def grid_neat_sweep(
     as_json: JsonFlag = False,
 ) -> None:
     """The thesis's single-parameter NEAT experiments with neat-thesis over several seeds (finished runs are reused)."""
-    from navtactic.learn.gridjob import GridTrainJob
-    from navtactic.learn.neat.sweep import run_sweep
+    from navtactic.grid.job import GridTrainJob
+    from navtactic.grid.neat_sweep import run_sweep
 
     for name, value in (("--seeds", seeds), ("--generations", generations), ("--train-grids", train_grids),
                         ("--workers", workers)):
@@ -210,7 +210,7 @@ def bench_neat_eval(
     as_json: JsonFlag = False,
 ) -> None:
     """The batched NEAT evaluator against FeedForwardNetwork.activate, same genomes, same grids, same run."""
-    from navtactic.learn.neat.bench import neat_eval_benchmark
+    from navtactic.grid.neat_bench import neat_eval_benchmark
 
     positive("--genomes", genomes)
     positive("--grids", grids)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
+from navtactic.grid.job import GridTrainJob, evaluate_policy_dir, train_grid_policy
 from navtactic.grid.metrics import evaluate
-from navtactic.learn.gridjob import GridTrainJob, evaluate_policy_dir, train_grid_policy
 from navtactic.learn.policy import load_policy
 
 FAST = {"updates": 250, "envs": 256, "batch": 256, "eval_every": 125, "target_every": 50, "threads": 1}
@@ -80,7 +80,7 @@ def test_dqn_thesis_learns_and_repeats(tmp_path, world):
 def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world):
     """With lr 0 and no exploration the network never changes and plays greedily: every epoch leaves
     unsolved exactly the training grids that the initial network fails, however often each is repeated."""
-    from navtactic.learn.dqn import THESIS_DEFAULTS, build_net
+    from navtactic.grid.dqn import THESIS_DEFAULTS, build_net
 
     opts = {"lr": 0.0, "epsilon_start": 0.0, "epsilon_floor": 0.0, "epochs": 3, "max_repeats": 2, "curve_every": 1000}
     summary = train_grid_policy(GridTrainJob(algo="dqn-thesis", seed=5, out=tmp_path / "still", train_grids=200,
@@ -95,7 +95,7 @@ def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world)
 
 
 def test_thesis_network_shape():
-    from navtactic.learn.dqn import QNet
+    from navtactic.grid.dqn import QNet
 
     net = QNet(144, [150, 200])
     shapes = [tuple(p.shape) for p in net.parameters()]

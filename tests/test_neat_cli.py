@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from navtactic.learn.gridjob import train_grid_policy
-from navtactic.learn.neat.config import shipped_config_path
+from navtactic.grid.job import train_grid_policy
+from navtactic.grid.neat import grid_config_path
 from tests.conftest import assert_clean_error, run_cli
 
 SMALL = [
@@ -38,7 +38,7 @@ def snapshot(directory: Path) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
-    from navtactic.learn.gridjob import GridTrainJob
+    from navtactic.grid.job import GridTrainJob
 
     out = tmp_path_factory.mktemp("cli") / "run"
     train_grid_policy(
@@ -65,7 +65,7 @@ def test_bench_neat_eval_reports_agreement_with_neat_python():
 
 
 def edited_config(tmp_path: Path, old: str, new: str) -> Path:
-    text = shipped_config_path("thesis.cfg").read_text()
+    text = grid_config_path("thesis.cfg").read_text()
     assert old in text
     path = tmp_path / "bad.cfg"
     path.write_text(text.replace(old, new, 1))

@@ -8,21 +8,19 @@ import neat
 import numpy as np
 import pytest
 
-from navtactic.grid.world import REWARD_HIT, REWARD_PLUS, REWARD_STEP, GridWorld
-from navtactic.learn.neat.bench import evolved_population
-from navtactic.learn.neat.config import GridGenome, load_config
-from navtactic.learn.neat.evaluator import (
-    ACTIVATIONS,
+from navtactic.grid.neat import grid_config_path
+from navtactic.grid.neat_bench import evolved_population
+from navtactic.grid.neat_rollout import (
     Encoding,
-    compile_genome,
-    compile_parts,
-    feed_forward_layers,
     grid_fitness,
     grid_rollout,
     max_returns,
     numpy_rollout,
     reference_rollout,
 )
+from navtactic.grid.world import REWARD_HIT, REWARD_PLUS, REWARD_STEP, GridWorld
+from navtactic.learn.neat.config import GridGenome, load_config
+from navtactic.learn.neat.evaluator import ACTIVATIONS, compile_genome, compile_parts, feed_forward_layers
 from navtactic.learn.runscope import RunRandom
 
 
@@ -34,7 +32,7 @@ def world() -> GridWorld:
 def random_population(num_inputs: int, seed: int, size: int = 24, generations: int = 10):
     """Genomes grown under random fitness with every activation, biases, and links switched off."""
     config = load_config(
-        None,
+        grid_config_path(),
         num_inputs,
         {
             "NEAT": {"pop_size": str(size)},
@@ -183,7 +181,7 @@ def test_fitness_of_a_genome_that_always_goes_right(world):
 
 def test_one_mutation_per_baby_keeps_weights_when_a_neuron_is_added():
     config = load_config(
-        None,
+        grid_config_path(),
         144,
         {
             "NEAT": {"pop_size": "20"},
@@ -254,7 +252,7 @@ def test_output_activation_is_fixed_for_the_output_neurons():
     overrides = {"NEAT": {"pop_size": "12"},
                  "GridGenome": {"output_activation": "identity", "activation_options": "relu sigmoid",
                                 "activation_mutate_rate": "0.5", "node_add_prob": "0.5"}}
-    config = load_config(None, 144, overrides)
+    config = load_config(grid_config_path(), 144, overrides)
     genomes = evolved_population(config, config.pop_size, seed=4, generations=6)
     outputs = {g.nodes[k].activation for g in genomes for k in range(4)}
     hidden = {n.activation for g in genomes for k, n in g.nodes.items() if k > 3}

@@ -18,14 +18,15 @@ import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.world import GridWorld
-from navtactic.learn.gridjob import (
+from navtactic.grid.job import (
     GridTrainJob,
     evaluate_policy_dir,
     fit_grid_policy,
     read_curve_csv,
     train_grid_policy,
 )
+from navtactic.grid.neat import grid_config_path
+from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import load_config
 from navtactic.learn.policy import load_policy
@@ -213,7 +214,7 @@ def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
 
 @pytest.mark.slow
 def test_sweep_reads_back_finished_runs(tmp_path):
-    from navtactic.learn.neat.sweep import run_sweep
+    from navtactic.grid.neat_sweep import run_sweep
 
     job = small_job(tmp_path, generations=1, algo="neat-thesis")
     first = run_sweep("4.18", [0, 1], 1, tmp_path, job)
@@ -228,7 +229,7 @@ def test_sweep_reads_back_finished_runs(tmp_path):
 
 
 def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_path):
-    from navtactic.learn.neat.train import _sample
+    from navtactic.grid.neat import _sample
 
     a = _sample(3, 5, 300, 100)
     assert len(a) == 100 and len(set(a.tolist())) == 100 and (np.diff(a) > 0).all()
@@ -245,12 +246,12 @@ def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_pa
 
 
 def test_distance_matrix_equals_genome_distance(trained):
+    from navtactic.grid.neat import CHECKPOINT
     from navtactic.learn.neat import genome_io
     from navtactic.learn.neat.config import DistanceMatrix, load_config
-    from navtactic.learn.neat.train import CHECKPOINT
 
     out, _, _ = trained
-    config = load_config(None, 144, {"NEAT": {"pop_size": "24"}})
+    config = load_config(grid_config_path(), 144, {"NEAT": {"pop_size": "24"}})
     gc = config.genome_config
     data = json.loads((out / CHECKPOINT).read_text())
     genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
@@ -280,21 +281,21 @@ def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch)
 
 
 def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
-    from navtactic.learn.neat.config import config_text, shipped_config_path
+    from navtactic.learn.neat.config import config_text
 
     setups = (("neat", "fast.cfg", "ego", 1500), ("neat-thesis", "thesis.cfg", "thesis", 0))
     for algo, shipped, encoding, sample in setups:
         out = tmp_path / algo
         train_grid_policy(small_job(out, generations=2, algo=algo, checkpoint_every=1))
-        expected = config_text(load_config(shipped_config_path(shipped), 144, {"NEAT": {"pop_size": "24"}}))
+        expected = config_text(load_config(grid_config_path(shipped), 144, {"NEAT": {"pop_size": "24"}}))
         assert (out / "neat.cfg").read_text() == expected, algo
         sidecar = json.loads((out / "policy.json").read_text())
         assert sidecar["kind"] == algo
         assert (sidecar["config"]["encoding"], sidecar["config"]["train_sample"]) == (encoding, sample)
-    fast = load_config(shipped_config_path("fast.cfg"), 144)
+    fast = load_config(grid_config_path("fast.cfg"), 144)
     assert fast.reproduction_config.one_mutation_per_baby and fast.species_set_config.matrix_distances
     # an explicit config file is kept as its path (text, so checkpoints stay JSON)
-    given = ROOT / "navtactic" / "learn" / "neat" / "thesis.cfg"
+    given = ROOT / "navtactic" / "grid" / "data" / "thesis.cfg"
     train_grid_policy(small_job(tmp_path / "given", generations=1, neat_config=given))
     assert json.loads((tmp_path / "given" / "checkpoint.json").read_text())["options"]["neat_config"] == str(given)
 
@@ -302,7 +303,7 @@ def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
 def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, world):
     """Generation by generation in turns, as a batch runner could; neither run nor the process's own
     random state notices the other."""
-    from navtactic.learn.neat.train import grid_evolution, grid_policy
+    from navtactic.grid.neat import grid_evolution, grid_policy
 
     train, test = world.split(300, 200, 0)
     seeds = (7, 8)

@@ -23,9 +23,9 @@ from navtactic.errors import NavtacticError
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
 from navtactic.highway.scenarios import make_env, scenario
 from navtactic.learn.neat import genome_io
+from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
-from navtactic.learn.neat.evaluator import CompiledNet
-from navtactic.learn.neat.train import net_from_dict
+from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
 
 GENOME = "genome.json"
 ENCODING = "kinematics"
@@ -202,7 +202,8 @@ def train_neat(job: HighwayNeatJob) -> tuple[HighwayNeatPolicy, dict]:
     run = Evolution(out=out, seed=job.seed, algo="neat", opts=opts, given=set(job.options) | (
                     {"generations"} if job.generations is not None else set()),
                     identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
-                    shipped_config="highway.cfg", resume=job.resume, make_task=make_task)
+                    shipped_config=shipped_config_path("navtactic.highway", "neat.cfg"), resume=job.resume,
+                    make_task=make_task)
 
     def describe(row: dict) -> str:
         return (f"gen {row['generation']} validation return {row['validation_return']:.2f}, "

@@ -33,10 +33,10 @@ class Policy(Protocol):
 
 # (level, kind) -> "module:function" that loads (directory, sidecar) -> Policy; imported lazily.
 LOADERS: dict[tuple[str, str], str] = {
-    ("grid", "dqn"): "navtactic.learn.dqn:load",
-    ("grid", "dqn-thesis"): "navtactic.learn.dqn:load",
-    ("grid", "neat"): "navtactic.learn.neat.train:load",
-    ("grid", "neat-thesis"): "navtactic.learn.neat.train:load",
+    ("grid", "dqn"): "navtactic.grid.dqn:load",
+    ("grid", "dqn-thesis"): "navtactic.grid.dqn:load",
+    ("grid", "neat"): "navtactic.grid.neat:load",
+    ("grid", "neat-thesis"): "navtactic.grid.neat:load",
     **{("highway", kind): "navtactic.highway.train:load" for kind in ("sac", "td3", "ppo", "dqn", "dqn-meta")},
     ("highway", "neat"): "navtactic.highway.neat:load",
 }

@@ -26,8 +26,6 @@ from neat.math_util import mean
 from navtactic.errors import NavtacticError
 from navtactic.learn.runscope import RunRandom
 
-THESIS_CONFIG = "thesis.cfg"
-
 
 class DynamicSpeciesSet(neat.DefaultSpeciesSet):
     """Speciation whose threshold moves to keep the number of species in a range (MultiNEAT's
@@ -514,9 +512,10 @@ SECTION_CLASSES = {
 SECTIONS = ("NEAT", *SECTION_CLASSES)
 
 
-def shipped_config_path(name: str = THESIS_CONFIG) -> Path:
-    """A config file shipped with navtactic (``thesis.cfg``, ``fast.cfg``)."""
-    return Path(str(resources.files("navtactic.learn.neat") / name))
+def shipped_config_path(package: str, name: str) -> Path:
+    """A NEAT config file shipped in ``package``'s ``data`` folder (the grid's ``thesis.cfg`` and
+    ``fast.cfg``, the highway's ``neat.cfg``)."""
+    return Path(str(resources.files(package) / "data" / name))
 
 
 def read_config_file(path: Path) -> configparser.ConfigParser:
@@ -539,15 +538,15 @@ def read_config_file(path: Path) -> configparser.ConfigParser:
 
 
 def load_config(
-    path: Path | None, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None, num_outputs: int = 4
+    path: Path, num_inputs: int, overrides: dict[str, dict[str, str]] | None = None, num_outputs: int = 4
 ) -> neat.Config:
     """Load and check a neat-python config for a task with ``num_inputs`` inputs and ``num_outputs``
     outputs (the grid: 4, up, down, left, right).
 
-    ``path`` None is the shipped ``thesis.cfg``; ``overrides`` maps section -> key -> value (strings
+    ``overrides`` maps section -> key -> value (strings
     as in the file, ``--neat-set``), applied before parsing.
     """
-    path = Path(path) if path is not None else shipped_config_path()
+    path = Path(path)
     parser = read_config_file(path)
     given = set()
     for section, items in (overrides or {}).items():

@@ -28,7 +28,7 @@ import numpy as np
 from navtactic.artifacts import atomic_write_text, read_json
 from navtactic.errors import NavtacticError
 from navtactic.learn.neat import genome_io
-from navtactic.learn.neat.config import config_from_text, config_text, load_config, shipped_config_path
+from navtactic.learn.neat.config import config_from_text, config_text, load_config
 from navtactic.learn.neat.evaluator import CompiledNet, compile_genome
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom
@@ -222,7 +222,7 @@ class Evolution:
     """
 
     def __init__(self, *, out: Path, seed: int, algo: str, opts: dict, given: set[str], identity: dict,
-                 shipped_config: str, resume: bool, make_task: Callable[[dict], NeatTask]) -> None:
+                 shipped_config: Path, resume: bool, make_task: Callable[[dict], NeatTask]) -> None:
         self.out, self.seed, self.algo, self.identity = Path(out), int(seed), algo, identity
         self.ckpt_path = self.out / CHECKPOINT
         data = self._checkpoint() if resume else None
@@ -237,7 +237,7 @@ class Evolution:
             overrides = parse_overrides(opts["neat_set"])
             path = opts["neat_config"]
             if path is None:  # a shipped file is written for one input count; the task decides
-                path = shipped_config_path(shipped_config)
+                path = shipped_config
                 overrides.setdefault("GridGenome", {}).setdefault("num_inputs", str(n_inputs))
             # the run goes on from the resolved text, so a resumed run reads exactly what this one read
             self.text = config_text(load_config(path, n_inputs, overrides, n_outputs))

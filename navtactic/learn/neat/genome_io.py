@@ -21,7 +21,6 @@ from typing import Any
 
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import NavtacticError
-from navtactic.learn.neat.evaluator import Encoding
 
 GENOME_FORMAT = "navtactic-neat-genome"
 CHECKPOINT_FORMAT = "navtactic-neat-checkpoint"
@@ -133,9 +132,9 @@ def save_genome_file(path: Path, genome: dict[str, Any], num_inputs: int, encodi
     )
 
 
-def load_genome_file(path: Path, num_outputs: int = 4, encodings: tuple[str, ...] | None = None) -> dict:
-    """Read and check a genome file of a task with ``num_outputs`` outputs and one of ``encodings``
-    (default: the grid's); anything foreign or corrupt is one NavtacticError sentence."""
+def load_genome_file(path: Path, num_outputs: int, encodings: tuple[str, ...]) -> dict:
+    """Read and check a genome file of a task with ``num_outputs`` outputs and one of ``encodings``;
+    anything foreign or corrupt is one NavtacticError sentence."""
     data = read_json(path, "NEAT genome")
     if not isinstance(data, dict) or data.get("format") != GENOME_FORMAT:
         raise NavtacticError(f"{path} is not a navtactic NEAT genome (no format {GENOME_FORMAT!r}).")
@@ -149,7 +148,7 @@ def load_genome_file(path: Path, num_outputs: int = 4, encodings: tuple[str, ...
         output_keys = [_int(k, "an output key") for k in data["output_keys"]]
         if output_keys != list(range(num_outputs)):
             raise ValueError(f"the outputs are not the task's {num_outputs} outputs 0..{num_outputs - 1}")
-        if data.get("encoding") not in (encodings or Encoding.NAMES):
+        if data.get("encoding") not in encodings:
             raise ValueError(f"unknown encoding {data.get('encoding')!r}")
         check_genes(data, num_inputs, output_keys)
     except (KeyError, TypeError, ValueError) as exc:

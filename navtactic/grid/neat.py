@@ -21,8 +21,10 @@ from typing import Any
 import numpy as np
 
 from navtactic.errors import NavtacticError
+from navtactic.grid.neat_rollout import Encoding, grid_fitness, grid_rollout, max_returns
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.neat import genome_io
+from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import (  # noqa: F401  (CHECKPOINT, read_checkpoint: the run's files)
     CHECKPOINT,
     CORE_OPTIONS,
@@ -31,14 +33,7 @@ from navtactic.learn.neat.core import (  # noqa: F401  (CHECKPOINT, read_checkpo
     evolve,
     read_checkpoint,
 )
-from navtactic.learn.neat.evaluator import (
-    CompiledNet,
-    Encoding,
-    compile_parts,
-    grid_fitness,
-    grid_rollout,
-    max_returns,
-)
+from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
 
 GENOME = "genome.json"
 OPTIONS = {**CORE_OPTIONS, "encoding": "thesis", "train_sample": 0}
@@ -77,20 +72,9 @@ class NeatPolicy:
         write_network_reports(self.genome, self.net.num_inputs, directory)
 
 
-def net_from_dict(genome: dict, num_outputs: int = 4) -> CompiledNet:
-    """The batched network of a JSON genome (its outputs are nodes 0 .. num_outputs - 1)."""
-    num_inputs = genome.get("num_inputs") or max(-c["in"] for c in genome["connections"] if c["in"] < 0)
-    return compile_parts(
-        num_inputs,
-        list(range(num_outputs)),
-        {n["key"]: (n["bias"], n["response"], n["activation"], n["aggregation"]) for n in genome["nodes"]},
-        [(c["in"], c["out"], c["weight"]) for c in genome["connections"] if c["enabled"]],
-    )
-
-
 def load(directory: Path, sidecar: dict) -> NeatPolicy:
     """Loader registered for the NEAT kinds: the JSON genome of a policy folder."""
-    data = genome_io.load_genome_file(Path(directory) / GENOME)
+    data = genome_io.load_genome_file(Path(directory) / GENOME, 4, Encoding.NAMES)
     spec = GridSpec.from_dict(sidecar["grid_spec"])
     expected = Encoding.input_count(spec, data["encoding"])
     if data["num_inputs"] != expected:
@@ -173,6 +157,11 @@ def _sample(seed: int, generation: int, n: int, size: int) -> np.ndarray | None:
 
 
 
+def grid_config_path(name: str = "thesis.cfg") -> Path:
+    """A NEAT config shipped for the grid: ``thesis.cfg`` (the thesis's settings) or ``fast.cfg``."""
+    return shipped_config_path("navtactic.grid", name)
+
+
 # -- the grid task for the NEAT core --------------------------------------------------------------
 class GridNeatTask:
     """The grid's fitness for the NEAT core: each generation's genomes on the training grids (or on the
@@ -217,7 +206,8 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
 
     return Evolution(out=Path(job.out), seed=job.seed, algo=job.algo, opts=resolve_options(job.algo, job.options),
                      given=set(job.options), identity={"split": job.split_config(), "grid_spec": job.spec.to_dict()},
-                     shipped_config=ALGOS[job.algo]["shipped_config"], resume=job.resume, make_task=make_task)
+                     shipped_config=grid_config_path(ALGOS[job.algo]["shipped_config"]), resume=job.resume,
+                     make_task=make_task)
 
 
 def grid_policy(run: Evolution, job) -> NeatPolicy:

@@ -14,14 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-ACTIVATION_CODES = {
-    name: i
-    for i, name in enumerate(
-        ("sigmoid", "tanh", "sin", "gauss", "relu", "elu", "lelu", "selu", "softplus", "identity",
-         "clamped", "inv", "log", "exp", "abs", "hat", "square", "cube")
-    )
-}
-"""Activation names as the kernel's integer codes (the same 18 as neat-python's built-ins)."""
+from navtactic.learn.neat.evaluator import ACTIVATION_CODES  # noqa: F401  (the codes _activate reads)
 
 _SELU_LAMBDA = 1.0507009873554804934193349852946
 _SELU_ALPHA = 1.6732632423543772848170429916717

@@ -19,10 +19,10 @@ from navtactic.learn.policy import Policy, load_policy, resolve
 
 # algorithm name -> "module:function" that trains: (GridTrainJob, world, train, test) -> (policy, info dict).
 TRAINERS: dict[str, str] = {
-    "dqn": "navtactic.learn.dqn:train_dqn",
-    "dqn-thesis": "navtactic.learn.dqn:train_thesis",
-    "neat": "navtactic.learn.neat.train:train_neat",
-    "neat-thesis": "navtactic.learn.neat.train:train_neat",
+    "dqn": "navtactic.grid.dqn:train_dqn",
+    "dqn-thesis": "navtactic.grid.dqn:train_thesis",
+    "neat": "navtactic.grid.neat:train_neat",
+    "neat-thesis": "navtactic.grid.neat:train_neat",
 }
 
 

@@ -71,7 +71,7 @@ CHECKPOINTS = (100, 250, 500, 750, 1000)
 
 def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_template) -> dict:
     """Run (or read back) every value x seed of ``table``; write ``sweep-<table>.md`` and ``.json``."""
-    from navtactic.learn.gridjob import train_grid_policy
+    from navtactic.grid.job import train_grid_policy
 
     if table not in TABLES:
         raise NavtacticError(f"unknown table {table!r}; choose one of {', '.join(TABLES)}.")
@@ -129,7 +129,7 @@ def run_sweep(table: str, seeds: list[int], generations: int, out: Path, job_tem
 
 
 def _curve_marks(run_dir: Path, marks: list[int]) -> list[float]:
-    from navtactic.learn.gridjob import read_curve_csv
+    from navtactic.grid.job import read_curve_csv
 
     rates = {int(r["grids_seen"]): r["solved_rate"] for r in read_curve_csv(run_dir / "curve.csv")}
     last = max(rates)

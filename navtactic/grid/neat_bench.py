@@ -1,7 +1,7 @@
 """Benchmark of the batched NEAT evaluator against a loop over neat-python's FeedForwardNetwork.activate.
 
 Both sides play the same genomes on the same grids with the same world. The loop side is
-:func:`~navtactic.learn.neat.evaluator.reference_rollout`, how the thesis evaluated (Algorithm 2):
+:func:`~navtactic.grid.neat_rollout.reference_rollout`, how the thesis evaluated (Algorithm 2):
 one grid, one step, one ``activate`` at a time. ``max_abs_diff`` is
 the largest difference between the two sides' network outputs over every state the loop visited;
 the returns and the solved grids of both sides must agree exactly (``returns_equal``).
@@ -15,9 +15,11 @@ import time
 import neat
 import numpy as np
 
+from navtactic.grid.neat import grid_config_path
+from navtactic.grid.neat_rollout import Encoding, grid_rollout, reference_rollout
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat.config import load_config
-from navtactic.learn.neat.evaluator import Encoding, compile_genome, grid_rollout, reference_rollout
+from navtactic.learn.neat.evaluator import compile_genome
 from navtactic.learn.runscope import RunRandom
 
 
@@ -42,7 +44,7 @@ def neat_eval_benchmark(
 ) -> dict:
     world = GridWorld()
     enc = Encoding(world, encoding)
-    config = load_config(None, enc.num_inputs, {"NEAT": {"pop_size": str(max(genomes, 10))}})
+    config = load_config(grid_config_path(), enc.num_inputs, {"NEAT": {"pop_size": str(max(genomes, 10))}})
     population = evolved_population(config, genomes, seed)
     idx = np.sort(np.random.default_rng(seed).choice(len(world), size=min(grids, len(world)), replace=False))
     grid_rollout(compile_genome(population[0], config.genome_config), enc, idx)  # loads the kernel
