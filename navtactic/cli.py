@@ -220,6 +220,22 @@ def bench_neat_eval(
                      f"max |output diff| {r['max_abs_diff']:.2e}")
 
 
+NetOption = Annotated[str | None, typer.Option(help="corridor: the SUMO network of the route (a path or a known "
+                                                    "name such as A10KW).")]
+FromOption = Annotated[str | None, typer.Option("--from", help="corridor: the route's start edge.")]
+ToOption = Annotated[str | None, typer.Option("--to", help="corridor: the route's target edge.")]
+
+
+def route_overrides(net: str | None, from_edge: str | None, to_edge: str | None) -> dict:
+    """The corridor's route as env config, when --net, --from and --to are given (all or none)."""
+    given = [v is not None for v in (net, from_edge, to_edge)]
+    if not any(given):
+        return {}
+    if not all(given):
+        raise NavtacticError("a corridor route needs all of --net, --from and --to.")
+    return {"route": {"net": net, "from": from_edge, "to": to_edge}}
+
+
 @tactical_app.command("train")
 def tactical_train(
     algo: Annotated[str, typer.Option(help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
@@ -234,6 +250,9 @@ def tactical_train(
                                                    "JSON, else as text); repeatable.")] = None,
     env_set: Annotated[list[str] | None, typer.Option(help="A highway-env config key as KEY=VALUE on top of the "
                                                            "scenario's (e.g. vehicles_density=1.5).")] = None,
+    net: NetOption = None,
+    from_edge: FromOption = None,
+    to_edge: ToOption = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")] = False,
     workers: Annotated[int, typer.Option(help="neat: processes evaluating genomes.")] = 1,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
@@ -247,6 +266,7 @@ def tactical_train(
     positive("--workers", workers)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
+    overrides.update(route_overrides(net, from_edge, to_edge))
     if algo == "neat":
         from navtactic.highway.neat import HighwayNeatJob, train_neat
 
@@ -274,6 +294,9 @@ def tactical_eval(
     episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
     seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
     gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,
+    net: NetOption = None,
+    from_edge: FromOption = None,
+    to_edge: ToOption = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
@@ -284,6 +307,7 @@ def tactical_eval(
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     name, policy, env_name, overrides = task_policy(model, baseline, env)
+    overrides = {**overrides, **route_overrides(net, from_edge, to_edge)}
     if gif is not None:
         from navtactic.highway.evaluation import write_gif
 
@@ -292,6 +316,8 @@ def tactical_eval(
     rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
             ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
             ("mean progress", "mean_progress_m", 1, " m")]
+    if "route_completion_rate" in summary:
+        rows.append(("route completion", "route_completion_rate", 100, "%"))
     text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
     for label, key, scale, unit in rows:
         text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")

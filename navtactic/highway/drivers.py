@@ -52,7 +52,9 @@ class _ShadowDriver(Driver):
     def reset(self, env) -> None:
         super().reset(env)
         ego = self.env.vehicle
-        self.shadow = self.vehicle_class(self.env.road, ego.position.copy(), heading=ego.heading, speed=ego.speed,
+        cls = getattr(self.env, "driver_class", self.vehicle_class) if self.vehicle_class is IDMVehicle else (
+            self.vehicle_class)
+        self.shadow = cls(self.env.road, ego.position.copy(), heading=ego.heading, speed=ego.speed,
                                          target_lane_index=ego.lane_index, target_speed=ego.lane.speed_limit)
 
     def command(self) -> tuple[float, float]:

@@ -84,6 +84,7 @@ ENVS = {
     "navtactic/highway-v0": "navtactic.highway.envs:HighwayAroundEnv",
     "navtactic/highway-fast-v0": "navtactic.highway.envs:HighwayFastAroundEnv",
     "navtactic/merge-continuous-v0": "navtactic.highway.envs:ContinuousMergeEnv",
+    "navtactic/Corridor-v0": "navtactic.highway.corridor:CorridorEnv",
 }
 """Our environments' gymnasium ids and entry points (registered by :func:`register`)."""
 

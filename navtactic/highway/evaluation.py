@@ -36,6 +36,8 @@ class Episode:
     offroad: bool
     time_limit: bool
     """The episode ran to its time limit (no crash, not off the road, no goal of its own)."""
+    route_completed: bool | None = None
+    """The corridor: the ego reached the end of its route (None on scenarios without a route)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -64,9 +66,11 @@ def run_episode(env, policy, seed: int) -> Episode:
         offroad |= info["offroad"]
         steps += 1
     frequency = env.unwrapped.config["policy_frequency"]
+    completed = info.get("route_completed")
     return Episode(seed=seed, steps=steps, seconds=steps / frequency, episode_return=total, progress_m=progress,
                    mean_speed=float(np.mean(speeds)), collision=collision, offroad=offroad,
-                   time_limit=bool(truncated and not terminated))
+                   time_limit=bool(truncated and not terminated),
+                   route_completed=None if completed is None else bool(completed))
 
 
 def summarise(episodes: list[Episode]) -> dict:
@@ -78,6 +82,8 @@ def summarise(episodes: list[Episode]) -> dict:
         "mean_return": [e.episode_return for e in episodes],
         "mean_progress_m": [e.progress_m for e in episodes],
     }
+    if all(e.route_completed is not None for e in episodes):
+        columns["route_completion_rate"] = [float(e.route_completed) for e in episodes]
     out: dict = {"episodes": len(episodes)}
     for name, values in columns.items():
         out[name] = float(np.mean(values))

@@ -26,6 +26,7 @@ otherwise):
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -112,6 +113,10 @@ SCENARIOS: dict[str, Scenario] = {
                  reference_id="highway-v0"),
         Scenario("exit", "exit-v0", "highway-env's exit: leave the highway at the exit on the right",
                  duration=18.0),
+        Scenario("corridor", "navtactic/Corridor-v0", "lanes built from a navigation route on a SUMO network "
+                 "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
+                 "is the route at 60% of its speed limits plus 10 s", duration=0.0,
+                 config={"route": {"net": "A10KW", "from": "290296351", "to": "264308373"}}),
         Scenario("merge", "navtactic/merge-continuous-v0", "highway-env's merge-v0 (vehicles join from an "
                  "access ramp), made to accept continuous actions", duration=20.0, reference_id="merge-v0"),
     )
@@ -136,5 +141,33 @@ def make_env(name: str, overrides: dict | None = None) -> gym.Env:
 
     s = scenario(name)
     register()
-    env = gym.make(s.env_id, config=s.env_config(overrides))
-    return TacticalReward(env, duration=s.duration)
+    config = s.env_config(overrides)
+    duration = s.duration
+    if s.name == "corridor":
+        segments = corridor_segments(config.pop("route", None))
+        config["corridor"] = segments
+        duration = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
+        config["duration"] = duration
+    env = gym.make(s.env_id, config=config)
+    return TacticalReward(env, duration=duration)
+
+
+def corridor_segments(route: dict | None) -> list[dict]:
+    """The segments of a route spec ``{"net": NET, "from": EDGE, "to": EDGE}``: A* on the network, then
+    :func:`navtactic.nav.corridor.corridor`."""
+    if not isinstance(route, dict) or not {"net", "from", "to"} <= set(route):
+        raise NavtacticError("the corridor scenario needs a route: --net NET --from EDGE --to EDGE "
+                             "(env config route = {net, from, to}).")
+    return [dict(s) for s in _corridor(str(route["net"]), str(route["from"]), str(route["to"]))]
+
+
+@functools.lru_cache(maxsize=8)
+def _corridor(net: str, source: str, target: str) -> tuple:
+    from navtactic.nav.corridor import corridor
+    from navtactic.nav.graph import load_graph
+    from navtactic.nav.networks import resolve_network
+    from navtactic.nav.router import Router
+
+    graph = load_graph(resolve_network(net))
+    route = Router(graph).route(source, target)
+    return tuple(tuple(s.to_dict().items()) for s in corridor(graph, route.edges))

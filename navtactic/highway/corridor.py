@@ -1,0 +1,220 @@
+"""``navtactic/Corridor-v0``: highway-env lanes built from a navigation route, one segment per route edge.
+
+The road is made of the route's :class:`~navtactic.nav.corridor.Segment` s laid end to end along x:
+each segment has its edge's length, speed limit and lane count. Lanes that continue onto the next
+segment line up with the lanes they lead to (the first continuing pair sets the next segment's
+lateral offset); a lane that does not continue (a lane drop, or a lane that turns off the route) is
+``forbidden`` for lane changes into it and ends at an obstacle, as merge-v0's access ramp does, so
+IDM brakes before the end and MOBIL merges away. Neighbours are searched across segment boundaries
+(highway-env's ``neighbour_vehicles_connected_lanes``).
+
+Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: MOBIL must change out of a lane that
+ends) following the corridor; like our highway
+scenarios, ``vehicles_behind`` of it starts behind the ego. An episode ends when the ego reaches the
+end of the route (``info["route_completed"]``), crashes, leaves the road, or leaves a segment in a
+lane that does not continue (``info["missed_lane"]``: it missed its route), and at the time limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env import utils
+from highway_env.envs.common.abstract import AbstractEnv
+from highway_env.road.lane import LineType, StraightLane
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.objects import Obstacle
+
+from navtactic.errors import NavtacticError
+
+
+def node(k: int) -> str:
+    return f"s{k}"
+
+
+class CorridorVehicle(IDMVehicle):
+    """highway-env's IDM+MOBIL, with one change for lanes that end: in a forbidden lane (one that does
+    not continue) a change to a neighbouring lane is mandatory. MOBIL's incentive is not asked, its
+    safety criterion is (the new follower brakes at most ``LANE_CHANGE_MAX_BRAKING_IMPOSED``, more,
+    up to ``MERGE_MAX_BRAKING_IMPOSED``, once the car has had to stop), and a stopped car may change,
+    as cars queueing at a lane drop merge in turn. Elsewhere it is IDM+MOBIL as it is."""
+
+    MERGE_MAX_BRAKING_IMPOSED = 4.5  # [m/s²]
+
+    def change_lane_policy(self) -> None:
+        lane = self.road.network.get_lane(self.lane_index)
+        if not lane.forbidden or self.lane_index != self.target_lane_index:
+            return super().change_lane_policy()
+        if not utils.do_every(self.LANE_CHANGE_DELAY, self.timer):
+            return
+        self.timer = 0
+        limit = self.LANE_CHANGE_MAX_BRAKING_IMPOSED if abs(self.speed) >= 1 else self.MERGE_MAX_BRAKING_IMPOSED
+        for side in self.road.network.side_lanes(self.lane_index):
+            if self.road.network.get_lane(side).forbidden:
+                continue
+            preceding, following = self.road.neighbour_vehicles(self, side)
+            if following is not None and self.acceleration(ego_vehicle=following, front_vehicle=self) < -limit:
+                continue
+            if preceding is not None and self.lane_distance_to(preceding) < self.LENGTH:
+                continue
+            self.target_lane_index = side
+            return
+
+
+class CorridorEnv(AbstractEnv):
+    """A corridor of segments; ``config["corridor"]`` holds them (``Segment.to_dict()`` rows)."""
+
+    driver_class = CorridorVehicle
+    """The model the IDM+MOBIL baseline drives the ego with here."""
+
+    @classmethod
+    def default_config(cls) -> dict:
+        config = super().default_config()
+        config.update({
+            "corridor": None,
+            "lane_width": StraightLane.DEFAULT_WIDTH,
+            "vehicles_count": 15,
+            "vehicles_behind": 4,
+            "vehicles_density": 1.0,
+            "ego_spacing": 1.5,
+            "initial_lane_id": None,
+            "other_vehicles_type": "navtactic.highway.corridor.CorridorVehicle",
+            "simulation_frequency": 5,
+            "policy_frequency": 5,
+            "neighbour_vehicles_connected_lanes": True,
+        })
+        return config
+
+    # -- the road -------------------------------------------------------------------------------
+    def segments(self) -> list[dict]:
+        rows = self.config.get("corridor")
+        if not rows:
+            raise NavtacticError("the corridor environment needs config['corridor'], the segments of a route.")
+        return rows
+
+    def _reset(self) -> None:
+        self._make_road()
+        self._make_vehicles()
+        self.segment_index = self._segment_of(self.vehicle)
+        self.route_completed = self.missed_lane = False
+
+    def _make_road(self) -> None:
+        rows, width = self.segments(), float(self.config["lane_width"])
+        net = RoadNetwork()
+        c, s, n = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+        x, offset = 0.0, 0.0
+        self.starts, self.ends, self.offsets, drops = [], [], [], []
+        for k, seg in enumerate(rows):
+            lanes, length = int(seg["lanes"]), float(seg["length"])
+            continues = {int(lane): tuple(to) for lane, to in seg["continues"].items()}
+            last = k + 1 == len(rows)
+            self.starts.append(x)
+            self.offsets.append(offset)
+            for i in range(lanes):
+                y = offset + i * width
+                lines = [c if i == 0 else n, c if i == lanes - 1 else s]
+                ends_here = not last and i not in continues
+                lane = StraightLane([x, y], [x + length, y], line_types=lines, width=width,
+                                    speed_limit=float(seg["speed_limit"]), forbidden=ends_here)
+                net.add_lane(node(k), node(k + 1), lane)
+                if ends_here:
+                    drops.append(lane)
+            x += length
+            self.ends.append(x)
+            if not last:  # the first continuing lane lines up with the lane it leads to
+                lane, to = min(continues.items())
+                offset += (lane - min(to)) * width
+        self.road = Road(network=net, np_random=self.np_random, record_history=self.config["show_trajectories"],
+                         neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"])
+        for lane in drops:  # the end of a lane that does not go on
+            self.road.objects.append(Obstacle(self.road, lane.position(lane.length, 0)))
+        self.length = x
+
+    def _lane_at(self, s: float, lane_id: int | None) -> tuple[tuple[str, str, int], float]:
+        """The lane index at corridor position ``s`` (a random lane when ``lane_id`` is None) and the
+        position along that lane."""
+        k = int(np.searchsorted(self.ends, s, side="right"))
+        k = min(k, len(self.ends) - 1)
+        lanes = int(self.segments()[k]["lanes"])
+        i = int(self.np_random.integers(lanes)) if lane_id is None else min(int(lane_id), lanes - 1)
+        return (node(k), node(k + 1), i), s - self.starts[k]
+
+    def _make_vehicles(self) -> None:
+        cfg = self.config
+        other_type = utils.class_from_path(cfg["other_vehicles_type"])
+        count = int(cfg["vehicles_count"])
+        behind = min(int(cfg["vehicles_behind"]), count)
+        limit0 = float(self.segments()[0]["speed_limit"])
+
+        def gap(speed: float, spacing: float, lanes: int) -> float:
+            """highway-env's create_random spacing: (12 + v) m, times ``spacing``, less on more lanes."""
+            return spacing * (12 + speed) * np.exp(-5 / 40 * lanes) * self.np_random.uniform(0.9, 1.1)
+
+        speeds = [self.np_random.uniform(0.7, 0.8) * limit0 for _ in range(count)]
+        lanes0 = int(self.segments()[0]["lanes"])
+        s = 10.0
+        positions = []
+        for v in speeds[:behind]:
+            positions.append(s)
+            s += gap(v, 1 / cfg["vehicles_density"], lanes0)
+        ego_s = s
+        s += gap(25.0, cfg["ego_spacing"], lanes0)
+        index, along = self._lane_at(ego_s, cfg["initial_lane_id"])
+        lane = self.road.network.get_lane(index)
+        ego_speed = min(25.0, 0.9 * lane.speed_limit)
+        ego = self.action_type.vehicle_class(self.road, lane.position(along, 0), lane.heading_at(along), ego_speed)
+        self.controlled_vehicles = [ego]
+        self.road.vehicles.append(ego)
+        for v in speeds[behind:]:
+            positions.append(s)
+            s += gap(v, 1 / cfg["vehicles_density"], lanes0)
+        for pos, v in zip(positions, speeds[:behind] + speeds[behind:], strict=True):
+            if pos >= self.length - 20:
+                continue
+            index, along = self._lane_at(pos, None)
+            lane = self.road.network.get_lane(index)
+            car = other_type(self.road, lane.position(along, 0), lane.heading_at(along),
+                             min(v, lane.speed_limit), target_lane_index=index, target_speed=lane.speed_limit)
+            car.randomize_behavior()
+            car.route = [(node(k), node(k + 1), None) for k in range(int(index[0][1:]), len(self.segments()))]
+            self.road.vehicles.append(car)
+
+    # -- the route ------------------------------------------------------------------------------
+    def _segment_of(self, vehicle) -> int:
+        return int(vehicle.lane_index[0][1:])
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        k = self._segment_of(self.vehicle)
+        if k > self.segment_index:
+            rows = self.segments()
+            previous = rows[self.segment_index]
+            lane = self._last_lane
+            if str(lane) not in previous["continues"] and lane not in previous["continues"]:
+                self.missed_lane = True
+            self.segment_index = k
+        self._last_lane = int(self.vehicle.lane_index[2])
+        if self.vehicle.position[0] >= self.length:
+            self.route_completed = not self.missed_lane
+        terminated = bool(terminated or self.route_completed or self.missed_lane)
+        info.update(route_completed=self.route_completed, missed_lane=self.missed_lane,
+                    route_progress=float(min(self.vehicle.position[0], self.length) / self.length))
+        return obs, reward, terminated, truncated, info
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        self._last_lane = int(self.vehicle.lane_index[2])
+        info.update(route_completed=False, missed_lane=False, route_progress=0.0)
+        return obs, info
+
+    def _reward(self, action) -> float:
+        return 0.0  # the tactical reward replaces it
+
+    def _rewards(self, action) -> dict[str, float]:
+        return {}
+
+    def _is_terminated(self) -> bool:
+        return bool(self.vehicle.crashed)
+
+    def _is_truncated(self) -> bool:
+        return False

@@ -1,0 +1,82 @@
+"""navtactic/Corridor-v0 built from a route: segments laid end to end, lanes that end are forbidden and
+blocked, the route is completed or missed, SB3's env checker passes, and bad routes are one sentence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from navtactic.highway.drivers import driver
+from navtactic.highway.evaluation import evaluate, run_episode
+from navtactic.highway.scenarios import make_env
+from tests.conftest import assert_clean_error, run_cli
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::UserWarning")
+
+DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
+
+
+def test_the_road_follows_the_route_segments():
+    env = make_env("corridor", DROP | {"vehicles_count": 0})
+    env.reset(seed=0)
+    u = env.unwrapped
+    graph = u.road.network.graph
+    assert [len(graph[f"s{k}"][f"s{k + 1}"]) for k in range(3)] == [3, 3, 2]
+    lengths = [s["length"] for s in u.config["corridor"]]
+    assert u.length == pytest.approx(sum(lengths))
+    # bc's lanes 1 and 2 go on as cd's 0 and 1: cd sits one lane width to the right
+    assert u.offsets == [0.0, 0.0, 4.0]
+    forbidden = {(k, i) for k in range(3) for i, lane in enumerate(graph[f"s{k}"][f"s{k + 1}"]) if lane.forbidden}
+    assert forbidden == {(1, 0)}  # only bc's left lane ends
+    (obstacle,) = u.road.objects
+    end = graph["s1"]["s2"][0].position(lengths[1], 0)
+    assert np.allclose(obstacle.position, end)
+    # the time limit: the route at 60% of its speed limits, plus 10 s
+    expected = sum(s["length"] / (0.6 * s["speed_limit"]) for s in u.config["corridor"]) + 10
+    assert u.config["duration"] == pytest.approx(expected, abs=0.1)
+
+
+def test_idm_completes_a_route_without_lane_drops():
+    rows, summary = evaluate("corridor", driver("idm"), episodes=2,
+                             overrides={"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}})
+    assert summary["route_completion_rate"] == 1.0 and summary["collision_rate"] == 0.0
+    assert all(r.route_completed and not r.time_limit for r in rows)
+
+
+def test_leaving_a_segment_in_a_lane_that_ends_misses_the_route():
+    env = make_env("corridor", DROP | {"vehicles_count": 0, "initial_lane_id": 0})
+    lane = driver("lane")
+    obs, _ = env.reset(seed=1)
+    env.unwrapped.road.objects.clear()  # no obstacle: the car drives out of bc's left lane
+    lane.reset(env)
+    done, info = False, {}
+    while not done:
+        obs, _, terminated, truncated, info = env.step(lane.act(obs))
+        done = terminated or truncated
+    assert info["missed_lane"] and not info["route_completed"]
+    assert env.unwrapped.vehicle.lane_index[0] == "s2"
+    with_obstacle = run_episode(env, driver("lane"), seed=1)  # the lane keeper runs into the lane's end
+    assert with_obstacle.collision and with_obstacle.route_completed is False
+
+
+def test_the_default_corridor_is_a_stretch_of_the_a10_ring():
+    env = make_env("corridor", {"vehicles_count": 0})
+    env.reset(seed=0)
+    segments = env.unwrapped.config["corridor"]
+    assert len(segments) == 6 and 2700 < env.unwrapped.length < 2800
+    assert [s["lanes"] for s in segments] == [3, 4, 3, 4, 3, 3]
+
+
+def test_sb3_check_env_accepts_the_corridor():
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(make_env("corridor", DROP), warn=False)
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--env", "corridor", "--net", "corridor-drop", "--from", "ab"], ["all of --net, --from and --to"]),
+    (["--env", "corridor", "--net", "corridor-drop", "--from", "ab", "--to", "zz"], ["zz", "not an edge"]),
+    (["--env", "corridor", "--net", "corridor-drop", "--from", "bc", "--to", "cx"], ["cx", "may not be used"]),
+])
+def test_bad_corridor_routes_are_one_sentence(args, words):
+    assert_clean_error(run_cli("tactical", "eval", "--baseline", "idm", *args, "--episodes", "1"), 2, *words)
