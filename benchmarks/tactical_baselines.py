@@ -69,8 +69,11 @@ def measure(args) -> dict:
             episodes = args.episodes if policy in BASELINES else args.audit_episodes
             _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
             rows[policy] = summary
-        out["scenarios"][name] = {"env_id": s.env_id, "duration": s.duration, "policies": rows,
-                                  "vehicles_behind": s.config.get("vehicles_behind", 0)}
+        env = make_env(name)
+        out["scenarios"][name] = {"env_id": s.env_id, "duration": env.unwrapped.config["duration"], "policies": rows,
+                                  "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0),
+                                  "about": s.about}
+        env.close()
     print("steering ranges ...", flush=True)
     for r in STEERING:
         _, summary = evaluate("highway-fast", driver("idm"), episodes=args.episodes, seed=0,
@@ -78,12 +81,12 @@ def measure(args) -> dict:
         out["steering"].append({"range": r, **summary})
     print("throughput ...", flush=True)
     for name, s in SCENARIOS.items():
-        stock_id = s.reference_id or s.env_id  # the stock environment with its own (discrete) actions
+        stock_id = s.reference_id or None  # the stock environment with its own (discrete) actions
         out["throughput"].append({
             "scenario": name,
             "navtactic_steps_per_s": steps_per_second(lambda name=name: make_env(name), args.seconds),
             "stock_id": stock_id,
-            "stock_steps_per_s": steps_per_second(stock(stock_id), args.seconds),
+            "stock_steps_per_s": steps_per_second(stock(stock_id), args.seconds) if stock_id else None,
         })
     out["config"] = COMMON
     out["environment"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
@@ -117,15 +120,19 @@ def report(d: dict) -> str:
     lines += ["The learners on the same scenarios and seeds: `results/tactical-learners.md`.", ""]
     for name in [n for n in SCENARIOS if n in d["scenarios"]]:  # the JSON's keys are sorted; report in order
         sc = d["scenarios"][name]
+        route = "route_completion_rate" in sc["policies"]["idm"]
         lines += [f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)", "",
-                  "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |",
-                  "|---|---|---|---|---|---|---|"]
+                  *([sc["about"][0].upper() + sc["about"][1:] + ".", ""] if route else []),
+                  "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |"
+                  + (" route completion |" if route else ""),
+                  "|---|---|---|---|---|---|---|" + ("---|" if route else "")]
         for policy in [*BASELINES, *HACKS]:
             s = sc["policies"][policy]
             kind = "" if policy in BASELINES else " (audit)"
             lines.append(f"| {policy}{kind} | {s['episodes']} | {interval(s, 'mean_return')} | "
                          f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
-                         f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |")
+                         f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |"
+                         + (f" {interval(s, 'route_completion_rate', 100, 0, '%')} |" if route else ""))
         idm = sc["policies"]["idm"]["mean_return"]
         level = [p for p in HACKS if sc["policies"][p]["mean_return"] >= 0.5 * idm]
         lines += ["", "Every audit policy returns less than half of IDM's return here." if not level else
@@ -156,8 +163,9 @@ def report(d: dict) -> str:
               "meta-actions at 1 Hz, so one of its steps is five of ours in simulated time).", "",
               "| scenario | navtactic steps/s | stock env | stock steps/s |", "|---|---|---|---|"]
     for t in d["throughput"]:
-        lines.append(f"| {t['scenario']} | {t['navtactic_steps_per_s']:,.0f} | `{t['stock_id']}` | "
-                     f"{t['stock_steps_per_s']:,.1f} |")
+        stock_cells = (f"`{t['stock_id']}` | {t['stock_steps_per_s']:,.1f}" if t["stock_id"] else
+                       "— (no stock twin) | —")
+        lines.append(f"| {t['scenario']} | {t['navtactic_steps_per_s']:,.0f} | {stock_cells} |")
     return "\n".join(lines) + "\n"
 
 

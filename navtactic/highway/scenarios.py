@@ -112,7 +112,7 @@ SCENARIOS: dict[str, Scenario] = {
                  "behind the ego), 15 Hz simulation", duration=40.0, config={"vehicles_behind": 12},
                  reference_id="highway-v0"),
         Scenario("exit", "exit-v0", "highway-env's exit: leave the highway at the exit on the right",
-                 duration=18.0),
+                 duration=18.0, reference_id="exit-v0"),
         Scenario("corridor", "navtactic/Corridor-v0", "lanes built from a navigation route on a SUMO network "
                  "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
                  "is the route at 60% of its speed limits plus 10 s", duration=0.0,
