@@ -267,18 +267,16 @@ def tactical_train(
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
     overrides.update(route_overrides(net, from_edge, to_edge))
+    from navtactic.highway.train import HighwayTrainJob, train
+
+    job = HighwayTrainJob(algo=algo, env=env, seed=seed, out=out, steps=steps, minutes=minutes, options=options,
+                          overrides=overrides, workers=workers, progress=progress and not as_json, resume=resume)
     if algo == "neat":
-        from navtactic.highway.neat import HighwayNeatJob, train_neat
+        from navtactic.highway.neat import train_neat
 
-        _, summary = train_neat(HighwayNeatJob(env=env, seed=seed, out=out, generations=steps, minutes=minutes,
-                                               options=options, overrides=overrides, workers=workers,
-                                               progress=progress and not as_json, resume=resume))
+        _, summary = train_neat(job)
     else:
-        from navtactic.highway.train import HighwayTrainJob, train
-
-        _, summary = train(HighwayTrainJob(algo=algo, env=env, seed=seed, out=out, steps=steps, minutes=minutes,
-                                           options=options, overrides=overrides, progress=progress and not as_json,
-                                           resume=resume))
+        _, summary = train(job)
     emit(summary, as_json, f"{algo} on {env}, seed {seed}: {summary['train_steps']} steps in "
                            f"{summary['train_seconds']:.0f} s, saved to {out}")
 

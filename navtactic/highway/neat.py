@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
 from navtactic.highway.scenarios import make_env, scenario
+from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
@@ -32,20 +32,6 @@ ENCODING = "kinematics"
 NUM_OUTPUTS = 2
 OPTIONS = {**CORE_OPTIONS, "generations": 1000, "workers": 1, "episodes": 3, "validation_episodes": 10}
 """Every option of highway NEAT with its default (``generations`` is a cap; ``--minutes`` usually stops)."""
-
-
-@dataclass
-class HighwayNeatJob:
-    env: str
-    seed: int
-    out: Path
-    generations: int | None = None
-    minutes: float | None = None
-    options: dict = field(default_factory=dict)
-    overrides: dict = field(default_factory=dict)
-    workers: int = 1
-    progress: bool = True
-    resume: bool = False
 
 
 class NetDriver:
@@ -163,10 +149,10 @@ class HighwayNeatTask:
             self.pool.join()
 
 
-def resolve_options(job: HighwayNeatJob) -> dict:
+def resolve_options(job: HighwayTrainJob) -> dict:
     options = dict(job.options)
-    if job.generations is not None:
-        options["generations"] = job.generations
+    if job.steps is not None:
+        options["generations"] = job.steps
     options["minutes"], options["workers"] = job.minutes, job.workers
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
@@ -181,11 +167,10 @@ def resolve_options(job: HighwayNeatJob) -> dict:
     return opts
 
 
-def train_neat(job: HighwayNeatJob) -> tuple[HighwayNeatPolicy, dict]:
-    """Evolve a highway NEAT policy and save it with its sidecar into ``job.out``; return it and the summary."""
-    for name, value in (("--steps", job.generations), ("--minutes", job.minutes)):
-        if value is not None and not value > 0:
-            raise NavtacticError(f"{name} must be positive, not {value}.")
+def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
+    """Evolve a highway NEAT policy (``job.steps``: generations) and save it with its sidecar into
+    ``job.out``; return it and the summary."""
+    check_budget(job)
     s = scenario(job.env)
     out = Path(job.out)
     if not job.resume and out.exists() and any(out.iterdir()):
@@ -200,7 +185,7 @@ def train_neat(job: HighwayNeatJob) -> tuple[HighwayNeatPolicy, dict]:
 
     start = time.perf_counter()
     run = Evolution(out=out, seed=job.seed, algo="neat", opts=opts, given=set(job.options) | (
-                    {"generations"} if job.generations is not None else set()),
+                    {"generations"} if job.steps is not None else set()),
                     identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
                     shipped_config=shipped_config_path("navtactic.highway", "neat.cfg"), resume=job.resume,
                     make_task=make_task)

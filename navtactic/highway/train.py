@@ -82,7 +82,8 @@ OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.va
 
 @dataclass
 class HighwayTrainJob:
-    """One training run: learner, scenario, seed, budget, output folder and options."""
+    """One training run: learner, scenario, seed, budget (``steps``: environment steps, or NEAT's
+    generations), output folder and options."""
 
     algo: str
     env: str
@@ -94,6 +95,8 @@ class HighwayTrainJob:
     overrides: dict = field(default_factory=dict)
     """highway-env config on top of the scenario's (scenario files set traffic density and the like)."""
     threads: int = 1
+    workers: int = 1
+    """neat: processes evaluating genomes."""
     progress: bool = True
     resume: bool = False
     checkpoint_minutes: float = 5.0
