@@ -19,45 +19,19 @@ import json
 import os
 import platform
 import sys
-import time
 import warnings
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.highway.bench import throughput
 from navtactic.highway.drivers import BASELINES, HACKS, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.evaluation import format_interval as interval
 from navtactic.highway.scenarios import COMMON, SCENARIOS, make_env
 
 STEERING = (0.05, 0.1, 0.2)
-
-
-def steps_per_second(make, seconds: float, seed: int = 0) -> float:
-    """Random-action steps per second of an environment (resets included), one process."""
-    env = make()
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        steps += 1
-        if terminated or truncated:
-            env.reset()
-    rate = steps / (time.perf_counter() - start)
-    env.close()
-    return rate
-
-
-def stock(env_id: str):
-    def make():
-        import highway_env  # noqa: F401
-
-        return gym.make(env_id)
-
-    return make
 
 
 def measure(args) -> dict:
@@ -80,14 +54,7 @@ def measure(args) -> dict:
                               overrides={"action": {"steering_range": [-r, r]}})
         out["steering"].append({"range": r, **summary})
     print("throughput ...", flush=True)
-    for name, s in SCENARIOS.items():
-        stock_id = s.reference_id or None  # the stock environment with its own (discrete) actions
-        out["throughput"].append({
-            "scenario": name,
-            "navtactic_steps_per_s": steps_per_second(lambda name=name: make_env(name), args.seconds),
-            "stock_id": stock_id,
-            "stock_steps_per_s": steps_per_second(stock(stock_id), args.seconds) if stock_id else None,
-        })
+    out["throughput"] = throughput(seconds=args.seconds)
     out["config"] = COMMON
     out["environment"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "loadavg_1min_end": round(os.getloadavg()[0], 2)}

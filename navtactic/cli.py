@@ -202,6 +202,25 @@ def bench_grid(
                      f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
 
 
+@bench_app.command("highway")
+def bench_highway(
+    env: Annotated[list[str] | None, typer.Option(help="Scenario(s) to measure (default: all).")] = None,
+    seconds: Annotated[float, typer.Option(help="Time to spend on each environment.")] = 5.0,
+    as_json: JsonFlag = False,
+) -> None:
+    """Environment steps per second of each highway scenario, and of its stock highway-env environment."""
+    import warnings
+
+    from navtactic.highway.bench import throughput
+
+    positive("--seconds", seconds)
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    rows = throughput(env, seconds)
+    text = [f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s" + (
+        f"   stock {r['stock_id']}: {r['stock_steps_per_s']:,.1f} steps/s" if r["stock_id"] else "") for r in rows]
+    emit({"scenarios": rows}, as_json, "\n".join(text))
+
+
 @bench_app.command("neat-eval")
 def bench_neat_eval(
     genomes: Annotated[int, typer.Option(help="Genomes of the population (evolved a few generations).")] = 10,

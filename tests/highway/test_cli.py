@@ -28,3 +28,12 @@ def test_eval_baseline_json_contract():
 ])
 def test_eval_bad_input_is_one_sentence(args, words):
     assert_clean_error(run_cli("tactical", "eval", *args), 2, *words)
+
+
+def test_bench_highway_measures_ours_and_stock():
+    proc = run_cli("bench", "highway", "--env", "merge", "--seconds", "0.3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
+    assert row["scenario"] == "merge" and row["stock_id"] == "merge-v0"
+    assert row["navtactic_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0
+    assert_clean_error(run_cli("bench", "highway", "--env", "autobahn"), 2, "unknown highway scenario")
