@@ -196,3 +196,20 @@ def test_gif_of_an_episode(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with Image.open(path) as gif:
         assert gif.n_frames == 151  # 30 s at 5 Hz, and the last state
+
+
+def test_highway_neat_resumed_equals_uninterrupted(tmp_path):
+    from navtactic.highway.neat import train_neat
+
+    def neat_job(out: Path, generations: int, resume: bool = False) -> HighwayTrainJob:
+        return HighwayTrainJob(algo="neat", env="highway-fast", seed=2, out=out, steps=generations, progress=False,
+                               resume=resume, options={"episodes": 1, "validation_episodes": 1,
+                                                       "checkpoint_every": 1, "neat_set": ["NEAT.pop_size=8"]})
+
+    train_neat(neat_job(tmp_path / "whole", 3))
+    train_neat(neat_job(tmp_path / "parts", 2))
+    train_neat(neat_job(tmp_path / "parts", 3, resume=True))
+    genomes = [json.loads((tmp_path / d / "genome.json").read_text()) for d in ("whole", "parts")]
+    assert genomes[0]["connections"] == genomes[1]["connections"] and genomes[0]["nodes"] == genomes[1]["nodes"]
+    curves = [json.loads((tmp_path / d / "curve.json").read_text()) for d in ("whole", "parts")]
+    assert [r["fitness"] for r in curves[0]] == [r["fitness"] for r in curves[1]] and len(curves[0]) == 3
