@@ -213,3 +213,6 @@ def test_highway_neat_resumed_equals_uninterrupted(tmp_path):
     assert genomes[0]["connections"] == genomes[1]["connections"] and genomes[0]["nodes"] == genomes[1]["nodes"]
     curves = [json.loads((tmp_path / d / "curve.json").read_text()) for d in ("whole", "parts")]
     assert [r["fitness"] for r in curves[0]] == [r["fitness"] for r in curves[1]] and len(curves[0]) == 3
+    assert [r["generation_fitness"] for r in curves[0]] == [r["generation_fitness"] for r in curves[1]]
+    populations = [json.loads((tmp_path / d / "checkpoint.json").read_text())["population"] for d in ("whole", "parts")]
+    assert populations[0] == populations[1]
