@@ -66,6 +66,9 @@ class CorridorEnv(AbstractEnv):
 
     driver_class = CorridorVehicle
     """The model the IDM+MOBIL baseline drives the ego with here."""
+    END_MARGIN = 10.0
+    """[m] The route is complete this far before the last lane's end: a step at 40 m/s is 8 m, so the
+    car cannot overshoot the end of the road (and count as off the road) on the step it arrives."""
 
     @classmethod
     def default_config(cls) -> dict:
@@ -194,7 +197,7 @@ class CorridorEnv(AbstractEnv):
                 self.missed_lane = True
             self.segment_index = k
         self._last_lane = int(self.vehicle.lane_index[2])
-        if self.vehicle.position[0] >= self.length:
+        if self.vehicle.position[0] >= self.length - self.END_MARGIN:
             self.route_completed = not self.missed_lane
         terminated = bool(terminated or self.route_completed or self.missed_lane)
         info.update(route_completed=self.route_completed, missed_lane=self.missed_lane,

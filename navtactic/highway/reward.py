@@ -59,7 +59,8 @@ class TacticalReward(gym.Wrapper):
         dt = 1.0 / env.config["policy_frequency"]
         forward = self.forward_speed()
         limit = float(vehicle.lane.speed_limit)
-        crashed, offroad = bool(vehicle.crashed), not vehicle.on_road
+        crashed = bool(vehicle.crashed)
+        offroad = not vehicle.on_road and not info.get("route_completed", False)  # the corridor's end is no edge
         rewards = {
             "progress": float(np.clip(forward / limit, -1.0, 1.0)) * dt / self.duration,
             "collision": COLLISION if crashed else 0.0,

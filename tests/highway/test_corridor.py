@@ -80,3 +80,16 @@ def test_sb3_check_env_accepts_the_corridor():
 ])
 def test_bad_corridor_routes_are_one_sentence(args, words):
     assert_clean_error(run_cli("tactical", "eval", "--baseline", "idm", *args, "--episodes", "1"), 2, *words)
+
+
+def test_arriving_at_the_end_of_the_route_is_not_leaving_the_road():
+    """The step that completes the route may carry the car past the last lane's end; that is no
+    off-road penalty."""
+    env = make_env("corridor", {"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}, "vehicles_count": 0})
+    env.reset(seed=0)
+    ego = env.unwrapped.vehicle
+    ego.position = np.array([env.unwrapped.length - 1.0, ego.position[1]])
+    ego.speed = 35.0  # 7 m in the step: 6 m past the end, beyond the lane's slack of one car length
+    _, reward, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["route_completed"] and terminated
+    assert not info["offroad"] and info["rewards"]["offroad"] == 0.0 and reward > 0
