@@ -184,7 +184,8 @@ def report(d: dict) -> str:
     lines = ["# Tactical learners on highway-fast", "",
              f"Measured by `{d['command']}`; every figure below is computed from `results/tactical-learners.json`, "
              f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
-             f"{d['environment']['python']}; each training run had one core (two ran side by side).", "",
+             f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
+             "benchmarks: a run's budget is wall time, so its steps show how far it got.", "",
              f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
              "tactical reward, a quarter of the traffic starting behind the ego). Every policy drove the same "
              f"{d['episodes']} evaluation episodes (seeds disjoint from every training seed), deterministically. "
