@@ -159,7 +159,7 @@ def measure(args) -> dict:
             atomic_write_text(target, lines[-1] + "\n")
     for run in RUNS:
         sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
-        evaluation = json.loads(targets[run["name"]].read_text(encoding="utf-8"))
+        evaluation = json.loads(targets[run["name"]].read_text(encoding="utf-8")) | {"policy": run["name"]}
         out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
                             "evaluation": evaluation})
     for name in BASELINES:
