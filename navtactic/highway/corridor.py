@@ -99,6 +99,7 @@ class CorridorEnv(AbstractEnv):
         self._make_road()
         self._make_vehicles()
         self.segment_index = self._segment_of(self.vehicle)
+        self._last_lane = int(self.vehicle.lane_index[2])
         self.route_completed = self.missed_lane = False
 
     def _make_road(self) -> None:
@@ -106,10 +107,11 @@ class CorridorEnv(AbstractEnv):
         net = RoadNetwork()
         c, s, n = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
         x, offset = 0.0, 0.0
-        self.starts, self.ends, self.offsets, drops = [], [], [], []
+        self.starts, self.ends, self.offsets, self.continues, drops = [], [], [], [], []
         for k, seg in enumerate(rows):
             lanes, length = int(seg["lanes"]), float(seg["length"])
             continues = {int(lane): tuple(to) for lane, to in seg["continues"].items()}
+            self.continues.append(continues)
             last = k + 1 == len(rows)
             self.starts.append(x)
             self.offsets.append(offset)
@@ -190,10 +192,7 @@ class CorridorEnv(AbstractEnv):
         obs, reward, terminated, truncated, info = super().step(action)
         k = self._segment_of(self.vehicle)
         if k > self.segment_index:
-            rows = self.segments()
-            previous = rows[self.segment_index]
-            lane = self._last_lane
-            if str(lane) not in previous["continues"] and lane not in previous["continues"]:
+            if self._last_lane not in self.continues[self.segment_index]:
                 self.missed_lane = True
             self.segment_index = k
         self._last_lane = int(self.vehicle.lane_index[2])
@@ -206,7 +205,6 @@ class CorridorEnv(AbstractEnv):
 
     def reset(self, *, seed=None, options=None):
         obs, info = super().reset(seed=seed, options=options)
-        self._last_lane = int(self.vehicle.lane_index[2])
         info.update(route_completed=False, missed_lane=False, route_progress=0.0)
         return obs, info
 

@@ -24,7 +24,6 @@ the same ``--steps`` repeats that run exactly.
 from __future__ import annotations
 
 import copy
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -320,8 +319,3 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
                          "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
                          "train_episodes": env.index, "step_budget": total, "minutes": job.minutes})
     return load(job.out, read_json(job.out / "policy.json", "model sidecar")), summary
-
-
-def format_seconds(seconds: float) -> str:
-    minutes, secs = divmod(int(math.floor(seconds)), 60)
-    return f"{minutes} min {secs:02d} s"
