@@ -259,7 +259,8 @@ def route_overrides(net: str | None, from_edge: str | None, to_edge: str | None)
 def tactical_train(
     algo: Annotated[str, typer.Option(help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
                                            "space quantized), dqn-meta (highway-env's meta-actions), neat.")],
-    env: Annotated[str, typer.Option(help="Scenario: highway-fast, highway, exit or merge (or its highway-env id).")],
+    env: Annotated[str, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge (or its "
+                                          "highway-env id).")],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar and checkpoints.")],
     seed: Annotated[int, typer.Option(help="Seed of the run (weights, exploration, training episodes).")] = 0,
     steps: Annotated[int | None, typer.Option(help="Environment steps to train (default: the learner's own "
@@ -306,8 +307,8 @@ def tactical_eval(
     baseline: Annotated[str | None, typer.Option(help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
                                                       "lane), or an audit policy: stand-still, turn-around, spin, "
                                                       "weave, leave-road.")] = None,
-    env: Annotated[str | None, typer.Option(help="Scenario for --baseline: highway-fast, highway, exit or merge "
-                                                 "(a model is evaluated on the scenario it was trained on).")] = None,
+    env: Annotated[str | None, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge "
+                                                 "(a model: by default the one it was trained on).")] = None,
     episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
     seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
     gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,

@@ -9,8 +9,8 @@ IDM brakes before the end and MOBIL merges away. Neighbours are searched across 
 (highway-env's ``neighbour_vehicles_connected_lanes``).
 
 Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: MOBIL must change out of a lane that
-ends) following the corridor; like our highway
-scenarios, ``vehicles_behind`` of it starts behind the ego. An episode ends when the ego reaches the
+ends) following the corridor; like our highway scenarios, ``vehicles_behind`` of it starts behind
+the ego. An episode ends when the ego reaches the
 end of the route (``info["route_completed"]``), crashes, leaves the road, or leaves a segment in a
 lane that does not continue (``info["missed_lane"]``: it missed its route), and at the time limit.
 """
@@ -23,9 +23,9 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.road.lane import LineType, StraightLane
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
-from highway_env.vehicle.objects import Obstacle
 
 from navtactic.errors import NavtacticError
+from navtactic.highway.envs import LaneObstacle
 
 
 def node(k: int) -> str:
@@ -33,32 +33,115 @@ def node(k: int) -> str:
 
 
 class CorridorVehicle(IDMVehicle):
-    """highway-env's IDM+MOBIL, with one change for lanes that end: in a forbidden lane (one that does
-    not continue) a change to a neighbouring lane is mandatory. MOBIL's incentive is not asked, its
-    safety criterion is (the new follower brakes at most ``LANE_CHANGE_MAX_BRAKING_IMPOSED``, more,
-    up to ``MERGE_MAX_BRAKING_IMPOSED``, once the car has had to stop), and a stopped car may change,
-    as cars queueing at a lane drop merge in turn. Elsewhere it is IDM+MOBIL as it is."""
+    """highway-env's IDM+MOBIL, with one change for lanes that end.
 
+    Each corridor lane knows where it ends if followed along the lanes it continues into
+    (``lane.ends_at``, the x of its last obstacle, or infinity for a lane that reaches the end of the
+    route). Within ``MERGE_LOOKAHEAD`` of its lane's end a car must change one lane towards the
+    nearest lane of its segment that goes on further; MOBIL's incentive is not asked, its safety
+    criterion is, for the new follower and for the car itself behind its new leader (each brakes at
+    most ``LANE_CHANGE_MAX_BRAKING_IMPOSED``, up to ``MERGE_MAX_BRAKING_IMPOSED`` once the car is
+    nearly stopped, as cars queueing at a lane drop merge in turn). Elsewhere it is IDM+MOBIL as it
+    is, and traffic does not reverse."""
+
+    MERGE_LOOKAHEAD = 150.0  # [m]
     MERGE_MAX_BRAKING_IMPOSED = 4.5  # [m/s²]
+    CREEP_SPEED = 2.0  # [m/s]
+    CREEP_ROOM = 1.5  # [m] between the car's front and what stands ahead of it in its lane
+    MIN_SPEED = 0.0
+    """[m/s] Traffic does not reverse (highway-env's vehicles may, down to -40 m/s, when IDM brakes hard)."""
 
     def change_lane_policy(self) -> None:
-        lane = self.road.network.get_lane(self.lane_index)
-        if not lane.forbidden or self.lane_index != self.target_lane_index:
+        _from, _to, here = self.lane_index
+        lanes = self.road.network.graph[_from][_to]
+        end = getattr(lanes[here], "ends_at", np.inf)
+        if end - self.position[0] > self.MERGE_LOOKAHEAD or self.lane_index != self.target_lane_index:
             return super().change_lane_policy()
         if not utils.do_every(self.LANE_CHANGE_DELAY, self.timer):
             return
         self.timer = 0
-        limit = self.LANE_CHANGE_MAX_BRAKING_IMPOSED if abs(self.speed) >= 1 else self.MERGE_MAX_BRAKING_IMPOSED
-        for side in self.road.network.side_lanes(self.lane_index):
-            if self.road.network.get_lane(side).forbidden:
-                continue
-            preceding, following = self.road.neighbour_vehicles(self, side)
-            if following is not None and self.acceleration(ego_vehicle=following, front_vehicle=self) < -limit:
-                continue
-            if preceding is not None and self.lane_distance_to(preceding) < self.LENGTH:
-                continue
-            self.target_lane_index = side
+        goals = [i for i, other in enumerate(lanes) if other.ends_at > end]
+        if not goals:
             return
+        goal = min(goals, key=lambda i: (abs(i - here), i))
+        side = (_from, _to, here + (1 if goal > here else -1))  # one lane towards the nearest that goes on
+        limit = self.LANE_CHANGE_MAX_BRAKING_IMPOSED if abs(self.speed) >= 1 else self.MERGE_MAX_BRAKING_IMPOSED
+        preceding, following = self.road.neighbour_vehicles(self, side)
+        if following is not None and self.acceleration(ego_vehicle=following, front_vehicle=self) < -limit:
+            return
+        if preceding is not None and (self.lane_distance_to(preceding) < self.LENGTH or self.acceleration(
+                ego_vehicle=self, front_vehicle=preceding) < -limit):
+            return
+        self.target_lane_index = side
+
+    def act(self, action=None) -> None:
+        """IDM+MOBIL's action; a car stopped while it changes out of a lane that ends creeps forward
+        (up to ``CREEP_SPEED``, while its own lane has room ahead and the target lane lets it): a car
+        only moves sideways while it moves forward, so one that stopped before it could change lanes
+        would otherwise stand at the lane's end for good."""
+        super().act(action)
+        if self.crashed or self.lane_index == self.target_lane_index or self.speed >= self.CREEP_SPEED:
+            return
+        lane = self.road.network.get_lane(self.lane_index)
+        ahead = getattr(lane, "ends_at", np.inf) - self.position[0]
+        if ahead > self.MERGE_LOOKAHEAD:
+            return
+        front, _ = self.road.neighbour_vehicles(self, self.lane_index)
+        room = self.lane_distance_to(front) if front is not None else ahead
+        if room - self.LENGTH < self.CREEP_ROOM:
+            return
+        front, rear = self.road.neighbour_vehicles(self, self.target_lane_index)
+        target = self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear)
+        self.action["acceleration"] = max(self.action["acceleration"], min(target, self.CREEP_SPEED - self.speed))
+
+
+class CorridorNetwork(RoadNetwork):
+    """The corridor's road network, whose closest-lane lookup reads only the segments near a position.
+
+    highway-env's ``get_closest_lane_index`` scans every lane of the network, for every vehicle at
+    every step (350 µs with 120 lanes, against 13 µs with 3). The corridor's segments lie end to end
+    along x, and a lane's distance to a position is at least how far the position lies before the
+    lane's start or past its end, so only segments closer than the best lane found so far can hold a
+    closer one. The answer, ties included, is the full scan's (a test compares them).
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.starts: list[float] = []
+        self.ends: list[float] = []
+
+    def add_segment(self, start: float, end: float) -> None:
+        """Record that the lanes added from ``node(k)`` to ``node(k + 1)`` (k = segments so far) span [start, end]."""
+        self.starts.append(float(start))
+        self.ends.append(float(end))
+
+    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None):
+        if len(self.ends) != len(self.graph):
+            return super().get_closest_lane_index(position, heading)
+        x, last = float(position[0]), len(self.ends) - 1
+        k = min(int(np.searchsorted(self.ends, x, side="left")), last)
+        best, found = np.inf, {}
+        low = high = k
+
+        def scan(j: int) -> None:
+            nonlocal best
+            for i, lane in enumerate(self.graph[node(j)][node(j + 1)]):
+                d = lane.distance_with_heading(position, heading)
+                found[(j, i)] = d
+                best = min(best, d)
+
+        def gap(j: int) -> float:
+            return max(self.starts[j] - x, 0.0) + max(x - self.ends[j], 0.0)
+
+        scan(k)
+        while low > 0 and gap(low - 1) <= best:
+            low -= 1
+            scan(low)
+        while high < last and gap(high + 1) <= best:
+            high += 1
+            scan(high)
+        j, i = min(found, key=lambda key: (found[key], key))  # the first minimum in the network's order
+        return node(j), node(j + 1), i
 
 
 class CorridorEnv(AbstractEnv):
@@ -104,7 +187,7 @@ class CorridorEnv(AbstractEnv):
 
     def _make_road(self) -> None:
         rows, width = self.segments(), float(self.config["lane_width"])
-        net = RoadNetwork()
+        net = CorridorNetwork()
         c, s, n = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
         x, offset = 0.0, 0.0
         self.starts, self.ends, self.offsets, self.continues, drops = [], [], [], [], []
@@ -124,6 +207,7 @@ class CorridorEnv(AbstractEnv):
                 net.add_lane(node(k), node(k + 1), lane)
                 if ends_here:
                     drops.append(lane)
+            net.add_segment(x, x + length)
             x += length
             self.ends.append(x)
             if not last:  # the first continuing lane lines up with the lane it leads to
@@ -132,7 +216,15 @@ class CorridorEnv(AbstractEnv):
         self.road = Road(network=net, np_random=self.np_random, record_history=self.config["show_trajectories"],
                          neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"])
         for lane in drops:  # the end of a lane that does not go on
-            self.road.objects.append(Obstacle(self.road, lane.position(lane.length, 0)))
+            self.road.objects.append(LaneObstacle(self.road, lane.position(lane.length, 0)))
+        for k in reversed(range(len(rows))):  # where each lane ends, followed along the lanes it leads to
+            for i, lane in enumerate(net.graph[node(k)][node(k + 1)]):
+                if k + 1 == len(rows):
+                    lane.ends_at = np.inf
+                elif i not in self.continues[k]:
+                    lane.ends_at = self.ends[k]
+                else:
+                    lane.ends_at = max(net.graph[node(k + 1)][node(k + 2)][j].ends_at for j in self.continues[k][i])
         self.length = x
 
     def _lane_at(self, s: float, lane_id: int | None) -> tuple[tuple[str, str, int], float]:
@@ -182,6 +274,7 @@ class CorridorEnv(AbstractEnv):
                              min(v, lane.speed_limit), target_lane_index=index, target_speed=lane.speed_limit)
             car.randomize_behavior()
             car.route = [(node(k), node(k + 1), None) for k in range(int(index[0][1:]), len(self.segments()))]
+            car.check_collisions = False  # traffic collides with the ego and the lane ends, not with itself
             self.road.vehicles.append(car)
 
     # -- the route ------------------------------------------------------------------------------

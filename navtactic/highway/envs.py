@@ -7,6 +7,22 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv, HighwayEnvFast
 from highway_env.envs.merge_env import MergeEnv
 from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Obstacle
+
+
+class LaneObstacle(Obstacle):
+    """An obstacle the Kinematics observation can describe in full.
+
+    highway-env's road objects have no lane offsets (``long_off``, ``lat_off``, ``ang_off``) in their
+    ``to_dict``, so an observation with those features reads NaN for every obstacle in view (merge-v0's
+    end of the ramp, the corridor's lane ends). This one has them, measured as a vehicle's are.
+    """
+
+    def to_dict(self, origin_vehicle=None, observe_intentions=True) -> dict:
+        d = super().to_dict(origin_vehicle, observe_intentions)
+        longitudinal, lateral = self.lane.local_coordinates(self.position)
+        d.update(long_off=longitudinal, lat_off=lateral, ang_off=self.lane.local_angle(self.heading, longitudinal))
+        return d
 
 
 class _TrafficAround:
@@ -73,11 +89,17 @@ class ContinuousMergeEnv(MergeEnv):
 
     merge-v0's reward counts a lane change as ``action in [0, 2]`` (a discrete meta-action), which
     raises for an action array already at reset. A continuous action has no lane-change action, so
-    that term is 0 here; everything else is merge-v0 as it is (the tactical reward replaces its reward).
+    that term is 0 here, and the obstacle at the end of the ramp is a :class:`LaneObstacle` (observed
+    without NaN); everything else is merge-v0 as it is (the tactical reward replaces its reward).
     """
 
     def _rewards(self, action) -> dict[str, float]:
         return super()._rewards(None if isinstance(action, np.ndarray) else action)
+
+    def _make_road(self) -> None:
+        super()._make_road()
+        self.road.objects = [LaneObstacle(self.road, o.position, o.heading) if type(o) is Obstacle else o
+                             for o in self.road.objects]
 
 
 ENVS = {
@@ -97,4 +119,4 @@ def register() -> None:
             gym.register(id=env_id, entry_point=entry_point)
 
 
-__all__ = ["ENVS", "ContinuousMergeEnv", "HighwayAroundEnv", "HighwayFastAroundEnv", "register"]
+__all__ = ["ENVS", "ContinuousMergeEnv", "LaneObstacle", "HighwayAroundEnv", "HighwayFastAroundEnv", "register"]

@@ -127,7 +127,10 @@ def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dic
 
 
 def task_policy(model, baseline: str | None, env: str | None):
-    """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder or a driver."""
+    """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder or a driver.
+
+    A model runs on the scenario it was trained on, with its training overrides, unless ``env`` names
+    another (then that scenario as it is)."""
     from navtactic.highway.drivers import driver
     from navtactic.highway.scenarios import scenario
     from navtactic.learn.policy import load_policy
@@ -143,7 +146,10 @@ def task_policy(model, baseline: str | None, env: str | None):
     task = sidecar.get("task") or {}
     if "scenario" not in task:
         raise NavtacticError(f"{model}'s sidecar names no highway scenario.")
-    return f"{sidecar['kind']} ({model})", policy, env or task["scenario"], task.get("overrides", {})
+    name, trained = f"{sidecar['kind']} ({model})", task["scenario"]
+    if env is None or scenario(env).name == scenario(trained).name:
+        return name, policy, trained, task.get("overrides", {})
+    return name, policy, env, {}  # another scenario, as it is (check_fits asks for the same shapes)
 
 
 def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None) -> None:

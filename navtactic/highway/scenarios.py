@@ -102,6 +102,13 @@ def _update(base: dict, extra: dict) -> None:
             base[key] = value
 
 
+EXAMPLE_ROUTES: dict[str, dict] = {
+    "A10KW": {"net": "A10KW", "from": "290296351", "to": "264308373"},
+    "DRT": {"net": "DRT", "from": "143308562#2", "to": "318210389#0"},
+}
+"""The corridor's example routes: 2.75 km of the A10 motorway ring (3-4 lanes, 27.8 m/s, the default)
+and 1.5 km through Berlin-Adlershof (24 edges, 1-3 lanes, 13.9 m/s, lanes that end at junctions)."""
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -116,7 +123,7 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("corridor", "navtactic/Corridor-v0", "lanes built from a navigation route on a SUMO network "
                  "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
                  "is the route at 60% of its speed limits plus 10 s", duration=0.0,
-                 config={"route": {"net": "A10KW", "from": "290296351", "to": "264308373"}}),
+                 config={"route": EXAMPLE_ROUTES["A10KW"]}),
         Scenario("merge", "navtactic/merge-continuous-v0", "highway-env's merge-v0 (vehicles join from an "
                  "access ramp), made to accept continuous actions", duration=20.0, reference_id="merge-v0"),
     )

@@ -67,6 +67,17 @@ def test_the_default_corridor_is_a_stretch_of_the_a10_ring():
     assert [s["lanes"] for s in segments] == [3, 4, 3, 4, 3, 3]
 
 
+def test_the_drt_example_route_is_a_street_with_lanes_that_end():
+    from navtactic.highway.scenarios import EXAMPLE_ROUTES
+
+    env = make_env("corridor", {"route": EXAMPLE_ROUTES["DRT"], "vehicles_count": 0})
+    env.reset(seed=0)
+    u = env.unwrapped
+    lanes = [s["lanes"] for s in u.config["corridor"]]
+    assert len(lanes) == 24 and lanes[0] == 1 and lanes[-1] == 3 and 1450 < u.length < 1550
+    assert len(u.road.objects) >= 1  # at least one lane ends before the route does
+
+
 def test_sb3_check_env_accepts_the_corridor():
     from stable_baselines3.common.env_checker import check_env
 
@@ -93,3 +104,50 @@ def test_arriving_at_the_end_of_the_route_is_not_leaving_the_road():
     _, reward, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert info["route_completed"] and terminated
     assert not info["offroad"] and info["rewards"]["offroad"] == 0.0 and reward > 0
+
+
+@pytest.mark.parametrize("route", [None, DROP["route"]], ids=["A10KW", "corridor-drop"])
+def test_the_closest_lane_lookup_equals_highway_envs_full_scan(route):
+    from highway_env.road.road import RoadNetwork
+
+    env = make_env("corridor", {"vehicles_count": 0} | ({"route": route} if route else {}))
+    env.reset(seed=0)
+    net = env.unwrapped.road.network
+    rng = np.random.default_rng(0)
+    boundaries = np.array(net.ends)
+    xs = np.concatenate([rng.uniform(-50, net.ends[-1] + 50, 3000), boundaries, boundaries - 1e-9])
+    ys = np.concatenate([rng.uniform(-12, 24, 3000), rng.uniform(-4, 16, 2 * len(boundaries))])
+    for x, y in zip(xs, ys, strict=True):
+        for heading in (None, float(rng.uniform(-np.pi, np.pi))):
+            position = np.array([x, y])
+            assert net.get_closest_lane_index(position, heading) == RoadNetwork.get_closest_lane_index(
+                net, position, heading), (x, y, heading)
+
+
+def test_each_lane_knows_where_it_ends_along_the_lanes_it_leads_to():
+    env = make_env("corridor", DROP | {"vehicles_count": 0})
+    env.reset(seed=0)
+    u = env.unwrapped
+    graph = u.road.network.graph
+    ends = [[lane.ends_at for lane in graph[f"s{k}"][f"s{k + 1}"]] for k in range(3)]
+    # ab's lanes lead on into bc's; bc's left lane ends; cd is the end of the route
+    assert ends[1] == [u.ends[1], np.inf, np.inf] and ends[2] == [np.inf, np.inf]
+    assert ends[0] == [u.ends[1], np.inf, np.inf]
+
+
+@pytest.mark.parametrize("speed, before_end", [(15.0, 120.0), (0.0, 8.5)], ids=["approaching", "stopped"])
+def test_traffic_leaves_a_lane_that_ends(speed, before_end):
+    from navtactic.highway.corridor import CorridorVehicle
+
+    env = make_env("corridor", DROP | {"vehicles_count": 0})
+    env.reset(seed=0)
+    u = env.unwrapped
+    lane = u.road.network.graph["s1"]["s2"][0]
+    car = CorridorVehicle(u.road, lane.position(lane.length - before_end, 0), lane.heading_at(0), speed,
+                          target_lane_index=("s1", "s2", 0), target_speed=20.0)
+    car.route = [("s1", "s2", None), ("s2", "s3", None)]
+    u.road.vehicles = [car]
+    for _ in range(150):
+        u.road.act()
+        u.road.step(0.2)
+    assert not car.crashed and car.lane_index[0] == "s2" and car.speed > 10

@@ -216,3 +216,14 @@ def test_highway_neat_resumed_equals_uninterrupted(tmp_path):
     assert [r["generation_fitness"] for r in curves[0]] == [r["generation_fitness"] for r in curves[1]]
     populations = [json.loads((tmp_path / d / "checkpoint.json").read_text())["population"] for d in ("whole", "parts")]
     assert populations[0] == populations[1]
+
+
+def test_a_model_runs_on_its_own_scenario_or_on_another_as_that_one_is(tmp_path):
+    from navtactic.highway.evaluation import task_policy
+
+    run = job(tmp_path / "m", 40)
+    run.overrides = {"vehicles_count": 5}
+    train(run)
+    for env in (None, "highway-fast", "navtactic/highway-fast-v0"):
+        assert task_policy(tmp_path / "m", None, env)[2:] == ("highway-fast", {"vehicles_count": 5})
+    assert task_policy(tmp_path / "m", None, "corridor")[2:] == ("corridor", {})

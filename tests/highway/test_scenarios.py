@@ -31,6 +31,23 @@ def test_every_scenario_takes_continuous_actions(name):
     env.close()
 
 
+@pytest.mark.parametrize("name, overrides", [
+    ("merge", {}), ("corridor", {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}, "vehicles_count": 0})])
+def test_obstacles_in_view_are_observed_without_nan(name, overrides):
+    env = make_env(name, overrides)
+    obs, _ = env.reset(seed=0)
+    lane, seen = driver("lane"), 0
+    lane.reset(env)
+    done = False
+    while not done:
+        assert np.isfinite(obs).all()
+        standing = np.abs(obs[1:, 3] * FEATURES_RANGE["vx"][1] + env.unwrapped.vehicle.speed) < 1e-6
+        seen += int((standing & (obs[1:, 0] > 0)).any())  # a standing object in view
+        obs, _, terminated, truncated, _ = env.step(lane.act(obs))
+        done = terminated or truncated
+    assert seen > 0
+
+
 def test_stock_merge_v0_cannot_take_continuous_actions():
     """Why the merge scenario has its own class: merge-v0 itself raises at reset."""
     import gymnasium as gym
