@@ -148,15 +148,21 @@ def make_env(name: str, overrides: dict | None = None) -> gym.Env:
 
     s = scenario(name)
     register()
+    config = resolved_config(name, overrides)
+    env = gym.make(s.env_id, config=config)
+    return TacticalReward(env, duration=config["duration"])
+
+
+def resolved_config(name: str, overrides: dict | None = None) -> dict:
+    """The scenario's whole highway-env config; for the corridor with its route's segments in place of
+    the route, and the time limit that route gives (``config["duration"]``, [s])."""
+    s = scenario(name)
     config = s.env_config(overrides)
-    duration = s.duration
     if s.name == "corridor":
         segments = corridor_segments(config.pop("route", None))
         config["corridor"] = segments
-        duration = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
-        config["duration"] = duration
-    env = gym.make(s.env_id, config=config)
-    return TacticalReward(env, duration=duration)
+        config["duration"] = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
+    return config
 
 
 def corridor_segments(route: dict | None) -> list[dict]:

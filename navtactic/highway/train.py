@@ -34,7 +34,7 @@ import numpy as np
 from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.highway.evaluation import EVAL_SEED_BASE
-from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, scenario
+from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom, torch_run
@@ -142,7 +142,7 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
     hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
-                                         "reward_scale": s.duration * frequency}
+                                         "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency}
     action = copy.deepcopy(algo.action)
     for key, value in job.options.items():
         if key == "actions_per_axis":

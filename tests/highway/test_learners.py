@@ -227,3 +227,15 @@ def test_a_model_runs_on_its_own_scenario_or_on_another_as_that_one_is(tmp_path)
     for env in (None, "highway-fast", "navtactic/highway-fast-v0"):
         assert task_policy(tmp_path / "m", None, env)[2:] == ("highway-fast", {"vehicles_count": 5})
     assert task_policy(tmp_path / "m", None, "corridor")[2:] == ("corridor", {})
+
+
+def test_the_corridor_reward_scale_is_its_routes_episode_length(tmp_path):
+    from navtactic.highway.scenarios import make_env
+    from navtactic.highway.train import resolve_algo
+
+    route = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
+    run = HighwayTrainJob(algo="sac", env="corridor", seed=0, out=tmp_path / "c", steps=40, options=TINY,
+                          overrides=route, progress=False, checkpoint_minutes=0)
+    _, hyper, _ = resolve_algo(run)
+    assert hyper["reward_scale"] == pytest.approx(make_env("corridor", route).duration * 5)
+    assert train(run)[1]["train_steps"] >= 40
