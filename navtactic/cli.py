@@ -206,18 +206,35 @@ def bench_grid(
 def bench_highway(
     env: Annotated[list[str] | None, typer.Option(help="Scenario(s) to measure (default: all).")] = None,
     seconds: Annotated[float, typer.Option(help="Time to spend on each environment.")] = 5.0,
+    compare_episodes: Annotated[int, typer.Option(help="Episodes of random actions on which highway-env's own "
+                                                       "code and the fast path run side by side (0: none).")] = 2,
+    compare_steps: Annotated[int, typer.Option(help="Steps of each compared episode (the next seed after an "
+                                                    "episode ends).")] = 200,
     as_json: JsonFlag = False,
 ) -> None:
-    """Environment steps per second of each highway scenario, and of its stock highway-env environment."""
+    """Environment steps per second of each highway scenario, and of its stock highway-env environment;
+    highway-env's own code against the fast path, step by step, bit for bit."""
     import warnings
 
     from navtactic.highway.bench import throughput
 
     positive("--seconds", seconds)
+    positive("--compare-steps", compare_steps)
+    if compare_episodes < 0:
+        raise NavtacticError(f"--compare-episodes must be 0 or more, not {compare_episodes}.")
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    rows = throughput(env, seconds)
-    text = [f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s" + (
-        f"   stock {r['stock_id']}: {r['stock_steps_per_s']:,.1f} steps/s" if r["stock_id"] else "") for r in rows]
+    rows = throughput(env, seconds, compare_episodes, compare_steps)
+    text = []
+    for r in rows:
+        text.append(f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s" + (
+            f"   stock {r['stock_id']}: {r['stock_steps_per_s']:,.1f} steps/s" if r["stock_id"] else ""))
+        if "fast_path" in r:
+            f = r["fast_path"]
+            same = ("bit-identical" if f["first_difference_at_step"] is None else
+                    f"DIFFERENT from step {f['first_difference_at_step']}")
+            text.append(f"{'':<13} fast path {f['fast_path_steps_per_s']:,.0f} against highway-env's code "
+                        f"{f['stock_path_steps_per_s']:,.0f} steps/s: x{f['fast_path_speedup']:.2f}, {same} over "
+                        f"{f['steps']} steps (max position difference {f['max_position_diff_m']:g} m)")
     emit({"scenarios": rows}, as_json, "\n".join(text))
 
 

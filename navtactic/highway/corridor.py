@@ -26,6 +26,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.envs import LaneObstacle
+from navtactic.highway.fast import FastPath
 
 
 def node(k: int) -> str:
@@ -144,7 +145,7 @@ class CorridorNetwork(RoadNetwork):
         return node(j), node(j + 1), i
 
 
-class CorridorEnv(AbstractEnv):
+class CorridorEnv(FastPath, AbstractEnv):
     """A corridor of segments; ``config["corridor"]`` holds them (``Segment.to_dict()`` rows)."""
 
     driver_class = CorridorVehicle
@@ -181,6 +182,7 @@ class CorridorEnv(AbstractEnv):
     def _reset(self) -> None:
         self._make_road()
         self._make_vehicles()
+        self._fast_road()
         self.segment_index = self._segment_of(self.vehicle)
         self._last_lane = int(self.vehicle.lane_index[2])
         self.route_completed = self.missed_lane = False

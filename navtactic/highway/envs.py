@@ -9,6 +9,8 @@ from highway_env.envs.merge_env import MergeEnv
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
+from navtactic.highway.fast import FastPath
+
 
 class LaneObstacle(Obstacle):
     """An obstacle the Kinematics observation can describe in full.
@@ -71,11 +73,11 @@ class _TrafficAround:
         pass
 
 
-class HighwayAroundEnv(_TrafficAround, HighwayEnv):
+class HighwayAroundEnv(FastPath, _TrafficAround, HighwayEnv):
     """highway-v0 with part of the traffic behind the ego."""
 
 
-class HighwayFastAroundEnv(_TrafficAround, HighwayEnvFast):
+class HighwayFastAroundEnv(FastPath, _TrafficAround, HighwayEnvFast):
     """highway-fast-v0 with part of the traffic behind the ego (collision checks only for the ego, as stock)."""
 
     def _after_vehicles(self) -> None:
@@ -84,7 +86,7 @@ class HighwayFastAroundEnv(_TrafficAround, HighwayEnvFast):
                 vehicle.check_collisions = False
 
 
-class ContinuousMergeEnv(MergeEnv):
+class ContinuousMergeEnv(FastPath, MergeEnv):
     """merge-v0 for continuous actions.
 
     merge-v0's reward counts a lane change as ``action in [0, 2]`` (a discrete meta-action), which

@@ -19,6 +19,8 @@ otherwise):
 - Traffic: in the highway scenarios a quarter of the vehicles start behind the ego (highway-env
   spawns all of them ahead, its issue #312, so that braking is always safe); see
   :mod:`navtactic.highway.envs`.
+- Simulation: highway-env's, through the drop-in fast path of :mod:`navtactic.highway.fast`, which gives
+  bit-identical results (``fast_path = False`` runs highway-env's own code).
 - The reward is :class:`~navtactic.highway.reward.TacticalReward` (highway-env's own reward is
   replaced; see there), with the scenario's time limit.
 """
@@ -48,6 +50,7 @@ COMMON = {
         "speed_range": [0.0, 40.0],  # [m/s]
     },
     "policy_frequency": POLICY_FREQUENCY,
+    "fast_path": True,
     "observation": {
         "type": "Kinematics",
         "vehicles_count": 7,

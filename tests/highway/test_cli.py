@@ -31,9 +31,14 @@ def test_eval_bad_input_is_one_sentence(args, words):
 
 
 def test_bench_highway_measures_ours_and_stock():
-    proc = run_cli("bench", "highway", "--env", "merge", "--seconds", "0.3", "--json")
+    proc = run_cli("bench", "highway", "--env", "merge", "--seconds", "0.3", "--compare-episodes", "1",
+                   "--compare-steps", "30", "--json")
     assert proc.returncode == 0, proc.stderr
     (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
     assert row["scenario"] == "merge" and row["stock_id"] == "merge-v0"
     assert row["navtactic_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0
+    fast = row["fast_path"]
+    assert fast["steps"] == 30 and fast["first_difference_at_step"] is None and fast["max_position_diff_m"] == 0
+    assert fast["fast_path_steps_per_s"] > 0 and fast["stock_path_steps_per_s"] > 0
+    assert_clean_error(run_cli("bench", "highway", "--compare-episodes", "-1"), 2, "--compare-episodes")
     assert_clean_error(run_cli("bench", "highway", "--env", "autobahn"), 2, "unknown highway scenario")

@@ -1,0 +1,97 @@
+"""highway-env's own code against navtactic's fast path, step by step; writes results/highway-sim.md and .json.
+
+Run from the project root:
+
+    python benchmarks/highway_fast_path.py                    # 20 seeds x 2,000 steps a scenario
+    python benchmarks/highway_fast_path.py --seeds 5 --steps 400
+    python benchmarks/highway_fast_path.py --report-only      # rebuild the .md from the JSON
+
+For each scenario both environments take the same random continuous actions; every step the
+observations, rewards, terminations and every vehicle's position, speed, heading, lane and crash
+flag are compared bit for bit (an episode's end starts the next seed). Steps per second are
+measured on the same steps, one environment after the other, in one process. Every figure in the
+report comes from the JSON this command wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import warnings
+from pathlib import Path
+
+from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.highway.bench import compare_paths
+
+SCENARIOS = ("highway-fast", "highway", "corridor", "merge")
+GOALS = {"highway-fast": 3.0, "highway": 5.0}
+"""The speed-ups issue 10 asks of step 1 (drop-in, bit-identical)."""
+
+
+def measure(args) -> dict:
+    rows = []
+    for name in args.env or SCENARIOS:
+        print(f"{name}: {args.seeds} seeds x {args.steps} steps ...", flush=True)
+        rows.append(compare_paths(name, args.seeds, args.steps))
+        print(f"  x{rows[-1]['fast_path_speedup']:.2f}, first difference: {rows[-1]['first_difference_at_step']}",
+              flush=True)
+    return {"scenarios": rows, "seeds": args.seeds, "steps_per_seed": args.steps,
+            "environment": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                            "loadavg_1min_end": round(os.getloadavg()[0], 2)},
+            "command": " ".join(["python", "benchmarks/highway_fast_path.py", *sys.argv[1:]])}
+
+
+def report(d: dict) -> str:
+    env = d["environment"]
+    lines = ["# The highway simulation: highway-env's code against the fast path", "",
+             f"Measured by `{d['command']}`; every figure below is computed from `results/highway-sim.json`, which "
+             f"that command wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average "
+             f"{env['loadavg_1min_end']} at the end.", "",
+             "The fast path (`navtactic/highway/fast.py`, on by default; `fast_path = false` runs highway-env's own "
+             "code) replaces the Kinematics observation's pandas with numpy, and preselects with numpy the vehicles "
+             "that can be a neighbour or a collision, then measures those with highway-env's own functions in its "
+             "own order. Both environments took the same random continuous actions for "
+             f"{d['seeds']} seeds x {d['steps_per_seed']:,} steps a scenario (the next seed after each episode's end); "
+             "every step the observation, reward, termination and every vehicle's position, speed, heading, lane "
+             "and crash flag were compared bit for bit.", "",
+             "| scenario | steps compared | identical | max position difference m | highway-env code steps/s | "
+             "fast path steps/s | speed-up | goal (issue 10, step 1) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in d["scenarios"]:
+        same = "yes" if r["first_difference_at_step"] is None else f"no (from step {r['first_difference_at_step']})"
+        goal = f"≥ {GOALS[r['scenario']]:g}x" if r["scenario"] in GOALS else "—"
+        lines.append(f"| {r['scenario']} | {r['steps']:,} | {same} | {r['max_position_diff_m']:g} | "
+                     f"{r['stock_path_steps_per_s']:,.0f} | {r['fast_path_steps_per_s']:,.0f} | "
+                     f"{r['fast_path_speedup']:.2f}x | {goal} |")
+    missed = [r["scenario"] for r in d["scenarios"]
+              if r["scenario"] in GOALS and r["fast_path_speedup"] < GOALS[r["scenario"]]]
+    lines += ["", "Speed-up goals not met: " + ", ".join(missed) + "." if missed else "Every speed-up goal is met.",
+              "", "Where the rest of a step goes now (cProfile, highway-fast): highway-env's vehicle code itself: "
+              "IDM's `acceleration` and `lane_distance_to`, `steering_control` (four `np.clip` calls on scalars "
+              "per vehicle and step), the kinematic `step` and `get_closest_lane_index` for every vehicle every "
+              "frame. The next step is the batched simulator of issue 10, step 2."]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", action="append", help="a scenario (repeatable; default: " + ", ".join(SCENARIOS) + ")")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--steps", type=int, default=2000, help="steps per seed")
+    ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
+    args = ap.parse_args()
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    path = args.results / "highway-sim.json"
+    data = json.loads(path.read_text()) if args.report_only else measure(args)
+    if not args.report_only:
+        atomic_write_json(path, data)
+    atomic_write_text(args.results / "highway-sim.md", report(data))
+    print(f"wrote {args.results / 'highway-sim.md'}")
+
+
+if __name__ == "__main__":
+    main()

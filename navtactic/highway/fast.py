@@ -1,0 +1,230 @@
+"""Drop-in replacements for highway-env's hot parts that give bit-identical results, faster.
+
+highway-env spends most of a step in three places (cProfile of ``navtactic/highway-fast-v0`` with
+random actions): the Kinematics observation (two thirds: pandas builds, normalises and clips a
+DataFrame every step), the neighbour search of IDM and MOBIL (``Road.neighbour_vehicles`` projects
+every vehicle on the lane for each of about 60 queries a step) and, in highway-v0 where every
+vehicle checks collisions, the pairwise collision checks of ``Road.step``.
+
+The replacements here keep highway-env's own arithmetic for every figure that decides anything and
+use numpy only to skip work that cannot matter:
+
+- :class:`FastKinematicObservation` builds the same rows from the same ``to_dict`` values with
+  numpy instead of pandas (the same float64 operations, so the same bits).
+- :class:`FastRoad` projects all vehicles on a lane at once (cached until the next ``step``) to
+  find the few that can be the nearest ahead or behind, within a margin ``EPS`` far larger than the
+  rounding of numpy's vectorised products; only those are measured with highway-env's own
+  ``local_coordinates`` and ``on_lane``, in highway-env's order, with its tie rules. Its ``step``
+  runs ``handle_collisions`` only for the pairs that can pass highway-env's own distance pre-check.
+
+``config["fast_path"]`` chooses them (:class:`FastPath`); with it off the environment is stock
+highway-env's. A test and ``navtactic bench highway`` compare both, step by step, bit for bit.
+"""
+
+from __future__ import annotations
+
+import operator
+from bisect import bisect_left, bisect_right
+
+import numpy as np
+from highway_env.envs.common.observation import KinematicObservation
+from highway_env.road.lane import StraightLane
+from highway_env.road.road import Road
+from highway_env.vehicle.objects import Landmark
+
+EPS = 1e-6
+"""[m] Margin of the numpy pre-selection: a vehicle within it of any threshold is measured exactly
+(numpy's vectorised dot products differ from highway-env's scalar ones by about 1e-12 m here)."""
+
+
+class FastKinematicObservation(KinematicObservation):
+    """highway-env's Kinematics observation without pandas: the same values, bit for bit."""
+
+    def observe(self) -> np.ndarray:
+        if not self.env.road:
+            return np.zeros(self.space().shape)
+        rows = [self.observer_vehicle.to_dict()]
+        close = self.env.road.close_objects_to(self.observer_vehicle, self.env.PERCEPTION_DISTANCE,
+                                               count=self.vehicles_count - 1, see_behind=self.see_behind,
+                                               sort=self.order == "sorted", vehicles_only=not self.include_obstacles)
+        if close:
+            origin = self.observer_vehicle if not self.absolute else None
+            rows += [v.to_dict(origin, observe_intentions=self.observe_intentions)
+                     for v in close[-self.vehicles_count + 1:]]
+        obs = np.array([[row.get(f, np.nan) for f in self.features] for row in rows], dtype=np.float64)
+        if self.normalize:
+            if not self.features_range:
+                self.normalize_obs({})  # sets highway-env's default ranges from the road
+            for feature, (low, high) in self.features_range.items():
+                if feature in self.features:
+                    k = self.features.index(feature)
+                    obs[:, k] = -1 + (obs[:, k] - low) * (1 - -1) / (high - low)  # utils.lmap to [-1, 1]
+                    if self.clip:
+                        obs[:, k] = np.clip(obs[:, k], -1, 1)
+        if obs.shape[0] < self.vehicles_count:
+            obs = np.concatenate([obs, np.zeros((self.vehicles_count - obs.shape[0], len(self.features)))])
+        if self.order == "shuffled":
+            self.env.np_random.shuffle(obs[1:])
+        return obs.astype(self.space().dtype)
+
+
+class FastRoad(Road):
+    """highway-env's road with a neighbour search and collision checks that skip what cannot matter."""
+
+    def _objects(self) -> tuple[list, np.ndarray, np.ndarray, dict]:
+        """All vehicles and objects in highway-env's order, their positions, which may be neighbours,
+        and a per-lane cache of projections; rebuilt after each step or when the lists change."""
+        objects = self.vehicles + self.objects
+        cache = self.__dict__.get("_fast_cache")
+        stamp = self.__dict__.get("_fast_steps", 0)
+        if (cache is None or cache[0] != stamp or len(cache[1]) != len(objects)
+                or not all(map(operator.is_, cache[1], objects))):
+            positions = np.array([o.position for o in objects], dtype=np.float64).reshape(-1, 2)
+            landmark = np.array([isinstance(o, Landmark) for o in objects], dtype=bool)
+            cache = (stamp, objects, positions, landmark, {})
+            self._fast_cache = cache
+        return cache[1], cache[2], cache[3], cache[4]
+
+    def _lanes_offsets(self, lane, lane_index) -> list:
+        """The lanes to search and their offsets, as highway-env's ``neighbour_vehicles`` builds them."""
+        lanes_offsets = [(lane, 0)]
+        if self.neighbour_vehicles_connected_lanes:
+            _from, _to, _id = lane_index
+            for next_lanes in self.network.graph.get(_to, {}).values():
+                if _id < len(next_lanes):
+                    lanes_offsets.append((next_lanes[_id], lane.length))
+                elif next_lanes:
+                    lanes_offsets.append((next_lanes[0], lane.length))
+            for to_dict in self.network.graph.values():
+                if _from in to_dict:
+                    prev_lanes = to_dict[_from]
+                    if _id < len(prev_lanes):
+                        prev_lane = prev_lanes[_id]
+                    elif prev_lanes:
+                        prev_lane = prev_lanes[0]
+                    else:
+                        continue
+                    lanes_offsets.append((prev_lane, -prev_lane.length))
+        return lanes_offsets
+
+    def _on_lanes(self, lanes_offsets: list) -> tuple[list, list, list]:
+        """Which objects lie on the search lanes: (their approximate positions along the first lane,
+        sorted; their indices in that order; the indices of those too close to a lane's edge to tell),
+        cached until the next step."""
+        objects, positions, landmark, cache = self._objects()
+        key = tuple((id(search), offset) for search, offset in lanes_offsets)
+        if key in cache:
+            return cache[key]
+        n = len(objects)
+        open_ = ~landmark
+        matched = np.zeros(n, dtype=bool)
+        unsure = np.zeros(n, dtype=bool)
+        along = np.zeros(n)
+        for search, offset in lanes_offsets:
+            delta = positions - search.start
+            long_, lat = delta @ search.direction, np.abs(delta @ search.direction_lateral)
+            half = search.width / 2 + 1  # on_lane's margin=1
+            low, high = -search.VEHICLE_LENGTH, search.length + search.VEHICLE_LENGTH
+            inside = (lat <= half - EPS) & (long_ >= low + EPS) & (long_ < high - EPS)
+            near = (lat <= half + EPS) & (long_ >= low - EPS) & (long_ < high + EPS)
+            unsure |= open_ & near & ~inside
+            hit = open_ & inside
+            matched |= hit
+            along[hit] = long_[hit] + offset
+            open_ &= ~(hit | unsure)
+        index = np.flatnonzero(matched)
+        order = index[np.argsort(along[index], kind="stable")]
+        cache[key] = (along[order].tolist(), order.tolist(), np.flatnonzero(unsure).tolist())
+        return cache[key]
+
+    def neighbour_vehicles(self, vehicle, lane_index=None):
+        lane_index = lane_index or vehicle.lane_index
+        if not lane_index:
+            return None, None
+        lane = self.network.get_lane(lane_index)
+        lanes_offsets = self._lanes_offsets(lane, lane_index)
+        if any(type(search) is not StraightLane for search, _ in lanes_offsets):
+            return super().neighbour_vehicles(vehicle, lane_index)
+        s = lane.local_coordinates(vehicle.position)[0]
+        along, order, unsure = self._on_lanes(lanes_offsets)
+        objects = self._fast_cache[1]
+        # the nearest ahead and behind by the approximate positions, and every tie or near-tie of them
+        ahead = bisect_left(along, s + EPS)
+        if ahead < len(along) and objects[order[ahead]] is vehicle:
+            ahead += 1
+        behind = bisect_left(along, s - EPS) - 1
+        if behind >= 0 and objects[order[behind]] is vehicle:
+            behind -= 1
+        upper = bisect_right(along, along[ahead] + 2 * EPS) if ahead < len(along) else len(along)
+        lower = bisect_left(along, along[behind] - 2 * EPS) if behind >= 0 else 0
+        s_front = s_rear = None
+        v_front = v_rear = None
+        for i in sorted(order[lower:upper] + unsure):  # highway-env's own loop, on the vehicles that can matter
+            v = objects[i]
+            if v is vehicle:
+                continue
+            for search_lane, offset in lanes_offsets:
+                s_v, lat_v = search_lane.local_coordinates(v.position)
+                if not search_lane.on_lane(v.position, s_v, lat_v, margin=1):
+                    continue
+                s_v += offset
+                if s <= s_v and (s_front is None or s_v <= s_front):
+                    s_front = s_v
+                    v_front = v
+                if s_v < s and (s_rear is None or s_v > s_rear):
+                    s_rear = s_v
+                    v_rear = v
+                break
+        return v_front, v_rear
+
+    def step(self, dt: float) -> None:
+        for vehicle in self.vehicles:
+            vehicle.step(dt)
+        self._fast_steps = self.__dict__.get("_fast_steps", 0) + 1
+        vehicles, objects = self.vehicles, self.objects
+        if not vehicles:
+            return
+        p = np.array([v.position for v in vehicles], dtype=np.float64).reshape(-1, 2)
+        reach = np.array([v.diagonal for v in vehicles]) / 2
+        ahead = reach + np.array([v.speed for v in vehicles]) * dt + EPS  # _is_colliding's pre-check, per self
+        d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
+        pairs = np.triu(d <= ahead[:, None] + reach[None, :], k=1)
+        if objects:
+            q = np.array([o.position for o in objects], dtype=np.float64).reshape(-1, 2)
+            reach_o = np.array([o.diagonal for o in objects]) / 2
+            near_o = np.sqrt(((p[:, None, :] - q[None, :, :]) ** 2).sum(-1)) <= ahead[:, None] + reach_o[None, :]
+        for i in np.flatnonzero(pairs.any(1) | (near_o.any(1) if objects else False)):
+            vehicle = vehicles[i]
+            for j in np.flatnonzero(pairs[i]):
+                vehicle.handle_collisions(vehicles[j], dt)
+            if objects:
+                for k in np.flatnonzero(near_o[i]):
+                    vehicle.handle_collisions(objects[k], dt)
+
+
+class FastPath:
+    """Environment mixin: with ``config["fast_path"]`` the road is a :class:`FastRoad` and a Kinematics
+    observation a :class:`FastKinematicObservation`; without it, stock highway-env."""
+
+    @classmethod
+    def default_config(cls) -> dict:
+        config = super().default_config()
+        config["fast_path"] = False
+        return config
+
+    def define_spaces(self) -> None:
+        super().define_spaces()
+        if self.config.get("fast_path") and type(self.observation_type) is KinematicObservation:
+            self.observation_type.__class__ = FastKinematicObservation
+
+    def _reset(self) -> None:
+        super()._reset()
+        self._fast_road()
+
+    def _fast_road(self) -> None:
+        """Make the road just built a :class:`FastRoad` if the config asks for the fast path."""
+        if self.config.get("fast_path") and type(self.road) is Road:
+            self.road.__class__ = FastRoad
+
+
+__all__ = ["EPS", "FastKinematicObservation", "FastPath", "FastRoad"]
