@@ -1,5 +1,5 @@
-"""Every tactical learner and baseline on highway-fast, on the same evaluation seeds; writes
-results/tactical-learners.md and .json.
+"""Every tactical learner and baseline on highway-fast and on the corridor (the A10KW route), on the same
+evaluation seeds; writes results/tactical-learners.md and .json.
 
 Run from the project root:
 
@@ -11,8 +11,9 @@ Each run is `navtactic tactical train` in its own process (``--parallel`` at a t
 into ``--work``/<run>; a finished run (its ``policy.json`` exists) is kept, a run with a checkpoint is
 resumed, anything else starts afresh, so the command can be stopped and started again. Every policy
 is then evaluated with `navtactic tactical eval` on the same ``--episodes`` evaluation seeds (disjoint
-from every training seed); baselines drive the same episodes. Every figure in the report comes from
-the JSON this command wrote.
+from every training seed); baselines drive the same episodes. On the corridor every policy drives the
+same ``--corridor-episodes``: those trained there, and those trained on highway-fast as they are.
+Every figure in the report comes from the JSON this command wrote.
 """
 
 from __future__ import annotations
@@ -43,12 +44,15 @@ RUNS = [
     {"name": "ppo-s0", "algo": "ppo", "seed": 0, "minutes": 10},
     # highway-env's scripts/sb3_highway_dqn.py as it is (1 Hz, γ = 0.8, 20,000 steps), in our scenario
     {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0},
+    # on the corridor itself: the default route, 2.75 km of the A10 ring
+    *[{"name": f"sac-corridor-s{s}", "algo": "sac", "seed": s, "minutes": 30, "env": "corridor"} for s in range(3)],
 ]
+CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
 LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
-          "neat": "NEAT", "idm": "IDM+MOBIL", "lane": "lane keeper"}
+          "neat": "NEAT", "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
 
 
 def navtactic(*args: str) -> list[str]:
@@ -56,8 +60,8 @@ def navtactic(*args: str) -> list[str]:
 
 
 def train_command(run: dict, out: Path, resume: bool) -> list[str]:
-    args = ["tactical", "train", "--algo", run["algo"], "--env", ENV, "--seed", run["seed"], "--out", out,
-            "--no-progress", "--json"]
+    args = ["tactical", "train", "--algo", run["algo"], "--env", run.get("env", ENV), "--seed", run["seed"],
+            "--out", out, "--no-progress", "--json"]
     if "minutes" in run:
         args += ["--minutes", run["minutes"]]
     if "steps" in run:
@@ -135,35 +139,46 @@ def measure(args) -> dict:
     if unfinished:
         raise SystemExit(f"{', '.join(unfinished)} still train in another process; run this command again after.")
     evaluations, targets = [], {}
-    for name in [r["name"] for r in RUNS] + list(BASELINES):
-        target = work / f"{name}.eval-{args.episodes}.json"
-        targets[name] = target
-        if target.is_file():
-            continue
-        what = ["--baseline", name, "--env", ENV] if name in BASELINES else [work / name]
-        evaluations.append((name, [*navtactic("tactical", "eval", *what, "--episodes", args.episodes, "--json"),
-                                   ], work / f"{name}.eval.log"))
-    print(f"evaluating {len(evaluations)} policies on {args.episodes} episodes ...", flush=True)
+    on_highway = [r["name"] for r in RUNS if r.get("env", ENV) == ENV]
+    for env, names, episodes, tag in ((ENV, on_highway, args.episodes, "eval"),
+                                      (CORRIDOR, [r["name"] for r in RUNS], args.corridor_episodes, "corridor")):
+        for name in names + list(BASELINES):
+            target = work / f"{name}.{tag}-{episodes}.json"
+            targets[(env, name)] = target
+            if target.is_file():
+                continue
+            what = ["--baseline", name] if name in BASELINES else [work / name]
+            evaluations.append((f"{name} on {env}", [*navtactic("tactical", "eval", *what, "--env", env, "--episodes",
+                                                                episodes, "--json")], work / f"{name}.{tag}.log"))
+    print(f"{len(evaluations)} evaluations ...", flush=True)
     run_pool(evaluations, args.parallel)
     out = {"command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]), "env": ENV,
-           "episodes": args.episodes, "runs": [], "baselines": {},
+           "episodes": args.episodes, "corridor_episodes": args.corridor_episodes, "runs": [], "baselines": {},
+           "corridor_baselines": {},
            "environment": {"python": platform.python_version(), "cpus": os.cpu_count(),
                            "loadavg_1min_end": round(os.getloadavg()[0], 2)}}
-    for name, target in targets.items():
+    for (env, name), target in targets.items():
         if not target.is_file():  # the evaluation's JSON line is the last line of its log
-            lines = (work / f"{name}.eval.log").read_text(encoding="utf-8").strip().splitlines()
+            log = work / f"{name}.{'eval' if env == ENV else 'corridor'}.log"
+            lines = log.read_text(encoding="utf-8").strip().splitlines()
             try:
                 json.loads(lines[-1])
             except (IndexError, json.JSONDecodeError):
                 raise SystemExit(f"{name} is still evaluated elsewhere; run this command again after.") from None
             atomic_write_text(target, lines[-1] + "\n")
+
+    def evaluation(env: str, name: str) -> dict | None:
+        target = targets.get((env, name))
+        return json.loads(target.read_text(encoding="utf-8")) | {"policy": name} if target else None
+
     for run in RUNS:
         sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
-        evaluation = json.loads(targets[run["name"]].read_text(encoding="utf-8")) | {"policy": run["name"]}
         out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
-                            "evaluation": evaluation})
+                            "evaluation": evaluation(ENV, run["name"]),
+                            "corridor_evaluation": evaluation(CORRIDOR, run["name"])})
     for name in BASELINES:
-        out["baselines"][name] = json.loads(targets[name].read_text(encoding="utf-8"))
+        out["baselines"][name] = evaluation(ENV, name)
+        out["corridor_baselines"][name] = evaluation(CORRIDOR, name)
     return out
 
 
@@ -180,7 +195,8 @@ def group_of(run: dict) -> str:
 def report(d: dict) -> str:
     groups: dict[str, list[dict]] = {}
     for run in d["runs"]:
-        groups.setdefault(group_of(run), []).append(run)
+        if run.get("evaluation"):
+            groups.setdefault(group_of(run), []).append(run)
     lines = ["# Tactical learners on highway-fast", "",
              f"Measured by `{d['command']}`; every figure below is computed from `results/tactical-learners.json`, "
              f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
@@ -210,7 +226,7 @@ def report(d: dict) -> str:
         lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
     lines += ["", "## Per run", "", "| run | training time | steps | collision rate | off-road rate | mean speed m/s "
               "| return |", "|---|---|---|---|---|---|---|"]
-    for run in d["runs"]:
+    for run in [r for r in d["runs"] if r.get("evaluation")]:
         e = run["evaluation"]
         lines.append(f"| {run['name']} | {run['train_seconds'] / 60:.1f} min | {run['train_steps']:,} | "
                      f"{interval(e, 'collision_rate', 100, 1, '%')} | {interval(e, 'offroad_rate', 100, 1, '%')} | "
@@ -236,13 +252,57 @@ def report(d: dict) -> str:
              min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
+    if d.get("corridor_baselines"):
+        lines += corridor_report(d)
     return "\n".join(lines) + "\n"
+
+
+CORRIDOR_FIGURES = (("route completion", "route_completion_rate", 100, "%", 0), *FIGURES[:3])
+
+
+def corridor_report(d: dict) -> list[str]:
+    """Every policy on the corridor: learners trained there and, as they are, those trained on highway-fast."""
+    groups: dict[str, list[dict]] = {}
+    for run in d["runs"]:
+        if run.get("corridor_evaluation"):
+            groups.setdefault(group_of(run), []).append(run)
+    lines = ["", "## On the corridor", "",
+             f"`navtactic/Corridor-v0` on its default route (2.75 km of the A10 motorway ring, 3-4 lanes, lanes that "
+             f"end), {d['corridor_episodes']} evaluation episodes, the same for every policy. Learners trained on "
+             "highway-fast drive it as they are (the same observation and actions on another road); "
+             "`sac-corridor` trained on the corridor itself. Mean ± std over training seeds, or the figure with "
+             "its 95% interval.", "",
+             "| policy | trained on | training seeds | " + " | ".join(f[0] for f in CORRIDOR_FIGURES) + " |",
+             "|---|---|---|" + "---|" * len(CORRIDOR_FIGURES)]
+    best = None
+    for group, runs in groups.items():
+        cells = []
+        for _, key, scale, unit, digits in CORRIDOR_FIGURES:
+            values = [r["corridor_evaluation"][key] for r in runs]
+            cells.append(format_mean_std(values, scale, digits, unit) if len(runs) > 1 else
+                         interval(runs[0]["corridor_evaluation"], key, scale, digits, unit))
+        completion = float(np.mean([r["corridor_evaluation"]["route_completion_rate"] for r in runs]))
+        collision = float(np.mean([r["corridor_evaluation"]["collision_rate"] for r in runs]))
+        if best is None or completion > best[1]:
+            best = (group, completion, collision)
+        lines.append(f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {runs[0].get('env', d['env'])} | "
+                     f"{len(runs)} | " + " | ".join(cells) + " |")
+    for name, evaluation in d["corridor_baselines"].items():
+        cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in CORRIDOR_FIGURES]
+        lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | " + " | ".join(cells) + " |")
+    if best:
+        ok = best[1] >= 0.95 and best[2] <= 0.05
+        lines += ["", f"- {'met' if ok else 'not met'}: the best learner on the corridor completes ≥ 95% of the "
+                  f"routes with ≤ 5% collisions: {LABELS.get(best[0], best[0])}, {100 * best[1]:.0f}% completed, "
+                  f"{100 * best[2]:.0f}% collisions (means over its seeds)"]
+    return lines
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", default="runs/tactical", help="Folder for the runs (kept between calls).")
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--corridor-episodes", type=int, default=20)
     parser.add_argument("--parallel", type=int, default=2)
     parser.add_argument("--out", default="results")
     parser.add_argument("--report-only", action="store_true")

@@ -126,11 +126,17 @@ def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dic
     return rows, summarise(rows)
 
 
+INTERFACE = ("action", "observation", "policy_frequency")
+"""The config keys that belong to a model rather than to its scenario: its action type (DQN's quantized
+actions, highway-env's meta-actions), what it observes, and how often it decides."""
+
+
 def task_policy(model, baseline: str | None, env: str | None):
     """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder or a driver.
 
     A model runs on the scenario it was trained on, with its training overrides, unless ``env`` names
-    another (then that scenario as it is)."""
+    another: then that scenario with only the overrides of :data:`INTERFACE` (how the model acts and
+    sees; check_fits asks for the same shapes), not those of the road and its traffic."""
     from navtactic.highway.drivers import driver
     from navtactic.highway.scenarios import scenario
     from navtactic.learn.policy import load_policy
@@ -146,10 +152,10 @@ def task_policy(model, baseline: str | None, env: str | None):
     task = sidecar.get("task") or {}
     if "scenario" not in task:
         raise NavtacticError(f"{model}'s sidecar names no highway scenario.")
-    name, trained = f"{sidecar['kind']} ({model})", task["scenario"]
+    name, trained, overrides = f"{sidecar['kind']} ({model})", task["scenario"], task.get("overrides", {})
     if env is None or scenario(env).name == scenario(trained).name:
-        return name, policy, trained, task.get("overrides", {})
-    return name, policy, env, {}  # another scenario, as it is (check_fits asks for the same shapes)
+        return name, policy, trained, overrides
+    return name, policy, env, {k: v for k, v in overrides.items() if k in INTERFACE}
 
 
 def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None) -> None:

@@ -48,7 +48,7 @@ class FastKinematicObservation(KinematicObservation):
                                                count=self.vehicles_count - 1, see_behind=self.see_behind,
                                                sort=self.order == "sorted", vehicles_only=not self.include_obstacles)
         if close:
-            origin = self.observer_vehicle if not self.absolute else None
+            origin = _Origin(rows[0]) if not self.absolute else None  # the observer's to_dict, once
             rows += [v.to_dict(origin, observe_intentions=self.observe_intentions)
                      for v in close[-self.vehicles_count + 1:]]
         obs = np.array([[row.get(f, np.nan) for f in self.features] for row in rows], dtype=np.float64)
@@ -66,6 +66,17 @@ class FastKinematicObservation(KinematicObservation):
         if self.order == "shuffled":
             self.env.np_random.shuffle(obs[1:])
         return obs.astype(self.space().dtype)
+
+
+class _Origin:
+    """The observer as the origin of the other rows: highway-env's ``to_dict(origin)`` asks the origin
+    for its own ``to_dict()`` once per row, the same values each time; this one answers with them."""
+
+    def __init__(self, row: dict) -> None:
+        self.row = row
+
+    def to_dict(self) -> dict:
+        return self.row
 
 
 class FastRoad(Road):

@@ -227,6 +227,11 @@ def test_a_model_runs_on_its_own_scenario_or_on_another_as_that_one_is(tmp_path)
     for env in (None, "highway-fast", "navtactic/highway-fast-v0"):
         assert task_policy(tmp_path / "m", None, env)[2:] == ("highway-fast", {"vehicles_count": 5})
     assert task_policy(tmp_path / "m", None, "corridor")[2:] == ("corridor", {})
+    run = job(tmp_path / "d", 40, algo="dqn")  # its quantized actions go with it, the traffic does not
+    run.overrides = {"vehicles_count": 5}
+    train(run)
+    _, policy, name, overrides = task_policy(tmp_path / "d", None, "corridor")
+    assert name == "corridor" and set(overrides) == {"action"} and overrides["action"]["type"] == "DiscreteAction"
 
 
 def test_the_corridor_reward_scale_is_its_routes_episode_length(tmp_path):
