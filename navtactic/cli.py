@@ -282,7 +282,9 @@ def tactical_train(
     seed: Annotated[int, typer.Option(help="Seed of the run (weights, exploration, training episodes).")] = 0,
     steps: Annotated[int | None, typer.Option(help="Environment steps to train (default: the learner's own "
                                                    "budget); neat: generations.")] = None,
-    minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
+    minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time (schedules "
+                                                       "such as dqn's exploration still run over --steps or the "
+                                                       "learner's own budget: give both).")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as "
                                                    "JSON, else as text); repeatable.")] = None,
     env_set: Annotated[list[str] | None, typer.Option(help="A highway-env config key as KEY=VALUE on top of the "
