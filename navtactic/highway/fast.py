@@ -27,9 +27,13 @@ import operator
 from bisect import bisect_left, bisect_right
 
 import numpy as np
+from highway_env import utils
 from highway_env.envs.common.observation import KinematicObservation
 from highway_env.road.lane import StraightLane
 from highway_env.road.road import Road
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
+from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
 EPS = 1e-6
@@ -213,6 +217,59 @@ class FastRoad(Road):
                     vehicle.handle_collisions(objects[k], dt)
 
 
+def _clip(x, low, high):
+    """``np.clip`` of one number: the same value (min and max are exact) without numpy's call overhead."""
+    return min(max(x, low), high)
+
+
+class FastIDM:
+    """The two methods :func:`fast_class` puts on highway-env's ``IDMVehicle`` (or a subclass that keeps
+    them): ``steering_control`` and ``acceleration`` line for line, with :func:`_clip` for ``np.clip`` on
+    numbers, four to five calls per vehicle and frame that cost more than the arithmetic around them."""
+
+    def steering_control(self, target_lane_index) -> float:
+        target_lane = self.road.network.get_lane(target_lane_index)
+        lane_coords = target_lane.local_coordinates(self.position)
+        lane_next_coords = lane_coords[0] + self.speed * self.TAU_PURSUIT
+        lane_future_heading = target_lane.heading_at(lane_next_coords)
+        lateral_speed_command = -self.KP_LATERAL * lane_coords[1]
+        heading_command = np.arcsin(_clip(lateral_speed_command / utils.not_zero(self.speed), -1, 1))
+        heading_ref = lane_future_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
+        heading_rate_command = self.KP_HEADING * utils.wrap_to_pi(heading_ref - self.heading)
+        slip_angle = np.arcsin(_clip(self.LENGTH / 2 / utils.not_zero(self.speed) * heading_rate_command, -1, 1))
+        steering_angle = np.arctan(2 * np.tan(slip_angle))
+        steering_angle = _clip(steering_angle, -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
+        return float(steering_angle)
+
+    def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
+        if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
+            return 0
+        ego_target_speed = getattr(ego_vehicle, "target_speed", 0)
+        if ego_vehicle.lane and ego_vehicle.lane.speed_limit is not None:
+            ego_target_speed = _clip(ego_target_speed, 0, ego_vehicle.lane.speed_limit)
+        acceleration = self.COMFORT_ACC_MAX * (
+            1 - np.power(max(ego_vehicle.speed, 0) / abs(utils.not_zero(ego_target_speed)), self.DELTA))
+        if front_vehicle:
+            d = ego_vehicle.lane_distance_to(front_vehicle)
+            acceleration -= self.COMFORT_ACC_MAX * np.power(
+                self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2)
+        return acceleration
+
+
+_FAST_CLASSES: dict[type, type] = {}
+
+
+def fast_class(cls: type) -> type:
+    """``cls`` with :class:`FastIDM` on top if it is highway-env's IDM with its own two methods, else ``cls``."""
+    if cls not in _FAST_CLASSES:
+        plain = (issubclass(cls, IDMVehicle) and cls.steering_control is ControlledVehicle.steering_control
+                 and cls.acceleration is IDMVehicle.acceleration)
+        methods = {"steering_control": FastIDM.steering_control, "acceleration": FastIDM.acceleration,
+                   "__module__": cls.__module__}  # one base: a vehicle's class can then be swapped in place
+        _FAST_CLASSES[cls] = type(f"Fast{cls.__name__}", (cls,), methods) if plain else cls
+    return _FAST_CLASSES[cls]
+
+
 class FastPath:
     """Environment mixin: with ``config["fast_path"]`` the road is a :class:`FastRoad` and a Kinematics
     observation a :class:`FastKinematicObservation`; without it, stock highway-env."""
@@ -236,6 +293,8 @@ class FastPath:
         """Make the road just built a :class:`FastRoad` if the config asks for the fast path."""
         if self.config.get("fast_path") and type(self.road) is Road:
             self.road.__class__ = FastRoad
+            for vehicle in self.road.vehicles:
+                vehicle.__class__ = fast_class(type(vehicle))
 
 
-__all__ = ["EPS", "FastKinematicObservation", "FastPath", "FastRoad"]
+__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "fast_class"]
