@@ -30,7 +30,7 @@ import numpy as np
 from highway_env import utils
 from highway_env.envs.common.observation import KinematicObservation
 from highway_env.road.lane import StraightLane
-from highway_env.road.road import Road
+from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
@@ -217,6 +217,48 @@ class FastRoad(Road):
                     vehicle.handle_collisions(objects[k], dt)
 
 
+class FastRoadNetwork(RoadNetwork):
+    """highway-env's road network whose closest-lane lookup (every vehicle, every frame) first measures
+    each straight lane with plain float arithmetic, then only the lanes that can be the closest with
+    highway-env's own ``distance_with_heading``; the first of the closest in the network's order wins,
+    as with ``np.argmin``."""
+
+    def _straight_lanes(self) -> list | None:
+        lanes = [lane for to in self.graph.values() for ls in to.values() for lane in ls]
+        cache = self.__dict__.get("_fast_lanes")
+        if cache is None or len(cache[0]) != len(lanes) or not all(map(operator.is_, cache[0], lanes)):
+            rows = None
+            if all(type(lane) is StraightLane for lane in lanes):
+                indices = [(f, t, i) for f, to in self.graph.items() for t, ls in to.items() for i in range(len(ls))]
+                rows = [(index, lane, float(lane.start[0]), float(lane.start[1]), float(lane.direction[0]),
+                         float(lane.direction[1]), float(lane.direction_lateral[0]), float(lane.direction_lateral[1]),
+                         float(lane.length), float(lane.heading)) for index, lane in zip(indices, lanes, strict=True)]
+            cache = (lanes, rows)
+            self._fast_lanes = cache
+        return cache[1]
+
+    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None):
+        rows = self._straight_lanes()
+        if not rows or len(rows) < 3:
+            return super().get_closest_lane_index(position, heading)
+        px, py = float(position[0]), float(position[1])
+        approx = []
+        for _, _, sx, sy, dx, dy, lx, ly, length, lane_heading in rows:
+            s = (px - sx) * dx + (py - sy) * dy
+            d = abs((px - sx) * lx + (py - sy) * ly) + max(s - length, 0.0) + max(-s, 0.0)
+            if heading is not None:
+                d += abs((heading - lane_heading + np.pi) % (2 * np.pi) - np.pi)
+            approx.append(d)
+        bound = min(approx) + 2 * EPS
+        best, best_index = None, None
+        for (index, lane, *_), d in zip(rows, approx, strict=True):
+            if d <= bound:
+                exact = lane.distance_with_heading(position, heading)
+                if best is None or exact < best:
+                    best, best_index = exact, index
+        return best_index
+
+
 def _clip(x, low, high):
     """``np.clip`` of one number: the same value (min and max are exact) without numpy's call overhead."""
     return min(max(x, low), high)
@@ -293,8 +335,10 @@ class FastPath:
         """Make the road just built a :class:`FastRoad` if the config asks for the fast path."""
         if self.config.get("fast_path") and type(self.road) is Road:
             self.road.__class__ = FastRoad
+            if type(self.road.network) is RoadNetwork:
+                self.road.network.__class__ = FastRoadNetwork
             for vehicle in self.road.vehicles:
                 vehicle.__class__ = fast_class(type(vehicle))
 
 
-__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "fast_class"]
+__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "FastRoadNetwork", "fast_class"]

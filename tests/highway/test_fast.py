@@ -73,3 +73,21 @@ def test_the_flag_chooses_the_path():
         env.reset(seed=0)
     assert type(on.unwrapped.road) is FastRoad and type(on.unwrapped.observation_type) is FastKinematicObservation
     assert type(off.unwrapped.road) is Road and type(off.unwrapped.observation_type) is not FastKinematicObservation
+
+
+def test_the_closest_lane_lookup_equals_highway_envs_ties_included():
+    from navtactic.highway.fast import FastRoadNetwork
+
+    network = RoadNetwork.straight_road_network(4, length=300.0, nodes_str=("a", "b"))
+    RoadNetwork.straight_road_network(4, start=300.0, length=200.0, nodes_str=("b", "c"), net=network)
+    fast = RoadNetwork.straight_road_network(4, length=300.0, nodes_str=("a", "b"))
+    RoadNetwork.straight_road_network(4, start=300.0, length=200.0, nodes_str=("b", "c"), net=fast)
+    fast.__class__ = FastRoadNetwork
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.uniform(-30, 530, 2000), [0.0, 300.0, 500.0] * 20])
+    ys = np.concatenate([rng.uniform(-6, 18, 2000), np.repeat([2.0, 6.0, 10.0, -2.0], 15)])  # between lanes: ties
+    for x, y in zip(xs, ys, strict=True):
+        for heading in (None, 0.0, float(rng.uniform(-np.pi, np.pi))):
+            position = np.array([x, y])
+            assert fast.get_closest_lane_index(position, heading) == RoadNetwork.get_closest_lane_index(
+                network, position, heading), (x, y, heading)
