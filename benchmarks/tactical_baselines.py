@@ -5,11 +5,13 @@ Run from the project root:
     python benchmarks/tactical_baselines.py                 # 20 episodes a baseline, 5 an audit policy
     python benchmarks/tactical_baselines.py --episodes 50
     python benchmarks/tactical_baselines.py --report-only   # rebuild the .md from the JSON
+    python benchmarks/tactical_baselines.py --env corridor  # re-measure one scenario, keep the rest
 
 For each scenario: IDM+MOBIL and the lane keeper on the same evaluation seeds, the reward audit's
 policies (they farmed highway-env's own reward), IDM with three steering ranges (the choice of the
 scenarios' range), and environment steps per second with random actions, for the scenario's config
-and for stock highway-env's defaults. Every figure in the report comes from the JSON this command wrote.
+and for stock highway-env's defaults; for the corridor also its example routes. Every figure in the
+report comes from the JSON this command wrote.
 """
 
 from __future__ import annotations
@@ -29,25 +31,54 @@ from navtactic.highway.bench import throughput
 from navtactic.highway.drivers import BASELINES, HACKS, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.evaluation import format_interval as interval
-from navtactic.highway.scenarios import COMMON, SCENARIOS, make_env
+from navtactic.highway.scenarios import COMMON, EXAMPLE_ROUTES, SCENARIOS, make_env
 
 STEERING = (0.05, 0.1, 0.2)
 
 
+ROUTES = {**EXAMPLE_ROUTES, "corridor-drop": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
+"""The corridor's example routes, and the small lane-drop network the tests use."""
+
+
+def measure_scenario(name: str, args) -> dict:
+    print(f"{name}: baselines ...", flush=True)
+    rows = {}
+    for policy in [*BASELINES, *HACKS]:
+        episodes = args.episodes if policy in BASELINES else args.audit_episodes
+        _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
+        rows[policy] = summary
+    s = SCENARIOS[name]
+    env = make_env(name)
+    out = {"env_id": s.env_id, "duration": env.unwrapped.config["duration"], "policies": rows,
+           "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0), "about": s.about}
+    env.close()
+    if name == "corridor":
+        out["routes"] = {}
+        for label, route in ROUTES.items():
+            print(f"  route {label} ...", flush=True)
+            env = make_env(name, {"route": route})
+            out["routes"][label] = {"route": route, "length_m": round(env.unwrapped.length, 1),
+                                    "lanes": [s["lanes"] for s in env.unwrapped.config["corridor"]],
+                                    "duration": env.unwrapped.config["duration"],
+                                    "policies": {p: evaluate(name, driver(p), episodes=args.episodes, seed=0,
+                                                             overrides={"route": route})[1] for p in BASELINES}}
+            env.close()
+    return out
+
+
 def measure(args) -> dict:
+    command = " ".join(["python", "benchmarks/tactical_baselines.py", *sys.argv[1:]])
+    if args.env:  # re-measure these scenarios, keep everything else as the last whole run measured it
+        out = json.loads((args.results / "tactical.json").read_text())
+        for name in args.env:
+            out["scenarios"][name] = measure_scenario(name, args)
+            out["throughput"] = [row for row in out["throughput"] if row["scenario"] != name] + throughput(
+                [name], seconds=args.seconds)
+        out.setdefault("updates", []).append({"command": command, "scenarios": list(args.env)})
+        return out
     out = {"scenarios": {}, "steering": [], "throughput": []}
-    for name, s in SCENARIOS.items():
-        print(f"{name}: baselines ...", flush=True)
-        rows = {}
-        for policy in [*BASELINES, *HACKS]:
-            episodes = args.episodes if policy in BASELINES else args.audit_episodes
-            _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
-            rows[policy] = summary
-        env = make_env(name)
-        out["scenarios"][name] = {"env_id": s.env_id, "duration": env.unwrapped.config["duration"], "policies": rows,
-                                  "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0),
-                                  "about": s.about}
-        env.close()
+    for name in SCENARIOS:
+        out["scenarios"][name] = measure_scenario(name, args)
     print("steering ranges ...", flush=True)
     for r in STEERING:
         _, summary = evaluate("highway-fast", driver("idm"), episodes=args.episodes, seed=0,
@@ -58,7 +89,7 @@ def measure(args) -> dict:
     out["config"] = COMMON
     out["environment"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "loadavg_1min_end": round(os.getloadavg()[0], 2)}
-    out["command"] = " ".join(["python", "benchmarks/tactical_baselines.py", *sys.argv[1:]])
+    out["command"] = command
     return out
 
 
@@ -72,14 +103,17 @@ def report(d: dict) -> str:
     lines = ["# Tactical level: highway scenarios, baselines and the reward audit", "",
              f"Measured by `{d['command']}`; every figure below is computed from `results/tactical.json`, which that "
              f"command wrote. Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}, load "
-             f"average {d['environment']['loadavg_1min_end']} at the end.", "",
+             f"average {d['environment']['loadavg_1min_end']} at the end.",
+             *[f"Re-measured later by `{u['command']}` (in the same JSON): {', '.join(u['scenarios'])}."
+               for u in d.get("updates", [])], "",
              "Each scenario is a highway-env environment with continuous actions (acceleration, steering), 5 Hz "
              "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`): progress along "
              "the lane relative to the speed limit, 1.0 for a whole episode at the limit; a collision or leaving "
              "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
              "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
              "the lane.", ""]
-    behind = [f"{n} ({sc['vehicles_behind']})" for n, sc in d["scenarios"].items() if sc.get("vehicles_behind")]
+    behind = [f"{n} ({d['scenarios'][n]['vehicles_behind']})" for n in SCENARIOS
+              if d["scenarios"].get(n, {}).get("vehicles_behind")]
     if behind:
         lines += ["Traffic also comes from behind: in " + ", ".join(behind) + " that many vehicles start behind the "
                   "ego (highway-env spawns every vehicle ahead of it, its issue #312, so braking was always safe).",
@@ -100,6 +134,20 @@ def report(d: dict) -> str:
                          f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
                          f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |"
                          + (f" {interval(s, 'route_completion_rate', 100, 0, '%')} |" if route else ""))
+        if sc.get("routes"):
+            lines += ["", "The corridor's routes (IDM+MOBIL and the lane keeper, the same seeds; "
+                      "`--net NET --from EDGE --to EDGE` picks one):", "",
+                      "| route | network, from, to | length m | lanes per edge | time limit s | policy | "
+                      "route completion | collision rate | mean speed m/s |", "|---|---|---|---|---|---|---|---|---|"]
+            for label, r in sc["routes"].items():
+                where = f"{r['route']['net']}, {r['route']['from']}, {r['route']['to']}"
+                lanes = ", ".join(map(str, r["lanes"])) if len(r["lanes"]) <= 8 else (
+                    f"{min(r['lanes'])}-{max(r['lanes'])} over {len(r['lanes'])} edges")
+                for policy, s in r["policies"].items():
+                    lines.append(f"| {label} | {where} | {r['length_m']:,.0f} | {lanes} | {r['duration']:g} | "
+                                 f"{policy} | {interval(s, 'route_completion_rate', 100, 0, '%')} | "
+                                 f"{interval(s, 'collision_rate', 100, 0, '%')} | "
+                                 f"{interval(s, 'mean_speed', digits=1)} |")
         idm = sc["policies"]["idm"]["mean_return"]
         level = [p for p in HACKS if sc["policies"][p]["mean_return"] >= 0.5 * idm]
         lines += ["", "Every audit policy returns less than half of IDM's return here." if not level else
@@ -142,6 +190,8 @@ def main() -> None:
     ap.add_argument("--audit-episodes", type=int, default=5, help="episodes of each audit policy")
     ap.add_argument("--seconds", type=float, default=5.0, help="time of each throughput measurement")
     ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--env", action="append", choices=list(SCENARIOS),
+                    help="re-measure only this scenario (repeatable) and keep the rest of the JSON")
     ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=DeprecationWarning)
