@@ -51,12 +51,15 @@ def report(d: dict) -> str:
              f"that command wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average "
              f"{env['loadavg_1min_end']} at the end.", "",
              "The fast path (`navtactic/highway/fast.py`, on by default; `fast_path = false` runs highway-env's own "
-             "code) replaces the Kinematics observation's pandas with numpy, and preselects with numpy the vehicles "
-             "that can be a neighbour or a collision, then measures those with highway-env's own functions in its "
-             "own order. Both environments took the same random continuous actions for "
+             "code) builds the Kinematics observation with numpy instead of pandas; preselects with numpy the "
+             "vehicles that can be a neighbour (IDM, MOBIL) or a collision, and with float arithmetic the lanes "
+             "that can be a vehicle's closest, then measures those with highway-env's own functions in its own "
+             "order; and gives traffic's IDM `steering_control` and `acceleration` without `np.clip` on numbers. "
+             "Both environments took the same random continuous actions for "
              f"{d['seeds']} seeds x {d['steps_per_seed']:,} steps a scenario (the next seed after each episode's end); "
              "every step the observation, reward, termination and every vehicle's position, speed, heading, lane "
-             "and crash flag were compared bit for bit.", "",
+             "and crash flag were compared bit for bit. Steps per second are measured on those same steps, one "
+             "environment after the other in one process, so both see the same load.", "",
              "| scenario | steps compared | identical | max position difference m | highway-env code steps/s | "
              "fast path steps/s | speed-up | goal (issue 10, step 1) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -69,10 +72,11 @@ def report(d: dict) -> str:
     missed = [r["scenario"] for r in d["scenarios"]
               if r["scenario"] in GOALS and r["fast_path_speedup"] < GOALS[r["scenario"]]]
     lines += ["", "Speed-up goals not met: " + ", ".join(missed) + "." if missed else "Every speed-up goal is met.",
-              "", "Where the rest of a step goes now (cProfile, highway-fast): highway-env's vehicle code itself: "
-              "IDM's `acceleration` and `lane_distance_to`, `steering_control` (four `np.clip` calls on scalars "
-              "per vehicle and step), the kinematic `step` and `get_closest_lane_index` for every vehicle every "
-              "frame. The next step is the batched simulator of issue 10, step 2."]
+              "", "Where the rest of a step goes (cProfile): highway-env's per-vehicle Python itself: the kinematic "
+              "`step`, IDM's `acceleration` (`np.power`, `lane_distance_to`), MOBIL every second, `local_coordinates` "
+              "of the few vehicles and lanes measured exactly, a few microseconds of interpreter overhead per call. "
+              "Equal results leave no more to skip; more speed needs the batched simulator of issue 10, step 2, "
+              "which steps many scenarios at once in arrays."]
     return "\n".join(lines) + "\n"
 
 
