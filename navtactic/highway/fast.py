@@ -158,7 +158,7 @@ class FastRoad(Road):
             return None, None
         lane = self.network.get_lane(lane_index)
         lanes_offsets = self._lanes_offsets(lane, lane_index)
-        if any(type(search) is not StraightLane for search, _ in lanes_offsets):
+        if any(type(search) not in STRAIGHT for search, _ in lanes_offsets):
             return super().neighbour_vehicles(vehicle, lane_index)
         s = lane.local_coordinates(vehicle.position)[0]
         along, order, unsure = self._on_lanes(lanes_offsets)
@@ -217,6 +217,33 @@ class FastRoad(Road):
                     vehicle.handle_collisions(objects[k], dt)
 
 
+class FastStraightLane(StraightLane):
+    """highway-env's straight lane that remembers its ``local_coordinates`` of recent positions: within
+    a frame IDM, MOBIL, the steering controller and the neighbour search ask the same lane about the
+    same vehicle many times. The answer is a pure function of the position's bits (a lane does not
+    move), so the remembered one is the one highway-env would compute."""
+
+    MEMORY = 4096
+
+    def local_coordinates(self, position: np.ndarray) -> tuple[float, float]:
+        if type(position) is not np.ndarray or position.dtype != np.float64 or position.shape != (2,):
+            return super().local_coordinates(position)
+        key = position.tobytes()
+        memo = self.__dict__.get("_fast_memo")
+        if memo is None:
+            memo = self._fast_memo = {}
+        found = memo.get(key)
+        if found is None:
+            if len(memo) >= self.MEMORY:
+                memo.clear()
+            found = memo[key] = super().local_coordinates(position)
+        return found
+
+
+STRAIGHT = (StraightLane, FastStraightLane)
+"""highway-env's straight lane, as it is or remembering its answers: the geometry the fast path can preselect on."""
+
+
 class FastRoadNetwork(RoadNetwork):
     """highway-env's road network whose closest-lane lookup (every vehicle, every frame) first measures
     each straight lane with plain float arithmetic, then only the lanes that can be the closest with
@@ -228,7 +255,7 @@ class FastRoadNetwork(RoadNetwork):
         cache = self.__dict__.get("_fast_lanes")
         if cache is None or len(cache[0]) != len(lanes) or not all(map(operator.is_, cache[0], lanes)):
             rows = None
-            if all(type(lane) is StraightLane for lane in lanes):
+            if all(type(lane) in STRAIGHT for lane in lanes):
                 indices = [(f, t, i) for f, to in self.graph.items() for t, ls in to.items() for i in range(len(ls))]
                 rows = [(index, lane, float(lane.start[0]), float(lane.start[1]), float(lane.direction[0]),
                          float(lane.direction[1]), float(lane.direction_lateral[0]), float(lane.direction_lateral[1]),
@@ -337,8 +364,13 @@ class FastPath:
             self.road.__class__ = FastRoad
             if type(self.road.network) is RoadNetwork:
                 self.road.network.__class__ = FastRoadNetwork
+            for lanes in (ls for to in self.road.network.graph.values() for ls in to.values()):
+                for lane in lanes:
+                    if type(lane) is StraightLane:
+                        lane.__class__ = FastStraightLane
             for vehicle in self.road.vehicles:
                 vehicle.__class__ = fast_class(type(vehicle))
 
 
-__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "FastRoadNetwork", "fast_class"]
+__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "FastRoadNetwork", "FastStraightLane",
+           "fast_class"]
