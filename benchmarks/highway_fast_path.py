@@ -16,14 +16,13 @@ report comes from the JSON this command wrote.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
 import warnings
 from pathlib import Path
 
-from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.artifacts import measured_report
 from navtactic.highway.bench import compare_paths
 
 SCENARIOS = ("highway-fast", "highway", "corridor", "merge")
@@ -89,12 +88,7 @@ def main() -> None:
     ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    path = args.results / "highway-sim.json"
-    data = json.loads(path.read_text()) if args.report_only else measure(args)
-    if not args.report_only:
-        atomic_write_json(path, data)
-    atomic_write_text(args.results / "highway-sim.md", report(data))
-    print(f"wrote {args.results / 'highway-sim.md'}")
+    print(f"wrote {measured_report(args.results, 'highway-sim', lambda: measure(args), report, args.report_only)}")
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.artifacts import measured_report
 from navtactic.highway.bench import throughput
 from navtactic.highway.drivers import BASELINES, HACKS, driver
 from navtactic.highway.evaluation import evaluate
@@ -195,12 +195,7 @@ def main() -> None:
     ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    path = args.results / "tactical.json"
-    data = json.loads(path.read_text()) if args.report_only else measure(args)
-    if not args.report_only:
-        atomic_write_json(path, data)
-    atomic_write_text(args.results / "tactical.md", report(data))
-    print(f"wrote {args.results / 'tactical.md'}")
+    print(f"wrote {measured_report(args.results, 'tactical', lambda: measure(args), report, args.report_only)}")
 
 
 if __name__ == "__main__":

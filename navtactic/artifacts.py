@@ -58,6 +58,18 @@ def atomic_write_json(path: str | Path, data: Any) -> Path:
     return atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
+def measured_report(results: str | Path, stem: str, measure: Callable[[], dict], report: Callable[[dict], str],
+                    report_only: bool = False) -> Path:
+    """A benchmark's write-up: ``measure()`` into ``results/stem.json`` (or, with ``report_only``, that
+    JSON as it is), then ``report`` of it into ``results/stem.md``; the path of the .md."""
+    results = Path(results)
+    path = results / f"{stem}.json"
+    data = json.loads(path.read_text(encoding="utf-8")) if report_only else measure()
+    if not report_only:
+        atomic_write_json(path, data)
+    return atomic_write_text(results / f"{stem}.md", report(data))
+
+
 def read_json(path: str | Path, what: str) -> Any:
     """Read a JSON file; a missing or corrupt file is a NavtacticError naming ``what``."""
     path = Path(path)
