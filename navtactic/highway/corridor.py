@@ -8,11 +8,12 @@ lateral offset); a lane that does not continue (a lane drop, or a lane that turn
 IDM brakes before the end and MOBIL merges away. Neighbours are searched across segment boundaries
 (highway-env's ``neighbour_vehicles_connected_lanes``).
 
-Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: MOBIL must change out of a lane that
-ends) following the corridor; like our highway scenarios, ``vehicles_behind`` of it starts behind
-the ego. An episode ends when the ego reaches the
-end of the route (``info["route_completed"]``), crashes, leaves the road, or leaves a segment in a
-lane that does not continue (``info["missed_lane"]``: it missed its route), and at the time limit.
+Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: it must leave a lane that ends ahead)
+following the corridor; like our highway scenarios, ``vehicles_behind`` of it starts behind the ego.
+It collides with the ego and with the lane ends, not with itself (highway-fast-v0 does the same).
+An episode ends when the ego reaches the end of the route (``info["route_completed"]``), crashes,
+leaves the road, or leaves a segment in a lane that does not continue (``info["missed_lane"]``: it
+missed its route), and at the time limit.
 """
 
 from __future__ import annotations

@@ -16,6 +16,11 @@ use numpy only to skip work that cannot matter:
   rounding of numpy's vectorised products; only those are measured with highway-env's own
   ``local_coordinates`` and ``on_lane``, in highway-env's order, with its tie rules. Its ``step``
   runs ``handle_collisions`` only for the pairs that can pass highway-env's own distance pre-check.
+- :class:`FastRoadNetwork` looks up a vehicle's closest lane (every vehicle, every frame) with a float
+  pre-pass over straight lanes and highway-env's ``distance_with_heading`` for the possible closest.
+- :class:`FastStraightLane` remembers ``local_coordinates`` of recent positions (a pure function of
+  the position's bits), and :func:`fast_class` gives traffic's IDM ``steering_control`` and
+  ``acceleration`` without ``np.clip`` on numbers (:class:`FastIDM`).
 
 ``config["fast_path"]`` chooses them (:class:`FastPath`); with it off the environment is stock
 highway-env's. A test and ``navtactic bench highway`` compare both, step by step, bit for bit.
@@ -283,6 +288,8 @@ class FastRoadNetwork(RoadNetwork):
                 exact = lane.distance_with_heading(position, heading)
                 if best is None or exact < best:
                     best, best_index = exact, index
+        if best_index is None:  # NaN in the position or heading: highway-env's own answer
+            return super().get_closest_lane_index(position, heading)
         return best_index
 
 
@@ -340,8 +347,9 @@ def fast_class(cls: type) -> type:
 
 
 class FastPath:
-    """Environment mixin: with ``config["fast_path"]`` the road is a :class:`FastRoad` and a Kinematics
-    observation a :class:`FastKinematicObservation`; without it, stock highway-env."""
+    """Environment mixin: with ``config["fast_path"]`` a Kinematics observation is a
+    :class:`FastKinematicObservation`, and after each reset the road, its network, its straight lanes
+    and its IDM traffic are the fast versions above; without it, stock highway-env."""
 
     @classmethod
     def default_config(cls) -> dict:
@@ -359,7 +367,7 @@ class FastPath:
         self._fast_road()
 
     def _fast_road(self) -> None:
-        """Make the road just built a :class:`FastRoad` if the config asks for the fast path."""
+        """Put the fast versions on the road just built (and its vehicles) if the config asks for them."""
         if self.config.get("fast_path") and type(self.road) is Road:
             self.road.__class__ = FastRoad
             if type(self.road.network) is RoadNetwork:
