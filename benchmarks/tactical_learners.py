@@ -197,7 +197,7 @@ def report(d: dict) -> str:
     for run in d["runs"]:
         if run.get("evaluation"):
             groups.setdefault(group_of(run), []).append(run)
-    lines = ["# Tactical learners on highway-fast", "",
+    lines = ["# Tactical learners on highway-fast and the corridor", "",
              f"Measured by `{d['command']}`; every figure below is computed from `results/tactical-learners.json`, "
              f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
              f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
@@ -272,8 +272,8 @@ def corridor_report(d: dict) -> list[str]:
              "highway-fast drive it as they are (the same observation and actions on another road); "
              "`sac-corridor` trained on the corridor itself. Mean ± std over training seeds, or the figure with "
              "its 95% interval.", "",
-             "| policy | trained on | training seeds | " + " | ".join(f[0] for f in CORRIDOR_FIGURES) + " |",
-             "|---|---|---|" + "---|" * len(CORRIDOR_FIGURES)]
+             "| policy | trained on | training seeds | training steps | " + " | ".join(f[0] for f in CORRIDOR_FIGURES)
+             + " |", "|---|---|---|---|" + "---|" * len(CORRIDOR_FIGURES)]
     best = None
     for group, runs in groups.items():
         cells = []
@@ -286,10 +286,10 @@ def corridor_report(d: dict) -> list[str]:
         if best is None or completion > best[1]:
             best = (group, completion, collision)
         lines.append(f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {runs[0].get('env', d['env'])} | "
-                     f"{len(runs)} | " + " | ".join(cells) + " |")
+                     f"{len(runs)} | {np.mean([r['train_steps'] for r in runs]):,.0f} | " + " | ".join(cells) + " |")
     for name, evaluation in d["corridor_baselines"].items():
         cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in CORRIDOR_FIGURES]
-        lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | " + " | ".join(cells) + " |")
+        lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
     if best:
         ok = best[1] >= 0.95 and best[2] <= 0.05
         lines += ["", f"- {'met' if ok else 'not met'}: the best learner on the corridor completes ≥ 95% of the "
