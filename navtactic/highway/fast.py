@@ -127,14 +127,14 @@ class FastRoad(Road):
                     lanes_offsets.append((prev_lane, -prev_lane.length))
         return lanes_offsets
 
-    def _on_lanes(self, lanes_offsets: list) -> tuple[list, list, list]:
-        """Which objects lie on the search lanes: (their approximate positions along the first lane,
-        sorted; their indices in that order; the indices of those too close to a lane's edge to tell),
-        cached until the next step."""
+    def _on_lanes(self, lanes_offsets: list) -> tuple[list, list, list, list]:
+        """Which objects lie on the search lanes: (all objects, in highway-env's order; the approximate
+        positions along the first lane of those on it, sorted; their indices in that order; the indices
+        of those too close to a lane's edge to tell), cached until the next step."""
         objects, positions, landmark, cache = self._objects()
         key = tuple((id(search), offset) for search, offset in lanes_offsets)
         if key in cache:
-            return cache[key]
+            return objects, *cache[key]
         n = len(objects)
         open_ = ~landmark
         matched = np.zeros(n, dtype=bool)
@@ -155,7 +155,7 @@ class FastRoad(Road):
         index = np.flatnonzero(matched)
         order = index[np.argsort(along[index], kind="stable")]
         cache[key] = (along[order].tolist(), order.tolist(), np.flatnonzero(unsure).tolist())
-        return cache[key]
+        return objects, *cache[key]
 
     def neighbour_vehicles(self, vehicle, lane_index=None):
         lane_index = lane_index or vehicle.lane_index
@@ -166,8 +166,7 @@ class FastRoad(Road):
         if any(type(search) not in STRAIGHT for search, _ in lanes_offsets):
             return super().neighbour_vehicles(vehicle, lane_index)
         s = lane.local_coordinates(vehicle.position)[0]
-        along, order, unsure = self._on_lanes(lanes_offsets)
-        objects = self._fast_cache[1]
+        objects, along, order, unsure = self._on_lanes(lanes_offsets)
         # the nearest ahead and behind by the approximate positions, and every tie or near-tie of them
         ahead = bisect_left(along, s + EPS)
         if ahead < len(along) and objects[order[ahead]] is vehicle:
