@@ -178,7 +178,7 @@ def report(d: dict) -> str:
               "meta-actions at 1 Hz, so one of its steps is five of ours in simulated time).", "",
               "| scenario | navtactic steps/s | stock env | stock steps/s |", "|---|---|---|---|"]
     for t in d["throughput"]:
-        stock_cells = (f"`{t['stock_id']}` | {t['stock_steps_per_s']:,.1f}" if t["stock_id"] else
+        stock_cells = (f"`{t['reference_id']}` | {t['reference_steps_per_s']:,.1f}" if t["reference_id"] else
                        "— (no stock twin) | —")
         lines.append(f"| {t['scenario']} | {t['navtactic_steps_per_s']:,.0f} | {stock_cells} |")
     return "\n".join(lines) + "\n"

@@ -210,24 +210,35 @@ def bench_highway(
                                                        "code and the fast path run side by side (0: none).")] = 2,
     compare_steps: Annotated[int, typer.Option(help="Steps of each compared episode (the next seed after an "
                                                     "episode ends).")] = 200,
+    batch: Annotated[int, typer.Option(help="Environments the batched simulator steps at once.")] = 256,
     as_json: JsonFlag = False,
 ) -> None:
-    """Environment steps per second of each highway scenario, and of its stock highway-env environment;
-    highway-env's own code against the fast path, step by step, bit for bit."""
+    """Environment steps per second of each highway scenario: navtactic's, highway-env's own code, the
+    stock reference environment's, and the batched simulator's (with its speedup); highway-env's code
+    against the fast path (bit for bit) and against the batched simulator (the largest position difference)."""
     import warnings
 
     from navtactic.highway.bench import throughput
 
     positive("--seconds", seconds)
     positive("--compare-steps", compare_steps)
+    positive("--batch", batch)
     if compare_episodes < 0:
         raise NavtacticError(f"--compare-episodes must be 0 or more, not {compare_episodes}.")
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    rows = throughput(env, seconds, compare_episodes, compare_steps)
+    rows = throughput(env, seconds, compare_episodes, compare_steps, batch)
     text = []
     for r in rows:
-        text.append(f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s" + (
-            f"   stock {r['stock_id']}: {r['stock_steps_per_s']:,.1f} steps/s" if r["stock_id"] else ""))
+        text.append(f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s, highway-env's own code "
+                    f"{r['stock_steps_per_s']:,.1f}" + (f"   reference {r['reference_id']}: "
+                    f"{r['reference_steps_per_s']:,.1f} steps/s" if r["reference_id"] else ""))
+        if r["fast_steps_per_s"] is not None:
+            diff = ("" if r["max_position_diff_m"] is None else
+                    f", max position difference {r['max_position_diff_m']:g} m over {r['batched']['steps']} steps"
+                    + ("" if r["batched"]["first_event_difference_at_step"] is None else
+                       f", EVENTS DIFFER from step {r['batched']['first_event_difference_at_step']}"))
+            text.append(f"{'':<13} batched simulator ({r['batch']} environments): {r['fast_steps_per_s']:,.0f} "
+                        f"steps/s, x{r['speedup']:,.0f} over highway-env's code{diff}")
         if "fast_path" in r:
             f = r["fast_path"]
             same = ("bit-identical" if f["first_difference_at_step"] is None else

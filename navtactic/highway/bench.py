@@ -1,5 +1,6 @@
 """Environment steps per second on the highway scenarios: ours as configured, and stock highway-env;
-the fast path (:mod:`navtactic.highway.fast`) against highway-env's own code, step for step."""
+the fast path (:mod:`navtactic.highway.fast`) and the batched simulator (:mod:`navtactic.highway.batched`)
+against highway-env's own code, step for step."""
 
 from __future__ import annotations
 
@@ -8,7 +9,11 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from navtactic.errors import NavtacticError
 from navtactic.highway.scenarios import SCENARIOS, make_env, scenario
+
+BATCH = 256
+"""Environments the batched simulator steps at once in ``navtactic bench highway``."""
 
 
 def steps_per_second(make, seconds: float, seed: int = 0) -> float:
@@ -38,24 +43,125 @@ def stock(env_id: str):
 
 
 def throughput(names: list[str] | None = None, seconds: float = 5.0, compare_episodes: int = 0,
-               compare_steps: int = 200) -> list[dict]:
-    """Per scenario: our steps per second (continuous actions at 5 Hz, the tactical reward) and, where
-    one exists, the stock environment's with its own defaults (discrete meta-actions at 1 Hz); with
-    ``compare_episodes``, also :func:`compare_paths` (``fast_path``: highway-env's code against the fast path)."""
+               compare_steps: int = 200, batch: int = BATCH) -> list[dict]:
+    """Per scenario: our steps per second (continuous actions at 5 Hz, the tactical reward, the fast path),
+    ``stock_steps_per_s`` (the same scenario on highway-env's own code) and, where one exists, the
+    reference environment's with its own defaults (``reference_id``: discrete meta-actions at 1 Hz).
+    Where the batched simulator models the scenario: ``fast_steps_per_s`` (``batch`` environments, one
+    core), ``speedup`` over stock and, with ``compare_episodes``, :func:`compare_batched`'s
+    ``max_position_diff_m``. With ``compare_episodes``, also :func:`compare_paths` (``fast_path``)."""
+    from navtactic.highway.batched import MODELLED
+
     rows = []
     for name in names or list(SCENARIOS):
         s = scenario(name)
-        stock_id = s.reference_id or None
+        reference_id = s.reference_id or None
+        stock_rate = steps_per_second(lambda name=s.name: make_env(name, {"fast_path": False}), seconds)
         row = {
             "scenario": s.name,
             "navtactic_steps_per_s": steps_per_second(lambda name=s.name: make_env(name), seconds),
-            "stock_id": stock_id,
-            "stock_steps_per_s": steps_per_second(stock(stock_id), seconds) if stock_id else None,
+            "stock_steps_per_s": stock_rate,
+            "reference_id": reference_id,
+            "reference_steps_per_s": steps_per_second(stock(reference_id), seconds) if reference_id else None,
+            "fast_steps_per_s": None, "batch": None, "speedup": None, "max_position_diff_m": None,
         }
+        if s.env_id in MODELLED:
+            fast = batched_steps_per_second(s.name, batch, seconds)
+            row.update(fast_steps_per_s=fast, batch=batch, speedup=fast / stock_rate)
+            if compare_episodes:
+                row["batched"] = compare_batched(s.name, compare_episodes, compare_steps)
+                row["max_position_diff_m"] = row["batched"]["max_position_diff_m"]
         if compare_episodes:
             row["fast_path"] = compare_paths(s.name, compare_episodes, compare_steps)
         rows.append(row)
     return rows
+
+
+def batched_steps_per_second(name: str, batch: int, seconds: float, seed: int = 0) -> float:
+    """Environment steps per second of the batched simulator with ``batch`` environments and random
+    continuous actions (the episodes that end are reset in the same step, and that is counted)."""
+    from navtactic.highway.batched import BatchedHighway
+
+    sim = BatchedHighway(name, batch)
+    sim.reset(seed)
+    rng = np.random.default_rng(seed)
+
+    def sample() -> np.ndarray:
+        if isinstance(sim.single_action_space, gym.spaces.Discrete):
+            return rng.integers(sim.single_action_space.n, size=batch)
+        return rng.uniform(-1, 1, (batch, 2)).astype(np.float32)
+
+    sim.step(sample())  # compiles (or loads) the simulator's kernels before the clock starts
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        sim.step(sample())
+        steps += batch
+    return steps / (time.perf_counter() - start)
+
+
+def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", overrides: dict | None = None,
+                    first_seed: int = 0, reference_fast_path: bool = False) -> dict:
+    """Stock highway-env (its own code) and the batched simulator side by side: ``episodes`` episodes
+    (seeds ``first_seed``, ...) of at most ``steps`` steps, both reset with the episode's seed (the
+    simulator draws its own initial state) and given the same actions: navtactic's IDM+MOBIL driver's
+    on the stock road (``actions="idm"``) or uniform random ones (``"random"``; random indices for a
+    ``DiscreteAction`` scenario). ``reference_fast_path`` runs the stock side through the fast path,
+    which is bit-identical to highway-env's code (:mod:`navtactic.highway.fast`) and faster. Returns the steps
+    compared, the largest difference of any vehicle's position [m] and of any observation entry, and
+    the first step at which an event differed (a crash, a vehicle's lane or target lane, the reward
+    by more than 1e-9, termination or truncation), or None."""
+    from navtactic.highway.batched import CRASHED, LANE, TARGET_LANE, BatchedHighway, X, Y
+    from navtactic.highway.drivers import driver
+
+    if actions not in ("idm", "random"):
+        raise NavtacticError(f"compare with actions 'idm' or 'random', not {actions!r}.")
+    env = make_env(name, {**(overrides or {}), "fast_path": reference_fast_path})
+    sim = BatchedHighway(name, 1, overrides)
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    if discrete and actions == "idm":
+        raise NavtacticError("the IDM driver gives continuous actions; compare a DiscreteAction scenario with "
+                             "random actions.")
+    compared, worst, worst_obs, first_event = 0, 0.0, 0.0, None
+    for episode in range(episodes):
+        seed = first_seed + episode
+        obs, _ = env.reset(seed=seed)
+        sim.reset([seed])
+        drive = driver("idm") if actions == "idm" else None
+        if drive is not None:
+            drive.reset(env)
+        rng = np.random.default_rng(seed)
+        for _ in range(steps):
+            if discrete:
+                action = int(rng.integers(env.action_space.n))
+            else:
+                action = (rng.uniform(-1, 1, 2) if drive is None else np.asarray(drive.act(obs))).astype(np.float32)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            sim_obs, sim_reward, sim_terminated, sim_truncated, _ = sim.step(np.array([action]), autoreset=False)
+            compared += 1
+            vehicles = env.unwrapped.road.vehicles
+            n = len(vehicles)
+            if sim.count[0] != n:
+                first_event = compared if first_event is None else first_event
+                worst = float("inf")
+                break
+            position = np.array([v.position for v in vehicles])
+            worst = max(worst, float(np.abs(position - sim.f[0, :n][:, [X, Y]]).max()))
+            worst_obs = max(worst_obs, float(np.abs(obs - sim_obs[0]).max()))
+            events = ([bool(v.crashed) for v in vehicles] == list(sim.k[0, :n, CRASHED].astype(bool))
+                      and [v.lane_index[2] for v in vehicles] == list(sim.k[0, :n, LANE])
+                      and [getattr(v, "target_lane_index", v.lane_index)[2] for v in vehicles]
+                      == [sim.k[0, i, TARGET_LANE] if hasattr(v, "target_lane_index") else sim.k[0, i, LANE]
+                          for i, v in enumerate(vehicles)]
+                      and abs(reward - sim_reward[0]) <= 1e-9 and terminated == sim_terminated[0]
+                      and truncated == sim_truncated[0])
+            if not events and first_event is None:
+                first_event = compared
+            if terminated or truncated:
+                break
+    env.close()
+    return {"scenario": scenario(name).name, "episodes": episodes, "actions": actions, "steps": compared,
+            "max_position_diff_m": worst, "max_observation_diff": worst_obs, "first_event_difference_at_step":
+            first_event}
 
 
 def vehicle_state(env) -> list[tuple]:

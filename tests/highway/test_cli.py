@@ -35,8 +35,8 @@ def test_bench_highway_measures_ours_and_stock():
                    "--compare-steps", "30", "--json")
     assert proc.returncode == 0, proc.stderr
     (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
-    assert row["scenario"] == "merge" and row["stock_id"] == "merge-v0"
-    assert row["navtactic_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0
+    assert row["scenario"] == "merge" and row["reference_id"] == "merge-v0"
+    assert row["navtactic_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0 and row["reference_steps_per_s"] > 0
     fast = row["fast_path"]
     assert fast["steps"] == 30 and fast["first_difference_at_step"] is None and fast["max_position_diff_m"] == 0
     assert fast["fast_path_steps_per_s"] > 0 and fast["stock_path_steps_per_s"] > 0

@@ -1,0 +1,902 @@
+"""A batched highway simulator: B highway-env scenarios stepped at once in numba, with highway-env's dynamics.
+
+:class:`BatchedHighway` keeps every vehicle of B straight multi-lane highways (``highway`` and
+``highway-fast``) in arrays and steps them in compiled loops that follow highway-env 1.12's own code
+line by line, in its order and with its tie rules:
+
+- traffic is highway-env's ``IDMVehicle``: IDM with its randomised exponent, MOBIL lane changes with the
+  lane-change timer, politeness and the abort when another vehicle heads for the same lane, the lateral
+  and heading controllers of ``ControlledVehicle``, the kinematic bicycle model of ``Vehicle``;
+- the ego is highway-env's ``Vehicle`` driven by ``ContinuousAction`` (or its quantized
+  ``DiscreteAction``), with the speed range of the scenario's action config;
+- collisions are highway-env's (the distance pre-check, the rectangle test with the next step's
+  displacement, the impact that pushes both vehicles apart), for the pairs its ``Road.step`` checks;
+- the observation is the scenario's Kinematics observation, and the reward, termination and time limit
+  are :class:`~navtactic.highway.reward.TacticalReward`'s.
+
+Initial states are drawn as highway-env draws them (``Vehicle.create_random`` and
+``IDMVehicle.randomize_behavior``, with the same calls on the same ``numpy.random.Generator``), so
+environment ``i`` reset with seed ``s`` starts where the stock environment reset with seed ``s``
+starts, and each environment's later episodes follow the stock environment's later resets.
+
+The arithmetic is highway-env's, operation for operation, in float64; numba's ``sin``, ``pow`` and
+friends may round the last bit differently from numpy's, so positions agree with stock highway-env to
+within 1e-6 m rather than bit for bit (``tests/highway/test_batched.py`` and ``navtactic bench highway``
+measure it). A scenario the simulator does not model is refused (:func:`spec_for`), never run
+approximately.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from highway_env.road.lane import AbstractLane
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
+from highway_env.vehicle.kinematics import Vehicle
+from numba import njit
+
+from navtactic.errors import NavtacticError
+
+# highway-env's constants, read from its classes so that they are its own.
+LENGTH = float(Vehicle.LENGTH)
+WIDTH = float(Vehicle.WIDTH)
+DIAGONAL = float(np.sqrt(Vehicle.LENGTH**2 + Vehicle.WIDTH**2))
+MAX_SPEED = float(Vehicle.MAX_SPEED)
+MIN_SPEED = float(Vehicle.MIN_SPEED)
+LANE_WIDTH = float(AbstractLane.DEFAULT_WIDTH)
+LANE_LENGTH = 10000.0  # RoadNetwork.straight_road_network's default, which highway-env's highway uses
+VEHICLE_LENGTH = float(AbstractLane.VEHICLE_LENGTH)
+SPEED_LIMIT = 30.0  # HighwayEnv._create_road
+ACC_MAX = float(IDMVehicle.ACC_MAX)
+COMFORT_ACC_MAX = float(IDMVehicle.COMFORT_ACC_MAX)
+COMFORT_ACC_MIN = float(IDMVehicle.COMFORT_ACC_MIN)
+DISTANCE_WANTED = float(IDMVehicle.DISTANCE_WANTED)
+TIME_WANTED = float(IDMVehicle.TIME_WANTED)
+POLITENESS = float(IDMVehicle.POLITENESS)
+LANE_CHANGE_MIN_ACC_GAIN = float(IDMVehicle.LANE_CHANGE_MIN_ACC_GAIN)
+LANE_CHANGE_MAX_BRAKING_IMPOSED = float(IDMVehicle.LANE_CHANGE_MAX_BRAKING_IMPOSED)
+LANE_CHANGE_DELAY = float(IDMVehicle.LANE_CHANGE_DELAY)
+KP_HEADING = float(ControlledVehicle.KP_HEADING)
+KP_LATERAL = float(ControlledVehicle.KP_LATERAL)
+MAX_STEERING_ANGLE = float(ControlledVehicle.MAX_STEERING_ANGLE)
+PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # AbstractEnv.PERCEPTION_DISTANCE
+PI = float(np.pi)
+DELTA_LOW, DELTA_HIGH = (float(d) for d in IDMVehicle.DELTA_RANGE)
+
+# Columns of the float state (B, N, NF) and the integer state (B, N, NI).
+X, Y, HEADING, SPEED, TARGET_SPEED, TIMER, DELTA, ACC, STEER, IMPACT_X, IMPACT_Y, VMAX, VMIN = range(13)
+NF = 13
+LANE, TARGET_LANE, KIND, CRASHED, CHECKS, HAS_IMPACT = range(6)
+NI = 6
+NONE, EGO, IDM = 0, 1, 2
+"""Vehicle kinds: an empty slot, the ego (highway-env's ``Vehicle``), traffic (``IDMVehicle``)."""
+
+FEATURES = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h", "cos_d", "sin_d", "long_off",
+            "lat_off", "ang_off")
+"""The Kinematics features the simulator computes (``Vehicle.to_dict``), in this column order."""
+
+ROAD_ENDS = 1
+"""Error flag: a vehicle reached the end of the 10 km road, where highway-env would look for a next lane."""
+RNG_SHORT = 2
+"""Error flag: a road's draws needed more buffered random numbers than there were."""
+
+
+_jit = njit(cache=True, error_model="numpy")
+_inline = njit(cache=True, error_model="numpy", inline="always")
+"""numba's compiled functions, with numpy's floating-point errors (a division by zero gives inf, as
+highway-env's numpy scalars do, instead of raising)."""
+
+
+# --- highway-env's helpers -------------------------------------------------------------------------------
+
+@_inline
+def _not_zero(x: float) -> float:
+    if abs(x) > 1e-2:
+        return x
+    if x >= 0:
+        return 1e-2
+    return -1e-2
+
+
+@_inline
+def _wrap_to_pi(x: float) -> float:
+    return ((x + PI) % (2 * PI)) - PI
+
+
+@_inline
+def _clip(x: float, low: float, high: float) -> float:
+    return min(max(x, low), high)
+
+
+@_inline
+def _closest_lane(x: float, y: float, heading: float, lanes: int) -> int:
+    """RoadNetwork.get_closest_lane_index on the straight road: the first lane of least distance_with_heading."""
+    best, best_d = 0, np.inf
+    angle = abs(_wrap_to_pi(heading - 0.0))
+    for k in range(lanes):
+        r = y - k * LANE_WIDTH
+        d = abs(r) + max(x - LANE_LENGTH, 0.0) + max(0.0 - x, 0.0) + 1.0 * angle
+        if d < best_d:
+            best, best_d = k, d
+    return best
+
+
+# --- IDM and MOBIL (highway_env.vehicle.behavior.IDMVehicle) ---------------------------------------------
+
+@_inline
+def _neighbours(f, k, b, n, i, lane):
+    """Road.neighbour_vehicles(vehicle i, lane): the nearest vehicle ahead (s <= s_v, the last of equals)
+    and behind (s_v < s, the first of equals) among those on the lane with a 1 m margin."""
+    s = f[b, i, X]
+    front, rear = -1, -1
+    s_front, s_rear = 0.0, 0.0
+    y_lane = lane * LANE_WIDTH
+    for v in range(n):
+        if v == i:
+            continue
+        s_v = f[b, v, X]
+        lat_v = f[b, v, Y] - y_lane
+        if not (abs(lat_v) <= LANE_WIDTH / 2 + 1 and -VEHICLE_LENGTH <= s_v < LANE_LENGTH + VEHICLE_LENGTH):
+            continue
+        if s <= s_v and (front < 0 or s_v <= s_front):
+            front, s_front = v, s_v
+        if s_v < s and (rear < 0 or s_v > s_rear):
+            rear, s_rear = v, s_v
+    return front, rear
+
+
+@_inline
+def _desired_gap(f, b, j, k_):
+    """IDMVehicle.desired_gap(ego j, front k_), velocities projected on j's direction."""
+    cj, sj = np.cos(f[b, j, HEADING]), np.sin(f[b, j, HEADING])
+    ck, sk = np.cos(f[b, k_, HEADING]), np.sin(f[b, k_, HEADING])
+    vj, vk = f[b, j, SPEED], f[b, k_, SPEED]
+    dv = (vj * cj - vk * ck) * cj + (vj * sj - vk * sk) * sj
+    ab = -COMFORT_ACC_MAX * COMFORT_ACC_MIN
+    return DISTANCE_WANTED + vj * TIME_WANTED + vj * dv / (2 * np.sqrt(ab))
+
+
+@_inline
+def _acceleration(f, k, b, i, j, front):
+    """IDMVehicle.acceleration as vehicle i computes it (its DELTA) for vehicle j behind ``front`` (-1: None)."""
+    if j < 0:
+        return 0.0
+    target = f[b, j, TARGET_SPEED] if k[b, j, KIND] == IDM else 0.0  # a plain Vehicle has no target speed
+    target = _clip(target, 0.0, SPEED_LIMIT)
+    acceleration = COMFORT_ACC_MAX * (1 - np.power(max(f[b, j, SPEED], 0.0) / abs(_not_zero(target)),
+                                                   f[b, i, DELTA]))
+    if front >= 0:
+        d = f[b, front, X] - f[b, j, X]
+        acceleration -= COMFORT_ACC_MAX * np.power(_desired_gap(f, b, j, front) / _not_zero(d), 2)
+    return acceleration
+
+
+@_jit
+def _mobil(f, k, b, n, i, lane):
+    new_preceding, new_following = _neighbours(f, k, b, n, i, lane)
+    new_following_a = _acceleration(f, k, b, i, new_following, new_preceding)
+    new_following_pred_a = _acceleration(f, k, b, i, new_following, i)
+    if new_following_pred_a < -LANE_CHANGE_MAX_BRAKING_IMPOSED:
+        return False
+    old_preceding, old_following = _neighbours(f, k, b, n, i, k[b, i, LANE])
+    self_pred_a = _acceleration(f, k, b, i, i, new_preceding)
+    self_a = _acceleration(f, k, b, i, i, old_preceding)
+    old_following_a = _acceleration(f, k, b, i, old_following, i)
+    old_following_pred_a = _acceleration(f, k, b, i, old_following, old_preceding)
+    jerk = self_pred_a - self_a + POLITENESS * (new_following_pred_a - new_following_a
+                                                + old_following_pred_a - old_following_a)
+    return not jerk < LANE_CHANGE_MIN_ACC_GAIN
+
+
+@_jit
+def _change_lane_policy(f, k, b, n, i, lanes):
+    lane, target = k[b, i, LANE], k[b, i, TARGET_LANE]
+    if lane != target:
+        for v in range(n):
+            if (v != i and k[b, v, LANE] != target and k[b, v, KIND] == IDM
+                    and k[b, v, TARGET_LANE] == target):
+                d = f[b, v, X] - f[b, i, X]
+                d_star = _desired_gap(f, b, i, v)
+                if 0 < d < d_star:
+                    k[b, i, TARGET_LANE] = lane
+                    break
+        return
+    if not LANE_CHANGE_DELAY < f[b, i, TIMER]:
+        return
+    f[b, i, TIMER] = 0.0
+    for side in range(2):
+        candidate = lane - 1 if side == 0 else lane + 1
+        if candidate < 0 or candidate > lanes - 1:
+            continue
+        x, lat = f[b, i, X], f[b, i, Y] - candidate * LANE_WIDTH
+        if not (abs(lat) <= 2 * LANE_WIDTH and 0 <= x < LANE_LENGTH + VEHICLE_LENGTH):
+            continue
+        if abs(f[b, i, SPEED]) < 1:
+            continue
+        if _mobil(f, k, b, n, i, candidate):
+            k[b, i, TARGET_LANE] = candidate
+
+
+@_jit
+def _steering_control(f, b, i, target_lane):
+    """ControlledVehicle.steering_control towards the centre of ``target_lane`` (heading 0 everywhere)."""
+    lateral = f[b, i, Y] - target_lane * LANE_WIDTH
+    speed = f[b, i, SPEED]
+    lateral_speed_command = -KP_LATERAL * lateral
+    heading_command = np.arcsin(_clip(lateral_speed_command / _not_zero(speed), -1.0, 1.0))
+    heading_ref = 0.0 + _clip(heading_command, -PI / 4, PI / 4)
+    heading_rate_command = KP_HEADING * _wrap_to_pi(heading_ref - f[b, i, HEADING])
+    slip_angle = np.arcsin(_clip(LENGTH / 2 / _not_zero(speed) * heading_rate_command, -1.0, 1.0))
+    steering_angle = np.arctan(2 * np.tan(slip_angle))
+    return _clip(steering_angle, -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+
+
+@_jit
+def _idm_act(f, k, b, n, i, lanes, errors):
+    if k[b, i, CRASHED]:
+        return
+    if f[b, i, X] > LANE_LENGTH - VEHICLE_LENGTH / 2:  # follow_road would switch to a next lane
+        errors[b] |= ROAD_ENDS
+    _change_lane_policy(f, k, b, n, i, lanes)
+    steering = _clip(_steering_control(f, b, i, k[b, i, TARGET_LANE]), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+    front, _ = _neighbours(f, k, b, n, i, k[b, i, LANE])
+    acceleration = _acceleration(f, k, b, i, i, front)
+    if k[b, i, LANE] != k[b, i, TARGET_LANE]:
+        front, _ = _neighbours(f, k, b, n, i, k[b, i, TARGET_LANE])
+        target_acceleration = _acceleration(f, k, b, i, i, front)
+        if target_acceleration < acceleration:
+            acceleration = target_acceleration
+    f[b, i, STEER] = steering
+    f[b, i, ACC] = _clip(acceleration, -ACC_MAX, ACC_MAX)
+
+
+# --- kinematics and collisions (Vehicle.step, RoadObject.handle_collisions) ------------------------------
+
+@_jit
+def _vehicle_step(f, k, b, i, dt, lanes):
+    if k[b, i, KIND] == IDM:
+        f[b, i, TIMER] += dt
+    speed = f[b, i, SPEED]
+    if k[b, i, CRASHED]:
+        f[b, i, STEER] = 0.0
+        f[b, i, ACC] = -1.0 * speed
+    if speed > f[b, i, VMAX]:
+        limit = 1.0 * (f[b, i, VMAX] - speed)
+        if limit < f[b, i, ACC]:
+            f[b, i, ACC] = limit
+    elif speed < f[b, i, VMIN]:
+        limit = 1.0 * (f[b, i, VMIN] - speed)
+        if limit > f[b, i, ACC]:
+            f[b, i, ACC] = limit
+    heading = f[b, i, HEADING]
+    beta = np.arctan(1 / 2 * np.tan(f[b, i, STEER]))
+    f[b, i, X] += speed * np.cos(heading + beta) * dt
+    f[b, i, Y] += speed * np.sin(heading + beta) * dt
+    if k[b, i, HAS_IMPACT]:
+        f[b, i, X] += f[b, i, IMPACT_X]
+        f[b, i, Y] += f[b, i, IMPACT_Y]
+        k[b, i, CRASHED] = 1
+        k[b, i, HAS_IMPACT] = 0
+    f[b, i, HEADING] = heading + speed * np.sin(beta) / (LENGTH / 2) * dt
+    f[b, i, SPEED] = speed + f[b, i, ACC] * dt
+    k[b, i, LANE] = _closest_lane(f[b, i, X], f[b, i, Y], f[b, i, HEADING], lanes)
+
+
+@_jit
+def _polygon(f, b, i, out):
+    """RoadObject.polygon: the rectangle's corners (closed: the first again at the end)."""
+    c, s = np.cos(f[b, i, HEADING]), np.sin(f[b, i, HEADING])
+    for p in range(4):
+        px = -LENGTH / 2 if p < 2 else LENGTH / 2
+        py = -WIDTH / 2 if p == 0 or p == 3 else WIDTH / 2
+        out[p, 0] = c * px + -s * py + f[b, i, X]
+        out[p, 1] = s * px + c * py + f[b, i, Y]
+    out[4, 0], out[4, 1] = out[0, 0], out[0, 1]
+
+
+@_jit
+def _project(polygon, ax, ay):
+    low = high = polygon[0, 0] * ax + polygon[0, 1] * ay
+    for p in range(1, 5):
+        projected = polygon[p, 0] * ax + polygon[p, 1] * ay
+        if projected < low:
+            low = projected
+        if projected > high:
+            high = projected
+    return low, high
+
+
+@_jit
+def _interval_distance(min_a, max_a, min_b, max_b):
+    return min_b - max_a if min_a < min_b else min_a - max_b
+
+
+@_jit
+def _polygons_intersecting(a, b_, dax, day, dbx, dby):
+    """utils.are_polygons_intersecting: (intersecting, will intersect, translation x, translation y)."""
+    intersecting = will_intersect = True
+    min_distance = np.inf
+    tax, tay = 0.0, 0.0
+    cax = (((a[0, 0] + a[1, 0]) + a[2, 0]) + a[3, 0]) / 4
+    cay = (((a[0, 1] + a[1, 1]) + a[2, 1]) + a[3, 1]) / 4
+    cbx = (((b_[0, 0] + b_[1, 0]) + b_[2, 0]) + b_[3, 0]) / 4
+    cby = (((b_[0, 1] + b_[1, 1]) + b_[2, 1]) + b_[3, 1]) / 4
+    for which in range(2):
+        polygon = a if which == 0 else b_
+        for e in range(4):
+            nx = -polygon[e + 1, 1] + polygon[e, 1]
+            ny = polygon[e + 1, 0] - polygon[e, 0]
+            norm = np.sqrt(nx * nx + ny * ny)
+            nx, ny = nx / norm, ny / norm
+            min_a, max_a = _project(a, nx, ny)
+            min_b, max_b = _project(b_, nx, ny)
+            if _interval_distance(min_a, max_a, min_b, max_b) > 0:
+                intersecting = False
+            velocity_projection = nx * (dax - dbx) + ny * (day - dby)
+            if velocity_projection < 0:
+                min_a += velocity_projection
+            else:
+                max_a += velocity_projection
+            distance = _interval_distance(min_a, max_a, min_b, max_b)
+            if distance > 0:
+                will_intersect = False
+            if not intersecting and not will_intersect:
+                break
+            if abs(distance) < min_distance:
+                min_distance = abs(distance)
+                if (cax - cbx) * nx + (cay - cby) * ny > 0:
+                    tax, tay = nx, ny
+                else:
+                    tax, tay = -nx, -ny
+    return intersecting, will_intersect, min_distance * tax, min_distance * tay
+
+
+@_jit
+def _handle_collisions(f, k, b, i, j, dt, pa, pb):
+    """RoadObject.handle_collisions of i with j, past its checks of who checks and of the distance (in
+    :func:`_simulate`)."""
+    _polygon(f, b, i, pa)
+    _polygon(f, b, j, pb)
+    si, sj = f[b, i, SPEED], f[b, j, SPEED]
+    intersecting, will_intersect, tx, ty = _polygons_intersecting(
+        pa, pb, si * np.cos(f[b, i, HEADING]) * dt, si * np.sin(f[b, i, HEADING]) * dt,
+        sj * np.cos(f[b, j, HEADING]) * dt, sj * np.sin(f[b, j, HEADING]) * dt)
+    if will_intersect:
+        f[b, i, IMPACT_X], f[b, i, IMPACT_Y] = tx / 2, ty / 2
+        f[b, j, IMPACT_X], f[b, j, IMPACT_Y] = -tx / 2, -ty / 2
+        k[b, i, HAS_IMPACT] = k[b, j, HAS_IMPACT] = 1
+    if intersecting:
+        k[b, i, CRASHED] = k[b, j, CRASHED] = 1
+
+
+@_jit
+def _simulate(f, k, count, ego, actions, frames, dt, lanes, active, errors):
+    """AbstractEnv._simulate for every active environment: the ego's action at the first frame, then
+    ``frames`` times Road.act and Road.step."""
+    pa = np.empty((5, 2))
+    pb = np.empty((5, 2))
+    for b in range(f.shape[0]):
+        if not active[b]:
+            continue
+        n, e = count[b], ego[b]
+        f[b, e, ACC] = actions[b, 0]
+        f[b, e, STEER] = actions[b, 1]
+        for _ in range(frames):
+            for i in range(n):
+                if k[b, i, KIND] == IDM:
+                    _idm_act(f, k, b, n, i, lanes, errors)
+            for i in range(n):
+                _vehicle_step(f, k, b, i, dt, lanes)
+            for i in range(n):
+                for j in range(i + 1, n):
+                    if not (k[b, i, CHECKS] or k[b, j, CHECKS]):
+                        continue
+                    dx, dy = f[b, j, X] - f[b, i, X], f[b, j, Y] - f[b, i, Y]
+                    if np.sqrt(dx * dx + dy * dy) > (DIAGONAL + DIAGONAL) / 2 + f[b, i, SPEED] * dt:
+                        continue
+                    _handle_collisions(f, k, b, i, j, dt, pa, pb)
+
+
+# --- the Kinematics observation (KinematicObservation.observe) -------------------------------------------
+
+@_jit
+def _row(f, k, b, v, out):
+    """Vehicle.to_dict of vehicle v in FEATURES' order."""
+    h, speed = f[b, v, HEADING], f[b, v, SPEED]
+    c, s = np.cos(h), np.sin(h)
+    out[0] = 1.0
+    out[1] = f[b, v, X]
+    out[2] = f[b, v, Y]
+    out[3] = speed * c
+    out[4] = speed * s
+    out[5] = h
+    out[6] = c
+    out[7] = s
+    out[8] = 0.0
+    out[9] = 0.0
+    out[10] = f[b, v, X]
+    out[11] = f[b, v, Y] - k[b, v, LANE] * LANE_WIDTH
+    out[12] = _wrap_to_pi(h - 0.0)
+
+
+@_jit
+def _observe(f, k, count, ego, rows, columns, scaled, low, high, clip, see_behind, out):
+    """The Kinematics observation of every environment's ego into ``out`` (B, rows, len(columns))."""
+    full = np.empty(len(FEATURES))
+    origin = np.empty(len(FEATURES))
+    keys = np.empty(count.max() if count.size else 0)
+    order = np.empty(count.max() if count.size else 0, dtype=np.int64)
+    for b in range(f.shape[0]):
+        n, e = count[b], ego[b]
+        out[b] = 0.0
+        _row(f, k, b, e, origin)
+        for c in range(len(columns)):
+            out[b, 0, c] = origin[columns[c]]
+        m = 0
+        for v in range(n):  # close_objects_to: within the perception distance, then sorted (stable)
+            if v == e:
+                continue
+            dx, dy = f[b, v, X] - f[b, e, X], f[b, v, Y] - f[b, e, Y]
+            if not np.sqrt(dx * dx + dy * dy) < PERCEPTION_DISTANCE:
+                continue
+            if not see_behind and not -2 * LENGTH < dx:
+                continue
+            key = abs(dx)
+            p = m
+            while p > 0 and keys[p - 1] > key:
+                keys[p], order[p] = keys[p - 1], order[p - 1]
+                p -= 1
+            keys[p], order[p] = key, v
+            m += 1
+        for r in range(min(m, rows - 1)):
+            _row(f, k, b, order[r], full)
+            for q in range(1, 5):
+                full[q] -= origin[q]
+            for c in range(len(columns)):
+                out[b, r + 1, c] = full[columns[c]]
+        for r in range(min(m, rows - 1) + 1):
+            for c in range(len(columns)):
+                if scaled[c]:
+                    value = -1 + (out[b, r, c] - low[c]) * (1 - -1) / (high[c] - low[c])
+                    out[b, r, c] = _clip(value, -1.0, 1.0) if clip else value
+
+
+@_jit
+def _tactical(f, k, ego, active, dt, duration, rewards, forward, crashed, offroad):
+    """TacticalReward's terms for every active environment's ego."""
+    for b in range(f.shape[0]):
+        if not active[b]:
+            continue
+        e = ego[b]
+        speed, h = f[b, e, SPEED], f[b, e, HEADING]
+        forward[b] = speed * np.cos(h) * 1.0 + speed * np.sin(h) * 0.0
+        lateral = f[b, e, Y] - k[b, e, LANE] * LANE_WIDTH
+        x = f[b, e, X]
+        crashed[b] = k[b, e, CRASHED] != 0
+        offroad[b] = not (abs(lateral) <= LANE_WIDTH / 2 and -VEHICLE_LENGTH <= x < LANE_LENGTH + VEHICLE_LENGTH)
+        progress = _clip(forward[b] / SPEED_LIMIT, -1.0, 1.0) * dt / duration
+        rewards[b, 0] = progress
+        rewards[b, 1] = -2.0 if crashed[b] else 0.0
+        rewards[b, 2] = -2.0 if offroad[b] and not crashed[b] else 0.0
+
+
+# --- initial states (Vehicle.create_random with numpy's Generator, draw for draw) -------------------------
+
+MASK32 = np.uint64(0xFFFFFFFF)
+
+
+@_jit
+def _next64(words, pos, b, errors):
+    if pos[b] >= words.shape[1]:
+        errors[b] |= RNG_SHORT
+        return np.uint64(0)
+    w = words[b, pos[b]]
+    pos[b] += 1
+    return w
+
+
+@_jit
+def _uniform(words, pos, b, errors, low, high):
+    """Generator.uniform(low, high): low + (high - low) * next_double (PCG64's 53-bit double)."""
+    return low + (high - low) * ((_next64(words, pos, b, errors) >> np.uint64(11)) * (1.0 / 9007199254740992.0))
+
+
+@_jit
+def _next_uint32(words, pos, has32, u32, b, errors):
+    if has32[b]:
+        has32[b] = 0
+        return u32[b]
+    w = _next64(words, pos, b, errors)
+    has32[b] = 1
+    u32[b] = w >> np.uint64(32)
+    return w & MASK32
+
+
+@_jit
+def _integers(words, pos, has32, u32, b, errors, n):
+    """Generator.integers(0, n) (and Generator.choice(n)) for 1 <= n < 2**32: Lemire's bounded 32-bit draw."""
+    rng = np.uint64(n - 1)
+    if rng == 0:
+        return 0
+    excl = rng + np.uint64(1)
+    m = _next_uint32(words, pos, has32, u32, b, errors) * excl
+    leftover = m & MASK32
+    if leftover < excl:
+        threshold = (MASK32 - rng) % excl
+        while leftover < threshold:
+            m = _next_uint32(words, pos, has32, u32, b, errors) * excl
+            leftover = m & MASK32
+    return np.int64(m >> np.uint64(32))
+
+
+@_jit
+def _create(f, k, words, pos, has32, u32, b, i, errors, kind, speed, lane_id, spacing, lanes, exp_lanes,
+            checks, vmin, vmax):
+    """Vehicle.create_random as vehicle i (its _from and _to draws take no numbers: one node each)."""
+    lane = lane_id if lane_id >= 0 else _integers(words, pos, has32, u32, b, errors, lanes)
+    if speed < 0:
+        speed = _uniform(words, pos, b, errors, 0.7 * SPEED_LIMIT, 0.8 * SPEED_LIMIT)
+    default_spacing = 12 + 1.0 * speed
+    offset = spacing * default_spacing * exp_lanes
+    if i > 0:
+        x0 = f[b, 0, X]
+        for v in range(1, i):
+            if f[b, v, X] > x0:
+                x0 = f[b, v, X]
+    else:
+        x0 = 3 * offset
+    x0 += offset * _uniform(words, pos, b, errors, 0.9, 1.1)
+    y = lane * LANE_WIDTH + x0 * 0.0
+    f[b, i, X], f[b, i, Y], f[b, i, SPEED] = x0, y, speed
+    k[b, i, LANE] = k[b, i, TARGET_LANE] = _closest_lane(x0, y, 0.0, lanes)
+    k[b, i, KIND] = kind
+    k[b, i, CHECKS] = checks
+    f[b, i, VMIN], f[b, i, VMAX] = vmin, vmax
+    if kind == IDM:
+        f[b, i, TARGET_SPEED] = speed
+        f[b, i, TIMER] = ((x0 + y) * PI) % LANE_CHANGE_DELAY
+        f[b, i, DELTA] = _uniform(words, pos, b, errors, DELTA_LOW, DELTA_HIGH)  # randomize_behavior
+
+
+@_jit
+def _draw_vehicles(f, k, count, ego, words, pos, has32, u32, envs, lanes, vehicles_count, behind, spacing,
+                   ego_spacing, initial_lane, exp_lanes, traffic_checks, ego_vmin, ego_vmax, errors):
+    for b in envs:
+        f[b] = 0.0
+        k[b] = 0
+        errors[b] = 0
+        i = 0
+        for _ in range(behind):
+            _create(f, k, words, pos, has32, u32, b, i, errors, IDM, -1.0, -1, spacing, lanes, exp_lanes,
+                    traffic_checks, MIN_SPEED, MAX_SPEED)
+            i += 1
+        _create(f, k, words, pos, has32, u32, b, i, errors, EGO, 25.0, initial_lane, ego_spacing, lanes, exp_lanes,
+                1, ego_vmin, ego_vmax)
+        ego[b] = i
+        i += 1
+        for _ in range(vehicles_count - behind):
+            _create(f, k, words, pos, has32, u32, b, i, errors, IDM, -1.0, -1, spacing, lanes, exp_lanes,
+                    traffic_checks, MIN_SPEED, MAX_SPEED)
+            i += 1
+        count[b] = i
+
+
+# --- the scenario: what the simulator models --------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Spec:
+    """What a batched highway needs of a scenario's resolved config."""
+
+    lanes: int
+    vehicles_count: int
+    vehicles_behind: int
+    density: float
+    ego_spacing: float
+    initial_lane_id: int | None
+    frames: int
+    simulation_frequency: float
+    policy_frequency: float
+    duration: float
+    traffic_checks_collisions: bool
+    action: dict
+    observation: dict
+
+    @property
+    def vehicles(self) -> int:
+        return self.vehicles_count + 1
+
+
+MODELLED = {"navtactic/highway-fast-v0": False, "navtactic/highway-v0": True}
+"""The environments the simulator models and whether their traffic checks its own collisions
+(highway-fast-v0 checks only the ego's, highway-v0 every vehicle's)."""
+
+
+def spec_for(env_id: str, config: dict) -> Spec:
+    """The simulator's spec of a scenario's environment and resolved config, or a NavtacticError that
+    names what the simulator does not model."""
+    if env_id not in MODELLED:
+        raise NavtacticError(f"the batched simulator models the straight highways ({', '.join(MODELLED)}), "
+                             f"not {env_id}.")
+
+    def need(ok: bool, what: str) -> None:
+        if not ok:
+            raise NavtacticError(f"the batched simulator does not model {what}.")
+
+    need(config.get("other_vehicles_type", "highway_env.vehicle.behavior.IDMVehicle")
+         == "highway_env.vehicle.behavior.IDMVehicle",
+         f"traffic of type {config.get('other_vehicles_type')} (only highway_env.vehicle.behavior.IDMVehicle)")
+    need(config.get("controlled_vehicles", 1) == 1, "more than one controlled vehicle")
+    need(not config.get("manual_control", False), "manual control")
+    action = dict(config["action"])
+    need(action.get("type") in ("ContinuousAction", "DiscreteAction"),
+         f"the action type {action.get('type')} (ContinuousAction and DiscreteAction only)")
+    need(not action.get("dynamical", False), "the dynamical (BicycleVehicle) ego")
+    need(action.get("longitudinal", True) and action.get("lateral", True),
+         "actions with only one of acceleration and steering")
+    observation = dict(config["observation"])
+    need(observation.get("type") == "Kinematics", f"the observation type {observation.get('type')}")
+    need(not observation.get("absolute", False), "absolute Kinematics coordinates")
+    need(observation.get("order", "sorted") == "sorted", f"the observation order {observation.get('order')}")
+    features = observation.get("features", ["presence", "x", "y", "vx", "vy"])
+    unknown = [name for name in features if name not in FEATURES]
+    need(not unknown, f"the Kinematics features {unknown}")
+    if observation.get("normalize", True):
+        ranges = observation.get("features_range") or {}
+        need(set(ranges) >= {"x", "y", "vx", "vy"} & set(features),
+             "normalised observations without features_range for x, y, vx and vy")
+    simulation, policy = config["simulation_frequency"], config["policy_frequency"]
+    frames = int(simulation // policy)
+    need(frames >= 1, f"a policy frequency ({policy} Hz) above the simulation frequency ({simulation} Hz)")
+    behind = min(int(config.get("vehicles_behind", 0)), int(config["vehicles_count"]))
+    if behind < 0:
+        raise NavtacticError(f"vehicles_behind must be at least 0, not {config['vehicles_behind']}.")
+    return Spec(lanes=int(config["lanes_count"]), vehicles_count=int(config["vehicles_count"]), vehicles_behind=behind,
+                density=float(config["vehicles_density"]), ego_spacing=float(config["ego_spacing"]),
+                initial_lane_id=config.get("initial_lane_id"), frames=frames, simulation_frequency=simulation,
+                policy_frequency=policy, duration=float(config["duration"]),
+                traffic_checks_collisions=MODELLED[env_id], action=action, observation=observation)
+
+
+def stock_config(name: str, overrides: dict | None = None) -> tuple[str, dict]:
+    """A scenario's environment id and its whole config: highway-env's defaults under the scenario's."""
+    import gymnasium as gym
+
+    from navtactic.highway.envs import register
+    from navtactic.highway.scenarios import resolved_config, scenario
+
+    s = scenario(name)
+    register()
+    entry = gym.registry[s.env_id].entry_point
+    if isinstance(entry, str):
+        import importlib
+
+        module, _, attr = entry.partition(":")
+        entry = getattr(importlib.import_module(module), attr)
+    config = entry.default_config()
+    from highway_env import utils
+
+    utils.update_config(config, resolved_config(name, overrides))
+    return s.env_id, config
+
+
+# --- the simulator -----------------------------------------------------------------------------------------
+
+class BatchedHighway:
+    """B highway-env highways stepped at once, each with its own random generator.
+
+    ``step`` resets an environment whose episode ended in the same call (its final observation and
+    info are returned separately), as SB3's vector environments do.
+    """
+
+    def __init__(self, name: str, num_envs: int, overrides: dict | None = None) -> None:
+        if num_envs < 1:
+            raise NavtacticError(f"the batched simulator needs at least 1 environment, not {num_envs}.")
+        from navtactic.highway.scenarios import scenario
+
+        self.scenario = scenario(name)
+        self.env_id, self.config = stock_config(name, overrides)
+        self.spec = spec_for(self.env_id, self.config)
+        self.num_envs = num_envs
+        sp = self.spec
+        n = sp.vehicles
+        self.f = np.zeros((num_envs, n, NF))
+        self.k = np.zeros((num_envs, n, NI), dtype=np.int64)
+        self.count = np.zeros(num_envs, dtype=np.int64)
+        self.ego = np.zeros(num_envs, dtype=np.int64)
+        self.time = np.zeros(num_envs)
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+        self.errors = np.zeros(num_envs, dtype=np.int64)
+        self.max_steps = int(round(sp.duration * sp.policy_frequency))
+        self.dt = 1.0 / sp.simulation_frequency
+        self.bitgens: list[np.random.PCG64 | None] = [None] * num_envs
+        self.words = np.zeros((num_envs, max(1024, 20 * n + 256)), dtype=np.uint64)
+        """Each environment's next raw 64-bit outputs of its PCG64, drawn into as numpy's Generator would."""
+        self.word_pos = np.full(num_envs, self.words.shape[1], dtype=np.int64)
+        self.has_uint32 = np.zeros(num_envs, dtype=np.int64)
+        self.uint32 = np.zeros(num_envs, dtype=np.uint64)
+        self._setup_observation()
+        self._setup_action()
+
+    # spaces
+    def _setup_observation(self) -> None:
+        o = self.spec.observation
+        self.features = list(o.get("features", ["presence", "x", "y", "vx", "vy"]))
+        self.rows = int(o.get("vehicles_count", 5))
+        self.columns = np.array([FEATURES.index(name) for name in self.features], dtype=np.int64)
+        ranges = o.get("features_range") or {}
+        self.low = np.array([ranges[name][0] if name in ranges else 0.0 for name in self.features], dtype=float)
+        self.high = np.array([ranges[name][1] if name in ranges else 0.0 for name in self.features], dtype=float)
+        self.scaled = np.array([bool(o.get("normalize", True)) and name in ranges for name in self.features])
+        self.clip = bool(o.get("clip", True))
+        self.see_behind = bool(o.get("see_behind", False))
+        self._obs = np.zeros((self.num_envs, self.rows, len(self.features)))
+
+    def _setup_action(self) -> None:
+        import gymnasium as gym
+
+        a = self.spec.action
+        self.acceleration_range = tuple(a.get("acceleration_range") or (-5, 5.0))
+        self.steering_range = tuple(a.get("steering_range") or (-np.pi / 4, np.pi / 4))
+        speed_range = a.get("speed_range")
+        self.speed_range = (float(speed_range[0]), float(speed_range[1])) if speed_range else (MIN_SPEED, MAX_SPEED)
+        self.action_clip = bool(a.get("clip", True))
+        box = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        if a["type"] == "DiscreteAction":
+            per_axis = int(a.get("actions_per_axis", 3))
+            axes = np.linspace(box.low, box.high, per_axis).T
+            self.action_table = np.array(list(itertools.product(*axes)))
+            self.single_action_space = gym.spaces.Discrete(per_axis**2)
+        else:
+            self.action_table = None
+            self.single_action_space = box
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.rows, len(self.features)),
+                                                       dtype=np.float32)
+
+    def controls(self, actions) -> np.ndarray:
+        """(acceleration, steering) of each environment's action, as ContinuousAction.get_action gives them
+        (with the action's own dtype: float32 actions are mapped in float32, as highway-env maps them)."""
+        actions = np.asarray(actions)
+        if self.action_table is not None:
+            actions = self.action_table[actions.astype(np.int64).reshape(self.num_envs)]
+        actions = actions.reshape(self.num_envs, 2)
+        if not np.all(np.isfinite(actions)):
+            raise NavtacticError("continuous actions must be finite (got NaN or infinity).")
+        if self.action_clip:
+            actions = np.clip(actions, -1, 1)
+        out = np.empty((self.num_envs, 2))
+        for axis, (low, high) in enumerate((self.acceleration_range, self.steering_range)):
+            out[:, axis] = low + (actions[:, axis] - -1) * (high - low) / (1 - -1)
+        return out
+
+    # resets
+    def reset(self, seed: int | list[int] | None = None) -> np.ndarray:
+        """Reset every environment: seeds ``seed + i`` (gymnasium's rule for vector environments), or a
+        list of seeds; with None (or a None in the list) an environment goes on with its generator (fresh
+        entropy the first time), as a gymnasium environment's ``reset()`` does."""
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise NavtacticError(f"reset needs {self.num_envs} seeds, not {len(seeds)}.")
+        self.reset_envs(np.arange(self.num_envs), seeds)  # gymnasium's seeding.np_random: PCG64(SeedSequence(seed))
+        return self.observe()
+
+    def _draw(self, envs: np.ndarray) -> None:
+        """The next initial state of each of ``envs``, drawn as HighwayEnv._create_vehicles (with
+        navtactic's traffic behind the ego) draws it from the environment's generator."""
+        sp = self.spec
+        need = 5 * sp.vehicles + 64
+        for b in envs:
+            left = self.words.shape[1] - self.word_pos[b]
+            if left < need:
+                self.words[b, :left] = self.words[b, self.word_pos[b]:]
+                self.words[b, left:] = self.bitgens[b].random_raw(self.words.shape[1] - left)
+                self.word_pos[b] = 0
+        _draw_vehicles(self.f, self.k, self.count, self.ego, self.words, self.word_pos, self.has_uint32, self.uint32,
+                       np.asarray(envs, dtype=np.int64), sp.lanes, sp.vehicles_count, sp.vehicles_behind,
+                       1 / sp.density, sp.ego_spacing, -1 if sp.initial_lane_id is None else int(sp.initial_lane_id),
+                       float(np.exp(-5 / 40 * sp.lanes)), sp.traffic_checks_collisions, self.speed_range[0],
+                       self.speed_range[1], self.errors)
+        if (self.errors[envs] & RNG_SHORT).any():
+            raise NavtacticError("the simulator ran out of buffered random numbers while drawing a road.")
+        self.time[envs] = 0.0
+        self.steps[envs] = 0
+
+    def load_state(self, b: int, env) -> None:
+        """Copy a highway-env environment's road (its every vehicle's state) into environment b."""
+        road, ego = env.unwrapped.road, env.unwrapped.vehicle
+        if len(road.vehicles) > self.spec.vehicles or road.objects:
+            raise NavtacticError("that road has more vehicles or objects than the simulator holds.")
+        self.f[b] = 0.0
+        self.k[b] = 0
+        for i, v in enumerate(road.vehicles):
+            idm = isinstance(v, IDMVehicle)
+            self.f[b, i, [X, Y]] = v.position
+            self.f[b, i, HEADING], self.f[b, i, SPEED] = v.heading, v.speed
+            self.f[b, i, ACC], self.f[b, i, STEER] = v.action["acceleration"], v.action["steering"]
+            self.f[b, i, VMAX], self.f[b, i, VMIN] = v.MAX_SPEED, v.MIN_SPEED
+            self.k[b, i, LANE] = v.lane_index[2]
+            self.k[b, i, CRASHED], self.k[b, i, CHECKS] = v.crashed, v.check_collisions
+            if v.impact is not None:
+                self.f[b, i, [IMPACT_X, IMPACT_Y]] = v.impact
+                self.k[b, i, HAS_IMPACT] = 1
+            if idm:
+                self.k[b, i, KIND] = IDM
+                self.k[b, i, TARGET_LANE] = v.target_lane_index[2]
+                self.f[b, i, TARGET_SPEED], self.f[b, i, TIMER], self.f[b, i, DELTA] = v.target_speed, v.timer, v.DELTA
+            elif v is ego:
+                self.k[b, i, KIND] = EGO
+                self.ego[b] = i
+            else:
+                raise NavtacticError(f"the simulator does not model a {type(v).__name__} in traffic.")
+        self.count[b] = len(road.vehicles)
+        self.time[b] = env.unwrapped.time
+        self.steps[b] = getattr(env, "steps", 0)
+        self.errors[b] = 0
+
+    def forward_speed(self) -> np.ndarray:
+        """Each ego's velocity along its lane [m/s] (TacticalReward.forward_speed)."""
+        e = self.f[np.arange(self.num_envs), self.ego]
+        return e[:, SPEED] * np.cos(e[:, HEADING]) * 1.0 + e[:, SPEED] * np.sin(e[:, HEADING]) * 0.0
+
+    def positions(self) -> np.ndarray:
+        """(B, N, 2) every vehicle's position, in highway-env's order of road.vehicles."""
+        return self.f[:, :, [X, Y]].copy()
+
+    # stepping
+    def observe(self) -> np.ndarray:
+        _observe(self.f, self.k, self.count, self.ego, self.rows, self.columns, self.scaled, self.low, self.high,
+                 self.clip, self.see_behind, self._obs)
+        return self._obs.astype(np.float32)
+
+    def step(self, actions, autoreset: bool = True, active: np.ndarray | None = None):
+        """One policy step of every environment (or of the ``active`` ones; the others stand still):
+        (obs, rewards, terminated, truncated, info), where info holds arrays (``rewards`` (B, 3): progress,
+        collision, offroad; ``forward_speed``; ``progress_m``; ``crashed``; ``offroad``) and, with
+        ``autoreset``, ``final_obs`` (the last observation of every environment, before the resets of those
+        that ended)."""
+        controls = self.controls(actions)
+        active = np.ones(self.num_envs, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
+        sp = self.spec
+        self.time[active] += 1 / sp.policy_frequency
+        _simulate(self.f, self.k, self.count, self.ego, controls, sp.frames, self.dt, sp.lanes, active, self.errors)
+        if self.errors.any():
+            raise NavtacticError("a vehicle reached the end of the 10 km road, which the batched simulator "
+                                 "does not model.")
+        self.steps[active] += 1
+        rewards = np.zeros((self.num_envs, 3))
+        forward = np.zeros(self.num_envs)
+        crashed = np.zeros(self.num_envs, dtype=np.bool_)
+        offroad = np.zeros(self.num_envs, dtype=np.bool_)
+        _tactical(self.f, self.k, self.ego, active, 1.0 / sp.policy_frequency, sp.duration, rewards, forward,
+                  crashed, offroad)
+        obs = self.observe()
+        reward = (rewards[:, 0] + rewards[:, 1]) + rewards[:, 2]
+        terminated = crashed | offroad
+        truncated = ((self.time >= sp.duration) | (self.steps >= self.max_steps)) & active
+        info = {"rewards": rewards, "forward_speed": forward, "progress_m": forward * (1.0 / sp.policy_frequency),
+                "crashed": crashed, "offroad": offroad}
+        done = terminated | truncated
+        if autoreset and done.any():
+            info["final_obs"] = obs
+            self._draw(np.flatnonzero(done))
+            obs = self.observe()
+        return obs, reward, terminated, truncated, info
+
+    def reset_envs(self, envs, seeds) -> None:
+        """Reset environments ``envs`` with ``seeds`` (None: go on with the environment's generator)."""
+        envs = np.asarray(envs, dtype=np.int64)
+        for b, s in zip(envs, seeds, strict=True):
+            if s is not None or self.bitgens[b] is None:
+                self.bitgens[b] = np.random.PCG64(np.random.SeedSequence(s))
+                self.word_pos[b] = self.words.shape[1]
+                self.has_uint32[b] = 0
+        if len(envs):
+            self._draw(envs)
+
+
+__all__ = ["BatchedHighway", "FEATURES", "MODELLED", "Spec", "spec_for", "stock_config"]

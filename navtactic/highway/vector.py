@@ -1,0 +1,208 @@
+"""The batched simulator as the environments learners use: a gymnasium ``VectorEnv``, an SB3 ``VecEnv``,
+a single gymnasium ``Env``, and an episode runner that evaluates policies on many seeds at once.
+
+Every one of them is :class:`~navtactic.highway.batched.BatchedHighway` underneath, so an
+environment reset with seed ``s`` starts where stock highway-env's ``make_env(scenario)`` reset with
+``s`` starts, and steps as it does (within 1e-6 m).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from navtactic.errors import NavtacticError
+from navtactic.highway.batched import BatchedHighway
+from navtactic.highway.evaluation import Episode
+from navtactic.highway.reward import TERMS
+
+
+def _term_dict(rewards: np.ndarray, b: int) -> dict[str, float]:
+    return {name: float(rewards[b, t]) for t, name in enumerate(TERMS)}
+
+
+class HighwayVectorEnv(VectorEnv):
+    """``num_envs`` highway scenarios as one gymnasium vector environment; an episode that ends is reset in
+    the same step (``AutoresetMode.SAME_STEP``: its last observation is ``infos["final_obs"]``)."""
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, name: str, num_envs: int, overrides: dict | None = None) -> None:
+        self.sim = BatchedHighway(name, num_envs, overrides)
+        self.num_envs = num_envs
+        self.single_observation_space = self.sim.single_observation_space
+        self.single_action_space = self.sim.single_action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if options:
+            raise NavtacticError("the batched highway takes no reset options.")
+        return self.sim.reset(seed), {}
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.sim.step(actions)
+        infos = {"forward_speed": info["forward_speed"], "progress_m": info["progress_m"],
+                 "crashed": info["crashed"], "offroad": info["offroad"],
+                 "rewards": {name: info["rewards"][:, t] for t, name in enumerate(TERMS)}}
+        done = terminated | truncated
+        if done.any():
+            final = np.empty(self.num_envs, dtype=object)
+            for b in np.flatnonzero(done):
+                final[b] = info["final_obs"][b]
+            infos["final_obs"], infos["_final_obs"] = final, done
+        return obs, reward, terminated, truncated, infos
+
+
+def _sb3_vec_env_class():
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class HighwayVecEnv(VecEnv):
+        """``num_envs`` highway scenarios as one SB3 vector environment (auto-reset, ``terminal_observation``
+        and ``TimeLimit.truncated`` in the infos, as SB3's own vector environments give them)."""
+
+        def __init__(self, name: str, num_envs: int, overrides: dict | None = None,
+                     reward_scale: float = 1.0) -> None:
+            self.sim = BatchedHighway(name, num_envs, overrides)
+            self.reward_scale = float(reward_scale)
+            super().__init__(num_envs, self.sim.single_observation_space, self.sim.single_action_space)
+            self._actions = None
+
+        def reset(self):
+            obs = self.sim.reset(list(self._seeds))
+            self._reset_seeds()
+            return obs
+
+        def step_async(self, actions) -> None:
+            self._actions = actions
+
+        def step_wait(self):
+            obs, reward, terminated, truncated, info = self.sim.step(self._actions)
+            done = terminated | truncated
+            infos = []
+            for b in range(self.num_envs):
+                row = {"rewards": _term_dict(info["rewards"], b), "forward_speed": float(info["forward_speed"][b]),
+                       "progress_m": float(info["progress_m"][b]), "offroad": bool(info["offroad"][b])}
+                if done[b]:
+                    row["terminal_observation"] = info["final_obs"][b]
+                    row["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
+                infos.append(row)
+            return obs, (reward * self.reward_scale).astype(np.float32), done, infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name, indices=None):
+            return [getattr(self, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name, value, indices=None) -> None:
+            setattr(self, attr_name, value)
+
+        def env_method(self, method_name, *args, indices=None, **kwargs):
+            raise NavtacticError(f"the batched highway has no per-environment method {method_name}.")
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False] * len(self._indices(indices))
+
+        def _indices(self, indices) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    return HighwayVecEnv
+
+
+def sb3_vec_env(name: str, num_envs: int, overrides: dict | None = None, reward_scale: float = 1.0):
+    """The batched highway as an SB3 ``VecEnv`` (SB3 is imported only here)."""
+    return _sb3_vec_env_class()(name, num_envs, overrides, reward_scale)
+
+
+class HighwaySimEnv(gym.Env):
+    """One batched-simulator highway as a plain gymnasium environment (the stock environment's interface:
+    ``reset(seed=...)``, ``step(action)``, the tactical reward's info)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, name: str, overrides: dict | None = None) -> None:
+        self.sim = BatchedHighway(name, 1, overrides)
+        self.observation_space = self.sim.single_observation_space
+        self.action_space = self.sim.single_action_space
+        self.config = self.sim.config
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.sim.reset_envs([0], [seed])
+        return self.sim.observe()[0], self._info(None, 0.0)
+
+    def _info(self, info: dict | None, forward: float) -> dict:
+        if info is None:
+            return {"rewards": dict.fromkeys(TERMS, 0.0), "forward_speed": float(self.sim.forward_speed()[0]),
+                    "progress_m": 0.0, "offroad": False}
+        return {"rewards": _term_dict(info["rewards"], 0), "forward_speed": float(info["forward_speed"][0]),
+                "progress_m": float(info["progress_m"][0]), "offroad": bool(info["offroad"][0]),
+                "crashed": bool(info["crashed"][0])}
+
+    def step(self, action):
+        actions = np.asarray(action)[None]
+        obs, reward, terminated, truncated, info = self.sim.step(actions, autoreset=False)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info, 0.0)
+
+
+def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray], seeds: list[int],
+                 overrides: dict | None = None, batch: int = 256, sim: BatchedHighway | None = None) -> list[Episode]:
+    """One episode per seed on the batched simulator, ``batch`` at a time: ``act(obs, which)`` gives the
+    actions for the observations (M, rows, features) of the episodes ``which`` (indices into ``seeds``).
+    Rows as :func:`navtactic.highway.evaluation.run_episode` gives them, in the order of ``seeds``."""
+    if not seeds:
+        return []
+    sim = sim or BatchedHighway(name, min(batch, len(seeds)), overrides)
+    width = sim.num_envs
+    frequency = sim.spec.policy_frequency
+    slot_episode = np.full(width, -1, dtype=np.int64)
+    totals, progress, speed_sum = np.zeros(len(seeds)), np.zeros(len(seeds)), np.zeros(len(seeds))
+    steps = np.zeros(len(seeds), dtype=np.int64)
+    collision = np.zeros(len(seeds), dtype=bool)
+    offroad = np.zeros(len(seeds), dtype=bool)
+    time_limit = np.zeros(len(seeds), dtype=bool)
+    next_episode = 0
+
+    def fill(slots: np.ndarray) -> None:
+        nonlocal next_episode
+        take = slots[: max(0, len(seeds) - next_episode)]
+        slot_episode[slots] = -1
+        slot_episode[take] = np.arange(next_episode, next_episode + len(take))
+        sim.reset_envs(take, [seeds[e] for e in slot_episode[take]])
+        next_episode += len(take)
+
+    fill(np.arange(width))
+    obs = sim.observe()
+    neutral = np.zeros((width, *sim.single_action_space.shape), dtype=sim.single_action_space.dtype)
+    while (slot_episode >= 0).any():
+        active = slot_episode >= 0
+        actions = neutral.copy()
+        live = np.flatnonzero(active)
+        actions[live] = act(obs[live], slot_episode[live])
+        obs, reward, terminated, truncated, info = sim.step(actions, autoreset=False, active=active)
+        e = slot_episode[live]
+        totals[e] += reward[live]
+        progress[e] += info["progress_m"][live]
+        speed_sum[e] += info["forward_speed"][live]
+        steps[e] += 1
+        collision[e] |= info["rewards"][live, 1] != 0
+        offroad[e] |= info["offroad"][live]
+        ended = live[(terminated | truncated)[live]]
+        if len(ended):
+            time_limit[slot_episode[ended]] = truncated[ended] & ~terminated[ended]
+            fill(ended)
+            obs = sim.observe()
+    return [Episode(seed=int(seeds[i]), steps=int(steps[i]), seconds=float(steps[i] / frequency),
+                    episode_return=float(totals[i]), progress_m=float(progress[i]),
+                    mean_speed=float(speed_sum[i] / steps[i]), collision=bool(collision[i]),
+                    offroad=bool(offroad[i]), time_limit=bool(time_limit[i])) for i in range(len(seeds))]
+
+
+__all__ = ["HighwaySimEnv", "HighwayVectorEnv", "run_episodes", "sb3_vec_env"]
