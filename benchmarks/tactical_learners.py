@@ -34,6 +34,9 @@ from navtactic.highway.evaluation import format_interval as interval
 from navtactic.stats import format_mean_std
 
 ENV = "highway-fast"
+NEAT_BATCHED = {"episodes": 16, "validation_episodes": 100, "neat_set": ["NEAT.pop_size=100"]}
+"""NEAT on the batched simulator: 16 episodes a genome and 100 to judge each generation's best (each
+costs a second at most there), a population of 100."""
 RUNS = [
     *[{"name": f"sac-s{s}", "algo": "sac", "seed": s, "minutes": 30} for s in range(3)],
     # a longer horizon: γ = 0.99 a step (0.95 a second) instead of 0.8 a second
@@ -46,13 +49,17 @@ RUNS = [
     {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0},
     # on the corridor itself: the default route, 2.75 km of the A10 ring
     *[{"name": f"sac-corridor-s{s}", "algo": "sac", "seed": s, "minutes": 30, "env": "corridor"} for s in range(3)],
+    # NEAT trained on the batched simulator (issue 10): a generation's episodes at once, highway-env's dynamics
+    *[{"name": f"neat-batched-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
+       "set": NEAT_BATCHED} for s in range(3)],
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
 LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
-          "neat": "NEAT", "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
+          "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
+          "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
 
 
 def navtactic(*args: str) -> list[str]:
@@ -66,6 +73,8 @@ def train_command(run: dict, out: Path, resume: bool) -> list[str]:
         args += ["--minutes", run["minutes"]]
     if "steps" in run:
         args += ["--steps", run["steps"]]
+    if "sim" in run:
+        args += ["--sim", run["sim"]]
     for key, value in run.get("set", {}).items():
         args += ["--set", f"{key}={json.dumps(value)}"]
     for key, value in run.get("env_set", {}).items():
@@ -252,6 +261,16 @@ def report(d: dict) -> str:
              min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
+    neat = groups.get("neat-batched", [])
+    if neat and idm:
+        collision = [100 * r["evaluation"]["collision_rate"] for r in neat]
+        speed = [r["evaluation"]["mean_speed"] for r in neat]
+        minutes = max(r["train_seconds"] for r in neat) / 60
+        ok = max(collision) <= 5 and min(speed) >= idm["mean_speed"] and minutes <= 30.5
+        lines.append(f"- {'met' if ok else 'not met'}: NEAT trained on the batched simulator in ≤ 30 minutes "
+                     f"(longest {minutes:.1f} min), evaluated on stock highway-env: collision rate ≤ 5% "
+                     f"({', '.join(f'{c:.1f}%' for c in collision)}) at a mean speed at least IDM+MOBIL's "
+                     f"{idm['mean_speed']:.1f} m/s ({', '.join(f'{v:.1f}' for v in speed)} m/s) on every seed")
     if d.get("corridor_baselines"):
         lines += corridor_report(d)
     return "\n".join(lines) + "\n"

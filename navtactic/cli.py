@@ -202,6 +202,11 @@ def bench_grid(
                      f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
 
 
+SimOption = Annotated[str, typer.Option(help="Where the episodes run: stock (highway-env) or batched (navtactic's "
+                                            "batched simulator: highway-env's dynamics, many roads at once; "
+                                            "highway and highway-fast).")]
+
+
 @bench_app.command("highway")
 def bench_highway(
     env: Annotated[list[str] | None, typer.Option(help="Scenario(s) to measure (default: all).")] = None,
@@ -305,6 +310,7 @@ def tactical_train(
     to_edge: ToOption = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")] = False,
     workers: Annotated[int, typer.Option(help="neat: processes evaluating genomes.")] = 1,
+    sim: SimOption = "stock",
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
@@ -320,7 +326,8 @@ def tactical_train(
     from navtactic.highway.train import HighwayTrainJob, train
 
     job = HighwayTrainJob(algo=algo, env=env, seed=seed, out=out, steps=steps, minutes=minutes, options=options,
-                          overrides=overrides, workers=workers, progress=progress and not as_json, resume=resume)
+                          overrides=overrides, workers=workers, progress=progress and not as_json, resume=resume,
+                          simulator=sim)
     if algo == "neat":
         from navtactic.highway.neat import train_neat
 
@@ -345,6 +352,7 @@ def tactical_eval(
     net: NetOption = None,
     from_edge: FromOption = None,
     to_edge: ToOption = None,
+    sim: SimOption = "stock",
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
@@ -360,7 +368,7 @@ def tactical_eval(
         from navtactic.highway.evaluation import write_gif
 
         write_gif(env_name, policy, gif, seed=seed, episodes=episodes, overrides=overrides)
-    _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides)
+    _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides, simulator=sim)
     rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
             ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
             ("mean progress", "mean_progress_m", 1, " m")]
@@ -369,7 +377,7 @@ def tactical_eval(
     text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
     for label, key, scale, unit in rows:
         text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")
-    emit({"policy": name, "env": env_name, **summary}, as_json, "\n".join(text))
+    emit({"policy": name, "env": env_name, "simulator": sim, **summary}, as_json, "\n".join(text))
 
 
 from navtactic.nav.cli import register as _register_nav  # noqa: E402

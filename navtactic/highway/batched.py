@@ -843,6 +843,39 @@ class BatchedHighway:
         e = self.f[np.arange(self.num_envs), self.ego]
         return e[:, SPEED] * np.cos(e[:, HEADING]) * 1.0 + e[:, SPEED] * np.sin(e[:, HEADING]) * 0.0
 
+    STATE = ("f", "k", "count", "ego", "time", "steps", "words", "word_pos", "has_uint32", "uint32")
+
+    def save_state(self, path) -> None:
+        """Everything that decides the simulator's future (every road, each generator's stream) into an .npz."""
+        import json
+
+        arrays = {name: getattr(self, name) for name in self.STATE}
+        states = [None if g is None else g.state for g in self.bitgens]
+        with open(path, "wb") as out:
+            np.savez(out, bitgens=np.array(json.dumps(states, default=int)), **arrays)
+
+    def load_state_file(self, path) -> None:
+        """Put back a :meth:`save_state`; a file of another shape or scenario is a NavtacticError."""
+        import json
+
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in self.STATE}
+                states = json.loads(str(data["bitgens"]))
+        except (OSError, ValueError, KeyError) as exc:
+            raise NavtacticError(f"the simulator state {path} cannot be read ({type(exc).__name__}).") from None
+        for name, values in arrays.items():
+            if getattr(self, name).shape != values.shape:
+                raise NavtacticError(f"the simulator state {path} is of another batch or scenario.")
+        for name, values in arrays.items():
+            getattr(self, name)[...] = values
+        for b, state in enumerate(states):
+            if state is None:
+                self.bitgens[b] = None
+            else:
+                self.bitgens[b] = np.random.PCG64()
+                self.bitgens[b].state = state
+
     def positions(self) -> np.ndarray:
         """(B, N, 2) every vehicle's position, in highway-env's order of road.vehicles."""
         return self.f[:, :, [X, Y]].copy()

@@ -114,9 +114,21 @@ def check_fits(env, policy) -> None:
                              f"is not.")
 
 
-def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None):
-    """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary)."""
+def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None,
+             simulator: str = "stock"):
+    """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
+    them all at once on the batched simulator (a policy must then act on a batch of observations)."""
     seeds = episode_seeds(episodes, seed)
+    if simulator == "batched":
+        from navtactic.highway.vector import HighwaySimEnv, run_episodes
+
+        if hasattr(policy, "reset"):
+            raise NavtacticError("this driver reads highway-env's road itself; evaluate it with --sim stock.")
+        check_fits(HighwaySimEnv(scenario, overrides), policy)
+        rows = run_episodes(scenario, lambda obs, which: policy.act(obs), seeds, overrides)
+        return rows, summarise(rows)
+    if simulator != "stock":
+        raise NavtacticError(f"the simulator is stock or batched, not {simulator!r}.")
     env = make_env(scenario, overrides)
     check_fits(env, policy)
     try:

@@ -6,6 +6,10 @@ tactical return over ``episodes`` training episodes whose seeds come from the ru
 generation (the same episodes for every genome of the generation, new ones each generation, all
 below the evaluation seeds); the episodes run in ``workers`` processes. The generation's best is
 judged on ``validation_episodes`` fixed episodes, and the run keeps the genome that did best there.
+
+With ``--sim batched`` (the job's ``simulator``) the episodes of a whole generation run
+at once on the batched simulator (:mod:`navtactic.highway.batched`, highway-env's dynamics within
+1e-6 m) in this process; the episodes, seeds and fitness are the same as on highway-env.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
 from navtactic.highway.scenarios import make_env, scenario
-from navtactic.highway.train import HighwayTrainJob, check_budget
+from navtactic.highway.train import SIMULATORS, HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
@@ -99,9 +103,11 @@ class HighwayNeatTask:
     num_outputs = NUM_OUTPUTS
 
     def __init__(self, env_name: str, overrides: dict, seed: int, episodes: int, validation: int,
-                 workers: int) -> None:
+                 workers: int, simulator: str = "stock") -> None:
         self.env_name, self.overrides, self.seed = env_name, overrides, seed
         self.episodes, self.validation = episodes, validation
+        self.simulator = simulator
+        self.sims: dict[int, Any] = {}
         probe = make_env(env_name, overrides)
         self.observation_shape = tuple(probe.observation_space.shape)
         if not (hasattr(probe.action_space, "shape") and probe.action_space.shape == (NUM_OUTPUTS,)):
@@ -110,7 +116,12 @@ class HighwayNeatTask:
         probe.close()
         self.num_inputs = int(np.prod(self.observation_shape))
         self.steps = 0
-        if workers > 1:
+        if simulator == "batched":
+            from navtactic.highway.batched import BatchedHighway
+
+            BatchedHighway(env_name, 1, overrides)  # refuses a scenario it does not model, before any work
+            self.pool = None
+        elif workers > 1:
             self.pool = mp.get_context("fork").Pool(workers, _init_worker, (env_name, overrides))
         else:
             self.pool = None
@@ -122,6 +133,10 @@ class HighwayNeatTask:
         return [int(s) for s in rng.integers(EVAL_SEED_BASE, size=n)]
 
     def run(self, nets: list[CompiledNet], seeds: list[int]) -> list[list[Episode]]:
+        if self.simulator == "batched":
+            out = self._run_batched(nets, seeds)
+            self.steps += sum(e.steps for rows in out for e in rows)
+            return out
         tasks = [(net, seeds) for net in nets]
         if self.pool is None:
             out = [_episodes(t) for t in tasks]
@@ -129,6 +144,27 @@ class HighwayNeatTask:
             out = self.pool.map(_episodes, tasks, chunksize=max(1, len(tasks) // 8))
         self.steps += sum(e.steps for rows in out for e in rows)
         return out
+
+    def _run_batched(self, nets: list[CompiledNet], seeds: list[int]) -> list[list[Episode]]:
+        """Every net's episodes at once: episode ``i`` is net ``i // len(seeds)`` on seed ``i % len(seeds)``."""
+        from navtactic.highway.batched import BatchedHighway
+        from navtactic.highway.vector import run_episodes
+
+        width = len(nets) * len(seeds)
+        if width not in self.sims:
+            self.sims[width] = BatchedHighway(self.env_name, width, self.overrides)
+        drivers = [NetDriver(net) for net in nets]
+
+        def act(obs: np.ndarray, which: np.ndarray) -> np.ndarray:
+            owner = which // len(seeds)
+            actions = np.empty((len(which), NUM_OUTPUTS), dtype=np.float32)
+            for n in np.unique(owner):
+                rows = owner == n
+                actions[rows] = drivers[n].act(obs[rows])
+            return actions
+
+        rows = run_episodes(self.env_name, act, [s for _ in nets for s in seeds], sim=self.sims[width])
+        return [rows[i * len(seeds):(i + 1) * len(seeds)] for i in range(len(nets))]
 
     def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
         rows = self.run(nets, self.seeds(generation, self.episodes))
@@ -173,6 +209,8 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     check_budget(job)
     s = scenario(job.env)
     out = Path(job.out)
+    if job.simulator not in SIMULATORS:
+        raise NavtacticError(f"the simulator is one of {', '.join(SIMULATORS)}, not {job.simulator!r}.")
     if not job.resume and out.exists() and any(out.iterdir()):
         raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
     opts = resolve_options(job)
@@ -180,7 +218,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
 
     def make_task(o: dict) -> HighwayNeatTask:
         tasks.append(HighwayNeatTask(job.env, job.overrides, job.seed, o["episodes"], o["validation_episodes"],
-                                     o["workers"]))
+                                     o["workers"], job.simulator))
         return tasks[-1]
 
     start = time.perf_counter()
@@ -209,10 +247,11 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     steps = curve[-1]["env_steps"] if curve else 0
     summary = {"algo": "neat", "env": job.env, "seed": job.seed, "out": str(out), "train_steps": int(steps),
                "train_seconds": round(info["train_seconds"], 3), "generations": info["generations"],
-               "best_fitness": info["best_fitness"], "minutes": job.minutes}
+               "best_fitness": info["best_fitness"], "minutes": job.minutes, "simulator": job.simulator}
     write_sidecar(out, kind="neat", config={k: v for k, v in opts.items() if k != "workers"}, seed=job.seed,
                   metrics={}, extra={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides},
                                      "observation_shape": list(task.observation_shape),
                                      "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
-                                     "generations": info["generations"], "wall_seconds": time.perf_counter() - start})
+                                     "generations": info["generations"], "wall_seconds": time.perf_counter() - start,
+                                     "simulator": job.simulator})
     return policy, summary

@@ -17,8 +17,11 @@ return is in the tactical reward's own units.
 
 Training episodes start from seeds drawn from the run's seed (always below the evaluation seeds of
 :mod:`navtactic.highway.evaluation`), one per episode, so a run is a function of its seed and its
-step count. ``--minutes`` stops on the clock instead; the sidecar records the steps it reached, and
-the same ``--steps`` repeats that run exactly.
+step count. With ``simulator = "batched"`` (``--sim batched``) the learner trains on ``n_envs``
+(default 16) roads of the batched simulator at once (:mod:`navtactic.highway.batched`): road ``i``
+starts from the run's ``i``-th episode seed and each later episode of it goes on with that road's
+generator, as a highway-env environment's ``reset()`` does. ``--minutes`` stops on the clock instead;
+the sidecar records the steps it reached, and the same ``--steps`` repeats that run exactly.
 """
 
 from __future__ import annotations
@@ -76,7 +79,12 @@ def _algos() -> dict[str, Algo]:
 
 
 ALGOS = _algos()
-OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.values() for k in a.hyper}, "gamma"}
+OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.values() for k in a.hyper}, "gamma",
+           "n_envs"}
+SIMULATORS = ("stock", "batched")
+"""stock: highway-env (through the fast path); batched: navtactic's batched simulator."""
+BATCHED_ENVS = 16
+"""Roads a learner trains on at once on the batched simulator, unless ``n_envs`` says otherwise."""
 
 
 @dataclass
@@ -93,6 +101,8 @@ class HighwayTrainJob:
     options: dict = field(default_factory=dict)
     overrides: dict = field(default_factory=dict)
     """highway-env config on top of the scenario's (scenario files set traffic density and the like)."""
+    simulator: str = "stock"
+    """Where the episodes run: ``stock`` (highway-env) or ``batched`` (the batched simulator)."""
     threads: int = 1
     workers: int = 1
     """neat: processes evaluating genomes."""
@@ -112,6 +122,11 @@ class ScaledReward(gym.RewardWrapper):
         return reward * self.scale
 
 
+def episode_seed(run_seed: int, index: int) -> int:
+    """The seed of training episode ``index`` of the run with seed ``run_seed``."""
+    return int(np.random.default_rng([int(run_seed), int(index)]).integers(EVAL_SEED_BASE))
+
+
 class EpisodeSeeds(gym.Wrapper):
     """Every reset starts the next training episode of the run: its seed comes from (run seed, index)."""
 
@@ -120,7 +135,7 @@ class EpisodeSeeds(gym.Wrapper):
         self.run_seed, self.index = int(seed), int(start)
 
     def episode_seed(self, index: int) -> int:
-        return int(np.random.default_rng([self.run_seed, index]).integers(EVAL_SEED_BASE))
+        return episode_seed(self.run_seed, index)
 
     def reset(self, *, seed=None, options=None):
         seed = self.episode_seed(self.index)
@@ -141,8 +156,11 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
+    if job.simulator not in SIMULATORS:
+        raise NavtacticError(f"the simulator is one of {', '.join(SIMULATORS)}, not {job.simulator!r}.")
     hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
-                                         "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency}
+                                         "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
+                                         "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
     action = copy.deepcopy(algo.action)
     for key, value in job.options.items():
         if key == "actions_per_axis":
@@ -151,6 +169,12 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
             if not isinstance(value, int) or value < 2:
                 raise NavtacticError(f"actions_per_axis must be an integer of at least 2, not {value!r}.")
             action["actions_per_axis"] = value
+        elif key == "n_envs":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise NavtacticError(f"n_envs must be a whole number of at least 1, not {value!r}.")
+            if value != 1 and job.simulator != "batched":
+                raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
+            hyper[key] = value
         elif key not in hyper:
             raise NavtacticError(f"{key} is not an option of {job.algo}.")
         else:
@@ -177,7 +201,7 @@ def _check_action_space(algo_name: str, algo: Algo, space: gym.Space) -> None:
 def build_model(algo: Algo, hyper: dict, env, seed: int):
     """The SB3 model for ``hyper`` on ``env`` (a gymnasium env or VecEnv)."""
     cls = sb3.algorithm_class(algo.sb3)
-    kwargs = {k: v for k, v in hyper.items() if k not in ("net_arch", "action_noise_sigma", "reward_scale")}
+    kwargs = {k: v for k, v in hyper.items() if k not in ("net_arch", "action_noise_sigma", "reward_scale", "n_envs")}
     if "action_noise_sigma" in hyper:
         from stable_baselines3.common.noise import NormalActionNoise
 
@@ -236,24 +260,43 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    env = EpisodeSeeds(make_env(job.env, overrides), job.seed)
-    _check_action_space(job.algo, algo, env.action_space)
     off_policy = algo.sb3 != "PPO"
     scale = float(hyper["reward_scale"])
-    vec = DummyVecEnv([lambda: ScaledReward(env, scale)])
+    batched = job.simulator == "batched"
+    if batched:
+        from navtactic.highway.vector import sb3_vec_env
+
+        vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
+        vec._seeds = [episode_seed(job.seed, i) for i in range(vec.num_envs)]
+        env = None
+    else:
+        env = EpisodeSeeds(make_env(job.env, overrides), job.seed)
+        vec = DummyVecEnv([lambda: ScaledReward(env, scale)])
+    _check_action_space(job.algo, algo, vec.action_space)
+    n = vec.num_envs
     model = build_model(algo, hyper, vec, job.seed)
     done_before, seconds_before = 0, 0.0
     curve: list[dict] = []
     """One row per training episode: steps so far, seconds, return (tactical units), crash."""
+    returns = np.zeros(n)
+    """The return of each road's episode under way (tactical units)."""
+    episodes = [0]
     checkpoint_dir = job.out / CHECKPOINT
     if job.resume:
         if not off_policy:
             raise NavtacticError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
         meta = sb3.load_checkpoint(model, checkpoint_dir)
-        if meta.get("algo") != job.algo or meta.get("env") != job.env or meta.get("seed") != job.seed:
+        if (meta.get("algo") != job.algo or meta.get("env") != job.env or meta.get("seed") != job.seed
+                or meta.get("simulator", "stock") != job.simulator):
             raise NavtacticError(f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
-                                 f"{meta.get('env')}, seed {meta.get('seed')}).")
-        env.index = meta["next_episode"]
+                                 f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
+                                 f"{meta.get('simulator', 'stock')}).")
+        if batched:
+            vec.resume(sb3.checkpoint_dir(checkpoint_dir) / "simulator.npz")
+            returns[:] = meta["returns"]
+            episodes[0] = meta["episodes"]
+        else:
+            env.index = meta["next_episode"]
         curve[:] = meta.get("curve", [])
         done_before, seconds_before = model.num_timesteps, meta["train_seconds"]
         if done_before >= total:
@@ -264,9 +307,15 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     description = sb3.describe(model, algo.sb3, policy_kwargs(algo, hyper))
 
     def checkpoint() -> None:
-        sb3.save_checkpoint(model, checkpoint_dir, {
-            "algo": job.algo, "env": job.env, "seed": job.seed, "next_episode": env.index - 1,
-            "train_seconds": seconds_before + time.perf_counter() - start, "curve": curve})
+        extra = {"algo": job.algo, "env": job.env, "seed": job.seed, "simulator": job.simulator,
+                 "train_seconds": seconds_before + time.perf_counter() - start, "curve": curve}
+        files = {}
+        if batched:
+            extra.update(returns=returns.tolist(), episodes=episodes[0])
+            files["simulator.npz"] = vec.sim.save_state
+        else:
+            extra["next_episode"] = env.index - 1
+        sb3.save_checkpoint(model, checkpoint_dir, extra, files)
         last_checkpoint[0] = time.perf_counter()
 
     with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=done_before) as bar:
@@ -274,9 +323,9 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         class Callback(BaseCallback):
             """Progress, the clock, and checkpoints. A checkpoint is due after an episode ends and is
             written when the next rollout starts: then the last transition is stored, the model has
-            trained on it, and the next episode has begun from its own seed, as on resume."""
+            trained on it, and (on highway-env) the next episode has begun from its own seed, as on resume;
+            on the batched simulator the whole simulator is saved with it."""
 
-            episode_return = 0.0
             due = False
 
             def _on_rollout_start(self) -> None:
@@ -285,21 +334,23 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
                     self.due = False
 
             def _on_step(self) -> bool:
-                self.episode_return += float(self.locals["rewards"][0]) / scale
-                ended = bool(self.locals["dones"][0])
-                if ended:
-                    crashed = self.locals["infos"][0]["rewards"]["collision"] != 0
+                returns[:] += np.asarray(self.locals["rewards"], dtype=float) / scale
+                ended = np.flatnonzero(self.locals["dones"])
+                for i in ended:
+                    crashed = self.locals["infos"][i]["rewards"]["collision"] != 0
                     curve.append({"steps": int(self.num_timesteps), "seconds": round(
-                        seconds_before + time.perf_counter() - start, 2), "return": round(self.episode_return, 5),
+                        seconds_before + time.perf_counter() - start, 2), "return": round(float(returns[i]), 5),
                         "collision": bool(crashed)})
-                    self.episode_return = 0.0
-                    if off_policy and time.perf_counter() - last_checkpoint[0] >= job.checkpoint_minutes * 60:
-                        self.due = True
+                    returns[i] = 0.0
+                    episodes[0] += 1
+                overdue = time.perf_counter() - last_checkpoint[0] >= job.checkpoint_minutes * 60
+                if len(ended) and off_policy and overdue:
+                    self.due = True
                 status = None
-                if self.num_timesteps % 50 == 0 or ended:
+                if self.num_timesteps % 50 < n or len(ended):
                     recent = [row["return"] for row in curve[-20:]]
                     status = f"return {np.mean(recent):.2f} (last {len(recent)})" if recent else ""
-                bar.advance(status)
+                bar.advance(status, n)
                 return deadline is None or time.perf_counter() - start < deadline
 
         # SB3 counts total_timesteps from the steps already done when it does not reset them
@@ -311,11 +362,14 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     sb3.save_policy_weights(model, job.out)
     atomic_write_json(job.out / "curve.json", curve)
     task = {"scenario": scenario(job.env).name, "overrides": overrides}
+    train_episodes = episodes[0] if batched else env.index
     summary = {"algo": job.algo, "env": job.env, "seed": job.seed, "out": str(job.out),
                "train_steps": int(model.num_timesteps), "train_seconds": round(train_seconds, 3),
-               "train_episodes": env.index, "step_budget": total, "minutes": job.minutes}
+               "train_episodes": train_episodes, "step_budget": total, "minutes": job.minutes,
+               "simulator": job.simulator}
     write_sidecar(job.out, kind=job.algo, config=hyper, seed=job.seed, metrics={},
                   extra={"level": "highway", "task": task, "model": description,
                          "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
-                         "train_episodes": env.index, "step_budget": total, "minutes": job.minutes})
+                         "train_episodes": train_episodes, "step_budget": total, "minutes": job.minutes,
+                         "simulator": job.simulator})
     return load(job.out, read_json(job.out / "policy.json", "model sidecar")), summary

@@ -69,13 +69,23 @@ def _sb3_vec_env_class():
                      reward_scale: float = 1.0) -> None:
             self.sim = BatchedHighway(name, num_envs, overrides)
             self.reward_scale = float(reward_scale)
+            self.render_mode = None
             super().__init__(num_envs, self.sim.single_observation_space, self.sim.single_action_space)
             self._actions = None
+            self.resumed = False
 
         def reset(self):
+            if self.resumed:  # the roads of a checkpoint go on where they were
+                self.resumed = False
+                return self.sim.observe()
             obs = self.sim.reset(list(self._seeds))
             self._reset_seeds()
             return obs
+
+        def resume(self, path) -> None:
+            """Put back the simulator of :meth:`BatchedHighway.save_state`; the next reset goes on from it."""
+            self.sim.load_state_file(path)
+            self.resumed = True
 
         def step_async(self, actions) -> None:
             self._actions = actions
@@ -132,6 +142,7 @@ class HighwaySimEnv(gym.Env):
         self.observation_space = self.sim.single_observation_space
         self.action_space = self.sim.single_action_space
         self.config = self.sim.config
+        self.render_mode = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

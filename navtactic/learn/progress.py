@@ -13,9 +13,9 @@ class TrainingProgress:
                             TextColumn("{task.fields[status]}"), disable=not enabled, transient=False)
         self.task = self.bar.add_task(description, total=total, completed=completed, status="")
 
-    def advance(self, status: str | None = None) -> None:
-        """One step more; ``status`` replaces the status line."""
-        self.bar.advance(self.task)
+    def advance(self, status: str | None = None, steps: int = 1) -> None:
+        """``steps`` steps more; ``status`` replaces the status line."""
+        self.bar.advance(self.task, steps)
         if status is not None:
             self.bar.update(self.task, status=status)
 

@@ -115,12 +115,13 @@ _COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls")
 _BUFFER = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
 
-def save_checkpoint(model, directory: Path, extra: dict) -> None:
+def save_checkpoint(model, directory: Path, extra: dict, files: dict | None = None) -> None:
     """Everything an off-policy SB3 model needs to continue training: parameters and optimizers
     (:meth:`get_parameters`), counters, the replay buffer's arrays and the generators' states.
 
-    The files are written into ``<directory>.new`` and that folder then takes the place of
-    ``directory``, so a kill at any moment leaves one whole checkpoint (:func:`checkpoint_dir`)."""
+    ``files`` maps more file names to functions that write them (given the path). The files are written
+    into ``<directory>.new`` and that folder then takes the place of ``directory``, so a kill at any
+    moment leaves one whole checkpoint (:func:`checkpoint_dir`)."""
     final = Path(directory)
     directory = final.with_name(final.name + ".new")
     if directory.exists():
@@ -141,6 +142,8 @@ def save_checkpoint(model, directory: Path, extra: dict) -> None:
             **extra}
     if getattr(model, "exploration_rate", None) is not None:
         meta["exploration_rate"] = float(model.exploration_rate)
+    for name, write in (files or {}).items():
+        atomic_write(directory / name, write)
     atomic_write(directory / "checkpoint.json", lambda p: p.write_text(json.dumps(meta), encoding="utf-8"))
     if final.exists():
         shutil.rmtree(final)
