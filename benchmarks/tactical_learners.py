@@ -52,6 +52,10 @@ RUNS = [
     # NEAT trained on the batched simulator (issue 10): a generation's episodes at once, highway-env's dynamics
     *[{"name": f"neat-batched-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
        "set": NEAT_BATCHED} for s in range(3)],
+    # SAC on the batched simulator: 16 roads at once, 16 gradient steps per batch of 16 transitions (as many
+    # updates per transition as sac-s*); the clock stops it, so the step budget is only a cap
+    *[{"name": f"sac-batched-s{s}", "algo": "sac", "seed": s, "minutes": 30, "steps": 3_000_000, "sim": "batched",
+       "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
@@ -59,6 +63,7 @@ LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "p
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
           "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
+          "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
           "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
 
 
