@@ -58,6 +58,8 @@ RUNS = [
        "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
 ]
 CORRIDOR = "corridor"
+UNMODELLED = {r["name"] for r in RUNS if r["algo"] == "dqn-meta"}
+"""Runs the batched simulator cannot evaluate (meta-actions drive a controlled vehicle it does not model)."""
 BASELINES = ("idm", "lane")
 LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
@@ -155,15 +157,18 @@ def measure(args) -> dict:
     evaluations, targets = [], {}
     on_highway = [r["name"] for r in RUNS if r.get("env", ENV) == ENV]
     for env, names, episodes, tag in ((ENV, on_highway, args.episodes, "eval"),
-                                      (CORRIDOR, [r["name"] for r in RUNS], args.corridor_episodes, "corridor")):
-        for name in names + list(BASELINES):
+                                      (CORRIDOR, [r["name"] for r in RUNS], args.corridor_episodes, "corridor"),
+                                      (ENV, [n for n in on_highway if n not in UNMODELLED], args.episodes, "batched")):
+        for name in names + ([] if tag == "batched" else list(BASELINES)):  # the drivers read highway-env's road
             target = work / f"{name}.{tag}-{episodes}.json"
-            targets[(env, name)] = target
+            targets[(tag, name)] = target
             if target.is_file():
                 continue
             what = ["--baseline", name] if name in BASELINES else [work / name]
-            evaluations.append((f"{name} on {env}", [*navtactic("tactical", "eval", *what, "--env", env, "--episodes",
-                                                                episodes, "--json")], work / f"{name}.{tag}.log"))
+            sim = ["--sim", "batched"] if tag == "batched" else []
+            evaluations.append((f"{name} on {env} ({tag})", [*navtactic("tactical", "eval", *what, "--env", env,
+                                                                        "--episodes", episodes, *sim, "--json")],
+                                work / f"{name}.{tag}.log"))
     print(f"{len(evaluations)} evaluations ...", flush=True)
     run_pool(evaluations, args.parallel)
     out = {"command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]), "env": ENV,
@@ -171,9 +176,9 @@ def measure(args) -> dict:
            "corridor_baselines": {},
            "environment": {"python": platform.python_version(), "cpus": os.cpu_count(),
                            "loadavg_1min_end": round(os.getloadavg()[0], 2)}}
-    for (env, name), target in targets.items():
+    for (tag, name), target in targets.items():
         if not target.is_file():  # the evaluation's JSON line is the last line of its log
-            log = work / f"{name}.{'eval' if env == ENV else 'corridor'}.log"
+            log = work / f"{name}.{tag}.log"
             lines = log.read_text(encoding="utf-8").strip().splitlines()
             try:
                 json.loads(lines[-1])
@@ -181,18 +186,19 @@ def measure(args) -> dict:
                 raise SystemExit(f"{name} is still evaluated elsewhere; run this command again after.") from None
             atomic_write_text(target, lines[-1] + "\n")
 
-    def evaluation(env: str, name: str) -> dict | None:
-        target = targets.get((env, name))
+    def evaluation(tag: str, name: str) -> dict | None:
+        target = targets.get((tag, name))
         return json.loads(target.read_text(encoding="utf-8")) | {"policy": name} if target else None
 
     for run in RUNS:
         sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
         out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
-                            "evaluation": evaluation(ENV, run["name"]),
-                            "corridor_evaluation": evaluation(CORRIDOR, run["name"])})
+                            "evaluation": evaluation("eval", run["name"]),
+                            "corridor_evaluation": evaluation("corridor", run["name"]),
+                            "batched_evaluation": evaluation("batched", run["name"])})
     for name in BASELINES:
-        out["baselines"][name] = evaluation(ENV, name)
-        out["corridor_baselines"][name] = evaluation(CORRIDOR, name)
+        out["baselines"][name] = evaluation("eval", name)
+        out["corridor_baselines"][name] = evaluation("corridor", name)
     return out
 
 
@@ -238,13 +244,20 @@ def report(d: dict) -> str:
     for name, evaluation in d["baselines"].items():
         cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in FIGURES]
         lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
-    lines += ["", "## Per run", "", "| run | training time | steps | collision rate | off-road rate | mean speed m/s "
-              "| return |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "## Per run", "",
+              "Each run's evaluation on stock highway-env and the same episodes on the batched simulator "
+              "(`tactical eval --sim batched`), with the wall time of each evaluation where it was recorded.", "",
+              "| run | training time | steps | collision rate | off-road rate | mean speed m/s | return | "
+              "collision rate, batched simulator | mean speed, batched | evaluation s: stock / batched |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for run in [r for r in d["runs"] if r.get("evaluation")]:
-        e = run["evaluation"]
+        e, b = run["evaluation"], run.get("batched_evaluation")
+        seconds = " / ".join(f"{x['eval_seconds']:.0f}" if x and "eval_seconds" in x else "—" for x in (e, b))
+        batched = ([interval(b, "collision_rate", 100, 1, "%"), interval(b, "mean_speed", 1, 1)] if b else ["—", "—"])
         lines.append(f"| {run['name']} | {run['train_seconds'] / 60:.1f} min | {run['train_steps']:,} | "
                      f"{interval(e, 'collision_rate', 100, 1, '%')} | {interval(e, 'offroad_rate', 100, 1, '%')} | "
-                     f"{interval(e, 'mean_speed', 1, 1)} | {interval(e, 'mean_return')} |")
+                     f"{interval(e, 'mean_speed', 1, 1)} | {interval(e, 'mean_return')} | {batched[0]} | "
+                     f"{batched[1]} | {seconds} |")
     lines += ["", "## Goals", ""]
     sac = groups.get("sac", [])
     idm = d["baselines"].get("idm")

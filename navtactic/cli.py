@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -368,7 +369,9 @@ def tactical_eval(
         from navtactic.highway.evaluation import write_gif
 
         write_gif(env_name, policy, gif, seed=seed, episodes=episodes, overrides=overrides)
+    started = time.perf_counter()
     _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides, simulator=sim)
+    summary["eval_seconds"] = round(time.perf_counter() - started, 3)
     rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
             ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
             ("mean progress", "mean_progress_m", 1, " m")]

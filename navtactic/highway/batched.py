@@ -806,7 +806,7 @@ class BatchedHighway:
         self.time[envs] = 0.0
         self.steps[envs] = 0
 
-    def load_state(self, b: int, env) -> None:
+    def copy_from_env(self, b: int, env) -> None:
         """Copy a highway-env environment's road (its every vehicle's state) into environment b."""
         road, ego = env.unwrapped.road, env.unwrapped.vehicle
         if len(road.vehicles) > self.spec.vehicles or road.objects:
@@ -830,6 +830,7 @@ class BatchedHighway:
                 self.f[b, i, TARGET_SPEED], self.f[b, i, TIMER], self.f[b, i, DELTA] = v.target_speed, v.timer, v.DELTA
             elif v is ego:
                 self.k[b, i, KIND] = EGO
+                self.f[b, i, VMIN], self.f[b, i, VMAX] = self.speed_range  # as ContinuousAction sets them each act
                 self.ego[b] = i
             else:
                 raise NavtacticError(f"the simulator does not model a {type(v).__name__} in traffic.")
@@ -854,7 +855,7 @@ class BatchedHighway:
         with open(path, "wb") as out:
             np.savez(out, bitgens=np.array(json.dumps(states, default=int)), **arrays)
 
-    def load_state_file(self, path) -> None:
+    def load_state(self, path) -> None:
         """Put back a :meth:`save_state`; a file of another shape or scenario is a NavtacticError."""
         import json
 

@@ -84,7 +84,7 @@ def _sb3_vec_env_class():
 
         def resume(self, path) -> None:
             """Put back the simulator of :meth:`BatchedHighway.save_state`; the next reset goes on from it."""
-            self.sim.load_state_file(path)
+            self.sim.load_state(path)
             self.resumed = True
 
         def step_async(self, actions) -> None:
@@ -147,9 +147,9 @@ class HighwaySimEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.sim.reset_envs([0], [seed])
-        return self.sim.observe()[0], self._info(None, 0.0)
+        return self.sim.observe()[0], self._info(None)
 
-    def _info(self, info: dict | None, forward: float) -> dict:
+    def _info(self, info: dict | None) -> dict:
         if info is None:
             return {"rewards": dict.fromkeys(TERMS, 0.0), "forward_speed": float(self.sim.forward_speed()[0]),
                     "progress_m": 0.0, "offroad": False}
@@ -160,7 +160,7 @@ class HighwaySimEnv(gym.Env):
     def step(self, action):
         actions = np.asarray(action)[None]
         obs, reward, terminated, truncated, info = self.sim.step(actions, autoreset=False)
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info, 0.0)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info)
 
 
 def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray], seeds: list[int],

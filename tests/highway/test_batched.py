@@ -139,7 +139,7 @@ def test_state_copied_out_of_highway_env_steps_on_equally():
         env.step(rng.uniform(-0.3, 0.3, 2).astype(np.float32))
     sim = BatchedHighway("highway", 1, {"vehicles_count": 30})
     sim.reset([0])
-    sim.load_state(0, env)
+    sim.copy_from_env(0, env)
     changing = 0
     for _ in range(30):
         action = rng.uniform(-0.3, 0.3, 2).astype(np.float32)
@@ -285,7 +285,7 @@ def test_neighbour_ties_are_resolved_as_highway_env_resolves_them():
         v.target_lane_index = v.lane_index
     sim = BatchedHighway("highway-fast", 1)
     sim.reset([0])
-    sim.load_state(0, env)
+    sim.copy_from_env(0, env)
     env.step(np.zeros(2, dtype=np.float32))
     sim.step(np.zeros((1, 2), dtype=np.float32), autoreset=False)
     stock, ours = _stock_state(env), _sim_state(sim)

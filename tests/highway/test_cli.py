@@ -40,5 +40,18 @@ def test_bench_highway_measures_ours_and_stock():
     fast = row["fast_path"]
     assert fast["steps"] == 30 and fast["first_difference_at_step"] is None and fast["max_position_diff_m"] == 0
     assert fast["fast_path_steps_per_s"] > 0 and fast["stock_path_steps_per_s"] > 0
+    assert row["fast_steps_per_s"] is None and row["speedup"] is None  # the batched simulator has no merge
     assert_clean_error(run_cli("bench", "highway", "--compare-episodes", "-1"), 2, "--compare-episodes")
+    assert_clean_error(run_cli("bench", "highway", "--batch", "0"), 2, "--batch")
     assert_clean_error(run_cli("bench", "highway", "--env", "autobahn"), 2, "unknown highway scenario")
+
+
+def test_bench_highway_measures_the_batched_simulator():
+    proc = run_cli("bench", "highway", "--env", "highway-fast", "--seconds", "0.3", "--batch", "8",
+                   "--compare-episodes", "1", "--compare-steps", "25", "--json")
+    assert proc.returncode == 0, proc.stderr
+    (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
+    assert row["batch"] == 8 and row["fast_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0
+    assert row["speedup"] == row["fast_steps_per_s"] / row["stock_steps_per_s"]
+    assert row["batched"]["steps"] == 25 and row["batched"]["first_event_difference_at_step"] is None
+    assert row["max_position_diff_m"] == row["batched"]["max_position_diff_m"] <= 1e-6
