@@ -94,8 +94,9 @@ def report(d: dict) -> str:
               "", "Where the rest of a step goes (cProfile): highway-env's per-vehicle Python itself: the kinematic "
               "`step`, IDM's `acceleration` (`np.power`, `lane_distance_to`), MOBIL every second, `local_coordinates` "
               "of the few vehicles and lanes measured exactly, a few microseconds of interpreter overhead per call. "
-              "Equal results leave no more to skip; more speed needs the batched simulator of issue 10, step 2, "
-              "which steps many scenarios at once in arrays."]
+              "Equal results leave no more to skip; the batched simulator (`navtactic/highway/batched.py`, "
+              "`results/highway-batched.md`) steps many roads at once in compiled arrays instead, within 1e-6 m "
+              "of highway-env rather than bit for bit."]
     return "\n".join(lines) + "\n"
 
 

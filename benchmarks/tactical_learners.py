@@ -289,6 +289,15 @@ def report(d: dict) -> str:
                      f"(longest {minutes:.1f} min), evaluated on stock highway-env: collision rate ≤ 5% "
                      f"({', '.join(f'{c:.1f}%' for c in collision)}) at a mean speed at least IDM+MOBIL's "
                      f"{idm['mean_speed']:.1f} m/s ({', '.join(f'{v:.1f}' for v in speed)} m/s) on every seed")
+    sac_batched = groups.get("sac-batched", [])
+    if sac and sac_batched:
+        def brief(runs: list[dict]) -> str:
+            return (f"{np.mean([r['train_steps'] for r in runs]):,.0f} steps, "
+                    f"{format_mean_std([r['evaluation']['collision_rate'] for r in runs], 100, 1, '%')} collisions at "
+                    f"{format_mean_std([r['evaluation']['mean_speed'] for r in runs], 1, 1, ' m/s')}")
+
+        lines.append(f"- what 30 minutes of SAC buy (issue 10), evaluated on stock highway-env: on highway-env "
+                     f"{brief(sac)}; on the batched simulator {brief(sac_batched)}")
     if d.get("corridor_baselines"):
         lines += corridor_report(d)
     return "\n".join(lines) + "\n"
