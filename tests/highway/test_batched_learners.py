@@ -105,3 +105,17 @@ def test_batched_bad_input_is_one_sentence(tmp_path, args, words):
     if args[0] == "train":
         args = [*args, "--out", str(tmp_path / "run")]
     assert_clean_error(run_cli("tactical", *args), 2, *words)
+
+
+def test_neat_minutes_count_the_training_time_before_a_resume(tmp_path):
+    """A resumed run's --minutes is its whole training time: one already spent trains no further generation."""
+    from navtactic.highway.neat import train_neat
+
+    def neat_job(generations: int, minutes: float | None = None, resume: bool = False) -> HighwayTrainJob:
+        return HighwayTrainJob(algo="neat", env="highway-fast", seed=1, out=tmp_path / "run", steps=generations,
+                               minutes=minutes, progress=False, resume=resume, simulator="batched",
+                               options={"episodes": 2, "validation_episodes": 2, "neat_set": ["NEAT.pop_size=6"]})
+
+    train_neat(neat_job(2))
+    _, summary = train_neat(neat_job(10, minutes=1e-4, resume=True))
+    assert summary["generations"] == 2

@@ -349,12 +349,12 @@ class Evolution:
 
 
 def evolve(run: Evolution, progress: bool, describe: Callable[[dict], str]) -> None:
-    """Evolve until ``generations``, or until ``minutes`` of wall time have passed (a fresh run makes at
-    least one generation, so it has a best genome), with a progress bar; checkpoint at the end and
-    write the resolved config as ``neat.cfg``. A resumed run that already has its generations (killed
-    after its last checkpoint) is finished from the checkpoint."""
+    """Evolve until ``generations``, or until ``minutes`` of the run's training time have passed (counted
+    across resumes; a fresh run makes at least one generation, so it has a best genome), with a progress
+    bar; checkpoint at the end and write the resolved config as ``neat.cfg``. A resumed run that already
+    has its generations or its minutes (killed after its last checkpoint) is finished from the checkpoint."""
     target, minutes = run.opts["generations"], run.opts["minutes"]
-    deadline = None if minutes is None else time.perf_counter() + 60.0 * float(minutes)
+    deadline = None if minutes is None else run.started + 60.0 * float(minutes)
     with TrainingProgress(progress, "NEAT generations", target, run.generation) as bar:
         while run.generation < target and (
             run.pop.best_genome is None or deadline is None or time.perf_counter() < deadline
