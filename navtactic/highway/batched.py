@@ -15,9 +15,11 @@ line by line, in its order and with its tie rules:
   are :class:`~navtactic.highway.reward.TacticalReward`'s.
 
 Initial states are drawn as highway-env draws them (``Vehicle.create_random`` and
-``IDMVehicle.randomize_behavior``, with the same calls on the same ``numpy.random.Generator``), so
-environment ``i`` reset with seed ``s`` starts where the stock environment reset with seed ``s``
-starts, and each environment's later episodes follow the stock environment's later resets.
+``IDMVehicle.randomize_behavior``): the same draws from the same PCG64 stream, with
+``numpy.random.Generator``'s own algorithms (Lemire's bounded integers, the 53-bit uniform double) done
+in numba on the generator's raw 64-bit words. So environment ``i`` reset with seed ``s`` starts where
+the stock environment reset with seed ``s`` starts, and each environment's later episodes follow the
+stock environment's later resets.
 
 The arithmetic is highway-env's, operation for operation, in float64; numba's ``sin``, ``pow`` and
 friends may round the last bit differently from numpy's, so positions agree with stock highway-env to
