@@ -879,10 +879,6 @@ class BatchedHighway:
                 self.bitgens[b] = np.random.PCG64()
                 self.bitgens[b].state = state
 
-    def positions(self) -> np.ndarray:
-        """(B, N, 2) every vehicle's position, in highway-env's order of road.vehicles."""
-        return self.f[:, :, [X, Y]].copy()
-
     # stepping
     def observe(self) -> np.ndarray:
         _observe(self.f, self.k, self.count, self.ego, self.rows, self.columns, self.scaled, self.low, self.high,

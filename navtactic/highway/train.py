@@ -267,7 +267,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         from navtactic.highway.vector import sb3_vec_env
 
         vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
-        vec._seeds = [episode_seed(job.seed, i) for i in range(vec.num_envs)]
+        vec.seed_each([episode_seed(job.seed, i) for i in range(vec.num_envs)])
         env = None
     else:
         env = EpisodeSeeds(make_env(job.env, overrides), job.seed)

@@ -82,6 +82,12 @@ def _sb3_vec_env_class():
             self._reset_seeds()
             return obs
 
+        def seed_each(self, seeds: list[int | None]) -> None:
+            """The seeds of each road's next reset (SB3's ``seed(s)`` gives roads ``s + i``)."""
+            if len(seeds) != self.num_envs:
+                raise NavtacticError(f"seed_each needs {self.num_envs} seeds, not {len(seeds)}.")
+            self._seeds = list(seeds)
+
         def resume(self, path) -> None:
             """Put back the simulator of :meth:`BatchedHighway.save_state`; the next reset goes on from it."""
             self.sim.load_state(path)
