@@ -616,6 +616,16 @@ MODELLED = {"navtactic/highway-fast-v0": False, "navtactic/highway-v0": True}
 (highway-fast-v0 checks only the ego's, highway-v0 every vehicle's)."""
 
 
+SIMULATORS = ("stock", "batched")
+"""Where a learner's episodes run: stock (highway-env, through the fast path) or batched (this simulator)."""
+
+
+def check_simulator(name: str) -> None:
+    """A NavtacticError unless ``name`` is one of :data:`SIMULATORS`."""
+    if name not in SIMULATORS:
+        raise NavtacticError(f"the simulator is one of {', '.join(SIMULATORS)}, not {name!r}.")
+
+
 def spec_for(env_id: str, config: dict) -> Spec:
     """The simulator's spec of a scenario's environment and resolved config, or a NavtacticError that
     names what the simulator does not model."""
@@ -931,4 +941,5 @@ class BatchedHighway:
             self._draw(envs)
 
 
-__all__ = ["BatchedHighway", "FEATURES", "MODELLED", "Spec", "spec_for", "stock_config"]
+__all__ = ["BatchedHighway", "FEATURES", "MODELLED", "SIMULATORS", "Spec", "check_simulator", "spec_for",
+           "stock_config"]

@@ -118,6 +118,9 @@ def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dic
              simulator: str = "stock"):
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
     them all at once on the batched simulator (a policy must then act on a batch of observations)."""
+    from navtactic.highway.batched import check_simulator
+
+    check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
     if simulator == "batched":
         from navtactic.highway.vector import HighwaySimEnv, run_episodes
@@ -127,8 +130,6 @@ def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dic
         check_fits(HighwaySimEnv(scenario, overrides), policy)
         rows = run_episodes(scenario, lambda obs, which: policy.act(obs), seeds, overrides)
         return rows, summarise(rows)
-    if simulator != "stock":
-        raise NavtacticError(f"the simulator is stock or batched, not {simulator!r}.")
     env = make_env(scenario, overrides)
     check_fits(env, policy)
     try:

@@ -23,9 +23,10 @@ import numpy as np
 
 from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError
+from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
 from navtactic.highway.scenarios import make_env, scenario
-from navtactic.highway.train import SIMULATORS, HighwayTrainJob, check_budget
+from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
@@ -133,12 +134,10 @@ class HighwayNeatTask:
         return [int(s) for s in rng.integers(EVAL_SEED_BASE, size=n)]
 
     def run(self, nets: list[CompiledNet], seeds: list[int]) -> list[list[Episode]]:
+        tasks = [(net, seeds) for net in nets]
         if self.simulator == "batched":
             out = self._run_batched(nets, seeds)
-            self.steps += sum(e.steps for rows in out for e in rows)
-            return out
-        tasks = [(net, seeds) for net in nets]
-        if self.pool is None:
+        elif self.pool is None:
             out = [_episodes(t) for t in tasks]
         else:
             out = self.pool.map(_episodes, tasks, chunksize=max(1, len(tasks) // 8))
@@ -209,8 +208,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     check_budget(job)
     s = scenario(job.env)
     out = Path(job.out)
-    if job.simulator not in SIMULATORS:
-        raise NavtacticError(f"the simulator is one of {', '.join(SIMULATORS)}, not {job.simulator!r}.")
+    check_simulator(job.simulator)
     if not job.resume and out.exists() and any(out.iterdir()):
         raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
     opts = resolve_options(job)

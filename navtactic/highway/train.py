@@ -36,6 +36,7 @@ import numpy as np
 
 from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
 from navtactic.errors import NavtacticError
+from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE
 from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
 from navtactic.learn import sb3
@@ -81,8 +82,6 @@ def _algos() -> dict[str, Algo]:
 ALGOS = _algos()
 OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.values() for k in a.hyper}, "gamma",
            "n_envs"}
-SIMULATORS = ("stock", "batched")
-"""stock: highway-env (through the fast path); batched: navtactic's batched simulator."""
 BATCHED_ENVS = 16
 """Roads a learner trains on at once on the batched simulator, unless ``n_envs`` says otherwise."""
 
@@ -156,8 +155,7 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
-    if job.simulator not in SIMULATORS:
-        raise NavtacticError(f"the simulator is one of {', '.join(SIMULATORS)}, not {job.simulator!r}.")
+    check_simulator(job.simulator)
     hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
                                          "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
                                          "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
