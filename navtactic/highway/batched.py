@@ -8,7 +8,9 @@ line by line, in its order and with its tie rules:
   lane-change timer, politeness and the abort when another vehicle heads for the same lane, the lateral
   and heading controllers of ``ControlledVehicle``, the kinematic bicycle model of ``Vehicle``;
 - the ego is highway-env's ``Vehicle`` driven by ``ContinuousAction`` (or its quantized
-  ``DiscreteAction``), with the speed range of the scenario's action config;
+  ``DiscreteAction``), with the speed range of the scenario's action config, or its ``MDPVehicle``
+  driven by ``DiscreteMetaAction`` (lane changes and target speeds, tracked by ``ControlledVehicle``'s
+  controllers at every frame);
 - collisions are highway-env's (the distance pre-check, the rectangle test with the next step's
   displacement, the impact that pushes both vehicles apart), for the pairs its ``Road.step`` checks;
 - the observation is the scenario's Kinematics observation, and the reward, termination and time limit
@@ -64,6 +66,7 @@ LANE_CHANGE_DELAY = float(IDMVehicle.LANE_CHANGE_DELAY)
 KP_HEADING = float(ControlledVehicle.KP_HEADING)
 KP_LATERAL = float(ControlledVehicle.KP_LATERAL)
 MAX_STEERING_ANGLE = float(ControlledVehicle.MAX_STEERING_ANGLE)
+KP_A = float(ControlledVehicle.KP_A)
 PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # AbstractEnv.PERCEPTION_DISTANCE
 PI = float(np.pi)
 DELTA_LOW, DELTA_HIGH = (float(d) for d in IDMVehicle.DELTA_RANGE)
@@ -73,8 +76,12 @@ X, Y, HEADING, SPEED, TARGET_SPEED, TIMER, DELTA, ACC, STEER, IMPACT_X, IMPACT_Y
 NF = 13
 LANE, TARGET_LANE, KIND, CRASHED, CHECKS, HAS_IMPACT = range(6)
 NI = 6
-NONE, EGO, IDM = 0, 1, 2
-"""Vehicle kinds: an empty slot, the ego (highway-env's ``Vehicle``), traffic (``IDMVehicle``)."""
+NONE, EGO, IDM, MDP = 0, 1, 2, 3
+"""Vehicle kinds: an empty slot, the ego (highway-env's ``Vehicle``), traffic (``IDMVehicle``), the ego
+driven by meta-actions (``MDPVehicle``)."""
+LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
+"""The meta-actions' codes (``DiscreteMetaAction.ACTIONS_ALL``'s indices); -1: a continuous action."""
+META_CODES = {"LANE_LEFT": LANE_LEFT, "IDLE": IDLE, "LANE_RIGHT": LANE_RIGHT, "FASTER": FASTER, "SLOWER": SLOWER}
 
 FEATURES = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h", "cos_d", "sin_d", "long_off",
             "lat_off", "ang_off")
@@ -166,7 +173,8 @@ def _acceleration(f, k, b, i, j, front):
     """IDMVehicle.acceleration as vehicle i computes it (its DELTA) for vehicle j behind ``front`` (-1: None)."""
     if j < 0:
         return 0.0
-    target = f[b, j, TARGET_SPEED] if k[b, j, KIND] == IDM else 0.0  # a plain Vehicle has no target speed
+    controlled = k[b, j, KIND] == IDM or k[b, j, KIND] == MDP
+    target = f[b, j, TARGET_SPEED] if controlled else 0.0  # a plain Vehicle has no target speed
     target = _clip(target, 0.0, SPEED_LIMIT)
     acceleration = COMFORT_ACC_MAX * (1 - np.power(max(f[b, j, SPEED], 0.0) / abs(_not_zero(target)),
                                                    f[b, i, DELTA]))
@@ -198,7 +206,7 @@ def _change_lane_policy(f, k, b, n, i, lanes):
     lane, target = k[b, i, LANE], k[b, i, TARGET_LANE]
     if lane != target:
         for v in range(n):
-            if (v != i and k[b, v, LANE] != target and k[b, v, KIND] == IDM
+            if (v != i and k[b, v, LANE] != target and (k[b, v, KIND] == IDM or k[b, v, KIND] == MDP)
                     and k[b, v, TARGET_LANE] == target):
                 d = f[b, v, X] - f[b, i, X]
                 d_star = _desired_gap(f, b, i, v)
@@ -213,8 +221,7 @@ def _change_lane_policy(f, k, b, n, i, lanes):
         candidate = lane - 1 if side == 0 else lane + 1
         if candidate < 0 or candidate > lanes - 1:
             continue
-        x, lat = f[b, i, X], f[b, i, Y] - candidate * LANE_WIDTH
-        if not (abs(lat) <= 2 * LANE_WIDTH and 0 <= x < LANE_LENGTH + VEHICLE_LENGTH):
+        if not _reachable(f, b, i, candidate):
             continue
         if abs(f[b, i, SPEED]) < 1:
             continue
@@ -253,6 +260,42 @@ def _idm_act(f, k, b, n, i, lanes, errors):
             acceleration = target_acceleration
     f[b, i, STEER] = steering
     f[b, i, ACC] = _clip(acceleration, -ACC_MAX, ACC_MAX)
+
+
+@_inline
+def _reachable(f, b, i, lane):
+    """StraightLane.is_reachable_from(vehicle i's position) for a lane of the straight road."""
+    x, lat = f[b, i, X], f[b, i, Y] - lane * LANE_WIDTH
+    return abs(lat) <= 2 * LANE_WIDTH and 0 <= x < LANE_LENGTH + VEHICLE_LENGTH
+
+
+# --- the ego under meta-actions (highway_env.vehicle.controller.MDPVehicle) ----------------------------------
+
+@_inline
+def _speed_to_index(speed, speeds):
+    x = (speed - speeds[0]) / (speeds[-1] - speeds[0])
+    return int(_clip(np.rint(x * (speeds.size - 1)), 0, speeds.size - 1))
+
+
+@_jit
+def _meta_act(f, k, b, i, code, speeds, lanes):
+    """MDPVehicle.act(meta-action): a new target speed from the current speed, or a new target lane."""
+    if code == FASTER or code == SLOWER:
+        index = _speed_to_index(f[b, i, SPEED], speeds) + (1 if code == FASTER else -1)
+        f[b, i, TARGET_SPEED] = speeds[min(max(index, 0), speeds.size - 1)]
+    elif code == LANE_LEFT or code == LANE_RIGHT:
+        lane = min(max(k[b, i, TARGET_LANE] + (1 if code == LANE_RIGHT else -1), 0), lanes - 1)
+        if _reachable(f, b, i, lane):
+            k[b, i, TARGET_LANE] = lane
+
+
+@_jit
+def _mdp_act(f, k, b, i, errors):
+    """ControlledVehicle.act(): follow the target lane's centre at the target speed."""
+    if f[b, i, X] > LANE_LENGTH - VEHICLE_LENGTH / 2:  # follow_road would switch to a next lane
+        errors[b] |= ROAD_ENDS
+    f[b, i, STEER] = _clip(_steering_control(f, b, i, k[b, i, TARGET_LANE]), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+    f[b, i, ACC] = KP_A * (f[b, i, TARGET_SPEED] - f[b, i, SPEED])
 
 
 # --- kinematics and collisions (Vehicle.step, RoadObject.handle_collisions) ------------------------------
@@ -375,21 +418,27 @@ def _handle_collisions(f, k, b, i, j, dt, pa, pb):
 
 
 @_jit
-def _simulate(f, k, count, ego, actions, frames, dt, lanes, active, errors):
-    """AbstractEnv._simulate for every active environment: the ego's action at the first frame, then
-    ``frames`` times Road.act and Road.step."""
+def _simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lanes, active, errors):
+    """AbstractEnv._simulate for every active environment: the ego's action at the first frame (the
+    controls ``actions``, or the meta-action ``meta`` with the target ``speeds``), then ``frames`` times
+    Road.act and Road.step."""
     pa = np.empty((5, 2))
     pb = np.empty((5, 2))
     for b in range(f.shape[0]):
         if not active[b]:
             continue
         n, e = count[b], ego[b]
-        f[b, e, ACC] = actions[b, 0]
-        f[b, e, STEER] = actions[b, 1]
+        if meta[b] >= 0:
+            _meta_act(f, k, b, e, meta[b], speeds, lanes)
+        else:
+            f[b, e, ACC] = actions[b, 0]
+            f[b, e, STEER] = actions[b, 1]
         for _ in range(frames):
             for i in range(n):
                 if k[b, i, KIND] == IDM:
                     _idm_act(f, k, b, n, i, lanes, errors)
+                elif k[b, i, KIND] == MDP:
+                    _mdp_act(f, k, b, i, errors)
             for i in range(n):
                 _vehicle_step(f, k, b, i, dt, lanes)
             for i in range(n):
@@ -643,11 +692,17 @@ def spec_for(env_id: str, config: dict) -> Spec:
     need(config.get("controlled_vehicles", 1) == 1, "more than one controlled vehicle")
     need(not config.get("manual_control", False), "manual control")
     action = dict(config["action"])
-    need(action.get("type") in ("ContinuousAction", "DiscreteAction"),
-         f"the action type {action.get('type')} (ContinuousAction and DiscreteAction only)")
-    need(not action.get("dynamical", False), "the dynamical (BicycleVehicle) ego")
-    need(action.get("longitudinal", True) and action.get("lateral", True),
-         "actions with only one of acceleration and steering")
+    need(action.get("type") in ("ContinuousAction", "DiscreteAction", "DiscreteMetaAction"),
+         f"the action type {action.get('type')} (ContinuousAction, DiscreteAction and DiscreteMetaAction only)")
+    if action["type"] == "DiscreteMetaAction":
+        speeds = action.get("target_speeds")
+        need(speeds is None or len(speeds) >= 2, "meta-actions with fewer than two target speeds")
+        if not (action.get("longitudinal", True) or action.get("lateral", True)):
+            raise NavtacticError("meta-actions need longitudinal or lateral actions (both are off).")
+    else:
+        need(not action.get("dynamical", False), "the dynamical (BicycleVehicle) ego")
+        need(action.get("longitudinal", True) and action.get("lateral", True),
+             "actions with only one of acceleration and steering")
     observation = dict(config["observation"])
     need(observation.get("type") == "Kinematics", f"the observation type {observation.get('type')}")
     need(not observation.get("absolute", False), "absolute Kinematics coordinates")
@@ -750,13 +805,28 @@ class BatchedHighway:
         import gymnasium as gym
 
         a = self.spec.action
+        self.meta_codes, self.target_speeds = None, np.zeros(2)
+        if a["type"] == "DiscreteMetaAction":
+            from highway_env.envs.common.action import DiscreteMetaAction
+            from highway_env.vehicle.controller import MDPVehicle
+
+            longitudinal, lateral = a.get("longitudinal", True), a.get("lateral", True)
+            table = (DiscreteMetaAction.ACTIONS_ALL if longitudinal and lateral else
+                     DiscreteMetaAction.ACTIONS_LONGI if longitudinal else DiscreteMetaAction.ACTIONS_LAT)
+            self.meta_codes = np.array([META_CODES[table[i]] for i in range(len(table))], dtype=np.int64)
+            speeds = a.get("target_speeds")
+            self.target_speeds = np.array(MDPVehicle.DEFAULT_TARGET_SPEEDS if speeds is None else speeds, dtype=float)
         self.acceleration_range = tuple(a.get("acceleration_range") or (-5, 5.0))
         self.steering_range = tuple(a.get("steering_range") or (-np.pi / 4, np.pi / 4))
         speed_range = a.get("speed_range")
-        self.speed_range = (float(speed_range[0]), float(speed_range[1])) if speed_range else (MIN_SPEED, MAX_SPEED)
+        self.speed_range = ((float(speed_range[0]), float(speed_range[1])) if speed_range and self.meta_codes is None
+                            else (MIN_SPEED, MAX_SPEED))  # an MDPVehicle keeps Vehicle's own limits
         self.action_clip = bool(a.get("clip", True))
         box = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        if a["type"] == "DiscreteAction":
+        if self.meta_codes is not None:
+            self.action_table = None
+            self.single_action_space = gym.spaces.Discrete(len(self.meta_codes))
+        elif a["type"] == "DiscreteAction":
             per_axis = int(a.get("actions_per_axis", 3))
             axes = np.linspace(box.low, box.high, per_axis).T
             self.action_table = np.array(list(itertools.product(*axes)))
@@ -767,9 +837,22 @@ class BatchedHighway:
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.rows, len(self.features)),
                                                        dtype=np.float32)
 
+    def meta(self, actions) -> np.ndarray:
+        """Each environment's meta-action code (:data:`META_CODES`), or -1 for all when actions are controls."""
+        if self.meta_codes is None:
+            return np.full(self.num_envs, -1, dtype=np.int64)
+        index = np.asarray(actions).astype(np.int64).reshape(self.num_envs)
+        if ((index < 0) | (index >= len(self.meta_codes))).any():
+            raise NavtacticError(f"meta-actions are 0 to {len(self.meta_codes) - 1}, not {index.min()} to "
+                                 f"{index.max()}.")
+        return self.meta_codes[index]
+
     def controls(self, actions) -> np.ndarray:
         """(acceleration, steering) of each environment's action, as ContinuousAction.get_action gives them
-        (with the action's own dtype: float32 actions are mapped in float32, as highway-env maps them)."""
+        (with the action's own dtype: float32 actions are mapped in float32, as highway-env maps them);
+        zeros under meta-actions, whose controls the ego's controllers compute at every frame."""
+        if self.meta_codes is not None:
+            return np.zeros((self.num_envs, 2))
         actions = np.asarray(actions)
         if self.action_table is not None:
             actions = self.action_table[actions.astype(np.int64).reshape(self.num_envs)]
@@ -815,6 +898,13 @@ class BatchedHighway:
                        self.speed_range[1], self.errors)
         if (self.errors[envs] & RNG_SHORT).any():
             raise NavtacticError("the simulator ran out of buffered random numbers while drawing a road.")
+        if self.meta_codes is not None:  # the action type's vehicle_class: MDPVehicle(road, position, heading, speed)
+            e = self.ego[envs]
+            speed = self.f[envs, e, SPEED]
+            ts = self.target_speeds
+            index = np.clip(np.round((speed - ts[0]) / (ts[-1] - ts[0]) * (ts.size - 1)), 0, ts.size - 1)
+            self.f[envs, e, TARGET_SPEED] = ts[index.astype(np.int64)]
+            self.k[envs, e, KIND] = MDP
         self.time[envs] = 0.0
         self.steps[envs] = 0
 
@@ -840,7 +930,12 @@ class BatchedHighway:
                 self.k[b, i, KIND] = IDM
                 self.k[b, i, TARGET_LANE] = v.target_lane_index[2]
                 self.f[b, i, TARGET_SPEED], self.f[b, i, TIMER], self.f[b, i, DELTA] = v.target_speed, v.timer, v.DELTA
-            elif v is ego:
+            elif v is ego and self.meta_codes is not None and isinstance(v, ControlledVehicle):
+                self.k[b, i, KIND] = MDP
+                self.k[b, i, TARGET_LANE] = v.target_lane_index[2]
+                self.f[b, i, TARGET_SPEED] = v.target_speed
+                self.ego[b] = i
+            elif v is ego and self.meta_codes is None:
                 self.k[b, i, KIND] = EGO
                 self.f[b, i, VMIN], self.f[b, i, VMAX] = self.speed_range  # as ContinuousAction sets them each act
                 self.ego[b] = i
@@ -901,11 +996,12 @@ class BatchedHighway:
         collision, offroad; ``forward_speed``; ``progress_m``; ``crashed``; ``offroad``) and, with
         ``autoreset``, ``final_obs`` (the last observation of every environment, before the resets of those
         that ended)."""
-        controls = self.controls(actions)
+        controls, meta = self.controls(actions), self.meta(actions)
         active = np.ones(self.num_envs, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
-        _simulate(self.f, self.k, self.count, self.ego, controls, sp.frames, self.dt, sp.lanes, active, self.errors)
+        _simulate(self.f, self.k, self.count, self.ego, controls, meta, self.target_speeds, sp.frames, self.dt,
+                  sp.lanes, active, self.errors)
         if self.errors.any():
             raise NavtacticError("a vehicle reached the end of the 10 km road, which the batched simulator "
                                  "does not model.")

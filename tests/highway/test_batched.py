@@ -64,10 +64,13 @@ def _sim_state(sim: BatchedHighway, b: int = 0) -> dict:
             "delta": f[:, DELTA], "ego": int(sim.ego[b])}
 
 
-@pytest.mark.parametrize("name", ["highway-fast", "highway"])
-def test_reset_draws_highway_envs_initial_state_exactly(name):
-    env = make_env(name)
-    sim = BatchedHighway(name, 3)
+@pytest.mark.parametrize("name,overrides", [
+    ("highway-fast", None), ("highway", None),
+    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [10, 18, 26, 34]}}),
+])
+def test_reset_draws_highway_envs_initial_state_exactly(name, overrides):
+    env = make_env(name, overrides)
+    sim = BatchedHighway(name, 3, overrides)
     sim.reset([11, 12, 13])
     for b, seed in enumerate([11, 12, 13]):
         env.reset(seed=seed)
@@ -124,6 +127,49 @@ def test_trajectories_equal_stock_highway_env(name, actions, episodes, steps):
     assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5
 
 
+META = {"action": {"type": "DiscreteMetaAction"}, "policy_frequency": 1}
+"""dqn-meta's action and frequency: highway-env's MDPVehicle changing lanes and target speeds at 1 Hz."""
+
+
+@pytest.mark.parametrize("name,overrides,episodes", [
+    ("highway-fast", META, 8),
+    ("highway-fast", {**META, "policy_frequency": 5}, 4),
+    ("highway", {"action": {"type": "DiscreteMetaAction", "target_speeds": [15, 20, 25, 30]}}, 2),
+    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "lateral": False}}, 2),
+])
+def test_meta_actions_equal_stock_highway_env(name, overrides, episodes):
+    r = compare_batched(name, episodes, 40, "random", overrides, first_seed=10)
+    assert r["steps"] >= episodes * 5
+    assert r["first_event_difference_at_step"] is None
+    assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5
+
+
+def test_meta_action_ego_copied_out_of_highway_env_steps_on_equally():
+    """A meta-action ego in mid-manoeuvre (a lane change, a new target speed) goes on as highway-env's."""
+    overrides = {**META, "policy_frequency": 5}
+    env = make_env("highway-fast", overrides)
+    env.reset(seed=4)
+    for action in (3, 0, 1):  # faster, then left: the copy is taken during the lane change
+        env.step(action)
+    ego = env.unwrapped.vehicle
+    assert ego.lane_index != ego.target_lane_index and ego.target_speed == 30
+    sim = BatchedHighway("highway-fast", 1, overrides)
+    sim.reset([0])
+    sim.copy_from_env(0, env)
+    rng = np.random.default_rng(4)
+    for _ in range(25):
+        action = int(rng.choice(5, p=[0.1, 0.6, 0.1, 0.1, 0.1]))
+        _, reward, terminated, truncated, _ = env.step(action)
+        _, sim_reward, sim_terminated, _, _ = sim.step(np.array([action]), autoreset=False)
+        stock, ours = _stock_state(env), _sim_state(sim)
+        assert np.abs(stock["position"] - ours["position"]).max() <= 1e-6
+        np.testing.assert_array_equal(stock["target_lane"], ours["target_lane"])
+        assert env.unwrapped.vehicle.target_speed == sim.f[0, sim.ego[0], TARGET_SPEED]
+        assert abs(reward - sim_reward[0]) < 1e-9 and terminated == sim_terminated[0]
+        if terminated or truncated:
+            break
+
+
 def test_quantized_actions_equal_stock_highway_env():
     overrides = {"action": {"type": "DiscreteAction", "actions_per_axis": 5}}
     r = compare_batched("highway-fast", 4, 80, "random", overrides)
@@ -162,8 +208,9 @@ def test_trajectories_equal_stock_highway_env_in_full():
     runs = [compare_batched("highway-fast", 120, 150, "idm"),
             compare_batched("highway-fast", 50, 150, "random", first_seed=1000),
             compare_batched("highway", 20, 200, "idm", reference_fast_path=True),
-            compare_batched("highway", 10, 200, "random", first_seed=1000, reference_fast_path=True)]
-    assert sum(r["episodes"] for r in runs) >= 200
+            compare_batched("highway", 10, 200, "random", first_seed=1000, reference_fast_path=True),
+            compare_batched("highway-fast", 30, 40, "random", META, first_seed=2000)]
+    assert sum(r["episodes"] for r in runs) >= 230
     for r in runs:
         assert r["first_event_difference_at_step"] is None, r
         assert r["max_position_diff_m"] <= 1e-6, r
@@ -244,7 +291,8 @@ def test_sb3_learner_trains_on_the_vec_env():
     ("corridor", None, ["batched simulator", "straight highways"]),
     ("merge", None, ["batched simulator", "merge"]),
     ("highway-fast", {"other_vehicles_type": "highway_env.vehicle.behavior.LinearVehicle"}, ["LinearVehicle"]),
-    ("highway-fast", {"action": {"type": "DiscreteMetaAction"}}, ["DiscreteMetaAction"]),
+    ("highway-fast", {"action": {"type": "MultiAgentAction"}}, ["MultiAgentAction"]),
+    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [25]}}, ["two target speeds"]),
     ("highway-fast", {"observation": {"type": "OccupancyGrid"}}, ["OccupancyGrid"]),
     ("highway-fast", {"observation": {"order": "shuffled"}}, ["order", "shuffled"]),
 ])
@@ -291,3 +339,31 @@ def test_neighbour_ties_are_resolved_as_highway_env_resolves_them():
     stock, ours = _stock_state(env), _sim_state(sim)
     assert np.abs(stock["speed"] - ours["speed"]).max() <= 1e-9
     assert np.abs(stock["position"] - ours["position"]).max() <= 1e-9
+
+
+def test_traffic_gives_way_to_a_meta_action_ego_heading_for_the_same_lane():
+    """IDMVehicle aborts its lane change when a ControlledVehicle (the meta-action ego is one) heads for the
+    same lane just ahead of it; the plain continuous ego does not count."""
+    overrides = {**META, "policy_frequency": 5, "vehicles_count": 4}
+    env = make_env("highway-fast", overrides)
+    env.reset(seed=1)
+    road, ego = env.unwrapped.road, env.unwrapped.vehicle
+    others = [v for v in road.vehicles if v is not ego]
+
+    def place(v, x: float, lane: int, target: int) -> None:
+        v.position, v.heading, v.speed = np.array([x, 4.0 * lane]), 0.0, 25.0
+        v.lane_index = road.network.get_closest_lane_index(v.position, v.heading)
+        v.lane = road.network.get_lane(v.lane_index)
+        v.target_lane_index = (*v.lane_index[:2], target)
+
+    place(ego, 300.0, 0, 1)
+    place(others[0], 295.0, 2, 1)  # 5 m behind the ego, both heading for the middle lane
+    for j, v in enumerate(others[1:]):
+        place(v, 600.0 + 60 * j, j % 3, j % 3)
+    sim = BatchedHighway("highway-fast", 1, overrides)
+    sim.reset([0])
+    sim.copy_from_env(0, env)
+    env.step(1)
+    sim.step(np.array([1]), autoreset=False)
+    i = road.vehicles.index(others[0])
+    assert others[0].target_lane_index[2] == sim.k[0, i, TARGET_LANE] == 2  # it gave way

@@ -81,9 +81,17 @@ def test_neat_on_the_batched_simulator_resumed_equals_uninterrupted(tmp_path):
     assert genomes[0]["connections"] == genomes[1]["connections"]
 
 
-def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path):
-    out = tmp_path / "sac"
-    train(job(out, 100))
+@pytest.mark.parametrize("algo", ["sac", "dqn-meta"])
+def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path, algo):
+    """A policy trained on the batched simulator scores the same there as on highway-env: continuous
+    actions, and highway-env's meta-actions (its MDPVehicle ego)."""
+    out = tmp_path / algo
+    if algo == "sac":
+        train(job(out, 100))
+    else:
+        train(HighwayTrainJob(algo="dqn-meta", env="highway-fast", seed=5, out=out, steps=100, progress=False,
+                              options={"learning_starts": 20, "buffer_size": 500, "n_envs": 4},
+                              simulator="batched"))
     figures = []
     for sim in ("stock", "batched"):
         proc = run_cli("tactical", "eval", out, "--episodes", "4", "--sim", sim, "--json")
