@@ -6,6 +6,7 @@ Run from the project root:
     python benchmarks/tactical_learners.py                  # trains what is missing, evaluates, reports
     python benchmarks/tactical_learners.py --parallel 1     # one run at a time
     python benchmarks/tactical_learners.py --report-only    # rebuild the .md from the JSON
+    python benchmarks/tactical_learners.py --only neat-pop300   # these groups only; the JSON keeps the rest
 
 Each run is `navtactic tactical train` in its own process (``--parallel`` at a time, one core each),
 into ``--work``/<run>; a finished run (its ``policy.json`` exists) is kept, a run with a checkpoint is
@@ -56,16 +57,26 @@ RUNS = [
     # updates per transition as sac-s*); the clock stops it, so the step budget is only a cap
     *[{"name": f"sac-batched-s{s}", "algo": "sac", "seed": s, "minutes": 30, "steps": 3_000_000, "sim": "batched",
        "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
+    # DQN on the batched simulator: 16 roads at once, 16 gradient steps per batch (as many updates per transition
+    # as dqn-s* and dqn-meta-s0), the same budgets
+    *[{"name": f"dqn-batched-s{s}", "algo": "dqn", "seed": s, "minutes": 10, "sim": "batched",
+       "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
+    {"name": "dqn-meta-batched-s0", "algo": "dqn-meta", "seed": 0, "sim": "batched",
+     "set": {"n_envs": 16, "gradient_steps": 16}},
+    # NEAT on the batched simulator with a population three times as large, on half as many episodes a genome
+    *[{"name": f"neat-pop300-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
+       "set": {**NEAT_BATCHED, "episodes": 8, "neat_set": ["NEAT.pop_size=300"]}} for s in range(3)],
 ]
 CORRIDOR = "corridor"
-UNMODELLED = {r["name"] for r in RUNS if r["algo"] == "dqn-meta"}
-"""Runs the batched simulator cannot evaluate (meta-actions drive a controlled vehicle it does not model)."""
 BASELINES = ("idm", "lane")
 LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
           "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
+          "neat-pop300": "NEAT on the batched simulator, population 300, 8 episodes a genome",
           "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
+          "dqn-batched": "DQN (quantized actions) trained on the batched simulator",
+          "dqn-meta-batched": "highway-env's SB3 DQN script on meta-actions, trained on the batched simulator",
           "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
 
 
@@ -135,11 +146,11 @@ def run_pool(commands: list[tuple[str, list[str], Path]], parallel: int) -> None
             print(f"  done  {name} ({time.perf_counter() - started:.0f} s)", flush=True)
 
 
-def measure(args) -> dict:
+def measure(args, runs: list[dict], baselines: tuple[str, ...]) -> dict:
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     training = []
-    for run in RUNS:
+    for run in runs:
         out = work / run["name"]
         if (out / "policy.json").is_file():
             continue
@@ -149,17 +160,17 @@ def measure(args) -> dict:
 
             shutil.rmtree(out)
         training.append((run["name"], train_command(run, out, resume), work / f"{run['name']}.train.log"))
-    print(f"training {len(training)} of {len(RUNS)} runs ...", flush=True)
+    print(f"training {len(training)} of {len(runs)} runs ...", flush=True)
     run_pool(training, args.parallel)
-    unfinished = [r["name"] for r in RUNS if not (work / r["name"] / "policy.json").is_file()]
+    unfinished = [r["name"] for r in runs if not (work / r["name"] / "policy.json").is_file()]
     if unfinished:
         raise SystemExit(f"{', '.join(unfinished)} still train in another process; run this command again after.")
     evaluations, targets = [], {}
-    on_highway = [r["name"] for r in RUNS if r.get("env", ENV) == ENV]
+    on_highway = [r["name"] for r in runs if r.get("env", ENV) == ENV]
     for env, names, episodes, tag in ((ENV, on_highway, args.episodes, "eval"),
-                                      (CORRIDOR, [r["name"] for r in RUNS], args.corridor_episodes, "corridor"),
-                                      (ENV, [n for n in on_highway if n not in UNMODELLED], args.episodes, "batched")):
-        for name in names + ([] if tag == "batched" else list(BASELINES)):  # the drivers read highway-env's road
+                                      (CORRIDOR, [r["name"] for r in runs], args.corridor_episodes, "corridor"),
+                                      (ENV, on_highway, args.episodes, "batched")):
+        for name in names + ([] if tag == "batched" else list(baselines)):  # the drivers read highway-env's road
             target = work / f"{name}.{tag}-{episodes}.json"
             targets[(tag, name)] = target
             if target.is_file():
@@ -190,13 +201,13 @@ def measure(args) -> dict:
         target = targets.get((tag, name))
         return json.loads(target.read_text(encoding="utf-8")) | {"policy": name} if target else None
 
-    for run in RUNS:
+    for run in runs:
         sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
         out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
                             "evaluation": evaluation("eval", run["name"]),
                             "corridor_evaluation": evaluation("corridor", run["name"]),
                             "batched_evaluation": evaluation("batched", run["name"])})
-    for name in BASELINES:
+    for name in baselines:
         out["baselines"][name] = evaluation("eval", name)
         out["corridor_baselines"][name] = evaluation("corridor", name)
     return out
@@ -218,7 +229,8 @@ def report(d: dict) -> str:
         if run.get("evaluation"):
             groups.setdefault(group_of(run), []).append(run)
     lines = ["# Tactical learners on highway-fast and the corridor", "",
-             f"Measured by `{d['command']}`; every figure below is computed from `results/tactical-learners.json`, "
+             f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
+             "is computed from `results/tactical-learners.json`, "
              f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
              f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
              "benchmarks: a run's budget is wall time, so its steps show how far it got.", "",
@@ -279,25 +291,31 @@ def report(d: dict) -> str:
              min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
-    neat = groups.get("neat-batched", [])
-    if neat and idm:
+    for group in ("neat-batched", "neat-pop300"):
+        neat = groups.get(group, [])
+        if not (neat and idm):
+            continue
         collision = [100 * r["evaluation"]["collision_rate"] for r in neat]
         speed = [r["evaluation"]["mean_speed"] for r in neat]
         minutes = max(r["train_seconds"] for r in neat) / 60
         ok = max(collision) <= 5 and min(speed) >= idm["mean_speed"] and minutes <= 30.5
-        lines.append(f"- {'met' if ok else 'not met'}: NEAT trained on the batched simulator in ≤ 30 minutes "
+        lines.append(f"- {'met' if ok else 'not met'}: {LABELS[group]} in ≤ 30 minutes "
                      f"(longest {minutes:.1f} min), evaluated on stock highway-env: collision rate ≤ 5% "
                      f"({', '.join(f'{c:.1f}%' for c in collision)}) at a mean speed at least IDM+MOBIL's "
                      f"{idm['mean_speed']:.1f} m/s ({', '.join(f'{v:.1f}' for v in speed)} m/s) on every seed")
-    sac_batched = groups.get("sac-batched", [])
-    if sac and sac_batched:
-        def brief(runs: list[dict]) -> str:
-            return (f"{np.mean([r['train_steps'] for r in runs]):,.0f} steps, "
-                    f"{format_mean_std([r['evaluation']['collision_rate'] for r in runs], 100, 1, '%')} collisions at "
-                    f"{format_mean_std([r['evaluation']['mean_speed'] for r in runs], 1, 1, ' m/s')}")
+    def brief(runs: list[dict]) -> str:
+        return (f"{np.mean([r['train_seconds'] for r in runs]) / 60:.1f} min, "
+                f"{np.mean([r['train_steps'] for r in runs]):,.0f} steps, "
+                f"{format_mean_std([r['evaluation']['collision_rate'] for r in runs], 100, 1, '%')} collisions at "
+                f"{format_mean_std([r['evaluation']['mean_speed'] for r in runs], 1, 1, ' m/s')}")
 
-        lines.append(f"- what 30 minutes of SAC buy (issue 10), evaluated on stock highway-env: on highway-env "
-                     f"{brief(sac)}; on the batched simulator {brief(sac_batched)}")
+    for stock, what in (("sac", "30 minutes of SAC"), ("dqn", "10 minutes of DQN (quantized actions)"),
+                        ("dqn-meta", "highway-env's DQN script (20,000 steps of meta-actions)")):
+        if groups.get(stock) and groups.get(f"{stock}-batched"):
+            lines.append(f"- what {what} buy (issue 10), over {len(groups[stock])} and "
+                         f"{len(groups[stock + '-batched'])} training seeds, evaluated on stock highway-env: "
+                         f"on highway-env {brief(groups[stock])}; on the batched simulator "
+                         f"{brief(groups[stock + '-batched'])}")
     if d.get("corridor_baselines"):
         lines += corridor_report(d)
     return "\n".join(lines) + "\n"
@@ -352,12 +370,26 @@ def main() -> None:
     parser.add_argument("--parallel", type=int, default=2)
     parser.add_argument("--out", default="results")
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--only", action="append", metavar="GROUP",
+                        help="Train and evaluate only these groups of runs (a run's name without -sN); the other "
+                             "runs and the baselines keep their figures in the JSON.")
     args = parser.parse_args()
     out = Path(args.out)
     if args.report_only:
         data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
+    elif args.only:
+        unknown = sorted(set(args.only) - {group_of(r) for r in RUNS})
+        if unknown:
+            raise SystemExit(f"no runs in group {', '.join(unknown)}; groups: "
+                             f"{', '.join(sorted({group_of(r) for r in RUNS}))}.")
+        fresh = measure(args, [r for r in RUNS if group_of(r) in args.only], ())
+        data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
+        done = {r["name"]: r for r in data["runs"]} | {r["name"]: r for r in fresh["runs"]}
+        data["runs"] = [done[r["name"]] for r in RUNS if r["name"] in done]
+        data["commands"] = sorted(set(data.get("commands", [data["command"]])) | {fresh["command"]})
+        atomic_write_json(out / "tactical-learners.json", data)
     else:
-        data = measure(args)
+        data = measure(args, RUNS, BASELINES)
         atomic_write_json(out / "tactical-learners.json", data)
     atomic_write_text(out / "tactical-learners.md", report(data))
     print(f"wrote {out / 'tactical-learners.md'}")
