@@ -6,7 +6,7 @@ Run from the project root:
     python benchmarks/tactical_learners.py                  # trains what is missing, evaluates, reports
     python benchmarks/tactical_learners.py --parallel 1     # one run at a time
     python benchmarks/tactical_learners.py --report-only    # rebuild the .md from the JSON
-    python benchmarks/tactical_learners.py --only neat-pop300   # these groups only; the JSON keeps the rest
+    python benchmarks/tactical_learners.py --only neat-ep32   # these groups only; the JSON keeps the rest
 
 Each run is `navtactic tactical train` in its own process (``--parallel`` at a time, one core each),
 into ``--work``/<run>; a finished run (its ``policy.json`` exists) is kept, a run with a checkpoint is
@@ -63,9 +63,9 @@ RUNS = [
        "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
     {"name": "dqn-meta-batched-s0", "algo": "dqn-meta", "seed": 0, "sim": "batched",
      "set": {"n_envs": 16, "gradient_steps": 16}},
-    # NEAT on the batched simulator with a population three times as large, on half as many episodes a genome
-    *[{"name": f"neat-pop300-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
-       "set": {**NEAT_BATCHED, "episodes": 8, "neat_set": ["NEAT.pop_size=300"]}} for s in range(3)],
+    # NEAT on the batched simulator with twice as many episodes a genome: a less noisy fitness, fewer generations
+    *[{"name": f"neat-ep32-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
+       "set": {**NEAT_BATCHED, "episodes": 32}} for s in range(3)],
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
@@ -73,7 +73,7 @@ LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "p
           "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
           "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
-          "neat-pop300": "NEAT on the batched simulator, population 300, 8 episodes a genome",
+          "neat-ep32": "NEAT on the batched simulator, 32 episodes a genome",
           "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
           "dqn-batched": "DQN (quantized actions) trained on the batched simulator",
           "dqn-meta-batched": "highway-env's SB3 DQN script on meta-actions, trained on the batched simulator",
@@ -291,7 +291,7 @@ def report(d: dict) -> str:
              min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
-    for group in ("neat-batched", "neat-pop300"):
+    for group in ("neat-batched", "neat-ep32"):
         neat = groups.get(group, [])
         if not (neat and idm):
             continue
