@@ -1,0 +1,327 @@
+"""Reports of a batch folder from its stored rows only: episodes.csv, summary.csv, summary.md and PNG plots.
+
+Per policy (and swept values) every metric is first computed per training seed from that seed's
+episodes; the table gives the mean and the population standard deviation over the seeds (thesis eq.
+4.2) and a 95% percentile-bootstrap interval of the mean over the seeds (navtactic.stats.ci95). A
+baseline, or a policy with one seed, has no spread over seeds: its deviation and interval are over its
+episodes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from navtactic.artifacts import atomic_write, atomic_write_text
+from navtactic.batch.anchors import anchor_figure
+from navtactic.batch.cells import format_value, short_key
+from navtactic.batch.schema import BASELINES
+from navtactic.errors import NavtacticError
+from navtactic.stats import ci95
+
+Metric = tuple[str, str, Callable[[dict], float | None], bool]
+"""(name, label, value of one episode row (None: the row does not count), shown in percent)."""
+
+
+def _flag(key: str) -> Callable[[dict], float | None]:
+    return lambda r: None if r.get(key) is None else float(bool(r[key]))
+
+
+def _number(key: str, only: str | None = None) -> Callable[[dict], float | None]:
+    def value(r: dict) -> float | None:
+        if only is not None and not r.get(only):
+            return None
+        v = r.get(key)
+        return None if v is None else float(v)
+
+    return value
+
+
+METRICS: dict[str, list[Metric]] = {
+    "grid": [
+        ("result_value", "result value", _flag("solved"), True),
+        ("optimal_rate", "optimal steps (of solved)", lambda r: float(r["extra_steps"] == 0) if r["solved"] else None,
+         True),
+        ("extra_steps", "extra steps per solved grid", _number("extra_steps", only="solved"), False),
+    ],
+    "highway": [
+        ("collision_rate", "collision rate", _flag("collision"), True),
+        ("offroad_rate", "off-road rate", _flag("offroad"), True),
+        ("mean_speed", "mean speed [m/s]", _number("mean_speed"), False),
+        ("mean_return", "mean return", _number("episode_return"), False),
+        ("mean_progress_m", "progress [m]", _number("progress_m"), False),
+    ],
+}
+METRICS["corridor"] = [*METRICS["highway"], ("route_completion_rate", "route completion", _flag("route_completed"),
+                                             True)]
+METRICS["navigation"] = [
+    ("route_found", "route found", _flag("found"), True),
+    ("optimal_rate", "at A*'s cost (of found)", _flag("optimal"), True),
+    ("cost_ratio", "cost / A*'s cost", _number("cost_ratio"), False),
+    ("settled", "nodes settled", _number("settled"), False),
+]
+SUMMARY_FIELDS = ["scenario", "experiment", "level", "policy", "algo", "params", "seeds", "episodes", "metric",
+                  "mean", "std", "ci_low", "ci_high", "ci_over", "anchor_mean", "anchor_std", "anchor_label"]
+
+
+# -- reading the rows -----------------------------------------------------------------------------
+def load_rows(out: Path) -> tuple[dict, list[tuple[dict, list[dict]]]]:
+    """The batch record and, for every cell of it in order, (cell, its rows); a cell not yet committed
+    is an error naming how many are missing."""
+    from navtactic.batch.runner import read_batch, read_cell
+
+    record = read_batch(out)
+    cells, missing, stored = [], 0, {}
+    for cell in record["cells"]:
+        if cell["key"] not in stored:
+            data = read_cell(out, cell["key"])
+            stored[cell["key"]] = None if data is None else data["rows"]
+        rows = stored[cell["key"]]
+        if rows is None:
+            missing += 1
+            continue
+        cells.append((cell, rows))
+    if missing:
+        raise NavtacticError(f"{out} lacks {missing} of its {len(record['cells'])} cells; rerun the batch "
+                             f"({' '.join(record.get('command', ['navtactic', 'run']))}) to finish them.")
+    return record, cells
+
+
+def group_key(cell: dict) -> tuple:
+    return cell["scenario"], cell["experiment"], cell["policy"], json.dumps(cell["params"], sort_keys=True)
+
+
+def episode_table(cells: list[tuple[dict, list[dict]]]) -> tuple[list[str], list[dict]]:
+    """One row per episode with the cell's identity in front (params as JSON, and one column per swept key)."""
+    param_keys: list[str] = []
+    row_keys: list[str] = []
+    for cell, rows in cells:
+        for k in cell["params"]:
+            if k not in param_keys:
+                param_keys.append(k)
+        for r in rows[:1]:
+            for k in r:
+                if k not in row_keys:
+                    row_keys.append(k)
+    head = ["scenario", "experiment", "level", "policy", "algo", "params", *(f"param:{k}" for k in param_keys),
+            "train_seed", "cell"]
+    out = []
+    for cell, rows in cells:
+        ident = {"scenario": cell["scenario"], "experiment": cell["experiment"], "level": cell["level"],
+                 "policy": cell["policy"], "algo": cell["algo"], "params": json.dumps(cell["params"], sort_keys=True),
+                 **{f"param:{k}": format_value(v) for k, v in cell["params"].items()},
+                 "train_seed": "" if cell["seed"] is None else cell["seed"], "cell": cell["key"]}
+        for r in rows:
+            out.append({**ident, **{k: ("" if v is None else v) for k, v in r.items()}})
+    return head + row_keys, out
+
+
+def _csv(fields: list[str], rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+# -- figures --------------------------------------------------------------------------------------
+def _round(x: float | None, digits: int = 6) -> float | None:
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), digits)
+
+
+def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
+    """Summary rows: one per policy (and swept values) and metric, in cell order."""
+    groups: dict[tuple, list[tuple[dict, list[dict]]]] = {}
+    for cell, rows in cells:
+        groups.setdefault(group_key(cell), []).append((cell, rows))
+    out = []
+    for members in groups.values():
+        first = members[0][0]
+        for name, _label, value, _pct in METRICS[first["level"]]:
+            per_seed, episodes = [], []
+            for _cell, rows in members:
+                vals = [v for v in (value(r) for r in rows) if v is not None]
+                episodes.extend(vals)
+                if vals:
+                    per_seed.append(float(np.mean(vals)))
+            if not per_seed:
+                continue
+            over = "seeds" if len(per_seed) > 1 else "episodes"
+            mean = float(np.mean(per_seed))
+            std = float(np.std(per_seed if over == "seeds" else episodes))
+            low, high = ci95(per_seed if over == "seeds" else episodes)
+            fig = anchor_figure(first.get("anchor"), first)
+            anchored = fig is not None and fig["metric"] == name
+            out.append({"scenario": first["scenario"], "experiment": first["experiment"], "level": first["level"],
+                        "policy": first["policy"], "algo": first["algo"],
+                        "params": json.dumps(first["params"], sort_keys=True), "seeds": len(members),
+                        "episodes": len(members[0][1]), "metric": name, "mean": _round(mean), "std": _round(std),
+                        "ci_low": _round(low), "ci_high": _round(high), "ci_over": over,
+                        "anchor_mean": fig["mean"] if anchored else None,
+                        "anchor_std": fig["std"] if anchored else None,
+                        "anchor_label": fig["label"] if anchored else None})
+    return out
+
+
+def _fmt(value: float | None, pct: bool) -> str:
+    if value is None:
+        return "—"
+    return f"{100 * value:.2f}%" if pct else f"{value:.2f}"
+
+
+def _fmt_interval(row: dict, pct: bool) -> str:
+    scale, unit = (100, "%") if pct else (1, "")
+    return (f"{scale * row['mean']:.2f}{unit} ± {scale * row['std']:.2f} "
+            f"[{scale * row['ci_low']:.2f}, {scale * row['ci_high']:.2f}]")
+
+
+def _label(row: dict) -> str:
+    params = json.loads(row["params"])
+    return row["policy"] + "".join(f" {short_key(k)}={format_value(v)}" for k, v in params.items())
+
+
+def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
+    """summary.md: a table per experiment, the thesis's figure beside ours, how the batch was made."""
+    lines = [f"# Batch results: {', '.join(sorted(record['scenarios']))}", "",
+             "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
+             "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
+             "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
+             "its episodes. The thesis's figure, where a policy names one, is quoted beside ours.", ""]
+    by_exp: dict[tuple, list[dict]] = {}
+    for row in summary:
+        by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
+    for (scen, exp), rows in by_exp.items():
+        level = rows[0]["level"]
+        metrics = [m for m in METRICS[level] if any(r["metric"] == m[0] for r in rows)]
+        lines += [f"## {scen} / {exp} ({level})", ""]
+        head = ["policy", "seeds", "episodes", *(m[1] for m in metrics), "thesis"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        policies: dict[tuple, dict[str, dict]] = {}
+        for r in rows:
+            policies.setdefault((r["policy"], r["params"]), {})[r["metric"]] = r
+        for by_metric in policies.values():
+            any_row = next(iter(by_metric.values()))
+            baseline = any_row["algo"] in BASELINES
+            cells = [_label(any_row), "—" if baseline else str(any_row["seeds"]), str(any_row["episodes"])]
+            anchor = "—"
+            for name, _lab, _v, pct in metrics:
+                r = by_metric.get(name)
+                cells.append("—" if r is None else _fmt_interval(r, pct))
+                if r is not None and r["anchor_label"]:
+                    std = "" if r["anchor_std"] is None else f" ± {_fmt(r['anchor_std'], pct).rstrip('%')}"
+                    anchor = f"{_fmt(r['anchor_mean'], pct)}{std} ({r['anchor_label']})"
+            cells.append(anchor)
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+        for p in plots:
+            if p.startswith(f"plot-{scen}-{exp}.") or p.startswith(f"heatmap-{scen}-{exp}-"):
+                lines += [f"![{p}]({p})", ""]
+    lines += ["## How it was made", "", "```bash", " ".join(record.get("command", [])), "```", "",
+              "Package versions: " + ", ".join(f"{k} {v}" for k, v in sorted(record.get("versions", {}).items())) + ".",
+              "", "Machine: " + ", ".join(f"{k} {v}" for k, v in record.get("machine", {}).items()) + ".", ""]
+    return "\n".join(lines)
+
+
+# -- plots ----------------------------------------------------------------------------------------
+def _plots(out: Path, summary: list[dict]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    by_exp: dict[tuple, list[dict]] = {}
+    for row in summary:
+        by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
+    for (scen, exp), rows in by_exp.items():
+        level = rows[0]["level"]
+        metrics = [m for m in METRICS[level] if any(r["metric"] == m[0] for r in rows)]
+        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics) + 1, 3.6), squeeze=False)
+        for ax, (name, label, _v, pct) in zip(axes[0], metrics, strict=True):
+            rs = [r for r in rows if r["metric"] == name]
+            scale = 100 if pct else 1
+            means = np.array([scale * r["mean"] for r in rs])
+            err = np.array([[scale * (r["mean"] - r["ci_low"]) for r in rs],
+                            [scale * (r["ci_high"] - r["mean"]) for r in rs]])
+            x = np.arange(len(rs))
+            ax.bar(x, means, yerr=np.maximum(err, 0), capsize=3, color="tab:blue", alpha=0.8)
+            anchors = [(i, scale * r["anchor_mean"]) for i, r in enumerate(rs) if r["anchor_mean"] is not None]
+            if anchors:
+                ax.scatter(*zip(*anchors, strict=True), marker="_", s=300, color="tab:red", label="thesis", zorder=3)
+                ax.legend(fontsize=7)
+            ax.set_xticks(x, [_label(r) for r in rs], rotation=45, ha="right", fontsize=7)
+            ax.set_title(label + (" [%]" if pct else ""), fontsize=9)
+            ax.grid(axis="y", alpha=0.3)
+        fig.suptitle(f"{scen} / {exp}: mean and 95% interval", fontsize=10)
+        fig.tight_layout()
+        name = f"plot-{scen}-{exp}.png"
+        atomic_write(out / name, lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        plt.close(fig)
+        written.append(name)
+        written.extend(_heatmaps(out, scen, exp, rows, metrics[0], plt))
+    return written
+
+
+def _heatmaps(out: Path, scen: str, exp: str, rows: list[dict], metric: Metric, plt) -> list[str]:
+    """A heat map of the first metric for each policy that sweeps exactly two keys."""
+    name, label, _v, pct = metric
+    written = []
+    by_policy: dict[str, list[dict]] = {}
+    for r in rows:
+        if r["metric"] == name and len(json.loads(r["params"])) == 2:
+            by_policy.setdefault(r["policy"], []).append(r)
+    for policy, rs in by_policy.items():
+        k1, k2 = list(json.loads(rs[0]["params"]))
+        v1 = list(dict.fromkeys(format_value(json.loads(r["params"])[k1]) for r in rs))
+        v2 = list(dict.fromkeys(format_value(json.loads(r["params"])[k2]) for r in rs))
+        grid = np.full((len(v1), len(v2)), np.nan)
+        for r in rs:
+            p = json.loads(r["params"])
+            grid[v1.index(format_value(p[k1])), v2.index(format_value(p[k2]))] = (100 if pct else 1) * r["mean"]
+        fig, ax = plt.subplots(figsize=(1 + 0.8 * len(v2), 1 + 0.6 * len(v1)))
+        im = ax.imshow(grid, cmap="RdYlGn", aspect="auto")
+        for i in range(len(v1)):
+            for j in range(len(v2)):
+                if not np.isnan(grid[i, j]):
+                    ax.text(j, i, f"{grid[i, j]:.1f}", ha="center", va="center", fontsize=7)
+        ax.set_xticks(range(len(v2)), v2, fontsize=7)
+        ax.set_yticks(range(len(v1)), v1, fontsize=7)
+        ax.set_xlabel(k2)
+        ax.set_ylabel(k1)
+        ax.set_title(f"{policy}: {label}" + (" [%]" if pct else ""), fontsize=9)
+        fig.colorbar(im, ax=ax)
+        fig.tight_layout()
+        fname = f"heatmap-{scen}-{exp}-{policy}.png"
+        atomic_write(out / fname, lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        plt.close(fig)
+        written.append(fname)
+    return written
+
+
+def build_report(out: str | Path, plots: bool = True) -> dict:
+    """Rebuild episodes.csv, summary.csv, summary.md and the plots of ``out`` from its stored rows."""
+    out = Path(out)
+    record, cells = load_rows(out)
+    fields, episodes = episode_table(cells)
+    atomic_write_text(out / "episodes.csv", _csv(fields, episodes))
+    summary = summarise(cells)
+    atomic_write_text(out / "summary.csv", _csv(SUMMARY_FIELDS, summary))
+    written = _plots(out, summary) if plots else []
+    text = markdown(record, summary, written)
+    atomic_write_text(out / "summary.md", text)
+    return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "markdown": text}
+
+
+def read_summary(out: str | Path) -> list[dict]:
+    """summary.csv of a results folder, numbers as floats."""
+    path = Path(out) / "summary.csv"
+    if not path.is_file():
+        raise NavtacticError(f"{out} holds no summary.csv; run `navtactic report {out}` first.")
+    with path.open(newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))

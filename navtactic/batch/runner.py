@@ -1,0 +1,643 @@
+"""The batch runner: cells trained (or reused) and evaluated in worker processes, committed one by one, resumable.
+
+Layout of an output folder::
+
+    DIR/batch.json            the scenarios it holds (a folder holds one set of scenarios), their cells, the command
+    DIR/policies/<train key>/ a trained policy (its own folder and sidecar, plus batch-train.json: the inputs)
+    DIR/cells/<cell key>.json one cell's evaluation rows with a checksum, written atomically
+    DIR/episodes.csv          every row of every cell of the scenarios, in cell order
+    DIR/summary.csv, summary.md, *.png   the report (navtactic.batch.report)
+
+A cell runs in a fresh worker process (libsumo allows one simulation per process; learners set
+process-wide state): a local pool of spawned processes, or Ray tasks. A cell's file is written
+only when it is complete, so after a crash (even ``kill -9``) rerunning the same command finishes
+only what is missing; a file that does not parse or whose checksum fails is redone, never read.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import platform
+import shutil
+import socket
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from pathlib import Path
+
+from navtactic.artifacts import atomic_write_json, atomic_write_text, package_versions
+from navtactic.batch.cells import Cell, expand, unique
+from navtactic.batch.schema import Scenario, load_scenario
+from navtactic.errors import NavtacticError
+
+FORMAT = 1
+BATCH = "batch.json"
+TRAINED = "batch-train.json"
+
+
+# -- the scenario set and its folder --------------------------------------------------------------
+def load_cells(paths: Iterable[str | Path]) -> tuple[dict[str, tuple[Path, Scenario]], list[Cell]]:
+    """The scenarios of ``paths`` (validated) and their cells, in order."""
+    scenarios: dict[str, tuple[Path, Scenario]] = {}
+    cells: list[Cell] = []
+    for path in paths:
+        s = load_scenario(path)
+        if s.name in scenarios:
+            raise NavtacticError(f"{path}: key 'name' repeats the scenario name {s.name!r} of "
+                                 f"{scenarios[s.name][0]}.")
+        scenarios[s.name] = (Path(path), s)
+        cells.extend(expand(s))
+    if not scenarios:
+        raise NavtacticError("name at least one scenario file.")
+    return scenarios, cells
+
+
+def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) -> None:
+    """Check every cell's learner options, environment and route with the library's own checks, here and
+    before anything runs; an error names the file and the policy's key."""
+    seen: set[str] = set()
+    routes: set[str] = set()
+    for cell in cells:
+        task = cell.train or cell.evaluation["baseline"]
+        if task["level"] == "navigation":
+            probe = json.dumps([task[k] for k in ("net", "from", "to", "closures", "vclass")])
+            if probe not in routes:
+                routes.add(probe)
+                try:
+                    _navigation_setup(task)
+                except NavtacticError as exc:
+                    raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
+                                         f"(net {task['net']}): {str(exc).rstrip('.')}.") from None
+            continue
+        route = task.get("overrides", {}).get("route") if task["level"] == "highway" else None
+        if route is not None and json.dumps(route, sort_keys=True) not in routes:
+            routes.add(json.dumps(route, sort_keys=True))
+            from navtactic.highway.scenarios import corridor_segments
+
+            try:
+                corridor_segments(route)
+            except NavtacticError as exc:
+                raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
+                                     f"(net {route['net']}, from {route['from']}, to {route['to']}): "
+                                     f"{str(exc).rstrip('.')}.") from None
+    for cell in cells:
+        probe = json.dumps([cell.train, cell.evaluation.get("baseline")], sort_keys=True)
+        if probe in seen:
+            continue
+        seen.add(probe)
+        path = scenarios[cell.scenario][0]
+        try:
+            check_cell(cell)
+        except NavtacticError as exc:
+            raise NavtacticError(f"{path}: key 'experiments.{cell.experiment}.policies.{cell.policy}' "
+                                 f"({cell.label}): {str(exc).rstrip('.')}.") from None
+
+
+def check_cell(cell: Cell) -> None:
+    """The learner's own option checks (nothing is trained), or the environment's for a baseline."""
+    t = cell.train
+    if (t or cell.evaluation["baseline"])["level"] == "navigation":
+        return  # the network, edges and closures are checked by preflight; qlearning's options by the schema
+    if t is None:
+        base = cell.evaluation["baseline"]
+        if base["level"] == "highway":
+            from navtactic.highway.scenarios import resolved_config
+
+            resolved_config(base["scenario"], base["overrides"])
+        else:
+            _grid_split_check(base["spec"], base["split"])
+        return
+    if t["level"] == "grid":
+        _grid_split_check(t["spec"], t["split"])
+        if t["algo"].startswith("dqn"):
+            from navtactic.grid.dqn import FAST_DEFAULTS, THESIS_DEFAULTS, _config
+
+            _config(THESIS_DEFAULTS if t["algo"] == "dqn-thesis" else FAST_DEFAULTS, t["options"], t["algo"])
+        else:
+            from navtactic.grid.neat import resolve_options
+
+            resolve_options(t["algo"], t["options"])
+        return
+    from navtactic.highway.train import HighwayTrainJob, resolve_algo
+
+    job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=Path("."), steps=t["steps"],
+                          options=t["options"], overrides=t["overrides"], simulator=t["simulator"], progress=False)
+    if t["algo"] == "neat":
+        from navtactic.highway.neat import resolve_options as neat_options
+        from navtactic.highway.scenarios import resolved_config
+
+        neat_options(job)
+        resolved_config(t["scenario"], t["overrides"])
+    else:
+        resolve_algo(job)
+
+
+def _grid_split_check(spec: dict, split: dict) -> None:
+    total = _grid_count(tuple(sorted(spec.items())))
+    if split["train_grids"] + split["test_grids"] > total:
+        raise NavtacticError(f"a split of {split['train_grids']:,} + {split['test_grids']:,} grids is larger than "
+                             f"the {total:,} grids of this task")
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_count(spec: tuple) -> int:
+    from navtactic.grid.world import GridSpec, GridWorld
+
+    s = dict(spec)
+    return len(GridWorld(GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
+                                  plus=s["plus"], reward=s["reward"])))
+
+
+def machine() -> dict:
+    """What ran the batch: platform, processor and CPU count (no host name)."""
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"platform": platform.platform(), "machine": platform.machine(), "cpu": cpu, "cpus": os.cpu_count()}
+
+
+def check_out_dir(out: Path, names: list[str]) -> dict | None:
+    """The folder's batch.json when it holds these scenarios (None: a new or empty folder); any other
+    folder is refused before anything is written."""
+    if out.exists() and not out.is_dir():
+        raise NavtacticError(f"output path {out} exists and is not a folder.")
+    if not out.is_dir() or not any(out.iterdir()):
+        return None
+    path = out / BATCH
+    if not path.is_file():
+        raise NavtacticError(f"output folder {out} is not empty and holds no batch run; choose another --out.")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        held = sorted(data["scenarios"])
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
+        raise NavtacticError(f"{path} is not a batch record of navtactic; choose another --out.") from None
+    if held != sorted(names):
+        raise NavtacticError(f"output folder {out} holds the results of scenario(s) {', '.join(held)}, not "
+                             f"{', '.join(sorted(names))}; choose another --out.")
+    return data
+
+
+# -- cell files -----------------------------------------------------------------------------------
+def _checksum(cell: dict, rows: list) -> str:
+    text = json.dumps({"cell": cell, "rows": rows}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def cell_path(out: Path, key: str) -> Path:
+    return out / "cells" / f"{key}.json"
+
+
+def read_cell(out: Path, key: str) -> dict | None:
+    """A committed cell file (``{"cell", "rows", ...}``), or None when it is missing, partial or corrupt."""
+    path = cell_path(out, key)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if (data.get("format") != FORMAT or data["cell"]["key"] != key
+                or data["sha256"] != _checksum(data["cell"], data["rows"])):
+            return None
+        return data
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def write_cell(out: Path, cell: Cell, rows: list[dict], seconds: dict) -> Path:
+    c = cell.to_dict()
+    return atomic_write_json(cell_path(out, cell.key), {"format": FORMAT, "cell": c, "rows": rows,
+                                                        "seconds": seconds, "sha256": _checksum(c, rows)})
+
+
+# -- one cell (runs in a worker process) ----------------------------------------------------------
+def run_cell(cell_data: dict, out: str) -> dict:
+    """Train (or reuse) and evaluate one cell; commit its rows. Runs in a worker process."""
+    import warnings
+
+    warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
+    cell, root = Cell.from_dict(cell_data), Path(out)
+    if cell.train is not None and cell.level != "navigation" or cell.level in ("highway", "corridor"):
+        import torch
+
+        torch.set_num_threads(1)  # one cell per core; the learners scope their own settings within it
+    started = time.perf_counter()
+    # navigation: the Q router trains for its targets in the query itself (no Q table is saved)
+    policy_dir = None if cell.train is None or cell.level == "navigation" else ensure_policy(cell, root)
+    trained = time.perf_counter()
+    rows = evaluate_cell(cell, policy_dir)
+    seconds = {"train": round(trained - started, 3), "eval": round(time.perf_counter() - trained, 3)}
+    write_cell(root, cell, rows, seconds)
+    return {"key": cell.key, "seconds": seconds}
+
+
+def policy_ready(directory: Path, train: dict) -> bool:
+    try:
+        return json.loads((directory / TRAINED).read_text(encoding="utf-8")).get("train") == train
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+        return False
+
+
+def ensure_policy(cell: Cell, root: Path) -> Path:
+    """The cell's trained policy folder: reused when its training inputs match, else trained into a
+    temporary folder that is renamed into place when training has ended (a crash leaves no half policy)."""
+    final = root / "policies" / str(cell.train_key)
+    if policy_ready(final, cell.train):
+        return final
+    final.parent.mkdir(parents=True, exist_ok=True)
+    if final.exists():  # a folder whose record does not match: not ours to trust
+        shutil.rmtree(final)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{cell.train_key}.", dir=final.parent))
+    try:
+        train_policy(cell.train, tmp)
+        atomic_write_json(tmp / TRAINED, {"train": cell.train, "train_key": cell.train_key,
+                                          "versions": package_versions()})
+        try:
+            os.replace(tmp, final)
+        except OSError:  # another cell of the same training inputs finished first
+            if not policy_ready(final, cell.train):
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+def train_policy(t: dict, out: Path) -> None:
+    """Train the policy of training inputs ``t`` into the empty folder ``out`` with the library's trainers."""
+    if t["level"] == "grid":
+        from navtactic.grid.job import GridTrainJob, fit_grid_policy
+        from navtactic.grid.world import GridSpec
+
+        s = t["spec"]
+        spec = GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
+                        plus=s["plus"], reward=s["reward"])
+        fit_grid_policy(GridTrainJob(algo=t["algo"], seed=t["seed"], out=out, spec=spec, options=dict(t["options"]),
+                                     progress=False, **t["split"]))
+        return
+    from navtactic.highway.train import HighwayTrainJob, train
+
+    job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
+                          options=dict(t["options"]), overrides=dict(t["overrides"]), simulator=t["simulator"],
+                          progress=False)
+    if t["algo"] == "neat":
+        from navtactic.highway.neat import train_neat
+
+        train_neat(job)
+    else:
+        train(job)
+
+
+def evaluate_cell(cell: Cell, policy_dir: Path | None) -> list[dict]:
+    """One row per evaluation episode (a grid of the split; a highway episode) of the cell's policy."""
+    if cell.level == "grid":
+        return _evaluate_grid(cell, policy_dir)
+    if cell.level == "navigation":
+        return _evaluate_navigation(cell)
+    return _evaluate_highway(cell, policy_dir)
+
+
+def _navigation_setup(task: dict):
+    """The compiled network and the closures of a navigation task; unknown networks, edges or closures refused."""
+    from navtactic.nav.graph import load_graph
+    from navtactic.nav.router import Closures
+
+    graph = load_graph(task["net"], task["vclass"])
+    graph.edge(task["from"], "start edge")
+    graph.edge(task["to"], "target edge")
+    return graph, Closures.parse(task["closures"], graph)
+
+
+def _navigation_queries(graph, router, closures, first: tuple[str, str], extra: int, seed: int) -> list:
+    """The experiment's query, then ``extra`` random (start, target) pairs that A* can route, drawn with ``seed``."""
+    import numpy as np
+
+    from navtactic.errors import NoRouteError
+
+    queries = [first]
+    rng = np.random.default_rng(seed)
+    usable = np.flatnonzero(graph.usable)
+    for _ in range(50 * extra):
+        if len(queries) > extra:
+            break
+        s, t = (graph.edge_ids[i] for i in rng.choice(usable, size=2, replace=False))
+        try:
+            router.route(s, t, "astar", closures)
+        except NoRouteError:
+            continue
+        queries.append((s, t))
+    return queries
+
+
+def _evaluate_navigation(cell: Cell) -> list[dict]:
+    """One row per routing query: found, cost, A*'s optimal cost beside it, the ratio, nodes settled."""
+    from navtactic.errors import NoRouteError
+    from navtactic.nav.router import Router
+
+    task = cell.train or cell.evaluation["baseline"]
+    graph, closures = _navigation_setup(task)
+    exact = Router(graph, task["metric"])
+    e = cell.evaluation
+    queries = _navigation_queries(graph, exact, closures, (task["from"], task["to"]), e["random_queries"], e["seed"])
+    if cell.algo == "qlearning":
+        from navtactic.nav.qlearning import QRouter
+
+        q = QRouter(graph, task["metric"], seed=cell.seed, **task["options"])
+
+        def plan(s: str, t: str):
+            return q.route(s, t, closures)
+    else:
+        def plan(s: str, t: str):
+            return exact.route(s, t, cell.algo, closures)
+
+    rows = []
+    for i, (s, t) in enumerate(queries):
+        try:
+            optimal = exact.route(s, t, "astar", closures).cost
+        except NoRouteError:
+            optimal = None
+        try:
+            r = plan(s, t)
+            found, cost, edges, settled = True, float(r.cost), len(r.edges), int(r.settled)
+        except NoRouteError:
+            found, cost, edges, settled = False, None, None, None
+        ratio = None if cost is None or not optimal else cost / optimal
+        rows.append({"episode": i, "from": s, "to": t, "found": found, "cost": cost, "optimal_cost": optimal,
+                     "cost_ratio": ratio, "optimal": None if ratio is None else bool(ratio <= 1 + 1e-9),
+                     "edges": edges, "settled": settled})
+    return rows
+
+
+def _evaluate_grid(cell: Cell, policy_dir: Path | None) -> list[dict]:
+    import numpy as np
+
+    from navtactic.grid.job import grid_sets
+    from navtactic.grid.metrics import rollout
+    from navtactic.grid.world import GridSpec, GridWorld
+
+    source = cell.train or cell.evaluation["baseline"]
+    s = source["spec"]
+    world = GridWorld(GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
+                               plus=s["plus"], reward=s["reward"]))
+    e = cell.evaluation
+    grids = grid_sets(world, source["split"], e["split"])
+    if e["episodes"] is not None and e["episodes"] < len(grids):
+        grids = np.sort(np.random.default_rng(e["seed"]).choice(grids, size=e["episodes"], replace=False))
+    optimal = world.optimal_steps()[grids]
+    if policy_dir is None:  # the A* oracle: every grid solved in A*'s steps
+        solved, steps = np.ones(len(grids), dtype=bool), optimal.copy()
+    else:
+        from navtactic.learn.policy import load_policy
+
+        policy, _ = load_policy(policy_dir, level="grid")
+        solved, steps = rollout(world, grids, policy.act)
+    return [{"episode": i, "grid": int(g), "solved": bool(ok), "steps": int(n), "optimal_steps": int(o),
+             "extra_steps": int(n - o) if ok else None}
+            for i, (g, ok, n, o) in enumerate(zip(grids, solved, steps, optimal, strict=True))]
+
+
+def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
+    from navtactic.highway.evaluation import evaluate, task_policy
+
+    e = cell.evaluation
+    if policy_dir is None:
+        from navtactic.highway.drivers import driver
+
+        base = e["baseline"]
+        policy, env, overrides, simulator = driver(base["algo"]), base["scenario"], base["overrides"], base[
+            "simulator"]
+    else:
+        _, policy, env, overrides = task_policy(policy_dir, None, None)
+        simulator = cell.train["simulator"]
+    rows, _ = evaluate(env, policy, episodes=e["episodes"], seed=e["seed"], overrides=overrides, simulator=simulator)
+    return [{"episode": i, **r.to_dict()} for i, r in enumerate(rows)]
+
+
+# -- backends -------------------------------------------------------------------------------------
+def run_local(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None]) -> None:
+    """Every cell in its own spawned process, ``workers`` at a time; ``notify(key, "started"|"done")``."""
+    ctx = get_context("spawn")
+    failure: BaseException | None = None
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+        pending = {pool.submit(run_cell, c.to_dict(), str(out)): c for c in cells}
+        for c in cells[:workers]:
+            notify(c.key, "started")
+        queue = list(cells[workers:])
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                cell = pending.pop(fut)
+                exc = fut.exception()
+                if exc is not None and failure is None:
+                    failure = _cell_error(cell, exc)
+                    for f in pending:
+                        f.cancel()
+                    queue.clear()
+                notify(cell.key, "done" if exc is None else "failed")
+                if queue:
+                    notify(queue.pop(0).key, "started")
+            pending = {f: c for f, c in pending.items() if not f.cancelled()}
+    if failure is not None:
+        raise failure
+
+
+def _cell_error(cell: Cell, exc: BaseException) -> NavtacticError:
+    first = (str(exc).strip().splitlines() or [""])[0].rstrip(".")
+    what = first if isinstance(exc, NavtacticError) else f"{type(exc).__name__}: {first}"
+    seed = "" if cell.seed is None else f", seed {cell.seed}"
+    return NavtacticError(f"cell {cell.label}{seed} of {cell.scenario}/{cell.experiment} failed ({what}); the "
+                          f"cells that finished are kept.")
+
+
+def check_ray_address(address: str, timeout: float = 5.0) -> None:
+    """Refuse a Ray address whose host and port do not answer (ray.init would wait long for it)."""
+    if address == "auto":  # Ray finds the cluster of this machine itself
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not port.isdigit():
+        raise NavtacticError(f"--ray-address {address!r} is not HOST:PORT, ray://HOST:PORT or auto.")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout):
+            pass
+    except OSError:
+        raise NavtacticError(f"the Ray address {address} does not answer.") from None
+
+
+def run_ray(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None],
+            address: str | None = None) -> None:
+    """Every cell as a Ray task (one CPU, a fresh worker process per task) on a local Ray instance of
+    ``workers`` CPUs, or on the cluster at ``address``; the same cell function as the local backend."""
+    try:
+        import ray
+    except ImportError:
+        raise NavtacticError("--backend ray needs the ray package (pip install ray).") from None
+    if address is not None:
+        check_ray_address(address)
+    try:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
+        else:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise NavtacticError(f"Ray could not start or connect ({str(exc).splitlines()[0].rstrip('.')}).") from None
+    try:
+        task = ray.remote(num_cpus=1, max_calls=1)(run_cell)
+        refs = {task.remote(c.to_dict(), str(out.resolve())): c for c in cells}
+        for c in cells[:workers]:
+            notify(c.key, "started")
+        queue = list(cells[workers:])
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            cell = refs.pop(ready[0])
+            try:
+                ray.get(ready[0])
+            except Exception as exc:  # a task's error, re-raised by Ray
+                for ref in refs:
+                    ray.cancel(ref)
+                cause = getattr(exc, "cause", None) or exc
+                raise _cell_error(cell, cause) from None
+            notify(cell.key, "done")
+            if queue:
+                notify(queue.pop(0).key, "started")
+    finally:
+        ray.shutdown()
+
+
+# -- progress ---------------------------------------------------------------------------------------
+class BatchProgress:
+    """One display for the batch: cells done, running and left, elapsed and estimated time left."""
+
+    def __init__(self, total: int, done: int, enabled: bool, labels: dict[str, str]) -> None:
+        self.total, self.done, self.running, self.labels = total, done, 0, labels
+        self.start = time.perf_counter()
+        self.finished_now = 0
+        self.live = None
+        self.enabled = enabled
+        if enabled:
+            from rich.console import Console
+            from rich.live import Live
+
+            self.live = Live(self, console=Console(stderr=True), refresh_per_second=2, transient=False)
+            self.live.start()
+
+    def _text(self) -> str:
+        elapsed = time.perf_counter() - self.start
+        left = self.total - self.done
+        eta = "—" if not self.finished_now else _clock(elapsed / self.finished_now * left)
+        return (f"cells {self.done}/{self.total} done, {self.running} running, {left} left; "
+                f"elapsed {_clock(elapsed)}, estimated {eta} left")
+
+    def __rich__(self):
+        """What the live display draws at each refresh (so the clock moves between events)."""
+        return self._render()
+
+    def _render(self):
+        from rich.progress_bar import ProgressBar
+        from rich.table import Table
+
+        t = Table.grid(padding=(0, 1))
+        t.add_row(ProgressBar(total=max(self.total, 1), completed=self.done, width=30), self._text())
+        return t
+
+    def __call__(self, key: str, event: str) -> None:
+        if event == "started":
+            self.running += 1
+        else:
+            self.running = max(0, self.running - 1)
+            if event == "done":
+                self.done += 1
+                self.finished_now += 1
+            if not self.enabled:
+                print(f"{event}: {self.labels.get(key, key)}; {self._text()}", flush=True)
+        if self.live is not None:
+            self.live.refresh()
+
+    def close(self) -> None:
+        if self.live is not None:
+            self.live.refresh()
+            self.live.stop()
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+# -- the batch ------------------------------------------------------------------------------------
+def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: int = 1, backend: str = "local",
+              ray_address: str | None = None, command: list[str] | None = None,
+              progress: bool | None = None) -> dict:
+    """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``): every cell not yet committed,
+    then the report; return ``{"out", "cells", "ran", "reused", "report"}``."""
+    from navtactic.batch.report import build_report
+
+    if workers < 1:
+        raise NavtacticError(f"--workers must be at least 1, not {workers}.")
+    if backend not in ("local", "ray"):
+        raise NavtacticError(f"--backend must be local or ray, not {backend!r}.")
+    if ray_address is not None and backend != "ray":
+        raise NavtacticError("--ray-address needs --backend ray.")
+    scenarios, all_cells = load_cells(paths)
+    names = sorted(scenarios)
+    out = Path(out) if out is not None else Path("runs") / "+".join(names)
+    previous = check_out_dir(out, names)
+    preflight(scenarios, all_cells)
+    if backend == "ray" and ray_address is not None:
+        check_ray_address(ray_address)
+    cells = unique(all_cells)
+    record = {"format": FORMAT,
+              "scenarios": {n: {"file": str(p), "scenario": s.model_dump(mode="json", by_alias=True)}
+                            for n, (p, s) in scenarios.items()},
+              "cells": [c.to_dict() for c in all_cells], "command": command or ["navtactic", "run", *map(str, paths)],
+              "versions": package_versions(), "machine": machine(), "backend": backend}
+    if previous is not None:
+        record["runs"] = previous.get("runs", 0)
+    record["runs"] = record.get("runs", 0) + 1
+    (out / "cells").mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / BATCH, record)
+    for stale in (out / "policies").glob(".*"):  # trainings a crash interrupted (no worker runs now)
+        shutil.rmtree(stale, ignore_errors=True)
+    missing = [c for c in cells if read_cell(out, c.key) is None]
+    for c in missing:  # a corrupt file is redone, never read
+        cell_path(out, c.key).unlink(missing_ok=True)
+    labels = {c.key: f"{c.scenario}/{c.experiment} {c.label}" + ("" if c.seed is None else f" seed {c.seed}")
+              for c in cells}
+    bar = BatchProgress(len(cells), len(cells) - len(missing),
+                        sys.stderr.isatty() if progress is None else progress, labels)
+    try:
+        if missing:
+            if backend == "ray":
+                run_ray(missing, out, workers, bar, ray_address)
+            else:
+                run_local(missing, out, workers, bar)
+    finally:
+        bar.close()
+    report = build_report(out)
+    return {"out": str(out), "cells": len(cells), "ran": len(missing), "reused": len(cells) - len(missing),
+            "report": report}
+
+
+def read_batch(out: str | Path) -> dict:
+    """The batch record of a results folder (written by :func:`run_batch`)."""
+    out = Path(out)
+    path = out / BATCH
+    if not path.is_file():
+        raise NavtacticError(f"{out} holds no batch run ({BATCH} is missing).")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        data = None
+    if not isinstance(data, dict) or not isinstance(data.get("cells"), list) or not isinstance(
+            data.get("scenarios"), dict):
+        raise NavtacticError(f"{path} is not a batch record of navtactic.")
+    return data
+
+
+__all__ = ["run_batch", "read_batch", "read_cell", "run_cell", "load_cells", "atomic_write_text"]

@@ -1,0 +1,154 @@
+"""Sweep expansion into cells, and cache keys that change exactly when an input changes."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from navtactic.batch.cells import digest, expand, unique
+from navtactic.batch.schema import parse_scenario
+from navtactic.errors import NavtacticError
+
+BASE = {
+    "name": "k",
+    "experiments": {
+        "g": {"level": "grid", "seeds": [0, 1], "env": {"train_grids": 100, "test_grids": 50},
+              "policies": {"astar": {"algo": "astar"},
+                           "dqn": {"algo": "dqn", "budget": 10, "options": {"hidden": [8, 8], "lr": 0.01}}}},
+        "h": {"level": "highway", "seeds": [3], "env": {"settings": {"vehicles_density": 1.0}},
+              "eval": {"episodes": 2},
+              "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}}},
+    },
+}
+
+
+def cells_of(data: dict):
+    return expand(parse_scenario(copy.deepcopy(data), "k.toml"))
+
+
+def only(data: dict, experiment: str, policy: str):
+    return [c for c in cells_of(data) if c.experiment == experiment and c.policy == policy]
+
+
+def test_cells_per_seed_and_baselines_once():
+    cells = cells_of(BASE)
+    assert [(c.experiment, c.policy, c.seed) for c in cells] == [
+        ("g", "astar", None), ("g", "dqn", 0), ("g", "dqn", 1), ("h", "idm", None), ("h", "sac", 3)]
+    dqn = cells[1]
+    assert dqn.train["options"] == {"hidden": [8, 8], "lr": 0.01, "updates": 10}  # the budget is dqn's updates
+    assert cells[4].train["steps"] == 100 and cells[4].train["overrides"] == {"vehicles_density": 1.0}
+    assert len({c.key for c in cells}) == len(cells)
+
+
+def test_sweeps_expand_into_the_cartesian_product():
+    data = copy.deepcopy(BASE)
+    g = data["experiments"]["g"]
+    g["policies"]["dqn"]["sweep"] = {"options.lr": [0.1, 0.2, 0.3], "options.hidden.0": {"start": 4, "stop": 8,
+                                                                                         "step": 4}}
+    dqn = only(data, "g", "dqn")
+    assert len(dqn) == 3 * 2 * 2
+    combos = {(c.params["options.lr"], c.params["options.hidden.0"], c.seed) for c in dqn}
+    assert combos == {(lr, h, s) for lr in (0.1, 0.2, 0.3) for h in (4, 8) for s in (0, 1)}
+    first = next(c for c in dqn if c.params == {"options.lr": 0.2, "options.hidden.0": 8})
+    assert first.train["options"]["hidden"] == [8, 8] and first.train["options"]["lr"] == 0.2
+    # an experiment's sweep multiplies every policy, baselines too
+    data["experiments"]["h"]["sweep"] = {"env": {"settings": {"vehicles_density": [1.0, 2.0]}}}
+    idm = only(data, "h", "idm")
+    assert [c.evaluation["baseline"]["overrides"] for c in idm] == [{"vehicles_density": 1.0},
+                                                                    {"vehicles_density": 2.0}]
+    assert len(only(data, "h", "sac")) == 2
+
+
+def test_neat_values_and_budget_sweep():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["g"]["policies"]["neat"] = {"algo": "neat-thesis", "budget": 5,
+                                                    "neat": {"GridGenome.node_add_prob": 0.03},
+                                                    "sweep": {"neat.GridGenome.node_add_prob": [0.1, 0.5],
+                                                              "budget": [5, 7]}}
+    neat = only(data, "g", "neat")
+    assert len(neat) == 2 * 2 * 2
+    sets = {(tuple(c.train["options"]["neat_set"]), c.train["options"]["generations"]) for c in neat}
+    assert sets == {((f"GridGenome.node_add_prob={p}",), g) for p in (0.1, 0.5) for g in (5, 7)}
+
+
+def test_a_sweep_index_beyond_the_list_is_refused():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["g"]["policies"]["dqn"]["sweep"] = {"options.hidden.5": [4]}
+    with pytest.raises(NavtacticError, match="hidden.5"):
+        cells_of(data)
+
+
+def _keys(data: dict, experiment: str = "g", policy: str = "dqn", seed: int = 0) -> tuple[str, str]:
+    cell = next(c for c in only(data, experiment, policy) if c.seed == seed)
+    return cell.train_key, cell.key
+
+
+CHANGES = [
+    ("option", lambda d: d["experiments"]["g"]["policies"]["dqn"]["options"].update(lr=0.02)),
+    ("new option", lambda d: d["experiments"]["g"]["policies"]["dqn"]["options"].update(gamma=0.5)),
+    ("budget", lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budget=11)),
+    ("algo", lambda d: d["experiments"]["g"]["policies"]["dqn"].update(algo="dqn-thesis", budget=None)),
+    ("hidden", lambda d: d["experiments"]["g"]["policies"]["dqn"]["options"].update(hidden=[8, 9])),
+    ("grid env", lambda d: d["experiments"]["g"]["env"].update(walls=2)),
+    ("split", lambda d: d["experiments"]["g"]["env"].update(split_seed=1)),
+    ("train grids", lambda d: d["experiments"]["g"]["env"].update(train_grids=101)),
+]
+
+
+@pytest.mark.parametrize(("what", "change"), CHANGES, ids=[c[0] for c in CHANGES])
+def test_a_training_input_changes_both_keys(what, change):
+    data = copy.deepcopy(BASE)
+    change(data)
+    before, after = _keys(BASE), _keys(data)
+    assert after[0] != before[0] and after[1] != before[1], what
+
+
+def test_seed_changes_keys_and_evaluation_changes_only_the_cell_key():
+    assert _keys(BASE, seed=0)[0] != _keys(BASE, seed=1)[0]
+    for change in (lambda d: d["experiments"]["g"].update(eval={"split": "all"}),
+                   lambda d: d["experiments"]["g"].update(eval={"episodes": 20}),
+                   lambda d: d["experiments"]["g"].update(eval={"episodes": 20, "seed": 1})):
+        data = copy.deepcopy(BASE)
+        change(data)
+        train, cell = _keys(data)
+        assert train == _keys(BASE)[0] and cell != _keys(BASE)[1]
+    data = copy.deepcopy(BASE)
+    data["experiments"]["h"]["eval"]["episodes"] = 3
+    assert _keys(data, "h", "sac", 3)[0] == _keys(BASE, "h", "sac", 3)[0]
+    assert _keys(data, "h", "sac", 3)[1] != _keys(BASE, "h", "sac", 3)[1]
+
+
+def test_unrelated_changes_keep_the_keys():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["g"]["policies"]["dqn"]["options"] = {"lr": 0.01, "hidden": [8, 8]}  # another order
+    data["experiments"]["g"]["policies"]["other"] = {"algo": "dqn", "budget": 3}  # another policy
+    data["experiments"]["g"]["description"] = "changed"
+    data["experiments"]["h"]["policies"]["sac"]["budget"] = 200  # another experiment
+    data["experiments"]["g"]["policies"]["dqn"]["anchor"] = "thesis-4.1.1"  # quoted figures only
+    assert _keys(data) == _keys(BASE)
+    assert _keys(data, seed=1) == _keys(BASE, seed=1)
+
+
+def test_baseline_keys_follow_their_environment_and_evaluation():
+    def idm(data):
+        return next(c for c in cells_of(data) if c.policy == "idm").key
+
+    data = copy.deepcopy(BASE)
+    data["experiments"]["h"]["env"]["settings"]["vehicles_density"] = 2.0
+    assert idm(data) != idm(BASE)
+    data = copy.deepcopy(BASE)
+    data["experiments"]["h"]["seeds"] = [7]
+    assert idm(data) == idm(BASE)
+
+
+def test_identical_policies_under_two_names_run_once():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["g"]["policies"]["twin"] = copy.deepcopy(data["experiments"]["g"]["policies"]["dqn"])
+    cells = cells_of(data)
+    assert len(unique(cells)) == len(cells) - 2
+
+
+def test_digest_is_order_independent_and_typed():
+    assert digest({"a": 1, "b": [1, 2]}) == digest({"b": [1, 2], "a": 1})
+    assert digest({"a": 1}) != digest({"a": 2}) and digest({"a": [1, 2]}) != digest({"a": [2, 1]})

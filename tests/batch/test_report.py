@@ -1,0 +1,122 @@
+"""The report from stored rows: figures per seed, mean ± std and interval, anchors, heat maps (synthetic rows)."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+
+import pytest
+
+from navtactic.artifacts import atomic_write_json
+from navtactic.batch.anchors import anchor_figure
+from navtactic.batch.cells import expand
+from navtactic.batch.report import build_report
+from navtactic.batch.runner import write_cell
+from navtactic.batch.schema import parse_scenario
+from navtactic.stats import ci95
+
+SWEPT = {
+    "name": "syn",
+    "experiments": {"g": {"level": "grid", "seeds": [0, 1], "policies": {
+        "dqn": {"algo": "dqn-thesis", "options": {"hidden": [10, 10]}, "anchor": "thesis-4.6",
+                "sweep": {"options.hidden.0": [10, 20], "options.hidden.1": [50, 100]}},
+        "astar": {"algo": "astar"}}}},
+}
+
+
+def grid_rows(solved: list[bool]) -> list[dict]:
+    return [{"episode": i, "grid": i, "solved": s, "steps": 4 if s else 10, "optimal_steps": 3,
+             "extra_steps": 1 if s else None} for i, s in enumerate(solved)]
+
+
+def stored(tmp_path, rows_of) -> tuple:
+    """A batch folder whose cells hold synthetic rows: ``rows_of(cell)`` gives each cell's."""
+    cells = expand(parse_scenario(copy.deepcopy(SWEPT), "syn.toml"))
+    out = tmp_path / "out"
+    for c in cells:
+        write_cell(out, c, rows_of(c), {})
+    atomic_write_json(out / "batch.json", {"format": 1, "scenarios": {"syn": {}}, "cells": [c.to_dict() for c in cells],
+                                           "command": ["navtactic", "run", "syn.toml"], "versions": {}, "machine": {}})
+    return out, cells
+
+
+def read_summary(out) -> list[dict]:
+    with (out / "summary.csv").open(encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def test_figures_per_seed_then_mean_std_and_interval(tmp_path):
+    def rows_of(cell):
+        if cell.policy == "astar":
+            return grid_rows([True] * 4)
+        return grid_rows([True, True] + [cell.seed == 1] * 2)  # seed 0 solves 2 of 4 grids, seed 1 all 4
+
+    out, _ = stored(tmp_path, rows_of)
+    r = build_report(out)
+    summary = read_summary(out)
+    value = [s for s in summary if s["policy"] == "dqn" and s["metric"] == "result_value"]
+    assert len(value) == 4  # one per swept combination
+    first = value[0]
+    assert json.loads(first["params"]) == {"options.hidden.0": 10, "options.hidden.1": 50}
+    assert float(first["mean"]) == pytest.approx(0.75) and float(first["std"]) == pytest.approx(0.25)
+    low, high = ci95([0.5, 1.0])
+    assert (float(first["ci_low"]), float(first["ci_high"])) == pytest.approx((low, high))
+    assert first["ci_over"] == "seeds" and first["seeds"] == "2"
+    # the thesis's Table 4.6 figure for H1 = 10, H2 = 50 sits beside ours
+    assert float(first["anchor_mean"]) == pytest.approx(0.6528) and "4.6" in first["anchor_label"]
+    optimal = [s for s in summary if s["policy"] == "dqn" and s["metric"] == "optimal_rate"][0]
+    assert float(optimal["mean"]) == 0.0  # every solved grid took one step more than A*
+    astar = [s for s in summary if s["policy"] == "astar" and s["metric"] == "result_value"][0]
+    assert astar["ci_over"] == "episodes" and float(astar["mean"]) == 1.0
+    assert "heatmap-syn-g-dqn.png" in r["plots"] and (out / "heatmap-syn-g-dqn.png").stat().st_size > 1000
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    assert "| dqn hidden.0=10 hidden.1=50 | 2 | 4 | 75.00% ± 25.00" in md and "65.28% (thesis Table 4.6" in md
+    assert "![heatmap-syn-g-dqn.png](heatmap-syn-g-dqn.png)" in md
+
+
+def test_report_is_a_function_of_the_stored_rows(tmp_path):
+    out, _ = stored(tmp_path, lambda c: grid_rows([True, False, c.seed == 0]))
+    build_report(out)
+    first = (out / "summary.csv").read_text(encoding="utf-8"), (out / "summary.md").read_text(encoding="utf-8")
+    build_report(out, plots=False)
+    build_report(out)
+    assert ((out / "summary.csv").read_text(encoding="utf-8"), (out / "summary.md").read_text(encoding="utf-8")) \
+        == first
+    lines = (out / "episodes.csv").read_text(encoding="utf-8").splitlines()
+    assert len(lines) == 1 + 3 * (4 * 2 + 1)
+    assert lines[0].split(",")[:6] == ["scenario", "experiment", "level", "policy", "algo", "params"]
+    assert "param:options.hidden.0" in lines[0]
+
+
+def test_anchors_follow_the_cell():
+    def cell(options):
+        return {"train": {"options": options}}
+
+    assert anchor_figure("thesis-4.6", cell({"hidden": [150, 200]}))["mean"] == pytest.approx(0.8432)
+    assert anchor_figure("thesis-4.6", cell({"hidden": [150, 201]})) is None
+    assert anchor_figure("thesis-4.16", cell({})) is None  # thesis.cfg's own value is not the table's default
+    assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.03"]}))["mean"] \
+        == pytest.approx(0.4308)
+    assert anchor_figure("thesis-4.16", cell({"neat_set": ["A.b=1", "GridGenome.node_add_prob=0.30"]}))["mean"] \
+        == pytest.approx(0.5868)
+    assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.2"]})) is None
+    assert anchor_figure("thesis-4.1.1", cell({}))["std"] == pytest.approx(0.0277)
+    assert anchor_figure(None, cell({})) is None
+
+
+def test_thesis_sweeps_quote_the_thesis_for_every_cell():
+    from pathlib import Path
+
+    from navtactic.batch.schema import load_scenario
+
+    root = Path(__file__).resolve().parents[2]
+    cells = expand(load_scenario(root / "scenarios" / "thesis-sweeps.toml"))
+    t46 = [c for c in cells if c.experiment == "table-4-6"]
+    t416 = [c for c in cells if c.experiment == "table-4-16"]
+    assert len(t46) == 64 and len(t416) == 8 * 3
+    figures = {tuple(c.train["options"]["hidden"]): anchor_figure(c.anchor, c.to_dict())["mean"] for c in t46}
+    assert figures[(10, 10)] == pytest.approx(0.4780) and figures[(1000, 1000)] == pytest.approx(0.8896)
+    assert figures[(150, 200)] == pytest.approx(0.8432)  # the thesis's default, in bold in Table 4.6
+    values = sorted({round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in t416})
+    assert values == sorted([45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24])

@@ -1,0 +1,218 @@
+"""The batch runner end to end on tiny scenarios: results, the cache, kill -9 and resume, corrupt cells, report."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from navtactic.batch.runner import read_cell, run_batch
+from tests.conftest import ROOT, run_cli
+
+TINY = """
+name = "tiny"
+
+[experiments.grid]
+level = "grid"
+seeds = [0, 1]
+env = {{ train_grids = 200, test_grids = 60 }}
+eval = {{ split = "test" }}
+
+[experiments.grid.policies.astar]
+algo = "astar"
+
+[experiments.grid.policies.dqn]
+algo = "dqn"
+budget = {budget}
+options = {{ envs = 64, batch = 64, eval_every = 20, hidden = [16, 16] }}
+{extra}
+"""
+
+
+def scenario(tmp_path: Path, name: str = "tiny.toml", budget: int = 20, extra: str = "") -> Path:
+    path = tmp_path / name
+    path.write_text(TINY.format(budget=budget, extra=extra), encoding="utf-8")
+    return path
+
+
+def text(path: Path) -> str:
+    return path.read_text(encoding="utf-8")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> dict:
+    """An uninterrupted run of the tiny scenario, shared by the tests that compare against it."""
+    tmp = tmp_path_factory.mktemp("ref")
+    path = scenario(tmp)
+    out = tmp / "out"
+    result = run_batch([path], out, workers=2, progress=False)
+    return {"path": path, "out": out, "result": result, "summary": text(out / "summary.csv")}
+
+
+def test_a_run_stores_rows_summary_and_plots(reference):
+    out, r = reference["out"], reference["result"]
+    assert (r["cells"], r["ran"], r["reused"]) == (3, 3, 0)
+    header, *rows = text(out / "episodes.csv").splitlines()
+    assert len(rows) == 3 * 60 and header.startswith("scenario,experiment,level,policy,algo,params")
+    summary = text(out / "summary.csv").splitlines()
+    astar = [line for line in summary if ",astar," in line and ",result_value," in line]
+    assert len(astar) == 1 and ",1.0,0.0,1.0,1.0," in astar[0]  # the oracle solves every grid
+    dqn = [line for line in summary if ",dqn," in line and ",result_value," in line]
+    assert len(dqn) == 1 and ",2,60,result_value," in dqn[0]  # two seeds, 60 test grids each
+    md = text(out / "summary.md")
+    assert "| astar | — | 60 | 100.00% ± 0.00 [100.00, 100.00]" in md and "navtactic run" in md
+    assert "torch" in md and (out / "plot-tiny-grid.png").stat().st_size > 1000
+    assert len(list((out / "policies").iterdir())) == 2  # two dqn seeds; the oracle trains nothing
+
+
+def test_rerunning_reuses_everything_and_report_rebuilds_the_same_tables(reference, tmp_path):
+    out = reference["out"]
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()}
+    md = text(out / "summary.md")
+    r = run_batch([reference["path"]], out, workers=2, progress=False)
+    assert (r["ran"], r["reused"]) == (0, 3)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()} == before
+    for name in ("summary.csv", "summary.md", "episodes.csv"):
+        (out / name).unlink()
+    proc = run_cli("report", out, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert text(out / "summary.csv") == reference["summary"]
+    assert text(out / "summary.md") == md
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()} == before
+
+
+def test_changed_options_retrain_only_what_they_change(reference, tmp_path):
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(reference["out"], out)
+    policies = set(os.listdir(out / "policies"))
+    path = scenario(tmp_path, budget=21)  # the dqn budget changes: its two cells retrain, the oracle does not
+    r = run_batch([path], out, workers=2, progress=False)
+    assert (r["ran"], r["reused"]) == (2, 1)
+    assert len(set(os.listdir(out / "policies")) - policies) == 2
+    # evaluation episodes change: every cell is evaluated again, nothing retrains
+    path = scenario(tmp_path, budget=21).read_text(encoding="utf-8").replace('split = "test"',
+                                                                            'split = "test", episodes = 30')
+    (tmp_path / "tiny.toml").write_text(path, encoding="utf-8")
+    trained = {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")}
+    r = run_batch([tmp_path / "tiny.toml"], out, workers=2, progress=False)
+    assert (r["ran"], r["reused"]) == (3, 0)
+    assert {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")} == trained
+    assert ",30,result_value," in text(out / "summary.csv")
+
+
+def test_a_corrupt_or_partial_cell_is_redone(reference, tmp_path):
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(reference["out"], out)
+    cells = sorted((out / "cells").iterdir())
+    good = text(cells[0])
+    cells[0].write_text(good[: len(good) // 2], encoding="utf-8")  # a partial file
+    data = json.loads(text(cells[1]))
+    data["rows"][0]["solved"] = not data["rows"][0]["solved"]  # a changed row: the checksum fails
+    cells[1].write_text(json.dumps(data), encoding="utf-8")
+    assert read_cell(out, cells[0].stem) is None and read_cell(out, cells[1].stem) is None
+    r = run_batch([reference["path"]], out, workers=2, progress=False)
+    assert (r["ran"], r["reused"]) == (2, 1)
+    assert text(out / "summary.csv") == reference["summary"]
+
+
+def test_killed_mid_way_resumes_to_the_same_summary(reference, tmp_path):
+    path = scenario(tmp_path)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers",
+                             "1"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and not list((out / "cells").glob("*.json")):
+            assert proc.poll() is None, "the batch ended before it could be killed"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the command and its worker processes
+        proc.wait()
+    done = list((out / "cells").glob("*.json"))
+    assert 1 <= len(done) < 3, "the kill came too late to test a resume"
+    assert not (out / "summary.csv").exists()
+    proc = run_cli("run", path, "--out", out, "--workers", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["ran"] == 3 - len(done) and result["reused"] == len(done)
+    assert text(out / "summary.csv") == reference["summary"]
+
+
+def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path):
+    out = tmp_path / "ray"
+    proc = run_cli("run", reference["path"], "--out", out, "--backend", "ray", "--workers", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["ran"] == 3
+    assert text(out / "summary.csv") == reference["summary"]
+    assert text(out / "episodes.csv") == text(reference["out"] / "episodes.csv")
+
+
+def test_compare_sets_two_result_sets_side_by_side(reference, tmp_path):
+    import shutil
+
+    out = tmp_path / "b"
+    shutil.copytree(reference["out"], out)
+    # B's dqn solves every test grid of seed 0: a difference compare must show
+    for cell in (out / "cells").iterdir():
+        data = json.loads(text(cell))
+        if data["cell"]["algo"] == "dqn" and data["cell"]["seed"] == 0:
+            from navtactic.batch.runner import _checksum
+
+            for row in data["rows"]:
+                row.update(solved=True, steps=row["optimal_steps"], extra_steps=0)
+            data["sha256"] = _checksum(data["cell"], data["rows"])
+            cell.write_text(json.dumps(data), encoding="utf-8")
+    md = tmp_path / "cmp.md"
+    proc = run_cli("compare", reference["out"], out, "--out", md, "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    rows = {(r["policy"], r["metric"]): r for r in result["rows"]}
+    assert rows["astar", "result_value"]["difference"] == 0 and rows["astar", "result_value"]["p"] == 1
+    dqn = rows["dqn", "result_value"]
+    assert dqn["over"] == "seeds" and dqn["n_a"] == dqn["n_b"] == 2
+    summary = [line for line in reference["summary"].splitlines() if ",dqn," in line and ",result_value," in line][0]
+    mean_a = float(summary.split(",result_value,")[1].split(",")[0])
+    assert dqn["a"] == pytest.approx(mean_a) and dqn["b"] > dqn["a"]
+    assert "| grid | dqn | result value |" in md.read_text(encoding="utf-8")
+
+
+def test_navigation_routers_against_a_star(tmp_path):
+    path = tmp_path / "nav.toml"
+    path.write_text("""
+name = "nav"
+[experiments.drt]
+level = "navigation"
+seeds = [0]
+env = { net = "DRT", from = "143308562#2", to = "318210389#0", closures = ["143308542#8"] }
+eval = { random_queries = 2 }
+[experiments.drt.policies.dijkstra]
+algo = "dijkstra"
+[experiments.drt.policies.qlearning]
+algo = "qlearning"
+budget = 1
+""", encoding="utf-8")
+    out = tmp_path / "out"
+    r = run_batch([path], out, workers=2, progress=False)
+    assert (r["cells"], r["ran"]) == (2, 2)
+    rows = {}
+    for cell in (out / "cells").iterdir():
+        data = json.loads(text(cell))
+        rows[data["cell"]["algo"]] = data["rows"]
+    assert len(rows["dijkstra"]) == 3 and all(row["found"] and row["optimal"] for row in rows["dijkstra"])
+    assert all("143308542#8" not in (row["from"], row["to"]) for row in rows["dijkstra"])
+    q = rows["qlearning"]
+    assert [(row["from"], row["to"]) for row in q] == [(row["from"], row["to"]) for row in rows["dijkstra"]]
+    assert all(row["cost"] >= row["optimal_cost"] - 1e-9 for row in q if row["found"])
+    assert "| dijkstra | — | 3 | 100.00%" in text(out / "summary.md")

@@ -1,0 +1,157 @@
+"""Scenario files: valid ones load, invalid ones fail with one sentence naming file and key; the loader fuzzed."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from navtactic.batch.schema import Range, load_scenario, parse_scenario
+from navtactic.errors import NavtacticError
+
+ROOT = Path(__file__).resolve().parents[2]
+VALID = {
+    "name": "t",
+    "experiments": {
+        "g": {"level": "grid", "seeds": [0, 1], "env": {"train_grids": 100, "test_grids": 50},
+              "policies": {"astar": {"algo": "astar"},
+                           "dqn": {"algo": "dqn", "budget": 10, "options": {"hidden": [8]},
+                                   "sweep": {"options": {"lr": [0.001, 0.002]}}}}},
+        "h": {"level": "highway", "env": {"scenario": "merge", "settings": {"vehicles_density": 1.0}},
+              "eval": {"episodes": 2}, "sweep": {"env.settings.vehicles_density": [1.0, 2.0]},
+              "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}}},
+        "c": {"level": "corridor", "env": {"net": "A10KW", "from": "290296351", "to": "264308373"},
+              "policies": {"lane": {"algo": "lane"}}},
+        "n": {"level": "navigation", "env": {"net": "DRT", "from": "a", "to": "b", "closures": ["c"]},
+              "policies": {"astar": {"algo": "astar"}, "q": {"algo": "qlearning", "budget": 2,
+                                                             "options": {"gamma": 0.9}}}},
+    },
+}
+
+
+def bad(mutate) -> str:
+    data = copy.deepcopy(VALID)
+    mutate(data)
+    with pytest.raises(NavtacticError) as info:
+        parse_scenario(data, "s.toml")
+    message = str(info.value)
+    assert message.startswith("s.toml: ") and message.endswith(".") and "\n" not in message
+    return message
+
+
+def test_valid_scenario_loads_with_defaults_and_flattened_sweeps():
+    s = parse_scenario(copy.deepcopy(VALID), "s.toml")
+    g, h, c = s.experiments["g"], s.experiments["h"], s.experiments["c"]
+    assert (g.level, h.level, c.level) == ("grid", "highway", "corridor")
+    assert g.env.train_grids == 100 and g.env.split_seed == 0 and g.eval.split == "test"
+    assert g.policies["dqn"].sweep == {"options.lr": [0.001, 0.002]}
+    assert h.sweep == {"env.settings.vehicles_density": [1.0, 2.0]} and h.eval.episodes == 2
+    assert c.env.from_ == "290296351" and h.seeds == [0, 1, 2]
+    n = s.experiments["n"]
+    assert n.env.closures == ["c"] and n.env.metric == "time" and n.eval.random_queries == 0
+
+
+@pytest.mark.parametrize(("mutate", "words"), [
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budgett=3), ["unknown key",
+                                                                           "experiments.g.policies.dqn.budgett"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budget="many"), ["experiments.g.policies.dqn.budget",
+                                                                                "integer", "many"]),
+    (lambda d: d["experiments"]["g"].update(level="grids"), ["experiments.g.level", "unknown level", "grids"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(algo="sac"), ["experiments.g.policies.dqn.algo",
+                                                                             "sac"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"options.lr": []}),
+     ["experiments.g.policies.dqn.sweep.options.lr", "empty"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"options.lr": {"start": 1, "stop": 0,
+                                                                                     "step": 1}}),
+     ["experiments.g.policies.dqn.sweep.options.lr", "no value"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"lr": [1]}), ["sweep.lr", "not a key to sweep"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={
+        "options.a": {"start": 1, "stop": 100, "step": 1}, "options.b": {"start": 1, "stop": 100, "step": 1}}),
+     ["experiments.g.policies.dqn", "20,000 runs"]),
+    (lambda d: d["experiments"]["h"].update(sweep={"env.density": [1]}), ["experiments.h.sweep.env.density"]),
+    (lambda d: d["experiments"]["g"]["policies"]["astar"].update(budget=3), ["experiments.g.policies.astar.budget",
+                                                                             "baseline"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(anchor="table-9"), ["anchor", "table-9"]),
+    (lambda d: d["experiments"]["h"]["env"].update(scenario="autobahn"), ["experiments.h.env.scenario", "autobahn"]),
+    (lambda d: d["experiments"]["g"].update(seeds=[]), ["experiments.g.seeds"]),
+    (lambda d: d.pop("name"), ["'name'", "missing"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(neat={"A.b": 1}), ["experiments.g.policies.dqn.neat"]),
+    (lambda d: d["experiments"]["n"]["policies"]["q"]["options"].update(alpha=1), ["experiments.n.policies.q.options",
+                                                                                 "alpha"]),
+    (lambda d: d["experiments"]["n"]["env"].update(metric="fuel"), ["experiments.n.env.metric", "fuel"]),
+    (lambda d: d["experiments"]["n"]["env"].pop("to"), ["experiments.n.env.to", "missing"]),
+    (lambda d: d["experiments"]["n"]["policies"]["astar"].update(algo="idm"), ["experiments.n.policies.astar.algo"]),
+])
+def test_invalid_scenarios_name_the_key(mutate, words):
+    message = bad(mutate)
+    for w in words:
+        assert w.lower() in message.lower(), (w, message)
+
+
+def test_file_errors_name_the_file(tmp_path):
+    missing = tmp_path / "none.toml"
+    with pytest.raises(NavtacticError, match="none.toml does not exist"):
+        load_scenario(missing)
+    broken = tmp_path / "broken.toml"
+    broken.write_text("name = [\n", encoding="utf-8")
+    with pytest.raises(NavtacticError, match="broken.toml is not valid TOML"):
+        load_scenario(broken)
+
+
+def test_range_includes_its_stop_and_keeps_whole_numbers():
+    assert Range(start=1, stop=3, step=1).values() == [1, 2, 3]
+    assert Range(start=0.01, stop=0.03, step=0.01).values() == [0.01, 0.02, 0.03]
+    assert Range(start=3, stop=1, step=-1).values() == [3, 2, 1]
+    assert Range(start=0.0, stop=0.25, step=0.1).values() == [0.0, 0.1, 0.2]
+
+
+def test_shipped_scenarios_load():
+    files = sorted((ROOT / "scenarios").glob("*.toml"))
+    assert files, "no shipped scenarios"
+    for f in files:
+        assert load_scenario(f).experiments
+
+
+# -- fuzzing: whatever the content, the loader gives a Scenario or one NavtacticError sentence ----------------
+scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 10_000), st.floats(allow_nan=True),
+                    st.text(max_size=8), st.sampled_from(["grid", "highway", "corridor", "dqn", "astar", "idm",
+                                                          "options.lr", "env.walls", "budget"]))
+keys = st.sampled_from(["name", "experiments", "level", "policies", "algo", "budget", "options", "sweep", "env",
+                        "eval", "seeds", "start", "stop", "step", "neat", "anchor", "x", "g", "episodes"])
+values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=3),
+                                                       st.dictionaries(keys, inner, max_size=4)), max_leaves=20)
+
+
+def _check(data) -> None:
+    try:
+        parse_scenario(data, "fuzz.toml")
+    except NavtacticError as exc:
+        text = str(exc)
+        assert text.startswith("fuzz.toml: ") and "\n" not in text
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(values)
+def test_fuzzed_content_never_escapes_as_another_error(data):
+    _check(data)
+
+
+paths = st.lists(st.sampled_from(["experiments", "g", "h", "policies", "dqn", "idm", "env", "sweep", "eval",
+                                  "options", "budget", "level", "seeds"]), min_size=1, max_size=5)
+
+
+@settings(max_examples=150, deadline=None)
+@given(paths, values)
+def test_fuzzed_mutations_of_a_valid_file(path, value):
+    data = copy.deepcopy(VALID)
+    node = data
+    for key in path[:-1]:
+        if not isinstance(node, dict):
+            break
+        node = node.setdefault(key, {})
+    if isinstance(node, dict):
+        node[path[-1]] = value
+    _check(data)
