@@ -392,13 +392,15 @@ def batch_run(
     backend: Annotated[str, typer.Option(help="local (a process pool) or ray (Ray tasks).")] = "local",
     ray_address: Annotated[str | None, typer.Option(help="ray: an existing cluster (HOST:PORT or auto) "
                                                          "instead of a local Ray instance.")] = None,
+    only: Annotated[list[str] | None, typer.Option(help="Run only this experiment of the scenarios (repeat "
+                                                        "for more), e.g. --only table-4-6.")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Run every policy of the scenarios on the same seeds: train (or reuse), evaluate, report."""
     from navtactic.batch.runner import run_batch
 
     r = run_batch(list(scenarios), out, workers=workers, backend=backend, ray_address=ray_address,
-                  command=["navtactic", *sys.argv[1:]])
+                  command=["navtactic", *sys.argv[1:]], only=only)
     text = r["report"].pop("markdown")
     emit(r, as_json, f"{r['cells']} cells ({r['ran']} run now, {r['reused']} already stored) in {r['out']}\n{text}")
 

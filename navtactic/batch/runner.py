@@ -167,9 +167,9 @@ def machine() -> dict:
     return {"platform": platform.platform(), "machine": platform.machine(), "cpu": cpu, "cpus": os.cpu_count()}
 
 
-def check_out_dir(out: Path, names: list[str]) -> dict | None:
-    """The folder's batch.json when it holds these scenarios (None: a new or empty folder); any other
-    folder is refused before anything is written."""
+def check_out_dir(out: Path, names: list[str], only: list[str] | None = None) -> dict | None:
+    """The folder's batch.json when it holds these scenarios, narrowed to the same experiments (None: a new
+    or empty folder); any other folder is refused before anything is written."""
     if out.exists() and not out.is_dir():
         raise NavtacticError(f"output path {out} exists and is not a folder.")
     if not out.is_dir() or not any(out.iterdir()):
@@ -185,6 +185,10 @@ def check_out_dir(out: Path, names: list[str]) -> dict | None:
     if held != sorted(names):
         raise NavtacticError(f"output folder {out} holds the results of scenario(s) {', '.join(held)}, not "
                              f"{', '.join(sorted(names))}; choose another --out.")
+    if data.get("only") != (sorted(only) if only else None):
+        was = ", ".join(data["only"]) if data.get("only") else "every experiment"
+        raise NavtacticError(f"output folder {out} holds {was} of {', '.join(held)}, not "
+                             f"{', '.join(sorted(only)) if only else 'every experiment'}; choose another --out.")
     return data
 
 
@@ -573,9 +577,10 @@ def _clock(seconds: float) -> str:
 # -- the batch ------------------------------------------------------------------------------------
 def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: int = 1, backend: str = "local",
               ray_address: str | None = None, command: list[str] | None = None,
-              progress: bool | None = None) -> dict:
-    """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``): every cell not yet committed,
-    then the report; return ``{"out", "cells", "ran", "reused", "report"}``."""
+              progress: bool | None = None, only: list[str] | None = None) -> dict:
+    """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``, or ``runs/<name>@<experiments>``
+    with ``only``): every cell not yet committed (of the experiments ``only`` names, if it names any), then
+    the report; return ``{"out", "cells", "ran", "reused", "report"}``."""
     from navtactic.batch.report import build_report
 
     if workers < 1:
@@ -586,8 +591,16 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
         raise NavtacticError("--ray-address needs --backend ray.")
     scenarios, all_cells = load_cells(paths)
     names = sorted(scenarios)
-    out = Path(out) if out is not None else Path("runs") / "+".join(names)
-    previous = check_out_dir(out, names)
+    if only:
+        known = {c.experiment for c in all_cells}
+        unknown = sorted(set(only) - known)
+        if unknown:
+            raise NavtacticError(f"--only names experiment(s) {', '.join(unknown)}, which the scenarios do not "
+                                 f"hold; they hold {', '.join(sorted(known))}.")
+        all_cells = [c for c in all_cells if c.experiment in only]
+    default = "+".join(names) + ("@" + "+".join(sorted(set(only))) if only else "")
+    out = Path(out) if out is not None else Path("runs") / default
+    previous = check_out_dir(out, names, sorted(set(only)) if only else None)
     preflight(scenarios, all_cells)
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)
@@ -596,7 +609,8 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
               "scenarios": {n: {"file": str(p), "scenario": s.model_dump(mode="json", by_alias=True)}
                             for n, (p, s) in scenarios.items()},
               "cells": [c.to_dict() for c in all_cells], "command": command or ["navtactic", "run", *map(str, paths)],
-              "versions": package_versions(), "machine": machine(), "backend": backend}
+              "versions": package_versions(), "machine": machine(), "backend": backend,
+              "only": sorted(set(only)) if only else None}
     if previous is not None:
         record["runs"] = previous.get("runs", 0)
     record["runs"] = record.get("runs", 0) + 1

@@ -131,3 +131,19 @@ def test_every_shipped_scenario_passes_the_checks_before_a_run():
         scenarios, cells = load_cells([path])
         preflight(scenarios, cells)  # learner options, networks, edges and closures: nothing trains
         assert cells, path
+
+
+def test_only_runs_the_named_experiments_in_a_folder_of_their_own(tmp_path):
+    two = GOOD + GOOD.split("\n", 2)[2].replace("experiments.g", "experiments.h").replace("seeds = [0]",
+                                                                                          "seeds = [1]")
+    path = write(tmp_path, two)
+    out = tmp_path / "out"
+    proc = run_cli("run", path, "--out", out, "--only", "h", "--json")
+    assert proc.returncode == 0, proc.stderr
+    cells = json.loads((out / "batch.json").read_text(encoding="utf-8"))["cells"]
+    assert {c["experiment"] for c in cells} == {"h"}
+    assert "| astar |" in (out / "summary.md").read_text(encoding="utf-8")
+    before = sorted(p.name for p in out.rglob("*"))
+    assert_clean_error(run_cli("run", path, "--out", out), 2, "holds h of good", "every experiment")
+    assert_clean_error(run_cli("run", path, "--out", tmp_path / "new", "--only", "x"), 2, "--only", "x", "g, h")
+    assert sorted(p.name for p in out.rglob("*")) == before
