@@ -205,8 +205,12 @@ def build_model(algo: Algo, hyper: dict, env, seed: int):
 
         n = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hyper["action_noise_sigma"] * np.ones(n))
-    return cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs(algo, hyper),
-               **kwargs)
+    from stable_baselines3.common.logger import Logger
+
+    model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs(algo, hyper),
+                **kwargs)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default makes a folder in /tmp per run
+    return model
 
 
 def policy_kwargs(algo: Algo, hyper: dict) -> dict:

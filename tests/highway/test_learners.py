@@ -108,6 +108,17 @@ def test_same_seed_same_run_other_seed_other_run(tmp_path):
     assert not same_weights(tmp_path / "a", tmp_path / "c")
 
 
+def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
+    """SB3's default logger makes a folder in the temporary directory for every run; ours logs nowhere."""
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    train(job(tmp_path / "run", 60))
+    assert [p.name for p in scratch.iterdir() if p.name.startswith("SB3-")] == []
+
+
 def test_a_longer_budget_resumed_from_a_checkpoint_equals_one_run(tmp_path):
     """SAC's updates do not depend on the budget: 300 steps, then resumed to 600, is one 600-step run."""
     train(job(tmp_path / "whole", 600))
