@@ -64,8 +64,9 @@ RUNS = [
     {"name": "dqn-meta-batched-s0", "algo": "dqn-meta", "seed": 0, "sim": "batched",
      "set": {"n_envs": 16, "gradient_steps": 16}},
     # NEAT on the batched simulator with twice as many episodes a genome: a less noisy fitness, fewer generations
-    *[{"name": f"neat-ep32-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
-       "set": {**NEAT_BATCHED, "episodes": 32}} for s in range(3)],
+    # (a screen on one seed: it drove as neat-batched does, so seeds 1 and 2 were not trained)
+    {"name": "neat-ep32-s0", "algo": "neat", "seed": 0, "minutes": 30, "sim": "batched",
+     "set": {**NEAT_BATCHED, "episodes": 32}},
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
