@@ -175,8 +175,9 @@ def expand(scenario: Scenario) -> list[Cell]:
                         base = {"level": "grid", "algo": pol.algo,
                                 "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
                                 "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}}
-                    else:
-                        base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env)}
+                    else:  # the drivers read highway-env's road: they drive stock highway-env whatever learners use
+                        base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env),
+                                "simulator": "stock"}
                     cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, None, None,
                                       {"baseline": base, **eval_settings}, pol.anchor))
                     continue

@@ -30,7 +30,9 @@ The environment of each level (``env``) and its evaluation (``eval``):
 - grid: ``grid_size``, ``walls``, ``minus``, ``plus``, ``reward``, ``train_grids``, ``test_grids``,
   ``split_seed``; eval ``split`` (test, train, all), ``episodes`` (grids drawn from it), ``seed``.
 - highway: ``scenario`` (highway-fast, highway, exit, merge), ``settings`` (highway-env config),
-  ``simulator``; eval ``episodes``, ``seed`` (the block of evaluation seeds, the same for every policy).
+  ``simulator`` (where learners train and are evaluated: ``stock`` highway-env or ``batched``, its
+  batched simulator; the baselines read highway-env's road and always drive stock highway-env); eval
+  ``episodes``, ``seed`` (the block of evaluation seeds, the same for every policy).
 - corridor: ``net``, ``from``, ``to`` (a route on a SUMO network), ``settings``; eval as highway.
 - navigation: ``net``, ``from``, ``to``, ``metric`` (time, length), ``closures``, ``vclass``; eval
   ``random_queries`` (more queries between random edges), ``seed``. Policies: astar, alt, dijkstra,

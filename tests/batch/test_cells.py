@@ -152,3 +152,12 @@ def test_identical_policies_under_two_names_run_once():
 def test_digest_is_order_independent_and_typed():
     assert digest({"a": 1, "b": [1, 2]}) == digest({"b": [1, 2], "a": 1})
     assert digest({"a": 1}) != digest({"a": 2}) and digest({"a": [1, 2]}) != digest({"a": [2, 1]})
+
+
+def test_learners_use_the_experiments_simulator_and_the_baselines_drive_stock_highway_env():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["h"]["env"]["simulator"] = "batched"
+    (idm,), (sac,) = only(data, "h", "idm"), only(data, "h", "sac")
+    assert sac.train["simulator"] == "batched"
+    assert idm.evaluation["baseline"]["simulator"] == "stock"  # the drivers read highway-env's road
+    assert idm.key == only(BASE, "h", "idm")[0].key  # so the simulator setting does not change their cell
