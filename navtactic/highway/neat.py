@@ -7,6 +7,9 @@ generation (the same episodes for every genome of the generation, new ones each 
 below the evaluation seeds); the episodes run in ``workers`` processes. The generation's best is
 judged on ``validation_episodes`` fixed episodes, and the run keeps the genome that did best there.
 
+``progress_weight`` (default 1) scales the progress term of the tactical return in the fitness (the
+collision and off-road penalties stay): above 1 it trades more collision risk for speed.
+
 With ``--sim batched`` (the job's ``simulator``) the episodes of a whole generation run
 at once on the batched simulator (:mod:`navtactic.highway.batched`, highway-env's dynamics within
 1e-6 m) in this process; the episodes, seeds and fitness are the same as on highway-env.
@@ -25,6 +28,7 @@ from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
+from navtactic.highway.reward import COLLISION, OFFROAD
 from navtactic.highway.scenarios import make_env, scenario
 from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
@@ -35,7 +39,8 @@ from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
 GENOME = "genome.json"
 ENCODING = "kinematics"
 NUM_OUTPUTS = 2
-OPTIONS = {**CORE_OPTIONS, "generations": 1000, "workers": 1, "episodes": 3, "validation_episodes": 10}
+OPTIONS = {**CORE_OPTIONS, "generations": 1000, "workers": 1, "episodes": 3, "validation_episodes": 10,
+           "progress_weight": 1.0}
 """Every option of highway NEAT with its default (``generations`` is a cap; ``--minutes`` usually stops)."""
 
 
@@ -104,8 +109,9 @@ class HighwayNeatTask:
     num_outputs = NUM_OUTPUTS
 
     def __init__(self, env_name: str, overrides: dict, seed: int, episodes: int, validation: int,
-                 workers: int, simulator: str = "stock") -> None:
+                 workers: int, simulator: str = "stock", progress_weight: float = 1.0) -> None:
         self.env_name, self.overrides, self.seed = env_name, overrides, seed
+        self.progress_weight = float(progress_weight)
         self.episodes, self.validation = episodes, validation
         self.simulator = simulator
         self.sims: dict[int, Any] = {}
@@ -165,15 +171,22 @@ class HighwayNeatTask:
         rows = run_episodes(self.env_name, act, [s for _ in nets for s in seeds], sim=self.sims[width])
         return [rows[i * len(seeds):(i + 1) * len(seeds)] for i in range(len(nets))]
 
+    def score(self, episodes: list[Episode]) -> float:
+        """A genome's fitness on its episodes: the mean tactical return, its progress term times
+        ``progress_weight``."""
+        w = self.progress_weight
+        penalties = [COLLISION * e.collision + OFFROAD * (e.offroad and not e.collision) for e in episodes]
+        return float(np.mean([p + w * (e.episode_return - p) for e, p in zip(episodes, penalties, strict=True)]))
+
     def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
-        rows = self.run(nets, self.seeds(generation, self.episodes))
-        return [float(np.mean([e.episode_return for e in r])) for r in rows]
+        return [self.score(r) for r in self.run(nets, self.seeds(generation, self.episodes))]
 
     def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
         (rows,) = self.run([net], self.seeds("validation", self.validation))
-        score = float(np.mean([e.episode_return for e in rows]))
+        score = self.score(rows)
         return score, {"generation": generation + 1, "generation_fitness": float(fitness),
-                       "validation_return": score,
+                       "validation_score": score,
+                       "validation_return": float(np.mean([e.episode_return for e in rows])),
                        "validation_collision_rate": float(np.mean([e.collision for e in rows])),
                        "validation_speed": float(np.mean([e.mean_speed for e in rows])),
                        "env_steps": self.steps}
@@ -199,6 +212,9 @@ def resolve_options(job: HighwayTrainJob) -> dict:
     check_whole_numbers(opts, {"generations": "--steps (generations)", "checkpoint_every": "checkpoint_every",
                                "workers": "--workers", "weights_first": "weights_first", "episodes": "episodes",
                                "validation_episodes": "validation_episodes"}, at_least_zero=("weights_first",))
+    weight = opts["progress_weight"]
+    if isinstance(weight, bool) or not isinstance(weight, int | float) or not 0 < weight < float("inf"):
+        raise NavtacticError(f"neat's progress_weight must be a positive number, not {weight!r}.")
     return opts
 
 
@@ -216,7 +232,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
 
     def make_task(o: dict) -> HighwayNeatTask:
         tasks.append(HighwayNeatTask(job.env, job.overrides, job.seed, o["episodes"], o["validation_episodes"],
-                                     o["workers"], job.simulator))
+                                     o["workers"], job.simulator, o["progress_weight"]))
         return tasks[-1]
 
     start = time.perf_counter()

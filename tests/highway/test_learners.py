@@ -255,3 +255,25 @@ def test_the_corridor_reward_scale_is_its_routes_episode_length(tmp_path):
     _, hyper, _ = resolve_algo(run)
     assert hyper["reward_scale"] == pytest.approx(make_env("corridor", route).duration * 5)
     assert train(run)[1]["train_steps"] >= 40
+
+
+def test_neat_progress_weight_scales_the_progress_term_only():
+    """progress_weight 1 is the tactical return; another weight scales what the drive earned, not the penalties."""
+    from navtactic.highway.evaluation import Episode
+    from navtactic.highway.neat import HighwayNeatTask
+
+    rows = [Episode(seed=0, steps=150, seconds=30, episode_return=0.7, progress_m=630, mean_speed=21, collision=False,
+                    offroad=False, time_limit=True),
+            Episode(seed=1, steps=40, seconds=8, episode_return=0.2 - 2.0, progress_m=160, mean_speed=20,
+                    collision=True, offroad=True, time_limit=False)]
+    one = HighwayNeatTask("highway-fast", {}, 3, episodes=1, validation=1, workers=1, simulator="batched")
+    two = HighwayNeatTask("highway-fast", {}, 3, episodes=1, validation=1, workers=1, simulator="batched",
+                          progress_weight=2.0)
+    assert one.score(rows) == pytest.approx((0.7 - 1.8) / 2)
+    assert two.score(rows) == pytest.approx((1.4 + 0.4 - 2.0) / 2)
+
+
+def test_neat_progress_weight_must_be_positive(tmp_path):
+    assert_clean_error(run_cli("tactical", "train", "--algo", "neat", "--env", "highway-fast", "--sim", "batched",
+                               "--steps", "1", "--set", "progress_weight=0", "--out", str(tmp_path / "run")),
+                       2, "progress_weight", "positive")
