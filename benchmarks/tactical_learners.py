@@ -67,6 +67,9 @@ RUNS = [
     # (a screen on one seed: it drove as neat-batched does, so seeds 1 and 2 were not trained)
     {"name": "neat-ep32-s0", "algo": "neat", "seed": 0, "minutes": 30, "sim": "batched",
      "set": {**NEAT_BATCHED, "episodes": 32}},
+    # the fitness weighs the drive's progress twice (penalties as they are): more speed for more risk (a screen)
+    {"name": "neat-pw2-s0", "algo": "neat", "seed": 0, "minutes": 30, "sim": "batched",
+     "set": {**NEAT_BATCHED, "progress_weight": 2.0}},
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
@@ -75,6 +78,7 @@ LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "p
           "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
           "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
           "neat-ep32": "NEAT on the batched simulator, 32 episodes a genome",
+          "neat-pw2": "NEAT on the batched simulator, progress weighed twice in the fitness",
           "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
           "dqn-batched": "DQN (quantized actions) trained on the batched simulator",
           "dqn-meta-batched": "highway-env's SB3 DQN script on meta-actions, trained on the batched simulator",
@@ -292,7 +296,7 @@ def report(d: dict) -> str:
              min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
-    for group in ("neat-batched", "neat-ep32"):
+    for group in ("neat-batched", "neat-ep32", "neat-pw2"):
         neat = groups.get(group, [])
         if not (neat and idm):
             continue
