@@ -275,7 +275,11 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
 
 
 def train_policy(t: dict, out: Path) -> None:
-    """Train the policy of training inputs ``t`` into the empty folder ``out`` with the library's trainers."""
+    """Train the policy of training inputs ``t`` into the empty folder ``out`` with the library's trainers.
+    A cell is one process on one core: NEAT evaluates its genomes in that process (``workers`` 1; a pool
+    forked inside a Ray worker, whose threads hold locks, can hang), with the same fitness as in parallel."""
+    if "neat" in t["algo"]:
+        t = {**t, "options": {**t["options"], "workers": 1}}
     if t["level"] == "grid":
         from navtactic.grid.job import GridTrainJob, fit_grid_policy
         from navtactic.grid.world import GridSpec

@@ -342,6 +342,9 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
                                           "a policy sweeps options.KEY, neat.KEY or budget")
             except SweepKeyError as e:
                 fail(f"{pkey}.sweep.{e.sub}".rstrip("."), e.message)
+            if "workers" in p.options or "options.workers" in pol_sweep:
+                fail(f"{pkey}.options.workers", "is not an option of a batch: each cell runs in one process, and "
+                     "navtactic run --workers runs cells side by side")
             for key, values in pol_sweep.items():
                 if key == "budget" and not all(isinstance(v, int) and not isinstance(v, bool) and v > 0
                                                for v in sweep_values(values)):

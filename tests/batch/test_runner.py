@@ -216,3 +216,17 @@ budget = 1
     assert [(row["from"], row["to"]) for row in q] == [(row["from"], row["to"]) for row in rows["dijkstra"]]
     assert all(row["cost"] >= row["optimal_cost"] - 1e-9 for row in q if row["found"])
     assert "| dijkstra | — | 3 | 100.00%" in text(out / "summary.md")
+
+
+def test_a_neat_cell_evaluates_its_genomes_in_its_own_process(monkeypatch, tmp_path):
+    """A cell is one process: NEAT must not fork a pool inside it (inside a Ray worker that can hang)."""
+    import navtactic.grid.job as job
+    from navtactic.batch.runner import train_policy
+
+    seen = []
+    monkeypatch.setattr(job, "fit_grid_policy", lambda j: seen.append(j))
+    train = {"level": "grid", "algo": "neat", "seed": 0, "options": {"generations": 2},
+             "spec": {"grid_size": 6, "walls": 1, "minus": 1, "plus": 1, "reward": "thesis"},
+             "split": {"train_grids": 10, "test_grids": 5, "split_seed": 0}}
+    train_policy(train, tmp_path)
+    assert seen[0].options == {"generations": 2, "workers": 1}
