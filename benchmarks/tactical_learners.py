@@ -236,7 +236,8 @@ def report(d: dict) -> str:
     lines = ["# Tactical learners on highway-fast and the corridor", "",
              f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
              "is computed from `results/tactical-learners.json`, "
-             f"which that command wrote. Machine: {d['environment']['cpus']} CPUs, Python "
+             f"which {'those commands' if len(d.get('commands', [])) > 1 else 'that command'} wrote. "
+             f"Machine: {d['environment']['cpus']} CPUs, Python "
              f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
              "benchmarks: a run's budget is wall time, so its steps show how far it got.", "",
              f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
