@@ -33,7 +33,8 @@ The environment of each level (``env``) and its evaluation (``eval``):
   ``simulator`` (where learners train and are evaluated: ``stock`` highway-env or ``batched``, its
   batched simulator; the baselines read highway-env's road and always drive stock highway-env); eval
   ``episodes``, ``seed`` (the block of evaluation seeds, the same for every policy).
-- corridor: ``net``, ``from``, ``to`` (a route on a SUMO network), ``settings``; eval as highway.
+- corridor: ``net``, ``from``, ``to`` (a route on a SUMO network), ``settings``, ``simulator`` (as highway);
+  eval as highway.
 - navigation: ``net``, ``from``, ``to``, ``metric`` (time, length), ``closures``, ``vclass``; eval
   ``random_queries`` (more queries between random edges), ``seed``. Policies: astar, alt, dijkstra,
   qlearning (budget: epochs).
@@ -195,7 +196,7 @@ class CorridorEnv(Strict):
     from_: str = Field("290296351", alias="from")
     to: str = "264308373"
     settings: dict[str, Any] = Field(default_factory=dict)
-    simulator: Literal["stock"] = "stock"
+    simulator: Literal["stock", "batched"] = "stock"
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 

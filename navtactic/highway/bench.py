@@ -104,29 +104,36 @@ def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", 
     """Stock highway-env (its own code) and the batched simulator side by side: ``episodes`` episodes
     (seeds ``first_seed``, ...) of at most ``steps`` steps, both reset with the episode's seed (the
     simulator draws its own initial state) and given the same actions: navtactic's IDM+MOBIL driver's
-    on the stock road (``actions="idm"``) or uniform random ones (``"random"``; random indices for a
-    ``DiscreteAction`` scenario). ``reference_fast_path`` runs the stock side through the fast path,
-    which is bit-identical to highway-env's code (:mod:`navtactic.highway.fast`) and faster. Returns the steps
-    compared, the largest difference of any vehicle's position [m] and of any observation entry, and
+    on the stock road (``actions="idm"``), its lane keeper's (``"lane"``) or uniform random ones
+    (``"random"``; random indices for a ``DiscreteAction`` scenario). ``reference_fast_path`` runs the
+    stock side through the fast path, which is bit-identical to highway-env's code
+    (:mod:`navtactic.highway.fast`) and faster. Returns the steps compared, the largest difference of
+    any vehicle's position [m] and of any observation entry, and
     the first step at which an event differed (a crash, a vehicle's lane or target lane, the reward
-    by more than 1e-9, termination or truncation), or None."""
-    from navtactic.highway.batched import CRASHED, LANE, TARGET_LANE, BatchedHighway, X, Y
+    by more than 1e-9, termination or truncation, and on the corridor the route's end, a missed lane or
+    the route's progress), or None; also how many episodes ended before ``steps`` (``ended``) and how
+    many of those in a crash, and on the corridor how many with the route completed or a lane missed,
+    and how many vehicle-steps had a car changing lanes within the merge look-ahead of its lane's end
+    (``merging``)."""
+    from navtactic.highway.batched import CRASHED, L_ENDS_AT, LANE, MERGE_LOOKAHEAD, TARGET_LANE, BatchedHighway, X, Y
     from navtactic.highway.drivers import driver
 
-    if actions not in ("idm", "random"):
-        raise NavtacticError(f"compare with actions 'idm' or 'random', not {actions!r}.")
+    if actions not in ("idm", "lane", "random"):
+        raise NavtacticError(f"compare with actions 'idm', 'lane' or 'random', not {actions!r}.")
     env = make_env(name, {**(overrides or {}), "fast_path": reference_fast_path})
     sim = BatchedHighway(name, 1, overrides)
     discrete = isinstance(env.action_space, gym.spaces.Discrete)
-    if discrete and actions == "idm":
-        raise NavtacticError("the IDM driver gives continuous actions; compare a DiscreteAction scenario with "
+    if discrete and actions != "random":
+        raise NavtacticError("the drivers give continuous actions; compare a DiscreteAction scenario with "
                              "random actions.")
     compared, worst, worst_obs, first_event = 0, 0.0, 0.0, None
+    counts = {"ended": 0, "crashed": 0, "route_completed": 0, "missed_lane": 0, "merging": 0}
+    corridor = sim.spec.corridor
     for episode in range(episodes):
         seed = first_seed + episode
         obs, _ = env.reset(seed=seed)
         sim.reset([seed])
-        drive = driver("idm") if actions == "idm" else None
+        drive = driver(actions) if actions != "random" else None
         if drive is not None:
             drive.reset(env)
         rng = np.random.default_rng(seed)
@@ -135,33 +142,49 @@ def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", 
                 action = int(rng.integers(env.action_space.n))
             else:
                 action = (rng.uniform(-1, 1, 2) if drive is None else np.asarray(drive.act(obs))).astype(np.float32)
-            obs, reward, terminated, truncated, _ = env.step(action)
-            sim_obs, sim_reward, sim_terminated, sim_truncated, _ = sim.step(np.array([action]), autoreset=False)
+            obs, reward, terminated, truncated, info = env.step(action)
+            sim_obs, sim_reward, sim_terminated, sim_truncated, sim_info = sim.step(np.array([action]), autoreset=False)
             compared += 1
             vehicles = env.unwrapped.road.vehicles
             n = len(vehicles)
-            if sim.count[0] != n:
+            if sim.count[0] - len(sim.objects) != n:
                 first_event = compared if first_event is None else first_event
                 worst = float("inf")
                 break
             position = np.array([v.position for v in vehicles])
             worst = max(worst, float(np.abs(position - sim.f[0, :n][:, [X, Y]]).max()))
-            worst_obs = max(worst_obs, float(np.abs(obs - sim_obs[0]).max()))
+            both = np.array([obs, sim_obs[0]])
+            if np.isnan(both).any() and not np.array_equal(np.isnan(both[0]), np.isnan(both[1])):
+                worst_obs = float("inf")  # NaN (an obstacle's heading) in one of them only
+            worst_obs = max(worst_obs, float(np.nan_to_num(np.abs(both[0] - both[1]), nan=0.0).max()))
+            keys = sim.lane_keys
             events = ([bool(v.crashed) for v in vehicles] == list(sim.k[0, :n, CRASHED].astype(bool))
-                      and [v.lane_index[2] for v in vehicles] == list(sim.k[0, :n, LANE])
-                      and [getattr(v, "target_lane_index", v.lane_index)[2] for v in vehicles]
-                      == [sim.k[0, i, TARGET_LANE] if hasattr(v, "target_lane_index") else sim.k[0, i, LANE]
+                      and [v.lane_index for v in vehicles] == [keys[q] for q in sim.k[0, :n, LANE]]
+                      and [getattr(v, "target_lane_index", v.lane_index) for v in vehicles]
+                      == [keys[sim.k[0, i, TARGET_LANE if hasattr(v, "target_lane_index") else LANE]]
                           for i, v in enumerate(vehicles)]
                       and abs(reward - sim_reward[0]) <= 1e-9 and terminated == sim_terminated[0]
                       and truncated == sim_truncated[0])
+            if corridor:
+                events = (events and info["route_completed"] == sim_info["route_completed"][0]
+                          and info["missed_lane"] == sim_info["missed_lane"][0]
+                          and abs(info["route_progress"] - sim_info["route_progress"][0]) <= 1e-9)
+                lanes = sim.k[0, :n, LANE]
+                counts["merging"] += int(((lanes != sim.k[0, :n, TARGET_LANE])
+                                          & (sim.lt[lanes, L_ENDS_AT] - sim.f[0, :n, X] <= MERGE_LOOKAHEAD)).sum())
             if not events and first_event is None:
                 first_event = compared
             if terminated or truncated:
+                counts["ended"] += 1
+                counts["crashed"] += int(env.unwrapped.vehicle.crashed)
+                if corridor:
+                    counts["route_completed"] += int(info["route_completed"])
+                    counts["missed_lane"] += int(info["missed_lane"])
                 break
     env.close()
     return {"scenario": scenario(name).name, "episodes": episodes, "actions": actions, "steps": compared,
             "max_position_diff_m": worst, "max_observation_diff": worst_obs, "first_event_difference_at_step":
-            first_event}
+            first_event, **counts}
 
 
 def vehicle_state(env) -> list[tuple]:

@@ -20,6 +20,9 @@ from navtactic.highway.batched import BatchedHighway
 from navtactic.highway.evaluation import Episode
 from navtactic.highway.reward import TERMS
 
+ROUTE = ("route_completed", "missed_lane", "route_progress")
+"""The corridor's info fields (CorridorEnv.step's)."""
+
 
 def _term_dict(rewards: np.ndarray, b: int) -> dict[str, float]:
     return {name: float(rewards[b, t]) for t, name in enumerate(TERMS)}
@@ -49,6 +52,7 @@ class HighwayVectorEnv(VectorEnv):
         infos = {"forward_speed": info["forward_speed"], "progress_m": info["progress_m"],
                  "crashed": info["crashed"], "offroad": info["offroad"],
                  "rewards": {name: info["rewards"][:, t] for t, name in enumerate(TERMS)}}
+        infos.update({key: info[key] for key in ROUTE if key in info})
         done = terminated | truncated
         if done.any():
             final = np.empty(self.num_envs, dtype=object)
@@ -103,6 +107,7 @@ def _sb3_vec_env_class():
             for b in range(self.num_envs):
                 row = {"rewards": _term_dict(info["rewards"], b), "forward_speed": float(info["forward_speed"][b]),
                        "progress_m": float(info["progress_m"][b]), "offroad": bool(info["offroad"][b])}
+                row.update({key: info[key][b].item() for key in ROUTE if key in info})
                 if done[b]:
                     row["terminal_observation"] = info["final_obs"][b]
                     row["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
@@ -157,11 +162,16 @@ class HighwaySimEnv(gym.Env):
 
     def _info(self, info: dict | None) -> dict:
         if info is None:
-            return {"rewards": dict.fromkeys(TERMS, 0.0), "forward_speed": float(self.sim.forward_speed()[0]),
-                    "progress_m": 0.0, "offroad": False}
-        return {"rewards": _term_dict(info["rewards"], 0), "forward_speed": float(info["forward_speed"][0]),
-                "progress_m": float(info["progress_m"][0]), "offroad": bool(info["offroad"][0]),
-                "crashed": bool(info["crashed"][0])}
+            out = {"rewards": dict.fromkeys(TERMS, 0.0), "forward_speed": float(self.sim.forward_speed()[0]),
+                   "progress_m": 0.0, "offroad": False}
+            if self.sim.spec.corridor:
+                out.update(route_completed=False, missed_lane=False, route_progress=0.0)
+            return out
+        out = {"rewards": _term_dict(info["rewards"], 0), "forward_speed": float(info["forward_speed"][0]),
+               "progress_m": float(info["progress_m"][0]), "offroad": bool(info["offroad"][0]),
+               "crashed": bool(info["crashed"][0])}
+        out.update({key: info[key][0].item() for key in ROUTE if key in info})
+        return out
 
     def step(self, action):
         actions = np.asarray(action)[None]
@@ -173,7 +183,8 @@ def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  overrides: dict | None = None, batch: int = 256, sim: BatchedHighway | None = None) -> list[Episode]:
     """One episode per seed on the batched simulator, ``batch`` at a time: ``act(obs, which)`` gives the
     actions for the observations (M, rows, features) of the episodes ``which`` (indices into ``seeds``).
-    Rows as :func:`navtactic.highway.evaluation.run_episode` gives them, in the order of ``seeds``."""
+    Rows as :func:`navtactic.highway.evaluation.run_episode` gives them (on the corridor with
+    ``route_completed``), in the order of ``seeds``."""
     if not seeds:
         return []
     sim = sim or BatchedHighway(name, min(batch, len(seeds)), overrides)
@@ -185,6 +196,8 @@ def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray],
     collision = np.zeros(len(seeds), dtype=bool)
     offroad = np.zeros(len(seeds), dtype=bool)
     time_limit = np.zeros(len(seeds), dtype=bool)
+    completed = np.zeros(len(seeds), dtype=bool)
+    corridor = sim.spec.corridor
     next_episode = 0
 
     def fill(slots: np.ndarray) -> None:
@@ -214,12 +227,15 @@ def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray],
         ended = live[(terminated | truncated)[live]]
         if len(ended):
             time_limit[slot_episode[ended]] = truncated[ended] & ~terminated[ended]
+            if corridor:  # the last step's info, as run_episode reads it
+                completed[slot_episode[ended]] = info["route_completed"][ended]
             fill(ended)
             obs = sim.observe()
     return [Episode(seed=int(seeds[i]), steps=int(steps[i]), seconds=float(steps[i] / frequency),
                     episode_return=float(totals[i]), progress_m=float(progress[i]),
                     mean_speed=float(speed_sum[i] / steps[i]), collision=bool(collision[i]),
-                    offroad=bool(offroad[i]), time_limit=bool(time_limit[i])) for i in range(len(seeds))]
+                    offroad=bool(offroad[i]), time_limit=bool(time_limit[i]),
+                    route_completed=bool(completed[i]) if corridor else None) for i in range(len(seeds))]
 
 
 __all__ = ["HighwaySimEnv", "HighwayVectorEnv", "run_episodes", "sb3_vec_env"]

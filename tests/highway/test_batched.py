@@ -288,7 +288,9 @@ def test_sb3_learner_trains_on_the_vec_env():
 
 
 @pytest.mark.parametrize("name,overrides,words", [
-    ("corridor", None, ["batched simulator", "straight highways"]),
+    ("merge", None, ["straight highways", "corridor", "merge-continuous-v0"]),
+    ("corridor", {"show_trajectories": True}, ["recorded trajectories"]),
+    ("corridor", {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"}, ["IDMVehicle", "CorridorVehicle"]),
     ("merge", None, ["batched simulator", "merge"]),
     ("highway-fast", {"other_vehicles_type": "highway_env.vehicle.behavior.LinearVehicle"}, ["LinearVehicle"]),
     ("highway-fast", {"action": {"type": "MultiAgentAction"}}, ["MultiAgentAction"]),

@@ -103,7 +103,7 @@ def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path, algo
 
 
 @pytest.mark.parametrize("args,words", [
-    (["train", "--algo", "sac", "--env", "corridor", "--sim", "batched", "--steps", "10"], ["batched simulator"]),
+    (["train", "--algo", "sac", "--env", "merge", "--sim", "batched", "--steps", "10"], ["batched simulator"]),
     (["train", "--algo", "sac", "--env", "highway-fast", "--sim", "warp", "--steps", "10"], ["simulator", "warp"]),
     (["train", "--algo", "sac", "--env", "highway-fast", "--set", "n_envs=4", "--steps", "10"], ["n_envs", "batched"]),
     (["train", "--algo", "neat", "--env", "merge", "--sim", "batched", "--steps", "1"], ["batched simulator"]),
