@@ -193,12 +193,7 @@ def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
              "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
              "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
              "its episodes. The thesis's figure, where a policy names one, is quoted beside ours.", ""]
-    by_exp: dict[tuple, list[dict]] = {}
-    for row in summary:
-        by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
-    for (scen, exp), rows in by_exp.items():
-        level = rows[0]["level"]
-        metrics = [m for m in METRICS[level] if any(r["metric"] == m[0] for r in rows)]
+    for (scen, exp), level, rows, metrics in _experiments(summary):
         lines += [f"## {scen} / {exp} ({level})", ""]
         head = ["policy", "seeds", "episodes", *(m[1] for m in metrics), "thesis"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -228,6 +223,16 @@ def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _experiments(summary: list[dict]) -> list[tuple[tuple[str, str], str, list[dict], list[Metric]]]:
+    """The summary rows per experiment, in order: ((scenario, experiment), level, rows, the metrics shown)."""
+    by_exp: dict[tuple, list[dict]] = {}
+    for row in summary:
+        by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
+    return [(key, rows[0]["level"], rows, [m for m in METRICS[rows[0]["level"]] if any(r["metric"] == m[0]
+                                                                                  for r in rows)])
+            for key, rows in by_exp.items()]
+
+
 # -- plots ----------------------------------------------------------------------------------------
 def _plots(out: Path, summary: list[dict]) -> list[str]:
     import matplotlib
@@ -236,12 +241,7 @@ def _plots(out: Path, summary: list[dict]) -> list[str]:
     import matplotlib.pyplot as plt
 
     written = []
-    by_exp: dict[tuple, list[dict]] = {}
-    for row in summary:
-        by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
-    for (scen, exp), rows in by_exp.items():
-        level = rows[0]["level"]
-        metrics = [m for m in METRICS[level] if any(r["metric"] == m[0] for r in rows)]
+    for (scen, exp), _level, rows, metrics in _experiments(summary):
         fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics) + 1, 3.6), squeeze=False)
         for ax, (name, label, _v, pct) in zip(axes[0], metrics, strict=True):
             rs = [r for r in rows if r["metric"] == name]
