@@ -2,7 +2,7 @@
 
 Policies are matched by experiment, policy name and swept values. The test runs on the per-seed
 figures (the same figures summary.csv averages); where either side has one seed (a baseline), on the
-episodes. p-values come from Student's t distribution with Welch-Satterthwaite degrees of freedom.
+episodes. p-values come from Student's t distribution (scipy's) with Welch-Satterthwaite degrees of freedom.
 """
 
 from __future__ import annotations
@@ -12,47 +12,12 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import t as student_t
 
 from navtactic.batch.cells import format_value, short_key
 from navtactic.batch.report import METRICS, group_key, load_rows
 
 ALPHA = 0.05
-
-
-def _betacf(a: float, b: float, x: float) -> float:
-    """Continued fraction of the incomplete beta function (Numerical Recipes, betacf)."""
-    tiny, qab, qap, qam = 1e-300, a + b, a + 1.0, a - 1.0
-    c, d = 1.0, 1.0 - qab * x / qap
-    d = 1.0 / (d if abs(d) > tiny else tiny)
-    h = d
-    for m in range(1, 300):
-        m2 = 2 * m
-        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c if abs(1.0 + aa / c) > tiny else tiny
-        h *= d * c
-        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c if abs(1.0 + aa / c) > tiny else tiny
-        delta = d * c
-        h *= delta
-        if abs(delta - 1.0) < 1e-12:
-            break
-    return h
-
-
-def incomplete_beta(a: float, b: float, x: float) -> float:
-    """The regularized incomplete beta function I_x(a, b)."""
-    if x <= 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    front = math.exp(math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x))
-    if x < (a + 1.0) / (a + b + 2.0):
-        return front * _betacf(a, b, x) / a
-    return 1.0 - front * _betacf(b, a, 1.0 - x) / b
 
 
 def welch(a: list[float], b: list[float]) -> tuple[float | None, float | None]:
@@ -67,7 +32,7 @@ def welch(a: list[float], b: list[float]) -> tuple[float | None, float | None]:
         return None, (1.0 if diff == 0 else 0.0)
     t = diff / math.sqrt(va + vb)
     df = (va + vb) ** 2 / (va**2 / (len(xa) - 1) + vb**2 / (len(xb) - 1))
-    p = incomplete_beta(df / 2.0, 0.5, df / (df + t * t))
+    p = 2.0 * float(student_t.sf(abs(t), df))
     return float(t), float(min(1.0, max(0.0, p)))
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from navtactic.batch.compare import incomplete_beta, welch
+from navtactic.batch.compare import welch
 
 
 def test_welch_matches_known_p_values():
@@ -16,10 +16,11 @@ def test_welch_matches_known_p_values():
     assert welch([1.0, 1.0], [2.0, 2.0])[1] == 0.0 and welch([1.0, 1.0], [1.0, 1.0])[1] == 1.0
 
 
-def test_t_distribution_tails():
-    # df = 1 is the Cauchy distribution: P(|T| > 1) = 0.5; a large df is the normal: P(|Z| > 1.96) = 0.05
-    assert incomplete_beta(0.5, 0.5, 1 / 2) == pytest.approx(0.5)
-    df, t = 1e6, 1.959964
-    assert incomplete_beta(df / 2, 0.5, df / (df + t * t)) == pytest.approx(0.05, abs=1e-4)
-    df, t = 4, 2.776445  # the 97.5% quantile of t with 4 degrees of freedom
-    assert incomplete_beta(df / 2, 0.5, df / (df + t * t)) == pytest.approx(0.05, abs=1e-5)
+def test_welch_degrees_of_freedom_with_unequal_variances():
+    """Welch-Satterthwaite's degrees of freedom: the p-value of scipy's unequal-variance t-test."""
+    from scipy.stats import ttest_ind
+
+    a, b = [0.91, 0.93, 0.95], [0.70, 0.85, 0.99, 0.60, 0.95]
+    t, p = welch(a, b)
+    reference = ttest_ind(b, a, equal_var=False)
+    assert t == pytest.approx(reference.statistic) and p == pytest.approx(reference.pvalue, rel=1e-9)
