@@ -29,10 +29,15 @@ def package_versions() -> dict[str, str]:
     return out
 
 
-def _umask() -> int:
+def _read_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+_UMASK = _read_umask()
+"""The process's umask, read once at import: reading it means setting it, which would race with files
+that other threads (torch's, Ray's) create meanwhile."""
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
@@ -47,7 +52,7 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     tmp_path = Path(tmp)
     try:
         write(tmp_path)
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp's 0600 would make every result private
+        os.chmod(tmp_path, 0o666 & ~_UMASK)  # mkstemp's 0600 would make every result private
         os.replace(tmp_path, path)
     finally:
         if tmp_path.exists():
