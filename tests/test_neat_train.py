@@ -257,7 +257,8 @@ def test_distance_matrix_equals_genome_distance(trained):
     genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
     assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
     genomes[1].nodes[0].activation = "tanh"  # a differing activation counts too
-    genomes[2].connections[next(iter(genomes[2].connections))].enabled = False
+    src, dst, inn, w, en = genomes[2].link_table()
+    genomes[2].set_links(src, dst, inn, w, np.r_[False, en[1:]])
     d = DistanceMatrix(genomes + genomes[:3], gc)
     for a in genomes:
         for b in genomes:

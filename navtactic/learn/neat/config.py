@@ -15,6 +15,7 @@ import itertools
 import math
 import random
 import tempfile
+import types
 from importlib import resources
 from pathlib import Path
 
@@ -291,8 +292,9 @@ class ThesisReproduction(neat.DefaultReproduction):
             child.mutate_genes(genome_config)
 
 
-class GridGenome(neat.DefaultGenome):
-    """neat-python's genome, made fast for genomes of 576 and more links.
+class ObjectGenome(neat.DefaultGenome):
+    """neat-python's genome with one Python object per gene, made faster for genomes of 576 and more
+    links; the reference that :class:`GridGenome` (genes in arrays) equals run for run.
 
     - ``distance`` runs on cached numpy arrays of the genes instead of a Python loop per gene (same
       value up to summation order).
@@ -360,7 +362,7 @@ class GridGenome(neat.DefaultGenome):
 
     def configure_crossover(self, genome1, genome2, config):
         self.changed()
-        parent1, parent2 = (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
+        parent1, parent2 = fitter_first(genome1, genome2)
         keys, inn1, code1, w1, e1 = parent1.link_arrays()
         picks = config.rng.random((len(keys), 3))
         _, inn2, code2, w2, e2 = parent2.link_arrays()
@@ -503,6 +505,264 @@ class GridGenome(neat.DefaultGenome):
         return float(distance)
 
 
+def fitter_first(genome1, genome2) -> tuple:
+    """neat-python's parents in crossover: the fitter one first (the second given one on a tie)."""
+    return (genome1, genome2) if genome1.fitness > genome2.fitness else (genome2, genome1)
+
+
+class LinkView(neat.genes.DefaultConnectionGene):
+    """A link of :attr:`GridGenome.connections`: a copy, so it refuses changes (they would be lost)."""
+
+    def __setattr__(self, name, value):
+        raise AttributeError("a GridGenome's connections are a read-only view; change links through the genome")
+
+
+_NO_LINKS = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, bool))
+
+
+class GridGenome(ObjectGenome):
+    """The NEAT learners' genome: neat-python's node genes, and the link genes in numpy arrays.
+
+    A link is a row of five arrays in neat-python's dict order (``src``, ``dst``, ``inn``, ``w``, ``en``):
+    crossover, mutation, the distance and compilation are array operations, and no Python object is
+    made per link. Every random number is drawn where :class:`ObjectGenome` draws it (the link genes'
+    from the genome config's generator, structural choices from Python's ``random`` with the same
+    sequence lengths), so from one seed both classes evolve the same populations (a test compares them
+    gene by gene). ``connections`` is a read-only snapshot of gene objects for code that wants
+    neat-python's view; the genome itself changes through its methods only.
+    """
+
+    def __init__(self, key):
+        self.key = key
+        self.nodes = {}
+        self.fitness = None
+        self.src, self.dst, self.inn, self.w, self.en = _NO_LINKS
+        self._arrays = None
+
+    # -- the link table --------------------------------------------------------------------------
+    def link_table(self) -> tuple[np.ndarray, ...]:
+        """(sources, targets, innovations, weights, enabled flags), one entry per link in gene order."""
+        return self.src, self.dst, self.inn, self.w, self.en
+
+    def set_links(self, src, dst, inn, w, en) -> None:
+        self.src = np.asarray(src, dtype=np.int64)
+        self.dst = np.asarray(dst, dtype=np.int64)
+        self.inn = np.asarray(inn, dtype=np.int64)
+        self.w = np.asarray(w, dtype=np.float64)
+        self.en = np.asarray(en, dtype=bool)
+        self.changed()
+
+    def _append_gene(self, gene) -> None:
+        """Add a neat-python connection gene (a new key) as the last link."""
+        a, b = gene.key
+        self.set_links(np.append(self.src, a), np.append(self.dst, b), np.append(self.inn, gene.innovation),
+                       np.append(self.w, gene.weight), np.append(self.en, bool(gene.enabled)))
+
+    def _find(self, a: int, b: int) -> int:
+        hit = np.flatnonzero((self.src == a) & (self.dst == b))
+        return int(hit[0]) if len(hit) else -1
+
+    @property
+    def connections(self):
+        """neat-python's view of the links (key -> connection gene), rebuilt at each access, read-only."""
+        genes = {}
+        for a, b, i, w, e in zip(self.src.tolist(), self.dst.tolist(), self.inn.tolist(), self.w.tolist(),
+                                 self.en.tolist(), strict=True):
+            gene = object.__new__(LinkView)
+            for name, value in (("key", (a, b)), ("innovation", i), ("weight", w), ("enabled", e)):
+                object.__setattr__(gene, name, value)
+            genes[(a, b)] = gene
+        return types.MappingProxyType(genes)
+
+    def changed(self) -> None:
+        self._arrays = None
+
+    def size(self):
+        return len(self.nodes), int(self.en.sum())
+
+    # -- creation and crossover ------------------------------------------------------------------
+    def configure_new(self, config):
+        """neat-python's initial genome (made once per genome of the first generation)."""
+        ref = ObjectGenome(self.key)
+        ref.configure_new(config)
+        self.nodes = ref.nodes
+        genes = list(ref.connections.values())
+        self.set_links([g.key[0] for g in genes], [g.key[1] for g in genes], [g.innovation for g in genes],
+                       [g.weight for g in genes], [bool(g.enabled) for g in genes])
+
+    def configure_crossover(self, genome1, genome2, config):
+        parent1, parent2 = fitter_first(genome1, genome2)
+        src, dst, inn1, w1, e1 = parent1.link_table()
+        picks = config.rng.random((len(src), 3))
+        _, dst2, inn2, w2, e2 = parent2.link_table()
+        if parent2 is parent1 or not len(inn2):
+            weights, enabled = w1.copy(), e1.copy()
+        else:
+            order = np.argsort(inn2, kind="stable")
+            j = order[np.minimum(np.searchsorted(inn2[order], inn1), len(inn2) - 1)]
+            match = (inn2[j] == inn1) & (parent2.src[j] == src) & (dst2[j] == dst)
+            weights = np.where(match & (picks[:, 0] <= 0.5), w2[j], w1)
+            enabled = np.where(match & (picks[:, 1] <= 0.5), e2[j], e1)
+            enabled &= ~(match & ~(e1 & e2[j]) & (picks[:, 2] < 0.75))
+        self.set_links(src, dst, inn1, weights, enabled)
+        for key, ng1 in parent1.nodes.items():
+            ng2 = parent2.nodes.get(key)
+            self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
+
+    # -- mutation --------------------------------------------------------------------------------
+    def mutate_genes(self, config) -> None:
+        c, n = config, len(self.w)
+        if n:
+            rng = c.rng
+            w = self.w.copy()
+            r = rng.random(n)
+            perturb = r < c.weight_mutate_rate
+            replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+            w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+                                 c.weight_min_value, c.weight_max_value)
+            k = int(replace.sum())
+            if k:
+                kind = c.weight_init_type.lower()
+                if "gauss" in kind or "normal" in kind:
+                    w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
+                                         c.weight_min_value, c.weight_max_value)
+                else:
+                    lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
+                    hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
+                    w[replace] = rng.uniform(lo, hi, k)
+            en = self.en
+            to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
+            to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
+            if to_false > 0 or to_true > 0:
+                flip, coin = rng.random(n), rng.random(n)
+                en = np.where(flip < np.where(en, to_false, to_true), coin < 0.5, en)
+            self.w, self.en = w, en
+        self.changed()
+        for ng in self.nodes.values():
+            ng.mutate(config)
+        if config.output_activation:
+            for k in config.output_keys:
+                self.nodes[k].activation = config.output_activation
+
+    def add_connection(self, config, input_key, output_key, weight, enabled, innovation=None):
+        """``DefaultGenome.add_connection``: a new gene (its attributes drawn, then set) as the last link."""
+        assert isinstance(input_key, int) and isinstance(output_key, int) and output_key >= 0
+        assert isinstance(enabled, bool)
+        if innovation is None:
+            innovation = config.innovation_tracker.get_innovation_number(input_key, output_key, "add_connection")
+        gene = config.connection_gene_type((input_key, output_key), innovation=innovation)
+        gene.init_attributes(config)
+        gene.weight, gene.enabled = weight, enabled
+        at = self._find(input_key, output_key)
+        if at < 0:
+            self._append_gene(gene)
+        else:  # a dict keeps a replaced key where it was
+            self.w, self.en = self.w.copy(), self.en.copy()
+            self.w[at], self.en[at] = gene.weight, gene.enabled
+            self.changed()
+
+    def mutate_add_node(self, config):
+        """``DefaultGenome.mutate_add_node`` on the link table."""
+        if not len(self.src):
+            if config.check_structural_mutation_surer():
+                self.mutate_add_connection(config)
+            return
+        at = random.choice(range(len(self.src)))  # neat-python: choice(list(connections.values()))
+        new_node_id = config.get_new_node_key(self.nodes)
+        ng = self.create_node(config, new_node_id)
+        if hasattr(ng, "bias"):
+            ng.bias = 0.0
+        self.nodes[new_node_id] = ng
+        self.en = self.en.copy()
+        self.en[at] = False
+        self.changed()
+        i, o, weight = int(self.src[at]), int(self.dst[at]), float(self.w[at])
+        in_innovation = config.innovation_tracker.get_innovation_number(i, new_node_id, "add_node_in")
+        out_innovation = config.innovation_tracker.get_innovation_number(new_node_id, o, "add_node_out")
+        self.add_connection(config, i, new_node_id, 1.0, True, innovation=in_innovation)
+        self.add_connection(config, new_node_id, o, weight, True, innovation=out_innovation)
+
+    def mutate_add_connection(self, config):
+        """``DefaultGenome.mutate_add_connection`` on the link table."""
+        out_node = random.choice(list(self.nodes))
+        possible_inputs = list((set(self.nodes) - set(config.output_keys)) | set(config.input_keys))
+        in_node = random.choice(possible_inputs)
+        at = self._find(in_node, out_node)
+        if at >= 0:
+            if config.check_structural_mutation_surer():
+                self.en = self.en.copy()
+                self.en[at] = True
+                self.changed()
+            return
+        if in_node in config.output_keys and out_node in config.output_keys:
+            return
+        if config.feed_forward and self._creates_cycle(in_node, out_node):
+            return
+        innovation = config.innovation_tracker.get_innovation_number(in_node, out_node, "add_connection")
+        self._append_gene(self.create_connection(config, in_node, out_node, innovation))
+
+    def _creates_cycle(self, i: int, o: int) -> bool:
+        """``neat.graphs.creates_cycle``: whether ``i`` is reachable from ``o`` over the links (inputs are
+        never a link's target, so only links between neurons are walked)."""
+        if i == o:
+            return True
+        hidden = self.src >= 0
+        succ: dict[int, list[int]] = {}
+        for a, b in zip(self.src[hidden].tolist(), self.dst[hidden].tolist(), strict=True):
+            succ.setdefault(a, []).append(b)
+        seen, stack = {o}, [o]
+        while stack:
+            for b in succ.get(stack.pop(), ()):
+                if b == i:
+                    return True
+                if b not in seen:
+                    seen.add(b)
+                    stack.append(b)
+        return False
+
+    def mutate_delete_node(self, config):
+        available = [k for k in self.nodes if k not in config.output_keys]
+        if not available:
+            return -1
+        del_key = random.choice(available)
+        keep = (self.src != del_key) & (self.dst != del_key)
+        self.set_links(self.src[keep], self.dst[keep], self.inn[keep], self.w[keep], self.en[keep])
+        del self.nodes[del_key]
+        return del_key
+
+    def mutate_delete_connection(self):
+        if len(self.src):
+            keep = np.ones(len(self.src), dtype=bool)
+            keep[random.choice(range(len(self.src)))] = False
+            self.set_links(self.src[keep], self.dst[keep], self.inn[keep], self.w[keep], self.en[keep])
+
+    # -- distance --------------------------------------------------------------------------------
+    def arrays(self):
+        """:meth:`ObjectGenome.arrays` from the link table."""
+        cached = self._arrays
+        if cached is None:
+            nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
+            nodes = [self.nodes[k] for k in nk.tolist()]
+            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
+            ns = [(n.activation, n.aggregation) for n in nodes]
+            code = ((self.src + (1 << 20)) << 40) + self.dst
+            order = np.argsort(code)
+            cv = np.stack([self.w[order], self.en[order].astype(np.float64)], axis=1).reshape(-1, 2)
+            cached = self._arrays = (nk, nv, ns, code[order], cv)
+        return cached
+
+
+def enabled_links(genome) -> int:
+    """How many links of a genome are enabled (either genome class)."""
+    if hasattr(genome, "link_table"):
+        return int(genome.en.sum())
+    return sum(c.enabled for c in genome.connections.values())
+
+
+GENOME_TYPE = GridGenome
+"""The genome class configs are made with (a test sets :class:`ObjectGenome`, renamed GridGenome for the
+config's section, to compare the two)."""
+
 SECTION_CLASSES = {
     "GridGenome": GridGenome,
     "DynamicSpeciesSet": DynamicSpeciesSet,
@@ -607,7 +867,7 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
         with file.open("w", encoding="utf-8") as f:
             parser.write(f)
         try:
-            config = neat.Config(GridGenome, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, str(file))
+            config = neat.Config(GENOME_TYPE, ThesisReproduction, DynamicSpeciesSet, neat.DefaultStagnation, str(file))
             _probe(config)
         except Exception as exc:
             if not _raised_by_neat_python(exc):

@@ -28,7 +28,7 @@ import numpy as np
 from navtactic.artifacts import atomic_write_text, read_json
 from navtactic.errors import NavtacticError
 from navtactic.learn.neat import genome_io
-from navtactic.learn.neat.config import config_from_text, config_text, load_config
+from navtactic.learn.neat.config import config_from_text, config_text, enabled_links, load_config
 from navtactic.learn.neat.evaluator import CompiledNet, compile_genome
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom
@@ -298,7 +298,7 @@ class Evolution:
                 "mean_fitness": float(np.mean([g.fitness for g in genomes])),
                 "species": len(pop.species.species),
                 "nodes": len(best.nodes),
-                "links": sum(c.enabled for c in best.connections.values()),
+                "links": enabled_links(best),
                 "seconds": round(time.perf_counter() - self.started, 3),
             }
             self.curve.append(row)
@@ -339,7 +339,7 @@ class Evolution:
             "generations": self.pop.generation,
             "best_fitness": best.fitness,
             "best_nodes": len(best.nodes),
-            "best_links": sum(c.enabled for c in best.connections.values()),
+            "best_links": enabled_links(best),
             "resumed": self.resumed,
             "checkpoint": CHECKPOINT,
         }

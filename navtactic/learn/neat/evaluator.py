@@ -122,14 +122,15 @@ class CompiledNet:
 
 
 def compile_genome(genome, genome_config) -> CompiledNet:
-    """Compile a neat-python genome (or anything with ``nodes`` and ``connections`` genes)."""
+    """Compile a neat-python genome (or anything with ``nodes`` and ``connections`` genes, or with
+    :class:`~navtactic.learn.neat.config.GridGenome`'s link table)."""
     input_keys, output_keys = list(genome_config.input_keys), list(genome_config.output_keys)
-    return compile_parts(
-        len(input_keys),
-        output_keys,
-        {k: (n.bias, n.response, n.activation, n.aggregation) for k, n in genome.nodes.items()},
-        [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled],
-    )
+    nodes = {k: (n.bias, n.response, n.activation, n.aggregation) for k, n in genome.nodes.items()}
+    if hasattr(genome, "link_table"):
+        src, dst, _, w, en = genome.link_table()
+        return compile_arrays(len(input_keys), output_keys, nodes, src[en], dst[en], w[en])
+    return compile_parts(len(input_keys), output_keys, nodes,
+                         [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled])
 
 
 def feed_forward_layers(
@@ -143,17 +144,24 @@ def feed_forward_layers(
     own, then each node in the layer after its deepest required predecessor.
     """
     inputs = set(input_keys)
+    return _layers(output_keys, [(a, b) for a, b in conns if a not in inputs], {b for _, b in conns})
+
+
+def _layers(output_keys: list[int], hidden: list[tuple[int, int]], fed: set[int]):
+    """:func:`feed_forward_layers` from the links between neurons (``hidden``) and the set of nodes
+    that have any incoming link (``fed``): links from inputs only make a node non-bias and give it a
+    depth of at least 1."""
     preds: dict[int, list[int]] = {}
-    for a, b in conns:
+    for a, b in hidden:
         preds.setdefault(b, []).append(a)
     required = set(output_keys)
     stack = list(output_keys)
     while stack:
         for a in preds.get(stack.pop(), ()):
-            if a not in inputs and a not in required:
+            if a not in required:
                 required.add(a)
                 stack.append(a)
-    bias_neurons = {k for k in required if k not in preds}
+    bias_neurons = {k for k in required if k not in fed}
     # depth: 0 for bias neurons, else 1 + the deepest required predecessor (inputs count 0)
     depth: dict[int, int] = {k: 0 for k in bias_neurons}
     for root in required:
@@ -162,13 +170,13 @@ def feed_forward_layers(
         stack = [root]
         while stack:
             k = stack[-1]
-            todo = [a for a in preds[k] if a in required and a not in depth]
+            todo = [a for a in preds.get(k, ()) if a not in depth]
             if todo:
                 stack.extend(todo)
                 continue
             stack.pop()
             if k not in depth:
-                depth[k] = 1 + max((depth[a] for a in preds[k] if a in required), default=0)
+                depth[k] = 1 + max((depth[a] for a in preds.get(k, ())), default=0)
     top = max(depth.values(), default=0)
     layers: list[set[int]] = [bias_neurons] if bias_neurons else []
     by_depth: list[set[int]] = [set() for _ in range(top)]
@@ -185,23 +193,36 @@ def compile_parts(
     links: list[tuple[int, int, float]],
 ) -> CompiledNet:
     """Compile from plain parts: node key -> (bias, response, activation, aggregation), enabled links."""
-    input_keys = [-i - 1 for i in range(num_inputs)]
-    layers, required = feed_forward_layers(input_keys, output_keys, [(a, b) for a, b, _ in links])
+    return compile_arrays(num_inputs, output_keys, nodes, np.array([a for a, _, _ in links], dtype=np.int64),
+                          np.array([b for _, b, _ in links], dtype=np.int64),
+                          np.array([w for _, _, w in links], dtype=np.float64))
+
+
+def compile_arrays(num_inputs: int, output_keys: list[int], nodes: dict[int, tuple[float, float, str, str]],
+                   src: np.ndarray, dst: np.ndarray, w: np.ndarray) -> CompiledNet:
+    """Compile from node parts and the enabled links as arrays (sources, targets, weights; inputs are
+    -1 .. -num_inputs)."""
+    neuron = src >= 0
+    layers, required = _layers(output_keys, list(zip(src[neuron].tolist(), dst[neuron].tolist(), strict=True)),
+                               set(np.unique(dst).tolist()))
     order = [k for layer in layers for k in sorted(layer)]
-    pos = {k: i for i, k in enumerate(order)}
     n = len(order)
+    top = max([*order, *nodes, *output_keys, int(dst.max(initial=-1)), int(src.max(initial=-1)), 0]) + 1
+    posarr = np.full(top, -1, dtype=np.int64)
+    posarr[np.asarray(order, dtype=np.int64)] = np.arange(n)
+    pos = dict(zip(order, range(n), strict=True))
+    needed = np.zeros(top, dtype=bool)
+    needed[np.asarray(sorted(required), dtype=np.int64)] = True
     # links into evaluated nodes from inputs or required nodes (others feed nothing the outputs need)
-    kept = [(a, pos[b], w) for a, b, w in links if b in pos and (a < 0 or a in required)]
-    src = np.array([a for a, _, _ in kept], dtype=np.int64)
-    dst = np.array([b for _, b, _ in kept], dtype=np.int64)
-    wts = np.array([w for _, _, w in kept], dtype=np.float64)
+    kept = (posarr[dst] >= 0) & (~neuron | needed[np.maximum(src, 0)])
+    src, dst, wts = src[kept], posarr[dst[kept]], w[kept]
     from_input = src < 0
     # outputs that no layer holds keep neat-python's initial value 0.0: model them as constant nodes
     missing = [k for k in output_keys if k not in pos]
     total = n + len(missing)
     input_weights = np.zeros((num_inputs, total), dtype=np.float64)
     np.add.at(input_weights, (-src[from_input] - 1, dst[from_input]), wts[from_input])
-    hsrc = np.array([pos[a] for a in src[~from_input].tolist()], dtype=np.int64)
+    hsrc = posarr[src[~from_input]]
     hdst, hw = dst[~from_input], wts[~from_input]
     bias = np.zeros(total)
     response = np.ones(total)

@@ -19,6 +19,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import NavtacticError
 
@@ -45,16 +47,17 @@ def genome_to_dict(genome) -> dict[str, Any]:
             for k, n in genome.nodes.items()
         ],
         "connections": [
-            {
-                "in": k[0],
-                "out": k[1],
-                "weight": c.weight,
-                "enabled": bool(c.enabled),
-                "innovation": c.innovation,
-            }
-            for k, c in genome.connections.items()
+            {"in": a, "out": b, "weight": w, "enabled": e, "innovation": i}
+            for a, b, i, w, e in _links(genome)
         ],
     }
+
+
+def _links(genome) -> list[tuple]:
+    """(in, out, innovation, weight, enabled) of each link in gene order, as Python numbers."""
+    if hasattr(genome, "link_table"):
+        return list(zip(*(a.tolist() for a in genome.link_table()), strict=True))
+    return [(k[0], k[1], c.innovation, c.weight, bool(c.enabled)) for k, c in genome.connections.items()]
 
 
 def _number(value: Any, what: str) -> float:
@@ -109,7 +112,11 @@ def genome_from_dict(data: dict, genome_type, genome_config):
         ng.activation, ng.aggregation = n["activation"], n["aggregation"]
         ng.time_constant = n.get("time_constant", 1.0)
         g.nodes[n["key"]] = ng
-    for c in data["connections"]:
+    links = data["connections"]
+    if hasattr(g, "set_links"):
+        g.set_links(*(np.array([c[k] for c in links]) for k in ("in", "out", "innovation", "weight", "enabled")))
+        return g
+    for c in links:
         cg = genome_config.connection_gene_type((c["in"], c["out"]), innovation=c["innovation"])
         cg.weight, cg.enabled = c["weight"], c["enabled"]
         g.connections[cg.key] = cg
