@@ -16,6 +16,7 @@ only what is missing; a file that does not parse or whose checksum fails is redo
 
 from __future__ import annotations
 
+import fcntl
 import functools
 import hashlib
 import json
@@ -24,7 +25,6 @@ import platform
 import shutil
 import socket
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -250,32 +250,43 @@ def policy_ready(directory: Path, train: dict) -> bool:
 
 
 def ensure_policy(cell: Cell, root: Path) -> Path:
-    """The cell's trained policy folder: reused when its training inputs match, else trained into a
-    temporary folder that is renamed into place when training has ended (a crash leaves no half policy)."""
+    """The cell's trained policy folder: reused when its training inputs match, else trained in
+    ``policies/.<train key>.training`` and renamed into place when training has ended (so no half policy
+    is ever read). A training killed midway leaves that folder with the learner's checkpoint; the next
+    run of the cell resumes from it (SB3's off-policy learners and NEAT keep checkpoints; the others,
+    or a checkpoint that cannot be resumed, start afresh). Cells of the same training inputs take turns
+    through a lock file, which the system releases when its holder dies."""
     final = root / "policies" / str(cell.train_key)
     if policy_ready(final, cell.train):
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
-    if final.exists():  # a folder whose record does not match: not ours to trust
-        shutil.rmtree(final)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{cell.train_key}.", dir=final.parent))
-    try:
-        train_policy(cell.train, tmp)
-        atomic_write_json(tmp / TRAINED, {"train": cell.train, "train_key": cell.train_key,
-                                          "versions": package_versions()})
-        try:
-            os.replace(tmp, final)
-        except OSError:  # another cell of the same training inputs finished first
-            if not policy_ready(final, cell.train):
-                raise
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    with open(final.parent / f".{cell.train_key}.lock", "a+b") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if policy_ready(final, cell.train):  # another cell trained it while this one waited
+            return final
+        if final.exists():  # a folder whose record does not match: not ours to trust
+            shutil.rmtree(final)
+        work = final.parent / f".{cell.train_key}.training"
+        resumed = False
+        if work.is_dir() and any(work.iterdir()):
+            try:
+                train_policy(cell.train, work, resume=True)
+                resumed = True
+            except NavtacticError:  # nothing to resume from, or not this learner's checkpoint
+                pass
+        if not resumed:
+            shutil.rmtree(work, ignore_errors=True)
+            work.mkdir()
+            train_policy(cell.train, work)
+        atomic_write_json(work / TRAINED, {"train": cell.train, "train_key": cell.train_key,
+                                           "versions": package_versions()})
+        os.replace(work, final)
     return final
 
 
-def train_policy(t: dict, out: Path) -> None:
-    """Train the policy of training inputs ``t`` into the empty folder ``out`` with the library's trainers.
+def train_policy(t: dict, out: Path, resume: bool = False) -> None:
+    """Train the policy of training inputs ``t`` into the empty folder ``out`` with the library's trainers
+    (``resume``: go on from the learner's checkpoint in ``out``; a learner without one raises NavtacticError).
     A cell is one process on one core: NEAT evaluates its genomes in that process (``workers`` 1; a pool
     forked inside a Ray worker, whose threads hold locks, can hang), with the same fitness as in parallel."""
     if "neat" in t["algo"]:
@@ -287,14 +298,16 @@ def train_policy(t: dict, out: Path) -> None:
         s = t["spec"]
         spec = GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
                         plus=s["plus"], reward=s["reward"])
+        if resume and not (out / "checkpoint.json").is_file():
+            raise NavtacticError(f"{out} holds no checkpoint of {t['algo']}.")
         fit_grid_policy(GridTrainJob(algo=t["algo"], seed=t["seed"], out=out, spec=spec, options=dict(t["options"]),
-                                     progress=False, **t["split"]))
+                                     progress=False, resume=resume, **t["split"]))
         return
     from navtactic.highway.train import HighwayTrainJob, train
 
     job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
                           options=dict(t["options"]), overrides=dict(t["overrides"]), simulator=t["simulator"],
-                          progress=False)
+                          progress=False, resume=resume)
     if t["algo"] == "neat":
         from navtactic.highway.neat import train_neat
 

@@ -230,3 +230,37 @@ def test_a_neat_cell_evaluates_its_genomes_in_its_own_process(monkeypatch, tmp_p
              "split": {"train_grids": 10, "test_grids": 5, "split_seed": 0}}
     train_policy(train, tmp_path)
     assert seen[0].options == {"generations": 2, "workers": 1}
+
+
+def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
+    """A cell whose training died after a checkpoint goes on from it, and ends as an uninterrupted one."""
+    from navtactic.batch.cells import expand
+    from navtactic.batch.runner import ensure_policy, train_policy
+    from navtactic.batch.schema import load_scenario
+
+    path = tmp_path / "neat.toml"
+    path.write_text(TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+                    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
+                    + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n',
+                    encoding="utf-8")
+    cell = next(c for c in expand(load_scenario(path)) if c.seed == 0)
+    plain = ensure_policy(cell, tmp_path / "plain")
+    # the same training stopped at generation 4 (its checkpoint), as a kill after a checkpoint leaves it
+    killed = tmp_path / "killed" / "policies"
+    work = killed / f".{cell.train_key}.training"
+    work.mkdir(parents=True)
+    train_policy({**cell.train, "options": {**cell.train["options"], "generations": 4}}, work)
+    assert json.loads((work / "checkpoint.json").read_text())["generation"] == 4
+    resumed = ensure_policy(cell, tmp_path / "killed")
+    assert resumed == killed / cell.train_key and not work.exists()
+    info = json.loads((resumed / "policy.json").read_text())["info"]
+    assert info["resumed"] and info["generations"] == 8
+    assert json.loads((resumed / "genome.json").read_text()) == json.loads((plain / "genome.json").read_text())
+    # a training folder without a checkpoint (killed before the first) starts afresh
+    cell1 = next(c for c in expand(load_scenario(path)) if c.seed == 1)
+    partial = killed / f".{cell1.train_key}.training"
+    partial.mkdir()
+    (partial / "partial.bin").write_bytes(b"\0")
+    fresh = ensure_policy(cell1, tmp_path / "killed")
+    assert not json.loads((fresh / "policy.json").read_text())["info"]["resumed"]
+    assert not (fresh / "partial.bin").exists() and not partial.exists()
