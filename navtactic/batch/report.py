@@ -215,7 +215,7 @@ def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
         for p in plots:
-            if p.startswith(f"plot-{scen}-{exp}.") or p.startswith(f"heatmap-{scen}-{exp}-"):
+            if p.startswith((f"plot-{scen}-{exp}.", f"heatmap-{scen}-{exp}-", f"curves-{scen}-{exp}.")):
                 lines += [f"![{p}]({p})", ""]
     lines += ["## How it was made", "", "```bash", " ".join(record.get("command", [])), "```", "",
               "Package versions: " + ", ".join(f"{k} {v}" for k, v in sorted(record.get("versions", {}).items())) + ".",
@@ -304,6 +304,107 @@ def _heatmaps(out: Path, scen: str, exp: str, rows: list[dict], metric: Metric, 
     return written
 
 
+# -- learning curves ------------------------------------------------------------------------------
+CURVE_X = (("steps", "environment steps"), ("env_steps", "environment steps"), ("grids_seen", "training grids seen"))
+"""The x axis of a training curve: the first of these columns that the curve has."""
+CURVE_Y = (("solved_rate", "test result value [%]", 100.0, 1), ("validation_return", "validation return", 1.0, 1),
+           ("return", "training episode return (mean of the last 50)", 1.0, 50))
+"""Its y axis: (column, label, scale, episodes averaged), the first column the curve has."""
+CURVE_POINTS = 100
+
+
+def read_curve(policy_dir: Path) -> tuple[str, str, np.ndarray, np.ndarray] | None:
+    """A trained policy's training curve (``curve.csv`` or ``curve.json``, as its learner wrote it) as
+    (x label, y label, x, y), or None where it has none. Rows without the y value are left out; a
+    per-episode return is averaged over the last 50 episodes."""
+    rows = None
+    if (policy_dir / "curve.json").is_file():
+        rows = json.loads((policy_dir / "curve.json").read_text(encoding="utf-8"))
+    elif (policy_dir / "curve.csv").is_file():
+        with (policy_dir / "curve.csv").open(newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    xcol = next((c for c in CURVE_X if c[0] in rows[0]), None)
+    ycol = next((c for c in CURVE_Y if c[0] in rows[0]), None)
+    if xcol is None or ycol is None:
+        return None
+    pairs = [(float(r[xcol[0]]), float(r[ycol[0]])) for r in rows if r.get(ycol[0]) not in (None, "")]
+    if not pairs:
+        return None
+    x, y = (np.array(v, dtype=float) for v in zip(*pairs, strict=True))
+    window = ycol[3]
+    if window > 1:
+        c = np.cumsum(np.r_[0.0, y])
+        lo = np.maximum(np.arange(len(y)) + 1 - window, 0)
+        y = (c[1:] - c[lo]) / (np.arange(len(y)) + 1 - lo)
+    xlabel = rows[0].get("x_label") or xcol[1]
+    if xlabel == "generation":
+        xlabel = "generations"
+    return xlabel, ycol[1], x, ycol[2] * y
+
+
+def learning_curves(out: Path, cells: list[tuple[dict, list[dict]]]) -> list[dict]:
+    """Per trained policy (and swept values) with a curve: the seeds' curves on common x points (from 0 to
+    the shortest seed's end, each seed's curve interpolated), their mean and standard deviation."""
+    groups: dict[tuple, list[str]] = {}
+    for cell, _rows in cells:
+        if cell.get("train_key"):
+            keys = groups.setdefault(group_key(cell), [])
+            if cell["train_key"] not in keys:
+                keys.append(cell["train_key"])
+    found = []
+    for (scen, exp, policy, params), keys in groups.items():
+        curves = [c for c in (read_curve(out / "policies" / k) for k in keys) if c is not None]
+        if not curves:
+            continue
+        end = min(float(c[2][-1]) for c in curves)
+        xs = np.linspace(min(float(c[2][0]) for c in curves), end, CURVE_POINTS)
+        ys = np.array([np.interp(xs, c[2], c[3]) for c in curves])
+        found.append({"scenario": scen, "experiment": exp, "policy": policy, "params": params, "x_label": curves[0][0],
+                      "y_label": curves[0][1], "seeds": len(curves), "x": xs, "mean": ys.mean(axis=0),
+                      "std": ys.std(axis=0)})
+    return found
+
+
+def _curve_files(out: Path, curves: list[dict]) -> list[str]:
+    """curves-<scenario>-<experiment>.csv and .png: one line per policy, mean ± std over its seeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    by_exp: dict[tuple[str, str], list[dict]] = {}
+    for c in curves:
+        by_exp.setdefault((c["scenario"], c["experiment"]), []).append(c)
+    for (scen, exp), cs in by_exp.items():
+        rows = [{"policy": c["policy"], "params": c["params"], "seeds": c["seeds"], "x_label": c["x_label"],
+                 "y_label": c["y_label"], "x": _round(x), "mean": _round(m), "std": _round(sd)}
+                for c in cs for x, m, sd in zip(c["x"], c["mean"], c["std"], strict=True)]
+        name = f"curves-{scen}-{exp}"
+        atomic_write_text(out / f"{name}.csv", _csv(CURVE_FIELDS, rows))
+        panels = list(dict.fromkeys((c["x_label"], c["y_label"]) for c in cs))
+        fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.6), squeeze=False)
+        for ax, (xl, yl) in zip(axes[0], panels, strict=True):
+            for c in (c for c in cs if (c["x_label"], c["y_label"]) == (xl, yl)):
+                ax.plot(c["x"], c["mean"], label=f"{_label(c)} ({c['seeds']} seeds)")
+                ax.fill_between(c["x"], c["mean"] - c["std"], c["mean"] + c["std"], alpha=0.2)
+            ax.set_xlabel(xl)
+            ax.set_ylabel(yl)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle(f"{scen} / {exp}: training curves, mean ± std over seeds", fontsize=10)
+        fig.tight_layout()
+        atomic_write(out / f"{name}.png", lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        plt.close(fig)
+        written += [f"{name}.png"]
+    return written
+
+
+CURVE_FIELDS = ["policy", "params", "seeds", "x_label", "y_label", "x", "mean", "std"]
+
+
 def build_report(out: str | Path, plots: bool = True) -> dict:
     """Rebuild episodes.csv, summary.csv, summary.md and the plots of ``out`` from its stored rows."""
     out = Path(out)
@@ -312,7 +413,7 @@ def build_report(out: str | Path, plots: bool = True) -> dict:
     atomic_write_text(out / "episodes.csv", _csv(fields, episodes))
     summary = summarise(cells)
     atomic_write_text(out / "summary.csv", _csv(SUMMARY_FIELDS, summary))
-    written = _plots(out, summary) if plots else []
+    written = _plots(out, summary) + _curve_files(out, learning_curves(out, cells)) if plots else []
     text = markdown(record, summary, written)
     atomic_write_text(out / "summary.md", text)
     return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "markdown": text}

@@ -120,3 +120,44 @@ def test_thesis_sweeps_quote_the_thesis_for_every_cell():
     assert figures[(150, 200)] == pytest.approx(0.8432)  # the thesis's default, in bold in Table 4.6
     values = sorted({round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in t416})
     assert values == sorted([45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24])
+
+
+def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
+    """curves-*.csv holds, per policy, the mean and std of its seeds' curves on common points; the plot
+    is drawn from it, and policies without a curve (A*) have none."""
+    from navtactic.batch.report import CURVE_POINTS, read_curve
+
+    out, cells = stored(tmp_path, lambda c: grid_rows([True, False]))
+    seeds_of = {}
+    for c in cells:
+        if c.train_key is None:
+            continue
+        d = out / "policies" / c.train_key
+        d.mkdir(parents=True, exist_ok=True)
+        slope = 0.01 * (1 + c.seed) * (1 + c.params["options.hidden.0"] / 10)
+        with (d / "curve.csv").open("w", encoding="utf-8") as f:  # as the grid learners write it
+            f.write("grids_seen,solved_rate,fitness\n" + "".join(
+                f"{x},{'' if x == 150 else slope * x / 10},0\n" for x in range(0, 1001 + 100 * c.seed, 50)))
+        seeds_of.setdefault(json.dumps(c.params, sort_keys=True), []).append(slope)
+    build_report(out)
+    with (out / "curves-syn-g.csv").open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert {r["policy"] for r in rows} == {"dqn"} and len(rows) == 4 * CURVE_POINTS
+    assert {r["x_label"] for r in rows} == {"training grids seen"}
+    for params, slopes in seeds_of.items():
+        mine = [r for r in rows if r["params"] == params]
+        assert float(mine[-1]["x"]) == 1000.0  # the shortest seed's end
+        for r in mine[::17]:
+            x = float(r["x"])
+            expected = [100 * s * x / 10 for s in slopes]  # in percent
+            assert float(r["mean"]) == pytest.approx(sum(expected) / 2, abs=1e-4)
+            assert float(r["std"]) == pytest.approx(abs(expected[0] - expected[1]) / 2, abs=1e-4)
+    assert (out / "curves-syn-g.png").stat().st_size > 1000
+    assert "curves-syn-g.png" in (out / "summary.md").read_text(encoding="utf-8")
+    # an SB3 curve (one row per training episode): the return is averaged over the last 50 episodes
+    d = tmp_path / "sb3"
+    d.mkdir()
+    (d / "curve.json").write_text(json.dumps([{"steps": 10 * i, "return": float(i % 2), "collision": False}
+                                              for i in range(1, 201)]))
+    xl, yl, x, y = read_curve(d)
+    assert xl == "environment steps" and "last 50" in yl and x[0] == 10 and y[0] == 1.0 and y[-1] == 0.5
