@@ -68,7 +68,8 @@ def parse_settings(items: list[str]) -> dict:
 @grid_app.command("train")
 def grid_train(
     algo: Annotated[str, typer.Option(help="Learner: dqn (our best DQN), dqn-thesis (Algorithm 1 as written), "
-                                           "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config).")],
+                                           "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config), "
+                                           "hyperneat (a CPPN painting the weights on the grid's geometry).")],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar, curve and plot.")],
     seed: Annotated[int, typer.Option(help="Seed of the learner (weights, exploration, evolution).")] = 0,
     train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,

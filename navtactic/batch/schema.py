@@ -53,7 +53,7 @@ from navtactic.batch.anchors import ANCHORS
 from navtactic.errors import NavtacticError
 
 GRID_ALGOS = {"dqn": "updates", "dqn-thesis": "epochs", "neat": "generations", "neat-thesis": "generations",
-              "astar": None}
+              "hyperneat": "generations", "astar": None}
 """Grid policies and the option their ``budget`` sets (``astar``: the A* oracle, nothing to train)."""
 HIGHWAY_ALGOS = {"sac": "steps", "td3": "steps", "ppo": "steps", "dqn": "steps", "dqn-meta": "steps",
                  "neat": "generations", "idm": None, "lane": None}

@@ -23,6 +23,7 @@ TRAINERS: dict[str, str] = {
     "dqn-thesis": "navtactic.grid.dqn:train_thesis",
     "neat": "navtactic.grid.neat:train_neat",
     "neat-thesis": "navtactic.grid.neat:train_neat",
+    "hyperneat": "navtactic.grid.neat:train_neat",
 }
 
 

@@ -33,16 +33,21 @@ from navtactic.learn.neat.core import (  # noqa: F401  (CHECKPOINT, read_checkpo
     evolve,
     read_checkpoint,
 )
-from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
+from navtactic.learn.neat.evaluator import CompiledNet, compile_genome, net_from_dict
 
 GENOME = "genome.json"
+CPPN = "cppn.json"
 OPTIONS = {**CORE_OPTIONS, "encoding": "thesis", "train_sample": 0}
 """Every option of the grid's NEAT learners with the defaults of ``neat-thesis``."""
 ALGOS = {
     "neat": {"shipped_config": "fast.cfg", "options": {"encoding": "ego", "train_sample": 1500}},
     "neat-thesis": {"shipped_config": "thesis.cfg", "options": {}},
+    "hyperneat": {"shipped_config": "hyperneat.cfg",
+                  "options": {"encoding": "ego", "train_sample": 1500, "substrate_hidden": 0,
+                              "hidden_activation": "sigmoid"}},
 }
-"""Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults."""
+"""Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults (keys
+beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)."""
 
 
 # -- the policy -----------------------------------------------------------------------------------
@@ -131,7 +136,7 @@ class FitnessPool:
 # -- options --------------------------------------------------------------------------------------
 def resolve_options(algo: str, options: dict) -> dict:
     """The learner's defaults under the given options, checked."""
-    unknown = sorted(set(options) - set(OPTIONS))
+    unknown = sorted(set(options) - set(OPTIONS) - set(ALGOS[algo]["options"]))
     if unknown:
         raise NavtacticError(f"{algo} does not take {', '.join(unknown)}.")
     opts = {**OPTIONS, **ALGOS[algo]["options"], **options}
@@ -201,8 +206,14 @@ class GridNeatTask:
 def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray) -> Evolution:
     """The NEAT core's run for a grid job (fresh, or from its checkpoint with ``job.resume``)."""
     def make_task(opts: dict) -> GridNeatTask:
-        return GridNeatTask(Encoding(world, opts["encoding"]), train_idx, test_idx, job.seed, opts["train_sample"],
-                            opts["workers"])
+        encoding = Encoding(world, opts["encoding"])
+        if job.algo == "hyperneat":
+            from navtactic.grid.hyperneat import HyperNeatTask, Substrate
+
+            substrate = Substrate.of(encoding, opts["substrate_hidden"], opts["hidden_activation"])
+            return HyperNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"],
+                                 substrate)
+        return GridNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"])
 
     return Evolution(out=Path(job.out), seed=job.seed, algo=job.algo, opts=resolve_options(job.algo, job.options),
                      given=set(job.options), identity={"split": job.split_config(), "grid_spec": job.spec.to_dict()},
@@ -211,8 +222,16 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
 
 
 def grid_policy(run: Evolution, job) -> NeatPolicy:
-    """The run's best genome (by its fitness on all training grids) as a policy."""
-    return NeatPolicy(job.algo, job.spec, run.best_genome(), run.opts["encoding"],
+    """The run's best genome (by its fitness on all training grids) as a policy; HyperNEAT's is the network
+    its best CPPN paints (the CPPN itself is written as ``cppn.json``)."""
+    genome = run.best_genome()
+    substrate = getattr(run.task, "substrate", None)
+    if substrate is not None:
+        genome_io.save_genome_file(Path(job.out) / CPPN, genome, genome["num_inputs"], "cppn",
+                                   run.task.num_outputs)
+        best = run.pop.best_genome
+        genome = substrate.genome_dict(compile_genome(best, run.config.genome_config), best.fitness)
+    return NeatPolicy(job.algo, job.spec, genome, run.opts["encoding"],
                       {k: v for k, v in run.opts.items() if k != "workers"})
 
 

@@ -24,8 +24,10 @@ NEAT_SWEEPS = {
 }
 """Tables 4.16-4.19: test result value in % of one run per parameter value after 1,000 generations."""
 
-FINAL_RESULT = {"dqn": (DQN_FINAL["test"], "thesis R1001"), "neat": (NEAT_FINAL["test"], "thesis final run")}
-"""The thesis's final test result of each learner family (``dqn``, ``dqn-thesis``: dqn), for curves."""
+FINAL_RESULT = {"dqn": (DQN_FINAL["test"], "thesis R1001"), "neat": (NEAT_FINAL["test"], "thesis final run"),
+                "hyperneat": (NEAT_FINAL["test"], "thesis's final NEAT run")}
+"""The thesis's final test result of each learner family (``dqn``, ``dqn-thesis``: dqn), for curves; HyperNEAT,
+which the thesis proposes (5.5) but did not run, is set beside its NEAT."""
 
 
 def final_result(algo: str) -> tuple[float, str] | None:

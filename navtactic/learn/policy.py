@@ -37,6 +37,7 @@ LOADERS: dict[tuple[str, str], str] = {
     ("grid", "dqn-thesis"): "navtactic.grid.dqn:load",
     ("grid", "neat"): "navtactic.grid.neat:load",
     ("grid", "neat-thesis"): "navtactic.grid.neat:load",
+    ("grid", "hyperneat"): "navtactic.grid.neat:load",
     **{("highway", kind): "navtactic.highway.train:load" for kind in ("sac", "td3", "ppo", "dqn", "dqn-meta")},
     ("highway", "neat"): "navtactic.highway.neat:load",
 }

@@ -239,6 +239,7 @@ class Evolution:
             if path is None:  # a shipped file is written for one input count; the task decides
                 path = shipped_config
                 overrides.setdefault("GridGenome", {}).setdefault("num_inputs", str(n_inputs))
+                overrides["GridGenome"].setdefault("num_outputs", str(n_outputs))
             # the run goes on from the resolved text, so a resumed run reads exactly what this one read
             self.text = config_text(load_config(path, n_inputs, overrides, n_outputs))
             self.config = config_from_text(self.text, n_inputs, str(path), n_outputs)
