@@ -292,6 +292,33 @@ class ThesisReproduction(neat.DefaultReproduction):
             child.mutate_genes(genome_config)
 
 
+def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndarray]:
+    """The attribute mutation of link genes (weights ``w``, changed in place, and enabled flags) with the
+    draws from the genome config's generator ``c.rng``: neat-python's distributions, all links at once."""
+    n, rng = len(w), c.rng
+    r = rng.random(n)
+    perturb = r < c.weight_mutate_rate
+    replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+    w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+                         c.weight_min_value, c.weight_max_value)
+    k = int(replace.sum())
+    if k:
+        kind = c.weight_init_type.lower()
+        if "gauss" in kind or "normal" in kind:
+            w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k), c.weight_min_value,
+                                 c.weight_max_value)
+        else:
+            lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
+            hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
+            w[replace] = rng.uniform(lo, hi, k)
+    to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
+    to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
+    if to_false > 0 or to_true > 0:
+        flip, coin = rng.random(n), rng.random(n)
+        en = np.where(flip < np.where(en, to_false, to_true), coin < 0.5, en)
+    return w, en
+
+
 class ObjectGenome(neat.DefaultGenome):
     """neat-python's genome with one Python object per gene, made faster for genomes of 576 and more
     links; the reference that :class:`GridGenome` (genes in arrays) equals run for run.
@@ -430,56 +457,31 @@ class ObjectGenome(neat.DefaultGenome):
                 self.nodes[k].activation = config.output_activation
 
     def _mutate_links(self, genes: list, c) -> None:
-        n, rng = len(genes), c.rng
+        n = len(genes)
         w = np.fromiter((g.weight for g in genes), dtype=np.float64, count=n)
-        r = rng.random(n)
-        perturb = r < c.weight_mutate_rate
-        replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-        w[perturb] = np.clip(
-            w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
-            c.weight_min_value,
-            c.weight_max_value,
-        )
-        k = int(replace.sum())
-        if k:
-            kind = c.weight_init_type.lower()
-            if "gauss" in kind or "normal" in kind:
-                w[replace] = np.clip(
-                    rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
-                    c.weight_min_value,
-                    c.weight_max_value,
-                )
-            else:
-                lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
-                hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
-                w[replace] = rng.uniform(lo, hi, k)
-        for g, v in zip(genes, w.tolist(), strict=True):
-            g.weight = v
-        to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
-        to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
-        if to_false > 0 or to_true > 0:
-            flip, coin = rng.random(n).tolist(), rng.random(n).tolist()
-            for g, f, h in zip(genes, flip, coin, strict=True):
-                if f < (to_false if g.enabled else to_true):
-                    g.enabled = h < 0.5
+        en = np.fromiter((g.enabled for g in genes), dtype=bool, count=n)
+        w, en = mutated_links(w, en, c)
+        for g, v, e in zip(genes, w.tolist(), en.tolist(), strict=True):
+            g.weight, g.enabled = v, e
 
     def arrays(self):
         """Sorted gene keys with their values, cached until the genome changes."""
         cached = getattr(self, "_arrays", None)
         if cached is None:
-            nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
-            nodes = [self.nodes[k] for k in nk.tolist()]
-            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(
-                -1, 3
-            )
-            ns = [(n.activation, n.aggregation) for n in nodes]
             ck = sorted(self.connections)
             code = np.array([((a + (1 << 20)) << 40) + b for a, b in ck], dtype=np.int64)
             cv = np.array(
                 [[self.connections[k].weight, self.connections[k].enabled] for k in ck], dtype=np.float64
             ).reshape(-1, 2)
-            cached = self._arrays = (nk, nv, ns, code, cv)
+            cached = self._arrays = (*self.node_arrays(), code, cv)
         return cached
+
+    def node_arrays(self):
+        """Sorted node keys, their (bias, response, time constant) and (activation, aggregation)."""
+        nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
+        nodes = [self.nodes[k] for k in nk.tolist()]
+        nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
+        return nk, nv, [(n.activation, n.aggregation) for n in nodes]
 
     def distance(self, other, config):
         """Same value as ``DefaultGenome.distance`` (up to summation order)."""
@@ -611,32 +613,8 @@ class GridGenome(ObjectGenome):
 
     # -- mutation --------------------------------------------------------------------------------
     def mutate_genes(self, config) -> None:
-        c, n = config, len(self.w)
-        if n:
-            rng = c.rng
-            w = self.w.copy()
-            r = rng.random(n)
-            perturb = r < c.weight_mutate_rate
-            replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-            w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
-                                 c.weight_min_value, c.weight_max_value)
-            k = int(replace.sum())
-            if k:
-                kind = c.weight_init_type.lower()
-                if "gauss" in kind or "normal" in kind:
-                    w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k),
-                                         c.weight_min_value, c.weight_max_value)
-                else:
-                    lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
-                    hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
-                    w[replace] = rng.uniform(lo, hi, k)
-            en = self.en
-            to_false = c.enabled_mutate_rate + c.enabled_rate_to_false_add
-            to_true = c.enabled_mutate_rate + c.enabled_rate_to_true_add
-            if to_false > 0 or to_true > 0:
-                flip, coin = rng.random(n), rng.random(n)
-                en = np.where(flip < np.where(en, to_false, to_true), coin < 0.5, en)
-            self.w, self.en = w, en
+        if len(self.w):
+            self.w, self.en = mutated_links(self.w.copy(), self.en, config)
         self.changed()
         for ng in self.nodes.values():
             ng.mutate(config)
@@ -741,14 +719,10 @@ class GridGenome(ObjectGenome):
         """:meth:`ObjectGenome.arrays` from the link table."""
         cached = self._arrays
         if cached is None:
-            nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
-            nodes = [self.nodes[k] for k in nk.tolist()]
-            nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
-            ns = [(n.activation, n.aggregation) for n in nodes]
             code = ((self.src + (1 << 20)) << 40) + self.dst
             order = np.argsort(code)
             cv = np.stack([self.w[order], self.en[order].astype(np.float64)], axis=1).reshape(-1, 2)
-            cached = self._arrays = (nk, nv, ns, code[order], cv)
+            cached = self._arrays = (*self.node_arrays(), code[order], cv)
         return cached
 
 
