@@ -26,8 +26,9 @@ import shutil
 import socket
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -260,8 +261,7 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
     if policy_ready(final, cell.train):
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
-    with open(final.parent / f".{cell.train_key}.lock", "a+b") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with _locked(final.parent / f".{cell.train_key}.lock"):
         if policy_ready(final, cell.train):  # another cell trained it while this one waited
             return final
         if final.exists():  # a folder whose record does not match: not ours to trust
@@ -282,6 +282,28 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
                                            "versions": package_versions()})
         os.replace(work, final)
     return final
+
+
+@contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the file ``path`` (made if missing), and remove the file before letting go,
+    so no lock file stays behind. A waiter whose file was removed meanwhile takes the lock again on the file
+    now at ``path``; the system releases the lock of a holder that dies, whose file the next holder removes."""
+    while True:
+        f = open(path, "a+b")  # noqa: SIM115 - held across the yield
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            current = os.fstat(f.fileno()).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            current = False
+        if current:
+            break
+        f.close()
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        f.close()
 
 
 def train_policy(t: dict, out: Path, resume: bool = False) -> None:

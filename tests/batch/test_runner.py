@@ -264,3 +264,4 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     fresh = ensure_policy(cell1, tmp_path / "killed")
     assert not json.loads((fresh / "policy.json").read_text())["info"]["resumed"]
     assert not (fresh / "partial.bin").exists() and not partial.exists()
+    assert sorted(p.name for p in killed.iterdir()) == sorted([cell.train_key, cell1.train_key])  # no lock left
