@@ -186,8 +186,28 @@ def _label(row: dict) -> str:
     return row["policy"] + "".join(f" {short_key(k)}={format_value(v)}" for k, v in params.items())
 
 
-def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
-    """summary.md: a table per experiment, the thesis's figure beside ours, how the batch was made."""
+def training_minutes(out: Path, cells: list[tuple[dict, list[dict]]]) -> dict[tuple, list[float]]:
+    """Per trained policy (and swept values): the minutes each of its seeds' training took, from the
+    ``train_seconds`` that the learner recorded in its policy folder (a policy trained once and reused by a
+    later batch keeps its own time)."""
+    found: dict[tuple, list[float]] = {}
+    for cell, _rows in cells:
+        key = cell.get("train_key")
+        if not key:
+            continue
+        try:
+            seconds = json.loads((out / "policies" / key / "policy.json").read_text(encoding="utf-8"))["train_seconds"]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        minutes = found.setdefault(group_key(cell), {})
+        minutes.setdefault(key, float(seconds) / 60.0)
+    return {k: list(v.values()) for k, v in found.items()}
+
+
+def markdown(record: dict, summary: list[dict], plots: list[str],
+             training: dict[tuple, list[float]] | None = None) -> str:
+    """summary.md: a table per experiment, the thesis's figure beside ours, the training minutes of each
+    trained policy, how the batch was made."""
     lines = [f"# Batch results: {', '.join(sorted(record['scenarios']))}", "",
              "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
              "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
@@ -214,6 +234,12 @@ def markdown(record: dict, summary: list[dict], plots: list[str]) -> str:
             cells.append(anchor)
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
+        times = [(_label(next(iter(by_metric.values()))), (training or {}).get((scen, exp, policy, params)))
+                 for (policy, params), by_metric in policies.items()]
+        times = [(label, m) for label, m in times if m]
+        if times:
+            lines += ["Training minutes per seed (mean ± std over seeds, as each learner recorded them): " + "; ".join(
+                f"{label} {np.mean(m):.1f} ± {np.std(m):.1f}" for label, m in times) + ".", ""]
         for p in plots:
             if p.startswith((f"plot-{scen}-{exp}.", f"heatmap-{scen}-{exp}-", f"curves-{scen}-{exp}.")):
                 lines += [f"![{p}]({p})", ""]
@@ -414,7 +440,7 @@ def build_report(out: str | Path, plots: bool = True) -> dict:
     summary = summarise(cells)
     atomic_write_text(out / "summary.csv", _csv(SUMMARY_FIELDS, summary))
     written = _plots(out, summary) + _curve_files(out, learning_curves(out, cells)) if plots else []
-    text = markdown(record, summary, written)
+    text = markdown(record, summary, written, training_minutes(out, cells))
     atomic_write_text(out / "summary.md", text)
     return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "markdown": text}
 

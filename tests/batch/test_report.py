@@ -161,3 +161,17 @@ def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
                                               for i in range(1, 201)]))
     xl, yl, x, y = read_curve(d)
     assert xl == "environment steps" and "last 50" in yl and x[0] == 10 and y[0] == 1.0 and y[-1] == 0.5
+
+
+def test_training_minutes_come_from_each_seeds_policy_record(tmp_path):
+    """summary.md gives each trained policy's training minutes, mean ± std over its seeds, from the
+    ``train_seconds`` in its policy folders; a policy without a record (A*) gets none."""
+    out, cells = stored(tmp_path, lambda c: grid_rows([True]))
+    for c in cells:
+        if c.train_key is not None and c.params == {"options.hidden.0": 20, "options.hidden.1": 100}:
+            d = out / "policies" / c.train_key
+            d.mkdir(parents=True, exist_ok=True)
+            atomic_write_json(d / "policy.json", {"train_seconds": 60.0 * (1 + 2 * c.seed)})  # 1 and 3 minutes
+    md = build_report(out, plots=False)["markdown"]
+    line = next(ln for ln in md.splitlines() if ln.startswith("Training minutes"))
+    assert line.endswith(": dqn hidden.0=20 hidden.1=100 2.0 ± 1.0.")
