@@ -55,7 +55,8 @@ def test_ego_substrate_paints_known_weights(world):
     k = window.index((0, 1))
     assert sub.inputs[k].tolist() == [0.0, 1 / 3, 0.0]
     # the painted network plays: its outputs are the biases plus the active inputs' weights
-    net = sub.network(painter)
+    net, links = sub.network(painter)
+    assert links == len(got)
     x = np.zeros((1, 144))
     x[0, k] = 1.0
     x[0, 48 + 5] = 1.0  # a minus somewhere in the window

@@ -140,9 +140,10 @@ class Substrate:
         keep = w != 0.0
         return nodes, src[:-n_nodes][keep], dst[:-n_nodes][keep], w[keep]
 
-    def network(self, cppn: CompiledNet) -> CompiledNet:
+    def network(self, cppn: CompiledNet) -> tuple[CompiledNet, int]:
+        """The painted network, compiled for the grid's evaluator, and its number of expressed links."""
         nodes, src, dst, w = self.paint(cppn)
-        return compile_arrays(len(self.inputs), [0, 1, 2, 3], nodes, src, dst, w)
+        return compile_arrays(len(self.inputs), [0, 1, 2, 3], nodes, src, dst, w), len(w)
 
     def genome_dict(self, cppn: CompiledNet, fitness: float | None = None) -> dict:
         """The painted network as a genome dict (``genome.json``), so it loads and plays like a NEAT policy."""
@@ -165,11 +166,10 @@ class HyperNeatTask(GridNeatTask):
         self.num_inputs, self.num_outputs = CPPN_INPUTS, substrate.cppn_outputs
 
     def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
-        return super().fitness([self.substrate.network(n) for n in nets], generation)
+        return super().fitness([self.substrate.network(n)[0] for n in nets], generation)
 
     def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
-        nodes, src, dst, w = self.substrate.paint(net)
-        full, row = super().judge(compile_arrays(len(self.substrate.inputs), [0, 1, 2, 3], nodes, src, dst, w),
-                                  generation, fitness)
-        return full, {**row, "substrate_links": len(w)}
+        painted, links = self.substrate.network(net)
+        full, row = super().judge(painted, generation, fitness)
+        return full, {**row, "substrate_links": links}
 

@@ -54,9 +54,12 @@ beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)
 class NeatPolicy:
     """A NEAT genome as a grid policy: argmax of the network's four outputs."""
 
-    def __init__(self, kind: str, spec: GridSpec, genome: dict, encoding: str, config: dict | None = None) -> None:
+    def __init__(self, kind: str, spec: GridSpec, genome: dict, encoding: str, config: dict | None = None,
+                 cppn: dict | None = None) -> None:
         self.kind, self.spec, self.genome, self.encoding_name = kind, spec, genome, encoding
         self.config = dict(config or {})
+        self.cppn = cppn
+        """HyperNEAT: the CPPN genome dict that painted ``genome`` (saved as ``cppn.json``); None for NEAT."""
         self.net = net_from_dict(genome)
         self._encoding: Encoding | None = None
 
@@ -72,6 +75,9 @@ class NeatPolicy:
     def save(self, directory: Path) -> None:
         directory = Path(directory)
         genome_io.save_genome_file(directory / GENOME, self.genome, self.net.num_inputs, self.encoding_name)
+        if self.cppn is not None:
+            genome_io.save_genome_file(directory / CPPN, self.cppn, self.cppn["num_inputs"], "cppn",
+                                       self.cppn["num_outputs"])
         from navtactic.learn.neat.report import write_network_reports
 
         write_network_reports(self.genome, self.net.num_inputs, directory)
@@ -223,16 +229,15 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
 
 def grid_policy(run: Evolution, job) -> NeatPolicy:
     """The run's best genome (by its fitness on all training grids) as a policy; HyperNEAT's is the network
-    its best CPPN paints (the CPPN itself is written as ``cppn.json``)."""
-    genome = run.best_genome()
+    its best CPPN paints, and carries the CPPN."""
+    genome, cppn = run.best_genome(), None
     substrate = getattr(run.task, "substrate", None)
     if substrate is not None:
-        genome_io.save_genome_file(Path(job.out) / CPPN, genome, genome["num_inputs"], "cppn",
-                                   run.task.num_outputs)
+        cppn = {**genome, "num_outputs": run.task.num_outputs}
         best = run.pop.best_genome
         genome = substrate.genome_dict(compile_genome(best, run.config.genome_config), best.fitness)
     return NeatPolicy(job.algo, job.spec, genome, run.opts["encoding"],
-                      {k: v for k, v in run.opts.items() if k != "workers"})
+                      {k: v for k, v in run.opts.items() if k != "workers"}, cppn)
 
 
 def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray):
