@@ -147,29 +147,6 @@ def grid_eval(
          f"{sidecar['kind']} policy {model} on the {split} grids\n{format_table({split: metrics})}")
 
 
-@grid_app.command("neat-sweep")
-def grid_neat_sweep(
-    table: Annotated[str, typer.Option(help="Thesis table to rerun: 4.16, 4.17, 4.18 or 4.19.")],
-    out: Annotated[Path, typer.Option(help="Folder for one run per value and seed, and the summary.")],
-    seeds: Annotated[int, typer.Option(help="Seeds per value (0, 1, ...).")] = 3,
-    generations: Annotated[int, typer.Option(help="Generations per run (thesis: 1,000).")] = 1000,
-    train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,
-    workers: Annotated[int, typer.Option(help="Processes evaluating genomes.")] = 2,
-    as_json: JsonFlag = False,
-) -> None:
-    """The thesis's single-parameter NEAT experiments with neat-thesis over several seeds (finished runs are reused)."""
-    from navtactic.grid.job import GridTrainJob
-    from navtactic.grid.neat_sweep import run_sweep
-
-    for name, value in (("--seeds", seeds), ("--generations", generations), ("--train-grids", train_grids),
-                        ("--workers", workers)):
-        positive(name, value)
-    job = GridTrainJob(algo="neat-thesis", seed=0, out=out, train_grids=train_grids, progress=False,
-                       options={"workers": workers, "checkpoint_every": 50})
-    r = run_sweep(table, list(range(seeds)), generations, out, job)
-    emit({k: v for k, v in r.items() if k != "markdown"}, as_json, r["markdown"])
-
-
 @grid_app.command("info")
 def grid_info(
     grid_size: Annotated[int, typer.Option(help="Grid side length including the border wall.")] = 6,

@@ -212,22 +212,6 @@ def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
     assert float(rows[-1]["fitness"]) > float(rows[0]["fitness"])
 
 
-@pytest.mark.slow
-def test_sweep_reads_back_finished_runs(tmp_path):
-    from navtactic.grid.neat_sweep import run_sweep
-
-    job = small_job(tmp_path, generations=1, algo="neat-thesis")
-    first = run_sweep("4.18", [0, 1], 1, tmp_path, job)
-    mtimes = {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}
-    second = run_sweep("4.18", [0, 1], 1, tmp_path, job)
-    assert first["rows"] == second["rows"] and len(mtimes) == 10
-    assert mtimes == {p: p.stat().st_mtime for p in tmp_path.glob("*/genome.json")}
-    # a run killed after its checkpoint (no sidecar yet) is resumed, not refused
-    (tmp_path / "4.18-0.3-seed1" / "policy.json").unlink()
-    third = run_sweep("4.18", [0, 1], 1, tmp_path, job)
-    assert third["rows"] == first["rows"]
-
-
 def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_path):
     from navtactic.grid.neat import _sample
 

@@ -66,6 +66,23 @@ def _neat_table(table: str) -> Callable[[dict], Figure | None]:
     return figure
 
 
+_RESPONSE_RANGES = [(4.9, 4.9), (1.0, 4.9), (4.9, 6.0), (1.0, 6.0)]
+"""Table 4.17's MinActivationA-MaxActivationA columns (neat-python's response range), in order."""
+
+
+def _table_4_17(cell: dict) -> Figure | None:
+    settings = dict(s.split("=", 1) for s in _options(cell).get("neat_set") or [])
+    try:
+        lo, hi = float(settings["GridGenome.response_min_value"]), float(settings["GridGenome.response_max_value"])
+    except (KeyError, ValueError):
+        return None
+    match = next((i for i, (a, b) in enumerate(_RESPONSE_RANGES) if abs(a - lo) < 1e-9 and abs(b - hi) < 1e-9), None)
+    if match is None:
+        return None
+    return {"metric": "result_value", "mean": thesis.NEAT_SWEEPS["4.17"][match] / 100, "std": None,
+            "label": "thesis Table 4.17 (one run, 1,000 generations)"}
+
+
 def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[[dict], Figure | None]:
     return lambda cell: {"metric": metric, "mean": mean, "std": std, "label": label}
 
@@ -76,6 +93,7 @@ ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
     "thesis-4.6": _table_4_6,
     "thesis-4.13": _fixed("result_value", thesis.DQN_FINAL["test"], None, "thesis Table 4.13 (R1001)"),
     "thesis-4.16": _neat_table("4.16"),
+    "thesis-4.17": _table_4_17,
     "thesis-4.18": _neat_table("4.18"),
     "thesis-4.19": _neat_table("4.19"),
     "thesis-4.24": _fixed("result_value", thesis.NEAT_FINAL["test"], None,

@@ -120,6 +120,22 @@ def test_thesis_sweeps_quote_the_thesis_for_every_cell():
     assert figures[(150, 200)] == pytest.approx(0.8432)  # the thesis's default, in bold in Table 4.6
     values = sorted({round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in t416})
     assert values == sorted([45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24])
+    from navtactic.grid.thesis import NEAT_SWEEPS
+
+    for table, n in (("4.17", 4), ("4.18", 5), ("4.19", 6)):
+        mine = [c for c in cells if c.experiment == f"table-{table.replace('.', '-')}"]
+        assert len(mine) == n * 3
+        figures = {round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in mine}
+        assert figures == set(NEAT_SWEEPS[table]), table
+    # Table 4.20's default column is one training per seed, shared by the four NEAT tables
+    default = {"GridGenome.node_add_prob=0.03", "GridGenome.response_min_value=4.9",
+               "GridGenome.response_max_value=4.9", "ThesisReproduction.survival_threshold=0.2",
+               "ThesisReproduction.young_age_fitness_boost=1.1"}
+    defaults = {c.experiment: c.train_key for c in cells
+                if c.seed == 0 and default <= set(c.train["options"].get("neat_set", []))}
+    assert len(defaults) == 4 and len(set(defaults.values())) == 1
+    assert anchor_figure("thesis-4.17", {"train": {"options": {"neat_set": [
+        "GridGenome.response_min_value=1.0", "GridGenome.response_max_value=5.0"]}}}) is None
 
 
 def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
