@@ -123,3 +123,51 @@ def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path
     assert all(torch.equal(first[k], last[k]) for k in first)
     second = torch.load(tmp_path / "1" / "qnet.pt", weights_only=True)
     assert not all(torch.equal(first[k], second[k]) for k in first)
+
+
+def _tiny_dnn_steps(kind: str, fit_reset: bool, steps: int = 5) -> list[torch.Tensor]:
+    """The weights of a small thesis-shaped network after a few one-sample steps of ``kind``."""
+    from navtactic.grid.dqn import TinyDnnFit, _optimizer, build_net
+    from navtactic.grid.world import GridSpec
+
+    torch.manual_seed(3)
+    net = build_net(GridSpec(), {"hidden": [8, 6]})
+    opt = TinyDnnFit(net.parameters(), kind, 0.01) if fit_reset else _optimizer(kind, net.parameters(), 0.01)
+    x = torch.zeros((1, 144))
+    x[0, [7, 36 + 1, 72 + 20, 108 + 15]] = 1.0
+    for i in range(steps):
+        out = net(x)
+        target = out.detach().clone()
+        target[0, i % 4] = -10.0 if i % 2 else 10.0
+        opt.zero_grad()
+        torch.nn.functional.mse_loss(out, target).backward()
+        opt.step()
+    return [p.detach().clone() for p in net.parameters()]
+
+
+def test_tiny_dnn_fit_clears_the_optimiser_state_every_step():
+    """tiny-dnn's fit resets the optimiser on every call: momentum becomes plain gradient descent, adagrad
+    a sign step of alpha, Adam's bias-correction powers fall once per weight and bias vector."""
+    from navtactic.errors import NavtacticError
+    from navtactic.grid.dqn import THESIS_DEFAULTS, TinyDnnFit, _config
+
+    with pytest.raises(NavtacticError, match="fit_reset takes true or false, not 1"):
+        _config(THESIS_DEFAULTS, {"fit_reset": 1}, "dqn-thesis")
+    sgd = _tiny_dnn_steps("sgd", False)
+    assert all(torch.equal(a, b) for a, b in zip(_tiny_dnn_steps("momentum", True), sgd, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(_tiny_dnn_steps("momentum", False), sgd, strict=True))
+    p = torch.nn.Parameter(torch.tensor([0.5, -0.2, 0.0]))
+    p.grad = torch.tensor([2.0, -0.3, 0.0])
+    adagrad = TinyDnnFit([p], "adagrad", 0.01)
+    adagrad.step()
+    assert p.detach().tolist() == pytest.approx([0.49, -0.19, 0.0], abs=1e-6)
+    q = [torch.nn.Parameter(torch.ones(2)) for _ in range(3)]
+    for t in q:
+        t.grad = torch.tensor([1.0, -4.0])
+    adam = TinyDnnFit(q, "adam", 0.001)
+    adam.step()
+    assert q[0].detach().tolist() == pytest.approx([1 - 0.001, 1 + 0.001], abs=1e-6)  # first call: alpha sign(g)
+    assert adam.b1_t == pytest.approx(0.9 ** 4) and adam.b2_t == pytest.approx(0.999 ** 4)  # three calls made
+    # the third vector's step uses b1_t = 0.81 * 0.9, b2_t = 0.998001 * 0.999
+    b1, b2 = 0.9 ** 3, 0.999 ** 3
+    assert 1 - q[2].detach()[0].item() == pytest.approx(0.001 * (0.1 / (1 - b1)) / (0.001 / (1 - b2)) ** 0.5, rel=1e-3)

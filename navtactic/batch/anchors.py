@@ -83,6 +83,22 @@ def _table_4_17(cell: dict) -> Figure | None:
             "label": "thesis Table 4.17 (one run, 1,000 generations)"}
 
 
+def _table_4_3(cell: dict) -> Figure | None:
+    value = thesis.DQN_OPTIMIZERS.get(_options(cell).get("optimizer", "sgd"))
+    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
+                                       "label": "thesis Table 4.3 (one run)"}
+
+
+def _table_4_4(cell: dict) -> Figure | None:
+    options = _options(cell)
+    if options.get("optimizer", "sgd") != "sgd":
+        return None
+    lr = options.get("lr", 0.01)
+    value = next((v for a, v in thesis.DQN_ALPHAS.items() if abs(a - lr) < 1e-12), None)
+    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
+                                       "label": "thesis Table 4.4 (one run)"}
+
+
 def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[[dict], Figure | None]:
     return lambda cell: {"metric": metric, "mean": mean, "std": std, "label": label}
 
@@ -90,6 +106,8 @@ def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[
 ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
     "thesis-4.1.1": _fixed("result_value", thesis.DQN_DEFAULT["mean"], thesis.DQN_DEFAULT["std"],
                            "thesis 4.1.1 (100 runs, one epoch)"),
+    "thesis-4.3": _table_4_3,
+    "thesis-4.4": _table_4_4,
     "thesis-4.6": _table_4_6,
     "thesis-4.13": _fixed("result_value", thesis.DQN_FINAL["test"], None, "thesis Table 4.13 (R1001)"),
     "thesis-4.16": _neat_table("4.16"),

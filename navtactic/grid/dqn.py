@@ -32,6 +32,7 @@ THESIS_DEFAULTS = {
     "lr": 0.01,
     "hidden": [150, 200],
     "optimizer": "sgd",
+    "fit_reset": False,  # True: the optimiser as tiny-dnn 1.0's fit runs it once per transition (TinyDnnFit)
     "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
     "view": "flat",
     "epsilon_start": 1.0,
@@ -190,6 +191,8 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
             raise NavtacticError(f"{algo} option {key} must not be negative, not {value}.")
         if isinstance(default, int) and not isinstance(default, bool) and not float(value).is_integer():
             raise NavtacticError(f"{algo} option {key} takes a whole number, not {value!r}.")
+        if isinstance(default, bool) and not isinstance(value, bool):
+            raise NavtacticError(f"{algo} option {key} takes true or false, not {value!r}.")
         if isinstance(default, str) and not isinstance(value, str):
             raise NavtacticError(f"{algo} option {key} takes a word, not {value!r}.")
         if isinstance(default, list) and (not isinstance(value, list) or not value
@@ -221,6 +224,46 @@ def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
     }[name]()
 
 
+class TinyDnnFit(torch.optim.Optimizer):
+    """tiny-dnn 1.0's optimisers as its ``network::fit`` runs them when it is called once per transition.
+
+    ``fit`` calls ``optimizer.reset()`` before its first batch, and ``reset`` clears every per-weight state
+    (momentum's velocity, RMSprop's and adagrad's squared gradients, Adam's moments), so each transition's
+    update starts from zero state. Adam's bias-correction powers ``b1_t`` and ``b2_t`` are not part of that
+    state: they start at b1 and b2 and decay after every ``update`` call, which tiny-dnn makes once per
+    weight and once per bias vector of each layer (six a step for three layers). The formulas and defaults
+    are those of tiny-dnn's ``optimizer.h`` (2017-2018): momentum mu 0.9 (with a cleared velocity it is
+    plain gradient descent), RMSprop mu 0.99, eps 1e-8 everywhere, Adam b1 0.9, b2 0.999. The parameters
+    are visited in tiny-dnn's order: layer by layer, the weights before the bias.
+    """
+
+    def __init__(self, params, kind: str, lr: float) -> None:
+        super().__init__(params, {"lr": lr})
+        self.kind = kind
+        self.b1_t, self.b2_t = 0.9, 0.999
+
+    @torch.no_grad()
+    def step(self, closure=None) -> None:
+        eps = 1e-8
+        for group in self.param_groups:
+            lr = group["lr"]
+            for p in group["params"]:
+                if p.grad is None:
+                    continue
+                g = p.grad
+                if self.kind in ("sgd", "momentum"):
+                    p.add_(g, alpha=-lr)  # as torch.optim.SGD computes it
+                elif self.kind == "rmsprop":  # g2 = mu * 0 + (1 - mu) dW^2
+                    p.sub_(lr * g / torch.sqrt(0.01 * g * g + eps))
+                elif self.kind == "adagrad":  # g2 = 0 + dW^2
+                    p.sub_(lr * g / (g.abs() + eps))
+                else:  # adam: mt = (1 - b1) dW, vt = (1 - b2) dW^2 from cleared moments
+                    mt, vt = 0.1 * g, 0.001 * g * g
+                    p.sub_(lr * (mt / (1.0 - self.b1_t)) / torch.sqrt(vt / (1.0 - self.b2_t) + eps))
+                    self.b1_t *= 0.9
+                    self.b2_t *= 0.999
+
+
 # ---------------------------------------------------------------------------------------------------
 # dqn-thesis: Algorithm 1 / Figure 3.5
 # ---------------------------------------------------------------------------------------------------
@@ -236,7 +279,8 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
 def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
     """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
     net = build_net(world.spec, cfg)
-    opt = _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
+    opt = (TinyDnnFit(net.parameters(), cfg["optimizer"], cfg["lr"]) if cfg["fit_reset"]
+           else _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"]))
     loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
     policy = QPolicy("dqn-thesis", world.spec, cfg, net)
     gamma, eps = cfg["gamma"], cfg["epsilon_start"]

@@ -9,8 +9,13 @@ DQN_DEFAULT = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88}
 """4.1.1: 100 runs of the default configuration (one epoch of 7,500 grids), test result value."""
 DQN_UNSOLVED_IN_TRAINING = 4371
 """Table 4.11: grids left unsolved during the default configuration's training epoch."""
-DQN_ADAM = 0.2436
+DQN_OPTIMIZERS = {"sgd": 85.68, "rmsprop": 23.00, "adagrad": 17.64, "adam": 24.36, "momentum": 84.16}
+"""Table 4.3: test result value in % of one run per tiny-dnn optimiser (grad_dec is gradient descent)."""
+DQN_ADAM = DQN_OPTIMIZERS["adam"] / 100
 """Table 4.3: tiny-dnn's adam optimiser in place of gradient descent, test result value."""
+DQN_ALPHAS = {1.0: 31.88, 0.1: 9.08, 0.02: 68.48, 0.011: 79.56, 0.01: 85.24, 0.009: 88.28, 0.008: 87.80,
+              0.007: 88.28, 0.006: 81.92, 0.005: 83.88}
+"""Table 4.4: test result value in % of one run per learning rate (alpha) of gradient descent."""
 DQN_FINAL = {"test": 0.9848, "optimal": 0.9952, "time": "22:55 min", "run": "R1001"}
 """Table 4.13: the final MLP run (10 epochs, up to five repeats), on the 2,500 test grids."""
 

@@ -102,6 +102,11 @@ def test_anchors_follow_the_cell():
         == pytest.approx(0.5868)
     assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.2"]})) is None
     assert anchor_figure("thesis-4.1.1", cell({}))["std"] == pytest.approx(0.0277)
+    assert anchor_figure("thesis-4.3", cell({"optimizer": "adagrad"}))["mean"] == pytest.approx(0.1764)
+    assert anchor_figure("thesis-4.3", cell({}))["mean"] == pytest.approx(0.8568)  # gradient descent
+    assert anchor_figure("thesis-4.4", cell({"lr": 0.011}))["mean"] == pytest.approx(0.7956)
+    assert anchor_figure("thesis-4.4", cell({"lr": 0.012})) is None
+    assert anchor_figure("thesis-4.4", cell({"lr": 0.01, "optimizer": "adam"})) is None
     assert anchor_figure(None, cell({})) is None
 
 
