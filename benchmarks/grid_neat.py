@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.batch.runner import machine
 from navtactic.grid.job import GridTrainJob, first_reached, train_grid_policy
 from navtactic.grid.metrics import format_rate
 from navtactic.grid.neat import CHECKPOINT, read_checkpoint
@@ -37,6 +38,8 @@ MARKS = (100, 250, 500, 1000, 2000)
 """Generations at which the test result of the generation's best genome is reported."""
 GOAL = 0.93
 """A second level whose first passing is reported (issue: the time at which each run passed 93%)."""
+TARGET = 0.95
+"""The goal's level (≥ 95% of the test grids in 30 minutes); its first passing is reported too."""
 
 
 def command(algo: str, seed: int, out: Path, minutes: float, workers: int) -> str:
@@ -45,30 +48,38 @@ def command(algo: str, seed: int, out: Path, minutes: float, workers: int) -> st
             f"--workers {workers} --json")
 
 
+def levels_reached(curve: list[dict]) -> dict:
+    """When the curve first passed the thesis's figure, 93% and 95% (generation and training seconds)."""
+    def when(level: float) -> dict | None:
+        reached = first_reached(curve, level)
+        return None if reached is None else {"generation": reached["grids_seen"], "seconds": reached["seconds"]}
+
+    return {"thesis_result_first_reached": when(NEAT_FINAL["test"]), "goal_first_reached": when(GOAL),
+            "target_first_reached": when(TARGET)}
+
+
 def run(algo: str, seed: int, root: Path, minutes: float, workers: int) -> None:
     out = root / f"{algo}-seed{seed}"
     sidecar = out / "policy.json"
     ckpt = out / CHECKPOINT
     if sidecar.is_file() and json.loads(sidecar.read_text()).get("info", {}).get("budget_minutes") == minutes:
         print(f"seed {seed}: reusing {out}", flush=True)
+        data = json.loads(sidecar.read_text())  # the levels are read from its curve again (a level may be new)
+        data["info"] = {**data["info"], **levels_reached(read_checkpoint(ckpt)["curve"])}
+        atomic_write_json(sidecar, data)
         return
     resume = ckpt.is_file()
     left = minutes - read_checkpoint(ckpt)["seconds"] / 60.0 if resume else minutes
     print(f"seed {seed}: {'resuming' if resume else 'training'} for {left:.1f} minutes ...", flush=True)
-    options = {**OPTIONS, "minutes": max(left, 0.01), "workers": workers}
+    options = {**OPTIONS, "minutes": minutes, "workers": workers}  # the whole budget: a resumed run counts
+    # the minutes it had trained before
     s = train_grid_policy(GridTrainJob(algo=algo, seed=seed, out=out, options=options, progress=False,
                                        resume=resume))
     curve = read_checkpoint(ckpt)["curve"]
-
-    def when(level: float) -> dict | None:
-        reached = first_reached(curve, level)
-        return None if reached is None else {"generation": reached["grids_seen"], "seconds": reached["seconds"]}
-
     info = {
         "budget_minutes": minutes,
         "generations": s["generations"],
-        "thesis_result_first_reached": when(NEAT_FINAL["test"]),
-        "goal_first_reached": when(GOAL),
+        **levels_reached(curve),
         "best_nodes": s["best_nodes"],
         "best_links": s["best_links"],
         "marks": {str(m): curve[m - 1]["solved_rate"] for m in MARKS if m <= len(curve)},
@@ -101,16 +112,19 @@ def report(d: dict) -> str:
              "figure below is computed from the JSON beside this file, which that command wrote, except those named "
              f"as the thesis's. Each run is `--algo {algo}` ({SETUPS[algo]}) with the workers its command "
              "gives (one: one core).",
-             f"Machine: {env['cpus']} CPUs, Python {env['python']}.", "",
-             f"| seed | generations | minutes | test result value | time to reach {level} (thesis) | "
-             f"time to reach {format_rate(GOAL)} | all 43,472 grids | optimal steps (all) | best genome nodes / links "
-             "| load avg at end |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"Machine: {env.get('cpu', 'processor not recorded')}, {env['cpus']} CPUs, Python {env['python']}.", "",
+             f"| seed | generations | minutes | s / generation | test result value | time to reach {level} (thesis) | "
+             f"time to reach {format_rate(GOAL)} | time to reach {format_rate(TARGET)} | all 43,472 grids | "
+             "optimal steps (all) | best genome nodes / links | load avg at end |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         m = r["metrics"]
         lines.append(f"| {r['seed']} | {r['generations']} | {r['train_seconds'] / 60:.1f} | "
+                     f"{r['train_seconds'] / r['generations']:.2f} | "
                      f"{format_rate(m['test']['solved_rate'])} | {_when(r.get('thesis_result_first_reached'))} | "
-                     f"{_when(r.get('goal_first_reached', 'not recorded'))} | {format_rate(m['all']['solved_rate'])} | "
+                     f"{_when(r.get('goal_first_reached', 'not recorded'))} | "
+                     f"{_when(r.get('target_first_reached', 'not recorded'))} | "
+                     f"{format_rate(m['all']['solved_rate'])} | "
                      f"{format_rate(m['all']['optimal_rate'])} | {r['best_nodes']} / {r['best_links']} | "
                      f"{r['loadavg_1min_end']} |")
     if rows:
@@ -149,7 +163,7 @@ def main() -> None:
                 rows.append({"seed": data["seed"], "metrics": data["metrics"],
                              "train_seconds": data["train_seconds"], **data["info"]})
     rows.sort(key=lambda r: r["seed"])
-    env = {"cpus": os.cpu_count(), "python": platform.python_version(), "machine": platform.machine()}
+    env = {**machine(), "python": platform.python_version()}
     data = {"algo": args.algo, "minutes": args.minutes, "options": OPTIONS, "runs": rows, "thesis": NEAT_FINAL,
             "environment": env,
             "command": " ".join(["python", "benchmarks/grid_neat.py", *sys.argv[1:]])}
