@@ -267,10 +267,13 @@ def explanation(d: dict) -> list[str]:
             f"per action, and plays the same first move on {100 * c['most_common_move_share']:.1f}% of them "
             f"(most early transitions end on a wall at -10, and -1 + 0.9 · Q = Q at Q = -10). The result value, "
             f"{test}, is that of a nearly constant move. None of the other readings of the text in the table above "
-            "comes near the thesis, while changing only the optimiser to Adam makes the same loop learn. So the "
-            "loop is right and the difference lies in the update dynamics of the original tiny-dnn program, which "
-            "the thesis does not describe in enough detail to reproduce (its Table 4.3, where tiny-dnn's Adam did "
-            "poorly, points the same way).", ""]
+            "comes near the thesis, while changing only the optimiser to (PyTorch's) Adam makes the same loop learn. "
+            "A reading of tiny-dnn 1.0's source (`results/thesis-dqn.md`) finds its gradient-descent step, called "
+            "once per transition, equal to torch's SGD step (the same mse derivative, no batch scaling, gradients "
+            "cleared after every update, Xavier weights and zero biases in float32); so the difference is not in "
+            "the library's update but in a part of the thesis's program its text does not give. The same reading "
+            "explains its Table 4.3: tiny-dnn's `fit` clears the optimiser's state on every call, which makes "
+            "momentum plain gradient descent and Adam, RMSprop and adagrad sign-like steps.", ""]
     if d["dqn"] and "dqn_seed0_unsolved_astar_steps" in diag:
         hist = diag["dqn_seed0_unsolved_astar_steps"]
         spread = ", ".join(f"{n} with {k} steps" for k, n in sorted(hist.items(), key=lambda kv: int(kv[0])))
