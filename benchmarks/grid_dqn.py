@@ -252,7 +252,11 @@ def report(d: dict) -> str:
 def explanation(d: dict) -> list[str]:
     """The reading of the figures; its numbers come from the JSON (the diagnosis of the saved policies)."""
     diag, default = d.get("diagnosis", {}), d["thesis"]["dqn_default"]
-    out = ["## Reading the figures", ""]
+    out = ["## Reading the figures", "",
+           "**Superseded for `dqn-thesis`.** These `dqn-thesis` runs read the wall layer with the 20 border cells "
+           "(now `--set border=true`). With the thesis's encoding, the wall item alone (`dqn-thesis`'s default "
+           "since), the same loop reaches 81.56% ± 4.13 over 10 seeds (thesis 83.76% ± 2.77): "
+           "`results/thesis-dqn.md`.", ""]
     if d["dqn_thesis"] and "dqn_thesis_seed0" in diag:
         c = diag["dqn_thesis_seed0"]
         test = format_mean_std(rates(d["dqn_thesis"], "test"))

@@ -171,3 +171,23 @@ def test_tiny_dnn_fit_clears_the_optimiser_state_every_step():
     # the third vector's step uses b1_t = 0.81 * 0.9, b2_t = 0.998001 * 0.999
     b1, b2 = 0.9 ** 3, 0.999 ** 3
     assert 1 - q[2].detach()[0].item() == pytest.approx(0.001 * (0.1 / (1 - b1)) / (0.001 / (1 - b2)) ** 0.5, rel=1e-3)
+
+
+def test_thesis_encoding_holds_each_item_only(world):
+    """dqn-thesis reads the grid as thesis 3.3 encodes it: the wall layer holds the wall item, not the 20
+    border cells; the network answers as one that is shown the observation without them."""
+    from navtactic.grid.dqn import THESIS_DEFAULTS, ItemsOnly, build_net
+    from navtactic.grid.world import border_mask
+
+    assert THESIS_DEFAULTS["border"] is False
+    obs = torch.from_numpy(world.observe(np.arange(5), world.player[:5]))
+    kept = ItemsOnly(world.spec)(obs)
+    assert (obs[:, 36:72].sum(dim=1) == 21).all() and (kept[:, 36:72].sum(dim=1) == 1).all()
+    assert torch.equal(kept[:, :36], obs[:, :36]) and torch.equal(kept[:, 72:], obs[:, 72:])
+    assert int(ItemsOnly(world.spec).keep.sum()) == 144 - int(border_mask(world.spec).sum())
+    torch.manual_seed(0)
+    items = build_net(world.spec, {"border": False})
+    torch.manual_seed(0)
+    cells = build_net(world.spec, {})  # saved policies without the option keep the border inputs
+    with torch.no_grad():
+        assert torch.equal(items(obs), cells(kept)) and not torch.equal(items(obs), cells(obs))

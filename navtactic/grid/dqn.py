@@ -22,7 +22,7 @@ from torch import nn
 from navtactic.artifacts import atomic_write
 from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import evaluate, format_rate
-from navtactic.grid.world import GridSpec, GridWorld
+from navtactic.grid.world import GridSpec, GridWorld, border_mask
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run, torch_settings
 
@@ -32,6 +32,7 @@ THESIS_DEFAULTS = {
     "lr": 0.01,
     "hidden": [150, 200],
     "optimizer": "sgd",
+    "border": False,  # the wall layer holds the wall items only (thesis 3.3); True: the border cells too
     "fit_reset": False,  # True: the optimiser as tiny-dnn 1.0's fit runs it once per transition (TinyDnnFit)
     "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
     "view": "flat",
@@ -98,6 +99,20 @@ class EgoView(nn.Module):
         return torch.cat([ego, obs], dim=1) if self.keep_flat else ego
 
 
+class ItemsOnly(nn.Module):
+    """Clears the border cells of the wall layer (no weights): each item layer then holds its items only,
+    as thesis 3.3 encodes a grid ("all values are set to zero except the used item")."""
+
+    def __init__(self, spec: GridSpec) -> None:
+        super().__init__()
+        keep = torch.ones(4 * spec.cells)
+        keep[spec.cells + torch.from_numpy(np.flatnonzero(border_mask(spec)))] = 0.0
+        self.register_buffer("keep", keep, persistent=False)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs * self.keep
+
+
 class QNet(nn.Module):
     """An MLP from the observation to one Q-value per action: ReLU hidden layers, identity output.
 
@@ -106,12 +121,12 @@ class QNet(nn.Module):
     """
 
     def __init__(self, inputs: int, hidden: list[int], outputs: int = 4, view: str = "flat",
-                 grid: tuple[int, int] = (6, 6), init: str = "xavier") -> None:
+                 grid: tuple[int, int] = (6, 6), init: str = "xavier", border: bool = True) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
+        layers: list[nn.Module] = [] if border else [ItemsOnly(GridSpec(height=grid[0], width=grid[1]))]
         if view in ("ego", "both"):
             layers.append(EgoView(*grid, keep_flat=view == "both"))
-            inputs = layers[0].out_features
+            inputs = layers[-1].out_features
         elif view != "flat":
             raise NavtacticError(f"unknown network view {view!r}; choose flat, ego or both.")
         sizes = [inputs, *hidden]
@@ -131,7 +146,8 @@ class QNet(nn.Module):
 def build_net(spec: GridSpec, config: dict) -> QNet:
     """The Q-network a config describes, for a grid spec (one place for training and loading)."""
     return QNet(spec.obs_size, list(config.get("hidden", [150, 200])), view=config.get("view", "flat"),
-                grid=(spec.height, spec.width), init=config.get("init", "xavier"))
+                grid=(spec.height, spec.width), init=config.get("init", "xavier"),
+                border=config.get("border", True))  # policies saved before the option saw the border
 
 
 class QPolicy:
