@@ -45,11 +45,14 @@ def _table_4_6(cell: dict) -> Figure | None:
     return {"metric": "result_value", "mean": value / 100, "std": None, "label": "thesis Table 4.6 (one run)"}
 
 
+def _neat_settings(cell: dict) -> dict[str, str]:
+    """The cell's neat-python settings (``Section.key`` -> value as written)."""
+    return dict(s.split("=", 1) for s in _options(cell).get("neat_set") or [])
+
+
 def _neat_table(table: str) -> Callable[[dict], Figure | None]:
     def figure(cell: dict) -> Figure | None:
-        key = _SWEEP_KEYS[table]
-        setting = next((s.split("=", 1)[1] for s in _options(cell).get("neat_set") or [] if s.startswith(key + "=")),
-                       None)
+        setting = _neat_settings(cell).get(_SWEEP_KEYS[table])
         if setting is None:  # the shipped thesis.cfg is not Table 4.20's default column: no figure to quote
             return None
         try:
@@ -71,7 +74,7 @@ _RESPONSE_RANGES = [(4.9, 4.9), (1.0, 4.9), (4.9, 6.0), (1.0, 6.0)]
 
 
 def _table_4_17(cell: dict) -> Figure | None:
-    settings = dict(s.split("=", 1) for s in _options(cell).get("neat_set") or [])
+    settings = _neat_settings(cell)
     try:
         lo, hi = float(settings["GridGenome.response_min_value"]), float(settings["GridGenome.response_max_value"])
     except (KeyError, ValueError):
