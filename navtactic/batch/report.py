@@ -193,15 +193,15 @@ def training_minutes(out: Path, cells: list[tuple[dict, list[dict]]]) -> dict[tu
     found: dict[tuple, list[float]] = {}
     for cell, _rows in cells:
         key = cell.get("train_key")
-        if not key:
+        minutes = found.setdefault(group_key(cell), {})
+        if not key or key in minutes:  # a policy shared by several cells of the group is read once
             continue
         try:
             seconds = json.loads((out / "policies" / key / "policy.json").read_text(encoding="utf-8"))["train_seconds"]
         except (OSError, ValueError, KeyError, TypeError):
             continue
-        minutes = found.setdefault(group_key(cell), {})
-        minutes.setdefault(key, float(seconds) / 60.0)
-    return {k: list(v.values()) for k, v in found.items()}
+        minutes[key] = float(seconds) / 60.0
+    return {k: list(v.values()) for k, v in found.items() if v}
 
 
 def markdown(record: dict, summary: list[dict], plots: list[str],
