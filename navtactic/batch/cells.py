@@ -2,7 +2,10 @@
 
 A cell's training inputs (level, environment, algo, options, budget, training seed) are resolved into
 one JSON-able dict whose hash is the *training key*: the trained policy is cached under it, so a changed
-option retrains and an unchanged one does not. The *cell key* hashes the training key with the
+option retrains and an unchanged one does not. Before a batch runs, the runner's preflight adds the
+learner's resolved configuration (``train["resolved"]``: its defaults under the options, its NEAT config
+text, its highway-env config), which then stands for the options in the key: a changed default retrains,
+and a default given explicitly does not. The *cell key* hashes the training key with the
 evaluation settings: changing the evaluation episodes re-evaluates without retraining.
 """
 
@@ -48,7 +51,7 @@ class Cell:
 
     @property
     def train_key(self) -> str | None:
-        return None if self.train is None else digest(self.train)
+        return None if self.train is None else digest(training_identity(self.train))
 
     @property
     def key(self) -> str:
@@ -65,6 +68,13 @@ class Cell:
     @classmethod
     def from_dict(cls, data: dict) -> Cell:
         return cls(**{k: v for k, v in data.items() if k not in ("train_key", "key")})
+
+
+def training_identity(train: dict) -> dict:
+    """What determines the trained policy of training inputs ``train``: once the preflight has added the
+    learner's resolved configuration, that replaces the options as given (so two ways of giving one
+    configuration, such as a default given explicitly, train once)."""
+    return train if "resolved" not in train else {k: v for k, v in train.items() if k != "options"}
 
 
 def short_key(key: str) -> str:

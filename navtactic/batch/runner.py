@@ -29,11 +29,12 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
+from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text, package_versions
-from navtactic.batch.cells import Cell, expand, unique
+from navtactic.batch.cells import Cell, expand, training_identity, unique
 from navtactic.batch.schema import Scenario, load_scenario
 from navtactic.errors import NavtacticError
 
@@ -59,10 +60,11 @@ def load_cells(paths: Iterable[str | Path]) -> tuple[dict[str, tuple[Path, Scena
     return scenarios, cells
 
 
-def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) -> None:
+def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) -> list[Cell]:
     """Check every cell's learner options, environment and route with the library's own checks, here and
-    before anything runs; an error names the file and the policy's key."""
-    seen: set[str] = set()
+    before anything runs (an error names the file and the policy's key); return the cells with each
+    learner's resolved configuration in its training inputs (``train["resolved"]``), which the training
+    key hashes."""
     routes: set[str] = set()
     for cell in cells:
         task = cell.train or cell.evaluation["baseline"]
@@ -87,56 +89,90 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
                 raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
                                      f"(net {route['net']}, from {route['from']}, to {route['to']}): "
                                      f"{str(exc).rstrip('.')}.") from None
+    resolved: dict[str, dict | None] = {}
+    out = []
     for cell in cells:
         probe = json.dumps([cell.train, cell.evaluation.get("baseline")], sort_keys=True)
-        if probe in seen:
-            continue
-        seen.add(probe)
-        path = scenarios[cell.scenario][0]
-        try:
-            check_cell(cell)
-        except NavtacticError as exc:
-            raise NavtacticError(f"{path}: key 'experiments.{cell.experiment}.policies.{cell.policy}' "
-                                 f"({cell.label}): {str(exc).rstrip('.')}.") from None
+        if probe not in resolved:
+            try:
+                resolved[probe] = check_cell(cell)
+            except NavtacticError as exc:
+                raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.policies."
+                                     f"{cell.policy}' ({cell.label}): {str(exc).rstrip('.')}.") from None
+        out.append(cell if cell.train is None else replace(cell, train={**cell.train, "resolved": resolved[probe]}))
+    return out
 
 
-def check_cell(cell: Cell) -> None:
-    """The learner's own option checks (nothing is trained), or the environment's for a baseline."""
+def check_cell(cell: Cell) -> dict | None:
+    """The learner's own option checks (nothing is trained), or the environment's for a baseline; for a
+    trained policy return its resolved configuration (:func:`resolved_training`)."""
     t = cell.train
-    if (t or cell.evaluation["baseline"])["level"] == "navigation":
-        return  # the network, edges and closures are checked by preflight; qlearning's options by the schema
     if t is None:
         base = cell.evaluation["baseline"]
         if base["level"] == "highway":
             from navtactic.highway.scenarios import resolved_config
 
             resolved_config(base["scenario"], base["overrides"])
-        else:
+        elif base["level"] == "grid":
             _grid_split_check(base["spec"], base["split"])
-        return
-    if t["level"] == "grid":
+        return None  # navigation: the network, edges and closures are checked by preflight
+    return resolved_training(t)
+
+
+def resolved_training(t: dict) -> dict:
+    """The learner's whole configuration for training inputs ``t``, checked: its defaults under the given
+    options, the NEAT config file's text, the highway-env config it trains on. It goes into the training key,
+    so a changed default retrains a cached policy as a changed option does. JSON-normalised (lists, not
+    tuples), as stored cells read it back."""
+    if t["level"] == "navigation":  # qlearning's options are checked by the schema
+        import inspect
+
+        from navtactic.nav.qlearning import QRouter
+
+        params = inspect.signature(QRouter).parameters
+        defaults = {k: p.default for k, p in params.items() if p.default is not inspect.Parameter.empty}
+        resolved: dict = {"options": {**defaults, **t["options"], "metric": t["metric"], "seed": t["seed"]}}
+    elif t["level"] == "grid":
         _grid_split_check(t["spec"], t["split"])
         if t["algo"].startswith("dqn"):
             from navtactic.grid.dqn import FAST_DEFAULTS, THESIS_DEFAULTS, _config
 
-            _config(THESIS_DEFAULTS if t["algo"] == "dqn-thesis" else FAST_DEFAULTS, t["options"], t["algo"])
+            defaults = THESIS_DEFAULTS if t["algo"] == "dqn-thesis" else FAST_DEFAULTS
+            resolved = {"options": _config(defaults, t["options"], t["algo"])}
         else:
-            from navtactic.grid.neat import resolve_options
+            from navtactic.grid.neat import ALGOS, grid_config_path, resolve_options
 
-            resolve_options(t["algo"], t["options"])
-        return
-    from navtactic.highway.train import HighwayTrainJob, resolve_algo
-
-    job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=Path("."), steps=t["steps"],
-                          options=t["options"], overrides=t["overrides"], simulator=t["simulator"], progress=False)
-    if t["algo"] == "neat":
-        from navtactic.highway.neat import resolve_options as neat_options
-        from navtactic.highway.scenarios import resolved_config
-
-        neat_options(job)
-        resolved_config(t["scenario"], t["overrides"])
+            opts = resolve_options(t["algo"], t["options"])
+            shipped = grid_config_path(ALGOS[t["algo"]]["shipped_config"])
+            resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped)}
     else:
-        resolve_algo(job)
+        from navtactic.highway.scenarios import resolved_config
+        from navtactic.highway.train import HighwayTrainJob, resolve_algo
+
+        job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=Path("."), steps=t["steps"],
+                              options=t["options"], overrides=t["overrides"], simulator=t["simulator"],
+                              progress=False)
+        if t["algo"] == "neat":
+            from navtactic.highway.neat import resolve_options as neat_options
+            from navtactic.learn.neat.config import shipped_config_path
+
+            opts = neat_options(job)
+            shipped = shipped_config_path("navtactic.highway", "neat.cfg")
+            resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped),
+                        "env": resolved_config(t["scenario"], t["overrides"])}
+        else:
+            algo, hyper, overrides = resolve_algo(job)
+            resolved = {"sb3": algo.sb3, "hyper": hyper, "steps": t["steps"] or algo.steps,
+                        "env": resolved_config(t["scenario"], overrides)}
+    return json.loads(json.dumps(resolved, sort_keys=True, default=str))
+
+
+def _config_text(path) -> str:
+    """A NEAT config file's text (a file that cannot be read is reported by the learner's own check)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        raise NavtacticError(f"NEAT config {path} cannot be read.") from None
 
 
 def _grid_split_check(spec: dict, split: dict) -> None:
@@ -244,8 +280,10 @@ def run_cell(cell_data: dict, out: str) -> dict:
 
 
 def policy_ready(directory: Path, train: dict) -> bool:
+    """Whether ``directory`` holds a finished training of the same identity as ``train``."""
     try:
-        return json.loads((directory / TRAINED).read_text(encoding="utf-8")).get("train") == train
+        stored = json.loads((directory / TRAINED).read_text(encoding="utf-8")).get("train")
+        return isinstance(stored, dict) and training_identity(stored) == training_identity(train)
     except (OSError, json.JSONDecodeError, UnicodeDecodeError, AttributeError):
         return False
 
@@ -640,7 +678,7 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     default = "+".join(names) + ("@" + "+".join(sorted(set(only))) if only else "")
     out = Path(out) if out is not None else Path("runs") / default
     previous = check_out_dir(out, names, sorted(set(only)) if only else None)
-    preflight(scenarios, all_cells)
+    all_cells = preflight(scenarios, all_cells)
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)
     cells = unique(all_cells)

@@ -161,3 +161,34 @@ def test_learners_use_the_experiments_simulator_and_the_baselines_drive_stock_hi
     assert sac.train["simulator"] == "batched"
     assert idm.evaluation["baseline"]["simulator"] == "stock"  # the drivers read highway-env's road
     assert idm.key == only(BASE, "h", "idm")[0].key  # so the simulator setting does not change their cell
+
+
+def _resolved_keys(data: dict) -> dict:
+    from navtactic.batch.runner import preflight
+
+    cells = preflight({"k": ("k.toml", None)}, cells_of(data))
+    return {(c.experiment, c.policy, c.seed): c.train_key for c in cells if c.train is not None}
+
+
+def test_a_changed_learner_default_changes_the_training_key(monkeypatch):
+    """The runner's preflight resolves each learner's defaults into its training inputs: a default that
+    changes retrains a cached policy, as a changed option does, the other learners keep their keys, and
+    a default given explicitly keeps the key."""
+    from navtactic.grid import dqn
+    from navtactic.highway import train
+
+    data = copy.deepcopy(BASE)
+    data["experiments"]["g"]["policies"]["thesis"] = {"algo": "dqn-thesis", "budget": 1}
+    before = _resolved_keys(data)
+    assert _resolved_keys(data) == before
+    monkeypatch.setitem(dqn.THESIS_DEFAULTS, "gamma", 0.95)
+    after = _resolved_keys(data)
+    assert {k for k in before if before[k] != after[k]} == {("g", "thesis", 0), ("g", "thesis", 1)}
+    monkeypatch.setitem(train.ALGOS["sac"].hyper, "learning_rate", 1e-3)
+    assert _resolved_keys(data)[("h", "sac", 3)] != before[("h", "sac", 3)]
+    monkeypatch.undo()
+    assert _resolved_keys(data) == before
+    data["experiments"]["g"]["policies"]["thesis"]["options"] = {"gamma": 0.9}  # the default, given
+    assert _resolved_keys(data) == before
+    data["experiments"]["g"]["policies"]["thesis"]["options"] = {"gamma": 0.8}
+    assert _resolved_keys(data)[("g", "thesis", 0)] != before[("g", "thesis", 0)]

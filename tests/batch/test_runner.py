@@ -106,6 +106,12 @@ def test_changed_options_retrain_only_what_they_change(reference, tmp_path):
     assert (r["ran"], r["reused"]) == (3, 0)
     assert {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")} == trained
     assert ",30,result_value," in text(out / "summary.csv")
+    # dqn's default gamma given explicitly, and other evaluation episodes: the same trained policies serve
+    path = path.replace("episodes = 30", "episodes = 40").replace("[16, 16] }", "[16, 16], gamma = 0.9 }")
+    (tmp_path / "tiny.toml").write_text(path, encoding="utf-8")
+    r = run_batch([tmp_path / "tiny.toml"], out, workers=2, progress=False)
+    assert (r["ran"], r["reused"]) == (3, 0)
+    assert {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")} == trained
 
 
 def test_a_corrupt_or_partial_cell_is_redone(reference, tmp_path):
