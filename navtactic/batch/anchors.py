@@ -86,6 +86,20 @@ def _table_4_17(cell: dict) -> Figure | None:
             "label": "thesis Table 4.17 (one run, 1,000 generations)"}
 
 
+def _table_4_1(cell: dict) -> Figure | None:
+    value = thesis.DQN_EPOCHS.get(_options(cell).get("epochs", 1))
+    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
+                                       "label": "thesis Table 4.1 (one run)"}
+
+
+def _table_4_5(cell: dict) -> Figure | None:
+    hidden = _options(cell).get("hidden")
+    if not isinstance(hidden, list) or len(hidden) != 1 or hidden[0] not in thesis.DQN_ONE_LAYER:
+        return None
+    return {"metric": "result_value", "mean": thesis.DQN_ONE_LAYER[hidden[0]] / 100, "std": None,
+            "label": "thesis Table 4.5 (one run)"}
+
+
 def _table_4_3(cell: dict) -> Figure | None:
     value = thesis.DQN_OPTIMIZERS.get(_options(cell).get("optimizer", "sgd"))
     return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
@@ -109,8 +123,10 @@ def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[
 ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
     "thesis-4.1.1": _fixed("result_value", thesis.DQN_DEFAULT["mean"], thesis.DQN_DEFAULT["std"],
                            "thesis 4.1.1 (100 runs, one epoch)"),
+    "thesis-4.1": _table_4_1,
     "thesis-4.3": _table_4_3,
     "thesis-4.4": _table_4_4,
+    "thesis-4.5": _table_4_5,
     "thesis-4.6": _table_4_6,
     "thesis-4.13": _fixed("result_value", thesis.DQN_FINAL["test"], None, "thesis Table 4.13 (R1001)"),
     "thesis-4.16": _neat_table("4.16"),

@@ -7,6 +7,10 @@ from __future__ import annotations
 
 DQN_DEFAULT = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88}
 """4.1.1: 100 runs of the default configuration (one epoch of 7,500 grids), test result value."""
+DQN_EPOCHS = {1: 86.08, 2: 95.12, 3: 96.92, 4: 97.20, 5: 98.12}
+"""Table 4.1: test result value in % of one run after each of five epochs (the network kept between them)."""
+DQN_ONE_LAYER = {10: 47.12, 20: 69.36, 50: 69.80, 100: 81.32, 150: 81.80, 200: 83.16, 500: 87.32, 1000: 80.76}
+"""Table 4.5: test result value in % of one run (one epoch) per neuron count of a single hidden layer."""
 DQN_UNSOLVED_IN_TRAINING = 4371
 """Table 4.11: grids left unsolved during the default configuration's training epoch."""
 DQN_OPTIMIZERS = {"sgd": 85.68, "rmsprop": 23.00, "adagrad": 17.64, "adam": 24.36, "momentum": 84.16}

@@ -107,6 +107,11 @@ def test_anchors_follow_the_cell():
     assert anchor_figure("thesis-4.4", cell({"lr": 0.011}))["mean"] == pytest.approx(0.7956)
     assert anchor_figure("thesis-4.4", cell({"lr": 0.012})) is None
     assert anchor_figure("thesis-4.4", cell({"lr": 0.01, "optimizer": "adam"})) is None
+    assert anchor_figure("thesis-4.1", cell({"epochs": 3}))["mean"] == pytest.approx(0.9692)
+    assert anchor_figure("thesis-4.1", cell({}))["mean"] == pytest.approx(0.8608)  # one epoch by default
+    assert anchor_figure("thesis-4.1", cell({"epochs": 6})) is None
+    assert anchor_figure("thesis-4.5", cell({"hidden": [500]}))["mean"] == pytest.approx(0.8732)
+    assert anchor_figure("thesis-4.5", cell({"hidden": [500, 500]})) is None
     assert anchor_figure(None, cell({})) is None
 
 
