@@ -113,12 +113,19 @@ def check_table(work: Path, workers: int, results: Path) -> dict:
     for png in out.glob("*heat*.png"):
         shutil.copy(png, kept / png.name)
     shutil.copy(out / "summary.md", kept / "table-4-6-summary.md")
+    return {"seconds": round(seconds, 1), "cells": len(cells), "longest_cell_seconds": round(longest, 1),
+            **table_figures(out), "heat_maps": sorted(p.name for p in kept.glob("*heat*.png"))}
+
+
+def table_figures(out: Path) -> dict:
+    """The sweep's result values against the thesis's Table 4.6 (each cell's anchor in summary.csv)."""
     with (out / "summary.csv").open(encoding="utf-8", newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["metric"] == "result_value"]
-    values = [float(r["mean"]) for r in rows]
-    return {"seconds": round(seconds, 1), "cells": len(cells), "longest_cell_seconds": round(longest, 1),
-            "result_value_min": min(values), "result_value_max": max(values),
-            "heat_maps": sorted(p.name for p in kept.glob("*heat*.png"))}
+    ours = np.array([float(r["mean"]) for r in rows])
+    thesis = np.array([float(r["anchor_mean"]) for r in rows])
+    return {"result_value_min": float(ours.min()), "result_value_max": float(ours.max()),
+            "mean_abs_difference_to_thesis": round(float(np.abs(ours - thesis).mean()), 6),
+            "correlation_with_thesis": round(float(np.corrcoef(ours, thesis)[0, 1]), 4)}
 
 
 def report(d: dict) -> str:
@@ -154,7 +161,10 @@ def report(d: dict) -> str:
                   f"- measured: {r['cells']} cells in {r['seconds'] / 60:.1f} min, the longest "
                   f"{r['longest_cell_seconds']:g} s (the thesis's largest single cell: 1,999 s). Result values "
                   f"from {100 * r['result_value_min']:.2f}% to {100 * r['result_value_max']:.2f}% (the thesis's "
-                  f"table beside ours: `batch-runner/table-4-6-summary.md`).",
+                  f"table beside ours: `batch-runner/table-4-6-summary.md`)"
+                  + ("." if "correlation_with_thesis" not in r else
+                     f"; against the thesis's 64 values: {100 * r['mean_abs_difference_to_thesis']:.2f} points apart "
+                     f"on average, correlation {r['correlation_with_thesis']:.2f}."),
                   *[f"- heat map: `batch-runner/{name}`" for name in r["heat_maps"]], ""]
     return "\n".join(lines)
 
