@@ -115,7 +115,8 @@ def test_initial_states_follow_highway_envs_distribution():
 
 
 @pytest.mark.parametrize("name,actions,episodes,steps", [
-    ("highway-fast", "idm", 3, 150),
+    ("highway-fast", "idm", 1, 150),
+    pytest.param("highway-fast", "idm", 3, 150, marks=pytest.mark.slow),  # 50 s: IDM+MOBIL drives stock slowly
     ("highway-fast", "random", 6, 150),
     ("highway", "idm", 1, 60),
     ("highway", "random", 2, 60),

@@ -86,9 +86,11 @@ def test_reset_draws_the_corridors_initial_state_exactly(overrides):
     _assert_same(_ours(sim, 2), _stock(env))
 
 
+@pytest.mark.slow
 def test_lane_drops_and_merges_equal_stock_highway_env():
     """The IDM driver through the drop network: traffic merges out of the lane that ends (MOBIL's
-    safety rule, the merge timer, creeping), and the ego reaches the route's end, as in highway-env."""
+    safety rule, the merge timer, creeping), and the ego reaches the route's end, as in highway-env.
+    (A minute: the default run has the drop's merges over 110 steps in the parametrised test below.)"""
     r = compare_batched("corridor", 1, 300, "idm", DROP, first_seed=1)
     assert r["first_event_difference_at_step"] is None, r
     assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5, r
