@@ -154,47 +154,61 @@ def navigation_task(env: dict) -> dict:
 
 def expand(scenario: Scenario) -> list[Cell]:
     """Every cell of ``scenario``: experiments and policies in file order, the cartesian product of their
-    sweeps, then the training seeds (a baseline runs once)."""
+    sweeps, then the training seeds (a baseline runs once). A policy ``trained_in`` another gives one cell per
+    cell of that policy: its training inputs, evaluated in this experiment's environment."""
     cells: list[Cell] = []
     for ename, exp in scenario.experiments.items():
-        env_base = exp.env.model_dump(by_alias=True)
-        eval_settings = exp.eval.model_dump()
-        for pname, pol in exp.policies.items():
-            sweeps = {**exp.sweep, **pol.sweep}
-            keys = list(sweeps)
-            grids = [sweep_values(sweeps[k]) for k in keys]
-            for combo in itertools.product(*grids):
-                params = dict(zip(keys, combo, strict=True))
-                env = copy.deepcopy(env_base)
-                options, neat, budget = copy.deepcopy(pol.options), copy.deepcopy(pol.neat), pol.budget
-                for key, value in params.items():
-                    section, _, rest = key.partition(".")
-                    where = f"{scenario.name}: experiments.{ename}.policies.{pname}"
-                    if section == "env":
-                        _set(env, "from" if rest == "from_" else rest, value, where)
-                    elif section == "options":
-                        _set(options, rest, value, where)
-                    elif section == "neat":
-                        neat[rest] = value
-                    else:
-                        budget = value
-                if pol.algo in BASELINES:
-                    if exp.level == "navigation":
-                        base = {"level": "navigation", "algo": pol.algo, **navigation_task(env)}
-                    elif exp.level == "grid":
-                        base = {"level": "grid", "algo": pol.algo,
-                                "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
-                                "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}}
-                    else:  # the drivers read highway-env's road: they drive stock highway-env whatever learners use
-                        base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env),
-                                "simulator": "stock"}
-                    cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, None, None,
-                                      {"baseline": base, **eval_settings}, pol.anchor))
-                    continue
-                for seed in pol.seeds or exp.seeds:
-                    train = resolve_train(exp.level, env, pol.algo, budget, options, neat, seed)
-                    cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, seed, train,
-                                      dict(eval_settings), pol.anchor))
+        for pname in exp.policies:
+            cells.extend(_policy_cells(scenario, ename, pname))
+    return cells
+
+
+def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
+    exp = scenario.experiments[ename]
+    pol = exp.policies[pname]
+    env_base = exp.env.model_dump(by_alias=True)
+    eval_settings = exp.eval.model_dump()
+    sweeps = {**exp.sweep, **pol.sweep}
+    keys = list(sweeps)
+    grids = [sweep_values(sweeps[k]) for k in keys]
+    where = f"{scenario.name}: experiments.{ename}.policies.{pname}"
+    cells: list[Cell] = []
+    for combo in itertools.product(*grids):
+        params = dict(zip(keys, combo, strict=True))
+        env = copy.deepcopy(env_base)
+        options, neat, budget = copy.deepcopy(pol.options), copy.deepcopy(pol.neat), pol.budget
+        for key, value in params.items():
+            section, _, rest = key.partition(".")
+            if section == "env":
+                _set(env, "from" if rest == "from_" else rest, value, where)
+            elif section == "options":
+                _set(options, rest, value, where)
+            elif section == "neat":
+                neat[rest] = value
+            else:
+                budget = value
+        if pol.trained_in is not None:  # the source's trained policies, driven in this experiment's environment
+            task = highway_task(exp.level, env)
+            for src in _policy_cells(scenario, pol.trained_in.experiment, pol.trained_in.policy):
+                cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, {**src.params, **params},
+                                  src.seed, src.train, {**eval_settings, "env": task}, pol.anchor))
+            continue
+        if pol.algo in BASELINES:
+            if exp.level == "navigation":
+                base = {"level": "navigation", "algo": pol.algo, **navigation_task(env)}
+            elif exp.level == "grid":
+                base = {"level": "grid", "algo": pol.algo,
+                        "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
+                        "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}}
+            else:  # the drivers read highway-env's road: they drive stock highway-env whatever learners use
+                base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env), "simulator": "stock"}
+            cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, None, None,
+                              {"baseline": base, **eval_settings}, pol.anchor))
+            continue
+        for seed in pol.seeds or exp.seeds:
+            train = resolve_train(exp.level, env, pol.algo, budget, options, neat, seed)
+            cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, seed, train,
+                              dict(eval_settings), pol.anchor))
     return cells
 
 

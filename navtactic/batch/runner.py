@@ -78,8 +78,11 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
                     raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
                                          f"(net {task['net']}): {str(exc).rstrip('.')}.") from None
             continue
-        route = task.get("overrides", {}).get("route") if task["level"] == "highway" else None
-        if route is not None and json.dumps(route, sort_keys=True) not in routes:
+        there = cell.evaluation.get("env")  # where a policy trained in another experiment is driven
+        for route in (task.get("overrides", {}).get("route") if task["level"] == "highway" else None,
+                      there["overrides"].get("route") if there else None):
+            if route is None or json.dumps(route, sort_keys=True) in routes:
+                continue
             routes.add(json.dumps(route, sort_keys=True))
             from navtactic.highway.scenarios import corridor_segments
 
@@ -90,15 +93,22 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
                                      f"(net {route['net']}, from {route['from']}, to {route['to']}): "
                                      f"{str(exc).rstrip('.')}.") from None
     resolved: dict[str, dict | None] = {}
+    checked: set[str] = set()
     out = []
     for cell in cells:
         probe = json.dumps([cell.train, cell.evaluation.get("baseline")], sort_keys=True)
-        if probe not in resolved:
-            try:
+        there = cell.evaluation.get("env")
+        try:
+            if probe not in resolved:
                 resolved[probe] = check_cell(cell)
-            except NavtacticError as exc:
-                raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.policies."
-                                     f"{cell.policy}' ({cell.label}): {str(exc).rstrip('.')}.") from None
+            if there is not None and json.dumps(there, sort_keys=True) not in checked:
+                from navtactic.highway.scenarios import resolved_config
+
+                resolved_config(there["scenario"], there["overrides"])
+                checked.add(json.dumps(there, sort_keys=True))
+        except NavtacticError as exc:
+            raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.policies."
+                                 f"{cell.policy}' ({cell.label}): {str(exc).rstrip('.')}.") from None
         out.append(cell if cell.train is None else replace(cell, train={**cell.train, "resolved": resolved[probe]}))
     return out
 
@@ -494,6 +504,13 @@ def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
         base = e["baseline"]
         policy, env, overrides, simulator = driver(base["algo"]), base["scenario"], base["overrides"], base[
             "simulator"]
+    elif "env" in e:  # trained in another experiment: this one's road, traffic and simulator, the policy's
+        # own action, observation and decision frequency
+        from navtactic.highway.evaluation import INTERFACE
+
+        _, policy, _, trained = task_policy(policy_dir, None, None)
+        env, simulator = e["env"]["scenario"], e["env"]["simulator"]
+        overrides = {**e["env"]["overrides"], **{k: v for k, v in trained.items() if k in INTERFACE}}
     else:
         _, policy, env, overrides = task_policy(policy_dir, None, None)
         simulator = cell.train["simulator"]

@@ -38,12 +38,18 @@ The environment of each level (``env``) and its evaluation (``eval``):
 - navigation: ``net``, ``from``, ``to``, ``metric`` (time, length), ``closures``, ``vclass``; eval
   ``random_queries`` (more queries between random edges), ``seed``. Policies: astar, alt, dijkstra,
   qlearning (budget: epochs).
+
+A highway or corridor policy can be evaluated where it was not trained: ``trained_in = { experiment =
+"highway", policy = "ppo" }`` (with the same ``algo`` and nothing else) drives the policies that policy
+trained, one per training seed, in this experiment's environment: its road, traffic and simulator, with
+the policy's own action, observation and decision frequency.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -146,6 +152,13 @@ def sweep_values(value: SweepValue) -> list:
     return value.values() if isinstance(value, Range) else list(value)
 
 
+class TrainedIn(Strict):
+    """Where a policy that trains nothing here was trained: an experiment and a policy of the same scenario."""
+
+    experiment: str
+    policy: str
+
+
 class Policy(Strict):
     """One policy of an experiment: its learner, its budget and options, and what of them to sweep."""
 
@@ -158,6 +171,9 @@ class Policy(Strict):
     """A thesis figure to quote beside this policy (see navtactic.batch.report.ANCHORS)."""
     sweep: dict[str, Any] = Field(default_factory=dict)
     """As written; :func:`parse_scenario` replaces it by its flattened form (``{"options.lr": [...]}``)."""
+    trained_in: TrainedIn | None = None
+    """Evaluate the policies trained by another policy of the scenario here, in this experiment's
+    environment, instead of training one (a highway or corridor policy, same algo; nothing else given)."""
 
 
 class EvalGrid(Strict):
@@ -331,6 +347,8 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
                 for field in ("budget", "options", "neat", "sweep"):
                     if getattr(p, field):
                         fail(f"{pkey}.{field}", f"is not taken by the baseline {p.algo}, which trains nothing")
+            if p.trained_in is not None:
+                _check_trained_in(scenario, exp, p, f"{pkey}.trained_in", fail)
             if p.anchor is not None and p.anchor not in ANCHORS:
                 fail(f"{pkey}.anchor", f"names an unknown anchor {p.anchor!r}; expected one of {', '.join(ANCHORS)}")
             if exp.level == "navigation" and set(p.options) - QLEARNING_OPTIONS:
@@ -356,6 +374,34 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
             if runs > MAX_RUNS:
                 fail(pkey, f"expands into {runs:,} runs, more than the {MAX_RUNS:,} a batch takes")
     return scenario
+
+
+def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callable[[str, str], None]) -> None:
+    """A policy evaluated where it was not trained: a trained highway or corridor policy of the same scenario,
+    of the same algo, which this policy does not configure again."""
+    t = p.trained_in
+    if exp.level not in ("highway", "corridor"):
+        fail(key, f"evaluates a policy trained elsewhere, which {exp.level} experiments do not; highway and "
+             "corridor experiments do")
+    for field in ("budget", "options", "neat", "sweep", "seeds"):
+        if getattr(p, field):
+            fail(f"{key.rsplit('.', 1)[0]}.{field}", f"is not taken with trained_in: the policy is trained by "
+                 f"experiments.{t.experiment}.policies.{t.policy}")
+    source_exp = scenario.experiments.get(t.experiment)
+    if source_exp is None:
+        fail(f"{key}.experiment", f"names an experiment {t.experiment!r} the scenario does not hold; it holds "
+             f"{', '.join(scenario.experiments)}")
+    if source_exp.level not in ("highway", "corridor"):
+        fail(f"{key}.experiment", f"names a {source_exp.level} experiment; a highway or corridor one was expected")
+    source = source_exp.policies.get(t.policy)
+    if source is None:
+        fail(f"{key}.policy", f"names a policy {t.policy!r} that experiments.{t.experiment} does not hold; it holds "
+             f"{', '.join(source_exp.policies)}")
+    if source.algo in BASELINES or source.trained_in is not None:
+        fail(f"{key}.policy", f"names {t.policy!r}, which trains nothing there")
+    if source.algo != p.algo:
+        fail(f"{key.rsplit('.', 1)[0]}.algo", f"is {p.algo!r}, but experiments.{t.experiment}.policies.{t.policy} "
+             f"trains {source.algo!r}")
 
 
 def parse_scenario(data: Any, path: Path | str = "<scenario>") -> Scenario:

@@ -192,3 +192,19 @@ def test_a_changed_learner_default_changes_the_training_key(monkeypatch):
     assert _resolved_keys(data) == before
     data["experiments"]["g"]["policies"]["thesis"]["options"] = {"gamma": 0.8}
     assert _resolved_keys(data)[("g", "thesis", 0)] != before[("g", "thesis", 0)]
+
+
+def test_a_policy_trained_in_another_experiment_is_evaluated_in_this_ones_environment():
+    data = copy.deepcopy(BASE)
+    data["experiments"]["c"] = {"level": "corridor", "env": {"settings": {"vehicles_density": 2.0}},
+                                "eval": {"episodes": 4},
+                                "policies": {"sac": {"algo": "sac",
+                                                     "trained_in": {"experiment": "h", "policy": "sac"}}}}
+    source, there = only(data, "h", "sac"), only(data, "c", "sac")
+    assert [c.seed for c in there] == [c.seed for c in source] == [3]
+    assert there[0].train == source[0].train and there[0].train_key == source[0].train_key  # trained once
+    assert there[0].key != source[0].key and there[0].level == "corridor"
+    env = there[0].evaluation["env"]
+    assert env["scenario"] == "corridor" and env["overrides"]["vehicles_density"] == 2.0
+    assert env["overrides"]["route"]["net"] == "A10KW" and there[0].evaluation["episodes"] == 4
+    assert "env" not in source[0].evaluation

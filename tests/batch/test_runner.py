@@ -271,3 +271,45 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     assert not json.loads((fresh / "policy.json").read_text())["info"]["resumed"]
     assert not (fresh / "partial.bin").exists() and not partial.exists()
     assert sorted(p.name for p in killed.iterdir()) == sorted([cell.train_key, cell1.train_key])  # no lock left
+
+
+TRANSFER = """
+name = "transfer"
+
+[experiments.h]
+level = "highway"
+seeds = [0]
+env = { scenario = "highway-fast", settings = { duration = 4 } }
+eval = { episodes = 2 }
+
+[experiments.h.policies.ppo]
+algo = "ppo"
+budget = 64
+options = { n_steps = 32, batch_size = 32, n_epochs = 1, net_arch = [8, 8] }
+
+[experiments.short]
+level = "highway"
+env = { scenario = "highway-fast", settings = { duration = 2, vehicles_density = 2.0 } }
+eval = { episodes = 2 }
+
+[experiments.short.policies.ppo]
+algo = "ppo"
+trained_in = { experiment = "h", policy = "ppo" }
+"""
+
+
+def test_a_policy_trained_in_one_experiment_drives_in_another(tmp_path):
+    path = tmp_path / "transfer.toml"
+    path.write_text(TRANSFER, encoding="utf-8")
+    out = tmp_path / "out"
+    r = run_batch([path], out, workers=2, progress=False)
+    assert (r["cells"], r["ran"]) == (2, 2)
+    assert len(list((out / "policies").iterdir())) == 1  # trained once, in experiment h
+    cells = {c["experiment"]: c for c in json.loads(text(out / "batch.json"))["cells"]}
+    assert cells["short"]["train_key"] == cells["h"]["train_key"]
+    rows = {e: read_cell(out, c["key"])["rows"] for e, c in cells.items()}
+    assert all(len(v) == 2 for v in rows.values())
+    assert max(row["seconds"] for row in rows["short"]) <= 2.0 + 1e-9  # this experiment's 2 s time limit
+    assert max(row["seconds"] for row in rows["h"]) > 2.0 or any(row["collision"] for row in rows["h"])
+    summary = text(out / "summary.csv")
+    assert "transfer,short,highway,ppo," in summary and "transfer,h,highway,ppo," in summary

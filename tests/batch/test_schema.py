@@ -24,7 +24,8 @@ VALID = {
               "eval": {"episodes": 2}, "sweep": {"env.settings.vehicles_density": [1.0, 2.0]},
               "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}}},
         "c": {"level": "corridor", "env": {"net": "A10KW", "from": "290296351", "to": "264308373"},
-              "policies": {"lane": {"algo": "lane"}}},
+              "policies": {"lane": {"algo": "lane"},
+                           "sac": {"algo": "sac", "trained_in": {"experiment": "h", "policy": "sac"}}}},
         "n": {"level": "navigation", "env": {"net": "DRT", "from": "a", "to": "b", "closures": ["c"]},
               "policies": {"astar": {"algo": "astar"}, "q": {"algo": "qlearning", "budget": 2,
                                                              "options": {"gamma": 0.9}}}},
@@ -50,6 +51,7 @@ def test_valid_scenario_loads_with_defaults_and_flattened_sweeps():
     assert g.policies["dqn"].sweep == {"options.lr": [0.001, 0.002]}
     assert h.sweep == {"env.settings.vehicles_density": [1.0, 2.0]} and h.eval.episodes == 2
     assert c.env.from_ == "290296351" and h.seeds == [0, 1, 2]
+    assert (c.policies["sac"].trained_in.experiment, c.policies["sac"].trained_in.policy) == ("h", "sac")
     n = s.experiments["n"]
     assert n.env.closures == ["c"] and n.env.metric == "time" and n.eval.random_queries == 0
 
@@ -84,6 +86,21 @@ def test_valid_scenario_loads_with_defaults_and_flattened_sweeps():
     (lambda d: d["experiments"]["n"]["env"].update(metric="fuel"), ["experiments.n.env.metric", "fuel"]),
     (lambda d: d["experiments"]["n"]["env"].pop("to"), ["experiments.n.env.to", "missing"]),
     (lambda d: d["experiments"]["n"]["policies"]["astar"].update(algo="idm"), ["experiments.n.policies.astar.algo"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="x"),
+     ["experiments.c.policies.sac.trained_in.experiment", "'x'"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(policy="ppo"),
+     ["experiments.c.policies.sac.trained_in.policy", "'ppo'"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(algo="idm", trained_in={"experiment": "h",
+                                                                                        "policy": "idm"}),
+     ["experiments.c.policies.sac.trained_in.policy", "trains nothing"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(algo="td3"), ["experiments.c.policies.sac.algo",
+                                                                             "'sac'"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(options={"gamma": 0.9}),
+     ["experiments.c.policies.sac.options", "trained_in"]),
+    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="g", policy="dqn"),
+     ["experiments.c.policies.sac.trained_in.experiment", "grid"]),
+    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(trained_in={"experiment": "h", "policy": "sac"}),
+     ["experiments.g.policies.dqn.trained_in", "grid"]),
 ])
 def test_invalid_scenarios_name_the_key(mutate, words):
     message = bad(mutate)
