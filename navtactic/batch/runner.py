@@ -157,11 +157,9 @@ def resolved_training(t: dict) -> dict:
             resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped)}
     else:
         from navtactic.highway.scenarios import resolved_config
-        from navtactic.highway.train import HighwayTrainJob, resolve_algo
+        from navtactic.highway.train import resolve_algo
 
-        job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=Path("."), steps=t["steps"],
-                              options=t["options"], overrides=t["overrides"], simulator=t["simulator"],
-                              progress=False)
+        job = _highway_job(t, Path("."))
         if t["algo"] == "neat":
             from navtactic.highway.neat import resolve_options as neat_options
             from navtactic.learn.neat.config import shipped_config_path
@@ -178,7 +176,7 @@ def resolved_training(t: dict) -> dict:
 
 
 def _config_text(path) -> str:
-    """A NEAT config file's text (a file that cannot be read is reported by the learner's own check)."""
+    """A NEAT config file's text, read before anything trains (one sentence if it cannot be read)."""
     try:
         return Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
@@ -373,17 +371,24 @@ def train_policy(t: dict, out: Path, resume: bool = False) -> None:
         fit_grid_policy(GridTrainJob(algo=t["algo"], seed=t["seed"], out=out, spec=spec, options=dict(t["options"]),
                                      progress=False, resume=resume, **t["split"]))
         return
-    from navtactic.highway.train import HighwayTrainJob, train
+    from navtactic.highway.train import train
 
-    job = HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
-                          options=dict(t["options"]), overrides=dict(t["overrides"]), simulator=t["simulator"],
-                          progress=False, resume=resume)
+    job = _highway_job(t, out, resume)
     if t["algo"] == "neat":
         from navtactic.highway.neat import train_neat
 
         train_neat(job)
     else:
         train(job)
+
+
+def _highway_job(t: dict, out: Path, resume: bool = False):
+    """The highway trainer's job for training inputs ``t`` (a preflight check passes ``out`` unused)."""
+    from navtactic.highway.train import HighwayTrainJob
+
+    return HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
+                           options=dict(t["options"]), overrides=dict(t["overrides"]), simulator=t["simulator"],
+                           progress=False, resume=resume)
 
 
 def evaluate_cell(cell: Cell, policy_dir: Path | None) -> list[dict]:
