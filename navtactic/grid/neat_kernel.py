@@ -84,19 +84,21 @@ def rollout_kernel(
     returns = np.zeros(starts.shape[0])
     solved = np.zeros(starts.shape[0], dtype=np.bool_)
     values = np.empty(n_nodes)
-    rows = np.empty(n_items, dtype=np.int64)
+    inputs = np.empty(n_nodes)  # the input part of every node, summed row by row (contiguous reads)
     for i in range(starts.shape[0]):
         s = starts[i]
         total = 0.0
+        si = 0 if shared else i
         for step in range(1, max_steps + 1):
             cell = cell_of[s]
-            si = 0 if shared else i
-            for k in range(n_items):
-                rows[k] = item_index[cell, item_layer[k], item_cells[i, k]]
             for j in range(n_nodes):
-                z = static[si, j] + player[cell, j]
-                for k in range(n_items):
-                    z += item_rows[rows[k], j]
+                inputs[j] = static[si, j] + player[cell, j]
+            for k in range(n_items):
+                row = item_index[cell, item_layer[k], item_cells[i, k]]
+                for j in range(n_nodes):
+                    inputs[j] += item_rows[row, j]
+            for j in range(n_nodes):
+                z = inputs[j]
                 for e in range(indptr[j], indptr[j + 1]):
                     z += values[src[e]] * weights[e]
                 values[j] = _activate(act[j], bias[j] + response[j] * z)
