@@ -15,6 +15,9 @@ is then evaluated with `navtactic tactical eval` on the same ``--episodes`` eval
 from every training seed); baselines drive the same episodes. On the corridor every policy drives the
 same ``--corridor-episodes``: those trained there, and those trained on highway-fast as they are.
 Every figure in the report comes from the JSON this command wrote.
+
+The same runs are ``scenarios/tactical-learners.toml`` for the batch runner (``navtactic run
+scenarios/tactical-learners.toml --workers 2``), which will replace this script once its summary is committed.
 """
 
 from __future__ import annotations

@@ -157,21 +157,25 @@ def resolved_training(t: dict) -> dict:
             resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped)}
     else:
         from navtactic.highway.scenarios import resolved_config
-        from navtactic.highway.train import resolve_algo
+        from navtactic.highway.train import check_budget, resolve_algo
 
         job = _highway_job(t, Path("."))
         if t["algo"] == "neat":
             from navtactic.highway.neat import resolve_options as neat_options
             from navtactic.learn.neat.config import shipped_config_path
 
+            check_budget(job)
             opts = neat_options(job)
             shipped = shipped_config_path("navtactic.highway", "neat.cfg")
             resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped),
                         "env": resolved_config(t["scenario"], t["overrides"])}
         else:
+            check_budget(job)
             algo, hyper, overrides = resolve_algo(job)
             resolved = {"sb3": algo.sb3, "hyper": hyper, "steps": t["steps"] or algo.steps,
                         "env": resolved_config(t["scenario"], overrides)}
+            if job.minutes is not None:  # only then: step-budgeted policies keep their keys
+                resolved["minutes"] = job.minutes
     return json.loads(json.dumps(resolved, sort_keys=True, default=str))
 
 
@@ -383,12 +387,17 @@ def train_policy(t: dict, out: Path, resume: bool = False) -> None:
 
 
 def _highway_job(t: dict, out: Path, resume: bool = False):
-    """The highway trainer's job for training inputs ``t`` (a preflight check passes ``out`` unused)."""
+    """The highway trainer's job for training inputs ``t`` (a preflight check passes ``out`` unused). The option
+    ``minutes`` is the trainer's wall-time budget (as ``--minutes``), not a learner option."""
     from navtactic.highway.train import HighwayTrainJob
 
+    options = dict(t["options"])
+    minutes = options.pop("minutes", None)
+    if minutes is not None and (isinstance(minutes, bool) or not isinstance(minutes, int | float)):
+        raise NavtacticError(f"minutes must be a number, not {minutes!r}.")
     return HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
-                           options=dict(t["options"]), overrides=dict(t["overrides"]), simulator=t["simulator"],
-                           progress=False, resume=resume)
+                           minutes=minutes, options=options, overrides=dict(t["overrides"]),
+                           simulator=t["simulator"], progress=False, resume=resume)
 
 
 def evaluate_cell(cell: Cell, policy_dir: Path | None) -> list[dict]:

@@ -25,6 +25,10 @@ An experiment's own ``sweep`` table sweeps its environment (``"env.settings.vehi
 ``neat`` values and ``budget``. Every combination is a run (the cartesian product), for every
 training seed; a baseline runs once per combination.
 
+A wall-time budget is the option ``minutes`` (the learners' ``--minutes``): the clock stops training, and
+``budget`` (or the learner's default) is then only a cap, e.g. ``budget = 3000000, options = { minutes = 30 }``
+for SAC. It is part of the training key, so the same minutes on another machine reuse the policy.
+
 The environment of each level (``env``) and its evaluation (``eval``):
 
 - grid: ``grid_size``, ``walls``, ``minus``, ``plus``, ``reward``, ``train_grids``, ``test_grids``,

@@ -208,3 +208,30 @@ def test_a_policy_trained_in_another_experiment_is_evaluated_in_this_ones_enviro
     assert env["scenario"] == "corridor" and env["overrides"]["vehicles_density"] == 2.0
     assert env["overrides"]["route"]["net"] == "A10KW" and there[0].evaluation["episodes"] == 4
     assert "env" not in source[0].evaluation
+
+
+def test_minutes_is_the_highway_trainers_clock_and_part_of_the_training_key():
+    """``options.minutes`` of a highway learner becomes its trainer's wall-time budget (not a learner option)
+    and changes the training key as any other option does; a budget that is not a positive number is refused
+    before anything trains."""
+    from navtactic.batch.runner import _highway_job, preflight
+
+    data = copy.deepcopy(BASE)
+    before = _resolved_keys(data)
+    sac = data["experiments"]["h"]["policies"]["sac"]
+    sac["options"] = {"minutes": 30}
+    thirty = _resolved_keys(data)
+    assert thirty[("h", "sac", 3)] != before[("h", "sac", 3)]
+    assert {k for k in before if before[k] != thirty[k]} == {("h", "sac", 3)}
+    sac["options"] = {"minutes": 20}
+    assert _resolved_keys(data)[("h", "sac", 3)] not in (before[("h", "sac", 3)], thirty[("h", "sac", 3)])
+    (cell,) = only(data, "h", "sac")
+    job = _highway_job(cell.train, None)
+    assert job.minutes == 20 and "minutes" not in job.options
+    data["experiments"]["h"]["policies"]["neat"] = {"algo": "neat", "budget": 2, "options": {"minutes": 5}}
+    (cell,) = only(data, "h", "neat")
+    assert _highway_job(cell.train, None).minutes == 5
+    for bad in (0, -1.5, "30"):
+        sac["options"] = {"minutes": bad}
+        with pytest.raises(NavtacticError, match="minutes"):
+            preflight({"k": ("k.toml", None)}, cells_of(data))
