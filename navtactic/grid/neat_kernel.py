@@ -5,6 +5,8 @@ node in neat-python's order (the input part of each node from the encoding's few
 rest from the links of earlier nodes). States are grid indices: the world's transition table gives
 the next grid, the reward and the end of an episode, so a step is two table reads. This replaces a
 loop of numpy calls per step and per layer, whose overhead dominated once genomes had hidden nodes.
+Episodes run in lanes (:data:`LANES` at a time), so that a node's links are read once for all of them; each
+lane sums in the same order as a single episode would, so the returns do not depend on the lanes.
 """
 
 from __future__ import annotations
@@ -65,6 +67,12 @@ def _activate(code: int, z: float) -> float:  # noqa: C901 - one branch per acti
     return z * z * z
 
 
+LANES = 8
+"""Episodes played side by side: each node is evaluated for all of them at once (its links' weights read once,
+the arithmetic in SIMD lanes); an episode that ends hands its lane to the next grid. 8 measured fastest (4 and
+16 slower)."""
+
+
 @njit(cache=True)
 def rollout_kernel(
     starts, static, player, item_rows, item_cells, item_layer, item_index, cell_of, bias, response, act,
@@ -78,45 +86,88 @@ def rollout_kernel(
     ``item_cells`` has no columns for the others), with ``cell`` the player's cell in that state.
     ``indptr/src/weights`` are each node's links from earlier nodes.
     """
+    n = starts.shape[0]
     n_nodes = bias.shape[0]
     n_items = item_cells.shape[1]
     shared = static.shape[0] == 1
-    returns = np.zeros(starts.shape[0])
-    solved = np.zeros(starts.shape[0], dtype=np.bool_)
-    values = np.empty(n_nodes)
-    inputs = np.empty(n_nodes)  # the input part of every node, summed row by row (contiguous reads)
-    for i in range(starts.shape[0]):
-        s = starts[i]
-        total = 0.0
-        si = 0 if shared else i
-        for step in range(1, max_steps + 1):
-            cell = cell_of[s]
+    returns = np.zeros(n)
+    solved = np.zeros(n, dtype=np.bool_)
+    values = np.zeros((n_nodes, LANES))
+    inputs = np.zeros((LANES, n_nodes))
+    z = np.zeros(LANES)
+    episode = np.full(LANES, -1, dtype=np.int64)
+    state = np.zeros(LANES, dtype=np.int64)
+    steps = np.zeros(LANES, dtype=np.int64)
+    totals = np.zeros(LANES)
+    queued = 0
+    live = 0
+    for lane in range(LANES):
+        if queued < n:
+            episode[lane] = queued
+            state[lane] = starts[queued]
+            steps[lane] = 1
+            queued += 1
+            live += 1
+    while live > 0:
+        for lane in range(LANES):
+            i = episode[lane]
+            if i < 0:
+                continue
+            cell = cell_of[state[lane]]
+            si = 0 if shared else i
             for j in range(n_nodes):
-                inputs[j] = static[si, j] + player[cell, j]
+                inputs[lane, j] = static[si, j] + player[cell, j]
             for k in range(n_items):
                 row = item_index[cell, item_layer[k], item_cells[i, k]]
                 for j in range(n_nodes):
-                    inputs[j] += item_rows[row, j]
-            for j in range(n_nodes):
-                z = inputs[j]
-                for e in range(indptr[j], indptr[j + 1]):
-                    z += values[src[e]] * weights[e]
-                values[j] = _activate(act[j], bias[j] + response[j] * z)
+                    inputs[lane, j] += item_rows[row, j]
+        for j in range(n_nodes):
+            for lane in range(LANES):
+                z[lane] = inputs[lane, j]
+            for e in range(indptr[j], indptr[j + 1]):
+                w = weights[e]
+                sj = src[e]
+                for lane in range(LANES):
+                    z[lane] += values[sj, lane] * w
+            b = bias[j]
+            rs = response[j]
+            code = act[j]
+            for lane in range(LANES):
+                values[j, lane] = _activate(code, b + rs * z[lane])
+        for lane in range(LANES):
+            i = episode[lane]
+            if i < 0:
+                continue
             a = 0
-            best = values[outputs[0]]
+            best = values[outputs[0], lane]
             for o in range(1, outputs.shape[0]):
-                if values[outputs[o]] > best:
-                    best = values[outputs[o]]
+                if values[outputs[o], lane] > best:
+                    best = values[outputs[o], lane]
                     a = o
+            s = state[lane]
             r = reward[s, a]
             nx = nxt[s, a]
+            step = steps[lane]
+            done = False
             if nx < 0 and r > 0.0:  # the plus
-                total += (11.0 - step) if plus_pays_steps else r
+                totals[lane] += (11.0 - step) if plus_pays_steps else r
                 solved[i] = True
-                break
-            total += r
-            if nx < 0:  # a wall or a minus
-                break
-            s = nx
-        returns[i] = total
+                done = True
+            else:
+                totals[lane] += r
+                done = nx < 0 or step >= max_steps
+            if done:
+                returns[i] = totals[lane]
+                totals[lane] = 0.0
+                if queued < n:
+                    episode[lane] = queued
+                    state[lane] = starts[queued]
+                    steps[lane] = 1
+                    queued += 1
+                else:
+                    episode[lane] = -1
+                    live -= 1
+            else:
+                state[lane] = nx
+                steps[lane] = step + 1
     return returns, solved
