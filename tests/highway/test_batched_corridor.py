@@ -98,7 +98,8 @@ def test_lane_drops_and_merges_equal_stock_highway_env():
 
 
 @pytest.mark.parametrize("overrides,actions,episodes,steps,first_seed", [
-    ({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0),  # the lane keeper runs into the lane's end
+    ({**DROP, "initial_lane_id": 0}, "lane", 1, 150, 0),  # the lane keeper runs into the lane's end
+    pytest.param({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0, marks=pytest.mark.slow),  # two more episodes
     (DROP, "random", 4, 60, 0),
     (None, "random", 3, 60, 0),
     (DROP, "idm", 1, 110, 5),  # a car stands at the lane's end at a slightly negative speed: numpy's own tan & co
