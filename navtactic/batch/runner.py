@@ -160,17 +160,16 @@ def resolved_training(t: dict) -> dict:
         from navtactic.highway.train import check_budget, resolve_algo
 
         job = _highway_job(t, Path("."))
+        check_budget(job)
         if t["algo"] == "neat":
             from navtactic.highway.neat import resolve_options as neat_options
             from navtactic.learn.neat.config import shipped_config_path
 
-            check_budget(job)
             opts = neat_options(job)
             shipped = shipped_config_path("navtactic.highway", "neat.cfg")
             resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped),
                         "env": resolved_config(t["scenario"], t["overrides"])}
         else:
-            check_budget(job)
             algo, hyper, overrides = resolve_algo(job)
             resolved = {"sb3": algo.sb3, "hyper": hyper, "steps": t["steps"] or algo.steps,
                         "env": resolved_config(t["scenario"], overrides)}

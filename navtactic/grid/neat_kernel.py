@@ -148,14 +148,13 @@ def rollout_kernel(
             r = reward[s, a]
             nx = nxt[s, a]
             step = steps[lane]
-            done = False
             if nx < 0 and r > 0.0:  # the plus
                 totals[lane] += (11.0 - step) if plus_pays_steps else r
                 solved[i] = True
                 done = True
             else:
                 totals[lane] += r
-                done = nx < 0 or step >= max_steps
+                done = nx < 0 or step >= max_steps  # a wall or a minus, or out of steps
             if done:
                 returns[i] = totals[lane]
                 totals[lane] = 0.0
