@@ -95,19 +95,14 @@ def rollout_kernel(
     values = np.zeros((n_nodes, LANES))
     inputs = np.zeros((LANES, n_nodes))
     z = np.zeros(LANES)
+    live = min(LANES, n)  # the first episodes fill the lanes; the lanes left over stay empty (-1)
     episode = np.full(LANES, -1, dtype=np.int64)
+    episode[:live] = np.arange(live)
     state = np.zeros(LANES, dtype=np.int64)
-    steps = np.zeros(LANES, dtype=np.int64)
+    state[:live] = starts[:live]
+    steps = np.ones(LANES, dtype=np.int64)
     totals = np.zeros(LANES)
-    queued = 0
-    live = 0
-    for lane in range(LANES):
-        if queued < n:
-            episode[lane] = queued
-            state[lane] = starts[queued]
-            steps[lane] = 1
-            queued += 1
-            live += 1
+    queued = live
     while live > 0:
         for lane in range(LANES):
             i = episode[lane]
