@@ -160,7 +160,7 @@ def resolved_training(t: dict) -> dict:
         from navtactic.highway.train import check_budget, resolve_algo
 
         job = _highway_job(t, Path("."))
-        check_budget(job)
+        check_budget(job, ("budget", "options.minutes"))
         if t["algo"] == "neat":
             from navtactic.highway.neat import resolve_options as neat_options
             from navtactic.learn.neat.config import shipped_config_path
@@ -387,13 +387,12 @@ def train_policy(t: dict, out: Path, resume: bool = False) -> None:
 
 def _highway_job(t: dict, out: Path, resume: bool = False):
     """The highway trainer's job for training inputs ``t`` (a preflight check passes ``out`` unused). The option
-    ``minutes`` is the trainer's wall-time budget (as ``--minutes``), not a learner option."""
+    ``minutes`` is the trainer's wall-time budget (as ``--minutes``), not a learner option; the preflight's
+    ``check_budget`` refuses one that is not a positive number."""
     from navtactic.highway.train import HighwayTrainJob
 
     options = dict(t["options"])
     minutes = options.pop("minutes", None)
-    if minutes is not None and (isinstance(minutes, bool) or not isinstance(minutes, int | float)):
-        raise NavtacticError(f"minutes must be a number, not {minutes!r}.")
     return HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
                            minutes=minutes, options=options, overrides=dict(t["overrides"]),
                            simulator=t["simulator"], progress=False, resume=resume)

@@ -182,9 +182,15 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     return algo, hyper, overrides
 
 
-def check_budget(job: HighwayTrainJob) -> None:
-    for name, value in (("--steps", job.steps), ("--minutes", job.minutes)):
-        if value is not None and not value > 0:
+def check_budget(job: HighwayTrainJob, names: tuple[str, str] = ("--steps", "--minutes")) -> None:
+    """Refuse a step or wall-time budget that is not a positive number; ``names`` are the two options as the
+    caller wrote them (the command line's flags, a scenario's keys)."""
+    for name, value in zip(names, (job.steps, job.minutes), strict=True):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise NavtacticError(f"{name} must be a number, not {value!r}.")
+        if not value > 0:
             raise NavtacticError(f"{name} must be positive, not {value}.")
 
 

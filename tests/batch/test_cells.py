@@ -231,7 +231,8 @@ def test_minutes_is_the_highway_trainers_clock_and_part_of_the_training_key():
     data["experiments"]["h"]["policies"]["neat"] = {"algo": "neat", "budget": 2, "options": {"minutes": 5}}
     (cell,) = only(data, "h", "neat")
     assert _highway_job(cell.train, None).minutes == 5
-    for bad in (0, -1.5, "30"):
+    for bad, why in ((0, "must be positive"), (-1.5, "must be positive"), ("30", "must be a number"),
+                     (True, "must be a number")):
         sac["options"] = {"minutes": bad}
-        with pytest.raises(NavtacticError, match="minutes"):
+        with pytest.raises(NavtacticError, match=f"options.minutes {why}"):
             preflight({"k": ("k.toml", None)}, cells_of(data))
