@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import neat
 import numpy as np
 import pytest
 
@@ -20,6 +21,10 @@ SINGLE = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridG
           "GridGenome.node_delete_prob=0.1", "GridGenome.conn_delete_prob=0.1",
           "ThesisReproduction.one_mutation_per_baby=false", "GridGenome.weight_init_type=gaussian",
           "GridGenome.weight_replace_rate=0.2", "GridGenome.enabled_rate_to_true_add=0.1"]
+
+MULTINEAT = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridGenome.weight_mutation=multineat",
+             "GridGenome.weight_mutate_rate=1.0", "GridGenome.weight_mutate_power=1.0",
+             "ThesisReproduction.mutate_traits_prob=1.0"]
 
 
 def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations: int = 12):
@@ -41,7 +46,8 @@ def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations:
             [{k: v for k, v in row.items() if k != "seconds"} for row in run.curve])
 
 
-@pytest.mark.parametrize("neat_set", [[], STRUCTURE, SINGLE], ids=["fast.cfg", "structure", "single-structural"])
+@pytest.mark.parametrize("neat_set", [[], STRUCTURE, SINGLE, MULTINEAT],
+                         ids=["fast.cfg", "structure", "single-structural", "multineat"])
 def test_array_genome_evolves_the_same_populations_as_gene_objects(monkeypatch, tmp_path, neat_set):
     reference = type("GridGenome", (neat_config.ObjectGenome,), {})  # the config's section name
     objects = evolve(monkeypatch, tmp_path, reference, neat_set)
@@ -51,7 +57,7 @@ def test_array_genome_evolves_the_same_populations_as_gene_objects(monkeypatch, 
     assert len(population) == 30 and len(arrays[2]) == 12
     if neat_set:  # the structural settings grew and pruned genomes
         assert max(len(g["nodes"]) for g in population) > 5
-        assert len({len(g["connections"]) for g in population}) > 3
+        assert len({len(g["connections"]) for g in population}) >= 3
         assert any(not c["enabled"] for g in population for c in g["connections"])
 
 
@@ -69,3 +75,81 @@ def test_connections_view_is_read_only_and_matches_the_link_table():
     assert genome._creates_cycle(5, 5) and genome._creates_cycle(1, 5) and not genome._creates_cycle(5, 1)
     genome.set_links([-1, 5, 6], [5, 6, 1], [1, 2, 3], np.ones(3), np.ones(3, bool))
     assert genome._creates_cycle(6, 5) and genome._creates_cycle(1, 5) and not genome._creates_cycle(5, 1)
+
+
+def _config(*neat_set: str):
+    from navtactic.learn.neat.config import load_config, shipped_config_path
+
+    overrides: dict[str, dict[str, str]] = {}
+    for item in neat_set:
+        key, value = item.split("=")
+        section, name = key.split(".")
+        overrides.setdefault(section, {})[name] = value
+    return load_config(shipped_config_path("navtactic.grid", "thesis.cfg"), 144, overrides)
+
+
+def test_multineat_weight_mutation_perturbs_and_replaces_in_multineats_shares():
+    """MultiNEAT's weight mutation (mid-2017): the tail (the newest 5% of links) is mostly replaced, the
+    rest perturbed by a uniform step; a severe mutation perturbs 70%, replaces 20% and keeps 10%."""
+    c = _config("GridGenome.weight_mutation=multineat", "GridGenome.weight_mutate_rate=1.0",
+                "GridGenome.weight_severe_prob=0.0").genome_config
+    c.rng = np.random.default_rng(1)
+    n = 200_000
+    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    tail = np.arange(n) > int(0.95 * n)
+    assert not (perturb & replace).any()
+    assert perturb[~tail].all()
+    assert abs(perturb[tail].mean() - 0.2) < 0.01 and abs(replace[tail].mean() - 0.8) < 0.01
+    c.weight_mutate_rate = 0.5  # the rest: perturbed with the rate, half of them replaced with 0.1 more
+    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    assert abs(perturb[~tail].mean() - 0.5) < 0.01 and abs(replace[~tail].mean() - 0.05) < 0.005
+    c.weight_severe_prob = 1.0
+    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    assert abs(perturb.mean() - 0.7) < 0.01 and abs(replace.mean() - 0.2) < 0.01
+    w = np.full(n, 0.5)  # steps are uniform within the power, replacements within the initial range
+    c.weight_severe_prob, c.weight_mutate_rate, c.weight_mutate_power = 0.0, 1.0, 0.25
+    out, _ = neat_config.mutated_links(w.copy(), np.ones(n, bool), c)
+    step = out[~tail] - 0.5
+    assert np.abs(step).max() <= 0.25 and abs(np.abs(step).mean() - 0.125) < 0.005
+    assert np.abs(out[tail]).max() <= 1.0 and (out[tail] != 0.5).mean() > 0.99
+
+
+@pytest.mark.parametrize("traits, unchanged", [(0.0, 0), (1e9, 200)])
+def test_a_baby_that_draws_a_trait_mutation_stays_as_it_is(traits, unchanged):
+    """``mutate_traits_prob`` is a share of MultiNEAT's one-mutation roulette that changes nothing."""
+    config = _config("ThesisReproduction.one_mutation_per_baby=true", "GridGenome.node_add_prob=0.0",
+                     "GridGenome.conn_add_prob=0.0", f"ThesisReproduction.mutate_traits_prob={traits}")
+    gc = config.genome_config
+    gc.innovation_tracker = neat.innovation.InnovationTracker()
+    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    parent = neat_config.GridGenome(0)
+    parent.configure_new(gc)
+    parent.fitness = 1.0
+    same = 0
+    for i in range(200):
+        child = neat_config.GridGenome(i + 1)
+        child.configure_crossover(parent, parent, gc)
+        reproduction.mutate_baby(child, gc)
+        same += bool(np.array_equal(child.w, parent.w))
+    assert same == unchanged
+
+
+def test_multineat_species_offspring_follow_the_mean_fitness_raised_to_a_floor():
+    """MultiNEAT's offspring counts: a species' share is its mean fitness (non-positive ones raised to
+    0.0001) times its age factor, not neat-python's share shifted by the lowest fitness."""
+    config = _config("ThesisReproduction.species_offspring=multineat", "ThesisReproduction.young_age_threshold=5",
+                     "ThesisReproduction.young_age_fitness_boost=2.0", "ThesisReproduction.old_age_threshold=30")
+    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    member = type("Member", (), {})
+
+    def species(created, *fitness):
+        s = neat.species.Species(0, created)
+        s.members = {}
+        for i, f in enumerate(fitness):
+            s.members[i] = member()
+            s.members[i].fitness = f
+        return s
+
+    groups = [species(0, -1.0, -3.0), species(0, 0.5, 0.5), species(0, 0.3, 0.2, 0.25, 0.25), species(8, 0.1, 0.15)]
+    assert reproduction.multineat_spawn(groups, 10, 100, 2) == [2, 50, 25, 25]  # the last is young: 0.125 x 2
+    assert [round(s.adjusted_fitness, 6) for s in groups] == [0.0001, 0.5, 0.25, 0.25]

@@ -203,6 +203,8 @@ class ThesisReproduction(neat.DefaultReproduction):
                 ConfigParameter("old_age_penalty", float),
                 ConfigParameter("one_mutation_per_baby", bool, False),
                 ConfigParameter("mutate_weights_prob", float, 0.9),
+                ConfigParameter("mutate_traits_prob", float, 0.0),
+                ConfigParameter("species_offspring", str, "neat-python"),
             ],
             "ThesisReproduction",
         )
@@ -232,15 +234,18 @@ class ThesisReproduction(neat.DefaultReproduction):
         if not remaining:
             species.species = {}
             return {}
-        lo, hi = min(all_fitnesses), max(all_fitnesses)
-        span = max(1.0, hi - lo)
-        for s in remaining:
-            s.adjusted_fitness = (mean(m.fitness for m in s.members.values()) - lo) / span
-            s.adjusted_fitness *= self.age_factor(s, generation)
         min_size = max(c.min_species_size, c.elitism)
-        spawn_amounts = self.compute_spawn(
-            [s.adjusted_fitness for s in remaining], [len(s.members) for s in remaining], pop_size, min_size
-        )
+        if c.species_offspring == "multineat":
+            spawn_amounts = self.multineat_spawn(remaining, generation, pop_size, min_size)
+        else:
+            lo, hi = min(all_fitnesses), max(all_fitnesses)
+            span = max(1.0, hi - lo)
+            for s in remaining:
+                s.adjusted_fitness = (mean(m.fitness for m in s.members.values()) - lo) / span
+                s.adjusted_fitness *= self.age_factor(s, generation)
+            spawn_amounts = self.compute_spawn(
+                [s.adjusted_fitness for s in remaining], [len(s.members) for s in remaining], pop_size, min_size
+            )
         spawn_amounts = self._adjust_spawn_exact(spawn_amounts, pop_size, min_size)
         new_population = {}
         species.species = {}
@@ -270,17 +275,35 @@ class ThesisReproduction(neat.DefaultReproduction):
                 self.ancestors[gid] = (p1_id, p2_id)
         return new_population
 
+    def multineat_spawn(self, remaining, generation: int, pop_size: int, min_size: int) -> list[int]:
+        """Offspring per species as MultiNEAT counts them (``Species::AdjustFitness``,
+        ``Population::CountOffspring``): a member's fitness, raised to 0.0001 where it is not positive and
+        scaled by its species' age factor, divided by the species' size, summed over the species, so a
+        species' share is its age-scaled mean fitness, without neat-python's shift by the lowest fitness
+        and without its halfway step from the previous sizes."""
+        shares = []
+        for s in remaining:
+            s.adjusted_fitness = mean(max(m.fitness, 1e-4) for m in s.members.values()) * self.age_factor(s, generation)
+            shares.append(s.adjusted_fitness)
+        total = sum(shares)
+        return [max(min_size, round(pop_size * a / total)) for a in shares]
+
     def mutate_baby(self, child, genome_config) -> None:
         """neat-python mutates weights and structure together; with ``one_mutation_per_baby`` a
-        roulette over MutateAddNeuronProb, MutateAddLinkProb and MutateWeightsProb picks one kind,
-        as MultiNEAT does, so a baby with a new neuron keeps its parent's weights."""
+        roulette over MutateAddNeuronProb, MutateAddLinkProb, MutateWeightsProb and
+        ``mutate_traits_prob`` picks one kind, as MultiNEAT does, so a baby with a new neuron keeps its
+        parent's weights. ``mutate_traits_prob`` is MultiNEAT's MutateNeuronTraitsProb +
+        MutateLinkTraitsProb + MutateGenomeTraitsProb: our genomes have no traits, and a baby that
+        draws a trait mutation stays as it is, as in MultiNEAT of mid-2017 (the thesis's version:
+        ``Species::MutateGenome`` counts a trait mutation without traits as done; its defaults, 1.0
+        each, are the thesis's Appendix B values)."""
         c = self.reproduction_config
         if not c.one_mutation_per_baby:
             child.mutate(genome_config)
             return
         child.changed()
         weights = [genome_config.node_add_prob, genome_config.conn_add_prob, c.mutate_weights_prob]
-        total = sum(weights)
+        total = sum(weights) + c.mutate_traits_prob
         if total <= 0:
             return
         r = random.random() * total
@@ -288,19 +311,28 @@ class ThesisReproduction(neat.DefaultReproduction):
             child.mutate_add_node(genome_config)
         elif r < weights[0] + weights[1]:
             child.mutate_add_connection(genome_config)
-        else:
+        elif r < sum(weights):
             child.mutate_genes(genome_config)
 
 
+WEIGHT_MUTATIONS = ("neat-python", "multineat")
+SPECIES_OFFSPRING = ("neat-python", "multineat")
+
+
 def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndarray]:
-    """The attribute mutation of link genes (weights ``w``, changed in place, and enabled flags) with the
-    draws from the genome config's generator ``c.rng``: neat-python's distributions, all links at once."""
+    """The attribute mutation of link genes (weights ``w`` in gene order, changed in place, and enabled
+    flags) with the draws from the genome config's generator ``c.rng``, all links at once: neat-python's
+    distributions, or with ``weight_mutation = multineat`` those of :func:`multineat_weight_choice`."""
     n, rng = len(w), c.rng
-    r = rng.random(n)
-    perturb = r < c.weight_mutate_rate
-    replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-    w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
-                         c.weight_min_value, c.weight_max_value)
+    if c.weight_mutation == "multineat":
+        perturb, replace = multineat_weight_choice(n, c)
+        step = rng.uniform(-c.weight_mutate_power, c.weight_mutate_power, int(perturb.sum()))
+    else:
+        r = rng.random(n)
+        perturb = r < c.weight_mutate_rate
+        replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+        step = rng.normal(0.0, c.weight_mutate_power, int(perturb.sum()))
+    w[perturb] = np.clip(w[perturb] + step, c.weight_min_value, c.weight_max_value)
     k = int(replace.sum())
     if k:
         kind = c.weight_init_type.lower()
@@ -317,6 +349,32 @@ def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndar
         flip, coin = rng.random(n), rng.random(n)
         en = np.where(flip < np.where(en, to_false, to_true), coin < 0.5, en)
     return w, en
+
+
+def multineat_weight_choice(n: int, c) -> tuple[np.ndarray, np.ndarray]:
+    """Which of ``n`` links (in gene order, the newest last) one weight mutation perturbs and which it
+    replaces, as MultiNEAT's ``Genome::Mutate_LinkWeights`` of mid-2017 (the thesis's version) chose:
+
+    - a severe mutation (probability ``weight_severe_prob``, MultiNEAT's MutateWeightsSevereProb):
+      each link perturbed with 0.7, replaced with 0.2, kept with 0.1;
+    - otherwise each link of the tail (index above 95% of the links) perturbed with 0.2 and replaced
+      with 0.8; every other link perturbed with ``weight_mutate_rate`` (WeightMutationRate), and half of
+      the links replaced with a further 0.1.
+
+    A perturbation adds a step uniform in [-``weight_mutate_power``, +] (WeightMutationMaxPower); a
+    replacement draws from the initial weights' range (WeightReplacementMaxPower). The 0.7/0.2/0.1,
+    0.2/0.8 and 95% are constants in MultiNEAT's code."""
+    rng = c.rng
+    r = rng.random(n)
+    if rng.random() < c.weight_severe_prob:
+        perturb = r > 0.3
+        return perturb, ~perturb & (r > 0.1)
+    tail = np.arange(n) > int(n * 0.95)
+    soft = 1.0 - c.weight_mutate_rate
+    hard = np.where(rng.random(n) < 0.5, soft - 0.1, soft)
+    perturb = np.where(tail, r > 0.8, r > soft)
+    replace = ~perturb & np.where(tail, True, r > hard)
+    return perturb, replace
 
 
 class ObjectGenome(neat.DefaultGenome):
@@ -338,13 +396,17 @@ class ObjectGenome(neat.DefaultGenome):
     def parse_config(cls, param_dict):
         """neat-python's genome config plus ``output_activation`` (MultiNEAT's OutputActType): the
         activation of the four output neurons, which then never mutates; empty or absent: the output
-        neurons are drawn like hidden ones (``activation_default`` / ``activation_options``). The
-        config also carries ``rng``, the run's generator for the link genes (seed 0 until the trainer
-        gives it its own)."""
+        neurons are drawn like hidden ones (``activation_default`` / ``activation_options``). Also
+        ``weight_mutation``: ``neat-python`` (default) or ``multineat`` (:func:`multineat_weight_choice`,
+        with ``weight_severe_prob``, default 0.25). The config also carries ``rng``, the run's generator
+        for the link genes (seed 0 until the trainer gives it its own)."""
         param_dict = dict(param_dict)
         output_activation = param_dict.pop("output_activation", "").strip()
+        weight_mutation = param_dict.pop("weight_mutation", "neat-python").strip()
+        severe = float(param_dict.pop("weight_severe_prob", "0.25"))  # both checked by _parse
         config = super().parse_config(param_dict)
         config.output_activation = output_activation or None
+        config.weight_mutation, config.weight_severe_prob = weight_mutation, severe
         config.rng = np.random.default_rng(0)
         return config
 
@@ -352,6 +414,8 @@ class ObjectGenome(neat.DefaultGenome):
     def write_config(cls, f, config):
         config.save(f)
         f.write(f"output_activation       = {config.output_activation or ''}\n")
+        f.write(f"weight_mutation         = {config.weight_mutation}\n")
+        f.write(f"weight_severe_prob      = {config.weight_severe_prob}\n")
 
     @staticmethod
     def create_node(config, node_id):
@@ -836,6 +900,20 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             f"NEAT config {where}: unknown activation(s) {', '.join(bad)}; "
             f"choose from {', '.join(sorted(ACTIVATIONS))}."
         )
+    offspring = parser.get("ThesisReproduction", "species_offspring", fallback="neat-python").strip()
+    if offspring not in SPECIES_OFFSPRING:
+        raise NavtacticError(f"NEAT config {where}: species_offspring must be one of {', '.join(SPECIES_OFFSPRING)}, "
+                             f"not {offspring!r}.")
+    mode = g.get("weight_mutation", "neat-python").strip()
+    if mode not in WEIGHT_MUTATIONS:
+        raise NavtacticError(f"NEAT config {where}: weight_mutation must be one of {', '.join(WEIGHT_MUTATIONS)}, "
+                             f"not {mode!r}.")
+    try:
+        severe = float(g.get("weight_severe_prob", "0.25"))
+    except ValueError:
+        severe = math.nan
+    if not 0.0 <= severe <= 1.0:
+        raise NavtacticError(f"NEAT config {where}: weight_severe_prob must be a probability (0 to 1).")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:
