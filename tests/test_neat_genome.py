@@ -106,12 +106,19 @@ def test_multineat_weight_mutation_perturbs_and_replaces_in_multineats_shares():
     c.weight_severe_prob = 1.0
     perturb, replace = neat_config.multineat_weight_choice(n, c)
     assert abs(perturb.mean() - 0.7) < 0.01 and abs(replace.mean() - 0.2) < 0.01
-    w = np.full(n, 0.5)  # steps are uniform within the power, replacements within the initial range
+    w = np.full(n, 0.5)  # steps and new weights: RandFloat() - RandFloat(), triangular within the range
     c.weight_severe_prob, c.weight_mutate_rate, c.weight_mutate_power = 0.0, 1.0, 0.25
     out, _ = neat_config.mutated_links(w.copy(), np.ones(n, bool), c)
     step = out[~tail] - 0.5
-    assert np.abs(step).max() <= 0.25 and abs(np.abs(step).mean() - 0.125) < 0.005
-    assert np.abs(out[tail]).max() <= 1.0 and (out[tail] != 0.5).mean() > 0.99
+    assert np.abs(step).max() <= 0.25 and abs(np.abs(step).mean() - 0.25 / 3) < 0.003
+    assert abs((np.abs(out[tail] - 0.5) > 0.25).mean() - 0.8 * 0.75) < 0.02  # the replaced ones leave the step
+    new = neat_config.multineat_weights(c.rng, n, c)
+    assert np.abs(new).max() <= 1.0 and abs(np.abs(new).mean() - 1 / 3) < 0.003
+    c.weight_mutate_power = 1.0
+    genome = neat_config.GridGenome(0)  # a start genome's weights are drawn the same way
+    c.innovation_tracker = neat.innovation.InnovationTracker()
+    genome.configure_new(c)
+    assert len(genome.w) == 576 and np.abs(genome.w).max() <= 1.0 and abs(genome.w.std() - 6 ** -0.5) < 0.04
 
 
 @pytest.mark.parametrize("traits, unchanged", [(0.0, 0), (1e9, 200)])

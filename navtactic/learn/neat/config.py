@@ -326,13 +326,15 @@ def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndar
     n, rng = len(w), c.rng
     if c.weight_mutation == "multineat":
         perturb, replace = multineat_weight_choice(n, c)
-        step = rng.uniform(-c.weight_mutate_power, c.weight_mutate_power, int(perturb.sum()))
-    else:
-        r = rng.random(n)
-        perturb = r < c.weight_mutate_rate
-        replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-        step = rng.normal(0.0, c.weight_mutate_power, int(perturb.sum()))
-    w[perturb] = np.clip(w[perturb] + step, c.weight_min_value, c.weight_max_value)
+        w[perturb] = np.clip(w[perturb] + c.weight_mutate_power * signed(rng, int(perturb.sum())),
+                             c.weight_min_value, c.weight_max_value)
+        w[replace] = multineat_weights(rng, int(replace.sum()), c)
+        return w, en  # MultiNEAT links are switched off only by add-neuron splits
+    r = rng.random(n)
+    perturb = r < c.weight_mutate_rate
+    replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
+    w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
+                         c.weight_min_value, c.weight_max_value)
     k = int(replace.sum())
     if k:
         kind = c.weight_init_type.lower()
@@ -351,6 +353,20 @@ def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndar
     return w, en
 
 
+def signed(rng: np.random.Generator, n: int) -> np.ndarray:
+    """MultiNEAT's ``RNG::RandFloatSigned``: the difference of two uniform numbers, triangular on [-1, 1]
+    (standard deviation 0.41, not a uniform step's 0.58)."""
+    return rng.random(n) - rng.random(n)
+
+
+def multineat_weights(rng: np.random.Generator, n: int, c) -> np.ndarray:
+    """New weights as MultiNEAT draws them (``RandFloatSigned() * WeightReplacementMaxPower``), around
+    ``weight_init_mean`` within the initial weights' range (mean +- 2 stdev: WeightReplacementMaxPower 1.0
+    for the thesis's [-1, 1]); clamped to the weight bounds."""
+    return np.clip(c.weight_init_mean + 2.0 * c.weight_init_stdev * signed(rng, n), c.weight_min_value,
+                   c.weight_max_value)
+
+
 def multineat_weight_choice(n: int, c) -> tuple[np.ndarray, np.ndarray]:
     """Which of ``n`` links (in gene order, the newest last) one weight mutation perturbs and which it
     replaces, as MultiNEAT's ``Genome::Mutate_LinkWeights`` of mid-2017 (the thesis's version) chose:
@@ -361,9 +377,9 @@ def multineat_weight_choice(n: int, c) -> tuple[np.ndarray, np.ndarray]:
       with 0.8; every other link perturbed with ``weight_mutate_rate`` (WeightMutationRate), and half of
       the links replaced with a further 0.1.
 
-    A perturbation adds a step uniform in [-``weight_mutate_power``, +] (WeightMutationMaxPower); a
-    replacement draws from the initial weights' range (WeightReplacementMaxPower). The 0.7/0.2/0.1,
-    0.2/0.8 and 95% are constants in MultiNEAT's code."""
+    A perturbation adds ``weight_mutate_power`` (WeightMutationMaxPower) times :func:`signed`; a replacement
+    is drawn by :func:`multineat_weights`. The 0.7/0.2/0.1, 0.2/0.8 and 95% are constants in MultiNEAT's
+    code."""
     rng = c.rng
     r = rng.random(n)
     if rng.random() < c.weight_severe_prob:
@@ -444,8 +460,14 @@ class ObjectGenome(neat.DefaultGenome):
         return cached
 
     def configure_new(self, config):
+        """neat-python's initial genome; with ``weight_mutation = multineat`` its weights are redrawn as
+        MultiNEAT draws a start population's (``Randomize_LinkWeights``: :func:`multineat_weights`)."""
         self.changed()
         super().configure_new(config)
+        if config.weight_mutation == "multineat" and self.connections:
+            genes = list(self.connections.values())
+            for gene, weight in zip(genes, multineat_weights(config.rng, len(genes), config).tolist(), strict=True):
+                gene.weight = weight
 
     def add_connection(self, *args, **kwargs):
         self.changed()
