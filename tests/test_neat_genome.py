@@ -24,7 +24,7 @@ SINGLE = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridG
 
 MULTINEAT = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridGenome.weight_mutation=multineat",
              "GridGenome.weight_mutate_rate=1.0", "GridGenome.weight_mutate_power=1.0",
-             "ThesisReproduction.mutate_traits_prob=1.0"]
+             "GridGenome.weight_average_prob=0.5", "ThesisReproduction.mutate_traits_prob=1.0"]
 
 
 def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations: int = 12):
@@ -160,3 +160,24 @@ def test_multineat_species_offspring_follow_the_mean_fitness_raised_to_a_floor()
     groups = [species(0, -1.0, -3.0), species(0, 0.5, 0.5), species(0, 0.3, 0.2, 0.25, 0.25), species(8, 0.1, 0.15)]
     assert reproduction.multineat_spawn(groups, 10, 100, 2) == [2, 50, 25, 25]  # the last is young: 0.125 x 2
     assert [round(s.adjusted_fitness, 6) for s in groups] == [0.0001, 0.5, 0.25, 0.25]
+
+
+def test_average_mating_gives_matching_links_the_mean_of_the_parents_weights():
+    """``weight_average_prob``: that share of crossovers averages matching links (MultiNEAT's average mating);
+    links of the fitter parent alone keep their weights; 0 picks each link from one parent."""
+    for average, expect in ((1.0, "mean"), (0.0, "either")):
+        gc = _config(f"GridGenome.weight_average_prob={average}").genome_config
+        gc.innovation_tracker = neat.innovation.InnovationTracker()
+        mom, dad = neat_config.GridGenome(1), neat_config.GridGenome(2)
+        mom.configure_new(gc)
+        dad.configure_new(gc)
+        mom.fitness, dad.fitness = 1.0, 0.5
+        mom._append_gene(type("Gene", (), {"key": (-1, 9), "innovation": 10**6, "weight": 3.0, "enabled": True})())
+        child = neat_config.GridGenome(3)
+        child.configure_crossover(mom, dad, gc)
+        w = child.w[:576]
+        if expect == "mean":
+            assert np.allclose(w, (mom.w[:576] + dad.w) / 2)
+        else:
+            assert np.all((w == mom.w[:576]) | (w == dad.w)) and 100 < (w == dad.w).sum() < 476
+        assert child.w[576] == 3.0

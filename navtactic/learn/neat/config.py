@@ -414,15 +414,20 @@ class ObjectGenome(neat.DefaultGenome):
         activation of the four output neurons, which then never mutates; empty or absent: the output
         neurons are drawn like hidden ones (``activation_default`` / ``activation_options``). Also
         ``weight_mutation``: ``neat-python`` (default) or ``multineat`` (:func:`multineat_weight_choice`,
-        with ``weight_severe_prob``, default 0.25). The config also carries ``rng``, the run's generator
-        for the link genes (seed 0 until the trainer gives it its own)."""
+        with ``weight_severe_prob``, default 0.25), and ``weight_average_prob``: the share of crossovers
+        whose matching links get the mean of the parents' weights (MultiNEAT's average mating, 1 -
+        MultipointCrossoverRate; default 0: each link from one parent, as neat-python does). The config
+        also carries ``rng``, the run's generator for the link genes (seed 0 until the trainer gives it
+        its own)."""
         param_dict = dict(param_dict)
         output_activation = param_dict.pop("output_activation", "").strip()
         weight_mutation = param_dict.pop("weight_mutation", "neat-python").strip()
-        severe = float(param_dict.pop("weight_severe_prob", "0.25"))  # both checked by _parse
+        severe = float(param_dict.pop("weight_severe_prob", "0.25"))  # all three checked by _parse
+        average = float(param_dict.pop("weight_average_prob", "0.0"))
         config = super().parse_config(param_dict)
         config.output_activation = output_activation or None
         config.weight_mutation, config.weight_severe_prob = weight_mutation, severe
+        config.weight_average_prob = average
         config.rng = np.random.default_rng(0)
         return config
 
@@ -432,6 +437,7 @@ class ObjectGenome(neat.DefaultGenome):
         f.write(f"output_activation       = {config.output_activation or ''}\n")
         f.write(f"weight_mutation         = {config.weight_mutation}\n")
         f.write(f"weight_severe_prob      = {config.weight_severe_prob}\n")
+        f.write(f"weight_average_prob     = {config.weight_average_prob}\n")
 
     @staticmethod
     def create_node(config, node_id):
@@ -487,6 +493,8 @@ class ObjectGenome(neat.DefaultGenome):
             j = order[np.minimum(np.searchsorted(inn2[order], inn1), len(inn2) - 1)]
             match = (inn2[j] == inn1) & (code2[j] == code1)
             weights = np.where(match & (picks[:, 0] <= 0.5), w2[j], w1)
+            if config.weight_average_prob and config.rng.random() < config.weight_average_prob:
+                weights = np.where(match, 0.5 * (w1 + w2[j]), w1)  # MultiNEAT's average mating
             enabled = np.where(match & (picks[:, 1] <= 0.5), e2[j], e1)
             enabled &= ~(match & ~(e1 & e2[j]) & (picks[:, 2] < 0.75))  # NEAT's 75% disable rule
         cls = config.connection_gene_type
@@ -690,6 +698,8 @@ class GridGenome(ObjectGenome):
             j = order[np.minimum(np.searchsorted(inn2[order], inn1), len(inn2) - 1)]
             match = (inn2[j] == inn1) & (parent2.src[j] == src) & (dst2[j] == dst)
             weights = np.where(match & (picks[:, 0] <= 0.5), w2[j], w1)
+            if config.weight_average_prob and config.rng.random() < config.weight_average_prob:
+                weights = np.where(match, 0.5 * (w1 + w2[j]), w1)  # MultiNEAT's average mating
             enabled = np.where(match & (picks[:, 1] <= 0.5), e2[j], e1)
             enabled &= ~(match & ~(e1 & e2[j]) & (picks[:, 2] < 0.75))
         self.set_links(src, dst, inn1, weights, enabled)
@@ -930,12 +940,13 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
     if mode not in WEIGHT_MUTATIONS:
         raise NavtacticError(f"NEAT config {where}: weight_mutation must be one of {', '.join(WEIGHT_MUTATIONS)}, "
                              f"not {mode!r}.")
-    try:
-        severe = float(g.get("weight_severe_prob", "0.25"))
-    except ValueError:
-        severe = math.nan
-    if not 0.0 <= severe <= 1.0:
-        raise NavtacticError(f"NEAT config {where}: weight_severe_prob must be a probability (0 to 1).")
+    for key, default in (("weight_severe_prob", "0.25"), ("weight_average_prob", "0.0")):
+        try:
+            value = float(g.get(key, default))
+        except ValueError:
+            value = math.nan
+        if not 0.0 <= value <= 1.0:
+            raise NavtacticError(f"NEAT config {where}: {key} must be a probability (0 to 1).")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:
