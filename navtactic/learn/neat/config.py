@@ -932,6 +932,12 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             f"NEAT config {where}: unknown activation(s) {', '.join(bad)}; "
             f"choose from {', '.join(sorted(ACTIVATIONS))}."
         )
+    try:
+        traits = float(parser.get("ThesisReproduction", "mutate_traits_prob", fallback="0"))
+    except ValueError:
+        traits = math.nan
+    if not traits >= 0.0:
+        raise NavtacticError(f"NEAT config {where}: mutate_traits_prob must be a number of at least 0.")
     offspring = parser.get("ThesisReproduction", "species_offspring", fallback="neat-python").strip()
     if offspring not in SPECIES_OFFSPRING:
         raise NavtacticError(f"NEAT config {where}: species_offspring must be one of {', '.join(SPECIES_OFFSPRING)}, "
