@@ -932,12 +932,17 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             f"NEAT config {where}: unknown activation(s) {', '.join(bad)}; "
             f"choose from {', '.join(sorted(ACTIVATIONS))}."
         )
-    try:
-        traits = float(parser.get("ThesisReproduction", "mutate_traits_prob", fallback="0"))
-    except ValueError:
-        traits = math.nan
-    if not traits >= 0.0:
-        raise NavtacticError(f"NEAT config {where}: mutate_traits_prob must be a number of at least 0.")
+    for section, key, default, high, what in (
+        ("ThesisReproduction", "mutate_traits_prob", "0", math.inf, "a number of at least 0"),
+        ("GridGenome", "weight_severe_prob", "0.25", 1.0, "a probability (0 to 1)"),
+        ("GridGenome", "weight_average_prob", "0.0", 1.0, "a probability (0 to 1)"),
+    ):
+        try:
+            value = float(parser.get(section, key, fallback=default))
+        except ValueError:
+            value = math.nan
+        if not 0.0 <= value <= high:
+            raise NavtacticError(f"NEAT config {where}: {key} must be {what}.")
     offspring = parser.get("ThesisReproduction", "species_offspring", fallback="neat-python").strip()
     if offspring not in SPECIES_OFFSPRING:
         raise NavtacticError(f"NEAT config {where}: species_offspring must be one of {', '.join(SPECIES_OFFSPRING)}, "
@@ -946,13 +951,6 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
     if mode not in WEIGHT_MUTATIONS:
         raise NavtacticError(f"NEAT config {where}: weight_mutation must be one of {', '.join(WEIGHT_MUTATIONS)}, "
                              f"not {mode!r}.")
-    for key, default in (("weight_severe_prob", "0.25"), ("weight_average_prob", "0.0")):
-        try:
-            value = float(g.get(key, default))
-        except ValueError:
-            value = math.nan
-        if not 0.0 <= value <= 1.0:
-            raise NavtacticError(f"NEAT config {where}: {key} must be a probability (0 to 1).")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:
