@@ -169,9 +169,6 @@ def test_zero_generations_and_bad_options(tmp_path, run_dir):
         (["--neat-set", "nonsense"], ["Section.key=value"]),
         (["--neat-set", "GridGenome.no_such_key=1"], ["no_such_key"]),
         (["--neat-set", "GridGenome.weight_mutation=gaussian"], ["weight_mutation", "multineat"]),
-        (["--neat-set", "GridGenome.weight_severe_prob=1.5"], ["weight_severe_prob", "probability"]),
-        (["--neat-set", "ThesisReproduction.mutate_traits_prob=-1"], ["mutate_traits_prob", "at least 0"]),
-        (["--neat-set", "ThesisReproduction.species_offspring=fair"], ["species_offspring", "multineat"]),
     ):
         r = cli("grid", "train", "--algo", "neat", "--out", str(out), *SMALL, *extra)
         assert_clean_error(r, 2, *words)

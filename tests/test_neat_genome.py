@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import navtactic.learn.neat.config as neat_config
+from navtactic.errors import NavtacticError
 from navtactic.grid.job import GridTrainJob
 from navtactic.grid.neat import grid_evolution
 from navtactic.grid.world import GridWorld
@@ -24,7 +25,8 @@ SINGLE = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridG
 
 MULTINEAT = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridGenome.weight_mutation=multineat",
              "GridGenome.weight_mutate_rate=1.0", "GridGenome.weight_mutate_power=1.0",
-             "GridGenome.weight_average_prob=0.5", "ThesisReproduction.mutate_traits_prob=1.0"]
+             "GridGenome.weight_average_prob=0.5", "ThesisReproduction.mutate_traits_prob=1.0",
+             "ThesisReproduction.parent_selection=multineat"]
 
 
 def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations: int = 12):
@@ -181,3 +183,47 @@ def test_average_mating_gives_matching_links_the_mean_of_the_parents_weights():
         else:
             assert np.all((w == mom.w[:576]) | (w == dad.w)) and 100 < (w == dad.w).sum() < 476
         assert child.w[576] == 3.0
+
+
+def test_multineat_parents_are_the_fittest_of_a_tournament_among_the_best():
+    """MultiNEAT's parent selection: the fittest of 5 uniform draws (1 + TournamentSize 4) among the first
+    floor(0.2 * 10 + 1) + 1 = 4 of a species of 10; of two members either; the second parent is drawn again
+    up to three times while it is the first."""
+    import random
+
+    config = _config("ThesisReproduction.parent_selection=multineat", "ThesisReproduction.survival_threshold=0.2")
+    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    member = type("Member", (), {})
+    ranked = []
+    for i in range(10):
+        ranked.append((100 + i, member()))
+        ranked[-1][1].fitness = 1.0 - i / 10
+    random.seed(5)
+    draws = 40_000
+    counts = np.bincount([reproduction.multineat_parent(ranked)[0] - 100 for _ in range(draws)], minlength=10)
+    expect = [1 - 0.75**5, 0.75**5 - 0.5**5, 0.5**5 - 0.25**5, 0.25**5]
+    assert counts[4:].sum() == 0
+    assert np.allclose(counts[:4] / draws, expect, atol=0.006)
+    same = sum(reproduction.multineat_mate(ranked, 100)[0] == 100 for _ in range(draws)) / draws
+    assert abs(same - expect[0] ** 4) < 0.01  # the champion mates with itself a third of the time
+    pair = np.bincount([reproduction.multineat_parent(ranked[:2])[0] - 100 for _ in range(draws)])
+    assert abs(pair[0] / draws - 0.5) < 0.01
+    assert reproduction.multineat_parent(ranked[3:4])[0] == 103
+    reproduction.reproduction_config.tournament_size = 0  # no tournament: uniform among the first four
+    counts = np.bincount([reproduction.multineat_parent(ranked)[0] - 100 for _ in range(draws)], minlength=10)
+    assert counts[4:].sum() == 0 and np.allclose(counts[:4] / draws, 0.25, atol=0.01)
+
+
+@pytest.mark.parametrize("setting, words", [
+    ("GridGenome.weight_severe_prob=1.5", "weight_severe_prob must be a probability"),
+    ("GridGenome.weight_average_prob=-0.1", "weight_average_prob must be a probability"),
+    ("ThesisReproduction.mutate_traits_prob=-1", "mutate_traits_prob must be a number of at least 0"),
+    ("ThesisReproduction.tournament_size=-2", "tournament_size must be a number of at least 0"),
+    ("ThesisReproduction.species_offspring=fair", "species_offspring must be one of neat-python, multineat"),
+    ("ThesisReproduction.parent_selection=roulette", "parent_selection must be one of neat-python, multineat"),
+])
+def test_multineat_options_out_of_range_are_refused_at_load(setting, words):
+    """The MultiNEAT options' bounds and choices, in one sentence (tests/test_neat_cli.py checks one of them
+    through the CLI, exit code 2 and nothing written)."""
+    with pytest.raises(NavtacticError, match=words):
+        _config(setting)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import configparser
 import copy
+import functools
 import itertools
 import math
 import random
@@ -185,7 +186,9 @@ class DistanceMatrix:
 
 class ThesisReproduction(neat.DefaultReproduction):
     """neat-python's reproduction with MultiNEAT's CrossoverRate, OverallMutationRate,
-    YoungAgeFitnessBoost and OldAgePenalty (each can be switched off with the value 1.0)."""
+    YoungAgeFitnessBoost and OldAgePenalty (each can be switched off with the value 1.0), and as options
+    MultiNEAT's offspring counts (``species_offspring``) and parent selection (``parent_selection``,
+    ``tournament_size``); their defaults are neat-python's, with its random draws."""
 
     @classmethod
     def parse_config(cls, param_dict):
@@ -205,6 +208,8 @@ class ThesisReproduction(neat.DefaultReproduction):
                 ConfigParameter("mutate_weights_prob", float, 0.9),
                 ConfigParameter("mutate_traits_prob", float, 0.0),
                 ConfigParameter("species_offspring", str, "neat-python"),
+                ConfigParameter("parent_selection", str, "neat-python"),
+                ConfigParameter("tournament_size", int, 4),
             ],
             "ThesisReproduction",
         )
@@ -257,13 +262,21 @@ class ThesisReproduction(neat.DefaultReproduction):
             for gid, g in old[: c.elitism]:
                 new_population[gid] = g
                 spawn -= 1
-            parents = old[: max(2, int(math.ceil(c.survival_threshold * len(old))))]
+            if c.parent_selection == "multineat":
+                parents = old
+                pick = functools.partial(self.multineat_parent, old)
+            else:
+                parents = old[: max(2, int(math.ceil(c.survival_threshold * len(old))))]
+                pick = functools.partial(random.choice, parents)
             for _ in range(max(0, spawn)):
-                p1_id, p1 = random.choice(parents)
+                p1_id, p1 = pick()
                 gid = next(self.genome_indexer)
                 child = config.genome_type(gid)
                 if len(parents) > 1 and random.random() < c.crossover_rate:
-                    p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
+                    if c.parent_selection == "multineat":
+                        p2_id, p2 = self.multineat_mate(old, p1_id)
+                    else:
+                        p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
                     child.configure_crossover(p1, p2, config.genome_config)
                     if random.random() < c.overall_mutation_rate:
                         self.mutate_baby(child, config.genome_config)
@@ -274,6 +287,31 @@ class ThesisReproduction(neat.DefaultReproduction):
                 new_population[gid] = child
                 self.ancestors[gid] = (p1_id, p2_id)
         return new_population
+
+    def multineat_parent(self, ranked: list) -> tuple:
+        """A parent as MultiNEAT picks one (``Species::GetIndividual``, mid-2017): from ``ranked`` (a
+        species' members, fittest first) the fittest of 1 + ``tournament_size`` uniform draws among the
+        first ``floor(survival_threshold * n + 1) + 1``; of two members either at even odds; of one, it."""
+        n = len(ranked)
+        if n <= 2:
+            return ranked[0] if n == 1 else ranked[int(random.random() >= 0.5)]
+        top = min(n - 1, int(math.floor(self.reproduction_config.survival_threshold * n + 1.0)))
+        chosen = random.randint(0, top)
+        for _ in range(self.reproduction_config.tournament_size):
+            other = random.randint(0, top)
+            if ranked[other][1].fitness > ranked[chosen][1].fitness:
+                chosen = other
+        return ranked[chosen]
+
+    def multineat_mate(self, ranked: list, mom_id: int) -> tuple:
+        """The second parent of a crossover as MultiNEAT picks it within a species: drawn again up to three
+        times while it is the first parent (AllowClones = true, the thesis's value, checks identity only)."""
+        dad = self.multineat_parent(ranked)
+        for _ in range(3):
+            if dad[0] != mom_id:
+                break
+            dad = self.multineat_parent(ranked)
+        return dad
 
     def multineat_spawn(self, remaining, generation: int, pop_size: int, min_size: int) -> list[int]:
         """Offspring per species as MultiNEAT counts them (``Species::AdjustFitness``,
@@ -317,6 +355,7 @@ class ThesisReproduction(neat.DefaultReproduction):
 
 WEIGHT_MUTATIONS = ("neat-python", "multineat")
 SPECIES_OFFSPRING = ("neat-python", "multineat")
+PARENT_SELECTIONS = ("neat-python", "multineat")
 
 
 def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndarray]:
@@ -934,6 +973,7 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
         )
     for section, key, default, high, what in (
         ("ThesisReproduction", "mutate_traits_prob", "0", math.inf, "a number of at least 0"),
+        ("ThesisReproduction", "tournament_size", "4", math.inf, "a number of at least 0"),
         ("GridGenome", "weight_severe_prob", "0.25", 1.0, "a probability (0 to 1)"),
         ("GridGenome", "weight_average_prob", "0.0", 1.0, "a probability (0 to 1)"),
     ):
@@ -943,14 +983,14 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             value = math.nan
         if not 0.0 <= value <= high:
             raise NavtacticError(f"NEAT config {where}: {key} must be {what}.")
-    offspring = parser.get("ThesisReproduction", "species_offspring", fallback="neat-python").strip()
-    if offspring not in SPECIES_OFFSPRING:
-        raise NavtacticError(f"NEAT config {where}: species_offspring must be one of {', '.join(SPECIES_OFFSPRING)}, "
-                             f"not {offspring!r}.")
-    mode = g.get("weight_mutation", "neat-python").strip()
-    if mode not in WEIGHT_MUTATIONS:
-        raise NavtacticError(f"NEAT config {where}: weight_mutation must be one of {', '.join(WEIGHT_MUTATIONS)}, "
-                             f"not {mode!r}.")
+    for section, key, choices in (
+        ("ThesisReproduction", "species_offspring", SPECIES_OFFSPRING),
+        ("ThesisReproduction", "parent_selection", PARENT_SELECTIONS),
+        ("GridGenome", "weight_mutation", WEIGHT_MUTATIONS),
+    ):
+        value = parser.get(section, key, fallback=choices[0]).strip()
+        if value not in choices:
+            raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(choices)}, not {value!r}.")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:
