@@ -97,7 +97,8 @@ def grid_train(
              "neat-thesis).")] = None,
     neat_set: Annotated[list[str] | None, typer.Option(help="neat*: Section.key=value.")] = None,
     encoding: Annotated[str | None, typer.Option(
-        help="neat*: thesis (144), compact (16) or ego (144, seen from the player; neat's default).")] = None,
+        help="neat*: thesis (144), items (144, the wall layer without the border), compact (16) or ego (144, "
+             "seen from the player; neat's default).")] = None,
     weights_first: Annotated[int | None, typer.Option(help="neat*: weight-only generations.")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="neat*: generations per checkpoint.")] = None,
     workers: Annotated[int | None, typer.Option(help="neat*: processes evaluating genomes.")] = None,

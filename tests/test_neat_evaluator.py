@@ -89,7 +89,7 @@ def test_batched_outputs_equal_feed_forward_network(world, encoding):
     assert worst <= 1e-9
 
 
-@pytest.mark.parametrize("encoding", ["thesis", "ego"])
+@pytest.mark.parametrize("encoding", ["thesis", "items", "ego"])
 def test_batched_rollout_equals_one_grid_at_a_time(world, encoding):
     enc = Encoding(world, encoding)
     config, genomes = random_population(enc.num_inputs, seed=5, size=12, generations=6)

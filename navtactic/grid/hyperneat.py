@@ -76,7 +76,7 @@ class Substrate:
                        if (dr, dc) != (0, 0)]
             layers = ("wall", "minus", "plus")
             pos = [(dc / reach, dr / reach) for dr, dc in offsets]
-        elif encoding.name == "thesis":  # the whole grid, border included
+        elif encoding.name in ("thesis", "items"):  # the whole grid, border included
             layers = ("player", "wall", "minus", "plus")
             pos = [(_unit(c % s.width, s.width - 1), _unit(c // s.width, s.height - 1)) for c in range(s.cells)]
         else:  # compact: one value per inner cell

@@ -49,6 +49,9 @@ class Encoding:
     """How a grid state becomes network inputs.
 
     - ``thesis``: the 144 one-hot values of Figure 3.4 (player, walls with the border, minus, plus).
+    - ``items``: the same 144 values with the wall layer holding the wall items only, as thesis 3.3 words
+      it ("all values are set to zero except the used item") and ``dqn-thesis`` reads it: the 20 border
+      cells, walls to the dynamics, are not inputs that are on in every state.
     - ``compact``: one value per inner cell, a different number for each item (thesis 5.2).
     - ``ego``: the wall, minus and plus layers seen from the player: a 7x7 window centred on the
       player (offsets -3..3, which reach every inner cell from every inner cell), without the centre
@@ -62,7 +65,7 @@ class Encoding:
     chosen by the item's offset from the player. :meth:`parts` hides the difference.
     """
 
-    NAMES = ("thesis", "compact", "ego")
+    NAMES = ("thesis", "items", "compact", "ego")
     WALL, MINUS, PLUS, PLAYER = -1.0, -0.5, 0.5, 1.0
     """Cell values of the compact encoding (thesis 5.2: "different numbers for the items")."""
     EGO_REACH = 3
@@ -71,7 +74,8 @@ class Encoding:
     def input_count(cls, spec, name: str) -> int:
         """Number of network inputs of encoding ``name`` on a grid of ``spec``."""
         side = 2 * cls.EGO_REACH + 1
-        return {"thesis": spec.obs_size, "compact": spec.inner_cells, "ego": 3 * (side * side - 1)}[name]
+        return {"thesis": spec.obs_size, "items": spec.obs_size, "compact": spec.inner_cells,
+                "ego": 3 * (side * side - 1)}[name]
 
     def __init__(self, world: GridWorld, name: str = "thesis") -> None:
         if name not in self.NAMES:
@@ -83,9 +87,9 @@ class Encoding:
         self.cell_to_inner = np.full(s.cells, -1, dtype=np.int64)
         self.cell_to_inner[inner] = np.arange(len(inner))
         self.num_inputs = self.input_count(s, name)
-        if name == "thesis":
+        if name in ("thesis", "items"):
             c = s.cells
-            self.constant_rows = c + np.flatnonzero(border_mask(s))
+            self.constant_rows = c + np.flatnonzero(border_mask(s)) if name == "thesis" else np.zeros(0, np.int64)
             self.item_rows = [(c + world.walls, 1.0), (2 * c + world.minus, 1.0), (3 * c + world.plus, 1.0)]
             self.player_rows = np.arange(c)  # indexed by cell
             self.player_value = 1.0
@@ -174,6 +178,10 @@ class Encoding:
         if self.name == "thesis":
             return obs
         c = self.world.spec.cells
+        if self.name == "items":
+            obs = obs.copy()
+            obs[:, c + np.flatnonzero(border_mask(self.world.spec))] = 0.0
+            return obs
         layers = obs.reshape(len(obs), 4, c)
         if self.name == "ego":
             out = np.zeros((len(obs), self.num_inputs + 1))
