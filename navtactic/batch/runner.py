@@ -305,7 +305,9 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
     is ever read). A training killed midway leaves that folder with the learner's checkpoint; the next
     run of the cell resumes from it (SB3's off-policy learners and NEAT keep checkpoints; the others,
     or a checkpoint that cannot be resumed, start afresh). Cells of the same training inputs take turns
-    through a lock file, which the system releases when its holder dies."""
+    through a lock file, which the system releases when its holder dies. A cell whose learner configuration,
+    resolved again before it trains, differs from the one its key was made from (the code or a config file
+    changed while the batch ran) is refused, so no policy is stored under another configuration's key."""
     final = root / "policies" / str(cell.train_key)
     if policy_ready(final, cell.train):
         return final
@@ -315,6 +317,11 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
             return final
         if final.exists():  # a folder whose record does not match: not ours to trust
             shutil.rmtree(final)
+        if "resolved" in cell.train and resolved_training(cell.train) != cell.train["resolved"]:
+            # the learner would train with defaults other than the ones its key was made from
+            raise NavtacticError(
+                f"the configuration of {cell.experiment}/{cell.policy} (seed {cell.seed}) changed since this batch "
+                f"began (navtactic or a config file it reads was changed); run the same command again.")
         work = final.parent / f".{cell.train_key}.training"
         resumed = False
         if work.is_dir() and any(work.iterdir()):

@@ -273,6 +273,28 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     assert sorted(p.name for p in killed.iterdir()) == sorted([cell.train_key, cell1.train_key])  # no lock left
 
 
+def test_a_cell_whose_learner_defaults_changed_since_the_batch_began_is_refused(monkeypatch, tmp_path):
+    """The training key is made from the configuration resolved when the batch starts; a worker that would
+    train with other defaults (the code changed under a running batch) stops in one sentence instead of
+    storing a policy under a key that does not describe it."""
+    import navtactic.grid.neat as grid_neat
+    from navtactic.batch.runner import ensure_policy, load_cells, preflight
+    from navtactic.errors import NavtacticError
+
+    path = tmp_path / "neat.toml"
+    path.write_text(TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+                    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 2\n'
+                    + 'options = { train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n', encoding="utf-8")
+    scenarios, cells = load_cells([path])
+    cell = next(c for c in preflight(scenarios, cells) if c.seed == 0)
+    monkeypatch.setitem(grid_neat.ALGOS["neat"]["options"], "encoding", "thesis")
+    with pytest.raises(NavtacticError, match="changed since this batch began"):
+        ensure_policy(cell, tmp_path / "out")
+    assert sorted(p.name for p in (tmp_path / "out" / "policies").iterdir()) == []  # nothing trained, no lock
+    monkeypatch.undo()
+    assert (ensure_policy(cell, tmp_path / "out") / "policy.json").is_file()
+
+
 TRANSFER = """
 name = "transfer"
 
