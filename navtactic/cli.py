@@ -97,8 +97,9 @@ def grid_train(
              "neat-thesis).")] = None,
     neat_set: Annotated[list[str] | None, typer.Option(help="neat*: Section.key=value.")] = None,
     encoding: Annotated[str | None, typer.Option(
-        help="neat*: thesis (144), items (144, the wall layer without the border), compact (16) or ego (144, "
-             "seen from the player; neat's default).")] = None,
+        help="neat*: items (144, each item layer holds its items only; neat-thesis's default), thesis (144, "
+             "the wall layer with the border cells), compact (16) or ego (144, seen from the player; neat's "
+             "default).")] = None,
     weights_first: Annotated[int | None, typer.Option(help="neat*: weight-only generations.")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="neat*: generations per checkpoint.")] = None,
     workers: Annotated[int | None, typer.Option(help="neat*: processes evaluating genomes.")] = None,

@@ -268,7 +268,7 @@ def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch)
 def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
     from navtactic.learn.neat.config import config_text
 
-    setups = (("neat", "fast.cfg", "ego", 1500), ("neat-thesis", "thesis.cfg", "thesis", 0))
+    setups = (("neat", "fast.cfg", "ego", 1500), ("neat-thesis", "thesis.cfg", "items", 0))
     for algo, shipped, encoding, sample in setups:
         out = tmp_path / algo
         train_grid_policy(small_job(out, generations=2, algo=algo, checkpoint_every=1))

@@ -3,7 +3,8 @@
 Two learners share this code and differ in their defaults only (each option can be overridden):
 ``neat`` is our best setup (``fast.cfg``, the egocentric encoding, each generation judged on a
 fresh 1,500 of the training grids), ``neat-thesis`` the thesis's configuration (``thesis.cfg``) and
-its 144-input encoding, judged on all training grids.
+its 144-input encoding as thesis 3.3 words it (``items``: each item layer holds its items only, not the
+border cells), judged on all training grids.
 
 Evolution, checkpoints and resume are the shared NEAT core's (:mod:`navtactic.learn.neat.core`);
 the grid task (:class:`GridNeatTask`) gives it the fitness of 3.4 step 6 (every genome on the
@@ -37,7 +38,7 @@ from navtactic.learn.neat.evaluator import CompiledNet, compile_genome, net_from
 
 GENOME = "genome.json"
 CPPN = "cppn.json"
-OPTIONS = {**CORE_OPTIONS, "encoding": "thesis", "train_sample": 0}
+OPTIONS = {**CORE_OPTIONS, "encoding": "items", "train_sample": 0}
 """Every option of the grid's NEAT learners with the defaults of ``neat-thesis``."""
 ALGOS = {
     "neat": {"shipped_config": "fast.cfg", "options": {"encoding": "ego", "train_sample": 1500}},
