@@ -107,7 +107,9 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
     best = json.loads((out / "checkpoint.json").read_text())["best_genome"]
     genome = genome_io.genome_from_dict(best, config.genome_type, config.genome_config)
     ff = neat.nn.FeedForwardNetwork.create(genome, config)
-    assert np.array_equal(loaded, [int(np.argmax(ff.activate(x.tolist()))) for x in obs])
+    inputs = policy.encoding().from_obs(obs)  # neat-thesis's encoding: the wall layer without the border
+    assert inputs.sum() < obs.sum()
+    assert np.array_equal(loaded, [int(np.argmax(ff.activate(x.tolist()))) for x in inputs])
 
 
 def test_same_seed_same_result(tmp_path):
