@@ -59,7 +59,7 @@ class Encoding:
       count as walls. A rule learned for one player cell holds on all of them, as with the DQN's
       egocentric view.
 
-    The thesis and compact encodings are a constant part per grid (walls, minus, plus) plus the
+    The thesis, items and compact encodings are a constant part per grid (walls, minus, plus) plus the
     player's part, so the input part of the nodes is ``static[grid] + player_rows[position]``; the
     egocentric one is a part per player cell (the border in the window) plus one weight row per item,
     chosen by the item's offset from the player. :meth:`parts` hides the difference.
@@ -156,7 +156,7 @@ class Encoding:
         return self._table
 
     def static(self, input_weights: np.ndarray, grids: np.ndarray) -> np.ndarray:
-        """Input part of every node from the grid's fixed items, ``(len(grids), nodes)`` (thesis, compact)."""
+        """Input part of every node from the grid's fixed items, ``(len(grids), nodes)`` (thesis, items, compact)."""
         out = np.broadcast_to(
             input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1])
         )
