@@ -89,7 +89,8 @@ class Encoding:
         self.num_inputs = self.input_count(s, name)
         if name in ("thesis", "items"):
             c = s.cells
-            self.constant_rows = c + np.flatnonzero(border_mask(s)) if name == "thesis" else np.zeros(0, np.int64)
+            self.border_rows = c + np.flatnonzero(border_mask(s))  # the border cells in the wall layer
+            self.constant_rows = self.border_rows if name == "thesis" else np.zeros(0, np.int64)
             self.item_rows = [(c + world.walls, 1.0), (2 * c + world.minus, 1.0), (3 * c + world.plus, 1.0)]
             self.player_rows = np.arange(c)  # indexed by cell
             self.player_value = 1.0
@@ -177,11 +178,11 @@ class Encoding:
         obs = np.asarray(obs, dtype=np.float64)
         if self.name == "thesis":
             return obs
-        c = self.world.spec.cells
         if self.name == "items":
             obs = obs.copy()
-            obs[:, c + np.flatnonzero(border_mask(self.world.spec))] = 0.0
+            obs[:, self.border_rows] = 0.0
             return obs
+        c = self.world.spec.cells
         layers = obs.reshape(len(obs), 4, c)
         if self.name == "ego":
             out = np.zeros((len(obs), self.num_inputs + 1))

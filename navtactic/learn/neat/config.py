@@ -264,19 +264,16 @@ class ThesisReproduction(neat.DefaultReproduction):
                 spawn -= 1
             if c.parent_selection == "multineat":
                 parents = old
-                pick = functools.partial(self.multineat_parent, old)
+                pick, mate = functools.partial(self.multineat_parent, old), functools.partial(self.multineat_mate, old)
             else:
                 parents = old[: max(2, int(math.ceil(c.survival_threshold * len(old))))]
-                pick = functools.partial(random.choice, parents)
+                pick, mate = functools.partial(random.choice, parents), functools.partial(other_parent, parents)
             for _ in range(max(0, spawn)):
                 p1_id, p1 = pick()
                 gid = next(self.genome_indexer)
                 child = config.genome_type(gid)
                 if len(parents) > 1 and random.random() < c.crossover_rate:
-                    if c.parent_selection == "multineat":
-                        p2_id, p2 = self.multineat_mate(old, p1_id)
-                    else:
-                        p2_id, p2 = random.choice([p for p in parents if p[0] != p1_id])
+                    p2_id, p2 = mate(p1_id)
                     child.configure_crossover(p1, p2, config.genome_config)
                     if random.random() < c.overall_mutation_rate:
                         self.mutate_baby(child, config.genome_config)
@@ -353,9 +350,14 @@ class ThesisReproduction(neat.DefaultReproduction):
             child.mutate_genes(genome_config)
 
 
-WEIGHT_MUTATIONS = ("neat-python", "multineat")
-SPECIES_OFFSPRING = ("neat-python", "multineat")
-PARENT_SELECTIONS = ("neat-python", "multineat")
+def other_parent(parents: list, first_id: int) -> tuple:
+    """neat-python's second parent of a crossover: any of ``parents`` but the first, uniformly."""
+    return random.choice([p for p in parents if p[0] != first_id])
+
+
+RULES = ("neat-python", "multineat")
+"""Whose rule an option of ours follows (weight_mutation, species_offspring, parent_selection): neat-python's, the
+default, or MultiNEAT's of mid-2017."""
 
 
 def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndarray]:
@@ -983,14 +985,11 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             value = math.nan
         if not 0.0 <= value <= high:
             raise NavtacticError(f"NEAT config {where}: {key} must be {what}.")
-    for section, key, choices in (
-        ("ThesisReproduction", "species_offspring", SPECIES_OFFSPRING),
-        ("ThesisReproduction", "parent_selection", PARENT_SELECTIONS),
-        ("GridGenome", "weight_mutation", WEIGHT_MUTATIONS),
-    ):
-        value = parser.get(section, key, fallback=choices[0]).strip()
-        if value not in choices:
-            raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(choices)}, not {value!r}.")
+    for section, key in (("ThesisReproduction", "species_offspring"), ("ThesisReproduction", "parent_selection"),
+                         ("GridGenome", "weight_mutation")):
+        value = parser.get(section, key, fallback=RULES[0]).strip()
+        if value not in RULES:
+            raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(RULES)}, not {value!r}.")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:
