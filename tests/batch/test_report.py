@@ -132,18 +132,21 @@ def test_thesis_sweeps_quote_the_thesis_for_every_cell():
     assert values == sorted([45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24])
     from navtactic.grid.thesis import NEAT_SWEEPS
 
-    for table, n in (("4.17", 4), ("4.18", 5), ("4.19", 6)):
-        mine = [c for c in cells if c.experiment == f"table-{table.replace('.', '-')}"]
+    for table, n, experiment in (("4.17", 4, "table-4-17"), ("4.18", 5, "table-4-18"), ("4.19", 6, "table-4-19"),
+                                 ("4.17", 4, "table-4-17-border"), ("4.18", 5, "table-4-18-border")):
+        mine = [c for c in cells if c.experiment == experiment]
         assert len(mine) == n * 3
         figures = {round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in mine}
-        assert figures == set(NEAT_SWEEPS[table]), table
-    # Table 4.20's default column is one training per seed, shared by the four NEAT tables
+        assert figures == set(NEAT_SWEEPS[table]), experiment
+    # Table 4.20's default column is one training per seed and encoding, shared by the tables of that encoding
     default = {"GridGenome.node_add_prob=0.03", "GridGenome.response_min_value=4.9",
                "GridGenome.response_max_value=4.9", "ThesisReproduction.survival_threshold=0.2",
                "ThesisReproduction.young_age_fitness_boost=1.1"}
     defaults = {c.experiment: c.train_key for c in cells
                 if c.seed == 0 and default <= set(c.train["options"].get("neat_set", []))}
-    assert len(defaults) == 4 and len(set(defaults.values())) == 1
+    items = {defaults.pop(f"table-4-{n}") for n in (16, 17, 18, 19)}
+    assert len(items) == 1 and set(defaults) == {"table-4-17-border", "table-4-18-border"}
+    assert len(set(defaults.values())) == 1 and items.isdisjoint(defaults.values())
     assert anchor_figure("thesis-4.17", {"train": {"options": {"neat_set": [
         "GridGenome.response_min_value=1.0", "GridGenome.response_max_value=5.0"]}}}) is None
 
