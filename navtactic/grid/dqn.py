@@ -22,7 +22,7 @@ from torch import nn
 from navtactic.artifacts import atomic_write
 from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import evaluate, format_rate
-from navtactic.grid.world import GridSpec, GridWorld, border_mask
+from navtactic.grid.world import GridSpec, GridWorld, border_inputs
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run, torch_settings
 
@@ -106,7 +106,7 @@ class ItemsOnly(nn.Module):
     def __init__(self, spec: GridSpec) -> None:
         super().__init__()
         keep = torch.ones(4 * spec.cells)
-        keep[spec.cells + torch.from_numpy(np.flatnonzero(border_mask(spec)))] = 0.0
+        keep[torch.from_numpy(border_inputs(spec))] = 0.0
         self.register_buffer("keep", keep, persistent=False)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:

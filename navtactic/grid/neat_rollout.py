@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navtactic.grid.neat_kernel import rollout_kernel
-from navtactic.grid.world import REWARD_PLUS, REWARD_STEP, GridWorld, border_mask
+from navtactic.grid.world import REWARD_PLUS, REWARD_STEP, GridWorld, border_inputs, border_mask
 from navtactic.learn.neat.evaluator import CompiledNet
 
 
@@ -89,7 +89,7 @@ class Encoding:
         self.num_inputs = self.input_count(s, name)
         if name in ("thesis", "items"):
             c = s.cells
-            self.border_rows = c + np.flatnonzero(border_mask(s))  # the border cells in the wall layer
+            self.border_rows = border_inputs(s)
             self.constant_rows = self.border_rows if name == "thesis" else np.zeros(0, np.int64)
             self.item_rows = [(c + world.walls, 1.0), (2 * c + world.minus, 1.0), (3 * c + world.plus, 1.0)]
             self.player_rows = np.arange(c)  # indexed by cell

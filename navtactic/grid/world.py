@@ -129,6 +129,12 @@ def border_mask(spec: GridSpec) -> np.ndarray:
     return grid.ravel()
 
 
+def border_inputs(spec: GridSpec) -> np.ndarray:
+    """Indices of the border cells in the wall layer of an observation: the inputs that thesis 3.3's
+    encoding leaves at zero (each item layer holds its items only) and that are 1 in every state here."""
+    return spec.cells + np.flatnonzero(border_mask(spec))
+
+
 def bfs_distances(spec: GridSpec, blocked: np.ndarray, plus: np.ndarray) -> np.ndarray:
     """Steps from every cell to the nearest plus avoiding blocked cells, for a batch of grids at once.
 
