@@ -427,7 +427,7 @@ _register_nav(app, bench_app)
 def main() -> None:
     """Entry point: run the app; library errors become one sentence on stderr and their exit code."""
     try:
-        app()
+        app(prog_name="navtactic")  # the usage lines name the command, also under python -m navtactic
     except NavtacticError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(exc.exit_code)

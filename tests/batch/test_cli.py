@@ -84,7 +84,7 @@ def test_a_ray_address_that_does_not_answer(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = run_cli("run", write(tmp_path, GOOD), "--out", tmp_path / "out", "--backend", "ray", "--ray-address",
-                   f"127.0.0.1:{port}")
+                   f"127.0.0.1:{port}", fresh=True)
     assert_clean_error(proc, 2, f"127.0.0.1:{port}", "does not answer")
     assert not (tmp_path / "out").exists()
 

@@ -156,9 +156,12 @@ def test_killed_mid_way_resumes_to_the_same_summary(reference, tmp_path):
     assert text(out / "summary.csv") == reference["summary"]
 
 
-def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path):
+def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path, monkeypatch):
+    # Ray runs its workers at niceness 15; beside the suite's other test processes they would wait
+    # minutes for a core. At 0 they share the cores as the local pool's workers do.
+    monkeypatch.setenv("RAY_worker_niceness", "0")
     out = tmp_path / "ray"
-    proc = run_cli("run", reference["path"], "--out", out, "--backend", "ray", "--workers", "2", "--json")
+    proc = run_cli("run", reference["path"], "--out", out, "--backend", "ray", "--workers", "2", "--json", fresh=True)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1])["ran"] == 3
     assert text(out / "summary.csv") == reference["summary"]
