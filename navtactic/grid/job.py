@@ -107,10 +107,11 @@ def plot_curve(curve: list[dict], path: Path, title: str, reference: tuple[float
 
 
 def write_curve_csv(curve: list[dict], path: Path) -> None:
-    """The curve's numeric columns as CSV (a missing figure, such as no test grids, is an empty cell)."""
+    """The curve as CSV, its x axis's name (``x_label``) included; a missing figure, such as no test grids,
+    is an empty cell."""
     if not curve:
         return
-    keys = sorted({k for row in curve for k in row if not isinstance(row[k], str)})
+    keys = sorted({k for row in curve for k in row})
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
     writer.writeheader()
@@ -119,9 +120,18 @@ def write_curve_csv(curve: list[dict], path: Path) -> None:
 
 
 def read_curve_csv(path: Path) -> list[dict]:
-    """A curve written by :func:`write_curve_csv`: numbers as floats, empty cells as None."""
+    """A curve written by :func:`write_curve_csv`: numbers as floats, empty cells as None, names as text."""
     with Path(path).open(newline="", encoding="utf-8") as f:
-        return [{k: float(v) if v != "" else None for k, v in row.items()} for row in csv.DictReader(f)]
+        return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def _cell(text: str) -> float | str | None:
+    if text == "":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def first_reached(curve: list[dict], level: float) -> dict | None:

@@ -204,3 +204,16 @@ def test_training_minutes_come_from_each_seeds_policy_record(tmp_path):
     md = build_report(out, plots=False)["markdown"]
     line = next(ln for ln in md.splitlines() if ln.startswith("Training minutes"))
     assert line.endswith(": dqn hidden.0=20 hidden.1=100 2.0 ± 1.0.")
+
+
+def test_a_grid_learners_x_axis_survives_its_curve_file(tmp_path):
+    """NEAT's curve runs by generation: the file keeps that name, and the report's axis says so (a curve
+    by generation drawn on an axis of training grids would share a panel with the DQN's grids)."""
+    from navtactic.batch.report import read_curve
+    from navtactic.grid.job import read_curve_csv, write_curve_csv
+
+    curve = [{"grids_seen": g + 1, "x_label": "generation", "solved_rate": 0.1 * g, "fitness": None} for g in range(3)]
+    write_curve_csv(curve, tmp_path / "curve.csv")
+    assert read_curve_csv(tmp_path / "curve.csv") == curve
+    x_label, y_label, x, y = read_curve(tmp_path)
+    assert (x_label, y_label, list(x), list(y)) == ("generations", "test result value [%]", [1, 2, 3], [0, 10, 20])
