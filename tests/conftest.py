@@ -30,8 +30,8 @@ def run_cli(*args: str, fresh: bool = False, timeout: float = 300) -> subprocess
     ``sys.argv``, the working directory and the standard streams swapped for the call; an exception
     that escapes it is printed as the interpreter would print it, with exit code 1, so a traceback
     still fails :func:`assert_clean_error`. ``fresh=True`` runs ``python -m navtactic ARGS`` in a new
-    process instead (``timeout`` applies there): for what needs a process of its own, such as a Ray
-    instance. The root leads PYTHONPATH, so the checkout under test is the one imported.
+    process instead (``timeout`` applies there), with the root leading PYTHONPATH so that the checkout
+    under test is the one imported: for what needs a process of its own, such as a Ray instance.
     """
     if fresh:
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
