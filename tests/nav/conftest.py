@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import pytest
@@ -32,5 +31,6 @@ def edge_sum(path: Path, edges: list[str], metric: str) -> float:
 
 @pytest.fixture(scope="session")
 def cli():
-    """Run the real navtactic CLI in a child process: cli("route", ...) -> CompletedProcess."""
-    return functools.partial(run_cli, timeout=120)
+    """Run the real navtactic CLI: cli("route", ...) -> CompletedProcess. A drive runs in a child process of
+    its own (libsumo allows one simulation per process), everything else in this one."""
+    return lambda *args: run_cli(*args, fresh=args[0] == "drive", timeout=120)
