@@ -29,6 +29,7 @@ from navtactic.grid.neat import grid_config_path
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import load_config
+from navtactic.learn.neat.distance import numpy_distance
 from navtactic.learn.policy import load_policy
 from tests.conftest import ROOT, run_cli
 
@@ -249,6 +250,50 @@ def test_distance_matrix_equals_genome_distance(trained):
     for a in genomes:
         for b in genomes:
             assert d(a, b) == pytest.approx(a.distance(b, gc), rel=1e-12, abs=1e-12)
+
+
+def test_compiled_sum_is_numpys_to_the_bit():
+    from navtactic.learn.neat.distance import numpy_sum
+
+    rng = np.random.default_rng(0)
+    sizes = [*range(0, 300), *rng.integers(300, 3000, 200).tolist()]
+    for n in sizes:
+        x = np.abs(rng.standard_normal(n) * 10.0 ** rng.integers(-4, 5, n))
+        assert numpy_sum(x, n) == x.sum(), n  # == : the same float, not a close one
+
+
+def test_compiled_distance_is_the_numpy_distance_to_the_bit(trained):
+    from navtactic.grid.neat import CHECKPOINT
+
+    out, _, _ = trained
+    config = load_config(grid_config_path(), 144, {"NEAT": {"pop_size": "24"}})
+    gc = config.genome_config
+    data = json.loads((out / CHECKPOINT).read_text())
+    genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
+    assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
+    genomes[1].nodes[0].activation = "tanh"  # a differing activation counts
+    genomes[3].nodes[1].aggregation = "max"  # and a differing aggregation
+    src, dst, inn, w, en = genomes[2].link_table()
+    genomes[2].set_links(src, dst, inn, w, np.r_[False, en[1:]])  # and a disabled link
+    genomes[4].set_links(*(a[:100] for a in genomes[4].link_table()))  # few links: numpy's short sums
+    values = []
+    for a in genomes:
+        for b in genomes:
+            values.append(a.distance(b, gc))
+            assert values[-1] == numpy_distance(a, b, gc)
+    assert len(set(values)) > len(genomes)  # the pairs differ: the comparison is not of zeros
+
+
+def test_a_run_with_the_compiled_distance_is_the_run_with_numpys(tmp_path, monkeypatch):
+    from navtactic.learn.neat.config import GridGenome
+
+    train_grid_policy(small_job(tmp_path / "compiled", seed=5, generations=5, algo="neat-thesis"))
+    monkeypatch.setattr(GridGenome, "distance", numpy_distance)
+    train_grid_policy(small_job(tmp_path / "numpy", seed=5, generations=5, algo="neat-thesis"))
+    a, b = ([{k: v for k, v in r.items() if k != "seconds"} for r in csv_rows(tmp_path / n / "curve.csv")]
+            for n in ("compiled", "numpy"))
+    assert a == b and len(a) == 5
+    assert (tmp_path / "compiled" / "genome.json").read_text() == (tmp_path / "numpy" / "genome.json").read_text()
 
 
 def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch):

@@ -26,6 +26,7 @@ from neat.config import ConfigParameter, DefaultClassConfig
 from neat.math_util import mean
 
 from navtactic.errors import NavtacticError
+from navtactic.learn.neat.distance import genome_distance
 from navtactic.learn.runscope import RunRandom
 
 
@@ -127,7 +128,7 @@ class DistanceMatrix:
         n = len(uniq)
         coeff, disjoint_coeff = config.compatibility_weight_coefficient, config.compatibility_disjoint_coefficient
         # links: weight (0 where absent), enabled flag, presence
-        ckeys = np.unique(np.concatenate([a[3] for a in arrs])) if n else np.zeros(0, np.int64)
+        ckeys = np.unique(np.concatenate([a[4] for a in arrs])) if n else np.zeros(0, np.int64)
         w = np.zeros((n, len(ckeys)))
         e = np.zeros((n, len(ckeys)))
         cp = np.zeros((n, len(ckeys)), dtype=bool)
@@ -137,14 +138,12 @@ class DistanceMatrix:
         act = np.full((n, len(nkeys)), -1, dtype=np.int64)
         agg = np.full((n, len(nkeys)), -1, dtype=np.int64)
         npres = np.zeros((n, len(nkeys)), dtype=bool)
-        names: dict[str, int] = {}
-        for i, (nk, nvals, ns, code, cv) in enumerate(arrs):
+        for i, (nk, nvals, _, nc, code, cv) in enumerate(arrs):
             pos = np.searchsorted(ckeys, code)
             w[i, pos], e[i, pos], cp[i, pos] = cv[:, 0], cv[:, 1], True
             pos = np.searchsorted(nkeys, nk)
             nv[i, pos], npres[i, pos] = nvals, True
-            act[i, pos] = [names.setdefault(a, len(names)) for a, _ in ns]
-            agg[i, pos] = [names.setdefault(b, len(names)) for _, b in ns]
+            act[i, pos], agg[i, pos] = nc[:, 0], nc[:, 1]
         self.coeff, self.disjoint_coeff = coeff, disjoint_coeff
         self.w, self.e, self.cp, self.nv, self.act, self.agg, self.npres = w, e, cp, nv, act, agg, npres
         self.ccount, self.ncount = cp.sum(axis=1), npres.sum(axis=1)
@@ -612,34 +611,31 @@ class ObjectGenome(neat.DefaultGenome):
         return cached
 
     def node_arrays(self):
-        """Sorted node keys, their (bias, response, time constant) and (activation, aggregation)."""
+        """Sorted node keys, their (bias, response, time constant), (activation, aggregation) names and
+        codes of those names (equal names, equal codes)."""
         nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
         nodes = [self.nodes[k] for k in nk.tolist()]
         nv = np.array([[n.bias, n.response, n.time_constant] for n in nodes], dtype=np.float64).reshape(-1, 3)
-        return nk, nv, [(n.activation, n.aggregation) for n in nodes]
+        names = [(n.activation, n.aggregation) for n in nodes]
+        codes = np.array([[name_code(a), name_code(b)] for a, b in names], dtype=np.int64).reshape(-1, 2)
+        return nk, nv, names, codes
 
     def distance(self, other, config):
-        """Same value as ``DefaultGenome.distance`` (up to summation order)."""
-        nk1, nv1, ns1, ck1, cv1 = self.arrays()
-        nk2, nv2, ns2, ck2, cv2 = other.arrays()
-        coeff, disjoint_coeff = (
-            config.compatibility_weight_coefficient,
-            config.compatibility_disjoint_coefficient,
+        """``DefaultGenome.distance``'s value, the same float as its numpy form gave (compiled)."""
+        nk1, nv1, _, nc1, ck1, cv1 = self.arrays()
+        nk2, nv2, _, nc2, ck2, cv2 = other.arrays()
+        return genome_distance(
+            nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2,
+            float(config.compatibility_weight_coefficient), float(config.compatibility_disjoint_coefficient),
         )
-        distance = 0.0
-        if len(nk1) or len(nk2):
-            _, i1, i2 = np.intersect1d(nk1, nk2, assume_unique=True, return_indices=True)
-            d = np.abs(nv1[i1] - nv2[i2]).sum()
-            d += sum(ns1[a][0] != ns2[b][0] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
-            d += sum(ns1[a][1] != ns2[b][1] for a, b in zip(i1.tolist(), i2.tolist(), strict=True))
-            disjoint = len(nk1) + len(nk2) - 2 * len(i1)
-            distance += (d * coeff + disjoint_coeff * disjoint) / max(len(nk1), len(nk2))
-        if len(ck1) or len(ck2):
-            _, i1, i2 = np.intersect1d(ck1, ck2, assume_unique=True, return_indices=True)
-            diff = np.abs(cv1[i1, 0] - cv2[i2, 0]).sum() + (cv1[i1, 1] != cv2[i2, 1]).sum()
-            disjoint = len(ck1) + len(ck2) - 2 * len(i1)
-            distance += (diff * coeff + disjoint_coeff * disjoint) / max(len(ck1), len(ck2))
-        return float(distance)
+
+
+_NAME_CODES: dict[str, int] = {}
+
+
+def name_code(name: str) -> int:
+    """A number for an activation or aggregation name, the same for the same name in this process."""
+    return _NAME_CODES.setdefault(name, len(_NAME_CODES))
 
 
 def fitter_first(genome1, genome2) -> tuple:
