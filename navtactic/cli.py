@@ -374,13 +374,16 @@ def batch_run(
                                                          "instead of a local Ray instance.")] = None,
     only: Annotated[list[str] | None, typer.Option(help="Run only this experiment of the scenarios (repeat "
                                                         "for more), e.g. --only table-4-6.")] = None,
+    reuse: Annotated[list[Path] | None, typer.Option(help="Another results folder whose trained policies are "
+                                                          "copied where a cell has the same training inputs, "
+                                                          "instead of training again (repeat for more).")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Run every policy of the scenarios on the same seeds: train (or reuse), evaluate, report."""
     from navtactic.batch.runner import run_batch
 
     r = run_batch(list(scenarios), out, workers=workers, backend=backend, ray_address=ray_address,
-                  command=["navtactic", *sys.argv[1:]], only=only)
+                  command=["navtactic", *sys.argv[1:]], only=only, reuse=reuse)
     text = r["report"].pop("markdown")
     emit(r, as_json, f"{r['cells']} cells ({r['ran']} run now, {r['reused']} already stored) in {r['out']}\n{text}")
 

@@ -240,6 +240,15 @@ def check_out_dir(out: Path, names: list[str], only: list[str] | None = None) ->
     return data
 
 
+def check_reuse_dir(path: Path, out: Path) -> Path:
+    """A results folder to copy trained policies from (``--reuse``), resolved; anything else is refused."""
+    if not (path / BATCH).is_file():
+        raise NavtacticError(f"--reuse {path} is not a results folder of navtactic run (it holds no {BATCH}).")
+    if path.resolve() == out.resolve():
+        raise NavtacticError(f"--reuse {path} is the output folder itself.")
+    return path.resolve()
+
+
 # -- cell files -----------------------------------------------------------------------------------
 def _checksum(cell: dict, rows: list) -> str:
     text = json.dumps({"cell": cell, "rows": rows}, sort_keys=True, separators=(",", ":"))
@@ -270,7 +279,7 @@ def write_cell(out: Path, cell: Cell, rows: list[dict], seconds: dict) -> Path:
 
 
 # -- one cell (runs in a worker process) ----------------------------------------------------------
-def run_cell(cell_data: dict, out: str) -> dict:
+def run_cell(cell_data: dict, out: str, reuse: tuple[str, ...] = ()) -> dict:
     """Train (or reuse) and evaluate one cell; commit its rows. Runs in a worker process."""
     import warnings
 
@@ -282,7 +291,8 @@ def run_cell(cell_data: dict, out: str) -> dict:
         torch.set_num_threads(1)  # one cell per core; the learners scope their own settings within it
     started = time.perf_counter()
     # navigation: the Q router trains for its targets in the query itself (no Q table is saved)
-    policy_dir = None if cell.train is None or cell.level == "navigation" else ensure_policy(cell, root)
+    policy_dir = (None if cell.train is None or cell.level == "navigation"
+                  else ensure_policy(cell, root, tuple(map(Path, reuse))))
     trained = time.perf_counter()
     rows = evaluate_cell(cell, policy_dir)
     seconds = {"train": round(trained - started, 3), "eval": round(time.perf_counter() - trained, 3)}
@@ -299,8 +309,9 @@ def policy_ready(directory: Path, train: dict) -> bool:
         return False
 
 
-def ensure_policy(cell: Cell, root: Path) -> Path:
-    """The cell's trained policy folder: reused when its training inputs match, else trained in
+def ensure_policy(cell: Cell, root: Path, reuse: tuple[Path, ...] = ()) -> Path:
+    """The cell's trained policy folder: reused when its training inputs match, else copied from the first
+    results folder of ``reuse`` that holds a finished training of the same identity, else trained in
     ``policies/.<train key>.training`` and renamed into place when training has ended (so no half policy
     is ever read). A training killed midway leaves that folder with the learner's checkpoint; the next
     run of the cell resumes from it (SB3's off-policy learners and NEAT keep checkpoints; the others,
@@ -317,6 +328,14 @@ def ensure_policy(cell: Cell, root: Path) -> Path:
             return final
         if final.exists():  # a folder whose record does not match: not ours to trust
             shutil.rmtree(final)
+        for other in reuse:
+            source = other / "policies" / str(cell.train_key)
+            if policy_ready(source, cell.train):
+                copy = final.parent / f".{cell.train_key}.copy"
+                shutil.rmtree(copy, ignore_errors=True)
+                shutil.copytree(source, copy)
+                os.replace(copy, final)
+                return final
         if "resolved" in cell.train and resolved_training(cell.train) != cell.train["resolved"]:
             # the learner would train with defaults other than the ones its key was made from
             raise NavtacticError(
@@ -538,12 +557,13 @@ def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
 
 
 # -- backends -------------------------------------------------------------------------------------
-def run_local(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None]) -> None:
+def run_local(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None],
+              reuse: tuple[str, ...] = ()) -> None:
     """Every cell in its own spawned process, ``workers`` at a time; ``notify(key, "started"|"done")``."""
     ctx = get_context("spawn")
     failure: BaseException | None = None
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-        pending = {pool.submit(run_cell, c.to_dict(), str(out)): c for c in cells}
+        pending = {pool.submit(run_cell, c.to_dict(), str(out), reuse): c for c in cells}
         for c in cells[:workers]:
             notify(c.key, "started")
         queue = list(cells[workers:])
@@ -588,7 +608,7 @@ def check_ray_address(address: str, timeout: float = 5.0) -> None:
 
 
 def run_ray(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None],
-            address: str | None = None) -> None:
+            address: str | None = None, reuse: tuple[str, ...] = ()) -> None:
     """Every cell as a Ray task (one CPU, a fresh worker process per task) on a local Ray instance of
     ``workers`` CPUs, or on the cluster at ``address``; the same cell function as the local backend."""
     try:
@@ -606,7 +626,7 @@ def run_ray(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, s
         raise NavtacticError(f"Ray could not start or connect ({str(exc).splitlines()[0].rstrip('.')}).") from None
     try:
         task = ray.remote(num_cpus=1, max_calls=1)(run_cell)
-        refs = {task.remote(c.to_dict(), str(out.resolve())): c for c in cells}
+        refs = {task.remote(c.to_dict(), str(out.resolve()), reuse): c for c in cells}
         for c in cells[:workers]:
             notify(c.key, "started")
         queue = list(cells[workers:])
@@ -690,10 +710,13 @@ def _clock(seconds: float) -> str:
 # -- the batch ------------------------------------------------------------------------------------
 def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: int = 1, backend: str = "local",
               ray_address: str | None = None, command: list[str] | None = None,
-              progress: bool | None = None, only: list[str] | None = None) -> dict:
+              progress: bool | None = None, only: list[str] | None = None,
+              reuse: list[str | Path] | None = None) -> dict:
     """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``, or ``runs/<name>@<experiments>``
     with ``only``): every cell not yet committed (of the experiments ``only`` names, if it names any), then
-    the report; return ``{"out", "cells", "ran", "reused", "report"}``."""
+    the report; return ``{"out", "cells", "ran", "reused", "report"}``. A policy that one of the results
+    folders ``reuse`` holds under the cell's training key (the same training inputs) is copied, not
+    trained again."""
     from navtactic.batch.report import build_report
 
     if workers < 1:
@@ -714,6 +737,7 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     default = "+".join(names) + ("@" + "+".join(sorted(set(only))) if only else "")
     out = Path(out) if out is not None else Path("runs") / default
     previous = check_out_dir(out, names, sorted(set(only)) if only else None)
+    sources = tuple(str(check_reuse_dir(Path(r), out)) for r in reuse or ())
     all_cells = preflight(scenarios, all_cells)
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)
@@ -729,8 +753,7 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     record["runs"] = record.get("runs", 0) + 1
     (out / "cells").mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / BATCH, record)
-    for stale in (out / "policies").glob(".*"):  # trainings a crash interrupted (no worker runs now)
-        shutil.rmtree(stale, ignore_errors=True)
+    # policies/.<key>.training folders a kill left stay: ensure_policy resumes from their checkpoints
     missing = [c for c in cells if read_cell(out, c.key) is None]
     for c in missing:  # a corrupt file is redone, never read
         cell_path(out, c.key).unlink(missing_ok=True)
@@ -741,9 +764,9 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     try:
         if missing:
             if backend == "ray":
-                run_ray(missing, out, workers, bar, ray_address)
+                run_ray(missing, out, workers, bar, ray_address, sources)
             else:
-                run_local(missing, out, workers, bar)
+                run_local(missing, out, workers, bar, sources)
     finally:
         bar.close()
     report = build_report(out)

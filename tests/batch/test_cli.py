@@ -99,6 +99,11 @@ def test_bad_options_and_folders(tmp_path):
     bad.mkdir()
     (bad / "batch.json").write_text("{", encoding="utf-8")
     assert_clean_error(run_cli("report", bad), 2, "batch.json")
+    out = tmp_path / "o"
+    assert_clean_error(run_cli("run", path, "--out", out, "--reuse", tmp_path), 2, "--reuse", "batch.json")
+    assert not out.exists()  # refused before anything is written
+    assert run_cli("run", path, "--out", out).returncode == 0
+    assert_clean_error(run_cli("run", path, "--out", out, "--reuse", out), 2, "--reuse", "output folder")
 
 
 def test_report_of_an_unfinished_batch_names_what_is_missing(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -274,6 +275,43 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     assert not json.loads((fresh / "policy.json").read_text())["info"]["resumed"]
     assert not (fresh / "partial.bin").exists() and not partial.exists()
     assert sorted(p.name for p in killed.iterdir()) == sorted([cell.train_key, cell1.train_key])  # no lock left
+
+
+NEAT_TINY = (TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+             + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
+             + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n')
+
+
+def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_policies(tmp_path):
+    """The runner keeps a training folder a kill left and the rerun goes on from its checkpoint; --reuse
+    copies a policy of the same training inputs from another results folder instead of training it."""
+    from navtactic.batch.runner import load_cells, preflight, train_policy
+
+    path = tmp_path / "neat.toml"
+    path.write_text(NEAT_TINY, encoding="utf-8")
+    plain, killed = tmp_path / "plain", tmp_path / "killed"
+    run_batch([path], plain, progress=False)
+    run_batch([path], killed, progress=False)
+    cells = preflight(*load_cells([path]))
+    cell = next(c for c in cells if c.seed == 0)
+    # the seed-0 training as a kill after generation 4's checkpoint leaves it, its cell not committed
+    shutil.rmtree(killed / "policies" / cell.train_key)
+    for f in (killed / "cells").iterdir():
+        f.unlink()
+    work = killed / "policies" / f".{cell.train_key}.training"
+    work.mkdir()
+    train_policy({**cell.train, "options": {**cell.train["options"], "generations": 4}}, work)
+    r = run_batch([path], killed, progress=False)
+    assert r["ran"] == 2 and not work.exists()
+    info = json.loads((killed / "policies" / cell.train_key / "policy.json").read_text())["info"]
+    assert info["resumed"] and info["generations"] == 8
+    assert text(killed / "summary.csv") == text(plain / "summary.csv")
+    # a third folder reuses both trained policies of the first: copied as they are, not trained again
+    again = tmp_path / "again"
+    r = run_batch([path], again, progress=False, reuse=[plain])
+    assert r["ran"] == 2 and text(again / "summary.csv") == text(plain / "summary.csv")
+    for key in {c.train_key for c in cells}:
+        assert text(again / "policies" / key / "policy.json") == text(plain / "policies" / key / "policy.json")
 
 
 def test_a_cell_whose_learner_defaults_changed_since_the_batch_began_is_refused(monkeypatch, tmp_path):
