@@ -232,10 +232,10 @@ def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_pa
         train_grid_policy(small_job(tmp_path / "bad", generations=1, train_sample=-1))
 
 
-def test_distance_matrix_equals_genome_distance(trained):
+def varied_population(trained) -> tuple[list, object]:
+    """The trained run's last population, with a differing activation, aggregation, a disabled link and a
+    genome of few links (numpy's short sums), and its genome config."""
     from navtactic.grid.neat import CHECKPOINT
-    from navtactic.learn.neat import genome_io
-    from navtactic.learn.neat.config import DistanceMatrix, load_config
 
     out, _, _ = trained
     config = load_config(grid_config_path(), 144, {"NEAT": {"pop_size": "24"}})
@@ -243,9 +243,18 @@ def test_distance_matrix_equals_genome_distance(trained):
     data = json.loads((out / CHECKPOINT).read_text())
     genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
     assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
-    genomes[1].nodes[0].activation = "tanh"  # a differing activation counts too
+    genomes[1].nodes[0].activation = "tanh"
+    genomes[3].nodes[1].aggregation = "max"
     src, dst, inn, w, en = genomes[2].link_table()
     genomes[2].set_links(src, dst, inn, w, np.r_[False, en[1:]])
+    genomes[4].set_links(*(a[:100] for a in genomes[4].link_table()))
+    return genomes, gc
+
+
+def test_distance_matrix_equals_genome_distance(trained):
+    from navtactic.learn.neat.config import DistanceMatrix
+
+    genomes, gc = varied_population(trained)
     d = DistanceMatrix(genomes + genomes[:3], gc)
     for a in genomes:
         for b in genomes:
@@ -263,19 +272,7 @@ def test_compiled_sum_is_numpys_to_the_bit():
 
 
 def test_compiled_distance_is_the_numpy_distance_to_the_bit(trained):
-    from navtactic.grid.neat import CHECKPOINT
-
-    out, _, _ = trained
-    config = load_config(grid_config_path(), 144, {"NEAT": {"pop_size": "24"}})
-    gc = config.genome_config
-    data = json.loads((out / CHECKPOINT).read_text())
-    genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
-    assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
-    genomes[1].nodes[0].activation = "tanh"  # a differing activation counts
-    genomes[3].nodes[1].aggregation = "max"  # and a differing aggregation
-    src, dst, inn, w, en = genomes[2].link_table()
-    genomes[2].set_links(src, dst, inn, w, np.r_[False, en[1:]])  # and a disabled link
-    genomes[4].set_links(*(a[:100] for a in genomes[4].link_table()))  # few links: numpy's short sums
+    genomes, gc = varied_population(trained)
     values = []
     for a in genomes:
         for b in genomes:
