@@ -92,6 +92,26 @@ def numpy_sum(a: np.ndarray, n: int) -> float:
 
 
 @njit(cache=True)
+def matches(k1: np.ndarray, k2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of the keys two sorted unique key arrays share, in key order (``np.intersect1d``'s
+    ``return_indices``), found by walking both arrays once."""
+    i1 = np.empty(min(len(k1), len(k2)), np.int64)
+    i2 = np.empty_like(i1)
+    i = j = m = 0
+    while i < len(k1) and j < len(k2):
+        if k1[i] == k2[j]:
+            i1[m], i2[m] = i, j
+            m += 1
+            i += 1
+            j += 1
+        elif k1[i] < k2[j]:
+            i += 1
+        else:
+            j += 1
+    return i1[:m], i2[:m]
+
+
+@njit(cache=True)
 def genome_distance(nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2, coeff, disjoint_coeff):
     """The distance of two genomes from their sorted gene arrays (:meth:`ObjectGenome.arrays`).
 
@@ -104,43 +124,26 @@ def genome_distance(nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2, coeff, dis
     c1, c2 = len(ck1), len(ck2)
     buf = np.empty(max(3 * min(n1, n2), min(c1, c2)))
     if n1 or n2:
-        i = j = m = common = act = agg = 0
-        while i < n1 and j < n2:
-            if nk1[i] == nk2[j]:
-                for t in range(3):
-                    buf[m] = abs(nv1[i, t] - nv2[j, t])
-                    m += 1
-                act += nc1[i, 0] != nc2[j, 0]
-                agg += nc1[i, 1] != nc2[j, 1]
-                common += 1
-                i += 1
-                j += 1
-            elif nk1[i] < nk2[j]:
-                i += 1
-            else:
-                j += 1
-        d = numpy_sum(buf, m)
-        # as numpy's version: the activation mismatches added, then the aggregation ones
-        d += act
+        i1, i2 = matches(nk1, nk2)
+        act = agg = 0
+        for m in range(len(i1)):
+            i, j = i1[m], i2[m]
+            for t in range(3):  # numpy sums the (common, 3) differences row by row
+                buf[3 * m + t] = abs(nv1[i, t] - nv2[j, t])
+            act += nc1[i, 0] != nc2[j, 0]
+            agg += nc1[i, 1] != nc2[j, 1]
+        d = numpy_sum(buf, 3 * len(i1))
+        d += act  # as numpy's version: the activation mismatches added, then the aggregation ones
         d += agg
-        disjoint = n1 + n2 - 2 * common
-        distance += (d * coeff + disjoint_coeff * disjoint) / max(n1, n2)
+        distance += (d * coeff + disjoint_coeff * (n1 + n2 - 2 * len(i1))) / max(n1, n2)
     if c1 or c2:
-        i = j = m = flips = 0
-        while i < c1 and j < c2:
-            if ck1[i] == ck2[j]:
-                buf[m] = abs(cv1[i, 0] - cv2[j, 0])
-                m += 1
-                flips += cv1[i, 1] != cv2[j, 1]
-                i += 1
-                j += 1
-            elif ck1[i] < ck2[j]:
-                i += 1
-            else:
-                j += 1
-        diff = numpy_sum(buf, m) + flips
-        disjoint = c1 + c2 - 2 * m
-        distance += (diff * coeff + disjoint_coeff * disjoint) / max(c1, c2)
+        i1, i2 = matches(ck1, ck2)
+        flips = 0
+        for m in range(len(i1)):
+            buf[m] = abs(cv1[i1[m], 0] - cv2[i2[m], 0])
+            flips += cv1[i1[m], 1] != cv2[i2[m], 1]
+        diff = numpy_sum(buf, len(i1)) + flips
+        distance += (diff * coeff + disjoint_coeff * (c1 + c2 - 2 * len(i1))) / max(c1, c2)
     return distance
 
 
