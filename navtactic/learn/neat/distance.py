@@ -3,7 +3,8 @@
 ``DefaultGenome.distance`` matches the two genomes' node and link genes by key and sums the
 attribute differences of the matching ones. Done with numpy per pair (two key intersections, a few
 small arrays), one distance costs tens of microseconds, and speciation asks for some 4,500 of them a
-generation with a population of 150: about half of a ``neat-thesis`` generation. Here the matching
+generation with a population of 150: more than a third of a ``neat-thesis`` generation
+(results/neat-distance.md). Here the matching
 walks the two sorted key arrays once, and the sums are numpy's own pairwise summation (``sum`` of a
 contiguous float64 array: eight accumulators in blocks of up to 128, halves above that, from 0.0), so
 every distance is the float the numpy version gave, and a run is the same run.
