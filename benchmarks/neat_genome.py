@@ -87,6 +87,8 @@ def side(kind: str, warm: int, measured: int) -> dict:
 
 
 def measure(compare: str, warm: int, measured: int) -> dict:
+    from navtactic.batch.runner import machine
+
     _, *kinds = COMPARISONS[compare]
     procs = [subprocess.Popen([sys.executable, __file__, "--side", k, "--warm", str(warm), "--measured",
                                str(measured)], stdout=subprocess.PIPE, text=True) for k in kinds]
@@ -96,15 +98,17 @@ def measure(compare: str, warm: int, measured: int) -> dict:
         del r["curve"]
     return {"compare": compare, "warm": warm, "measured": measured, "sides": rows, "same_run": same,
             "speedup": round(rows[0]["seconds_per_generation"] / rows[1]["seconds_per_generation"], 2),
-            "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+            "environment": {**machine(), "python": platform.python_version()},
             "command": f"python benchmarks/neat_genome.py --compare {compare} --warm {warm} --measured {measured}"}
 
 
 def report(data: dict) -> str:
     parts = ("compile", "kernel", "reproduce", "speciate")
     head = "| side | learner | seconds a generation | " + " | ".join(parts) + " | test result at the end |"
+    env = data["environment"]
     lines = [f"# NEAT on the grid: {data['compare']}, seconds a generation", "",
-             f"Measured by `{data['command']}` ({data['machine']}); every figure below is computed from",
+             f"Measured by `{data['command']}` ({env['cpu']}, {env['cpus']} CPUs, Python {env['python']}); every",
+             "figure below is computed from",
              f"`results/neat-{data['compare']}.json`, which that command wrote. Each side ran in its own process,",
              f"both at once, {data['warm']} generations untimed, then {data['measured']} timed (seed 0).", "",
              head, "|" + "---|" * (len(parts) + 4)]
