@@ -427,13 +427,33 @@ from navtactic.nav.cli import register as _register_nav  # noqa: E402
 _register_nav(app, bench_app)
 
 
+class Terminated(SystemExit):
+    """SIGTERM, raised in the main thread: it passes every ``except Exception`` as Ctrl-C's KeyboardInterrupt
+    does, so both take the same way out (the batch runner ends its workers; what is committed stays, and a
+    training resumes from its checkpoint), and the process exits with 143."""
+
+    def __init__(self) -> None:
+        super().__init__(143)
+
+
+def _terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main() -> None:
-    """Entry point: run the app; library errors become one sentence on stderr and their exit code."""
+    """Entry point: run the app; library errors become one sentence on stderr and their exit code; Ctrl-C
+    ends it with 130 (typer's way), SIGTERM with 143."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         app(prog_name="navtactic")  # the usage lines name the command, also under python -m navtactic
     except NavtacticError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(exc.exit_code)
+    except Terminated:
+        typer.echo("terminated.", err=True)
+        raise
     except KeyboardInterrupt:
         typer.echo("interrupted.", err=True)
         sys.exit(130)

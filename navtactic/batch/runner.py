@@ -562,27 +562,57 @@ def run_local(cells: list[Cell], out: Path, workers: int, notify: Callable[[str,
     """Every cell in its own spawned process, ``workers`` at a time; ``notify(key, "started"|"done")``."""
     ctx = get_context("spawn")
     failure: BaseException | None = None
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-        pending = {pool.submit(run_cell, c.to_dict(), str(out), reuse): c for c in cells}
-        for c in cells[:workers]:
-            notify(c.key, "started")
-        queue = list(cells[workers:])
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                cell = pending.pop(fut)
-                exc = fut.exception()
-                if exc is not None and failure is None:
-                    failure = _cell_error(cell, exc)
-                    for f in pending:
-                        f.cancel()
-                    queue.clear()
-                notify(cell.key, "done" if exc is None else "failed")
-                if queue:
-                    notify(queue.pop(0).key, "started")
-            pending = {f: c for f, c in pending.items() if not f.cancelled()}
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=1,
+                             initializer=_watch_parent, initargs=(os.getpid(),)) as pool:
+        try:
+            pending = {pool.submit(run_cell, c.to_dict(), str(out), reuse): c for c in cells}
+            for c in cells[:workers]:
+                notify(c.key, "started")
+            queue = list(cells[workers:])
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    cell = pending.pop(fut)
+                    exc = fut.exception()
+                    if exc is not None and failure is None:
+                        failure = _cell_error(cell, exc)
+                        for f in pending:
+                            f.cancel()
+                        queue.clear()
+                    notify(cell.key, "done" if exc is None else "failed")
+                    if queue:
+                        notify(queue.pop(0).key, "started")
+                pending = {f: c for f, c in pending.items() if not f.cancelled()}
+        except BaseException:  # Ctrl-C or SIGTERM (see navtactic.cli.main): no worker trains on unwatched
+            _end_workers(pool)
+            raise
     if failure is not None:
         raise failure
+
+
+def _watch_parent(parent: int, every: float = 0.5) -> None:
+    """Pool initializer: end this worker as soon as the batch process that started it is gone (killed with
+    ``kill -9``, say), so no orphan goes on training beside the rerun that resumes its cell."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="navtactic-parent-watch", daemon=True).start()
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes now and drop its queued cells (their files stay as they are:
+    a cell's rows are committed atomically and a training resumes from its checkpoint)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _cell_error(cell: Cell, exc: BaseException) -> NavtacticError:

@@ -157,6 +157,64 @@ def test_killed_mid_way_resumes_to_the_same_summary(reference, tmp_path):
     assert text(out / "summary.csv") == reference["summary"]
 
 
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "kill-9"])
+def test_a_batch_killed_alone_leaves_no_worker_training(tmp_path, sig):
+    """SIGTERM to the batch process alone (not its process group) ends it with 143 and ends its workers;
+    after kill -9 of it alone, its workers notice their parent is gone and end too."""
+    path = tmp_path / "long.toml"
+    path.write_text(NEAT_TINY.replace("budget = 8", "budget = 100000"), encoding="utf-8")
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers",
+                             "2"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True, text=True)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(list((out / "policies").glob(".*.training"))) < 2:
+            assert proc.poll() is None, "the batch ended before it could be killed"
+            time.sleep(0.1)
+        workers = _children(proc.pid)
+        assert len(workers) >= 2, "the two trainings run in worker processes"
+        os.kill(proc.pid, sig)
+        _, err = proc.communicate(timeout=60)
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 143 and err.strip().splitlines()[-1] == "terminated.", err
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and any(map(_alive, workers)):
+            time.sleep(0.2)
+        assert not any(map(_alive, workers)), "a worker went on after its batch was killed"
+    finally:
+        for pid in [proc.pid, *workers]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        proc.wait()
+    assert not list((out / "cells").glob("*.json"))  # nothing half-done was committed
+
+
 def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path, monkeypatch):
     # Ray runs its workers at niceness 15; beside the suite's other test processes they would wait
     # minutes for a core. At 0 they share the cores as the local pool's workers do.
