@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -440,12 +442,38 @@ def _terminated(signum: int, frame: object) -> None:
     raise Terminated()
 
 
+def _ours() -> bool:
+    return signal.getsignal(signal.SIGTERM) is _terminated
+
+
+def _block_sigterm_for_fork() -> None:
+    if _ours():
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+
+
+def _unblock_sigterm_in_parent() -> None:
+    if _ours():
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+
+
+def _default_sigterm_in_child() -> None:
+    """A process forked while :func:`main`'s handler is installed (a learner's fork pool) gets the default back:
+    SIGTERM kills it at once, as a pool's ``terminate``, which sends it and waits, needs. The signal is blocked
+    across the fork, so one sent before this reset waits and then kills instead of reaching the inherited
+    handler (which would only unwind the worker) or being lost."""
+    if _ours():
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+
+
+os.register_at_fork(before=_block_sigterm_for_fork, after_in_parent=_unblock_sigterm_in_parent,
+                    after_in_child=_default_sigterm_in_child)
+
+
 def main() -> None:
     """Entry point: run the app; library errors become one sentence on stderr and their exit code; Ctrl-C
     ends it with 130 (typer's way), SIGTERM with 143."""
-    import signal
-
-    signal.signal(signal.SIGTERM, _terminated)
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         app(prog_name="navtactic")  # the usage lines name the command, also under python -m navtactic
     except NavtacticError as exc:
@@ -457,3 +485,5 @@ def main() -> None:
     except KeyboardInterrupt:
         typer.echo("interrupted.", err=True)
         sys.exit(130)
+    finally:  # main called in-process (the tests) leaves the caller's handler as it was
+        signal.signal(signal.SIGTERM, previous)

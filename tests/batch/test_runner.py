@@ -215,6 +215,27 @@ def test_a_batch_killed_alone_leaves_no_worker_training(tmp_path, sig):
     assert not list((out / "cells").glob("*.json"))  # nothing half-done was committed
 
 
+def test_the_sigterm_handler_leaves_forked_processes_the_default():
+    """The CLI's SIGTERM handler raises in the process that installed it; a process forked from it (a learner's
+    fork pool, whose terminate sends SIGTERM and waits) dies of the signal as it would without the handler."""
+    import multiprocessing
+
+    from navtactic.cli import Terminated, _terminated
+
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        child = multiprocessing.get_context("fork").Process(target=time.sleep, args=(60,))
+        child.start()
+        child.terminate()
+        child.join(30)
+        assert child.exitcode == -signal.SIGTERM
+        with pytest.raises(Terminated):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path, monkeypatch):
     # Ray runs its workers at niceness 15; beside the suite's other test processes they would wait
     # minutes for a core. At 0 they share the cores as the local pool's workers do.
