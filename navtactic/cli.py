@@ -458,9 +458,9 @@ def _unblock_sigterm_in_parent() -> None:
 
 def _default_sigterm_in_child() -> None:
     """A process forked while :func:`main`'s handler is installed (a learner's fork pool) gets the default back:
-    SIGTERM kills it at once, as a pool's ``terminate``, which sends it and waits, needs. The signal is blocked
-    across the fork, so one sent before this reset waits and then kills instead of reaching the inherited
-    handler (which would only unwind the worker) or being lost."""
+    SIGTERM kills it at once, which a pool's ``terminate`` (it sends SIGTERM, then waits) relies on. The signal
+    is blocked across the fork, so one sent before this reset waits and then kills, instead of reaching the
+    inherited handler (which would only unwind the worker) or being lost."""
     if _ours():
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
