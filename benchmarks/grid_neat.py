@@ -1,14 +1,15 @@
 """NEAT and HyperNEAT on the grid task against the thesis; writes results/grid-neat-<experiment>.md and .json.
 
 The runs are the experiments of ``scenarios/grid-neat.toml``, each seed one cell of the batch runner (a
-wall-time budget on one core): trained or reused through the runner's cache, resumed from its checkpoint
-after an interruption. This script adds what the batch summary does not give: generations, seconds per
-generation, when each run first passed the thesis's 69.96%, 93% and 95%, the test result at fixed
-generations, and the size of the best genome. Run from the project root:
+wall-time budget on one core, or a number of generations): trained or reused through the runner's cache,
+resumed from its checkpoint after an interruption. This script adds what the batch summary does not give:
+generations, seconds per generation, when each run first passed the thesis's 69.96%, 93% and 95%, the test
+result at fixed generations, and the size of the best genome. Run from the project root:
 
     python benchmarks/grid_neat.py                               # 30min: 3 seeds x 30 minutes, one after the other
     python benchmarks/grid_neat.py --only 30min --workers 2      # two seeds side by side, one core each
     python benchmarks/grid_neat.py --only equal-time --workers 2 # NEAT against HyperNEAT, two encodings, 6 minutes
+    python benchmarks/grid_neat.py --only hyperneat-cppn --workers 2  # what the CPPN paints, 600 generations
     python benchmarks/grid_neat.py --only 30min --report-only    # rebuild the .md from the JSON
 
 Every figure in a report comes from the JSON beside it, which this command wrote from the runner's
@@ -91,8 +92,11 @@ def report(d: dict) -> str:
            "one core each)" if experiment else "the benchmark's earlier form, with the command below")
     lines = [f"# NEAT on the grid task: {title}", "",
              f"Reproduce with {how}; the last invocation was `{d['command']}`. Every figure below is computed from "
-             "the JSON beside this file, which that command wrote, except those named as the thesis's. The budget is "
-             "wall time on one core a run, so the generations a run gets depend on the machine and its load.",
+             "the JSON beside this file, which that command wrote, except those named as the thesis's. "
+             + ("The budget is generations, so every figure but the times is the same on any machine."
+                if rows and all(r.get("budget_minutes") is None for r in rows) else
+                "The budget is wall time on one core a run, so the generations a run gets depend on the machine and "
+                "its load."),
              f"Machine: {env.get('cpu', 'processor not recorded')}, {env['cpus']} CPUs, Python {env['python']}.", ""]
     policies = list(dict.fromkeys(r.get("policy", d.get("algo", "neat")) for r in rows))
     for policy in policies:
@@ -100,7 +104,9 @@ def report(d: dict) -> str:
         first = mine[0]
         lines += [f"## {policy}", "",
                   f"`--algo {first.get('algo', d.get('algo', 'neat'))}`, encoding "
-                  f"{first.get('encoding') or 'not recorded'}, {first.get('budget_minutes'):g} minutes a run.", "",
+                  f"{first.get('encoding') or 'not recorded'}, "
+                  + (f"{first['budget_minutes']:g} minutes a run." if first.get("budget_minutes") is not None else
+                     f"{first['generations']:,} generations a run."), "",
                   f"| seed | generations | minutes | s / generation | test result value | time to reach {level} "
                   f"(thesis) | time to reach {format_rate(GOAL)} | time to reach {format_rate(TARGET)} | "
                   "all 43,472 grids | optimal steps (all) | best genome nodes / links |",

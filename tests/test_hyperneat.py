@@ -18,12 +18,15 @@ from tests.conftest import assert_clean_error, run_cli
 X1, Y1, X2, Y2, ONE = (-1, -2, -3, -4, -5)  # the CPPN's input keys
 
 
-def cppn(outputs: list[list[tuple[int, float]]], bias: list[float] | None = None):
+DX, DY, DIST, ONE_OFFSET = (-5, -6, -7, -8)  # the offset query's further keys and its constant
+
+
+def cppn(outputs: list[list[tuple[int, float]]], bias: list[float] | None = None, inputs: int = 5):
     """A CPPN whose output k is the identity of ``bias[k] + sum of weight * input`` over ``outputs[k]``."""
     bias = bias or [0.0] * len(outputs)
     nodes = {k: (bias[k], 1.0, "identity", "sum") for k in range(len(outputs))}
     links = [(i, k, w) for k, terms in enumerate(outputs) for i, w in terms]
-    return compile_parts(5, list(range(len(outputs))), nodes, links)
+    return compile_parts(inputs, list(range(len(outputs))), nodes, links)
 
 
 def test_express_cuts_below_the_threshold_and_scales_to_the_largest_weight():
@@ -61,6 +64,27 @@ def test_ego_substrate_paints_known_weights(world):
     x[0, k] = 1.0
     x[0, 48 + 5] = 1.0  # a minus somewhere in the window
     assert net.activate(x)[0].tolist() == pytest.approx([1.875, 1.875, -MAX_WEIGHT, MAX_WEIGHT + 2 * 1.875])
+
+
+def test_offset_query_and_threshold_paint_known_weights(world):
+    sub = Substrate.of(Encoding(world, "ego"), query="offset", threshold=0.5)
+    assert sub.cppn_inputs == 8
+    # wall links: the link's x offset, minus links: its length / 4, plus links: its y offset; biases: the
+    # constant 0.6 (the neuron's distance from (0, 0) is 1 and must not count)
+    painter = cppn([[(DX, 1.0)], [(DIST, 0.25)], [(DY, 1.0)], [(ONE_OFFSET, 0.6), (DIST, 0.0)]], inputs=8)
+    nodes, src, dst, w = sub.paint(painter)
+    assert [nodes[k][0] for k in range(4)] == pytest.approx([(0.6 - 0.5) / 0.5 * MAX_WEIGHT] * 4)
+    got = {(int(a), int(b)): float(x) for a, b, x in zip(src, dst, w, strict=True)}
+    expected = {}
+    for i, (layer, x, y) in enumerate(sub.inputs):
+        for m, (mx, my) in enumerate(MOVES):
+            dx, dy = mx - x, my - y
+            raw = (dx, np.hypot(dx, dy) / 4, dy)[int(layer)]
+            if abs(raw) > 0.5:
+                expected[(-i - 1, m)] = (abs(raw) - 0.5) / 0.5 * MAX_WEIGHT * np.sign(raw)
+    assert got.keys() == expected.keys() and got == pytest.approx(expected)
+    # 0.5 cuts links that 0.2 keeps: the same CPPN at PUREPLES's threshold expresses more
+    assert len(Substrate.of(Encoding(world, "ego"), query="offset").paint(painter)[1]) > len(got)
 
 
 def test_hidden_sheet_and_the_thesis_layout(world):
@@ -118,3 +142,12 @@ def test_bad_substrate_and_cppn_config_are_one_sentence(tmp_path):
     r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "b", "--generations", "1",
                 "--train-grids", "50", "--test-grids", "10", "--neat-config", cfg, "--no-progress")
     assert_clean_error(r, 2, "4 inputs", "needs 5 inputs")
+    r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "c", "--generations", "1",
+                "--train-grids", "50", "--test-grids", "10", "--set", "cppn_query=offset", "--neat-config",
+                grid_config_path("hyperneat.cfg"), "--no-progress")
+    assert_clean_error(r, 2, "5 inputs", "needs 8 inputs")
+    for setting, words in (("cppn_query=dist", "cppn_query 'dist'"), ("express_threshold=1", "express_threshold")):
+        r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "d", "--generations", "1",
+                    "--train-grids", "50", "--test-grids", "10", "--set", setting, "--no-progress")
+        assert_clean_error(r, 2, words)
+    assert not (tmp_path / "d").exists() or not any((tmp_path / "d").iterdir())

@@ -6,10 +6,13 @@ where its cell lies (the thesis's encoding: the cell's position on the grid, one
 the egocentric one: the cell's offset from the player), optionally a square sheet of hidden neurons,
 and the four move neurons at the direction they move to (up (0, -1), down (0, 1), left (-1, 0), right
 (1, 0)). The weight of a link from a neuron at (x1, y1) to one at (x2, y2) is the CPPN's output for
-(x1, y1, x2, y2, 1), as PUREPLES queries it: one CPPN output per group of links (each input layer into
-the next sheet, the hidden sheet into the moves) and one for the neurons' biases (queried from (0, 0)).
-An output below 0.2 in magnitude expresses no link; above, it is scaled to at most 5 (PUREPLES's
-threshold and maximum weight). So "a wall to the right of the player" is one pattern of the CPPN
+(x1, y1, x2, y2, 1), as PUREPLES queries it (query ``ends``), or for (x1, y1, x2, y2, x2 - x1, y2 - y1, d, 1)
+with d the distance between the two ends (query ``offset``: a pattern in a link's direction or length is
+then one CPPN node away rather than a function of four inputs): one CPPN output per group
+of links (each input layer into the next sheet, the hidden sheet into the moves) and one for the neurons'
+biases (queried from (0, 0)). An output below the expression threshold (PUREPLES's 0.2 unless
+``express_threshold`` says otherwise) in magnitude expresses no link; above, it is scaled to at most 5
+(PUREPLES's maximum weight). So "a wall to the right of the player" is one pattern of the CPPN
 rather than one weight per cell.
 
 Everything else is the grid's NEAT: the shared core evolves the CPPNs (neat-python genomes, the
@@ -28,20 +31,22 @@ from navtactic.grid.neat import GridNeatTask
 from navtactic.grid.neat_rollout import Encoding
 from navtactic.learn.neat.evaluator import ACTIVATIONS, CompiledNet, compile_arrays
 
-CPPN_INPUTS = 5
-"""x1, y1, x2, y2 and the constant 1 (PUREPLES's query)."""
+QUERIES = {"ends": 5, "offset": 8}
+"""The CPPN's inputs for a link: ``ends`` x1, y1, x2, y2 and the constant 1 (PUREPLES's query); ``offset``
+adds x2 - x1, y2 - y1 and the distance between the ends before the constant."""
 THRESHOLD, MAX_WEIGHT = 0.2, 5.0
 MOVES = np.array([(0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0)])
 """Where the output neurons sit: the direction of up, down, left and right (rows grow downwards)."""
 # HyperNEAT's own options (defaults in navtactic.grid.neat.ALGOS): substrate_hidden, the side of the square
-# hidden sheet (0: the inputs reach the moves directly), and hidden_activation, its neurons' activation (the
-# moves are linear: the policy is their argmax).
+# hidden sheet (0: the inputs reach the moves directly); hidden_activation, its neurons' activation (the
+# moves are linear: the policy is their argmax); cppn_query, the CPPN's inputs (QUERIES); express_threshold.
 
 
-def express(raw: np.ndarray) -> np.ndarray:
-    """CPPN outputs as weights: 0 where |raw| <= 0.2, else (|raw| - 0.2) / 0.8 * 5 with raw's sign."""
+def express(raw: np.ndarray, threshold: float = THRESHOLD) -> np.ndarray:
+    """CPPN outputs as weights: 0 where |raw| <= threshold, else (|raw| - threshold) / (1 - threshold) * 5
+    with raw's sign (threshold 0.2: PUREPLES's)."""
     mag = np.abs(raw)
-    return np.where(mag > THRESHOLD, np.sign(raw) * (mag - THRESHOLD) * (MAX_WEIGHT / (1.0 - THRESHOLD)), 0.0)
+    return np.where(mag > threshold, np.sign(raw) * (mag - threshold) * (MAX_WEIGHT / (1.0 - threshold)), 0.0)
 
 
 def _unit(value, top: float):
@@ -58,10 +63,14 @@ class Substrate:
     inputs: np.ndarray
     hidden: np.ndarray
     activation: str
+    query: str = "ends"
+    threshold: float = THRESHOLD
 
     @classmethod
-    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid") -> Substrate:
-        """The substrate of an encoding of the grid, with a ``hidden`` x ``hidden`` sheet (0: none)."""
+    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = "ends",
+           threshold: float = THRESHOLD) -> Substrate:
+        """The substrate of an encoding of the grid, with a ``hidden`` x ``hidden`` sheet (0: none), the CPPN
+        queried with ``query``'s inputs and outputs expressed above ``threshold``."""
         s = encoding.world.spec
         side = max(s.height, s.width)
         if isinstance(hidden, bool) or not isinstance(hidden, int) or not 0 <= hidden <= side + 1:
@@ -70,6 +79,12 @@ class Substrate:
         if activation not in ACTIVATIONS:
             raise NavtacticError(f"hidden_activation {activation!r} is not an activation; choose from "
                                  f"{', '.join(sorted(ACTIVATIONS))}.")
+        if query not in QUERIES:
+            raise NavtacticError(f"cppn_query {query!r} is not a CPPN query; choose from {', '.join(QUERIES)}.")
+        if isinstance(threshold, bool) or not isinstance(threshold, int | float) or not 0 <= threshold < 1:
+            raise NavtacticError(f"express_threshold must be a number from 0 up to (not including) 1, the "
+                                 f"magnitude of a CPPN output in [-1, 1] below which no link is expressed, not "
+                                 f"{threshold!r}.")
         if encoding.name == "ego":
             reach = Encoding.EGO_REACH
             offsets = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1)
@@ -89,7 +104,12 @@ class Substrate:
                                  f"grid has {encoding.num_inputs}.")
         grid = _unit(np.arange(hidden, dtype=float), hidden - 1)
         sheet = np.array([(x, y) for y in grid for x in grid], dtype=float).reshape(-1, 2)
-        return cls(layers, inputs, sheet, activation)
+        return cls(layers, inputs, sheet, activation, query, float(threshold))
+
+    @property
+    def cppn_inputs(self) -> int:
+        """The CPPN's input count for this substrate's query."""
+        return QUERIES[self.query]
 
     @property
     def cppn_outputs(self) -> int:
@@ -124,7 +144,11 @@ class Substrate:
             group.append(self.cppn_outputs - 1)
             src.append(0)
             dst.append(k)
-        cached = self._queries = (np.array(rows), np.array(group), np.array(src, dtype=np.int64),
+        rows = np.array(rows)
+        if self.query == "offset":  # x2 - x1, y2 - y1 and the distance, before the constant
+            delta = rows[:, 2:4] - rows[:, 0:2]
+            rows = np.column_stack([rows[:, :4], delta, np.hypot(delta[:, 0], delta[:, 1]), rows[:, 4]])
+        cached = self._queries = (rows, np.array(group), np.array(src, dtype=np.int64),
                                   np.array(dst, dtype=np.int64))
         return cached
 
@@ -132,7 +156,7 @@ class Substrate:
         """The substrate network a CPPN paints: node parts (key -> bias, response, activation, aggregation)
         and the expressed links (sources, targets, weights)."""
         rows, group, src, dst = self.queries()
-        values = express(cppn.activate(rows)[np.arange(len(rows)), group])
+        values = express(cppn.activate(rows)[np.arange(len(rows)), group], self.threshold)
         n_nodes = 4 + len(self.hidden)
         bias = values[-n_nodes:]
         nodes = {k: (float(bias[k]), 1.0, "identity" if k < 4 else self.activation, "sum") for k in range(n_nodes)}
@@ -163,7 +187,7 @@ class HyperNeatTask(GridNeatTask):
                  substrate: Substrate) -> None:
         super().__init__(encoding, train_idx, test_idx, seed, train_sample, workers)
         self.substrate = substrate
-        self.num_inputs, self.num_outputs = CPPN_INPUTS, substrate.cppn_outputs
+        self.num_inputs, self.num_outputs = substrate.cppn_inputs, substrate.cppn_outputs
 
     def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
         return super().fitness([self.substrate.network(n)[0] for n in nets], generation)

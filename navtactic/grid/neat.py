@@ -45,7 +45,7 @@ ALGOS = {
     "neat-thesis": {"shipped_config": "thesis.cfg", "options": {}},
     "hyperneat": {"shipped_config": "hyperneat.cfg",
                   "options": {"encoding": "ego", "train_sample": 1500, "substrate_hidden": 0,
-                              "hidden_activation": "sigmoid"}},
+                              "hidden_activation": "sigmoid", "cppn_query": "ends", "express_threshold": 0.2}},
 }
 """Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults (keys
 beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)."""
@@ -217,7 +217,8 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
         if job.algo == "hyperneat":
             from navtactic.grid.hyperneat import HyperNeatTask, Substrate
 
-            substrate = Substrate.of(encoding, opts["substrate_hidden"], opts["hidden_activation"])
+            substrate = Substrate.of(encoding, opts["substrate_hidden"], opts["hidden_activation"],
+                                     opts["cppn_query"], opts["express_threshold"])
             return HyperNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"],
                                  substrate)
         return GridNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"])
