@@ -69,11 +69,11 @@ def test_ego_substrate_paints_known_weights(world):
 def test_offset_query_and_threshold_paint_known_weights(world):
     sub = Substrate.of(Encoding(world, "ego"), query="offset", threshold=0.5)
     assert sub.cppn_inputs == 8
-    # wall links: the link's x offset, minus links: its length / 4, plus links: its y offset; biases: the
-    # constant 0.6 (the neuron's distance from (0, 0) is 1 and must not count)
-    painter = cppn([[(DX, 1.0)], [(DIST, 0.25)], [(DY, 1.0)], [(ONE_OFFSET, 0.6), (DIST, 0.0)]], inputs=8)
+    # wall links: the link's x offset, minus links: its length / 4, plus links: its y offset; biases (queried
+    # from (0, 0), one unit from every move neuron): 0.6 + 0.1 * 1
+    painter = cppn([[(DX, 1.0)], [(DIST, 0.25)], [(DY, 1.0)], [(ONE_OFFSET, 0.6), (DIST, 0.1)]], inputs=8)
     nodes, src, dst, w = sub.paint(painter)
-    assert [nodes[k][0] for k in range(4)] == pytest.approx([(0.6 - 0.5) / 0.5 * MAX_WEIGHT] * 4)
+    assert [nodes[k][0] for k in range(4)] == pytest.approx([(0.7 - 0.5) / 0.5 * MAX_WEIGHT] * 4)
     got = {(int(a), int(b)): float(x) for a, b, x in zip(src, dst, w, strict=True)}
     expected = {}
     for i, (layer, x, y) in enumerate(sub.inputs):
