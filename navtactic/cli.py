@@ -394,12 +394,14 @@ def batch_run(
 def batch_report(
     directory: Annotated[Path, typer.Argument(help="A results folder written by `navtactic run`.")],
     plots: Annotated[bool, typer.Option(help="Also redraw the PNG plots.")] = True,
+    partial: Annotated[bool, typer.Option(help="Report the cells committed so far of an unfinished batch "
+                                               "(summary.md says how many are left out).")] = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Rebuild episodes.csv, summary.csv, summary.md and the plots of a batch from its stored rows (runs nothing)."""
     from navtactic.batch.report import build_report
 
-    r = build_report(directory, plots=plots)
+    r = build_report(directory, plots=plots, partial=partial)
     text = r.pop("markdown")
     emit(r, as_json, text)
 

@@ -71,9 +71,9 @@ SUMMARY_FIELDS = ["scenario", "experiment", "level", "policy", "algo", "params",
 
 
 # -- reading the rows -----------------------------------------------------------------------------
-def load_rows(out: Path) -> tuple[dict, list[tuple[dict, list[dict]]]]:
+def load_rows(out: Path, partial: bool = False) -> tuple[dict, list[tuple[dict, list[dict]]]]:
     """The batch record and, for every cell of it in order, (cell, its rows); a cell not yet committed
-    is an error naming how many are missing."""
+    is an error naming how many are missing, or with ``partial`` left out."""
     from navtactic.batch.runner import read_batch, read_cell
 
     record = read_batch(out)
@@ -87,7 +87,7 @@ def load_rows(out: Path) -> tuple[dict, list[tuple[dict, list[dict]]]]:
             missing += 1
             continue
         cells.append((cell, rows))
-    if missing:
+    if missing and not partial:
         raise NavtacticError(f"{out} lacks {missing} of its {len(record['cells'])} cells; rerun the batch "
                              f"({' '.join(record.get('command', ['navtactic', 'run']))}) to finish them.")
     return record, cells
@@ -205,10 +205,15 @@ def training_minutes(out: Path, cells: list[tuple[dict, list[dict]]]) -> dict[tu
 
 
 def markdown(record: dict, summary: list[dict], plots: list[str],
-             training: dict[tuple, list[float]] | None = None) -> str:
+             training: dict[tuple, list[float]] | None = None, missing: int = 0) -> str:
     """summary.md: a table per experiment, the thesis's figure beside ours, the training minutes of each
-    trained policy, how the batch was made."""
-    lines = [f"# Batch results: {', '.join(sorted(record['scenarios']))}", "",
+    trained policy, how the batch was made; a partial report (``missing`` cells left out) says so first."""
+    lines = [f"# Batch results: {', '.join(sorted(record['scenarios']))}", ""]
+    if missing:
+        lines += [f"**Partial: {missing} of the batch's {len(record['cells'])} cells are not committed yet and are "
+                  "left out**; a policy's seeds count only its committed cells. Rerun the batch "
+                  f"(`{' '.join(record.get('command', ['navtactic', 'run']))}`) to finish them.", ""]
+    lines += [
              "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
              "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
              "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
@@ -431,18 +436,21 @@ def _curve_files(out: Path, curves: list[dict]) -> list[str]:
 CURVE_FIELDS = ["policy", "params", "seeds", "x_label", "y_label", "x", "mean", "std"]
 
 
-def build_report(out: str | Path, plots: bool = True) -> dict:
-    """Rebuild episodes.csv, summary.csv, summary.md and the plots of ``out`` from its stored rows."""
+def build_report(out: str | Path, plots: bool = True, partial: bool = False) -> dict:
+    """Rebuild episodes.csv, summary.csv, summary.md and the plots of ``out`` from its stored rows (with
+    ``partial``, from the cells committed so far)."""
     out = Path(out)
-    record, cells = load_rows(out)
+    record, cells = load_rows(out, partial)
+    missing = len(record["cells"]) - len(cells)
     fields, episodes = episode_table(cells)
     atomic_write_text(out / "episodes.csv", _csv(fields, episodes))
     summary = summarise(cells)
     atomic_write_text(out / "summary.csv", _csv(SUMMARY_FIELDS, summary))
     written = _plots(out, summary) + _curve_files(out, learning_curves(out, cells)) if plots else []
-    text = markdown(record, summary, written, training_minutes(out, cells))
+    text = markdown(record, summary, written, training_minutes(out, cells), missing)
     atomic_write_text(out / "summary.md", text)
-    return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "markdown": text}
+    return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "missing_cells": missing,
+            "markdown": text}
 
 
 def read_summary(out: str | Path) -> list[dict]:

@@ -15,6 +15,7 @@ from navtactic.batch.report import build_report
 from navtactic.batch.runner import write_cell
 from navtactic.batch.schema import parse_scenario
 from navtactic.stats import ci95
+from tests.conftest import assert_clean_error, run_cli
 
 SWEPT = {
     "name": "syn",
@@ -87,6 +88,32 @@ def test_report_is_a_function_of_the_stored_rows(tmp_path):
     assert len(lines) == 1 + 3 * (4 * 2 + 1)
     assert lines[0].split(",")[:6] == ["scenario", "experiment", "level", "policy", "algo", "params"]
     assert "param:options.hidden.0" in lines[0]
+
+
+def test_an_unfinished_batch_is_refused_or_reported_in_part(tmp_path):
+    def rows_of(cell):  # seed 0 solves 1 of 2 grids, seed 1 both
+        return grid_rows([True, cell.seed == 1])
+
+    out, cells = stored(tmp_path, rows_of)
+    build_report(out)
+    full = read_summary(out)
+    # the cell of one swept value's seed 1 was never committed
+    gone = next(c for c in cells if c.policy == "dqn" and c.seed == 1)
+    (out / "cells" / f"{gone.key}.json").unlink()
+    assert_clean_error(run_cli("report", out), 2, "lacks 1 of its 9 cells")
+    r = run_cli("report", out, "--partial", "--no-plots", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["missing_cells"] == 1
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    assert "**Partial: 1 of the batch's 9 cells are not committed yet" in md
+    part = read_summary(out)
+    assert len(part) == len(full)
+    for a, b in zip(full, part, strict=True):
+        same_group = a["policy"] == "astar" or json.loads(a["params"]) != gone.params
+        if same_group:
+            assert a == b
+        elif a["metric"] == "result_value":  # seed 0 alone: 1 of 2 grids
+            assert (a["seeds"], b["seeds"], float(b["mean"])) == ("2", "1", pytest.approx(0.5))
 
 
 def test_anchors_follow_the_cell():
