@@ -71,6 +71,11 @@ SUMMARY_FIELDS = ["scenario", "experiment", "level", "policy", "algo", "params",
 
 
 # -- reading the rows -----------------------------------------------------------------------------
+def rerun_command(record: dict) -> str:
+    """The command that made the batch, which finishes its missing cells when run again."""
+    return " ".join(record.get("command", ["navtactic", "run"]))
+
+
 def load_rows(out: Path, partial: bool = False) -> tuple[dict, list[tuple[dict, list[dict]]]]:
     """The batch record and, for every cell of it in order, (cell, its rows); a cell not yet committed
     is an error naming how many are missing, or with ``partial`` left out."""
@@ -89,7 +94,7 @@ def load_rows(out: Path, partial: bool = False) -> tuple[dict, list[tuple[dict, 
         cells.append((cell, rows))
     if missing and not partial:
         raise NavtacticError(f"{out} lacks {missing} of its {len(record['cells'])} cells; rerun the batch "
-                             f"({' '.join(record.get('command', ['navtactic', 'run']))}) to finish them.")
+                             f"({rerun_command(record)}) to finish them.")
     return record, cells
 
 
@@ -212,7 +217,7 @@ def markdown(record: dict, summary: list[dict], plots: list[str],
     if missing:
         lines += [f"**Partial: {missing} of the batch's {len(record['cells'])} cells are not committed yet and are "
                   "left out**; a policy's seeds count only its committed cells. Rerun the batch "
-                  f"(`{' '.join(record.get('command', ['navtactic', 'run']))}`) to finish them.", ""]
+                  f"(`{rerun_command(record)}`) to finish them.", ""]
     lines += [
              "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
              "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
