@@ -36,7 +36,7 @@ def test_express_cuts_below_the_threshold_and_scales_to_the_largest_weight():
 def test_ego_substrate_paints_known_weights(world):
     # each move neuron sits at the direction its action moves the player (x: columns, y: rows)
     assert [int(dy) * world.spec.width + int(dx) for dx, dy in MOVES] == world.deltas.tolist()
-    sub = Substrate.of(Encoding(world, "ego"))
+    sub = Substrate.of(Encoding(world, "ego"), query="ends")
     assert sub.layers == ("wall", "minus", "plus") and sub.cppn_outputs == 4 and len(sub.inputs) == 144
     # wall links: the target's x (right +5, left -5, up/down none); minus links: 0.5 everywhere;
     # plus links: none; biases: half the target's x (left -1.875, right 1.875)
@@ -88,7 +88,7 @@ def test_offset_query_and_threshold_paint_known_weights(world):
 
 
 def test_hidden_sheet_and_the_thesis_layout(world):
-    sub = Substrate.of(Encoding(world, "thesis"), hidden=3, activation="relu")
+    sub = Substrate.of(Encoding(world, "thesis"), hidden=3, activation="relu", query="ends")
     assert sub.layers == ("player", "wall", "minus", "plus") and sub.cppn_outputs == 6
     assert sub.hidden.tolist() == [[x, y] for y in (-1.0, 0.0, 1.0) for x in (-1.0, 0.0, 1.0)]
     s = world.spec
@@ -121,7 +121,7 @@ def test_training_saves_the_painted_network_and_resumes_as_uninterrupted(tmp_pat
     genome = json.loads((tmp_path / "whole" / "genome.json").read_text())
     assert genome == json.loads((tmp_path / "split" / "genome.json").read_text())
     cppn_file = json.loads((tmp_path / "whole" / "cppn.json").read_text())
-    assert cppn_file["num_inputs"] == 5 and {n["key"] for n in cppn_file["nodes"]} >= {0, 1, 2, 3}
+    assert cppn_file["num_inputs"] == 8 and {n["key"] for n in cppn_file["nodes"]} >= {0, 1, 2, 3}
     assert genome["num_inputs"] == 144 and all(c["in"] >= -144 for c in genome["connections"])
     # the saved policy plays the training's figures
     metrics, _ = evaluate_policy_dir(tmp_path / "whole", "test")
@@ -137,15 +137,15 @@ def test_bad_substrate_and_cppn_config_are_one_sentence(tmp_path):
     cfg = (tmp_path / "cppn.cfg")
     from navtactic.grid.neat import grid_config_path
 
-    cfg.write_text(grid_config_path("hyperneat.cfg").read_text().replace("num_inputs            = 5",
+    cfg.write_text(grid_config_path("hyperneat.cfg").read_text().replace("num_inputs            = 8",
                                                                          "num_inputs            = 4"))
     r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "b", "--generations", "1",
                 "--train-grids", "50", "--test-grids", "10", "--neat-config", cfg, "--no-progress")
-    assert_clean_error(r, 2, "4 inputs", "needs 5 inputs")
+    assert_clean_error(r, 2, "4 inputs", "needs 8 inputs")
     r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "c", "--generations", "1",
-                "--train-grids", "50", "--test-grids", "10", "--set", "cppn_query=offset", "--neat-config",
+                "--train-grids", "50", "--test-grids", "10", "--set", "cppn_query=ends", "--neat-config",
                 grid_config_path("hyperneat.cfg"), "--no-progress")
-    assert_clean_error(r, 2, "5 inputs", "needs 8 inputs")
+    assert_clean_error(r, 2, "8 inputs", "needs 5 inputs")
     for setting, words in (("cppn_query=dist", "cppn_query 'dist'"), ("express_threshold=1", "express_threshold")):
         r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "d", "--generations", "1",
                     "--train-grids", "50", "--test-grids", "10", "--set", setting, "--no-progress")

@@ -6,9 +6,10 @@ where its cell lies (the thesis's encoding: the cell's position on the grid, one
 the egocentric one: the cell's offset from the player), optionally a square sheet of hidden neurons,
 and the four move neurons at the direction they move to (up (0, -1), down (0, 1), left (-1, 0), right
 (1, 0)). The weight of a link from a neuron at (x1, y1) to one at (x2, y2) is the CPPN's output for
-(x1, y1, x2, y2, 1), as PUREPLES queries it (query ``ends``), or for (x1, y1, x2, y2, x2 - x1, y2 - y1, d, 1)
-with d the distance between the two ends (query ``offset``: a pattern in a link's direction or length is
-then one CPPN node away rather than a function of four inputs): one CPPN output per group
+(x1, y1, x2, y2, x2 - x1, y2 - y1, d, 1) with d the distance between the two ends (query ``offset``, the
+default: a pattern in a link's direction or length is then one CPPN node away rather than a function of
+four inputs, which lifts every substrate measured in results/grid-neat.md), or for (x1, y1, x2, y2, 1), as
+PUREPLES queries it (query ``ends``): one CPPN output per group
 of links (each input layer into the next sheet, the hidden sheet into the moves) and one for the neurons'
 biases (queried from (0, 0)). An output below the expression threshold (PUREPLES's 0.2 unless
 ``express_threshold`` says otherwise) in magnitude expresses no link; above, it is scaled to at most 5
@@ -63,11 +64,11 @@ class Substrate:
     inputs: np.ndarray
     hidden: np.ndarray
     activation: str
-    query: str = "ends"
+    query: str = "offset"
     threshold: float = THRESHOLD
 
     @classmethod
-    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = "ends",
+    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = "offset",
            threshold: float = THRESHOLD) -> Substrate:
         """The substrate of an encoding of the grid, with a ``hidden`` x ``hidden`` sheet (0: none), the CPPN
         queried with ``query``'s inputs and outputs expressed above ``threshold``."""

@@ -45,7 +45,7 @@ ALGOS = {
     "neat-thesis": {"shipped_config": "thesis.cfg", "options": {}},
     "hyperneat": {"shipped_config": "hyperneat.cfg",
                   "options": {"encoding": "ego", "train_sample": 1500, "substrate_hidden": 0,
-                              "hidden_activation": "sigmoid", "cppn_query": "ends", "express_threshold": 0.2}},
+                              "hidden_activation": "sigmoid", "cppn_query": "offset", "express_threshold": 0.2}},
 }
 """Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults (keys
 beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)."""
