@@ -35,7 +35,7 @@ from navtactic.learn.neat.evaluator import ACTIVATIONS, CompiledNet, compile_arr
 QUERIES = {"ends": 5, "offset": 8}
 """The CPPN's inputs for a link: ``ends`` x1, y1, x2, y2 and the constant 1 (PUREPLES's query); ``offset``
 adds x2 - x1, y2 - y1 and the distance between the ends before the constant."""
-THRESHOLD, MAX_WEIGHT = 0.2, 5.0
+QUERY, THRESHOLD, MAX_WEIGHT = "offset", 0.2, 5.0
 MOVES = np.array([(0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0)])
 """Where the output neurons sit: the direction of up, down, left and right (rows grow downwards)."""
 # HyperNEAT's own options (defaults in navtactic.grid.neat.ALGOS): substrate_hidden, the side of the square
@@ -64,11 +64,11 @@ class Substrate:
     inputs: np.ndarray
     hidden: np.ndarray
     activation: str
-    query: str = "offset"
+    query: str = QUERY
     threshold: float = THRESHOLD
 
     @classmethod
-    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = "offset",
+    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = QUERY,
            threshold: float = THRESHOLD) -> Substrate:
         """The substrate of an encoding of the grid, with a ``hidden`` x ``hidden`` sheet (0: none), the CPPN
         queried with ``query``'s inputs and outputs expressed above ``threshold``."""
