@@ -70,8 +70,12 @@ def check_resume(work: Path, kills: int, workers: int, seed: int) -> dict:
     while landed < kills and attempts < 5 * kills:
         attempts += 1
         moment = float(rng.uniform(0.5, max(1.0, seconds / (kills + 1))))  # so that all of them land mid-batch
-        proc = subprocess.Popen(navtactic("run", QUICKSTART, "--out", cut, "--workers", workers),
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        proc = subprocess.Popen(
+            navtactic("run", QUICKSTART, "--out", cut, "--workers", workers),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         try:
             proc.wait(timeout=moment)
             print(f"  run {attempts} ended before its kill at {moment:.1f} s", flush=True)
@@ -85,10 +89,17 @@ def check_resume(work: Path, kills: int, workers: int, seed: int) -> dict:
             print(f"  kill -9 {landed} at {moment:.1f} s: {done} cell files stored", flush=True)
     run(navtactic("run", QUICKSTART, "--out", cut, "--workers", workers))
     a, b = episode_rows(ref), episode_rows(cut)
-    return {"reference_seconds": round(seconds, 1), "kills": landed, "kill_moments_s": moments,
-            "summary_identical": (ref / "summary.csv").read_bytes() == (cut / "summary.csv").read_bytes(),
-            "episode_rows": len(b), "reference_episode_rows": len(a), "repeated_rows": len(b) - len(set(b)),
-            "lost_rows": len(set(a) - set(b)), "rows_identical": a == b}
+    return {
+        "reference_seconds": round(seconds, 1),
+        "kills": landed,
+        "kill_moments_s": moments,
+        "summary_identical": (ref / "summary.csv").read_bytes() == (cut / "summary.csv").read_bytes(),
+        "episode_rows": len(b),
+        "reference_episode_rows": len(a),
+        "repeated_rows": len(b) - len(set(b)),
+        "lost_rows": len(set(a) - set(b)),
+        "rows_identical": a == b,
+    }
 
 
 def check_ray(work: Path, workers: int) -> dict:
@@ -97,9 +108,12 @@ def check_ray(work: Path, workers: int) -> dict:
         shutil.rmtree(d, ignore_errors=True)
     local_s = run(navtactic("run", QUICKSTART, "--out", local, "--workers", workers))
     ray_s = run(navtactic("run", QUICKSTART, "--out", ray, "--workers", workers, "--backend", "ray"))
-    return {"local_seconds": round(local_s, 1), "ray_seconds": round(ray_s, 1),
-            "summary_identical": (local / "summary.csv").read_bytes() == (ray / "summary.csv").read_bytes(),
-            "rows_identical": episode_rows(local) == episode_rows(ray)}
+    return {
+        "local_seconds": round(local_s, 1),
+        "ray_seconds": round(ray_s, 1),
+        "summary_identical": (local / "summary.csv").read_bytes() == (ray / "summary.csv").read_bytes(),
+        "rows_identical": episode_rows(local) == episode_rows(ray),
+    }
 
 
 def check_table(work: Path, workers: int, results: Path) -> dict:
@@ -113,8 +127,13 @@ def check_table(work: Path, workers: int, results: Path) -> dict:
     for png in out.glob("*heat*.png"):
         shutil.copy(png, kept / png.name)
     shutil.copy(out / "summary.md", kept / "table-4-6-summary.md")
-    return {"seconds": round(seconds, 1), "cells": len(cells), "longest_cell_seconds": round(longest, 1),
-            **table_figures(out), "heat_maps": sorted(p.name for p in kept.glob("*heat*.png"))}
+    return {
+        "seconds": round(seconds, 1),
+        "cells": len(cells),
+        "longest_cell_seconds": round(longest, 1),
+        **table_figures(out),
+        "heat_maps": sorted(p.name for p in kept.glob("*heat*.png")),
+    }
 
 
 def table_figures(out: Path) -> dict:
@@ -123,49 +142,77 @@ def table_figures(out: Path) -> dict:
         rows = [r for r in csv.DictReader(f) if r["metric"] == "result_value"]
     ours = np.array([float(r["mean"]) for r in rows])
     thesis = np.array([float(r["anchor_mean"]) for r in rows])
-    return {"result_value_min": float(ours.min()), "result_value_max": float(ours.max()),
-            "mean_abs_difference_to_thesis": round(float(np.abs(ours - thesis).mean()), 6),
-            "correlation_with_thesis": round(float(np.corrcoef(ours, thesis)[0, 1]), 4)}
+    return {
+        "result_value_min": float(ours.min()),
+        "result_value_max": float(ours.max()),
+        "mean_abs_difference_to_thesis": round(float(np.abs(ours - thesis).mean()), 6),
+        "correlation_with_thesis": round(float(np.corrcoef(ours, thesis)[0, 1]), 4),
+    }
 
 
 def report(d: dict) -> str:
-    lines = ["# The batch runner's goals", "",
-             f"Measured on {d['cpus']} CPUs by the command each section names; every figure below comes from "
-             "`results/batch-runner.json`, which those commands wrote.", ""]
+    lines = [
+        "# The batch runner's goals",
+        "",
+        f"Measured on {d['cpus']} CPUs by the command each section names; every figure below comes from "
+        "`results/batch-runner.json`, which those commands wrote.",
+        "",
+    ]
     r = d.get("resume")
     if r:
         ok = r["kills"] >= 10 and r["summary_identical"] and r["rows_identical"]
-        lines += ["## Resume after kill -9", "", f"`{r['command']}`", "",
-                  f"- {'met' if ok else 'not met'}: ten `kill -9` interruptions at random moments of a batch, then a "
-                  f"rerun: identical summary, no duplicated or lost episode row (goal).",
-                  f"- measured: {r['kills']} kills (of the command and its workers) at "
-                  f"{', '.join(f'{m:g}' for m in r['kill_moments_s'])} s after each start; summary.csv "
-                  f"{'byte-identical' if r['summary_identical'] else 'different'} to the uninterrupted run's "
-                  f"({r['reference_seconds']:g} s); {r['episode_rows']} episode rows against "
-                  f"{r['reference_episode_rows']}, {r['repeated_rows']} repeated, {r['lost_rows']} lost.", ""]
+        lines += [
+            "## Resume after kill -9",
+            "",
+            f"`{r['command']}`",
+            "",
+            f"- {'met' if ok else 'not met'}: ten `kill -9` interruptions at random moments of a batch, then a "
+            f"rerun: identical summary, no duplicated or lost episode row (goal).",
+            f"- measured: {r['kills']} kills (of the command and its workers) at "
+            f"{', '.join(f'{m:g}' for m in r['kill_moments_s'])} s after each start; summary.csv "
+            f"{'byte-identical' if r['summary_identical'] else 'different'} to the uninterrupted run's "
+            f"({r['reference_seconds']:g} s); {r['episode_rows']} episode rows against "
+            f"{r['reference_episode_rows']}, {r['repeated_rows']} repeated, {r['lost_rows']} lost.",
+            "",
+        ]
     r = d.get("ray")
     if r:
         ok = r["summary_identical"] and r["rows_identical"]
-        lines += ["## Ray against the local pool", "", f"`{r['command']}`", "",
-                  f"- {'met' if ok else 'not met'}: local and Ray backends give identical summaries on the "
-                  f"quickstart scenario (goal).",
-                  f"- measured: summary.csv {'identical' if r['summary_identical'] else 'different'}, episode rows "
-                  f"{'identical' if r['rows_identical'] else 'different'}; {r['local_seconds']:g} s on the local "
-                  f"pool, {r['ray_seconds']:g} s on Ray (a local instance, started by the command).", ""]
+        lines += [
+            "## Ray against the local pool",
+            "",
+            f"`{r['command']}`",
+            "",
+            f"- {'met' if ok else 'not met'}: local and Ray backends give identical summaries on the "
+            f"quickstart scenario (goal).",
+            f"- measured: summary.csv {'identical' if r['summary_identical'] else 'different'}, episode rows "
+            f"{'identical' if r['rows_identical'] else 'different'}; {r['local_seconds']:g} s on the local "
+            f"pool, {r['ray_seconds']:g} s on Ray (a local instance, started by the command).",
+            "",
+        ]
     r = d.get("table-4-6")
     if r:
         ok = r["seconds"] <= 1800
-        lines += ["## The thesis's Table 4.6 sweep", "", f"`{r['command']}`", "",
-                  f"- {'met' if ok else 'not met'}: Table 4.6's 64 hidden-layer combinations, one epoch of "
-                  f"`dqn-thesis` each, in ≤ 30 minutes on this machine, with its heat map (goal).",
-                  f"- measured: {r['cells']} cells in {r['seconds'] / 60:.1f} min, the longest "
-                  f"{r['longest_cell_seconds']:g} s (the thesis's largest single cell: 1,999 s). Result values "
-                  f"from {100 * r['result_value_min']:.2f}% to {100 * r['result_value_max']:.2f}% (the thesis's "
-                  f"table beside ours: `batch-runner/table-4-6-summary.md`)"
-                  + ("." if "correlation_with_thesis" not in r else
-                     f"; against the thesis's 64 values: {100 * r['mean_abs_difference_to_thesis']:.2f} points apart "
-                     f"on average, correlation {r['correlation_with_thesis']:.2f}."),
-                  *[f"- heat map: `batch-runner/{name}`" for name in r["heat_maps"]], ""]
+        lines += [
+            "## The thesis's Table 4.6 sweep",
+            "",
+            f"`{r['command']}`",
+            "",
+            f"- {'met' if ok else 'not met'}: Table 4.6's 64 hidden-layer combinations, one epoch of "
+            f"`dqn-thesis` each, in ≤ 30 minutes on this machine, with its heat map (goal).",
+            f"- measured: {r['cells']} cells in {r['seconds'] / 60:.1f} min, the longest "
+            f"{r['longest_cell_seconds']:g} s (the thesis's largest single cell: 1,999 s). Result values "
+            f"from {100 * r['result_value_min']:.2f}% to {100 * r['result_value_max']:.2f}% (the thesis's "
+            f"table beside ours: `batch-runner/table-4-6-summary.md`)"
+            + (
+                "."
+                if "correlation_with_thesis" not in r
+                else f"; against the thesis's 64 values: {100 * r['mean_abs_difference_to_thesis']:.2f} points apart "
+                f"on average, correlation {r['correlation_with_thesis']:.2f}."
+            ),
+            *[f"- heat map: `batch-runner/{name}`" for name in r["heat_maps"]],
+            "",
+        ]
     return "\n".join(lines)
 
 

@@ -70,10 +70,14 @@ def main(argv: list[str] | None = None) -> int:
         return np.maximum(obs @ w, 0.0).argmax(1)
 
     chosen = act(world.observe(train, world.player[train]))
-    data = {"command": "python benchmarks/grid_linear_probe.py"
-            + (f" --iterations {args.iterations}" if args.iterations != 1500 else ""),
-            "python": platform.python_version(), "train_move_accuracy": float(good[train, chosen].mean()),
-            "train": evaluate(world, train, act).to_dict(), "test": evaluate(world, test, act).to_dict()}
+    data = {
+        "command": "python benchmarks/grid_linear_probe.py"
+        + (f" --iterations {args.iterations}" if args.iterations != 1500 else ""),
+        "python": platform.python_version(),
+        "train_move_accuracy": float(good[train, chosen].mean()),
+        "train": evaluate(world, train, act).to_dict(),
+        "test": evaluate(world, test, act).to_dict(),
+    }
     atomic_write_json(OUT.with_suffix(".json"), data)
     print(f"test grids solved: {format_rate(data['test']['solved_rate'])}", file=sys.stderr)
     lines = [

@@ -43,12 +43,16 @@ TARGET = 0.95
 
 def levels_reached(curve: list[dict]) -> dict:
     """When the curve first passed the thesis's figure, 93% and 95% (generation and training seconds)."""
+
     def when(level: float) -> dict | None:
         reached = first_reached(curve, level)
         return None if reached is None else {"generation": int(reached["grids_seen"]), "seconds": reached["seconds"]}
 
-    return {"thesis_result_first_reached": when(NEAT_FINAL["test"]), "goal_first_reached": when(GOAL),
-            "target_first_reached": when(TARGET)}
+    return {
+        "thesis_result_first_reached": when(NEAT_FINAL["test"]),
+        "goal_first_reached": when(GOAL),
+        "target_first_reached": when(TARGET),
+    }
 
 
 def run_row(folder: Path, cell: dict) -> dict:
@@ -56,13 +60,21 @@ def run_row(folder: Path, cell: dict) -> dict:
     data = json.loads((folder / "policy.json").read_text(encoding="utf-8"))
     curve = read_curve_csv(folder / "curve.csv")
     info = data.get("info", {})
-    return {"policy": cell["policy"], "algo": cell["algo"], "seed": cell["seed"], "metrics": data["metrics"],
-            "train_seconds": data["train_seconds"], "generations": info["generations"],
-            "best_nodes": info["best_nodes"], "best_links": info["best_links"],
-            "budget_minutes": cell["train"]["options"].get("minutes"), **levels_reached(curve),
-            "marks": {str(m): curve[m - 1]["solved_rate"] for m in MARKS if m <= len(curve)},
-            "encoding": cell["train"].get("resolved", {}).get("options", {}).get("encoding"),
-            "policy_folder": folder.name}
+    return {
+        "policy": cell["policy"],
+        "algo": cell["algo"],
+        "seed": cell["seed"],
+        "metrics": data["metrics"],
+        "train_seconds": data["train_seconds"],
+        "generations": info["generations"],
+        "best_nodes": info["best_nodes"],
+        "best_links": info["best_links"],
+        "budget_minutes": cell["train"]["options"].get("minutes"),
+        **levels_reached(curve),
+        "marks": {str(m): curve[m - 1]["solved_rate"] for m in MARKS if m <= len(curve)},
+        "encoding": cell["train"].get("resolved", {}).get("options", {}).get("encoding"),
+        "policy_folder": folder.name,
+    }
 
 
 def measure(experiment: str, workers: int) -> dict:
@@ -71,8 +83,14 @@ def measure(experiment: str, workers: int) -> dict:
     out = Path(result["out"])
     cells = [c for c in read_batch(out)["cells"] if c["experiment"] == experiment and c["train"] is not None]
     rows = [run_row(out / "policies" / c["train_key"], c) for c in cells]
-    return {"experiment": experiment, "runs": rows, "thesis": NEAT_FINAL, "batch": str(out),
-            "environment": {**machine(), "python": platform.python_version()}, "command": " ".join(command)}
+    return {
+        "experiment": experiment,
+        "runs": rows,
+        "thesis": NEAT_FINAL,
+        "batch": str(out),
+        "environment": {**machine(), "python": platform.python_version()},
+        "command": " ".join(command),
+    }
 
 
 def _when(first: dict | None | str) -> str:
@@ -86,56 +104,85 @@ def report(d: dict) -> str:
     env, level = d["environment"], format_rate(d["thesis"]["test"])
     experiment = d.get("experiment")
     rows = d["runs"]
-    title = (f"experiment `{experiment}` of `scenarios/grid-neat.toml`" if experiment
-             else f"{d['minutes']:g}-minute runs")
-    how = (f"`python benchmarks/grid_neat.py --only {experiment}` (add `--workers N` to run N seeds side by side, "
-           "one core each)" if experiment else "the benchmark's earlier form, with the command below")
-    lines = [f"# NEAT on the grid task: {title}", "",
-             f"Reproduce with {how}; the last invocation was `{d['command']}`. Every figure below is computed from "
-             "the JSON beside this file, which that command wrote, except those named as the thesis's. "
-             + ("The budget is generations, so every figure but the times is the same on any machine."
-                if rows and all(r.get("budget_minutes") is None for r in rows) else
-                "The budget is wall time on one core a run, so the generations a run gets depend on the machine and "
-                "its load."),
-             f"Machine: {env.get('cpu', 'processor not recorded')}, {env['cpus']} CPUs, Python {env['python']}.", ""]
+    title = (
+        f"experiment `{experiment}` of `scenarios/grid-neat.toml`" if experiment else f"{d['minutes']:g}-minute runs"
+    )
+    how = (
+        f"`python benchmarks/grid_neat.py --only {experiment}` (add `--workers N` to run N seeds side by side, "
+        "one core each)"
+        if experiment
+        else "the benchmark's earlier form, with the command below"
+    )
+    lines = [
+        f"# NEAT on the grid task: {title}",
+        "",
+        f"Reproduce with {how}; the last invocation was `{d['command']}`. Every figure below is computed from "
+        "the JSON beside this file, which that command wrote, except those named as the thesis's. "
+        + (
+            "The budget is generations, so every figure but the times is the same on any machine."
+            if rows and all(r.get("budget_minutes") is None for r in rows)
+            else "The budget is wall time on one core a run, so the generations a run gets depend on the machine and "
+            "its load."
+        ),
+        f"Machine: {env.get('cpu', 'processor not recorded')}, {env['cpus']} CPUs, Python {env['python']}.",
+        "",
+    ]
     policies = list(dict.fromkeys(r.get("policy", d.get("algo", "neat")) for r in rows))
     for policy in policies:
         mine = [r for r in rows if r.get("policy", d.get("algo", "neat")) == policy]
         first = mine[0]
-        lines += [f"## {policy}", "",
-                  f"`--algo {first.get('algo', d.get('algo', 'neat'))}`, encoding "
-                  f"{first.get('encoding') or 'not recorded'}, "
-                  + (f"{first['budget_minutes']:g} minutes a run." if first.get("budget_minutes") is not None else
-                     f"{first['generations']:,} generations a run."), "",
-                  f"| seed | generations | minutes | s / generation | test result value | time to reach {level} "
-                  f"(thesis) | time to reach {format_rate(GOAL)} | time to reach {format_rate(TARGET)} | "
-                  "all 43,472 grids | optimal steps (all) | best genome nodes / links |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## {policy}",
+            "",
+            f"`--algo {first.get('algo', d.get('algo', 'neat'))}`, encoding "
+            f"{first.get('encoding') or 'not recorded'}, "
+            + (
+                f"{first['budget_minutes']:g} minutes a run."
+                if first.get("budget_minutes") is not None
+                else f"{first['generations']:,} generations a run."
+            ),
+            "",
+            f"| seed | generations | minutes | s / generation | test result value | time to reach {level} "
+            f"(thesis) | time to reach {format_rate(GOAL)} | time to reach {format_rate(TARGET)} | "
+            "all 43,472 grids | optimal steps (all) | best genome nodes / links |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for r in mine:
             m = r["metrics"]
-            lines.append(f"| {r['seed']} | {r['generations']} | {r['train_seconds'] / 60:.1f} | "
-                         f"{r['train_seconds'] / r['generations']:.2f} | "
-                         f"{format_rate(m['test']['solved_rate'])} | {_when(r.get('thesis_result_first_reached'))} | "
-                         f"{_when(r.get('goal_first_reached', 'not recorded'))} | "
-                         f"{_when(r.get('target_first_reached', 'not recorded'))} | "
-                         f"{format_rate(m['all']['solved_rate'])} | "
-                         f"{format_rate(m['all']['optimal_rate'])} | {r['best_nodes']} / {r['best_links']} |")
+            lines.append(
+                f"| {r['seed']} | {r['generations']} | {r['train_seconds'] / 60:.1f} | "
+                f"{r['train_seconds'] / r['generations']:.2f} | "
+                f"{format_rate(m['test']['solved_rate'])} | {_when(r.get('thesis_result_first_reached'))} | "
+                f"{_when(r.get('goal_first_reached', 'not recorded'))} | "
+                f"{_when(r.get('target_first_reached', 'not recorded'))} | "
+                f"{format_rate(m['all']['solved_rate'])} | "
+                f"{format_rate(m['all']['optimal_rate'])} | {r['best_nodes']} / {r['best_links']} |"
+            )
         marks = [m for m in map(str, MARKS) if all(m in r.get("marks", {}) for r in mine)]
         if marks:
-            lines += ["", "Test result of each generation's best genome at fixed generations (mean ± std over seeds): "
-                      + ", ".join(f"generation {m}: {format_mean_std([r['marks'][m] for r in mine])}" for m in marks)
-                      + "."]
+            lines += [
+                "",
+                "Test result of each generation's best genome at fixed generations (mean ± std over seeds): "
+                + ", ".join(f"generation {m}: {format_mean_std([r['marks'][m] for r in mine])}" for m in marks)
+                + ".",
+            ]
         lines.append("")
-    lines += ["## Side by side", "", "| policy | seeds | test result value | all 43,472 grids | generations | "
-              "thesis |", "|---|---|---|---|---|---|"]
+    lines += [
+        "## Side by side",
+        "",
+        "| policy | seeds | test result value | all 43,472 grids | generations | thesis |",
+        "|---|---|---|---|---|---|",
+    ]
     for policy in policies:
         mine = [r for r in rows if r.get("policy", d.get("algo", "neat")) == policy]
         gens = [r["generations"] for r in mine]
         test = format_mean_std([r["metrics"]["test"]["solved_rate"] for r in mine])
-        lines.append(f"| {policy} | {len(mine)} | {test} | "
-                     f"{format_mean_std([r['metrics']['all']['solved_rate'] for r in mine])} | "
-                     f"{min(gens):,}-{max(gens):,} | {level} after {d['thesis']['generations']:,} generations, "
-                     f"{d['thesis']['time']} |")
+        lines.append(
+            f"| {policy} | {len(mine)} | {test} | "
+            f"{format_mean_std([r['metrics']['all']['solved_rate'] for r in mine])} | "
+            f"{min(gens):,}-{max(gens):,} | {level} after {d['thesis']['generations']:,} generations, "
+            f"{d['thesis']['time']} |"
+        )
     if not experiment:
         lines += ["", "Commands:", ""] + [f"    {r['command']}" for r in rows if "command" in r]
     return "\n".join(lines) + "\n"

@@ -42,61 +42,90 @@ def measure(args) -> dict:
         kept = {r["scenario"]: r for r in rows_of(json.loads(path.read_text(encoding="utf-8")))}
     for name in args.env or SCENARIOS:
         print(f"{name}: {args.seeds} seeds x {args.steps} steps ...", flush=True)
-        kept[name] = {"command": command, "seeds": args.seeds, "steps_per_seed": args.steps,
-                      **compare_paths(name, args.seeds, args.steps)}
-        print(f"  x{kept[name]['fast_path_speedup']:.2f}, first difference: {kept[name]['first_difference_at_step']}",
-              flush=True)
-    return {"scenarios": [kept[n] for n in SCENARIOS if n in kept],
-            "environment": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                            "loadavg_1min_end": round(os.getloadavg()[0], 2)}}
+        kept[name] = {
+            "command": command,
+            "seeds": args.seeds,
+            "steps_per_seed": args.steps,
+            **compare_paths(name, args.seeds, args.steps),
+        }
+        print(
+            f"  x{kept[name]['fast_path_speedup']:.2f}, first difference: {kept[name]['first_difference_at_step']}",
+            flush=True,
+        )
+    return {
+        "scenarios": [kept[n] for n in SCENARIOS if n in kept],
+        "environment": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "loadavg_1min_end": round(os.getloadavg()[0], 2),
+        },
+    }
 
 
 def rows_of(d: dict) -> list[dict]:
     """The JSON's rows, each with the command, seeds and steps that measured it (a JSON of one whole run
     keeps those once, at the top)."""
-    return [{"command": d.get("command"), "seeds": d.get("seeds"), "steps_per_seed": d.get("steps_per_seed"), **r}
-            for r in d["scenarios"]]
+    return [
+        {"command": d.get("command"), "seeds": d.get("seeds"), "steps_per_seed": d.get("steps_per_seed"), **r}
+        for r in d["scenarios"]
+    ]
 
 
 def report(d: dict) -> str:
     env = d["environment"]
     d = {**d, "scenarios": rows_of(d)}
-    commands = {r["command"]: [x["scenario"] for x in d["scenarios"] if x["command"] == r["command"]]
-                for r in d["scenarios"]}
-    lines = ["# The highway simulation: highway-env's code against the fast path", "",
-             "Measured by " + "; ".join(f"`{c}` ({', '.join(names)})" for c, names in commands.items())
-             + "; every figure below is computed from `results/highway-sim.json`, which those commands wrote. "
-             f"Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at the "
-             "end of the last.", "",
-             "The fast path (`navtactic/highway/fast.py`, on by default; `fast_path = false` runs highway-env's own "
-             "code) builds the Kinematics observation with numpy instead of pandas; preselects with numpy the "
-             "vehicles that can be a neighbour (IDM, MOBIL) or a collision, and with float arithmetic the lanes "
-             "that can be a vehicle's closest, then measures those with highway-env's own functions in its own "
-             "order; and gives traffic's IDM `steering_control` and `acceleration` without `np.clip` on numbers. "
-             "Both environments took the same random continuous actions for the seeds and steps of each row "
-             "(the next seed after each episode's end); "
-             "every step the observation, reward, termination and every vehicle's position, speed, heading, lane "
-             "and crash flag were compared bit for bit. Steps per second are measured on those same steps, one "
-             "environment after the other in one process, so both see the same load.", "",
-             "| scenario | seeds x steps | steps compared | identical | max position difference m | "
-             "highway-env code steps/s | fast path steps/s | speed-up | goal (issue 10, step 1) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    commands = {
+        r["command"]: [x["scenario"] for x in d["scenarios"] if x["command"] == r["command"]] for r in d["scenarios"]
+    }
+    lines = [
+        "# The highway simulation: highway-env's code against the fast path",
+        "",
+        "Measured by "
+        + "; ".join(f"`{c}` ({', '.join(names)})" for c, names in commands.items())
+        + "; every figure below is computed from `results/highway-sim.json`, which those commands wrote. "
+        f"Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at the "
+        "end of the last.",
+        "",
+        "The fast path (`navtactic/highway/fast.py`, on by default; `fast_path = false` runs highway-env's own "
+        "code) builds the Kinematics observation with numpy instead of pandas; preselects with numpy the "
+        "vehicles that can be a neighbour (IDM, MOBIL) or a collision, and with float arithmetic the lanes "
+        "that can be a vehicle's closest, then measures those with highway-env's own functions in its own "
+        "order; and gives traffic's IDM `steering_control` and `acceleration` without `np.clip` on numbers. "
+        "Both environments took the same random continuous actions for the seeds and steps of each row "
+        "(the next seed after each episode's end); "
+        "every step the observation, reward, termination and every vehicle's position, speed, heading, lane "
+        "and crash flag were compared bit for bit. Steps per second are measured on those same steps, one "
+        "environment after the other in one process, so both see the same load.",
+        "",
+        "| scenario | seeds x steps | steps compared | identical | max position difference m | "
+        "highway-env code steps/s | fast path steps/s | speed-up | goal (issue 10, step 1) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in d["scenarios"]:
         same = "yes" if r["first_difference_at_step"] is None else f"no (from step {r['first_difference_at_step']})"
         goal = f"≥ {GOALS[r['scenario']]:g}x" if r["scenario"] in GOALS else "—"
-        lines.append(f"| {r['scenario']} | {r['seeds']} x {r['steps_per_seed']:,} | {r['steps']:,} | {same} | "
-                     f"{r['max_position_diff_m']:g} | "
-                     f"{r['stock_path_steps_per_s']:,.0f} | {r['fast_path_steps_per_s']:,.0f} | "
-                     f"{r['fast_path_speedup']:.2f}x | {goal} |")
-    missed = [r["scenario"] for r in d["scenarios"]
-              if r["scenario"] in GOALS and r["fast_path_speedup"] < GOALS[r["scenario"]]]
-    lines += ["", "Speed-up goals not met: " + ", ".join(missed) + "." if missed else "Every speed-up goal is met.",
-              "", "Where the rest of a step goes (cProfile): highway-env's per-vehicle Python itself: the kinematic "
-              "`step`, IDM's `acceleration` (`np.power`, `lane_distance_to`), MOBIL every second, `local_coordinates` "
-              "of the few vehicles and lanes measured exactly, a few microseconds of interpreter overhead per call. "
-              "Equal results leave no more to skip; the batched simulator (`navtactic/highway/batched.py`, "
-              "`results/highway-batched.md`) steps many roads at once in compiled arrays instead, within 1e-6 m "
-              "of highway-env rather than bit for bit."]
+        lines.append(
+            f"| {r['scenario']} | {r['seeds']} x {r['steps_per_seed']:,} | {r['steps']:,} | {same} | "
+            f"{r['max_position_diff_m']:g} | "
+            f"{r['stock_path_steps_per_s']:,.0f} | {r['fast_path_steps_per_s']:,.0f} | "
+            f"{r['fast_path_speedup']:.2f}x | {goal} |"
+        )
+    missed = [
+        r["scenario"]
+        for r in d["scenarios"]
+        if r["scenario"] in GOALS and r["fast_path_speedup"] < GOALS[r["scenario"]]
+    ]
+    lines += [
+        "",
+        "Speed-up goals not met: " + ", ".join(missed) + "." if missed else "Every speed-up goal is met.",
+        "",
+        "Where the rest of a step goes (cProfile): highway-env's per-vehicle Python itself: the kinematic "
+        "`step`, IDM's `acceleration` (`np.power`, `lane_distance_to`), MOBIL every second, `local_coordinates` "
+        "of the few vehicles and lanes measured exactly, a few microseconds of interpreter overhead per call. "
+        "Equal results leave no more to skip; the batched simulator (`navtactic/highway/batched.py`, "
+        "`results/highway-batched.md`) steps many roads at once in compiled arrays instead, within 1e-6 m "
+        "of highway-env rather than bit for bit.",
+    ]
     return "\n".join(lines) + "\n"
 
 

@@ -47,8 +47,13 @@ def side(kind: str, warm: int, measured: int) -> dict:
     if kind == "numpy-distance":
         cfg.GridGenome.distance = numpy_distance
     out = Path(tempfile.mkdtemp(prefix=f"neat-genome-{kind}-"))
-    job = GridTrainJob(algo=algo, seed=0, out=out, progress=False,
-                       options={"workers": 1, "generations": 10**6, "checkpoint_every": 10**6})
+    job = GridTrainJob(
+        algo=algo,
+        seed=0,
+        out=out,
+        progress=False,
+        options={"workers": 1, "generations": 10**6, "checkpoint_every": 10**6},
+    )
     world = GridWorld(job.spec)
     run = grid_evolution(job, world, *world.split(job.train_grids, job.test_grids, job.split_seed))
     parts: dict[str, float] = {}
@@ -80,44 +85,74 @@ def side(kind: str, warm: int, measured: int) -> dict:
         run.close()
         shutil.rmtree(out, ignore_errors=True)
     last = run.curve[-1]
-    return {"side": kind, "algo": algo, "seconds_per_generation": round(total / measured, 3),
-            **{k: round(v / measured, 3) for k, v in parts.items()}, "generation": len(run.curve),
-            "test_result": last["solved_rate"], "best_nodes": last["nodes"], "best_links": last["links"],
-            "curve": [{k: v for k, v in r.items() if k != "seconds"} for r in run.curve]}
+    return {
+        "side": kind,
+        "algo": algo,
+        "seconds_per_generation": round(total / measured, 3),
+        **{k: round(v / measured, 3) for k, v in parts.items()},
+        "generation": len(run.curve),
+        "test_result": last["solved_rate"],
+        "best_nodes": last["nodes"],
+        "best_links": last["links"],
+        "curve": [{k: v for k, v in r.items() if k != "seconds"} for r in run.curve],
+    }
 
 
 def measure(compare: str, warm: int, measured: int) -> dict:
     from navtactic.batch.runner import machine
 
     _, *kinds = COMPARISONS[compare]
-    procs = [subprocess.Popen([sys.executable, __file__, "--side", k, "--warm", str(warm), "--measured",
-                               str(measured)], stdout=subprocess.PIPE, text=True) for k in kinds]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, __file__, "--side", k, "--warm", str(warm), "--measured", str(measured)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for k in kinds
+    ]
     rows = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
     same = rows[0]["curve"] == rows[1]["curve"]
     for r in rows:
         del r["curve"]
-    return {"compare": compare, "warm": warm, "measured": measured, "sides": rows, "same_run": same,
-            "speedup": round(rows[0]["seconds_per_generation"] / rows[1]["seconds_per_generation"], 2),
-            "environment": {**machine(), "python": platform.python_version()},
-            "command": f"python benchmarks/neat_genome.py --compare {compare} --warm {warm} --measured {measured}"}
+    return {
+        "compare": compare,
+        "warm": warm,
+        "measured": measured,
+        "sides": rows,
+        "same_run": same,
+        "speedup": round(rows[0]["seconds_per_generation"] / rows[1]["seconds_per_generation"], 2),
+        "environment": {**machine(), "python": platform.python_version()},
+        "command": f"python benchmarks/neat_genome.py --compare {compare} --warm {warm} --measured {measured}",
+    }
 
 
 def report(data: dict) -> str:
     parts = ("compile", "kernel", "reproduce", "speciate")
     head = "| side | learner | seconds a generation | " + " | ".join(parts) + " | test result at the end |"
     env = data["environment"]
-    lines = [f"# NEAT on the grid: {data['compare']}, seconds a generation", "",
-             f"Measured by `{data['command']}` ({env['cpu']}, {env['cpus']} CPUs, Python {env['python']}); every",
-             "figure below is computed from",
-             f"`results/neat-{data['compare']}.json`, which that command wrote. Each side ran in its own process,",
-             f"both at once, {data['warm']} generations untimed, then {data['measured']} timed (seed 0).", "",
-             head, "|" + "---|" * (len(parts) + 4)]
+    lines = [
+        f"# NEAT on the grid: {data['compare']}, seconds a generation",
+        "",
+        f"Measured by `{data['command']}` ({env['cpu']}, {env['cpus']} CPUs, Python {env['python']}); every",
+        "figure below is computed from",
+        f"`results/neat-{data['compare']}.json`, which that command wrote. Each side ran in its own process,",
+        f"both at once, {data['warm']} generations untimed, then {data['measured']} timed (seed 0).",
+        "",
+        head,
+        "|" + "---|" * (len(parts) + 4),
+    ]
     for r in data["sides"]:
-        lines.append(f"| {r['side']} | {r['algo']} | {r['seconds_per_generation']:.3f} | "
-                     + " | ".join(f"{r.get(p, 0.0):.3f}" for p in parts)
-                     + f" | {100 * r['test_result']:.2f}% (generation {r['generation']}) |")
-    lines += ["", f"Speed-up of a generation: **{data['speedup']:.2f}x**. The two sides evolved the same run "
-              f"(every curve row but its seconds equal): **{'yes' if data['same_run'] else 'no'}**.", ""]
+        lines.append(
+            f"| {r['side']} | {r['algo']} | {r['seconds_per_generation']:.3f} | "
+            + " | ".join(f"{r.get(p, 0.0):.3f}" for p in parts)
+            + f" | {100 * r['test_result']:.2f}% (generation {r['generation']}) |"
+        )
+    lines += [
+        "",
+        f"Speed-up of a generation: **{data['speedup']:.2f}x**. The two sides evolved the same run "
+        f"(every curve row but its seconds equal): **{'yes' if data['same_run'] else 'no'}**.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -135,9 +170,13 @@ def main() -> None:
     if args.side:
         print(json.dumps(side(args.side, args.warm, args.measured)))
         return
-    path = measured_report(args.results, f"neat-{args.compare}", lambda: measure(args.compare, args.warm,
-                                                                                  args.measured),
-                           report, args.report_only)
+    path = measured_report(
+        args.results,
+        f"neat-{args.compare}",
+        lambda: measure(args.compare, args.warm, args.measured),
+        report,
+        args.report_only,
+    )
     print(path.read_text())
 
 

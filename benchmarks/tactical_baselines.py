@@ -49,19 +49,29 @@ def measure_scenario(name: str, args) -> dict:
         rows[policy] = summary
     s = SCENARIOS[name]
     env = make_env(name)
-    out = {"env_id": s.env_id, "duration": env.unwrapped.config["duration"], "policies": rows,
-           "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0), "about": s.about}
+    out = {
+        "env_id": s.env_id,
+        "duration": env.unwrapped.config["duration"],
+        "policies": rows,
+        "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0),
+        "about": s.about,
+    }
     env.close()
     if name == "corridor":
         out["routes"] = {}
         for label, route in ROUTES.items():
             print(f"  route {label} ...", flush=True)
             env = make_env(name, {"route": route})
-            out["routes"][label] = {"route": route, "length_m": round(env.unwrapped.length, 1),
-                                    "lanes": [s["lanes"] for s in env.unwrapped.config["corridor"]],
-                                    "duration": env.unwrapped.config["duration"],
-                                    "policies": {p: evaluate(name, driver(p), episodes=args.episodes, seed=0,
-                                                             overrides={"route": route})[1] for p in BASELINES}}
+            out["routes"][label] = {
+                "route": route,
+                "length_m": round(env.unwrapped.length, 1),
+                "lanes": [s["lanes"] for s in env.unwrapped.config["corridor"]],
+                "duration": env.unwrapped.config["duration"],
+                "policies": {
+                    p: evaluate(name, driver(p), episodes=args.episodes, seed=0, overrides={"route": route})[1]
+                    for p in BASELINES
+                },
+            }
             env.close()
     return out
 
@@ -73,7 +83,8 @@ def measure(args) -> dict:
         for name in args.env:
             out["scenarios"][name] = measure_scenario(name, args)
             out["throughput"] = [row for row in out["throughput"] if row["scenario"] != name] + throughput(
-                [name], seconds=args.seconds)
+                [name], seconds=args.seconds
+            )
         out.setdefault("updates", []).append({"command": command, "scenarios": list(args.env)})
         return out
     out = {"scenarios": {}, "steering": [], "throughput": []}
@@ -81,14 +92,22 @@ def measure(args) -> dict:
         out["scenarios"][name] = measure_scenario(name, args)
     print("steering ranges ...", flush=True)
     for r in STEERING:
-        _, summary = evaluate("highway-fast", driver("idm"), episodes=args.episodes, seed=0,
-                              overrides={"action": {"steering_range": [-r, r]}})
+        _, summary = evaluate(
+            "highway-fast",
+            driver("idm"),
+            episodes=args.episodes,
+            seed=0,
+            overrides={"action": {"steering_range": [-r, r]}},
+        )
         out["steering"].append({"range": r, **summary})
     print("throughput ...", flush=True)
     out["throughput"] = throughput(seconds=args.seconds)
     out["config"] = COMMON
-    out["environment"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
-                          "loadavg_1min_end": round(os.getloadavg()[0], 2)}
+    out["environment"] = {
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "loadavg_1min_end": round(os.getloadavg()[0], 2),
+    }
     out["command"] = command
     return out
 
@@ -100,86 +119,132 @@ def lateral_acceleration(steering: float, speed: float) -> float:
 
 
 def report(d: dict) -> str:
-    lines = ["# Tactical level: highway scenarios, baselines and the reward audit", "",
-             f"Measured by `{d['command']}`; every figure below is computed from `results/tactical.json`, which that "
-             f"command wrote. Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}, load "
-             f"average {d['environment']['loadavg_1min_end']} at the end.",
-             *[f"Re-measured later by `{u['command']}` (in the same JSON): {', '.join(u['scenarios'])}."
-               for u in d.get("updates", [])], "",
-             "Each scenario is a highway-env environment with continuous actions (acceleration, steering), 5 Hz "
-             "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`): progress along "
-             "the lane relative to the speed limit, 1.0 for a whole episode at the limit; a collision or leaving "
-             "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
-             "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
-             "the lane.", ""]
-    behind = [f"{n} ({d['scenarios'][n]['vehicles_behind']})" for n in SCENARIOS
-              if d["scenarios"].get(n, {}).get("vehicles_behind")]
+    lines = [
+        "# Tactical level: highway scenarios, baselines and the reward audit",
+        "",
+        f"Measured by `{d['command']}`; every figure below is computed from `results/tactical.json`, which that "
+        f"command wrote. Machine: {d['environment']['cpus']} CPUs, Python {d['environment']['python']}, load "
+        f"average {d['environment']['loadavg_1min_end']} at the end.",
+        *[
+            f"Re-measured later by `{u['command']}` (in the same JSON): {', '.join(u['scenarios'])}."
+            for u in d.get("updates", [])
+        ],
+        "",
+        "Each scenario is a highway-env environment with continuous actions (acceleration, steering), 5 Hz "
+        "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`): progress along "
+        "the lane relative to the speed limit, 1.0 for a whole episode at the limit; a collision or leaving "
+        "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
+        "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
+        "the lane.",
+        "",
+    ]
+    behind = [
+        f"{n} ({d['scenarios'][n]['vehicles_behind']})"
+        for n in SCENARIOS
+        if d["scenarios"].get(n, {}).get("vehicles_behind")
+    ]
     if behind:
-        lines += ["Traffic also comes from behind: in " + ", ".join(behind) + " that many vehicles start behind the "
-                  "ego (highway-env spawns every vehicle ahead of it, its issue #312, so braking was always safe).",
-                  ""]
+        lines += [
+            "Traffic also comes from behind: in " + ", ".join(behind) + " that many vehicles start behind the "
+            "ego (highway-env spawns every vehicle ahead of it, its issue #312, so braking was always safe).",
+            "",
+        ]
     lines += ["The learners on the same scenarios and seeds: `results/tactical-learners.md`.", ""]
     for name in [n for n in SCENARIOS if n in d["scenarios"]]:  # the JSON's keys are sorted; report in order
         sc = d["scenarios"][name]
         route = "route_completion_rate" in sc["policies"]["idm"]
-        lines += [f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)", "",
-                  *([sc["about"][0].upper() + sc["about"][1:] + ".", ""] if route else []),
-                  "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |"
-                  + (" route completion |" if route else ""),
-                  "|---|---|---|---|---|---|---|" + ("---|" if route else "")]
+        lines += [
+            f"## {name} (`{sc['env_id']}`, {sc['duration']:g} s)",
+            "",
+            *([sc["about"][0].upper() + sc["about"][1:] + ".", ""] if route else []),
+            "| policy | episodes | return | collision rate | off-road rate | mean speed m/s | progress m |"
+            + (" route completion |" if route else ""),
+            "|---|---|---|---|---|---|---|" + ("---|" if route else ""),
+        ]
         for policy in [*BASELINES, *HACKS]:
             s = sc["policies"][policy]
             kind = "" if policy in BASELINES else " (audit)"
-            lines.append(f"| {policy}{kind} | {s['episodes']} | {interval(s, 'mean_return')} | "
-                         f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
-                         f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |"
-                         + (f" {interval(s, 'route_completion_rate', 100, 0, '%')} |" if route else ""))
+            lines.append(
+                f"| {policy}{kind} | {s['episodes']} | {interval(s, 'mean_return')} | "
+                f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
+                f"{interval(s, 'mean_speed', digits=1)} | {interval(s, 'mean_progress_m', digits=0)} |"
+                + (f" {interval(s, 'route_completion_rate', 100, 0, '%')} |" if route else "")
+            )
         if sc.get("routes"):
-            lines += ["", "The corridor's routes (IDM+MOBIL and the lane keeper, the same seeds; "
-                      "`--net NET --from EDGE --to EDGE` picks one):", "",
-                      "| route | network, from, to | length m | lanes per edge | time limit s | policy | "
-                      "route completion | collision rate | mean speed m/s |", "|---|---|---|---|---|---|---|---|---|"]
+            lines += [
+                "",
+                "The corridor's routes (IDM+MOBIL and the lane keeper, the same seeds; "
+                "`--net NET --from EDGE --to EDGE` picks one):",
+                "",
+                "| route | network, from, to | length m | lanes per edge | time limit s | policy | "
+                "route completion | collision rate | mean speed m/s |",
+                "|---|---|---|---|---|---|---|---|---|",
+            ]
             for label, r in sc["routes"].items():
                 where = f"{r['route']['net']}, {r['route']['from']}, {r['route']['to']}"
-                lanes = ", ".join(map(str, r["lanes"])) if len(r["lanes"]) <= 8 else (
-                    f"{min(r['lanes'])}-{max(r['lanes'])} over {len(r['lanes'])} edges")
+                lanes = (
+                    ", ".join(map(str, r["lanes"]))
+                    if len(r["lanes"]) <= 8
+                    else (f"{min(r['lanes'])}-{max(r['lanes'])} over {len(r['lanes'])} edges")
+                )
                 for policy, s in r["policies"].items():
-                    lines.append(f"| {label} | {where} | {r['length_m']:,.0f} | {lanes} | {r['duration']:g} | "
-                                 f"{policy} | {interval(s, 'route_completion_rate', 100, 0, '%')} | "
-                                 f"{interval(s, 'collision_rate', 100, 0, '%')} | "
-                                 f"{interval(s, 'mean_speed', digits=1)} |")
+                    lines.append(
+                        f"| {label} | {where} | {r['length_m']:,.0f} | {lanes} | {r['duration']:g} | "
+                        f"{policy} | {interval(s, 'route_completion_rate', 100, 0, '%')} | "
+                        f"{interval(s, 'collision_rate', 100, 0, '%')} | "
+                        f"{interval(s, 'mean_speed', digits=1)} |"
+                    )
         idm = sc["policies"]["idm"]["mean_return"]
         level = [p for p in HACKS if sc["policies"][p]["mean_return"] >= 0.5 * idm]
-        lines += ["", "Every audit policy returns less than half of IDM's return here." if not level else
-                  f"Audit policies that return at least half of IDM's here: {', '.join(level)}; their progress and "
-                  "speed show what they did (progress above the speed limit is not paid, so driving flat out "
-                  "without a crash earns the most any drive can)."]
+        lines += [
+            "",
+            "Every audit policy returns less than half of IDM's return here."
+            if not level
+            else f"Audit policies that return at least half of IDM's here: {', '.join(level)}; their progress and "
+            "speed show what they did (progress above the speed limit is not paid, so driving flat out "
+            "without a crash earns the most any drive can).",
+        ]
         lines.append("")
     steer = d["config"]["action"]["steering_range"][1]
-    lines += ["## Policy frequency and steering range", "",
-              f"Decisions at {d['config']['policy_frequency']} Hz (highway-env's default is 1 Hz, where one "
-              "steering command holds for a whole second, long enough to cross a lane) and a steering range of "
-              f"±{steer:g} rad (highway-env's default ±π/4). In highway-env's kinematic model a steering angle δ "
-              "turns the car at v·sin(atan(tan(δ)/2))/2.5 m rad/s, so at 25 m/s the full range gives "
-              f"{lateral_acceleration(steer, 25.0):.1f} m/s² of lateral acceleration. The table shows IDM+MOBIL "
-              "driving the ego through the action space with three ranges: the scenarios take the smallest with "
-              "which it kept to the road in every episode; more range only lets random actions leave the road "
-              "sooner. "
-              "Learners discount 0.8 per second (highway-env's scripts: γ = 0.8 at 1 Hz), 0.8^(1/5) a step.", "",
-              "| steering range rad | episodes | return | collision rate | off-road rate | mean speed m/s |",
-              "|---|---|---|---|---|---|"]
+    lines += [
+        "## Policy frequency and steering range",
+        "",
+        f"Decisions at {d['config']['policy_frequency']} Hz (highway-env's default is 1 Hz, where one "
+        "steering command holds for a whole second, long enough to cross a lane) and a steering range of "
+        f"±{steer:g} rad (highway-env's default ±π/4). In highway-env's kinematic model a steering angle δ "
+        "turns the car at v·sin(atan(tan(δ)/2))/2.5 m rad/s, so at 25 m/s the full range gives "
+        f"{lateral_acceleration(steer, 25.0):.1f} m/s² of lateral acceleration. The table shows IDM+MOBIL "
+        "driving the ego through the action space with three ranges: the scenarios take the smallest with "
+        "which it kept to the road in every episode; more range only lets random actions leave the road "
+        "sooner. "
+        "Learners discount 0.8 per second (highway-env's scripts: γ = 0.8 at 1 Hz), 0.8^(1/5) a step.",
+        "",
+        "| steering range rad | episodes | return | collision rate | off-road rate | mean speed m/s |",
+        "|---|---|---|---|---|---|",
+    ]
     for s in d["steering"]:
-        lines.append(f"| ±{s['range']:g} | {s['episodes']} | {interval(s, 'mean_return')} | "
-                     f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
-                     f"{interval(s, 'mean_speed', digits=1)} |")
-    lines += ["", "## Steps per second", "",
-              "Random actions, one process, resets included: the scenario as navtactic configures it (continuous "
-              "actions at 5 Hz, the tactical reward) and stock highway-env with its own defaults (discrete "
-              "meta-actions at 1 Hz, so one of its steps is five of ours in simulated time).", "",
-              "| scenario | navtactic steps/s | stock env | stock steps/s |", "|---|---|---|---|"]
+        lines.append(
+            f"| ±{s['range']:g} | {s['episodes']} | {interval(s, 'mean_return')} | "
+            f"{interval(s, 'collision_rate', 100, 0, '%')} | {interval(s, 'offroad_rate', 100, 0, '%')} | "
+            f"{interval(s, 'mean_speed', digits=1)} |"
+        )
+    lines += [
+        "",
+        "## Steps per second",
+        "",
+        "Random actions, one process, resets included: the scenario as navtactic configures it (continuous "
+        "actions at 5 Hz, the tactical reward) and stock highway-env with its own defaults (discrete "
+        "meta-actions at 1 Hz, so one of its steps is five of ours in simulated time).",
+        "",
+        "| scenario | navtactic steps/s | stock env | stock steps/s |",
+        "|---|---|---|---|",
+    ]
     for t in d["throughput"]:
-        stock_cells = (f"`{t['reference_id']}` | {t['reference_steps_per_s']:,.1f}" if t["reference_id"] else
-                       "— (no stock twin) | —")
+        stock_cells = (
+            f"`{t['reference_id']}` | {t['reference_steps_per_s']:,.1f}"
+            if t["reference_id"]
+            else "— (no stock twin) | —"
+        )
         lines.append(f"| {t['scenario']} | {t['navtactic_steps_per_s']:,.0f} | {stock_cells} |")
     return "\n".join(lines) + "\n"
 
@@ -190,8 +255,12 @@ def main() -> None:
     ap.add_argument("--audit-episodes", type=int, default=5, help="episodes of each audit policy")
     ap.add_argument("--seconds", type=float, default=5.0, help="time of each throughput measurement")
     ap.add_argument("--results", type=Path, default=Path("results"))
-    ap.add_argument("--env", action="append", choices=list(SCENARIOS),
-                    help="re-measure only this scenario (repeatable) and keep the rest of the JSON")
+    ap.add_argument(
+        "--env",
+        action="append",
+        choices=list(SCENARIOS),
+        help="re-measure only this scenario (repeatable) and keep the rest of the JSON",
+    )
     ap.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=DeprecationWarning)

@@ -54,38 +54,84 @@ RUNS = [
     # on the corridor itself: the default route, 2.75 km of the A10 ring
     *[{"name": f"sac-corridor-s{s}", "algo": "sac", "seed": s, "minutes": 30, "env": "corridor"} for s in range(3)],
     # NEAT trained on the batched simulator (issue 10): a generation's episodes at once, highway-env's dynamics
-    *[{"name": f"neat-batched-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched",
-       "set": NEAT_BATCHED} for s in range(3)],
+    *[
+        {"name": f"neat-batched-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched", "set": NEAT_BATCHED}
+        for s in range(3)
+    ],
     # SAC on the batched simulator: 16 roads at once, 16 gradient steps per batch of 16 transitions (as many
     # updates per transition as sac-s*); the clock stops it, so the step budget is only a cap
-    *[{"name": f"sac-batched-s{s}", "algo": "sac", "seed": s, "minutes": 30, "steps": 3_000_000, "sim": "batched",
-       "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
+    *[
+        {
+            "name": f"sac-batched-s{s}",
+            "algo": "sac",
+            "seed": s,
+            "minutes": 30,
+            "steps": 3_000_000,
+            "sim": "batched",
+            "set": {"n_envs": 16, "gradient_steps": 16},
+        }
+        for s in range(3)
+    ],
     # DQN on the batched simulator: 16 roads at once, 16 gradient steps per batch (as many updates per transition
     # as dqn-s* and dqn-meta-s0), the same budgets
-    *[{"name": f"dqn-batched-s{s}", "algo": "dqn", "seed": s, "minutes": 10, "sim": "batched",
-       "set": {"n_envs": 16, "gradient_steps": 16}} for s in range(3)],
-    {"name": "dqn-meta-batched-s0", "algo": "dqn-meta", "seed": 0, "sim": "batched",
-     "set": {"n_envs": 16, "gradient_steps": 16}},
+    *[
+        {
+            "name": f"dqn-batched-s{s}",
+            "algo": "dqn",
+            "seed": s,
+            "minutes": 10,
+            "sim": "batched",
+            "set": {"n_envs": 16, "gradient_steps": 16},
+        }
+        for s in range(3)
+    ],
+    {
+        "name": "dqn-meta-batched-s0",
+        "algo": "dqn-meta",
+        "seed": 0,
+        "sim": "batched",
+        "set": {"n_envs": 16, "gradient_steps": 16},
+    },
     # NEAT on the batched simulator with twice as many episodes a genome: a less noisy fitness, fewer generations
     # (a screen on one seed: it drove as neat-batched does, so seeds 1 and 2 were not trained)
-    {"name": "neat-ep32-s0", "algo": "neat", "seed": 0, "minutes": 30, "sim": "batched",
-     "set": {**NEAT_BATCHED, "episodes": 32}},
+    {
+        "name": "neat-ep32-s0",
+        "algo": "neat",
+        "seed": 0,
+        "minutes": 30,
+        "sim": "batched",
+        "set": {**NEAT_BATCHED, "episodes": 32},
+    },
     # the fitness weighs the drive's progress twice (penalties as they are): more speed for more risk (a screen)
-    {"name": "neat-pw2-s0", "algo": "neat", "seed": 0, "minutes": 30, "sim": "batched",
-     "set": {**NEAT_BATCHED, "progress_weight": 2.0}},
+    {
+        "name": "neat-pw2-s0",
+        "algo": "neat",
+        "seed": 0,
+        "minutes": 30,
+        "sim": "batched",
+        "set": {**NEAT_BATCHED, "progress_weight": 2.0},
+    },
 ]
 CORRIDOR = "corridor"
 BASELINES = ("idm", "lane")
-LABELS = {"sac": "SAC", "sac-gamma99": "SAC, γ = 0.99 a step", "td3": "TD3", "ppo": "PPO",
-          "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
-          "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
-          "neat": "NEAT", "neat-batched": "NEAT trained on the batched simulator",
-          "neat-ep32": "NEAT on the batched simulator, 32 episodes a genome",
-          "neat-pw2": "NEAT on the batched simulator, progress weighed twice in the fitness",
-          "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
-          "dqn-batched": "DQN (quantized actions) trained on the batched simulator",
-          "dqn-meta-batched": "highway-env's SB3 DQN script on meta-actions, trained on the batched simulator",
-          "idm": "IDM+MOBIL", "lane": "lane keeper", "sac-corridor": "SAC trained on the corridor"}
+LABELS = {
+    "sac": "SAC",
+    "sac-gamma99": "SAC, γ = 0.99 a step",
+    "td3": "TD3",
+    "ppo": "PPO",
+    "dqn": "DQN (quantized actions, the thesis's MLP-DQN)",
+    "dqn-meta": "highway-env's SB3 DQN script on meta-actions at 1 Hz (the reference setup)",
+    "neat": "NEAT",
+    "neat-batched": "NEAT trained on the batched simulator",
+    "neat-ep32": "NEAT on the batched simulator, 32 episodes a genome",
+    "neat-pw2": "NEAT on the batched simulator, progress weighed twice in the fitness",
+    "sac-batched": "SAC trained on the batched simulator (16 roads at once)",
+    "dqn-batched": "DQN (quantized actions) trained on the batched simulator",
+    "dqn-meta-batched": "highway-env's SB3 DQN script on meta-actions, trained on the batched simulator",
+    "idm": "IDM+MOBIL",
+    "lane": "lane keeper",
+    "sac-corridor": "SAC trained on the corridor",
+}
 
 
 def navtactic(*args: str) -> list[str]:
@@ -93,8 +139,20 @@ def navtactic(*args: str) -> list[str]:
 
 
 def train_command(run: dict, out: Path, resume: bool) -> list[str]:
-    args = ["tactical", "train", "--algo", run["algo"], "--env", run.get("env", ENV), "--seed", run["seed"],
-            "--out", out, "--no-progress", "--json"]
+    args = [
+        "tactical",
+        "train",
+        "--algo",
+        run["algo"],
+        "--env",
+        run.get("env", ENV),
+        "--seed",
+        run["seed"],
+        "--out",
+        out,
+        "--no-progress",
+        "--json",
+    ]
     if "minutes" in run:
         args += ["--minutes", run["minutes"]]
     if "steps" in run:
@@ -137,8 +195,14 @@ def run_pool(commands: list[tuple[str, list[str], Path]], parallel: int) -> None
                 print(f"  {name} runs in another process", flush=True)
                 continue
             print(f"  start {name}", flush=True)
-            running.append((name, subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env),
-                            log, time.perf_counter()))
+            running.append(
+                (
+                    name,
+                    subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env),
+                    log,
+                    time.perf_counter(),
+                )
+            )
         time.sleep(2)
         for entry in list(running):
             name, proc, log, started = entry
@@ -175,9 +239,11 @@ def measure(args, runs: list[dict], baselines: tuple[str, ...]) -> dict:
         raise SystemExit(f"{', '.join(unfinished)} still train in another process; run this command again after.")
     evaluations, targets = [], {}
     on_highway = [r["name"] for r in runs if r.get("env", ENV) == ENV]
-    for env, names, episodes, tag in ((ENV, on_highway, args.episodes, "eval"),
-                                      (CORRIDOR, [r["name"] for r in runs], args.corridor_episodes, "corridor"),
-                                      (ENV, on_highway, args.episodes, "batched")):
+    for env, names, episodes, tag in (
+        (ENV, on_highway, args.episodes, "eval"),
+        (CORRIDOR, [r["name"] for r in runs], args.corridor_episodes, "corridor"),
+        (ENV, on_highway, args.episodes, "batched"),
+    ):
         for name in names + ([] if tag == "batched" else list(baselines)):  # the drivers read highway-env's road
             target = work / f"{name}.{tag}-{episodes}.json"
             targets[(tag, name)] = target
@@ -185,16 +251,29 @@ def measure(args, runs: list[dict], baselines: tuple[str, ...]) -> dict:
                 continue
             what = ["--baseline", name] if name in BASELINES else [work / name]
             sim = ["--sim", "batched"] if tag == "batched" else []
-            evaluations.append((f"{name} on {env} ({tag})", [*navtactic("tactical", "eval", *what, "--env", env,
-                                                                        "--episodes", episodes, *sim, "--json")],
-                                work / f"{name}.{tag}.log"))
+            evaluations.append(
+                (
+                    f"{name} on {env} ({tag})",
+                    [*navtactic("tactical", "eval", *what, "--env", env, "--episodes", episodes, *sim, "--json")],
+                    work / f"{name}.{tag}.log",
+                )
+            )
     print(f"{len(evaluations)} evaluations ...", flush=True)
     run_pool(evaluations, args.parallel)
-    out = {"command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]), "env": ENV,
-           "episodes": args.episodes, "corridor_episodes": args.corridor_episodes, "runs": [], "baselines": {},
-           "corridor_baselines": {},
-           "environment": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                           "loadavg_1min_end": round(os.getloadavg()[0], 2)}}
+    out = {
+        "command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]),
+        "env": ENV,
+        "episodes": args.episodes,
+        "corridor_episodes": args.corridor_episodes,
+        "runs": [],
+        "baselines": {},
+        "corridor_baselines": {},
+        "environment": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "loadavg_1min_end": round(os.getloadavg()[0], 2),
+        },
+    }
     for (tag, name), target in targets.items():
         if not target.is_file():  # the evaluation's JSON line is the last line of its log
             log = work / f"{name}.{tag}.log"
@@ -211,19 +290,29 @@ def measure(args, runs: list[dict], baselines: tuple[str, ...]) -> dict:
 
     for run in runs:
         sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
-        out["runs"].append({**run, "train_seconds": sidecar["train_seconds"], "train_steps": sidecar["train_steps"],
-                            "evaluation": evaluation("eval", run["name"]),
-                            "corridor_evaluation": evaluation("corridor", run["name"]),
-                            "batched_evaluation": evaluation("batched", run["name"])})
+        out["runs"].append(
+            {
+                **run,
+                "train_seconds": sidecar["train_seconds"],
+                "train_steps": sidecar["train_steps"],
+                "evaluation": evaluation("eval", run["name"]),
+                "corridor_evaluation": evaluation("corridor", run["name"]),
+                "batched_evaluation": evaluation("batched", run["name"]),
+            }
+        )
     for name in baselines:
         out["baselines"][name] = evaluation("eval", name)
         out["corridor_baselines"][name] = evaluation("corridor", name)
     return out
 
 
-FIGURES = (("collision rate", "collision_rate", 100, "%", 1), ("off-road rate", "offroad_rate", 100, "%", 1),
-           ("mean speed m/s", "mean_speed", 1, "", 1),
-           ("return", "mean_return", 1, "", 2), ("progress m", "mean_progress_m", 1, "", 0))
+FIGURES = (
+    ("collision rate", "collision_rate", 100, "%", 1),
+    ("off-road rate", "offroad_rate", 100, "%", 1),
+    ("mean speed m/s", "mean_speed", 1, "", 1),
+    ("return", "mean_return", 1, "", 2),
+    ("progress m", "mean_progress_m", 1, "", 0),
+)
 
 
 def group_of(run: dict) -> str:
@@ -236,21 +325,27 @@ def report(d: dict) -> str:
     for run in d["runs"]:
         if run.get("evaluation"):
             groups.setdefault(group_of(run), []).append(run)
-    lines = ["# Tactical learners on highway-fast and the corridor", "",
-             f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
-             "is computed from `results/tactical-learners.json`, "
-             f"which {'those commands' if len(d.get('commands', [])) > 1 else 'that command'} wrote. "
-             f"Machine: {d['environment']['cpus']} CPUs, Python "
-             f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
-             "benchmarks: a run's budget is wall time, so its steps show how far it got.", "",
-             f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
-             "tactical reward, a quarter of the traffic starting behind the ego). Every policy drove the same "
-             f"{d['episodes']} evaluation episodes (seeds disjoint from every training seed), deterministically. "
-             "Learners with several training seeds: mean ± std over the seeds of each seed's figure over the "
-             "evaluation episodes; one seed or a baseline: the figure with its 95% bootstrap interval over the "
-             "episodes.", "",
-             "| policy | training seeds | training time | training steps | collision rate | off-road rate | "
-             "mean speed m/s | return | progress m |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Tactical learners on highway-fast and the corridor",
+        "",
+        f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
+        "is computed from `results/tactical-learners.json`, "
+        f"which {'those commands' if len(d.get('commands', [])) > 1 else 'that command'} wrote. "
+        f"Machine: {d['environment']['cpus']} CPUs, Python "
+        f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
+        "benchmarks: a run's budget is wall time, so its steps show how far it got.",
+        "",
+        f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
+        "tactical reward, a quarter of the traffic starting behind the ego). Every policy drove the same "
+        f"{d['episodes']} evaluation episodes (seeds disjoint from every training seed), deterministically. "
+        "Learners with several training seeds: mean ± std over the seeds of each seed's figure over the "
+        "evaluation episodes; one seed or a baseline: the figure with its 95% bootstrap interval over the "
+        "episodes.",
+        "",
+        "| policy | training seeds | training time | training steps | collision rate | off-road rate | "
+        "mean speed m/s | return | progress m |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for group, runs in groups.items():
         minutes = [r["train_seconds"] / 60 for r in runs]
         steps = [r["train_steps"] for r in runs]
@@ -260,25 +355,34 @@ def report(d: dict) -> str:
                 cells.append(format_mean_std([r["evaluation"][key] for r in runs], scale, digits, unit))
             else:
                 cells.append(interval(runs[0]["evaluation"], key, scale, digits, unit))
-        lines.append(f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {len(runs)} | {np.mean(minutes):.1f} min "
-                     f"| {np.mean(steps):,.0f} | " + " | ".join(cells) + " |")
+        lines.append(
+            f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {len(runs)} | {np.mean(minutes):.1f} min "
+            f"| {np.mean(steps):,.0f} | " + " | ".join(cells) + " |"
+        )
     for name, evaluation in d["baselines"].items():
         cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in FIGURES]
         lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
-    lines += ["", "## Per run", "",
-              "Each run's evaluation on stock highway-env and the same episodes on the batched simulator "
-              "(`tactical eval --sim batched`), with the wall time of each evaluation where it was recorded.", "",
-              "| run | training time | steps | collision rate | off-road rate | mean speed m/s | return | "
-              "collision rate, batched simulator | mean speed, batched | evaluation s: stock / batched |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Per run",
+        "",
+        "Each run's evaluation on stock highway-env and the same episodes on the batched simulator "
+        "(`tactical eval --sim batched`), with the wall time of each evaluation where it was recorded.",
+        "",
+        "| run | training time | steps | collision rate | off-road rate | mean speed m/s | return | "
+        "collision rate, batched simulator | mean speed, batched | evaluation s: stock / batched |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for run in [r for r in d["runs"] if r.get("evaluation")]:
         e, b = run["evaluation"], run.get("batched_evaluation")
         seconds = " / ".join(f"{x['eval_seconds']:.0f}" if x and "eval_seconds" in x else "—" for x in (e, b))
-        batched = ([interval(b, "collision_rate", 100, 1, "%"), interval(b, "mean_speed", 1, 1)] if b else ["—", "—"])
-        lines.append(f"| {run['name']} | {run['train_seconds'] / 60:.1f} min | {run['train_steps']:,} | "
-                     f"{interval(e, 'collision_rate', 100, 1, '%')} | {interval(e, 'offroad_rate', 100, 1, '%')} | "
-                     f"{interval(e, 'mean_speed', 1, 1)} | {interval(e, 'mean_return')} | {batched[0]} | "
-                     f"{batched[1]} | {seconds} |")
+        batched = [interval(b, "collision_rate", 100, 1, "%"), interval(b, "mean_speed", 1, 1)] if b else ["—", "—"]
+        lines.append(
+            f"| {run['name']} | {run['train_seconds'] / 60:.1f} min | {run['train_steps']:,} | "
+            f"{interval(e, 'collision_rate', 100, 1, '%')} | {interval(e, 'offroad_rate', 100, 1, '%')} | "
+            f"{interval(e, 'mean_speed', 1, 1)} | {interval(e, 'mean_return')} | {batched[0]} | "
+            f"{batched[1]} | {seconds} |"
+        )
     lines += ["", "## Goals", ""]
     sac = groups.get("sac", [])
     idm = d["baselines"].get("idm")
@@ -288,16 +392,25 @@ def report(d: dict) -> str:
         speed = [r["evaluation"]["mean_speed"] for r in sac]
         minutes = max(r["train_seconds"] for r in sac) / 60
         checks = [
-            (f"SAC collision rate ≤ 5% on every seed: {', '.join(f'{c:.1f}%' for c in collision)}",
-             max(collision) <= 5),
-            (f"and SAC kept to the road (off-road rate ≤ 5%, leaving the road is no way to avoid a collision): "
-             f"{', '.join(f'{c:.1f}%' for c in offroad)}", max(offroad) <= 5),
-            (f"SAC mean forward speed ≥ 24 m/s on every seed: {', '.join(f'{v:.1f}' for v in speed)} m/s",
-             min(speed) >= 24),
+            (
+                f"SAC collision rate ≤ 5% on every seed: {', '.join(f'{c:.1f}%' for c in collision)}",
+                max(collision) <= 5,
+            ),
+            (
+                f"and SAC kept to the road (off-road rate ≤ 5%, leaving the road is no way to avoid a collision): "
+                f"{', '.join(f'{c:.1f}%' for c in offroad)}",
+                max(offroad) <= 5,
+            ),
+            (
+                f"SAC mean forward speed ≥ 24 m/s on every seed: {', '.join(f'{v:.1f}' for v in speed)} m/s",
+                min(speed) >= 24,
+            ),
             (f"SAC trained in ≤ 30 minutes: the longest run took {minutes:.1f} min", minutes <= 30.5),
-            (f"SAC ahead of IDM+MOBIL on speed ({idm['mean_speed']:.1f} m/s) at no more than its collision rate "
-             f"plus two points ({100 * idm['collision_rate'] + 2:.1f}%)",
-             min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2),
+            (
+                f"SAC ahead of IDM+MOBIL on speed ({idm['mean_speed']:.1f} m/s) at no more than its collision rate "
+                f"plus two points ({100 * idm['collision_rate'] + 2:.1f}%)",
+                min(speed) > idm["mean_speed"] and max(collision) <= 100 * idm["collision_rate"] + 2,
+            ),
         ]
         lines += [f"- {'met' if ok else 'not met'}: {text}" for text, ok in checks]
     for group in ("neat-batched", "neat-ep32", "neat-pw2"):
@@ -308,23 +421,33 @@ def report(d: dict) -> str:
         speed = [r["evaluation"]["mean_speed"] for r in neat]
         minutes = max(r["train_seconds"] for r in neat) / 60
         ok = max(collision) <= 5 and min(speed) >= idm["mean_speed"] and minutes <= 30.5
-        lines.append(f"- {'met' if ok else 'not met'}: {LABELS[group]} in ≤ 30 minutes "
-                     f"(longest {minutes:.1f} min), evaluated on stock highway-env: collision rate ≤ 5% "
-                     f"({', '.join(f'{c:.1f}%' for c in collision)}) at a mean speed at least IDM+MOBIL's "
-                     f"{idm['mean_speed']:.1f} m/s ({', '.join(f'{v:.1f}' for v in speed)} m/s) on every seed")
-    def brief(runs: list[dict]) -> str:
-        return (f"{np.mean([r['train_seconds'] for r in runs]) / 60:.1f} min, "
-                f"{np.mean([r['train_steps'] for r in runs]):,.0f} steps, "
-                f"{format_mean_std([r['evaluation']['collision_rate'] for r in runs], 100, 1, '%')} collisions at "
-                f"{format_mean_std([r['evaluation']['mean_speed'] for r in runs], 1, 1, ' m/s')}")
+        lines.append(
+            f"- {'met' if ok else 'not met'}: {LABELS[group]} in ≤ 30 minutes "
+            f"(longest {minutes:.1f} min), evaluated on stock highway-env: collision rate ≤ 5% "
+            f"({', '.join(f'{c:.1f}%' for c in collision)}) at a mean speed at least IDM+MOBIL's "
+            f"{idm['mean_speed']:.1f} m/s ({', '.join(f'{v:.1f}' for v in speed)} m/s) on every seed"
+        )
 
-    for stock, what in (("sac", "30 minutes of SAC"), ("dqn", "10 minutes of DQN (quantized actions)"),
-                        ("dqn-meta", "highway-env's DQN script (20,000 steps of meta-actions)")):
+    def brief(runs: list[dict]) -> str:
+        return (
+            f"{np.mean([r['train_seconds'] for r in runs]) / 60:.1f} min, "
+            f"{np.mean([r['train_steps'] for r in runs]):,.0f} steps, "
+            f"{format_mean_std([r['evaluation']['collision_rate'] for r in runs], 100, 1, '%')} collisions at "
+            f"{format_mean_std([r['evaluation']['mean_speed'] for r in runs], 1, 1, ' m/s')}"
+        )
+
+    for stock, what in (
+        ("sac", "30 minutes of SAC"),
+        ("dqn", "10 minutes of DQN (quantized actions)"),
+        ("dqn-meta", "highway-env's DQN script (20,000 steps of meta-actions)"),
+    ):
         if groups.get(stock) and groups.get(f"{stock}-batched"):
-            lines.append(f"- what {what} buy (issue 10), over {len(groups[stock])} and "
-                         f"{len(groups[stock + '-batched'])} training seeds, evaluated on stock highway-env: "
-                         f"on highway-env {brief(groups[stock])}; on the batched simulator "
-                         f"{brief(groups[stock + '-batched'])}")
+            lines.append(
+                f"- what {what} buy (issue 10), over {len(groups[stock])} and "
+                f"{len(groups[stock + '-batched'])} training seeds, evaluated on stock highway-env: "
+                f"on highway-env {brief(groups[stock])}; on the batched simulator "
+                f"{brief(groups[stock + '-batched'])}"
+            )
     if d.get("corridor_baselines"):
         lines += corridor_report(d)
     return "\n".join(lines) + "\n"
@@ -339,35 +462,50 @@ def corridor_report(d: dict) -> list[str]:
     for run in d["runs"]:
         if run.get("corridor_evaluation"):
             groups.setdefault(group_of(run), []).append(run)
-    lines = ["", "## On the corridor", "",
-             f"`navtactic/Corridor-v0` on its default route (2.75 km of the A10 motorway ring, 3-4 lanes, lanes that "
-             f"end), {d['corridor_episodes']} evaluation episodes, the same for every policy. Learners trained on "
-             "highway-fast drive it as they are (the same observation and actions on another road); "
-             "`sac-corridor` trained on the corridor itself. Mean ± std over training seeds, or the figure with "
-             "its 95% interval.", "",
-             "| policy | trained on | training seeds | training steps | " + " | ".join(f[0] for f in CORRIDOR_FIGURES)
-             + " |", "|---|---|---|---|" + "---|" * len(CORRIDOR_FIGURES)]
+    lines = [
+        "",
+        "## On the corridor",
+        "",
+        f"`navtactic/Corridor-v0` on its default route (2.75 km of the A10 motorway ring, 3-4 lanes, lanes that "
+        f"end), {d['corridor_episodes']} evaluation episodes, the same for every policy. Learners trained on "
+        "highway-fast drive it as they are (the same observation and actions on another road); "
+        "`sac-corridor` trained on the corridor itself. Mean ± std over training seeds, or the figure with "
+        "its 95% interval.",
+        "",
+        "| policy | trained on | training seeds | training steps | "
+        + " | ".join(f[0] for f in CORRIDOR_FIGURES)
+        + " |",
+        "|---|---|---|---|" + "---|" * len(CORRIDOR_FIGURES),
+    ]
     best = None
     for group, runs in groups.items():
         cells = []
         for _, key, scale, unit, digits in CORRIDOR_FIGURES:
             values = [r["corridor_evaluation"][key] for r in runs]
-            cells.append(format_mean_std(values, scale, digits, unit) if len(runs) > 1 else
-                         interval(runs[0]["corridor_evaluation"], key, scale, digits, unit))
+            cells.append(
+                format_mean_std(values, scale, digits, unit)
+                if len(runs) > 1
+                else interval(runs[0]["corridor_evaluation"], key, scale, digits, unit)
+            )
         completion = float(np.mean([r["corridor_evaluation"]["route_completion_rate"] for r in runs]))
         collision = float(np.mean([r["corridor_evaluation"]["collision_rate"] for r in runs]))
         if best is None or completion > best[1]:
             best = (group, completion, collision)
-        lines.append(f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {runs[0].get('env', d['env'])} | "
-                     f"{len(runs)} | {np.mean([r['train_steps'] for r in runs]):,.0f} | " + " | ".join(cells) + " |")
+        lines.append(
+            f"| {LABELS.get(group, group)} (`{runs[0]['algo']}`) | {runs[0].get('env', d['env'])} | "
+            f"{len(runs)} | {np.mean([r['train_steps'] for r in runs]):,.0f} | " + " | ".join(cells) + " |"
+        )
     for name, evaluation in d["corridor_baselines"].items():
         cells = [interval(evaluation, key, scale, digits, unit) for _, key, scale, unit, digits in CORRIDOR_FIGURES]
         lines.append(f"| {LABELS.get(name, name)} (`{name}`) | — | — | — | " + " | ".join(cells) + " |")
     if best:
         ok = best[1] >= 0.95 and best[2] <= 0.05
-        lines += ["", f"- {'met' if ok else 'not met'}: the best learner on the corridor completes ≥ 95% of the "
-                  f"routes with ≤ 5% collisions: {LABELS.get(best[0], best[0])}, {100 * best[1]:.0f}% completed, "
-                  f"{100 * best[2]:.0f}% collisions (means over its seeds)"]
+        lines += [
+            "",
+            f"- {'met' if ok else 'not met'}: the best learner on the corridor completes ≥ 95% of the "
+            f"routes with ≤ 5% collisions: {LABELS.get(best[0], best[0])}, {100 * best[1]:.0f}% completed, "
+            f"{100 * best[2]:.0f}% collisions (means over its seeds)",
+        ]
     return lines
 
 
@@ -379,9 +517,13 @@ def main() -> None:
     parser.add_argument("--parallel", type=int, default=2)
     parser.add_argument("--out", default="results")
     parser.add_argument("--report-only", action="store_true")
-    parser.add_argument("--only", action="append", metavar="GROUP",
-                        help="Train and evaluate only these groups of runs (a run's name without -sN); the other "
-                             "runs and the baselines keep their figures in the JSON.")
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="GROUP",
+        help="Train and evaluate only these groups of runs (a run's name without -sN); the other "
+        "runs and the baselines keep their figures in the JSON.",
+    )
     args = parser.parse_args()
     out = Path(args.out)
     if args.report_only:
@@ -389,8 +531,9 @@ def main() -> None:
     elif args.only:
         unknown = sorted(set(args.only) - {group_of(r) for r in RUNS})
         if unknown:
-            raise SystemExit(f"no runs in group {', '.join(unknown)}; groups: "
-                             f"{', '.join(sorted({group_of(r) for r in RUNS}))}.")
+            raise SystemExit(
+                f"no runs in group {', '.join(unknown)}; groups: {', '.join(sorted({group_of(r) for r in RUNS}))}."
+            )
         fresh = measure(args, [r for r in RUNS if group_of(r) in args.only], ())
         data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
         done = {r["name"]: r for r in data["runs"]} | {r["name"]: r for r in fresh["runs"]}

@@ -41,8 +41,9 @@ def main() -> None:
                     on = (h > 0).float()
                     fired.append((on.max(0).values.mean().item(), on.mean().item()))
         rows.append((options.get("lr", 0.01), train["seed"], fired))
-    print("| alpha | seed | H1: units that ever fire | H1: firing a grid | H2: units that ever fire "
-          "| H2: firing a grid |")
+    print(
+        "| alpha | seed | H1: units that ever fire | H1: firing a grid | H2: units that ever fire | H2: firing a grid |"
+    )
     print("|---|---|---|---|---|---|")
     for lr, seed, fired in sorted(rows, key=lambda r: (-r[0], r[1])):
         print(f"| {lr:g} | {seed} | " + " | ".join(f"{100 * a:.1f}% | {100 * b:.1f}%" for a, b in fired) + " |")

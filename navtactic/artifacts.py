@@ -14,8 +14,17 @@ from typing import Any
 from navtactic.errors import NavtacticError
 
 SIDECAR = "policy.json"
-_VERSIONED = ("navtactic", "numpy", "torch", "gymnasium", "neat-python", "stable-baselines3", "highway-env",
-              "sumolib", "libsumo")
+_VERSIONED = (
+    "navtactic",
+    "numpy",
+    "torch",
+    "gymnasium",
+    "neat-python",
+    "stable-baselines3",
+    "highway-env",
+    "sumolib",
+    "libsumo",
+)
 
 
 def package_versions() -> dict[str, str]:
@@ -70,8 +79,13 @@ def atomic_write_json(path: str | Path, data: Any) -> Path:
     return atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
-def measured_report(results: str | Path, stem: str, measure: Callable[[], dict], report: Callable[[dict], str],
-                    report_only: bool = False) -> Path:
+def measured_report(
+    results: str | Path,
+    stem: str,
+    measure: Callable[[], dict],
+    report: Callable[[dict], str],
+    report_only: bool = False,
+) -> Path:
     """A benchmark's write-up: ``measure()`` into ``results/stem.json`` (or, with ``report_only``, that
     JSON as it is), then ``report`` of it into ``results/stem.md``; the path of the .md."""
     results = Path(results)
@@ -93,8 +107,9 @@ def read_json(path: str | Path, what: str) -> Any:
         raise NavtacticError(f"{what} {path} is not valid JSON ({exc.__class__.__name__}).") from None
 
 
-def write_sidecar(directory: str | Path, *, kind: str, config: dict, seed: int, metrics: dict,
-                  extra: dict | None = None) -> Path:
+def write_sidecar(
+    directory: str | Path, *, kind: str, config: dict, seed: int, metrics: dict, extra: dict | None = None
+) -> Path:
     """Write the JSON sidecar that describes a saved policy: what it is, how it was made, how it did."""
     data = {"kind": kind, "config": config, "seed": seed, "versions": package_versions(), "metrics": metrics}
     if extra:

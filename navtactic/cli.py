@@ -14,12 +14,17 @@ import typer
 
 from navtactic.errors import NavtacticError
 
-app = typer.Typer(help="Two-level path planning for simulated driving: routing on SUMO networks, "
-                       "tactical policies on the thesis grid task and highway lanes.",
-                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
+app = typer.Typer(
+    help="Two-level path planning for simulated driving: routing on SUMO networks, "
+    "tactical policies on the thesis grid task and highway lanes.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
 grid_app = typer.Typer(help="The thesis grid task: train and evaluate DQN and NEAT policies.", no_args_is_help=True)
-tactical_app = typer.Typer(help="The tactical level on highway-env lanes with continuous actions.",
-                           no_args_is_help=True)
+tactical_app = typer.Typer(
+    help="The tactical level on highway-env lanes with continuous actions.", no_args_is_help=True
+)
 bench_app = typer.Typer(help="Benchmarks that print their figures (and JSON with --json).", no_args_is_help=True)
 app.add_typer(grid_app, name="grid")
 app.add_typer(tactical_app, name="tactical")
@@ -69,9 +74,14 @@ def parse_settings(items: list[str]) -> dict:
 
 @grid_app.command("train")
 def grid_train(
-    algo: Annotated[str, typer.Option(help="Learner: dqn (our best DQN), dqn-thesis (Algorithm 1 as written), "
-                                           "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config), "
-                                           "hyperneat (a CPPN painting the weights on the grid's geometry).")],
+    algo: Annotated[
+        str,
+        typer.Option(
+            help="Learner: dqn (our best DQN), dqn-thesis (Algorithm 1 as written), "
+            "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config), "
+            "hyperneat (a CPPN painting the weights on the grid's geometry)."
+        ),
+    ],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar, curve and plot.")],
     seed: Annotated[int, typer.Option(help="Seed of the learner (weights, exploration, evolution).")] = 0,
     train_grids: Annotated[int, typer.Option(help="Training grids of the split.")] = 7500,
@@ -92,16 +102,27 @@ def grid_train(
     generations: Annotated[int | None, typer.Option(help="neat: generations to evolve.")] = None,
     minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue from the latest checkpoint in --out.")] = False,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="Any other learner option as KEY=VALUE "
-                                                   "(VALUE read as JSON, else as text); repeatable.")] = None,
-    neat_config: Annotated[Path | None, typer.Option(
-        help="neat*: neat-python config file (default: the shipped fast.cfg for neat, thesis.cfg for "
-             "neat-thesis).")] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set", help="Any other learner option as KEY=VALUE (VALUE read as JSON, else as text); repeatable."
+        ),
+    ] = None,
+    neat_config: Annotated[
+        Path | None,
+        typer.Option(
+            help="neat*: neat-python config file (default: the shipped fast.cfg for neat, thesis.cfg for neat-thesis)."
+        ),
+    ] = None,
     neat_set: Annotated[list[str] | None, typer.Option(help="neat*: Section.key=value.")] = None,
-    encoding: Annotated[str | None, typer.Option(
-        help="neat*: items (144, each item layer holds its items only; neat-thesis's default), thesis (144, "
-             "the wall layer with the border cells), compact (16) or ego (144, seen from the player; neat's "
-             "default).")] = None,
+    encoding: Annotated[
+        str | None,
+        typer.Option(
+            help="neat*: items (144, each item layer holds its items only; neat-thesis's default), thesis (144, "
+            "the wall layer with the border cells), compact (16) or ego (144, seen from the player; neat's "
+            "default)."
+        ),
+    ] = None,
     weights_first: Annotated[int | None, typer.Option(help="neat*: weight-only generations.")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="neat*: generations per checkpoint.")] = None,
     workers: Annotated[int | None, typer.Option(help="neat*: processes evaluating genomes.")] = None,
@@ -113,23 +134,55 @@ def grid_train(
     from navtactic.grid.metrics import GridMetrics, format_table
     from navtactic.grid.world import GridSpec
 
-    for name, value in (("--train-grids", train_grids), ("--epochs", epochs), ("--updates", updates),
-                        ("--lr", lr), ("--generations", generations), ("--minutes", minutes),
-                        ("--max-repeats", max_repeats)):
+    for name, value in (
+        ("--train-grids", train_grids),
+        ("--epochs", epochs),
+        ("--updates", updates),
+        ("--lr", lr),
+        ("--generations", generations),
+        ("--minutes", minutes),
+        ("--max-repeats", max_repeats),
+    ):
         positive(name, value)
     if test_grids < 0:
         raise NavtacticError(f"--test-grids must not be negative, not {test_grids}.")
     if gamma is not None and not 0 <= gamma <= 1:
         raise NavtacticError(f"--gamma must lie in [0, 1], not {gamma}.")
     spec = GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus, reward=reward)
-    options = {"epochs": epochs, "updates": updates, "gamma": gamma, "lr": lr, "hidden": parse_hidden(hidden),
-               "optimizer": optimizer, "max_repeats": max_repeats, "generations": generations, "minutes": minutes}
-    options.update({"neat_config": neat_config, "neat_set": neat_set or None, "encoding": encoding,
-                    "weights_first": weights_first, "checkpoint_every": checkpoint_every, "workers": workers})
+    options = {
+        "epochs": epochs,
+        "updates": updates,
+        "gamma": gamma,
+        "lr": lr,
+        "hidden": parse_hidden(hidden),
+        "optimizer": optimizer,
+        "max_repeats": max_repeats,
+        "generations": generations,
+        "minutes": minutes,
+    }
+    options.update(
+        {
+            "neat_config": neat_config,
+            "neat_set": neat_set or None,
+            "encoding": encoding,
+            "weights_first": weights_first,
+            "checkpoint_every": checkpoint_every,
+            "workers": workers,
+        }
+    )
     options.update(parse_settings(set_ or []))
-    job = GridTrainJob(algo=algo, seed=seed, out=out, spec=spec, train_grids=train_grids, test_grids=test_grids,
-                       split_seed=split_seed, options={k: v for k, v in options.items() if v is not None},
-                       progress=progress and not as_json, resume=resume)
+    job = GridTrainJob(
+        algo=algo,
+        seed=seed,
+        out=out,
+        spec=spec,
+        train_grids=train_grids,
+        test_grids=test_grids,
+        split_seed=split_seed,
+        options={k: v for k, v in options.items() if v is not None},
+        progress=progress and not as_json,
+        resume=resume,
+    )
     summary = train_grid_policy(job)
     m = summary["metrics"]
     table = format_table({name: GridMetrics(**m[name]) for name in ("train", "test", "all")})
@@ -147,8 +200,11 @@ def grid_eval(
     from navtactic.grid.metrics import format_table
 
     metrics, sidecar = evaluate_policy_dir(model, split)
-    emit({"kind": sidecar["kind"], "split": split, **metrics.to_dict()}, as_json,
-         f"{sidecar['kind']} policy {model} on the {split} grids\n{format_table({split: metrics})}")
+    emit(
+        {"kind": sidecar["kind"], "split": split, **metrics.to_dict()},
+        as_json,
+        f"{sidecar['kind']} policy {model} on the {split} grids\n{format_table({split: metrics})}",
+    )
 
 
 @grid_app.command("info")
@@ -163,10 +219,18 @@ def grid_info(
     from navtactic.grid.world import GridSpec, GridWorld
 
     world = GridWorld(GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus))
-    result = {"placements": world.placements, "dropped": world.dropped, "grids": len(world),
-              "obs_size": world.spec.obs_size}
-    emit(result, as_json, f"{world.placements:,} placements, {world.dropped:,} unsolvable dropped, "
-                          f"{len(world):,} grids; observation of {world.spec.obs_size} values")
+    result = {
+        "placements": world.placements,
+        "dropped": world.dropped,
+        "grids": len(world),
+        "obs_size": world.spec.obs_size,
+    }
+    emit(
+        result,
+        as_json,
+        f"{world.placements:,} placements, {world.dropped:,} unsolvable dropped, "
+        f"{len(world):,} grids; observation of {world.spec.obs_size} values",
+    )
 
 
 @bench_app.command("grid")
@@ -181,23 +245,38 @@ def bench_grid(
     positive("--seconds", seconds)
     positive("--batch", batch)
     r = step_throughput(seconds=seconds, batch=batch)
-    emit(r, as_json, f"batched world: {r['batched_steps_per_s']:,.0f} steps/s; gymnasium env: "
-                     f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x")
+    emit(
+        r,
+        as_json,
+        f"batched world: {r['batched_steps_per_s']:,.0f} steps/s; gymnasium env: "
+        f"{r['gym_steps_per_s']:,.0f} steps/s; ratio {r['ratio']:.0f}x",
+    )
 
 
-SimOption = Annotated[str, typer.Option(help="Where the episodes run: stock (highway-env) or batched (navtactic's "
-                                            "batched simulator: highway-env's dynamics, many roads at once; "
-                                            "highway and highway-fast).")]
+SimOption = Annotated[
+    str,
+    typer.Option(
+        help="Where the episodes run: stock (highway-env) or batched (navtactic's "
+        "batched simulator: highway-env's dynamics, many roads at once; "
+        "highway and highway-fast)."
+    ),
+]
 
 
 @bench_app.command("highway")
 def bench_highway(
     env: Annotated[list[str] | None, typer.Option(help="Scenario(s) to measure (default: all).")] = None,
     seconds: Annotated[float, typer.Option(help="Time to spend on each environment.")] = 5.0,
-    compare_episodes: Annotated[int, typer.Option(help="Episodes of random actions on which highway-env's own "
-                                                       "code and the fast path run side by side (0: none).")] = 2,
-    compare_steps: Annotated[int, typer.Option(help="Steps of each compared episode (the next seed after an "
-                                                    "episode ends).")] = 200,
+    compare_episodes: Annotated[
+        int,
+        typer.Option(
+            help="Episodes of random actions on which highway-env's own "
+            "code and the fast path run side by side (0: none)."
+        ),
+    ] = 2,
+    compare_steps: Annotated[
+        int, typer.Option(help="Steps of each compared episode (the next seed after an episode ends).")
+    ] = 200,
     batch: Annotated[int, typer.Option(help="Environments the batched simulator steps at once.")] = 256,
     as_json: JsonFlag = False,
 ) -> None:
@@ -217,23 +296,42 @@ def bench_highway(
     rows = throughput(env, seconds, compare_episodes, compare_steps, batch)
     text = []
     for r in rows:
-        text.append(f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s, highway-env's own code "
-                    f"{r['stock_steps_per_s']:,.1f}" + (f"   reference {r['reference_id']}: "
-                    f"{r['reference_steps_per_s']:,.1f} steps/s" if r["reference_id"] else ""))
+        text.append(
+            f"{r['scenario']:<13} {r['navtactic_steps_per_s']:>8,.0f} steps/s, highway-env's own code "
+            f"{r['stock_steps_per_s']:,.1f}"
+            + (
+                f"   reference {r['reference_id']}: {r['reference_steps_per_s']:,.1f} steps/s"
+                if r["reference_id"]
+                else ""
+            )
+        )
         if r["fast_steps_per_s"] is not None:
-            diff = ("" if r["max_position_diff_m"] is None else
-                    f", max position difference {r['max_position_diff_m']:g} m over {r['batched']['steps']} steps"
-                    + ("" if r["batched"]["first_event_difference_at_step"] is None else
-                       f", EVENTS DIFFER from step {r['batched']['first_event_difference_at_step']}"))
-            text.append(f"{'':<13} batched simulator ({r['batch']} environments): {r['fast_steps_per_s']:,.0f} "
-                        f"steps/s, x{r['speedup']:,.0f} over highway-env's code{diff}")
+            diff = (
+                ""
+                if r["max_position_diff_m"] is None
+                else f", max position difference {r['max_position_diff_m']:g} m over {r['batched']['steps']} steps"
+                + (
+                    ""
+                    if r["batched"]["first_event_difference_at_step"] is None
+                    else f", EVENTS DIFFER from step {r['batched']['first_event_difference_at_step']}"
+                )
+            )
+            text.append(
+                f"{'':<13} batched simulator ({r['batch']} environments): {r['fast_steps_per_s']:,.0f} "
+                f"steps/s, x{r['speedup']:,.0f} over highway-env's code{diff}"
+            )
         if "fast_path" in r:
             f = r["fast_path"]
-            same = ("bit-identical" if f["first_difference_at_step"] is None else
-                    f"DIFFERENT from step {f['first_difference_at_step']}")
-            text.append(f"{'':<13} fast path {f['fast_path_steps_per_s']:,.0f} against highway-env's code "
-                        f"{f['stock_path_steps_per_s']:,.0f} steps/s: x{f['fast_path_speedup']:.2f}, {same} over "
-                        f"{f['steps']} steps (max position difference {f['max_position_diff_m']:g} m)")
+            same = (
+                "bit-identical"
+                if f["first_difference_at_step"] is None
+                else f"DIFFERENT from step {f['first_difference_at_step']}"
+            )
+            text.append(
+                f"{'':<13} fast path {f['fast_path_steps_per_s']:,.0f} against highway-env's code "
+                f"{f['stock_path_steps_per_s']:,.0f} steps/s: x{f['fast_path_speedup']:.2f}, {same} over "
+                f"{f['steps']} steps (max position difference {f['max_position_diff_m']:g} m)"
+            )
     emit({"scenarios": rows}, as_json, "\n".join(text))
 
 
@@ -250,13 +348,18 @@ def bench_neat_eval(
     positive("--genomes", genomes)
     positive("--grids", grids)
     r = neat_eval_benchmark(genomes=genomes, grids=grids, seed=seed)
-    emit(r, as_json, f"{r['genomes']} genomes x {r['grids']:,} grids: batched {r['batched_s']:.3f} s, "
-                     f"activate loop {r['loop_s']:.1f} s, speedup {r['speedup']:.0f}x, "
-                     f"max |output diff| {r['max_abs_diff']:.2e}")
+    emit(
+        r,
+        as_json,
+        f"{r['genomes']} genomes x {r['grids']:,} grids: batched {r['batched_s']:.3f} s, "
+        f"activate loop {r['loop_s']:.1f} s, speedup {r['speedup']:.0f}x, "
+        f"max |output diff| {r['max_abs_diff']:.2e}",
+    )
 
 
-NetOption = Annotated[str | None, typer.Option(help="corridor: the SUMO network of the route (a path or a known "
-                                                    "name such as A10KW).")]
+NetOption = Annotated[
+    str | None, typer.Option(help="corridor: the SUMO network of the route (a path or a known name such as A10KW).")
+]
 FromOption = Annotated[str | None, typer.Option("--from", help="corridor: the route's start edge.")]
 ToOption = Annotated[str | None, typer.Option("--to", help="corridor: the route's target edge.")]
 
@@ -273,21 +376,40 @@ def route_overrides(net: str | None, from_edge: str | None, to_edge: str | None)
 
 @tactical_app.command("train")
 def tactical_train(
-    algo: Annotated[str, typer.Option(help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
-                                           "space quantized), dqn-meta (highway-env's meta-actions), neat.")],
-    env: Annotated[str, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge (or its "
-                                          "highway-env id).")],
+    algo: Annotated[
+        str,
+        typer.Option(
+            help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
+            "space quantized), dqn-meta (highway-env's meta-actions), neat."
+        ),
+    ],
+    env: Annotated[
+        str, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge (or its highway-env id).")
+    ],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar and checkpoints.")],
     seed: Annotated[int, typer.Option(help="Seed of the run (weights, exploration, training episodes).")] = 0,
-    steps: Annotated[int | None, typer.Option(help="Environment steps to train (default: the learner's own "
-                                                   "budget); neat: generations.")] = None,
-    minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of wall time (schedules "
-                                                       "such as dqn's exploration still run over --steps or the "
-                                                       "learner's own budget: give both).")] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as "
-                                                   "JSON, else as text); repeatable.")] = None,
-    env_set: Annotated[list[str] | None, typer.Option(help="A highway-env config key as KEY=VALUE on top of the "
-                                                           "scenario's (e.g. vehicles_density=1.5).")] = None,
+    steps: Annotated[
+        int | None,
+        typer.Option(help="Environment steps to train (default: the learner's own budget); neat: generations."),
+    ] = None,
+    minutes: Annotated[
+        float | None,
+        typer.Option(
+            help="Stop after this many minutes of wall time (schedules "
+            "such as dqn's exploration still run over --steps or the "
+            "learner's own budget: give both)."
+        ),
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as JSON, else as text); repeatable."),
+    ] = None,
+    env_set: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A highway-env config key as KEY=VALUE on top of the scenario's (e.g. vehicles_density=1.5)."
+        ),
+    ] = None,
     net: NetOption = None,
     from_edge: FromOption = None,
     to_edge: ToOption = None,
@@ -308,27 +430,52 @@ def tactical_train(
     overrides.update(route_overrides(net, from_edge, to_edge))
     from navtactic.highway.train import HighwayTrainJob, train
 
-    job = HighwayTrainJob(algo=algo, env=env, seed=seed, out=out, steps=steps, minutes=minutes, options=options,
-                          overrides=overrides, workers=workers, progress=progress and not as_json, resume=resume,
-                          simulator=sim)
+    job = HighwayTrainJob(
+        algo=algo,
+        env=env,
+        seed=seed,
+        out=out,
+        steps=steps,
+        minutes=minutes,
+        options=options,
+        overrides=overrides,
+        workers=workers,
+        progress=progress and not as_json,
+        resume=resume,
+        simulator=sim,
+    )
     if algo == "neat":
         from navtactic.highway.neat import train_neat
 
         _, summary = train_neat(job)
     else:
         _, summary = train(job)
-    emit(summary, as_json, f"{algo} on {env}, seed {seed}: {summary['train_steps']} steps in "
-                           f"{summary['train_seconds']:.0f} s, saved to {out}")
+    emit(
+        summary,
+        as_json,
+        f"{algo} on {env}, seed {seed}: {summary['train_steps']} steps in "
+        f"{summary['train_seconds']:.0f} s, saved to {out}",
+    )
 
 
 @tactical_app.command("eval")
 def tactical_eval(
     model: Annotated[Path | None, typer.Argument(help="A folder written by `tactical train`.")] = None,
-    baseline: Annotated[str | None, typer.Option(help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
-                                                      "lane), or an audit policy: stand-still, turn-around, spin, "
-                                                      "weave, leave-road.")] = None,
-    env: Annotated[str | None, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge "
-                                                 "(a model: by default the one it was trained on).")] = None,
+    baseline: Annotated[
+        str | None,
+        typer.Option(
+            help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
+            "lane), or an audit policy: stand-still, turn-around, spin, "
+            "weave, leave-road."
+        ),
+    ] = None,
+    env: Annotated[
+        str | None,
+        typer.Option(
+            help="Scenario: highway-fast, highway, exit, corridor or merge "
+            "(a model: by default the one it was trained on)."
+        ),
+    ] = None,
     episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
     seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
     gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,
@@ -354,9 +501,13 @@ def tactical_eval(
     started = time.perf_counter()
     _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides, simulator=sim)
     summary["eval_seconds"] = round(time.perf_counter() - started, 3)
-    rows = [("collision rate", "collision_rate", 100, "%"), ("off-road rate", "offroad_rate", 100, "%"),
-            ("mean forward speed", "mean_speed", 1, " m/s"), ("mean return", "mean_return", 1, ""),
-            ("mean progress", "mean_progress_m", 1, " m")]
+    rows = [
+        ("collision rate", "collision_rate", 100, "%"),
+        ("off-road rate", "offroad_rate", 100, "%"),
+        ("mean forward speed", "mean_speed", 1, " m/s"),
+        ("mean return", "mean_return", 1, ""),
+        ("mean progress", "mean_progress_m", 1, " m"),
+    ]
     if "route_completion_rate" in summary:
         rows.append(("route completion", "route_completion_rate", 100, "%"))
     text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
@@ -368,24 +519,44 @@ def tactical_eval(
 @app.command("run")
 def batch_run(
     scenarios: Annotated[list[Path], typer.Argument(help="Scenario files (TOML), e.g. scenarios/quickstart.toml.")],
-    out: Annotated[Path | None, typer.Option(help="Results folder (default: runs/<scenario name>); rerunning "
-                                                  "the same command finishes what is missing.")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Results folder (default: runs/<scenario name>); rerunning the same command finishes what is missing."
+        ),
+    ] = None,
     workers: Annotated[int, typer.Option(help="Cells run at once, each in its own process.")] = 1,
     backend: Annotated[str, typer.Option(help="local (a process pool) or ray (Ray tasks).")] = "local",
-    ray_address: Annotated[str | None, typer.Option(help="ray: an existing cluster (HOST:PORT or auto) "
-                                                         "instead of a local Ray instance.")] = None,
-    only: Annotated[list[str] | None, typer.Option(help="Run only this experiment of the scenarios (repeat "
-                                                        "for more), e.g. --only table-4-6.")] = None,
-    reuse: Annotated[list[Path] | None, typer.Option(help="Another results folder whose trained policies are "
-                                                          "copied where a cell has the same training inputs, "
-                                                          "instead of training again (repeat for more).")] = None,
+    ray_address: Annotated[
+        str | None, typer.Option(help="ray: an existing cluster (HOST:PORT or auto) instead of a local Ray instance.")
+    ] = None,
+    only: Annotated[
+        list[str] | None,
+        typer.Option(help="Run only this experiment of the scenarios (repeat for more), e.g. --only table-4-6."),
+    ] = None,
+    reuse: Annotated[
+        list[Path] | None,
+        typer.Option(
+            help="Another results folder whose trained policies are "
+            "copied where a cell has the same training inputs, "
+            "instead of training again (repeat for more)."
+        ),
+    ] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Run every policy of the scenarios on the same seeds: train (or reuse), evaluate, report."""
     from navtactic.batch.runner import run_batch
 
-    r = run_batch(list(scenarios), out, workers=workers, backend=backend, ray_address=ray_address,
-                  command=["navtactic", *sys.argv[1:]], only=only, reuse=reuse)
+    r = run_batch(
+        list(scenarios),
+        out,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        command=["navtactic", *sys.argv[1:]],
+        only=only,
+        reuse=reuse,
+    )
     text = r["report"].pop("markdown")
     emit(r, as_json, f"{r['cells']} cells ({r['ran']} run now, {r['reused']} already stored) in {r['out']}\n{text}")
 
@@ -394,8 +565,12 @@ def batch_run(
 def batch_report(
     directory: Annotated[Path, typer.Argument(help="A results folder written by `navtactic run`.")],
     plots: Annotated[bool, typer.Option(help="Also redraw the PNG plots.")] = True,
-    partial: Annotated[bool, typer.Option(help="Report the cells committed so far of an unfinished batch "
-                                               "(summary.md says how many are left out).")] = False,
+    partial: Annotated[
+        bool,
+        typer.Option(
+            help="Report the cells committed so far of an unfinished batch (summary.md says how many are left out)."
+        ),
+    ] = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Rebuild episodes.csv, summary.csv, summary.md and the plots of a batch from its stored rows (runs nothing)."""
@@ -468,8 +643,9 @@ def _default_sigterm_in_child() -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
 
 
-os.register_at_fork(before=_block_sigterm_for_fork, after_in_parent=_unblock_sigterm_in_parent,
-                    after_in_child=_default_sigterm_in_child)
+os.register_at_fork(
+    before=_block_sigterm_for_fork, after_in_parent=_unblock_sigterm_in_parent, after_in_child=_default_sigterm_in_child
+)
 
 
 def main() -> None:

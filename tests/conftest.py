@@ -35,8 +35,14 @@ def run_cli(*args: str, fresh: bool = False, timeout: float = 300) -> subprocess
     """
     if fresh:
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-        return subprocess.run([sys.executable, "-m", "navtactic", *map(str, args)], capture_output=True, text=True,
-                              timeout=timeout, env=env, cwd=ROOT)
+        return subprocess.run(
+            [sys.executable, "-m", "navtactic", *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=env,
+            cwd=ROOT,
+        )
     from navtactic.cli import main
 
     argv = ["navtactic", *map(str, args)]

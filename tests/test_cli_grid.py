@@ -39,30 +39,38 @@ def test_eval_json_contract(trained, split, grids):
 
 
 def test_help_everywhere():
-    for args in (["--help"], ["grid", "--help"], ["grid", "train", "--help"], ["grid", "eval", "--help"],
-                 ["bench", "--help"]):
+    for args in (
+        ["--help"],
+        ["grid", "--help"],
+        ["grid", "train", "--help"],
+        ["grid", "eval", "--help"],
+        ["bench", "--help"],
+    ):
         proc = run_cli(*args)
         assert proc.returncode == 0 and "Usage" in proc.stdout
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--algo", "sarsa"], "unknown algorithm"),
-    (["--algo", "dqn", "--updates", "0"], "must be positive"),
-    (["--algo", "dqn", "--epochs", "-3"], "must be positive"),
-    (["--algo", "dqn", "--train-grids", "40000", "--test-grids", "5000"], "larger than"),
-    (["--algo", "dqn", "--grid-size", "2"], "at least 3x3"),
-    (["--algo", "dqn", "--walls", "14"], "do not fit"),
-    (["--algo", "dqn", "--optimizer", "lbfgs"], "unknown optimizer"),
-    (["--algo", "dqn-thesis", "--updates", "5"], "does not take"),
-    (["--algo", "dqn", "--hidden", "10,x"], "--hidden"),
-    (["--algo", "dqn", "--set", "batch=abc"], "takes a number"),
-    (["--algo", "dqn", "--set", "batch=0"], "at least 1"),
-    (["--algo", "dqn", "--set", "view=cnn"], "takes one of"),
-    (["--algo", "dqn", "--set", "loss=l1"], "takes one of"),
-    (["--algo", "dqn", "--set", "warp=9"], "does not take"),
-    (["--algo", "dqn", "--set", "novalue"], "KEY=VALUE"),
-    (["--algo", "dqn", "--reward", "steps"], "thesis reward only"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--algo", "sarsa"], "unknown algorithm"),
+        (["--algo", "dqn", "--updates", "0"], "must be positive"),
+        (["--algo", "dqn", "--epochs", "-3"], "must be positive"),
+        (["--algo", "dqn", "--train-grids", "40000", "--test-grids", "5000"], "larger than"),
+        (["--algo", "dqn", "--grid-size", "2"], "at least 3x3"),
+        (["--algo", "dqn", "--walls", "14"], "do not fit"),
+        (["--algo", "dqn", "--optimizer", "lbfgs"], "unknown optimizer"),
+        (["--algo", "dqn-thesis", "--updates", "5"], "does not take"),
+        (["--algo", "dqn", "--hidden", "10,x"], "--hidden"),
+        (["--algo", "dqn", "--set", "batch=abc"], "takes a number"),
+        (["--algo", "dqn", "--set", "batch=0"], "at least 1"),
+        (["--algo", "dqn", "--set", "view=cnn"], "takes one of"),
+        (["--algo", "dqn", "--set", "loss=l1"], "takes one of"),
+        (["--algo", "dqn", "--set", "warp=9"], "does not take"),
+        (["--algo", "dqn", "--set", "novalue"], "KEY=VALUE"),
+        (["--algo", "dqn", "--reward", "steps"], "thesis reward only"),
+    ],
+)
 def test_bad_train_inputs(tmp_path, args, words):
     out = tmp_path / "out"
     assert_clean_error(run_cli("grid", "train", "--out", out, *args), 2, words)
@@ -119,13 +127,31 @@ def test_bench_grid_json():
     assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
 
 
-@pytest.mark.parametrize("algo,budget", [("dqn", ["--updates", "40"]), ("neat-thesis", ["--generations", "2",
-                                         "--workers", "1", "--neat-set", "NEAT.pop_size=10"])])
+@pytest.mark.parametrize(
+    "algo,budget",
+    [
+        ("dqn", ["--updates", "40"]),
+        ("neat-thesis", ["--generations", "2", "--workers", "1", "--neat-set", "NEAT.pop_size=10"]),
+    ],
+)
 def test_no_test_grids_means_no_test_figure_for_every_learner(tmp_path, algo, budget):
     """One convention: without test grids the result value is null (JSON), empty (CSV) and "—" (tables)."""
     out = tmp_path / algo
-    proc = run_cli("grid", "train", "--algo", algo, "--out", out, "--train-grids", "300", "--test-grids", "0",
-                   *budget, "--no-progress", "--json")
+    proc = run_cli(
+        "grid",
+        "train",
+        "--algo",
+        algo,
+        "--out",
+        out,
+        "--train-grids",
+        "300",
+        "--test-grids",
+        "0",
+        *budget,
+        "--no-progress",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     test = json.loads(proc.stdout.strip().splitlines()[-1])["metrics"]["test"]
     assert test["grids"] == 0 and test["solved_rate"] is None and test["optimal_rate"] is None

@@ -23,8 +23,9 @@ def random_rate(world, grids):
 @pytest.fixture(scope="module")
 def dqn_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("dqn")
-    return out, train_grid_policy(GridTrainJob(algo="dqn", seed=1, out=out, train_grids=3000, test_grids=500,
-                                               options=dict(FAST), progress=False))
+    return out, train_grid_policy(
+        GridTrainJob(algo="dqn", seed=1, out=out, train_grids=3000, test_grids=500, options=dict(FAST), progress=False)
+    )
 
 
 def test_dqn_clearly_beats_random(dqn_run, world):
@@ -53,8 +54,17 @@ def test_sidecar_and_round_trip(dqn_run, world):
 
 def test_dqn_same_seed_same_numbers(dqn_run, tmp_path):
     _, first = dqn_run
-    again = train_grid_policy(GridTrainJob(algo="dqn", seed=1, out=tmp_path / "again", train_grids=3000,
-                                           test_grids=500, options=dict(FAST), progress=False))
+    again = train_grid_policy(
+        GridTrainJob(
+            algo="dqn",
+            seed=1,
+            out=tmp_path / "again",
+            train_grids=3000,
+            test_grids=500,
+            options=dict(FAST),
+            progress=False,
+        )
+    )
     assert again["metrics"] == first["metrics"]
     a = torch.load(dqn_run[0] / "qnet.pt", weights_only=True)
     b = torch.load(tmp_path / "again" / "qnet.pt", weights_only=True)
@@ -64,9 +74,20 @@ def test_dqn_same_seed_same_numbers(dqn_run, tmp_path):
 def test_dqn_thesis_learns_and_repeats(tmp_path, world):
     """Algorithm 1 as written (SGD, no replay) fits a small training set over repeated epochs."""
     opts = {"curve_every": 300, "epochs": 30, "max_repeats": 2}
-    run = lambda seed, out: train_grid_policy(GridTrainJob(  # noqa: E731
-        algo="dqn-thesis", seed=seed, out=tmp_path / out, train_grids=30, test_grids=100,
-        options=opts, progress=False))
+
+    def run(seed, out):
+        return train_grid_policy(
+            GridTrainJob(
+                algo="dqn-thesis",
+                seed=seed,
+                out=tmp_path / out,
+                train_grids=30,
+                test_grids=100,
+                options=opts,
+                progress=False,
+            )
+        )
+
     first, second = run(5, "a"), run(5, "b")
     assert first["metrics"] == second["metrics"]
     assert first["sgd_steps"] == second["sgd_steps"] > 900
@@ -83,8 +104,17 @@ def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world)
     from navtactic.grid.dqn import THESIS_DEFAULTS, build_net
 
     opts = {"lr": 0.0, "epsilon_start": 0.0, "epsilon_floor": 0.0, "epochs": 3, "max_repeats": 2, "curve_every": 1000}
-    summary = train_grid_policy(GridTrainJob(algo="dqn-thesis", seed=5, out=tmp_path / "still", train_grids=200,
-                                             test_grids=50, options=opts, progress=False))
+    summary = train_grid_policy(
+        GridTrainJob(
+            algo="dqn-thesis",
+            seed=5,
+            out=tmp_path / "still",
+            train_grids=200,
+            test_grids=50,
+            options=opts,
+            progress=False,
+        )
+    )
     train, _ = world.split(200, 50, 0)
     torch.manual_seed(5)  # the run's initial weights
     net = build_net(world.spec, {**THESIS_DEFAULTS, **opts})
@@ -113,9 +143,20 @@ def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path
 
     torch.set_num_threads(2)
     before = (torch.random.get_rng_state(), torch.get_num_threads(), flushing_denormals(), random.getstate())
-    runs = [train_grid_policy(GridTrainJob(algo=algo, seed=seed, out=tmp_path / f"{i}", train_grids=300,
-                                           test_grids=100, options=dict(options), progress=False))
-            for i, seed in enumerate((1, 2, 1))]
+    runs = [
+        train_grid_policy(
+            GridTrainJob(
+                algo=algo,
+                seed=seed,
+                out=tmp_path / f"{i}",
+                train_grids=300,
+                test_grids=100,
+                options=dict(options),
+                progress=False,
+            )
+        )
+        for i, seed in enumerate((1, 2, 1))
+    ]
     after = (torch.random.get_rng_state(), torch.get_num_threads(), flushing_denormals(), random.getstate())
     assert torch.equal(before[0], after[0]) and before[1:] == after[1:]
     assert runs[0]["metrics"] == runs[2]["metrics"]
@@ -167,9 +208,9 @@ def test_tiny_dnn_fit_clears_the_optimiser_state_every_step():
     adam = TinyDnnFit(q, "adam", 0.001)
     adam.step()
     assert q[0].detach().tolist() == pytest.approx([1 - 0.001, 1 + 0.001], abs=1e-6)  # first call: alpha sign(g)
-    assert adam.b1_t == pytest.approx(0.9 ** 4) and adam.b2_t == pytest.approx(0.999 ** 4)  # three calls made
+    assert adam.b1_t == pytest.approx(0.9**4) and adam.b2_t == pytest.approx(0.999**4)  # three calls made
     # the third vector's step uses b1_t = 0.81 * 0.9, b2_t = 0.998001 * 0.999
-    b1, b2 = 0.9 ** 3, 0.999 ** 3
+    b1, b2 = 0.9**3, 0.999**3
     assert 1 - q[2].detach()[0].item() == pytest.approx(0.001 * (0.1 / (1 - b1)) / (0.001 / (1 - b2)) ** 0.5, rel=1e-3)
 
 

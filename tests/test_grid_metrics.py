@@ -16,10 +16,10 @@ def oracle_policy(world):
     width = world.spec.width
 
     def act(obs):
-        pos = obs[:, :world.spec.cells].argmax(1)
-        static = obs[:, world.spec.cells:]
+        pos = obs[:, : world.spec.cells].argmax(1)
+        static = obs[:, world.spec.cells :]
         # find each row's grid through its static layers
-        keys = {k.tobytes(): i for i, k in enumerate(world._static[:, world.spec.cells:].astype(np.uint8))}
+        keys = {k.tobytes(): i for i, k in enumerate(world._static[:, world.spec.cells :].astype(np.uint8))}
         g = np.array([keys[row.astype(np.uint8).tobytes()] for row in static])
         nbrs = np.stack([pos - width, pos + width, pos - 1, pos + 1], axis=1)
         return dist[g[:, None], nbrs].argmin(1)
@@ -30,8 +30,9 @@ def oracle_policy(world):
 def test_oracle_is_perfect(world):
     grids = np.random.default_rng(0).choice(len(world), 500, replace=False)
     m = evaluate(world, grids, oracle_policy(world))
-    assert m == GridMetrics(grids=500, unsolved=0, solved_rate=1.0, times_more_steps=0, difference_steps=0,
-                            optimal_rate=1.0)
+    assert m == GridMetrics(
+        grids=500, unsolved=0, solved_rate=1.0, times_more_steps=0, difference_steps=0, optimal_rate=1.0
+    )
 
 
 def brute_force_fixed_action(world, grid, action):
@@ -65,8 +66,11 @@ def test_fixed_action_policies_match_brute_force(world):
 def test_detours_are_counted(world):
     """Go the long way round: one extra pair of steps is two difference steps and one 'times more'."""
     # P at cell 14 (row 2, col 2), plus at cell 15 right of it, wall and minus far away
-    g = int(np.flatnonzero((world.player == 14) & (world.plus[:, 0] == 15) & (world.walls[:, 0] == 28)
-                           & (world.minus[:, 0] == 25))[0])
+    g = int(
+        np.flatnonzero(
+            (world.player == 14) & (world.plus[:, 0] == 15) & (world.walls[:, 0] == 28) & (world.minus[:, 0] == 25)
+        )[0]
+    )
     script = iter([1, 3, 0])  # down, right, up: 3 steps where 1 suffices
 
     def act(obs):
@@ -80,8 +84,14 @@ def test_detours_are_counted(world):
 
 
 def grid_of(world, player, wall, minus, plus) -> int:
-    return int(np.flatnonzero((world.player == player) & (world.walls[:, 0] == wall) & (world.minus[:, 0] == minus)
-                              & (world.plus[:, 0] == plus))[0])
+    return int(
+        np.flatnonzero(
+            (world.player == player)
+            & (world.walls[:, 0] == wall)
+            & (world.minus[:, 0] == minus)
+            & (world.plus[:, 0] == plus)
+        )[0]
+    )
 
 
 def test_every_table_4_13_figure_of_a_scripted_policy_on_five_grids(world):
@@ -98,12 +108,13 @@ def test_every_table_4_13_figure_of_a_scripted_policy_on_five_grids(world):
     ]
     grids = np.array([grid_of(world, *items) for items, _, _ in cases])
     assert world.optimal_steps()[grids].tolist() == [c[2][2] for c in cases]
-    static = {world.observe(np.array([g]), world.player[[g]])[0, world.spec.cells:].tobytes(): i
-              for i, g in enumerate(grids)}
+    static = {
+        world.observe(np.array([g]), world.player[[g]])[0, world.spec.cells :].tobytes(): i for i, g in enumerate(grids)
+    }
     played = [0] * len(cases)
 
     def act(obs):
-        rows = [static[row[world.spec.cells:].tobytes()] for row in obs]
+        rows = [static[row[world.spec.cells :].tobytes()] for row in obs]
         moves = [cases[i][1][played[i]] for i in rows]
         for i in rows:
             played[i] += 1
@@ -114,14 +125,16 @@ def test_every_table_4_13_figure_of_a_scripted_policy_on_five_grids(world):
     played[:] = [0] * len(cases)
     m = evaluate(world, grids, act)
     # 3 of 5 solved; 2 of them with extra steps (2 + 4); 1 of the 3 solved grids in A*'s steps
-    assert m == GridMetrics(grids=5, unsolved=2, solved_rate=0.6, times_more_steps=2, difference_steps=6,
-                            optimal_rate=1 / 3)
+    assert m == GridMetrics(
+        grids=5, unsolved=2, solved_rate=0.6, times_more_steps=2, difference_steps=6, optimal_rate=1 / 3
+    )
 
 
 def test_no_grids_and_no_solved_grid_have_no_rates(world):
     empty = evaluate(world, np.zeros(0, dtype=np.int64), lambda obs: np.zeros(len(obs), dtype=np.int64))
-    assert empty == GridMetrics(grids=0, unsolved=0, solved_rate=None, times_more_steps=0, difference_steps=0,
-                                optimal_rate=None)
+    assert empty == GridMetrics(
+        grids=0, unsolved=0, solved_rate=None, times_more_steps=0, difference_steps=0, optimal_rate=None
+    )
     g = grid_of(world, 7, 8, 25, 28)  # the wall is right of the player: always right never solves
     stuck = evaluate(world, np.array([g]), lambda obs: np.full(len(obs), 3))
     assert (stuck.solved_rate, stuck.optimal_rate, stuck.unsolved) == (0.0, None, 1)
@@ -130,8 +143,9 @@ def test_no_grids_and_no_solved_grid_have_no_rates(world):
 
 
 def test_format_table(world):
-    m = GridMetrics(grids=2500, unsolved=38, solved_rate=0.9848, times_more_steps=12, difference_steps=26,
-                    optimal_rate=0.9952)
+    m = GridMetrics(
+        grids=2500, unsolved=38, solved_rate=0.9848, times_more_steps=12, difference_steps=26, optimal_rate=0.9952
+    )
     table = format_table({"test": m})
     assert "| Result value | 98.48% |" in table and "| Optimal steps | 99.52% |" in table
     assert "| Unsolved grids | 38 |" in table

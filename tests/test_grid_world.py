@@ -50,8 +50,11 @@ def test_deterministic_order():
 def test_encoding_of_a_hand_made_grid(world):
     # P at row 1 col 1, wall at row 2 col 3, minus at row 4 col 4, plus at row 3 col 1
     p, w, m, q = 7, 15, 28, 19
-    g = int(np.flatnonzero((world.player == p) & (world.walls[:, 0] == w) & (world.minus[:, 0] == m)
-                           & (world.plus[:, 0] == q))[0])
+    g = int(
+        np.flatnonzero(
+            (world.player == p) & (world.walls[:, 0] == w) & (world.minus[:, 0] == m) & (world.plus[:, 0] == q)
+        )[0]
+    )
     obs = world.observe(np.array([g]), np.array([p]))[0]
     assert obs.shape == (144,) and obs.dtype == np.float32
     layers = obs.reshape(4, 6, 6)
@@ -66,8 +69,11 @@ def test_encoding_of_a_hand_made_grid(world):
 
 
 def _grid_of(world, p, w, m, q):
-    return int(np.flatnonzero((world.player == p) & (world.walls[:, 0] == w) & (world.minus[:, 0] == m)
-                              & (world.plus[:, 0] == q))[0])
+    return int(
+        np.flatnonzero(
+            (world.player == p) & (world.walls[:, 0] == w) & (world.minus[:, 0] == m) & (world.plus[:, 0] == q)
+        )[0]
+    )
 
 
 def test_rewards_and_termination(world):
@@ -128,8 +134,17 @@ def test_bigger_grid_and_more_items():
         GridWorld(GridSpec(height=8, width=8, walls=3, minus=2))
 
 
-@pytest.mark.parametrize("kwargs", [dict(height=2, width=6), dict(walls=-1), dict(plus=0),
-                                    dict(height=3, width=3), dict(max_steps=0), dict(reward="nope")])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(height=2, width=6),
+        dict(walls=-1),
+        dict(plus=0),
+        dict(height=3, width=3),
+        dict(max_steps=0),
+        dict(reward="nope"),
+    ],
+)
 def test_impossible_specs(kwargs):
     with pytest.raises(NavtacticError):
         GridSpec(**kwargs)

@@ -100,8 +100,9 @@ def test_hidden_sheet_and_the_thesis_layout(world):
     assert sorted(nodes) == list(range(13)) and nodes[4][2] == "relu" and nodes[0][2] == "identity"
     into_hidden = [(a, b, x) for a, b, x in zip(src, dst, w, strict=True) if b >= 4]
     assert {-a - 1 for a, _, _ in into_hidden} == set(range(3 * s.cells, 4 * s.cells))
-    assert {(b, x) for _, b, x in into_hidden} == {(4 + h, y * MAX_WEIGHT) for h, (_x, y) in enumerate(sub.hidden)
-                                                   if y != 0}
+    assert {(b, x) for _, b, x in into_hidden} == {
+        (4 + h, y * MAX_WEIGHT) for h, (_x, y) in enumerate(sub.hidden) if y != 0
+    }
     out = [(a, b, x) for a, b, x in zip(src, dst, w, strict=True) if b < 4]
     assert len(out) == 9 * 4 and {x for *_, x in out} == {MAX_WEIGHT}
 
@@ -110,8 +111,16 @@ def test_training_saves_the_painted_network_and_resumes_as_uninterrupted(tmp_pat
     opts = {"workers": 1, "checkpoint_every": 2, "neat_set": ["NEAT.pop_size=20"], "train_sample": 100}
 
     def job(out, generations, resume=False):
-        return GridTrainJob(algo="hyperneat", seed=4, out=out, train_grids=300, test_grids=100, progress=False,
-                            resume=resume, options={**opts, "generations": generations})
+        return GridTrainJob(
+            algo="hyperneat",
+            seed=4,
+            out=out,
+            train_grids=300,
+            test_grids=100,
+            progress=False,
+            resume=resume,
+            options={**opts, "generations": generations},
+        )
 
     whole = train_grid_policy(job(tmp_path / "whole", 6))
     train_grid_policy(job(tmp_path / "split", 4))
@@ -131,23 +140,85 @@ def test_training_saves_the_painted_network_and_resumes_as_uninterrupted(tmp_pat
 def test_bad_substrate_and_cppn_config_are_one_sentence(tmp_path):
     with pytest.raises(NavtacticError, match="substrate_hidden"):
         Substrate.of(Encoding(GridWorld(), "ego"), hidden=12)
-    r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "a", "--generations", "1",
-                "--train-grids", "50", "--test-grids", "10", "--set", "substrate_hidden=12", "--no-progress")
+    r = run_cli(
+        "grid",
+        "train",
+        "--algo",
+        "hyperneat",
+        "--out",
+        tmp_path / "a",
+        "--generations",
+        "1",
+        "--train-grids",
+        "50",
+        "--test-grids",
+        "10",
+        "--set",
+        "substrate_hidden=12",
+        "--no-progress",
+    )
     assert_clean_error(r, 2, "substrate_hidden")
-    cfg = (tmp_path / "cppn.cfg")
+    cfg = tmp_path / "cppn.cfg"
     from navtactic.grid.neat import grid_config_path
 
-    cfg.write_text(grid_config_path("hyperneat.cfg").read_text().replace("num_inputs            = 8",
-                                                                         "num_inputs            = 4"))
-    r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "b", "--generations", "1",
-                "--train-grids", "50", "--test-grids", "10", "--neat-config", cfg, "--no-progress")
+    cfg.write_text(
+        grid_config_path("hyperneat.cfg").read_text().replace("num_inputs            = 8", "num_inputs            = 4")
+    )
+    r = run_cli(
+        "grid",
+        "train",
+        "--algo",
+        "hyperneat",
+        "--out",
+        tmp_path / "b",
+        "--generations",
+        "1",
+        "--train-grids",
+        "50",
+        "--test-grids",
+        "10",
+        "--neat-config",
+        cfg,
+        "--no-progress",
+    )
     assert_clean_error(r, 2, "4 inputs", "needs 8 inputs")
-    r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "c", "--generations", "1",
-                "--train-grids", "50", "--test-grids", "10", "--set", "cppn_query=ends", "--neat-config",
-                grid_config_path("hyperneat.cfg"), "--no-progress")
+    r = run_cli(
+        "grid",
+        "train",
+        "--algo",
+        "hyperneat",
+        "--out",
+        tmp_path / "c",
+        "--generations",
+        "1",
+        "--train-grids",
+        "50",
+        "--test-grids",
+        "10",
+        "--set",
+        "cppn_query=ends",
+        "--neat-config",
+        grid_config_path("hyperneat.cfg"),
+        "--no-progress",
+    )
     assert_clean_error(r, 2, "8 inputs", "needs 5 inputs")
     for setting, words in (("cppn_query=dist", "cppn_query 'dist'"), ("express_threshold=1", "express_threshold")):
-        r = run_cli("grid", "train", "--algo", "hyperneat", "--out", tmp_path / "d", "--generations", "1",
-                    "--train-grids", "50", "--test-grids", "10", "--set", setting, "--no-progress")
+        r = run_cli(
+            "grid",
+            "train",
+            "--algo",
+            "hyperneat",
+            "--out",
+            tmp_path / "d",
+            "--generations",
+            "1",
+            "--train-grids",
+            "50",
+            "--test-grids",
+            "10",
+            "--set",
+            setting,
+            "--no-progress",
+        )
         assert_clean_error(r, 2, words)
     assert not (tmp_path / "d").exists() or not any((tmp_path / "d").iterdir())

@@ -56,13 +56,28 @@ def test_wheel_routes_on_generated_and_shipped_networks_outside_the_checkout(ins
     env = clean_env(XDG_CACHE_HOME=str(home))
     where = run(bin_dir / "python", "-c", "import navtactic; print(navtactic.__file__)", cwd=work, env=env)
     assert Path(where.strip()).is_relative_to(bin_dir.parent) and not Path(where.strip()).is_relative_to(ROOT)
-    route = last_json(run(bin_dir / "navtactic", "route", "grid-5", "--from", "A0A1", "--to", "D4E4", "--json",
-                          cwd=work, env=env))
+    route = last_json(
+        run(bin_dir / "navtactic", "route", "grid-5", "--from", "A0A1", "--to", "D4E4", "--json", cwd=work, env=env)
+    )
     assert route["edges"][0] == "A0A1" and route["edges"][-1] == "D4E4" and len(route["edges"]) == 8
     assert list((home / "navtactic" / "networks").glob("grid-5-*.net.xml"))  # the per-user cache
     assert list((home / "navtactic" / "networks" / "graphs").glob("grid-5-*.npz"))
-    detour = last_json(run(bin_dir / "navtactic", "route", "detour-plain", "--from", "a", "--to", "out",
-                           "--metric", "length", "--json", cwd=work, env=env))
+    detour = last_json(
+        run(
+            bin_dir / "navtactic",
+            "route",
+            "detour-plain",
+            "--from",
+            "a",
+            "--to",
+            "out",
+            "--metric",
+            "length",
+            "--json",
+            cwd=work,
+            env=env,
+        )
+    )
     assert detour["edges"] == ["a", "b", "c", "out"]
     # the same known networks as the checkout
     listed = last_json(run(bin_dir / "navtactic", "networks", "list", "--json", cwd=work, env=env))
@@ -71,21 +86,67 @@ def test_wheel_routes_on_generated_and_shipped_networks_outside_the_checkout(ins
     assert [r["name"] for r in listed["networks"]] == [n.name for n in known_networks()]
     # NAVTACTIC_CACHE puts the cache elsewhere
     other = work / "other-cache"
-    run(bin_dir / "navtactic", "route", "grid-5", "--from", "A0A1", "--to", "D4E4", cwd=work,
-        env=clean_env(XDG_CACHE_HOME=str(home), NAVTACTIC_CACHE=str(other)))
+    run(
+        bin_dir / "navtactic",
+        "route",
+        "grid-5",
+        "--from",
+        "A0A1",
+        "--to",
+        "D4E4",
+        cwd=work,
+        env=clean_env(XDG_CACHE_HOME=str(home), NAVTACTIC_CACHE=str(other)),
+    )
     assert list(other.glob("grid-5-*.net.xml"))
 
 
 def test_wheel_trains_and_evaluates_a_grid_policy(installed):
     bin_dir, work = installed
     out = work / "dqn"
-    trained = last_json(run(bin_dir / "navtactic", "grid", "train", "--algo", "dqn", "--out", out, "--updates", "20",
-                            "--train-grids", "300", "--test-grids", "100", "--no-progress", "--json", cwd=work,
-                            env=clean_env()))
+    trained = last_json(
+        run(
+            bin_dir / "navtactic",
+            "grid",
+            "train",
+            "--algo",
+            "dqn",
+            "--out",
+            out,
+            "--updates",
+            "20",
+            "--train-grids",
+            "300",
+            "--test-grids",
+            "100",
+            "--no-progress",
+            "--json",
+            cwd=work,
+            env=clean_env(),
+        )
+    )
     evaluated = last_json(run(bin_dir / "navtactic", "grid", "eval", out, "--json", cwd=work, env=clean_env()))
     assert {k: evaluated[k] for k in trained["metrics"]["test"]} == trained["metrics"]["test"]
     # the shipped NEAT configs are package data too
-    run(bin_dir / "navtactic", "grid", "train", "--algo", "neat", "--out", work / "neat", "--generations", "1",
-        "--train-grids", "100", "--test-grids", "50", "--workers", "1", "--neat-set", "NEAT.pop_size=10",
-        "--no-progress", cwd=work, env=clean_env())
+    run(
+        bin_dir / "navtactic",
+        "grid",
+        "train",
+        "--algo",
+        "neat",
+        "--out",
+        work / "neat",
+        "--generations",
+        "1",
+        "--train-grids",
+        "100",
+        "--test-grids",
+        "50",
+        "--workers",
+        "1",
+        "--neat-set",
+        "NEAT.pop_size=10",
+        "--no-progress",
+        cwd=work,
+        env=clean_env(),
+    )
     assert (work / "neat" / "genome.json").is_file()

@@ -31,9 +31,7 @@ cli = functools.partial(run_cli, timeout=120)
 
 
 def snapshot(directory: Path) -> dict[str, str]:
-    return {
-        p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()
-    }
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.iterdir()) if p.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +177,19 @@ def test_resume_under_the_other_neat_learner_is_refused(tmp_path, run_dir):
     out = tmp_path / "out"
     shutil.copytree(run_dir, out)
     before = snapshot(out)
-    r = cli("grid", "train", "--algo", "neat-thesis", "--seed", "1", "--out", str(out), "--generations", "4",
-            "--resume", *SMALL)
+    r = cli(
+        "grid",
+        "train",
+        "--algo",
+        "neat-thesis",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--generations",
+        "4",
+        "--resume",
+        *SMALL,
+    )
     assert_clean_error(r, 2, "another run", "neat")
     assert snapshot(out) == before

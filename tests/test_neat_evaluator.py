@@ -126,9 +126,11 @@ def test_feed_forward_layers_equal_neat_python():
         conns = [k for k, c in g.connections.items() if c.enabled]
         ours = feed_forward_layers(gc.input_keys, gc.output_keys, conns)
         assert ours == neat.graphs.feed_forward_layers(gc.input_keys, gc.output_keys, conns)
-    assert any(len(feed_forward_layers(gc.input_keys, gc.output_keys,
-                                       [k for k, c in g.connections.items() if c.enabled])[0]) > 2
-               for g in genomes), "no genome deeper than two layers"
+    assert any(
+        len(feed_forward_layers(gc.input_keys, gc.output_keys, [k for k, c in g.connections.items() if c.enabled])[0])
+        > 2
+        for g in genomes
+    ), "no genome deeper than two layers"
 
 
 def test_ego_encoding_sees_the_grid_from_the_player(world):
@@ -146,8 +148,12 @@ def test_ego_encoding_sees_the_grid_from_the_player(world):
             k -= k > 24  # the centre (the player's own cell) is left out
             assert x[layer, k] == 1.0
         # the wall layer also holds the border cells in the window; minus and plus one cell each
-        border = [(r, c) for r in range(world.spec.height) for c in range(w)
-                  if r in (0, world.spec.height - 1) or c in (0, w - 1)]
+        border = [
+            (r, c)
+            for r in range(world.spec.height)
+            for c in range(w)
+            if r in (0, world.spec.height - 1) or c in (0, w - 1)
+        ]
         in_window = sum(abs(r - pr) <= 3 and abs(c - pc) <= 3 for r, c in border)
         assert x[0].sum() == in_window + 1 and x[1].sum() == 1 and x[2].sum() == 1
 
@@ -206,9 +212,7 @@ def test_one_mutation_per_baby_keeps_weights_when_a_neuron_is_added():
         parent = parents[pop.reproduction.ancestors[gid][0]]
         new_node = len(child.nodes) > len(parent.nodes)
         changed = any(
-            child.connections[k].weight != c.weight
-            for k, c in parent.connections.items()
-            if k in child.connections
+            child.connections[k].weight != c.weight for k, c in parent.connections.items() if k in child.connections
         )
         assert not (new_node and changed)
         grown += new_node
@@ -244,14 +248,21 @@ def test_crossover_inherits_the_fitter_parents_links_gene_by_gene():
         clone = GridGenome(1)
         clone.configure_crossover(p1, p1, gc)
         assert {k: (c.weight, c.enabled) for k, c in clone.connections.items()} == {
-            k: (c.weight, c.enabled) for k, c in p1.connections.items()}
+            k: (c.weight, c.enabled) for k, c in p1.connections.items()
+        }
     assert checked_matching > 100 and checked_disjoint > 10
 
 
 def test_output_activation_is_fixed_for_the_output_neurons():
-    overrides = {"NEAT": {"pop_size": "12"},
-                 "GridGenome": {"output_activation": "identity", "activation_options": "relu sigmoid",
-                                "activation_mutate_rate": "0.5", "node_add_prob": "0.5"}}
+    overrides = {
+        "NEAT": {"pop_size": "12"},
+        "GridGenome": {
+            "output_activation": "identity",
+            "activation_options": "relu sigmoid",
+            "activation_mutate_rate": "0.5",
+            "node_add_prob": "0.5",
+        },
+    }
     config = load_config(grid_config_path(), 144, overrides)
     genomes = evolved_population(config, config.pop_size, seed=4, generations=6)
     outputs = {g.nodes[k].activation for g in genomes for k in range(4)}
@@ -260,4 +271,5 @@ def test_output_activation_is_fixed_for_the_output_neurons():
     assert "identity" not in hidden
     # and the resolved config keeps it (a resumed run reads the same)
     from navtactic.learn.neat.config import config_text
+
     assert "output_activation" in config_text(config) and "identity" in config_text(config)

@@ -13,28 +13,62 @@ from navtactic.grid.neat import grid_evolution
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
 
-STRUCTURE = ["GridGenome.node_add_prob=0.5", "GridGenome.conn_add_prob=0.5", "GridGenome.node_delete_prob=0.2",
-             "GridGenome.conn_delete_prob=0.2", "ThesisReproduction.one_mutation_per_baby=false",
-             "GridGenome.enabled_mutate_rate=0.05", "GridGenome.activation_options=relu sigmoid tanh",
-             "GridGenome.activation_mutate_rate=0.2", "GridGenome.bias_mutate_rate=0.3",
-             "GridGenome.bias_mutate_power=0.3", "GridGenome.bias_max_value=3", "GridGenome.bias_min_value=-3"]
-SINGLE = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridGenome.single_structural_mutation=true",
-          "GridGenome.node_delete_prob=0.1", "GridGenome.conn_delete_prob=0.1",
-          "ThesisReproduction.one_mutation_per_baby=false", "GridGenome.weight_init_type=gaussian",
-          "GridGenome.weight_replace_rate=0.2", "GridGenome.enabled_rate_to_true_add=0.1"]
+STRUCTURE = [
+    "GridGenome.node_add_prob=0.5",
+    "GridGenome.conn_add_prob=0.5",
+    "GridGenome.node_delete_prob=0.2",
+    "GridGenome.conn_delete_prob=0.2",
+    "ThesisReproduction.one_mutation_per_baby=false",
+    "GridGenome.enabled_mutate_rate=0.05",
+    "GridGenome.activation_options=relu sigmoid tanh",
+    "GridGenome.activation_mutate_rate=0.2",
+    "GridGenome.bias_mutate_rate=0.3",
+    "GridGenome.bias_mutate_power=0.3",
+    "GridGenome.bias_max_value=3",
+    "GridGenome.bias_min_value=-3",
+]
+SINGLE = [
+    "GridGenome.node_add_prob=0.3",
+    "GridGenome.conn_add_prob=0.3",
+    "GridGenome.single_structural_mutation=true",
+    "GridGenome.node_delete_prob=0.1",
+    "GridGenome.conn_delete_prob=0.1",
+    "ThesisReproduction.one_mutation_per_baby=false",
+    "GridGenome.weight_init_type=gaussian",
+    "GridGenome.weight_replace_rate=0.2",
+    "GridGenome.enabled_rate_to_true_add=0.1",
+]
 
-MULTINEAT = ["GridGenome.node_add_prob=0.3", "GridGenome.conn_add_prob=0.3", "GridGenome.weight_mutation=multineat",
-             "GridGenome.weight_mutate_rate=1.0", "GridGenome.weight_mutate_power=1.0",
-             "GridGenome.weight_average_prob=0.5", "ThesisReproduction.mutate_traits_prob=1.0",
-             "ThesisReproduction.parent_selection=multineat"]
+MULTINEAT = [
+    "GridGenome.node_add_prob=0.3",
+    "GridGenome.conn_add_prob=0.3",
+    "GridGenome.weight_mutation=multineat",
+    "GridGenome.weight_mutate_rate=1.0",
+    "GridGenome.weight_mutate_power=1.0",
+    "GridGenome.weight_average_prob=0.5",
+    "ThesisReproduction.mutate_traits_prob=1.0",
+    "ThesisReproduction.parent_selection=multineat",
+]
 
 
 def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations: int = 12):
     """A small grid run with ``genome_type``: its population's genes, its species and its curve."""
     monkeypatch.setattr(neat_config, "GENOME_TYPE", genome_type)
-    job = GridTrainJob(algo="neat", seed=3, out=tmp_path / genome_type.__module__, train_grids=300, test_grids=100,
-                       progress=False, options={"workers": 1, "generations": 10**6, "checkpoint_every": 10**6,
-                                                "train_sample": 150, "neat_set": ["NEAT.pop_size=30", *neat_set]})
+    job = GridTrainJob(
+        algo="neat",
+        seed=3,
+        out=tmp_path / genome_type.__module__,
+        train_grids=300,
+        test_grids=100,
+        progress=False,
+        options={
+            "workers": 1,
+            "generations": 10**6,
+            "checkpoint_every": 10**6,
+            "train_sample": 150,
+            "neat_set": ["NEAT.pop_size=30", *neat_set],
+        },
+    )
     world = GridWorld(job.spec)
     run = grid_evolution(job, world, *world.split(job.train_grids, job.test_grids, job.split_seed))
     try:
@@ -43,13 +77,16 @@ def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations:
     finally:
         run.close()
     assert isinstance(run.pop.best_genome, genome_type)
-    return ([genome_io.genome_to_dict(g) for g in run.pop.population.values()],
-            {k: sorted(s.members) for k, s in run.pop.species.species.items()},
-            [{k: v for k, v in row.items() if k != "seconds"} for row in run.curve])
+    return (
+        [genome_io.genome_to_dict(g) for g in run.pop.population.values()],
+        {k: sorted(s.members) for k, s in run.pop.species.species.items()},
+        [{k: v for k, v in row.items() if k != "seconds"} for row in run.curve],
+    )
 
 
-@pytest.mark.parametrize("neat_set", [[], STRUCTURE, SINGLE, MULTINEAT],
-                         ids=["fast.cfg", "structure", "single-structural", "multineat"])
+@pytest.mark.parametrize(
+    "neat_set", [[], STRUCTURE, SINGLE, MULTINEAT], ids=["fast.cfg", "structure", "single-structural", "multineat"]
+)
 def test_array_genome_evolves_the_same_populations_as_gene_objects(monkeypatch, tmp_path, neat_set):
     reference = type("GridGenome", (neat_config.ObjectGenome,), {})  # the config's section name
     objects = evolve(monkeypatch, tmp_path, reference, neat_set)
@@ -68,7 +105,10 @@ def test_connections_view_is_read_only_and_matches_the_link_table():
     genome.set_links([-1, -2, 5], [0, 5, 1], [7, 8, 9], [0.5, -1.0, 2.0], [True, False, True])
     view = genome.connections
     assert [(k, c.innovation, c.weight, c.enabled) for k, c in view.items()] == [
-        ((-1, 0), 7, 0.5, True), ((-2, 5), 8, -1.0, False), ((5, 1), 9, 2.0, True)]
+        ((-1, 0), 7, 0.5, True),
+        ((-2, 5), 8, -1.0, False),
+        ((5, 1), 9, 2.0, True),
+    ]
     with pytest.raises(AttributeError):
         view[(-1, 0)].weight = 3.0
     with pytest.raises(TypeError):
@@ -93,8 +133,9 @@ def _config(*neat_set: str):
 def test_multineat_weight_mutation_perturbs_and_replaces_in_multineats_shares():
     """MultiNEAT's weight mutation (mid-2017): the tail (the newest 5% of links) is mostly replaced, the
     rest perturbed by a uniform step; a severe mutation perturbs 70%, replaces 20% and keeps 10%."""
-    c = _config("GridGenome.weight_mutation=multineat", "GridGenome.weight_mutate_rate=1.0",
-                "GridGenome.weight_severe_prob=0.0").genome_config
+    c = _config(
+        "GridGenome.weight_mutation=multineat", "GridGenome.weight_mutate_rate=1.0", "GridGenome.weight_severe_prob=0.0"
+    ).genome_config
     c.rng = np.random.default_rng(1)
     n = 200_000
     perturb, replace = neat_config.multineat_weight_choice(n, c)
@@ -120,14 +161,18 @@ def test_multineat_weight_mutation_perturbs_and_replaces_in_multineats_shares():
     genome = neat_config.GridGenome(0)  # a start genome's weights are drawn the same way
     c.innovation_tracker = neat.innovation.InnovationTracker()
     genome.configure_new(c)
-    assert len(genome.w) == 576 and np.abs(genome.w).max() <= 1.0 and abs(genome.w.std() - 6 ** -0.5) < 0.04
+    assert len(genome.w) == 576 and np.abs(genome.w).max() <= 1.0 and abs(genome.w.std() - 6**-0.5) < 0.04
 
 
 @pytest.mark.parametrize("traits, unchanged", [(0.0, 0), (1e9, 200)])
 def test_a_baby_that_draws_a_trait_mutation_stays_as_it_is(traits, unchanged):
     """``mutate_traits_prob`` is a share of MultiNEAT's one-mutation roulette that changes nothing."""
-    config = _config("ThesisReproduction.one_mutation_per_baby=true", "GridGenome.node_add_prob=0.0",
-                     "GridGenome.conn_add_prob=0.0", f"ThesisReproduction.mutate_traits_prob={traits}")
+    config = _config(
+        "ThesisReproduction.one_mutation_per_baby=true",
+        "GridGenome.node_add_prob=0.0",
+        "GridGenome.conn_add_prob=0.0",
+        f"ThesisReproduction.mutate_traits_prob={traits}",
+    )
     gc = config.genome_config
     gc.innovation_tracker = neat.innovation.InnovationTracker()
     reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
@@ -146,8 +191,12 @@ def test_a_baby_that_draws_a_trait_mutation_stays_as_it_is(traits, unchanged):
 def test_multineat_species_offspring_follow_the_mean_fitness_raised_to_a_floor():
     """MultiNEAT's offspring counts: a species' share is its mean fitness (non-positive ones raised to
     0.0001) times its age factor, not neat-python's share shifted by the lowest fitness."""
-    config = _config("ThesisReproduction.species_offspring=multineat", "ThesisReproduction.young_age_threshold=5",
-                     "ThesisReproduction.young_age_fitness_boost=2.0", "ThesisReproduction.old_age_threshold=30")
+    config = _config(
+        "ThesisReproduction.species_offspring=multineat",
+        "ThesisReproduction.young_age_threshold=5",
+        "ThesisReproduction.young_age_fitness_boost=2.0",
+        "ThesisReproduction.old_age_threshold=30",
+    )
     reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
     member = type("Member", (), {})
 
@@ -214,14 +263,17 @@ def test_multineat_parents_are_the_fittest_of_a_tournament_among_the_best():
     assert counts[4:].sum() == 0 and np.allclose(counts[:4] / draws, 0.25, atol=0.01)
 
 
-@pytest.mark.parametrize("setting, words", [
-    ("GridGenome.weight_severe_prob=1.5", "weight_severe_prob must be a probability"),
-    ("GridGenome.weight_average_prob=-0.1", "weight_average_prob must be a probability"),
-    ("ThesisReproduction.mutate_traits_prob=-1", "mutate_traits_prob must be a number of at least 0"),
-    ("ThesisReproduction.tournament_size=-2", "tournament_size must be a number of at least 0"),
-    ("ThesisReproduction.species_offspring=fair", "species_offspring must be one of neat-python, multineat"),
-    ("ThesisReproduction.parent_selection=roulette", "parent_selection must be one of neat-python, multineat"),
-])
+@pytest.mark.parametrize(
+    "setting, words",
+    [
+        ("GridGenome.weight_severe_prob=1.5", "weight_severe_prob must be a probability"),
+        ("GridGenome.weight_average_prob=-0.1", "weight_average_prob must be a probability"),
+        ("ThesisReproduction.mutate_traits_prob=-1", "mutate_traits_prob must be a number of at least 0"),
+        ("ThesisReproduction.tournament_size=-2", "tournament_size must be a number of at least 0"),
+        ("ThesisReproduction.species_offspring=fair", "species_offspring must be one of neat-python, multineat"),
+        ("ThesisReproduction.parent_selection=roulette", "parent_selection must be one of neat-python, multineat"),
+    ],
+)
 def test_multineat_options_out_of_range_are_refused_at_load(setting, words):
     """The MultiNEAT options' bounds and choices, in one sentence (tests/test_neat_cli.py checks one of them
     through the CLI, exit code 2 and nothing written)."""

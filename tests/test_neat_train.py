@@ -89,10 +89,7 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
     assert metrics.to_dict() == summary["metrics"]["test"]
     r = cli("grid", "eval", str(out), "--split", "all", "--json")
     assert r.returncode == 0, r.stderr
-    assert (
-        json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"]
-        == summary["metrics"]["all"]["solved_rate"]
-    )
+    assert json.loads(r.stdout.strip().splitlines()[-1])["solved_rate"] == summary["metrics"]["all"]["solved_rate"]
     # the loaded policy acts exactly like the trained policy that was in memory, and both like
     # neat-python's own network of the run's best genome (from the checkpoint)
     policy, _ = load_policy(out)
@@ -287,8 +284,10 @@ def test_a_run_with_the_compiled_distance_is_the_run_with_numpys(tmp_path, monke
     train_grid_policy(small_job(tmp_path / "compiled", seed=5, generations=5, algo="neat-thesis"))
     monkeypatch.setattr(GridGenome, "distance", numpy_distance)
     train_grid_policy(small_job(tmp_path / "numpy", seed=5, generations=5, algo="neat-thesis"))
-    a, b = ([{k: v for k, v in r.items() if k != "seconds"} for r in csv_rows(tmp_path / n / "curve.csv")]
-            for n in ("compiled", "numpy"))
+    a, b = (
+        [{k: v for k, v in r.items() if k != "seconds"} for r in csv_rows(tmp_path / n / "curve.csv")]
+        for n in ("compiled", "numpy")
+    )
     assert a == b and len(a) == 5
     assert (tmp_path / "compiled" / "genome.json").read_text() == (tmp_path / "numpy" / "genome.json").read_text()
 

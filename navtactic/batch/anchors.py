@@ -24,10 +24,16 @@ TABLE_4_6 = [
 ]
 """Table 4.6: test result value in % of one run (one epoch) per hidden-layer sizes H1 (rows) x H2 (columns)."""
 
-_SWEEP_KEYS = {"4.16": "GridGenome.node_add_prob", "4.18": "ThesisReproduction.survival_threshold",
-               "4.19": "ThesisReproduction.young_age_fitness_boost"}
-_SWEEP_VALUES = {"4.16": [0.01, 0.03, 0.05, 0.10, 0.30, 0.50, 0.75, 1.00], "4.18": [0.1, 0.2, 0.3, 0.4, 0.5],
-                 "4.19": [1.0, 1.1, 1.2, 1.3, 1.5, 2.0]}
+_SWEEP_KEYS = {
+    "4.16": "GridGenome.node_add_prob",
+    "4.18": "ThesisReproduction.survival_threshold",
+    "4.19": "ThesisReproduction.young_age_fitness_boost",
+}
+_SWEEP_VALUES = {
+    "4.16": [0.01, 0.03, 0.05, 0.10, 0.30, 0.50, 0.75, 1.00],
+    "4.18": [0.1, 0.2, 0.3, 0.4, 0.5],
+    "4.19": [1.0, 1.1, 1.2, 1.3, 1.5, 2.0],
+}
 
 Figure = dict
 """``{"metric": name, "mean": share, "std": share or None, "label": where the thesis gives it}``."""
@@ -63,8 +69,12 @@ def _neat_table(table: str) -> Callable[[dict], Figure | None]:
         match = next((i for i, v in enumerate(values) if abs(v - value) < 1e-9), None)
         if match is None:
             return None
-        return {"metric": "result_value", "mean": thesis.NEAT_SWEEPS[table][match] / 100, "std": None,
-                "label": f"thesis Table {table} (one run, 1,000 generations)"}
+        return {
+            "metric": "result_value",
+            "mean": thesis.NEAT_SWEEPS[table][match] / 100,
+            "std": None,
+            "label": f"thesis Table {table} (one run, 1,000 generations)",
+        }
 
     return figure
 
@@ -82,28 +92,42 @@ def _table_4_17(cell: dict) -> Figure | None:
     match = next((i for i, (a, b) in enumerate(_RESPONSE_RANGES) if abs(a - lo) < 1e-9 and abs(b - hi) < 1e-9), None)
     if match is None:
         return None
-    return {"metric": "result_value", "mean": thesis.NEAT_SWEEPS["4.17"][match] / 100, "std": None,
-            "label": "thesis Table 4.17 (one run, 1,000 generations)"}
+    return {
+        "metric": "result_value",
+        "mean": thesis.NEAT_SWEEPS["4.17"][match] / 100,
+        "std": None,
+        "label": "thesis Table 4.17 (one run, 1,000 generations)",
+    }
 
 
 def _table_4_1(cell: dict) -> Figure | None:
     value = thesis.DQN_EPOCHS.get(_options(cell).get("epochs", 1))
-    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
-                                       "label": "thesis Table 4.1 (one run)"}
+    return (
+        None
+        if value is None
+        else {"metric": "result_value", "mean": value / 100, "std": None, "label": "thesis Table 4.1 (one run)"}
+    )
 
 
 def _table_4_5(cell: dict) -> Figure | None:
     hidden = _options(cell).get("hidden")
     if not isinstance(hidden, list) or len(hidden) != 1 or hidden[0] not in thesis.DQN_ONE_LAYER:
         return None
-    return {"metric": "result_value", "mean": thesis.DQN_ONE_LAYER[hidden[0]] / 100, "std": None,
-            "label": "thesis Table 4.5 (one run)"}
+    return {
+        "metric": "result_value",
+        "mean": thesis.DQN_ONE_LAYER[hidden[0]] / 100,
+        "std": None,
+        "label": "thesis Table 4.5 (one run)",
+    }
 
 
 def _table_4_3(cell: dict) -> Figure | None:
     value = thesis.DQN_OPTIMIZERS.get(_options(cell).get("optimizer", "sgd"))
-    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
-                                       "label": "thesis Table 4.3 (one run)"}
+    return (
+        None
+        if value is None
+        else {"metric": "result_value", "mean": value / 100, "std": None, "label": "thesis Table 4.3 (one run)"}
+    )
 
 
 def _table_4_4(cell: dict) -> Figure | None:
@@ -112,8 +136,11 @@ def _table_4_4(cell: dict) -> Figure | None:
         return None
     lr = options.get("lr", 0.01)
     value = next((v for a, v in thesis.DQN_ALPHAS.items() if abs(a - lr) < 1e-12), None)
-    return None if value is None else {"metric": "result_value", "mean": value / 100, "std": None,
-                                       "label": "thesis Table 4.4 (one run)"}
+    return (
+        None
+        if value is None
+        else {"metric": "result_value", "mean": value / 100, "std": None, "label": "thesis Table 4.4 (one run)"}
+    )
 
 
 def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[[dict], Figure | None]:
@@ -121,8 +148,9 @@ def _fixed(metric: str, mean: float, std: float | None, label: str) -> Callable[
 
 
 ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
-    "thesis-4.1.1": _fixed("result_value", thesis.DQN_DEFAULT["mean"], thesis.DQN_DEFAULT["std"],
-                           "thesis 4.1.1 (100 runs, one epoch)"),
+    "thesis-4.1.1": _fixed(
+        "result_value", thesis.DQN_DEFAULT["mean"], thesis.DQN_DEFAULT["std"], "thesis 4.1.1 (100 runs, one epoch)"
+    ),
     "thesis-4.1": _table_4_1,
     "thesis-4.3": _table_4_3,
     "thesis-4.4": _table_4_4,
@@ -133,8 +161,7 @@ ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
     "thesis-4.17": _table_4_17,
     "thesis-4.18": _neat_table("4.18"),
     "thesis-4.19": _neat_table("4.19"),
-    "thesis-4.24": _fixed("result_value", thesis.NEAT_FINAL["test"], None,
-                          "thesis Table 4.24 (10,000 generations)"),
+    "thesis-4.24": _fixed("result_value", thesis.NEAT_FINAL["test"], None, "thesis Table 4.24 (10,000 generations)"),
 }
 """Anchor names a scenario may give, each a function of a cell (its dict) to the thesis's figure or None."""
 

@@ -97,8 +97,9 @@ def _set(target: dict, dotted: str, value: Any, where: str) -> None:
         last = i == len(parts) - 1
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
-                raise NavtacticError(f"{where}: sweep key {dotted!r} indexes a list of {len(node)} values with "
-                                     f"{part!r}.")
+                raise NavtacticError(
+                    f"{where}: sweep key {dotted!r} indexes a list of {len(node)} values with {part!r}."
+                )
             if last:
                 node[int(part)] = value
             else:
@@ -109,16 +110,16 @@ def _set(target: dict, dotted: str, value: Any, where: str) -> None:
             else:
                 node = node.setdefault(part, {})
         else:
-            raise NavtacticError(f"{where}: sweep key {dotted!r} goes into {node!r}, which is neither a table "
-                                 f"nor a list.")
+            raise NavtacticError(
+                f"{where}: sweep key {dotted!r} goes into {node!r}, which is neither a table nor a list."
+            )
 
 
 def _neat_set(values: dict) -> list[str]:
     return sorted(f"{k}={v}" for k, v in values.items())
 
 
-def resolve_train(level: str, env: dict, algo: str, budget: int | None, options: dict, neat: dict,
-                  seed: int) -> dict:
+def resolve_train(level: str, env: dict, algo: str, budget: int | None, options: dict, neat: dict, seed: int) -> dict:
     """The training inputs of one run as one dict: what determines the trained policy, and nothing else."""
     options = copy.deepcopy(options)
     if neat:
@@ -133,8 +134,14 @@ def resolve_train(level: str, env: dict, algo: str, budget: int | None, options:
         split = {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}
         spec = {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")}
         return {"level": "grid", "spec": spec, "split": split, "algo": algo, "options": options, "seed": seed}
-    return {"level": "highway", **highway_task(level, env), "algo": algo, "options": options, "steps": budget,
-            "seed": seed}
+    return {
+        "level": "highway",
+        **highway_task(level, env),
+        "algo": algo,
+        "options": options,
+        "steps": budget,
+        "seed": seed,
+    }
 
 
 def highway_task(level: str, env: dict) -> dict:
@@ -148,8 +155,14 @@ def highway_task(level: str, env: dict) -> dict:
 
 def navigation_task(env: dict) -> dict:
     """The network, route end points, metric, closures and vehicle class of a navigation experiment."""
-    return {"net": env["net"], "from": env["from"], "to": env["to"], "metric": env["metric"],
-            "closures": sorted(env["closures"]), "vclass": env["vclass"]}
+    return {
+        "net": env["net"],
+        "from": env["from"],
+        "to": env["to"],
+        "metric": env["metric"],
+        "closures": sorted(env["closures"]),
+        "vclass": env["vclass"],
+    }
 
 
 def expand(scenario: Scenario) -> list[Cell]:
@@ -190,25 +203,64 @@ def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
         if pol.trained_in is not None:  # the source's trained policies, driven in this experiment's environment
             task = highway_task(exp.level, env)
             for src in _policy_cells(scenario, pol.trained_in.experiment, pol.trained_in.policy):
-                cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, {**src.params, **params},
-                                  src.seed, src.train, {**eval_settings, "env": task}, pol.anchor))
+                cells.append(
+                    Cell(
+                        scenario.name,
+                        ename,
+                        exp.level,
+                        pname,
+                        pol.algo,
+                        {**src.params, **params},
+                        src.seed,
+                        src.train,
+                        {**eval_settings, "env": task},
+                        pol.anchor,
+                    )
+                )
             continue
         if pol.algo in BASELINES:
             if exp.level == "navigation":
                 base = {"level": "navigation", "algo": pol.algo, **navigation_task(env)}
             elif exp.level == "grid":
-                base = {"level": "grid", "algo": pol.algo,
-                        "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
-                        "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}}
+                base = {
+                    "level": "grid",
+                    "algo": pol.algo,
+                    "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
+                    "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")},
+                }
             else:  # the drivers read highway-env's road: they drive stock highway-env whatever learners use
                 base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env), "simulator": "stock"}
-            cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, None, None,
-                              {"baseline": base, **eval_settings}, pol.anchor))
+            cells.append(
+                Cell(
+                    scenario.name,
+                    ename,
+                    exp.level,
+                    pname,
+                    pol.algo,
+                    params,
+                    None,
+                    None,
+                    {"baseline": base, **eval_settings},
+                    pol.anchor,
+                )
+            )
             continue
         for seed in pol.seeds or exp.seeds:
             train = resolve_train(exp.level, env, pol.algo, budget, options, neat, seed)
-            cells.append(Cell(scenario.name, ename, exp.level, pname, pol.algo, params, seed, train,
-                              dict(eval_settings), pol.anchor))
+            cells.append(
+                Cell(
+                    scenario.name,
+                    ename,
+                    exp.level,
+                    pname,
+                    pol.algo,
+                    params,
+                    seed,
+                    train,
+                    dict(eval_settings),
+                    pol.anchor,
+                )
+            )
     return cells
 
 

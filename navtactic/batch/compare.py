@@ -67,27 +67,56 @@ def compare(a: str | Path, b: str | Path) -> dict:
             xa, xb = (sa, sb) if over == "seeds" else (ea, eb)
             t, p = welch(xa, xb)
             ma, mb = float(np.mean(sa)), float(np.mean(sb))
-            rows.append({"experiment": exp, "policy": policy, "params": params, "metric": name, "label": label,
-                         "percent": pct, "a": ma, "b": mb, "difference": mb - ma, "t": t, "p": p, "over": over,
-                         "n_a": len(xa), "n_b": len(xb), "significant": p is not None and p < ALPHA})
+            rows.append(
+                {
+                    "experiment": exp,
+                    "policy": policy,
+                    "params": params,
+                    "metric": name,
+                    "label": label,
+                    "percent": pct,
+                    "a": ma,
+                    "b": mb,
+                    "difference": mb - ma,
+                    "t": t,
+                    "p": p,
+                    "over": over,
+                    "n_a": len(xa),
+                    "n_b": len(xb),
+                    "significant": p is not None and p < ALPHA,
+                }
+            )
     only_a = sorted(" ".join(k[:2]) for k in fa if k not in fb)
     only_b = sorted(" ".join(k[:2]) for k in fb if k not in fa)
-    return {"a": str(a), "b": str(b), "rows": rows, "only_a": only_a, "only_b": only_b,
-            "markdown": _markdown(str(a), str(b), rows, only_a, only_b)}
+    return {
+        "a": str(a),
+        "b": str(b),
+        "rows": rows,
+        "only_a": only_a,
+        "only_b": only_b,
+        "markdown": _markdown(str(a), str(b), rows, only_a, only_b),
+    }
 
 
 def _markdown(a: str, b: str, rows: list[dict], only_a: list[str], only_b: list[str]) -> str:
-    lines = [f"# {b} against {a}", "",
-             f"B - A for every figure of the policies in both; p: Welch's two-sided t-test over the per-seed figures "
-             f"(over the episodes where a side has one seed); * where p < {ALPHA}.", "",
-             "| experiment | policy | figure | A | B | B - A | p |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# {b} against {a}",
+        "",
+        f"B - A for every figure of the policies in both; p: Welch's two-sided t-test over the per-seed figures "
+        f"(over the episodes where a side has one seed); * where p < {ALPHA}.",
+        "",
+        "| experiment | policy | figure | A | B | B - A | p |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         scale, unit = (100, "%") if r["percent"] else (1, "")
         params = json.loads(r["params"])
         name = r["policy"] + "".join(f" {short_key(k)}={format_value(v)}" for k, v in params.items())
         p = "—" if r["p"] is None else f"{r['p']:.3g}{' *' if r['significant'] else ''}"
-        lines.append(f"| {r['experiment']} | {name} | {r['label']} | {scale * r['a']:.2f}{unit} | "
-                     f"{scale * r['b']:.2f}{unit} | {scale * r['difference']:+.2f}{unit} | {p} |")
+        lines.append(
+            f"| {r['experiment']} | {name} | {r['label']} | {scale * r['a']:.2f}{unit} | "
+            f"{scale * r['b']:.2f}{unit} | {scale * r['difference']:+.2f}{unit} | {p} |"
+        )
     if not rows:
         lines.append("| — | no policy is in both | | | | | |")
     for side, names in (("A", only_a), ("B", only_b)):

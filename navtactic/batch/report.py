@@ -46,8 +46,12 @@ def _number(key: str, only: str | None = None) -> Callable[[dict], float | None]
 METRICS: dict[str, list[Metric]] = {
     "grid": [
         ("result_value", "result value", _flag("solved"), True),
-        ("optimal_rate", "optimal steps (of solved)", lambda r: float(r["extra_steps"] == 0) if r["solved"] else None,
-         True),
+        (
+            "optimal_rate",
+            "optimal steps (of solved)",
+            lambda r: float(r["extra_steps"] == 0) if r["solved"] else None,
+            True,
+        ),
         ("extra_steps", "extra steps per solved grid", _number("extra_steps", only="solved"), False),
     ],
     "highway": [
@@ -58,16 +62,35 @@ METRICS: dict[str, list[Metric]] = {
         ("mean_progress_m", "progress [m]", _number("progress_m"), False),
     ],
 }
-METRICS["corridor"] = [*METRICS["highway"], ("route_completion_rate", "route completion", _flag("route_completed"),
-                                             True)]
+METRICS["corridor"] = [
+    *METRICS["highway"],
+    ("route_completion_rate", "route completion", _flag("route_completed"), True),
+]
 METRICS["navigation"] = [
     ("route_found", "route found", _flag("found"), True),
     ("optimal_rate", "at A*'s cost (of found)", _flag("optimal"), True),
     ("cost_ratio", "cost / A*'s cost", _number("cost_ratio"), False),
     ("settled", "nodes settled", _number("settled"), False),
 ]
-SUMMARY_FIELDS = ["scenario", "experiment", "level", "policy", "algo", "params", "seeds", "episodes", "metric",
-                  "mean", "std", "ci_low", "ci_high", "ci_over", "anchor_mean", "anchor_std", "anchor_label"]
+SUMMARY_FIELDS = [
+    "scenario",
+    "experiment",
+    "level",
+    "policy",
+    "algo",
+    "params",
+    "seeds",
+    "episodes",
+    "metric",
+    "mean",
+    "std",
+    "ci_low",
+    "ci_high",
+    "ci_over",
+    "anchor_mean",
+    "anchor_std",
+    "anchor_label",
+]
 
 
 # -- reading the rows -----------------------------------------------------------------------------
@@ -93,8 +116,10 @@ def load_rows(out: Path, partial: bool = False) -> tuple[dict, list[tuple[dict, 
             continue
         cells.append((cell, rows))
     if missing and not partial:
-        raise NavtacticError(f"{out} lacks {missing} of its {len(record['cells'])} cells; rerun the batch "
-                             f"({rerun_command(record)}) to finish them.")
+        raise NavtacticError(
+            f"{out} lacks {missing} of its {len(record['cells'])} cells; rerun the batch "
+            f"({rerun_command(record)}) to finish them."
+        )
     return record, cells
 
 
@@ -114,14 +139,30 @@ def episode_table(cells: list[tuple[dict, list[dict]]]) -> tuple[list[str], list
             for k in r:
                 if k not in row_keys:
                     row_keys.append(k)
-    head = ["scenario", "experiment", "level", "policy", "algo", "params", *(f"param:{k}" for k in param_keys),
-            "train_seed", "cell"]
+    head = [
+        "scenario",
+        "experiment",
+        "level",
+        "policy",
+        "algo",
+        "params",
+        *(f"param:{k}" for k in param_keys),
+        "train_seed",
+        "cell",
+    ]
     out = []
     for cell, rows in cells:
-        ident = {"scenario": cell["scenario"], "experiment": cell["experiment"], "level": cell["level"],
-                 "policy": cell["policy"], "algo": cell["algo"], "params": json.dumps(cell["params"], sort_keys=True),
-                 **{f"param:{k}": format_value(v) for k, v in cell["params"].items()},
-                 "train_seed": "" if cell["seed"] is None else cell["seed"], "cell": cell["key"]}
+        ident = {
+            "scenario": cell["scenario"],
+            "experiment": cell["experiment"],
+            "level": cell["level"],
+            "policy": cell["policy"],
+            "algo": cell["algo"],
+            "params": json.dumps(cell["params"], sort_keys=True),
+            **{f"param:{k}": format_value(v) for k, v in cell["params"].items()},
+            "train_seed": "" if cell["seed"] is None else cell["seed"],
+            "cell": cell["key"],
+        }
         for r in rows:
             out.append({**ident, **{k: ("" if v is None else v) for k, v in r.items()}})
     return head + row_keys, out
@@ -163,14 +204,27 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
             low, high = ci95(per_seed if over == "seeds" else episodes)
             fig = anchor_figure(first.get("anchor"), first)
             anchored = fig is not None and fig["metric"] == name
-            out.append({"scenario": first["scenario"], "experiment": first["experiment"], "level": first["level"],
-                        "policy": first["policy"], "algo": first["algo"],
-                        "params": json.dumps(first["params"], sort_keys=True), "seeds": len(members),
-                        "episodes": len(members[0][1]), "metric": name, "mean": _round(mean), "std": _round(std),
-                        "ci_low": _round(low), "ci_high": _round(high), "ci_over": over,
-                        "anchor_mean": fig["mean"] if anchored else None,
-                        "anchor_std": fig["std"] if anchored else None,
-                        "anchor_label": fig["label"] if anchored else None})
+            out.append(
+                {
+                    "scenario": first["scenario"],
+                    "experiment": first["experiment"],
+                    "level": first["level"],
+                    "policy": first["policy"],
+                    "algo": first["algo"],
+                    "params": json.dumps(first["params"], sort_keys=True),
+                    "seeds": len(members),
+                    "episodes": len(members[0][1]),
+                    "metric": name,
+                    "mean": _round(mean),
+                    "std": _round(std),
+                    "ci_low": _round(low),
+                    "ci_high": _round(high),
+                    "ci_over": over,
+                    "anchor_mean": fig["mean"] if anchored else None,
+                    "anchor_std": fig["std"] if anchored else None,
+                    "anchor_label": fig["label"] if anchored else None,
+                }
+            )
     return out
 
 
@@ -182,8 +236,10 @@ def _fmt(value: float | None, pct: bool) -> str:
 
 def _fmt_interval(row: dict, pct: bool) -> str:
     scale, unit = (100, "%") if pct else (1, "")
-    return (f"{scale * row['mean']:.2f}{unit} ± {scale * row['std']:.2f} "
-            f"[{scale * row['ci_low']:.2f}, {scale * row['ci_high']:.2f}]")
+    return (
+        f"{scale * row['mean']:.2f}{unit} ± {scale * row['std']:.2f} "
+        f"[{scale * row['ci_low']:.2f}, {scale * row['ci_high']:.2f}]"
+    )
 
 
 def _label(row: dict) -> str:
@@ -209,20 +265,30 @@ def training_minutes(out: Path, cells: list[tuple[dict, list[dict]]]) -> dict[tu
     return {k: list(v.values()) for k, v in found.items() if v}
 
 
-def markdown(record: dict, summary: list[dict], plots: list[str],
-             training: dict[tuple, list[float]] | None = None, missing: int = 0) -> str:
+def markdown(
+    record: dict,
+    summary: list[dict],
+    plots: list[str],
+    training: dict[tuple, list[float]] | None = None,
+    missing: int = 0,
+) -> str:
     """summary.md: a table per experiment, the thesis's figure beside ours, the training minutes of each
     trained policy, how the batch was made; a partial report (``missing`` cells left out) says so first."""
     lines = [f"# Batch results: {', '.join(sorted(record['scenarios']))}", ""]
     if missing:
-        lines += [f"**Partial: {missing} of the batch's {len(record['cells'])} cells are not committed yet and are "
-                  "left out**; a policy's seeds count only its committed cells. Rerun the batch "
-                  f"(`{rerun_command(record)}`) to finish them.", ""]
+        lines += [
+            f"**Partial: {missing} of the batch's {len(record['cells'])} cells are not committed yet and are "
+            "left out**; a policy's seeds count only its committed cells. Rerun the batch "
+            f"(`{rerun_command(record)}`) to finish them.",
+            "",
+        ]
     lines += [
-             "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
-             "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
-             "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
-             "its episodes. The thesis's figure, where a policy names one, is quoted beside ours.", ""]
+        "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
+        "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
+        "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
+        "its episodes. The thesis's figure, where a policy names one, is quoted beside ours.",
+        "",
+    ]
     for (scen, exp), level, rows, metrics in _experiments(summary):
         lines += [f"## {scen} / {exp} ({level})", ""]
         head = ["policy", "seeds", "episodes", *(m[1] for m in metrics), "thesis"]
@@ -244,18 +310,33 @@ def markdown(record: dict, summary: list[dict], plots: list[str],
             cells.append(anchor)
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-        times = [(_label(next(iter(by_metric.values()))), (training or {}).get((scen, exp, policy, params)))
-                 for (policy, params), by_metric in policies.items()]
+        times = [
+            (_label(next(iter(by_metric.values()))), (training or {}).get((scen, exp, policy, params)))
+            for (policy, params), by_metric in policies.items()
+        ]
         times = [(label, m) for label, m in times if m]
         if times:
-            lines += ["Training minutes per seed (mean ± std over seeds, as each learner recorded them): " + "; ".join(
-                f"{label} {np.mean(m):.1f} ± {np.std(m):.1f}" for label, m in times) + ".", ""]
+            lines += [
+                "Training minutes per seed (mean ± std over seeds, as each learner recorded them): "
+                + "; ".join(f"{label} {np.mean(m):.1f} ± {np.std(m):.1f}" for label, m in times)
+                + ".",
+                "",
+            ]
         for p in plots:
             if p.startswith((f"plot-{scen}-{exp}.", f"heatmap-{scen}-{exp}-", f"curves-{scen}-{exp}.")):
                 lines += [f"![{p}]({p})", ""]
-    lines += ["## How it was made", "", "```bash", " ".join(record.get("command", [])), "```", "",
-              "Package versions: " + ", ".join(f"{k} {v}" for k, v in sorted(record.get("versions", {}).items())) + ".",
-              "", "Machine: " + ", ".join(f"{k} {v}" for k, v in record.get("machine", {}).items()) + ".", ""]
+    lines += [
+        "## How it was made",
+        "",
+        "```bash",
+        " ".join(record.get("command", [])),
+        "```",
+        "",
+        "Package versions: " + ", ".join(f"{k} {v}" for k, v in sorted(record.get("versions", {}).items())) + ".",
+        "",
+        "Machine: " + ", ".join(f"{k} {v}" for k, v in record.get("machine", {}).items()) + ".",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -264,9 +345,10 @@ def _experiments(summary: list[dict]) -> list[tuple[tuple[str, str], str, list[d
     by_exp: dict[tuple, list[dict]] = {}
     for row in summary:
         by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
-    return [(key, rows[0]["level"], rows, [m for m in METRICS[rows[0]["level"]] if any(r["metric"] == m[0]
-                                                                                  for r in rows)])
-            for key, rows in by_exp.items()]
+    return [
+        (key, rows[0]["level"], rows, [m for m in METRICS[rows[0]["level"]] if any(r["metric"] == m[0] for r in rows)])
+        for key, rows in by_exp.items()
+    ]
 
 
 # -- plots ----------------------------------------------------------------------------------------
@@ -283,8 +365,9 @@ def _plots(out: Path, summary: list[dict]) -> list[str]:
             rs = [r for r in rows if r["metric"] == name]
             scale = 100 if pct else 1
             means = np.array([scale * r["mean"] for r in rs])
-            err = np.array([[scale * (r["mean"] - r["ci_low"]) for r in rs],
-                            [scale * (r["ci_high"] - r["mean"]) for r in rs]])
+            err = np.array(
+                [[scale * (r["mean"] - r["ci_low"]) for r in rs], [scale * (r["ci_high"] - r["mean"]) for r in rs]]
+            )
             x = np.arange(len(rs))
             ax.bar(x, means, yerr=np.maximum(err, 0), capsize=3, color="tab:blue", alpha=0.8)
             anchors = [(i, scale * r["anchor_mean"]) for i, r in enumerate(rs) if r["anchor_mean"] is not None]
@@ -343,8 +426,11 @@ def _heatmaps(out: Path, scen: str, exp: str, rows: list[dict], metric: Metric, 
 # -- learning curves ------------------------------------------------------------------------------
 CURVE_X = (("steps", "environment steps"), ("env_steps", "environment steps"), ("grids_seen", "training grids seen"))
 """The x axis of a training curve: the first of these columns that the curve has."""
-CURVE_Y = (("solved_rate", "test result value [%]", 100.0, 1), ("validation_return", "validation return", 1.0, 1),
-           ("return", "training episode return (mean of the last 50)", 1.0, 50))
+CURVE_Y = (
+    ("solved_rate", "test result value [%]", 100.0, 1),
+    ("validation_return", "validation return", 1.0, 1),
+    ("return", "training episode return (mean of the last 50)", 1.0, 50),
+)
 """Its y axis: (column, label, scale, episodes averaged), the first column the curve has."""
 CURVE_POINTS = 100
 
@@ -397,9 +483,20 @@ def learning_curves(out: Path, cells: list[tuple[dict, list[dict]]]) -> list[dic
         end = min(float(c[2][-1]) for c in curves)
         xs = np.linspace(min(float(c[2][0]) for c in curves), end, CURVE_POINTS)
         ys = np.array([np.interp(xs, c[2], c[3]) for c in curves])
-        found.append({"scenario": scen, "experiment": exp, "policy": policy, "params": params, "x_label": curves[0][0],
-                      "y_label": curves[0][1], "seeds": len(curves), "x": xs, "mean": ys.mean(axis=0),
-                      "std": ys.std(axis=0)})
+        found.append(
+            {
+                "scenario": scen,
+                "experiment": exp,
+                "policy": policy,
+                "params": params,
+                "x_label": curves[0][0],
+                "y_label": curves[0][1],
+                "seeds": len(curves),
+                "x": xs,
+                "mean": ys.mean(axis=0),
+                "std": ys.std(axis=0),
+            }
+        )
     return found
 
 
@@ -415,9 +512,20 @@ def _curve_files(out: Path, curves: list[dict]) -> list[str]:
     for c in curves:
         by_exp.setdefault((c["scenario"], c["experiment"]), []).append(c)
     for (scen, exp), cs in by_exp.items():
-        rows = [{"policy": c["policy"], "params": c["params"], "seeds": c["seeds"], "x_label": c["x_label"],
-                 "y_label": c["y_label"], "x": _round(x), "mean": _round(m), "std": _round(sd)}
-                for c in cs for x, m, sd in zip(c["x"], c["mean"], c["std"], strict=True)]
+        rows = [
+            {
+                "policy": c["policy"],
+                "params": c["params"],
+                "seeds": c["seeds"],
+                "x_label": c["x_label"],
+                "y_label": c["y_label"],
+                "x": _round(x),
+                "mean": _round(m),
+                "std": _round(sd),
+            }
+            for c in cs
+            for x, m, sd in zip(c["x"], c["mean"], c["std"], strict=True)
+        ]
         name = f"curves-{scen}-{exp}"
         atomic_write_text(out / f"{name}.csv", _csv(CURVE_FIELDS, rows))
         panels = list(dict.fromkeys((c["x_label"], c["y_label"]) for c in cs))
@@ -454,8 +562,13 @@ def build_report(out: str | Path, plots: bool = True, partial: bool = False) -> 
     written = _plots(out, summary) + _curve_files(out, learning_curves(out, cells)) if plots else []
     text = markdown(record, summary, written, training_minutes(out, cells), missing)
     atomic_write_text(out / "summary.md", text)
-    return {"episodes": len(episodes), "summary_rows": len(summary), "plots": written, "missing_cells": missing,
-            "markdown": text}
+    return {
+        "episodes": len(episodes),
+        "summary_rows": len(summary),
+        "plots": written,
+        "missing_cells": missing,
+        "markdown": text,
+    }
 
 
 def read_summary(out: str | Path) -> list[dict]:

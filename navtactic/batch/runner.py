@@ -51,8 +51,7 @@ def load_cells(paths: Iterable[str | Path]) -> tuple[dict[str, tuple[Path, Scena
     for path in paths:
         s = load_scenario(path)
         if s.name in scenarios:
-            raise NavtacticError(f"{path}: key 'name' repeats the scenario name {s.name!r} of "
-                                 f"{scenarios[s.name][0]}.")
+            raise NavtacticError(f"{path}: key 'name' repeats the scenario name {s.name!r} of {scenarios[s.name][0]}.")
         scenarios[s.name] = (Path(path), s)
         cells.extend(expand(s))
     if not scenarios:
@@ -75,12 +74,16 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
                 try:
                     _navigation_setup(task)
                 except NavtacticError as exc:
-                    raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
-                                         f"(net {task['net']}): {str(exc).rstrip('.')}.") from None
+                    raise NavtacticError(
+                        f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
+                        f"(net {task['net']}): {str(exc).rstrip('.')}."
+                    ) from None
             continue
         there = cell.evaluation.get("env")  # where a policy trained in another experiment is driven
-        for route in (task.get("overrides", {}).get("route") if task["level"] == "highway" else None,
-                      there["overrides"].get("route") if there else None):
+        for route in (
+            task.get("overrides", {}).get("route") if task["level"] == "highway" else None,
+            there["overrides"].get("route") if there else None,
+        ):
             if route is None or json.dumps(route, sort_keys=True) in routes:
                 continue
             routes.add(json.dumps(route, sort_keys=True))
@@ -89,9 +92,11 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
             try:
                 corridor_segments(route)
             except NavtacticError as exc:
-                raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
-                                     f"(net {route['net']}, from {route['from']}, to {route['to']}): "
-                                     f"{str(exc).rstrip('.')}.") from None
+                raise NavtacticError(
+                    f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.env' "
+                    f"(net {route['net']}, from {route['from']}, to {route['to']}): "
+                    f"{str(exc).rstrip('.')}."
+                ) from None
     resolved: dict[str, dict | None] = {}
     checked: set[str] = set()
     out = []
@@ -107,8 +112,10 @@ def preflight(scenarios: dict[str, tuple[Path, Scenario]], cells: list[Cell]) ->
                 resolved_config(there["scenario"], there["overrides"])
                 checked.add(json.dumps(there, sort_keys=True))
         except NavtacticError as exc:
-            raise NavtacticError(f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.policies."
-                                 f"{cell.policy}' ({cell.label}): {str(exc).rstrip('.')}.") from None
+            raise NavtacticError(
+                f"{scenarios[cell.scenario][0]}: key 'experiments.{cell.experiment}.policies."
+                f"{cell.policy}' ({cell.label}): {str(exc).rstrip('.')}."
+            ) from None
         out.append(cell if cell.train is None else replace(cell, train={**cell.train, "resolved": resolved[probe]}))
     return out
 
@@ -167,12 +174,19 @@ def resolved_training(t: dict) -> dict:
 
             opts = neat_options(job)
             shipped = shipped_config_path("navtactic.highway", "neat.cfg")
-            resolved = {"options": opts, "neat_config": _config_text(opts["neat_config"] or shipped),
-                        "env": resolved_config(t["scenario"], t["overrides"])}
+            resolved = {
+                "options": opts,
+                "neat_config": _config_text(opts["neat_config"] or shipped),
+                "env": resolved_config(t["scenario"], t["overrides"]),
+            }
         else:
             algo, hyper, overrides = resolve_algo(job)
-            resolved = {"sb3": algo.sb3, "hyper": hyper, "steps": t["steps"] or algo.steps,
-                        "env": resolved_config(t["scenario"], overrides)}
+            resolved = {
+                "sb3": algo.sb3,
+                "hyper": hyper,
+                "steps": t["steps"] or algo.steps,
+                "env": resolved_config(t["scenario"], overrides),
+            }
             if job.minutes is not None:  # only then: step-budgeted policies keep their keys
                 resolved["minutes"] = job.minutes
     return json.loads(json.dumps(resolved, sort_keys=True, default=str))
@@ -189,8 +203,10 @@ def _config_text(path) -> str:
 def _grid_split_check(spec: dict, split: dict) -> None:
     total = _grid_count(tuple(sorted(spec.items())))
     if split["train_grids"] + split["test_grids"] > total:
-        raise NavtacticError(f"a split of {split['train_grids']:,} + {split['test_grids']:,} grids is larger than "
-                             f"the {total:,} grids of this task")
+        raise NavtacticError(
+            f"a split of {split['train_grids']:,} + {split['test_grids']:,} grids is larger than "
+            f"the {total:,} grids of this task"
+        )
 
 
 @functools.lru_cache(maxsize=16)
@@ -198,8 +214,18 @@ def _grid_count(spec: tuple) -> int:
     from navtactic.grid.world import GridSpec, GridWorld
 
     s = dict(spec)
-    return len(GridWorld(GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
-                                  plus=s["plus"], reward=s["reward"])))
+    return len(
+        GridWorld(
+            GridSpec(
+                height=s["grid_size"],
+                width=s["grid_size"],
+                walls=s["walls"],
+                minus=s["minus"],
+                plus=s["plus"],
+                reward=s["reward"],
+            )
+        )
+    )
 
 
 def machine() -> dict:
@@ -231,12 +257,16 @@ def check_out_dir(out: Path, names: list[str], only: list[str] | None = None) ->
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
         raise NavtacticError(f"{path} is not a batch record of navtactic; choose another --out.") from None
     if held != sorted(names):
-        raise NavtacticError(f"output folder {out} holds the results of scenario(s) {', '.join(held)}, not "
-                             f"{', '.join(sorted(names))}; choose another --out.")
+        raise NavtacticError(
+            f"output folder {out} holds the results of scenario(s) {', '.join(held)}, not "
+            f"{', '.join(sorted(names))}; choose another --out."
+        )
     if data.get("only") != (sorted(only) if only else None):
         was = ", ".join(data["only"]) if data.get("only") else "every experiment"
-        raise NavtacticError(f"output folder {out} holds {was} of {', '.join(held)}, not "
-                             f"{', '.join(sorted(only)) if only else 'every experiment'}; choose another --out.")
+        raise NavtacticError(
+            f"output folder {out} holds {was} of {', '.join(held)}, not "
+            f"{', '.join(sorted(only)) if only else 'every experiment'}; choose another --out."
+        )
     return data
 
 
@@ -264,8 +294,11 @@ def read_cell(out: Path, key: str) -> dict | None:
     path = cell_path(out, key)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-        if (data.get("format") != FORMAT or data["cell"]["key"] != key
-                or data["sha256"] != _checksum(data["cell"], data["rows"])):
+        if (
+            data.get("format") != FORMAT
+            or data["cell"]["key"] != key
+            or data["sha256"] != _checksum(data["cell"], data["rows"])
+        ):
             return None
         return data
     except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, AttributeError):
@@ -274,8 +307,10 @@ def read_cell(out: Path, key: str) -> dict | None:
 
 def write_cell(out: Path, cell: Cell, rows: list[dict], seconds: dict) -> Path:
     c = cell.to_dict()
-    return atomic_write_json(cell_path(out, cell.key), {"format": FORMAT, "cell": c, "rows": rows,
-                                                        "seconds": seconds, "sha256": _checksum(c, rows)})
+    return atomic_write_json(
+        cell_path(out, cell.key),
+        {"format": FORMAT, "cell": c, "rows": rows, "seconds": seconds, "sha256": _checksum(c, rows)},
+    )
 
 
 # -- one cell (runs in a worker process) ----------------------------------------------------------
@@ -291,8 +326,9 @@ def run_cell(cell_data: dict, out: str, reuse: tuple[str, ...] = ()) -> dict:
         torch.set_num_threads(1)  # one cell per core; the learners scope their own settings within it
     started = time.perf_counter()
     # navigation: the Q router trains for its targets in the query itself (no Q table is saved)
-    policy_dir = (None if cell.train is None or cell.level == "navigation"
-                  else ensure_policy(cell, root, tuple(map(Path, reuse))))
+    policy_dir = (
+        None if cell.train is None or cell.level == "navigation" else ensure_policy(cell, root, tuple(map(Path, reuse)))
+    )
     trained = time.perf_counter()
     rows = evaluate_cell(cell, policy_dir)
     seconds = {"train": round(trained - started, 3), "eval": round(time.perf_counter() - trained, 3)}
@@ -340,7 +376,8 @@ def ensure_policy(cell: Cell, root: Path, reuse: tuple[Path, ...] = ()) -> Path:
             # the learner would train with defaults other than the ones its key was made from
             raise NavtacticError(
                 f"the configuration of {cell.experiment}/{cell.policy} (seed {cell.seed}) changed since this batch "
-                f"began (navtactic or a config file it reads was changed); run the same command again.")
+                f"began (navtactic or a config file it reads was changed); run the same command again."
+            )
         work = final.parent / f".{cell.train_key}.training"
         resumed = False
         if work.is_dir() and any(work.iterdir()):
@@ -353,8 +390,9 @@ def ensure_policy(cell: Cell, root: Path, reuse: tuple[Path, ...] = ()) -> Path:
             shutil.rmtree(work, ignore_errors=True)
             work.mkdir()
             train_policy(cell.train, work)
-        atomic_write_json(work / TRAINED, {"train": cell.train, "train_key": cell.train_key,
-                                           "versions": package_versions()})
+        atomic_write_json(
+            work / TRAINED, {"train": cell.train, "train_key": cell.train_key, "versions": package_versions()}
+        )
         os.replace(work, final)
     return final
 
@@ -393,12 +431,28 @@ def train_policy(t: dict, out: Path, resume: bool = False) -> None:
         from navtactic.grid.world import GridSpec
 
         s = t["spec"]
-        spec = GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
-                        plus=s["plus"], reward=s["reward"])
+        spec = GridSpec(
+            height=s["grid_size"],
+            width=s["grid_size"],
+            walls=s["walls"],
+            minus=s["minus"],
+            plus=s["plus"],
+            reward=s["reward"],
+        )
         if resume and not (out / "checkpoint.json").is_file():
             raise NavtacticError(f"{out} holds no checkpoint of {t['algo']}.")
-        fit_grid_policy(GridTrainJob(algo=t["algo"], seed=t["seed"], out=out, spec=spec, options=dict(t["options"]),
-                                     progress=False, resume=resume, **t["split"]))
+        fit_grid_policy(
+            GridTrainJob(
+                algo=t["algo"],
+                seed=t["seed"],
+                out=out,
+                spec=spec,
+                options=dict(t["options"]),
+                progress=False,
+                resume=resume,
+                **t["split"],
+            )
+        )
         return
     from navtactic.highway.train import train
 
@@ -419,9 +473,19 @@ def _highway_job(t: dict, out: Path, resume: bool = False):
 
     options = dict(t["options"])
     minutes = options.pop("minutes", None)
-    return HighwayTrainJob(algo=t["algo"], env=t["scenario"], seed=t["seed"], out=out, steps=t["steps"],
-                           minutes=minutes, options=options, overrides=dict(t["overrides"]),
-                           simulator=t["simulator"], progress=False, resume=resume)
+    return HighwayTrainJob(
+        algo=t["algo"],
+        env=t["scenario"],
+        seed=t["seed"],
+        out=out,
+        steps=t["steps"],
+        minutes=minutes,
+        options=options,
+        overrides=dict(t["overrides"]),
+        simulator=t["simulator"],
+        progress=False,
+        resume=resume,
+    )
 
 
 def evaluate_cell(cell: Cell, policy_dir: Path | None) -> list[dict]:
@@ -483,6 +547,7 @@ def _evaluate_navigation(cell: Cell) -> list[dict]:
         def plan(s: str, t: str):
             return q.route(s, t, closures)
     else:
+
         def plan(s: str, t: str):
             return exact.route(s, t, cell.algo, closures)
 
@@ -498,9 +563,20 @@ def _evaluate_navigation(cell: Cell) -> list[dict]:
         except NoRouteError:
             found, cost, edges, settled = False, None, None, None
         ratio = None if cost is None or not optimal else cost / optimal
-        rows.append({"episode": i, "from": s, "to": t, "found": found, "cost": cost, "optimal_cost": optimal,
-                     "cost_ratio": ratio, "optimal": None if ratio is None else bool(ratio <= 1 + 1e-9),
-                     "edges": edges, "settled": settled})
+        rows.append(
+            {
+                "episode": i,
+                "from": s,
+                "to": t,
+                "found": found,
+                "cost": cost,
+                "optimal_cost": optimal,
+                "cost_ratio": ratio,
+                "optimal": None if ratio is None else bool(ratio <= 1 + 1e-9),
+                "edges": edges,
+                "settled": settled,
+            }
+        )
     return rows
 
 
@@ -513,8 +589,16 @@ def _evaluate_grid(cell: Cell, policy_dir: Path | None) -> list[dict]:
 
     source = cell.train or cell.evaluation["baseline"]
     s = source["spec"]
-    world = GridWorld(GridSpec(height=s["grid_size"], width=s["grid_size"], walls=s["walls"], minus=s["minus"],
-                               plus=s["plus"], reward=s["reward"]))
+    world = GridWorld(
+        GridSpec(
+            height=s["grid_size"],
+            width=s["grid_size"],
+            walls=s["walls"],
+            minus=s["minus"],
+            plus=s["plus"],
+            reward=s["reward"],
+        )
+    )
     e = cell.evaluation
     grids = grid_sets(world, source["split"], e["split"])
     if e["episodes"] is not None and e["episodes"] < len(grids):
@@ -527,9 +611,17 @@ def _evaluate_grid(cell: Cell, policy_dir: Path | None) -> list[dict]:
 
         policy, _ = load_policy(policy_dir, level="grid")
         solved, steps = rollout(world, grids, policy.act)
-    return [{"episode": i, "grid": int(g), "solved": bool(ok), "steps": int(n), "optimal_steps": int(o),
-             "extra_steps": int(n - o) if ok else None}
-            for i, (g, ok, n, o) in enumerate(zip(grids, solved, steps, optimal, strict=True))]
+    return [
+        {
+            "episode": i,
+            "grid": int(g),
+            "solved": bool(ok),
+            "steps": int(n),
+            "optimal_steps": int(o),
+            "extra_steps": int(n - o) if ok else None,
+        }
+        for i, (g, ok, n, o) in enumerate(zip(grids, solved, steps, optimal, strict=True))
+    ]
 
 
 def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
@@ -540,8 +632,7 @@ def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
         from navtactic.highway.drivers import driver
 
         base = e["baseline"]
-        policy, env, overrides, simulator = driver(base["algo"]), base["scenario"], base["overrides"], base[
-            "simulator"]
+        policy, env, overrides, simulator = driver(base["algo"]), base["scenario"], base["overrides"], base["simulator"]
     elif "env" in e:  # trained in another experiment: this one's road, traffic and simulator, the policy's
         # own action, observation and decision frequency
         from navtactic.highway.evaluation import INTERFACE
@@ -557,13 +648,15 @@ def _evaluate_highway(cell: Cell, policy_dir: Path | None) -> list[dict]:
 
 
 # -- backends -------------------------------------------------------------------------------------
-def run_local(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None],
-              reuse: tuple[str, ...] = ()) -> None:
+def run_local(
+    cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None], reuse: tuple[str, ...] = ()
+) -> None:
     """Every cell in its own spawned process, ``workers`` at a time; ``notify(key, "started"|"done")``."""
     ctx = get_context("spawn")
     failure: BaseException | None = None
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=1,
-                             initializer=_watch_parent, initargs=(os.getpid(),)) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, max_tasks_per_child=1, initializer=_watch_parent, initargs=(os.getpid(),)
+    ) as pool:
         try:
             pending = {pool.submit(run_cell, c.to_dict(), str(out), reuse): c for c in cells}
             for c in cells[:workers]:
@@ -619,8 +712,10 @@ def _cell_error(cell: Cell, exc: BaseException) -> NavtacticError:
     first = (str(exc).strip().splitlines() or [""])[0].rstrip(".")
     what = first if isinstance(exc, NavtacticError) else f"{type(exc).__name__}: {first}"
     seed = "" if cell.seed is None else f", seed {cell.seed}"
-    return NavtacticError(f"cell {cell.label}{seed} of {cell.scenario}/{cell.experiment} failed ({what}); the "
-                          f"cells that finished are kept.")
+    return NavtacticError(
+        f"cell {cell.label}{seed} of {cell.scenario}/{cell.experiment} failed ({what}); the "
+        f"cells that finished are kept."
+    )
 
 
 def check_ray_address(address: str, timeout: float = 5.0) -> None:
@@ -637,8 +732,14 @@ def check_ray_address(address: str, timeout: float = 5.0) -> None:
         raise NavtacticError(f"the Ray address {address} does not answer.") from None
 
 
-def run_ray(cells: list[Cell], out: Path, workers: int, notify: Callable[[str, str], None],
-            address: str | None = None, reuse: tuple[str, ...] = ()) -> None:
+def run_ray(
+    cells: list[Cell],
+    out: Path,
+    workers: int,
+    notify: Callable[[str, str], None],
+    address: str | None = None,
+    reuse: tuple[str, ...] = (),
+) -> None:
     """Every cell as a Ray task (one CPU, a fresh worker process per task) on a local Ray instance of
     ``workers`` CPUs, or on the cluster at ``address``; the same cell function as the local backend."""
     try:
@@ -698,8 +799,10 @@ class BatchProgress:
         elapsed = time.perf_counter() - self.start
         left = self.total - self.done
         eta = "—" if not self.finished_now else _clock(elapsed / self.finished_now * left)
-        return (f"cells {self.done}/{self.total} done, {self.running} running, {left} left; "
-                f"elapsed {_clock(elapsed)}, estimated {eta} left")
+        return (
+            f"cells {self.done}/{self.total} done, {self.running} running, {left} left; "
+            f"elapsed {_clock(elapsed)}, estimated {eta} left"
+        )
 
     def __rich__(self):
         """What the live display draws at each refresh (so the clock moves between events)."""
@@ -738,10 +841,17 @@ def _clock(seconds: float) -> str:
 
 
 # -- the batch ------------------------------------------------------------------------------------
-def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: int = 1, backend: str = "local",
-              ray_address: str | None = None, command: list[str] | None = None,
-              progress: bool | None = None, only: list[str] | None = None,
-              reuse: list[str | Path] | None = None) -> dict:
+def run_batch(
+    paths: list[str | Path],
+    out: str | Path | None = None,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    command: list[str] | None = None,
+    progress: bool | None = None,
+    only: list[str] | None = None,
+    reuse: list[str | Path] | None = None,
+) -> dict:
     """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``, or ``runs/<name>@<experiments>``
     with ``only``): every cell not yet committed (of the experiments ``only`` names, if it names any), then
     the report; return ``{"out", "cells", "ran", "reused", "report"}``. A policy that one of the results
@@ -761,8 +871,10 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
         known = {c.experiment for c in all_cells}
         unknown = sorted(set(only) - known)
         if unknown:
-            raise NavtacticError(f"--only names experiment(s) {', '.join(unknown)}, which the scenarios do not "
-                                 f"hold; they hold {', '.join(sorted(known))}.")
+            raise NavtacticError(
+                f"--only names experiment(s) {', '.join(unknown)}, which the scenarios do not "
+                f"hold; they hold {', '.join(sorted(known))}."
+            )
         all_cells = [c for c in all_cells if c.experiment in only]
     default = "+".join(names) + ("@" + "+".join(sorted(set(only))) if only else "")
     out = Path(out) if out is not None else Path("runs") / default
@@ -772,12 +884,18 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)
     cells = unique(all_cells)
-    record = {"format": FORMAT,
-              "scenarios": {n: {"file": str(p), "scenario": s.model_dump(mode="json", by_alias=True)}
-                            for n, (p, s) in scenarios.items()},
-              "cells": [c.to_dict() for c in all_cells], "command": command or ["navtactic", "run", *map(str, paths)],
-              "versions": package_versions(), "machine": machine(), "backend": backend,
-              "only": sorted(set(only)) if only else None}
+    record = {
+        "format": FORMAT,
+        "scenarios": {
+            n: {"file": str(p), "scenario": s.model_dump(mode="json", by_alias=True)} for n, (p, s) in scenarios.items()
+        },
+        "cells": [c.to_dict() for c in all_cells],
+        "command": command or ["navtactic", "run", *map(str, paths)],
+        "versions": package_versions(),
+        "machine": machine(),
+        "backend": backend,
+        "only": sorted(set(only)) if only else None,
+    }
     if previous is not None:
         record["runs"] = previous.get("runs", 0)
     record["runs"] = record.get("runs", 0) + 1
@@ -787,10 +905,12 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     missing = [c for c in cells if read_cell(out, c.key) is None]
     for c in missing:  # a corrupt file is redone, never read
         cell_path(out, c.key).unlink(missing_ok=True)
-    labels = {c.key: f"{c.scenario}/{c.experiment} {c.label}" + ("" if c.seed is None else f" seed {c.seed}")
-              for c in cells}
-    bar = BatchProgress(len(cells), len(cells) - len(missing),
-                        sys.stderr.isatty() if progress is None else progress, labels)
+    labels = {
+        c.key: f"{c.scenario}/{c.experiment} {c.label}" + ("" if c.seed is None else f" seed {c.seed}") for c in cells
+    }
+    bar = BatchProgress(
+        len(cells), len(cells) - len(missing), sys.stderr.isatty() if progress is None else progress, labels
+    )
     try:
         if missing:
             if backend == "ray":
@@ -800,8 +920,13 @@ def run_batch(paths: list[str | Path], out: str | Path | None = None, workers: i
     finally:
         bar.close()
     report = build_report(out)
-    return {"out": str(out), "cells": len(cells), "ran": len(missing), "reused": len(cells) - len(missing),
-            "report": report}
+    return {
+        "out": str(out),
+        "cells": len(cells),
+        "ran": len(missing),
+        "reused": len(cells) - len(missing),
+        "report": report,
+    }
 
 
 def read_batch(out: str | Path) -> dict:
@@ -814,8 +939,11 @@ def read_batch(out: str | Path) -> dict:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError):
         data = None
-    if not isinstance(data, dict) or not isinstance(data.get("cells"), list) or not isinstance(
-            data.get("scenarios"), dict):
+    if (
+        not isinstance(data, dict)
+        or not isinstance(data.get("cells"), list)
+        or not isinstance(data.get("scenarios"), dict)
+    ):
         raise NavtacticError(f"{path} is not a batch record of navtactic.")
     return data
 

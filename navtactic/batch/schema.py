@@ -62,11 +62,25 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from navtactic.batch.anchors import ANCHORS
 from navtactic.errors import NavtacticError
 
-GRID_ALGOS = {"dqn": "updates", "dqn-thesis": "epochs", "neat": "generations", "neat-thesis": "generations",
-              "hyperneat": "generations", "astar": None}
+GRID_ALGOS = {
+    "dqn": "updates",
+    "dqn-thesis": "epochs",
+    "neat": "generations",
+    "neat-thesis": "generations",
+    "hyperneat": "generations",
+    "astar": None,
+}
 """Grid policies and the option their ``budget`` sets (``astar``: the A* oracle, nothing to train)."""
-HIGHWAY_ALGOS = {"sac": "steps", "td3": "steps", "ppo": "steps", "dqn": "steps", "dqn-meta": "steps",
-                 "neat": "generations", "idm": None, "lane": None}
+HIGHWAY_ALGOS = {
+    "sac": "steps",
+    "td3": "steps",
+    "ppo": "steps",
+    "dqn": "steps",
+    "dqn-meta": "steps",
+    "neat": "generations",
+    "idm": None,
+    "lane": None,
+}
 """Highway policies and what their ``budget`` counts (``idm``, ``lane``: baselines, nothing to train)."""
 NAVIGATION_ALGOS = {"astar": None, "alt": None, "dijkstra": None, "qlearning": "epochs"}
 """Navigation routers: exact searches (nothing to train) and the thesis's tabular Q-learning router
@@ -274,8 +288,9 @@ class NavigationExperiment(_Experiment):
     ALGOS: ClassVar[dict] = NAVIGATION_ALGOS
 
 
-Experiment = Annotated[GridExperiment | HighwayExperiment | CorridorExperiment | NavigationExperiment,
-                       Field(discriminator="level")]
+Experiment = Annotated[
+    GridExperiment | HighwayExperiment | CorridorExperiment | NavigationExperiment, Field(discriminator="level")
+]
 LEVELS = ("grid", "highway", "corridor", "navigation")
 
 
@@ -284,8 +299,7 @@ class Scenario(Strict):
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)]
     description: str = ""
-    experiments: dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")], Experiment] = Field(
-        min_length=1)
+    experiments: dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")], Experiment] = Field(min_length=1)
 
 
 def _loc(loc: tuple) -> str:
@@ -339,14 +353,19 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
             if first == "from":
                 first = "from_"
             if first not in env_fields:
-                fail(f"{base}.sweep.{key}", f"sweeps a key the {exp.level} env does not have; keys: "
-                     f"{', '.join(sorted(k.rstrip('_') for k in env_fields))}")
+                fail(
+                    f"{base}.sweep.{key}",
+                    f"sweeps a key the {exp.level} env does not have; keys: "
+                    f"{', '.join(sorted(k.rstrip('_') for k in env_fields))}",
+                )
         object.__setattr__(exp, "sweep", exp_sweep)
         for pname, p in exp.policies.items():
             pkey = f"{base}.policies.{pname}"
             if p.algo not in exp.ALGOS:
-                fail(f"{pkey}.algo", f"names an unknown {exp.level} policy {p.algo!r}; expected one of "
-                     f"{', '.join(exp.ALGOS)}")
+                fail(
+                    f"{pkey}.algo",
+                    f"names an unknown {exp.level} policy {p.algo!r}; expected one of {', '.join(exp.ALGOS)}",
+                )
             if p.algo in BASELINES:
                 for field in ("budget", "options", "neat", "sweep"):
                     if getattr(p, field):
@@ -356,25 +375,34 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
             if p.anchor is not None and p.anchor not in ANCHORS:
                 fail(f"{pkey}.anchor", f"names an unknown anchor {p.anchor!r}; expected one of {', '.join(ANCHORS)}")
             if exp.level == "navigation" and set(p.options) - QLEARNING_OPTIONS:
-                fail(f"{pkey}.options", f"holds {', '.join(sorted(set(p.options) - QLEARNING_OPTIONS))}, which "
-                     f"qlearning does not take; it takes {', '.join(sorted(QLEARNING_OPTIONS))}")
+                fail(
+                    f"{pkey}.options",
+                    f"holds {', '.join(sorted(set(p.options) - QLEARNING_OPTIONS))}, which "
+                    f"qlearning does not take; it takes {', '.join(sorted(QLEARNING_OPTIONS))}",
+                )
             if p.neat and "neat" not in p.algo:
                 fail(f"{pkey}.neat", f"holds neat-python values, which only neat learners take, not {p.algo}")
             try:
-                pol_sweep = flatten_sweep(p.sweep, SWEEP_SECTIONS["policy"],
-                                          "a policy sweeps options.KEY, neat.KEY or budget")
+                pol_sweep = flatten_sweep(
+                    p.sweep, SWEEP_SECTIONS["policy"], "a policy sweeps options.KEY, neat.KEY or budget"
+                )
             except SweepKeyError as e:
                 fail(f"{pkey}.sweep.{e.sub}".rstrip("."), e.message)
             if "workers" in p.options or "options.workers" in pol_sweep:
-                fail(f"{pkey}.options.workers", "is not an option of a batch: each cell runs in one process, and "
-                     "navtactic run --workers runs cells side by side")
+                fail(
+                    f"{pkey}.options.workers",
+                    "is not an option of a batch: each cell runs in one process, and "
+                    "navtactic run --workers runs cells side by side",
+                )
             for key, values in pol_sweep.items():
-                if key == "budget" and not all(isinstance(v, int) and not isinstance(v, bool) and v > 0
-                                               for v in sweep_values(values)):
+                if key == "budget" and not all(
+                    isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in sweep_values(values)
+                ):
                     fail(f"{pkey}.sweep.budget", "takes positive whole numbers")
             object.__setattr__(p, "sweep", pol_sweep)
             runs = math.prod(len(sweep_values(v)) for v in {**exp_sweep, **pol_sweep}.values()) * (
-                1 if p.algo in BASELINES else len(p.seeds or exp.seeds))
+                1 if p.algo in BASELINES else len(p.seeds or exp.seeds)
+            )
             if runs > MAX_RUNS:
                 fail(pkey, f"expands into {runs:,} runs, more than the {MAX_RUNS:,} a batch takes")
     return scenario
@@ -385,27 +413,41 @@ def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callab
     of the same algo, which this policy does not configure again."""
     t = p.trained_in
     if exp.level not in ("highway", "corridor"):
-        fail(key, f"evaluates a policy trained elsewhere, which {exp.level} experiments do not; highway and "
-             "corridor experiments do")
+        fail(
+            key,
+            f"evaluates a policy trained elsewhere, which {exp.level} experiments do not; highway and "
+            "corridor experiments do",
+        )
     for field in ("budget", "options", "neat", "sweep", "seeds"):
         if getattr(p, field):
-            fail(f"{key.rsplit('.', 1)[0]}.{field}", f"is not taken with trained_in: the policy is trained by "
-                 f"experiments.{t.experiment}.policies.{t.policy}")
+            fail(
+                f"{key.rsplit('.', 1)[0]}.{field}",
+                f"is not taken with trained_in: the policy is trained by "
+                f"experiments.{t.experiment}.policies.{t.policy}",
+            )
     source_exp = scenario.experiments.get(t.experiment)
     if source_exp is None:
-        fail(f"{key}.experiment", f"names an experiment {t.experiment!r} the scenario does not hold; it holds "
-             f"{', '.join(scenario.experiments)}")
+        fail(
+            f"{key}.experiment",
+            f"names an experiment {t.experiment!r} the scenario does not hold; it holds "
+            f"{', '.join(scenario.experiments)}",
+        )
     if source_exp.level not in ("highway", "corridor"):
         fail(f"{key}.experiment", f"names a {source_exp.level} experiment; a highway or corridor one was expected")
     source = source_exp.policies.get(t.policy)
     if source is None:
-        fail(f"{key}.policy", f"names a policy {t.policy!r} that experiments.{t.experiment} does not hold; it holds "
-             f"{', '.join(source_exp.policies)}")
+        fail(
+            f"{key}.policy",
+            f"names a policy {t.policy!r} that experiments.{t.experiment} does not hold; it holds "
+            f"{', '.join(source_exp.policies)}",
+        )
     if source.algo in BASELINES or source.trained_in is not None:
         fail(f"{key}.policy", f"names {t.policy!r}, which trains nothing there")
     if source.algo != p.algo:
-        fail(f"{key.rsplit('.', 1)[0]}.algo", f"is {p.algo!r}, but experiments.{t.experiment}.policies.{t.policy} "
-             f"trains {source.algo!r}")
+        fail(
+            f"{key.rsplit('.', 1)[0]}.algo",
+            f"is {p.algo!r}, but experiments.{t.experiment}.policies.{t.policy} trains {source.algo!r}",
+        )
 
 
 def parse_scenario(data: Any, path: Path | str = "<scenario>") -> Scenario:

@@ -43,5 +43,10 @@ def step_throughput(seconds: float = 3.0, batch: int = 4096, seed: int = 0) -> d
     rng = np.random.default_rng(seed)
     batched = _batched(seconds, batch, rng)
     gym_rate = _gym(seconds, rng)
-    return {"batched_steps_per_s": batched, "gym_steps_per_s": gym_rate, "ratio": batched / gym_rate,
-            "batch": batch, "seconds": seconds}
+    return {
+        "batched_steps_per_s": batched,
+        "gym_steps_per_s": gym_rate,
+        "ratio": batched / gym_rate,
+        "batch": batch,
+        "seconds": seconds,
+    }

@@ -120,8 +120,16 @@ class QNet(nn.Module):
     :class:`EgoView` in front; ``view='both'`` feeds the egocentric and the flat values side by side.
     """
 
-    def __init__(self, inputs: int, hidden: list[int], outputs: int = 4, view: str = "flat",
-                 grid: tuple[int, int] = (6, 6), init: str = "xavier", border: bool = True) -> None:
+    def __init__(
+        self,
+        inputs: int,
+        hidden: list[int],
+        outputs: int = 4,
+        view: str = "flat",
+        grid: tuple[int, int] = (6, 6),
+        init: str = "xavier",
+        border: bool = True,
+    ) -> None:
         super().__init__()
         layers: list[nn.Module] = [] if border else [ItemsOnly(GridSpec(height=grid[0], width=grid[1]))]
         if view in ("ego", "both"):
@@ -145,9 +153,14 @@ class QNet(nn.Module):
 
 def build_net(spec: GridSpec, config: dict) -> QNet:
     """The Q-network a config describes, for a grid spec (one place for training and loading)."""
-    return QNet(spec.obs_size, list(config.get("hidden", [150, 200])), view=config.get("view", "flat"),
-                grid=(spec.height, spec.width), init=config.get("init", "xavier"),
-                border=config.get("border", True))  # policies saved before the option saw the border
+    return QNet(
+        spec.obs_size,
+        list(config.get("hidden", [150, 200])),
+        view=config.get("view", "flat"),
+        grid=(spec.height, spec.width),
+        init=config.get("init", "xavier"),
+        border=config.get("border", True),
+    )  # policies saved before the option saw the border
 
 
 class QPolicy:
@@ -188,8 +201,10 @@ def load(directory: Path, sidecar: dict) -> QPolicy:
         state = torch.load(path, map_location="cpu", weights_only=True)
         net.load_state_dict(state)
     except Exception as exc:  # torch raises many types for foreign or corrupt files
-        raise NavtacticError(f"{path} is not a DQN state_dict for a {spec.height}x{spec.width} grid "
-                             f"with hidden layers {config.get('hidden')} ({exc.__class__.__name__}).") from None
+        raise NavtacticError(
+            f"{path} is not a DQN state_dict for a {spec.height}x{spec.width} grid "
+            f"with hidden layers {config.get('hidden')} ({exc.__class__.__name__})."
+        ) from None
     net.eval()
     return QPolicy(sidecar["kind"], spec, config, net)
 
@@ -211,8 +226,9 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
             raise NavtacticError(f"{algo} option {key} takes true or false, not {value!r}.")
         if isinstance(default, str) and not isinstance(value, str):
             raise NavtacticError(f"{algo} option {key} takes a word, not {value!r}.")
-        if isinstance(default, list) and (not isinstance(value, list) or not value
-                                          or not all(isinstance(v, int) and v > 0 for v in value)):
+        if isinstance(default, list) and (
+            not isinstance(value, list) or not value or not all(isinstance(v, int) and v > 0 for v in value)
+        ):
             raise NavtacticError(f"{algo} option {key} takes a list of positive whole numbers, not {value!r}.")
     config = {**defaults, **options}
     for key, value in config.items():
@@ -221,8 +237,13 @@ def _config(defaults: dict, options: dict, algo: str) -> dict:
     for key in ("updates", "batch", "envs", "target_every", "eval_every", "epochs", "max_repeats", "curve_every"):
         if key in config and config[key] < 1:
             raise NavtacticError(f"{algo} option {key} must be at least 1, not {config[key]}.")
-    for key, allowed in (("loss", LOSSES), ("epsilon_decay", ("grid", "step")), ("view", ("flat", "ego", "both")),
-                         ("init", ("xavier", "torch")), ("order", ("shuffled", "enumeration"))):
+    for key, allowed in (
+        ("loss", LOSSES),
+        ("epsilon_decay", ("grid", "step")),
+        ("view", ("flat", "ego", "both")),
+        ("init", ("xavier", "torch")),
+        ("order", ("shuffled", "enumeration")),
+    ):
         if key in config and config[key] not in allowed:
             raise NavtacticError(f"{algo} option {key} takes one of {', '.join(allowed)}, not {config[key]!r}.")
     if config["optimizer"] not in OPTIMIZERS:
@@ -295,8 +316,11 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
 def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
     """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
     net = build_net(world.spec, cfg)
-    opt = (TinyDnnFit(net.parameters(), cfg["optimizer"], cfg["lr"]) if cfg["fit_reset"]
-           else _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"]))
+    opt = (
+        TinyDnnFit(net.parameters(), cfg["optimizer"], cfg["lr"])
+        if cfg["fit_reset"]
+        else _optimizer(cfg["optimizer"], net.parameters(), cfg["lr"])
+    )
     loss_fn = nn.MSELoss()  # tiny-dnn's mse: mean over the 4 outputs
     policy = QPolicy("dqn-thesis", world.spec, cfg, net)
     gamma, eps = cfg["gamma"], cfg["epsilon_start"]
@@ -317,7 +341,8 @@ def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, tr
                         else:
                             action = int(qval.argmax())
                         new, reward, term, trunc, hit_plus = world.step(  # steps 3-5
-                            np.array([g]), np.array([pos]), np.array([action]), np.array([steps]))
+                            np.array([g]), np.array([pos]), np.array([action]), np.array([steps])
+                        )
                         pos, steps, r = int(new[0]), steps + 1, float(reward[0])
                         state1 = torch.from_numpy(world.observe(np.array([g]), np.array([pos])))
                         if term[0]:  # step 7: terminal rewards are the update itself
@@ -347,13 +372,19 @@ def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, tr
                 status = None
                 if seen % cfg["curve_every"] == 0 or seen == total:
                     rate = evaluate(world, test, policy.act).solved_rate
-                    curve.append({"grids_seen": seen, "solved_rate": rate,
-                                  "mse": float(np.mean(losses[-2000:])), "epsilon": eps})
+                    curve.append(
+                        {"grids_seen": seen, "solved_rate": rate, "mse": float(np.mean(losses[-2000:])), "epsilon": eps}
+                    )
                     status = f"test {format_rate(rate, 1)}"
                 bar.advance(status)
     net.eval()
-    info = {"train_seconds": time.perf_counter() - start, "curve": curve, "sgd_steps": len(losses),
-            "unsolved_in_training": unsolved_train, "mse_mean": float(np.mean(losses))}
+    info = {
+        "train_seconds": time.perf_counter() - start,
+        "curve": curve,
+        "sgd_steps": len(losses),
+        "unsolved_in_training": unsolved_train,
+        "mse_mean": float(np.mean(losses)),
+    }
     return policy, info
 
 
@@ -379,12 +410,12 @@ class _Replay:
     def add(self, states: np.ndarray) -> None:
         new = np.unique(states[~self.seen[states]])
         self.seen[new] = True
-        self.states[self.size:self.size + len(new)] = new
+        self.states[self.size : self.size + len(new)] = new
         self.size += len(new)
 
     def reprioritise(self, bellman_error: np.ndarray) -> None:
         """Priorities from the Bellman error ``(len(world), 4)`` of the current target table."""
-        err = bellman_error[self.states[:self.size]].max(axis=1)
+        err = bellman_error[self.states[: self.size]].max(axis=1)
         self._cdf = np.cumsum((err + 1e-2) ** self.alpha)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -396,7 +427,7 @@ class _Replay:
 @torch.no_grad()
 def _q_table(net: QNet, all_obs: torch.Tensor, chunk: int = 16384) -> np.ndarray:
     """Q-values of every grid (every state of the task) under ``net``."""
-    return torch.cat([net(all_obs[i:i + chunk]) for i in range(0, len(all_obs), chunk)]).numpy()
+    return torch.cat([net(all_obs[i : i + chunk]) for i in range(0, len(all_obs), chunk)]).numpy()
 
 
 def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
@@ -406,8 +437,10 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     time it is refreshed), so a Bellman target costs two table look-ups instead of network passes.
     """
     if world.spec.reward != "thesis":
-        raise NavtacticError("dqn learns the thesis reward only (the 'steps' reward depends on the step count, "
-                             "which is not part of the state); use dqn-thesis for it.")
+        raise NavtacticError(
+            "dqn learns the thesis reward only (the 'steps' reward depends on the step count, "
+            "which is not part of the state); use dqn-thesis for it."
+        )
     cfg = _config(FAST_DEFAULTS, job.options, "dqn")
     # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
     # and sampling from a numpy Generator
@@ -447,8 +480,10 @@ def _train_dqn(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train
     q_target = _q_table(net, all_obs)
     with TrainingProgress(job.progress, "dqn", updates) as bar:
         for k in range(updates):
-            eps = max(cfg["epsilon_floor"],
-                      cfg["epsilon_start"] - (cfg["epsilon_start"] - cfg["epsilon_floor"]) * k / eps_span)
+            eps = max(
+                cfg["epsilon_floor"],
+                cfg["epsilon_start"] - (cfg["epsilon_start"] - cfg["epsilon_floor"]) * k / eps_span,
+            )
             for _ in range(cfg["env_steps_per_update"]):  # play ε-greedily on the target table
                 replay.add(env)
                 actions = np.where(rng.random(n_env) < eps, rng.integers(4, size=n_env), q_target[env].argmax(1))
@@ -470,14 +505,25 @@ def _train_dqn(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train
             status = None
             if done_updates % cfg["eval_every"] == 0 or done_updates == updates:
                 rate = evaluate(world, test, policy.act).solved_rate
-                curve.append({"grids_seen": done_updates, "x_label": "gradient updates", "solved_rate": rate,
-                              "loss": float(loss.detach()), "epsilon": eps,
-                              "seconds": time.perf_counter() - start})
+                curve.append(
+                    {
+                        "grids_seen": done_updates,
+                        "x_label": "gradient updates",
+                        "solved_rate": rate,
+                        "loss": float(loss.detach()),
+                        "epsilon": eps,
+                        "seconds": time.perf_counter() - start,
+                    }
+                )
                 status = f"test {format_rate(rate, 2)}"
             bar.advance(status)
             if time.perf_counter() > deadline:
                 break
     net.eval()
-    info = {"train_seconds": time.perf_counter() - start, "curve": curve, "updates": done_updates,
-            "states_visited": replay.size}
+    info = {
+        "train_seconds": time.perf_counter() - start,
+        "curve": curve,
+        "updates": done_updates,
+        "states_visited": replay.size,
+    }
     return policy, info

@@ -28,8 +28,9 @@ class GridEnv(gym.Env):
 
     metadata = {"render_modes": ["ansi"]}
 
-    def __init__(self, spec: GridSpec | None = None, grids: np.ndarray | None = None,
-                 render_mode: str | None = None) -> None:
+    def __init__(
+        self, spec: GridSpec | None = None, grids: np.ndarray | None = None, render_mode: str | None = None
+    ) -> None:
         self.world = shared_world(spec or GridSpec())
         self.grids = np.arange(len(self.world)) if grids is None else np.asarray(grids, dtype=np.int64)
         if len(self.grids) == 0 or self.grids.min() < 0 or self.grids.max() >= len(self.world):

@@ -68,28 +68,40 @@ class Substrate:
     threshold: float = THRESHOLD
 
     @classmethod
-    def of(cls, encoding: Encoding, hidden: int = 0, activation: str = "sigmoid", query: str = QUERY,
-           threshold: float = THRESHOLD) -> Substrate:
+    def of(
+        cls,
+        encoding: Encoding,
+        hidden: int = 0,
+        activation: str = "sigmoid",
+        query: str = QUERY,
+        threshold: float = THRESHOLD,
+    ) -> Substrate:
         """The substrate of an encoding of the grid, with a ``hidden`` x ``hidden`` sheet (0: none), the CPPN
         queried with ``query``'s inputs and outputs expressed above ``threshold``."""
         s = encoding.world.spec
         side = max(s.height, s.width)
         if isinstance(hidden, bool) or not isinstance(hidden, int) or not 0 <= hidden <= side + 1:
-            raise NavtacticError(f"substrate_hidden must be a whole number from 0 to {side + 1} (a sheet no larger "
-                                 f"than the {s.height}x{s.width} grid's view), not {hidden!r}.")
+            raise NavtacticError(
+                f"substrate_hidden must be a whole number from 0 to {side + 1} (a sheet no larger "
+                f"than the {s.height}x{s.width} grid's view), not {hidden!r}."
+            )
         if activation not in ACTIVATIONS:
-            raise NavtacticError(f"hidden_activation {activation!r} is not an activation; choose from "
-                                 f"{', '.join(sorted(ACTIVATIONS))}.")
+            raise NavtacticError(
+                f"hidden_activation {activation!r} is not an activation; choose from {', '.join(sorted(ACTIVATIONS))}."
+            )
         if query not in QUERIES:
             raise NavtacticError(f"cppn_query {query!r} is not a CPPN query; choose from {', '.join(QUERIES)}.")
         if isinstance(threshold, bool) or not isinstance(threshold, int | float) or not 0 <= threshold < 1:
-            raise NavtacticError(f"express_threshold must be a number from 0 up to (not including) 1, the "
-                                 f"magnitude of a CPPN output in [-1, 1] below which no link is expressed, not "
-                                 f"{threshold!r}.")
+            raise NavtacticError(
+                f"express_threshold must be a number from 0 up to (not including) 1, the "
+                f"magnitude of a CPPN output in [-1, 1] below which no link is expressed, not "
+                f"{threshold!r}."
+            )
         if encoding.name == "ego":
             reach = Encoding.EGO_REACH
-            offsets = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1)
-                       if (dr, dc) != (0, 0)]
+            offsets = [
+                (dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1) if (dr, dc) != (0, 0)
+            ]
             layers = ("wall", "minus", "plus")
             pos = [(dc / reach, dr / reach) for dr, dc in offsets]
         elif encoding.name in ("thesis", "items"):  # the whole grid, border included
@@ -97,12 +109,16 @@ class Substrate:
             pos = [(_unit(c % s.width, s.width - 1), _unit(c // s.width, s.height - 1)) for c in range(s.cells)]
         else:  # compact: one value per inner cell
             layers = ("cell",)
-            pos = [(_unit(c % s.width - 1, s.width - 3), _unit(c // s.width - 1, s.height - 3))
-                   for c in encoding.inner.tolist()]
+            pos = [
+                (_unit(c % s.width - 1, s.width - 3), _unit(c // s.width - 1, s.height - 3))
+                for c in encoding.inner.tolist()
+            ]
         inputs = np.array([(k, x, y) for k in range(len(layers)) for x, y in pos], dtype=float)
         if len(inputs) != encoding.num_inputs:
-            raise NavtacticError(f"the substrate has {len(inputs)} inputs, but the {encoding.name} encoding of this "
-                                 f"grid has {encoding.num_inputs}.")
+            raise NavtacticError(
+                f"the substrate has {len(inputs)} inputs, but the {encoding.name} encoding of this "
+                f"grid has {encoding.num_inputs}."
+            )
         grid = _unit(np.arange(hidden, dtype=float), hidden - 1)
         sheet = np.array([(x, y) for y in grid for x in grid], dtype=float).reshape(-1, 2)
         return cls(layers, inputs, sheet, activation, query, float(threshold))
@@ -149,8 +165,7 @@ class Substrate:
         if self.query == "offset":  # x2 - x1, y2 - y1 and the distance, before the constant
             delta = rows[:, 2:4] - rows[:, 0:2]
             rows = np.column_stack([rows[:, :4], delta, np.hypot(delta[:, 0], delta[:, 1]), rows[:, 4]])
-        cached = self._queries = (rows, np.array(group), np.array(src, dtype=np.int64),
-                                  np.array(dst, dtype=np.int64))
+        cached = self._queries = (rows, np.array(group), np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64))
         return cached
 
     def paint(self, cppn: CompiledNet) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray]:
@@ -173,19 +188,27 @@ class Substrate:
     def genome_dict(self, cppn: CompiledNet, fitness: float | None = None) -> dict:
         """The painted network as a genome dict (``genome.json``), so it loads and plays like a NEAT policy."""
         nodes, src, dst, w = self.paint(cppn)
-        return {"key": 0, "fitness": fitness,
-                "nodes": [{"key": k, "bias": b, "response": r, "activation": a, "aggregation": g,
-                           "time_constant": 1.0} for k, (b, r, a, g) in nodes.items()],
-                "connections": [{"in": a, "out": b, "weight": x, "enabled": True, "innovation": 0}
-                                for a, b, x in zip(src.tolist(), dst.tolist(), w.tolist(), strict=True)],
-                "num_inputs": len(self.inputs)}
+        return {
+            "key": 0,
+            "fitness": fitness,
+            "nodes": [
+                {"key": k, "bias": b, "response": r, "activation": a, "aggregation": g, "time_constant": 1.0}
+                for k, (b, r, a, g) in nodes.items()
+            ],
+            "connections": [
+                {"in": a, "out": b, "weight": x, "enabled": True, "innovation": 0}
+                for a, b, x in zip(src.tolist(), dst.tolist(), w.tolist(), strict=True)
+            ],
+            "num_inputs": len(self.inputs),
+        }
 
 
 class HyperNeatTask(GridNeatTask):
     """The grid's NEAT task on the networks that the CPPNs paint (the core evolves and compiles CPPNs)."""
 
-    def __init__(self, encoding: Encoding, train_idx, test_idx, seed: int, train_sample: int, workers: int,
-                 substrate: Substrate) -> None:
+    def __init__(
+        self, encoding: Encoding, train_idx, test_idx, seed: int, train_sample: int, workers: int, substrate: Substrate
+    ) -> None:
         super().__init__(encoding, train_idx, test_idx, seed, train_sample, workers)
         self.substrate = substrate
         self.num_inputs, self.num_outputs = substrate.cppn_inputs, substrate.cppn_outputs
@@ -197,4 +220,3 @@ class HyperNeatTask(GridNeatTask):
         painted, links = self.substrate.network(net)
         full, row = super().judge(painted, generation, fitness)
         return full, {**row, "substrate_links": links}
-

@@ -52,8 +52,9 @@ def check_out_dir(out: Path, resume: bool) -> None:
     if out.exists() and not out.is_dir():
         raise NavtacticError(f"output path {out} exists and is not a directory.")
     if out.is_dir() and any(out.iterdir()) and not (out / SIDECAR).exists() and not resume:
-        raise NavtacticError(f"output directory {out} is not empty and holds no navtactic policy; "
-                             f"choose another --out.")
+        raise NavtacticError(
+            f"output directory {out} is not empty and holds no navtactic policy; choose another --out."
+        )
 
 
 def split_of(world: GridWorld, config: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -82,13 +83,19 @@ def plot_curve(curve: list[dict], path: Path, title: str, reference: tuple[float
 
     x = [row["grids_seen"] for row in curve]
     fig, ax = plt.subplots(figsize=(7, 4))
-    tested = [(xi, 100 * row["solved_rate"]) for xi, row in zip(x, curve, strict=True)
-              if row["solved_rate"] is not None]
+    tested = [
+        (xi, 100 * row["solved_rate"]) for xi, row in zip(x, curve, strict=True) if row["solved_rate"] is not None
+    ]
     if tested:
         ax.plot(*zip(*tested, strict=True), color="tab:blue", label="result value (test)")
     if reference is not None:
-        ax.axhline(100 * reference[0], color="tab:gray", linestyle="--", linewidth=1,
-                   label=f"{reference[1]}: {100 * reference[0]:.2f}%")
+        ax.axhline(
+            100 * reference[0],
+            color="tab:gray",
+            linestyle="--",
+            linewidth=1,
+            label=f"{reference[1]}: {100 * reference[0]:.2f}%",
+        )
     ax.set_xlabel(curve[0].get("x_label", "training grids seen") if curve else "")
     ax.set_ylabel("result value in %")
     ax.set_ylim(0, 100)
@@ -156,18 +163,37 @@ def fit_grid_policy(job: GridTrainJob) -> tuple[Policy, dict]:
     policy, info = trainer(job, world, train, test)
     train_seconds = info.pop("train_seconds", time.perf_counter() - start)
     curve = info.pop("curve", [])
-    metrics = {name: evaluate(world, idx, policy.act).to_dict()
-               for name, idx in (("train", train), ("test", test), ("all", np.arange(len(world))))}
+    metrics = {
+        name: evaluate(world, idx, policy.act).to_dict()
+        for name, idx in (("train", train), ("test", test), ("all", np.arange(len(world))))
+    }
     job.out.mkdir(parents=True, exist_ok=True)
     policy.save(job.out)
     write_curve_csv(curve, job.out / "curve.csv")
     if curve:
         plot_curve(curve, job.out / "training.png", f"{job.algo}, seed {job.seed}", final_result(job.algo))
-    summary = {"algo": job.algo, "seed": job.seed, "out": str(job.out), "train_seconds": round(train_seconds, 3),
-               **info, "metrics": metrics}
-    write_sidecar(job.out, kind=policy.kind, config=policy_config(policy), seed=job.seed, metrics=metrics,
-                  extra={"level": "grid", "grid_spec": job.spec.to_dict(), "split": job.split_config(),
-                         "train_seconds": summary["train_seconds"], "info": info})
+    summary = {
+        "algo": job.algo,
+        "seed": job.seed,
+        "out": str(job.out),
+        "train_seconds": round(train_seconds, 3),
+        **info,
+        "metrics": metrics,
+    }
+    write_sidecar(
+        job.out,
+        kind=policy.kind,
+        config=policy_config(policy),
+        seed=job.seed,
+        metrics=metrics,
+        extra={
+            "level": "grid",
+            "grid_spec": job.spec.to_dict(),
+            "split": job.split_config(),
+            "train_seconds": summary["train_seconds"],
+            "info": info,
+        },
+    )
     return policy, summary
 
 

@@ -78,11 +78,14 @@ def format_table(rows: dict[str, GridMetrics]) -> str:
     """Metrics of several grid sets side by side in the layout of Table 4.13 (markdown)."""
     names = list(rows)
     lines = ["| | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    fields = [("Grids", lambda m: f"{m.grids:,}"), ("Unsolved grids", lambda m: f"{m.unsolved:,}"),
-              ("Result value", lambda m: format_rate(m.solved_rate)),
-              ("Times more steps", lambda m: f"{m.times_more_steps:,}"),
-              ("Difference steps", lambda m: f"{m.difference_steps:,}"),
-              ("Optimal steps", lambda m: format_rate(m.optimal_rate))]
+    fields = [
+        ("Grids", lambda m: f"{m.grids:,}"),
+        ("Unsolved grids", lambda m: f"{m.unsolved:,}"),
+        ("Result value", lambda m: format_rate(m.solved_rate)),
+        ("Times more steps", lambda m: f"{m.times_more_steps:,}"),
+        ("Difference steps", lambda m: f"{m.difference_steps:,}"),
+        ("Optimal steps", lambda m: format_rate(m.optimal_rate)),
+    ]
     for label, fmt in fields:
         lines.append(f"| {label} | " + " | ".join(fmt(rows[n]) for n in names) + " |")
     return "\n".join(lines)

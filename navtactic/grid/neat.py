@@ -43,9 +43,17 @@ OPTIONS = {**CORE_OPTIONS, "encoding": "items", "train_sample": 0}
 ALGOS = {
     "neat": {"shipped_config": "fast.cfg", "options": {"encoding": "ego", "train_sample": 1500}},
     "neat-thesis": {"shipped_config": "thesis.cfg", "options": {}},
-    "hyperneat": {"shipped_config": "hyperneat.cfg",
-                  "options": {"encoding": "ego", "train_sample": 1500, "substrate_hidden": 0,
-                              "hidden_activation": "sigmoid", "cppn_query": "offset", "express_threshold": 0.2}},
+    "hyperneat": {
+        "shipped_config": "hyperneat.cfg",
+        "options": {
+            "encoding": "ego",
+            "train_sample": 1500,
+            "substrate_hidden": 0,
+            "hidden_activation": "sigmoid",
+            "cppn_query": "offset",
+            "express_threshold": 0.2,
+        },
+    },
 }
 """Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults (keys
 beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)."""
@@ -55,8 +63,15 @@ beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)
 class NeatPolicy:
     """A NEAT genome as a grid policy: argmax of the network's four outputs."""
 
-    def __init__(self, kind: str, spec: GridSpec, genome: dict, encoding: str, config: dict | None = None,
-                 cppn: dict | None = None) -> None:
+    def __init__(
+        self,
+        kind: str,
+        spec: GridSpec,
+        genome: dict,
+        encoding: str,
+        config: dict | None = None,
+        cppn: dict | None = None,
+    ) -> None:
         self.kind, self.spec, self.genome, self.encoding_name = kind, spec, genome, encoding
         self.config = dict(config or {})
         self.cppn = cppn
@@ -77,8 +92,9 @@ class NeatPolicy:
         directory = Path(directory)
         genome_io.save_genome_file(directory / GENOME, self.genome, self.net.num_inputs, self.encoding_name)
         if self.cppn is not None:
-            genome_io.save_genome_file(directory / CPPN, self.cppn, self.cppn["num_inputs"], "cppn",
-                                       self.cppn["num_outputs"])
+            genome_io.save_genome_file(
+                directory / CPPN, self.cppn, self.cppn["num_inputs"], "cppn", self.cppn["num_outputs"]
+            )
         from navtactic.learn.neat.report import write_network_reports
 
         write_network_reports(self.genome, self.net.num_inputs, directory)
@@ -152,9 +168,17 @@ def resolve_options(algo: str, options: dict) -> dict:
     if opts["neat_config"] is not None:  # a path; kept as text so checkpoints and sidecars are JSON
         opts["neat_config"] = str(opts["neat_config"])
     # named as the user gives them: flags (--checkpoint-every) or --set keys (train_sample)
-    check_whole_numbers(opts, {"generations": "--generations", "checkpoint_every": "--checkpoint-every",
-                               "workers": "--workers", "weights_first": "--weights-first",
-                               "train_sample": "train_sample"}, at_least_zero=("weights_first", "train_sample"))
+    check_whole_numbers(
+        opts,
+        {
+            "generations": "--generations",
+            "checkpoint_every": "--checkpoint-every",
+            "workers": "--workers",
+            "weights_first": "--weights-first",
+            "train_sample": "train_sample",
+        },
+        at_least_zero=("weights_first", "train_sample"),
+    )
     return opts
 
 
@@ -166,7 +190,6 @@ def _sample(seed: int, generation: int, n: int, size: int) -> np.ndarray | None:
         return None
     rng = np.random.default_rng([int(seed), int(generation), 0x5A4D])
     return np.sort(rng.choice(n, size=size, replace=False))
-
 
 
 def grid_config_path(name: str = "thesis.cfg") -> Path:
@@ -181,8 +204,15 @@ class GridNeatTask:
 
     num_outputs = 4
 
-    def __init__(self, encoding: Encoding, train_idx: np.ndarray, test_idx: np.ndarray, seed: int,
-                 train_sample: int, workers: int) -> None:
+    def __init__(
+        self,
+        encoding: Encoding,
+        train_idx: np.ndarray,
+        test_idx: np.ndarray,
+        seed: int,
+        train_sample: int,
+        workers: int,
+    ) -> None:
         self.encoding, self.train_idx, self.test_idx = encoding, train_idx, test_idx
         self.num_inputs = encoding.num_inputs
         self.seed, self.train_sample = seed, train_sample
@@ -195,13 +225,17 @@ class GridNeatTask:
         return [fit for fit, _ in self.pool.map(nets, self.sample(generation))]
 
     def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
-        (full, train_solved), = self.pool.map([net])  # the run's best is judged on all training grids
+        ((full, train_solved),) = self.pool.map([net])  # the run's best is judged on all training grids
         solved_rate = None  # no test grids: no test figure
         if len(self.test_idx):
             _, solved = grid_rollout(net, self.encoding, self.test_idx)
             solved_rate = float(solved.mean())
-        row = {"grids_seen": generation + 1, "x_label": "generation", "solved_rate": solved_rate,
-               "train_solved_rate": train_solved}
+        row = {
+            "grids_seen": generation + 1,
+            "x_label": "generation",
+            "solved_rate": solved_rate,
+            "train_solved_rate": train_solved,
+        }
         if self.sample(generation) is not None:
             row["sample_fitness"] = float(fitness)
         return full, row
@@ -212,21 +246,35 @@ class GridNeatTask:
 
 def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray) -> Evolution:
     """The NEAT core's run for a grid job (fresh, or from its checkpoint with ``job.resume``)."""
+
     def make_task(opts: dict) -> GridNeatTask:
         encoding = Encoding(world, opts["encoding"])
         if job.algo == "hyperneat":
             from navtactic.grid.hyperneat import HyperNeatTask, Substrate
 
-            substrate = Substrate.of(encoding, opts["substrate_hidden"], opts["hidden_activation"],
-                                     opts["cppn_query"], opts["express_threshold"])
-            return HyperNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"],
-                                 substrate)
+            substrate = Substrate.of(
+                encoding,
+                opts["substrate_hidden"],
+                opts["hidden_activation"],
+                opts["cppn_query"],
+                opts["express_threshold"],
+            )
+            return HyperNeatTask(
+                encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"], substrate
+            )
         return GridNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"])
 
-    return Evolution(out=Path(job.out), seed=job.seed, algo=job.algo, opts=resolve_options(job.algo, job.options),
-                     given=set(job.options), identity={"split": job.split_config(), "grid_spec": job.spec.to_dict()},
-                     shipped_config=grid_config_path(ALGOS[job.algo]["shipped_config"]), resume=job.resume,
-                     make_task=make_task)
+    return Evolution(
+        out=Path(job.out),
+        seed=job.seed,
+        algo=job.algo,
+        opts=resolve_options(job.algo, job.options),
+        given=set(job.options),
+        identity={"split": job.split_config(), "grid_spec": job.spec.to_dict()},
+        shipped_config=grid_config_path(ALGOS[job.algo]["shipped_config"]),
+        resume=job.resume,
+        make_task=make_task,
+    )
 
 
 def grid_policy(run: Evolution, job) -> NeatPolicy:
@@ -238,8 +286,9 @@ def grid_policy(run: Evolution, job) -> NeatPolicy:
         cppn = {**genome, "num_outputs": run.task.num_outputs}
         best = run.pop.best_genome
         genome = substrate.genome_dict(compile_genome(best, run.config.genome_config), best.fitness)
-    return NeatPolicy(job.algo, job.spec, genome, run.opts["encoding"],
-                      {k: v for k, v in run.opts.items() if k != "workers"}, cppn)
+    return NeatPolicy(
+        job.algo, job.spec, genome, run.opts["encoding"], {k: v for k, v in run.opts.items() if k != "workers"}, cppn
+    )
 
 
 def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray):

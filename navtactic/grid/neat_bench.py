@@ -39,9 +39,7 @@ def evolved_population(config: neat.Config, genomes: int, seed: int, generations
     return sorted(pop.population.values(), key=lambda g: g.key)[:genomes]
 
 
-def neat_eval_benchmark(
-    genomes: int = 10, grids: int = 2500, seed: int = 0, encoding: str = "thesis"
-) -> dict:
+def neat_eval_benchmark(genomes: int = 10, grids: int = 2500, seed: int = 0, encoding: str = "thesis") -> dict:
     world = GridWorld()
     enc = Encoding(world, encoding)
     config = load_config(grid_config_path(), enc.num_inputs, {"NEAT": {"pop_size": str(max(genomes, 10))}})

@@ -75,8 +75,25 @@ the arithmetic in SIMD lanes); an episode that ends hands its lane to the next g
 
 @njit(cache=True)
 def rollout_kernel(
-    starts, static, player, item_rows, item_cells, item_layer, item_index, cell_of, bias, response, act,
-    indptr, src, weights, outputs, nxt, reward, plus_pays_steps, max_steps,
+    starts,
+    static,
+    player,
+    item_rows,
+    item_cells,
+    item_layer,
+    item_index,
+    cell_of,
+    bias,
+    response,
+    act,
+    indptr,
+    src,
+    weights,
+    outputs,
+    nxt,
+    reward,
+    plus_pays_steps,
+    max_steps,
 ):
     """Play every grid of ``starts`` greedily; (return, reached plus) per grid.
 

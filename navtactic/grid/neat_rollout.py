@@ -74,8 +74,12 @@ class Encoding:
     def input_count(cls, spec, name: str) -> int:
         """Number of network inputs of encoding ``name`` on a grid of ``spec``."""
         side = 2 * cls.EGO_REACH + 1
-        return {"thesis": spec.obs_size, "items": spec.obs_size, "compact": spec.inner_cells,
-                "ego": 3 * (side * side - 1)}[name]
+        return {
+            "thesis": spec.obs_size,
+            "items": spec.obs_size,
+            "compact": spec.inner_cells,
+            "ego": 3 * (side * side - 1),
+        }[name]
 
     def __init__(self, world: GridWorld, name: str = "thesis") -> None:
         if name not in self.NAMES:
@@ -158,9 +162,7 @@ class Encoding:
 
     def static(self, input_weights: np.ndarray, grids: np.ndarray) -> np.ndarray:
         """Input part of every node from the grid's fixed items, ``(len(grids), nodes)`` (thesis, items, compact)."""
-        out = np.broadcast_to(
-            input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1])
-        )
+        out = np.broadcast_to(input_weights[self.constant_rows].sum(axis=0), (len(grids), input_weights.shape[1]))
         out = out.copy()
         for rows, value in self.item_rows:
             for col in range(rows.shape[1]):
@@ -193,10 +195,7 @@ class Encoding:
             return out[:, :-1]
         layers = layers[:, :, self.inner]
         return (
-            self.PLAYER * layers[:, 0]
-            + self.WALL * layers[:, 1]
-            + self.MINUS * layers[:, 2]
-            + self.PLUS * layers[:, 3]
+            self.PLAYER * layers[:, 0] + self.WALL * layers[:, 1] + self.MINUS * layers[:, 2] + self.PLUS * layers[:, 3]
         )
 
     def inputs(self, grids: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -218,9 +217,25 @@ def grid_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray) -> tup
     parts = encoding.parts(net.input_weights, grids)
     nxt, reward = encoding.table()
     return rollout_kernel(
-        grids, parts.static, parts.player, parts.item_rows, parts.item_cells, parts.item_layer,
-        parts.item_index, world.player, net.bias, net.response, net.act_codes, net.link_ptr, net.link_src,
-        net.link_w, net.outputs, nxt, reward, world.spec.reward == "steps", world.spec.max_steps,
+        grids,
+        parts.static,
+        parts.player,
+        parts.item_rows,
+        parts.item_cells,
+        parts.item_layer,
+        parts.item_index,
+        world.player,
+        net.bias,
+        net.response,
+        net.act_codes,
+        net.link_ptr,
+        net.link_src,
+        net.link_w,
+        net.outputs,
+        nxt,
+        reward,
+        world.spec.reward == "steps",
+        world.spec.max_steps,
     )
 
 
@@ -238,9 +253,7 @@ def numpy_rollout(net: CompiledNet, encoding: Encoding, grids: np.ndarray) -> tu
     while len(alive):
         out = net.forward(pre(alive, pos[alive]))
         actions = np.argmax(out, axis=1)
-        new, rewards, terminated, truncated, hit_plus = world.step(
-            grids[alive], pos[alive], actions, steps[alive]
-        )
+        new, rewards, terminated, truncated, hit_plus = world.step(grids[alive], pos[alive], actions, steps[alive])
         pos[alive] = new
         steps[alive] += 1
         returns[alive] += rewards

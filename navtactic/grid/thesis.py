@@ -17,8 +17,18 @@ DQN_OPTIMIZERS = {"sgd": 85.68, "rmsprop": 23.00, "adagrad": 17.64, "adam": 24.3
 """Table 4.3: test result value in % of one run per tiny-dnn optimiser (grad_dec is gradient descent)."""
 DQN_ADAM = DQN_OPTIMIZERS["adam"] / 100
 """Table 4.3: tiny-dnn's adam optimiser in place of gradient descent, test result value."""
-DQN_ALPHAS = {1.0: 31.88, 0.1: 9.08, 0.02: 68.48, 0.011: 79.56, 0.01: 85.24, 0.009: 88.28, 0.008: 87.80,
-              0.007: 88.28, 0.006: 81.92, 0.005: 83.88}
+DQN_ALPHAS = {
+    1.0: 31.88,
+    0.1: 9.08,
+    0.02: 68.48,
+    0.011: 79.56,
+    0.01: 85.24,
+    0.009: 88.28,
+    0.008: 87.80,
+    0.007: 88.28,
+    0.006: 81.92,
+    0.005: 83.88,
+}
 """Table 4.4: test result value in % of one run per learning rate (alpha) of gradient descent."""
 DQN_FINAL = {"test": 0.9848, "optimal": 0.9952, "time": "22:55 min", "run": "R1001"}
 """Table 4.13: the final MLP run (10 epochs, up to five repeats), on the 2,500 test grids."""
@@ -33,8 +43,11 @@ NEAT_SWEEPS = {
 }
 """Tables 4.16-4.19: test result value in % of one run per parameter value after 1,000 generations."""
 
-FINAL_RESULT = {"dqn": (DQN_FINAL["test"], "thesis R1001"), "neat": (NEAT_FINAL["test"], "thesis final run"),
-                "hyperneat": (NEAT_FINAL["test"], "thesis's final NEAT run")}
+FINAL_RESULT = {
+    "dqn": (DQN_FINAL["test"], "thesis R1001"),
+    "neat": (NEAT_FINAL["test"], "thesis final run"),
+    "hyperneat": (NEAT_FINAL["test"], "thesis's final NEAT run"),
+}
 """The thesis's final test result of each learner family (``dqn``, ``dqn-thesis``: dqn), for curves; HyperNEAT,
 which the thesis proposes (5.5) but did not run, is set beside its NEAT."""
 

@@ -50,7 +50,8 @@ class GridSpec:
         items = 1 + self.walls + self.minus + self.plus
         if items > self.inner_cells:
             raise NavtacticError(
-                f"{items} items do not fit on the {self.inner_cells} inner cells of a {self.height}x{self.width} grid.")
+                f"{items} items do not fit on the {self.inner_cells} inner cells of a {self.height}x{self.width} grid."
+            )
         if self.max_steps < 1:
             raise NavtacticError(f"max_steps must be at least 1, not {self.max_steps}.")
         if self.reward not in ("thesis", "steps"):
@@ -71,8 +72,12 @@ class GridSpec:
     def placements(self) -> int:
         """Number of placements before unsolvable grids are dropped (items of one kind are alike)."""
         n = self.inner_cells
-        return (n * math.comb(n - 1, self.walls) * math.comb(n - 1 - self.walls, self.minus)
-                * math.comb(n - 1 - self.walls - self.minus, self.plus))
+        return (
+            n
+            * math.comb(n - 1, self.walls)
+            * math.comb(n - 1 - self.walls, self.minus)
+            * math.comb(n - 1 - self.walls - self.minus, self.plus)
+        )
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -95,7 +100,8 @@ def _enumerate(spec: GridSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     if count > MAX_ENUMERATED:
         raise NavtacticError(
             f"a {spec.height}x{spec.width} grid with these items has {count:,} placements, more than the "
-            f"{MAX_ENUMERATED:,} that can be enumerated.")
+            f"{MAX_ENUMERATED:,} that can be enumerated."
+        )
     inner = _inner_cells(spec)
     n = len(inner)
     player, walls, minus, plus = [], [], [], []
@@ -112,8 +118,12 @@ def _enumerate(spec: GridSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
                     plus.append(q)
     k = len(player)
     as_cells = lambda idx, width: inner[np.asarray(idx, dtype=np.int64).reshape(k, width)]  # noqa: E731
-    return (inner[np.asarray(player)], as_cells(walls, spec.walls), as_cells(minus, spec.minus),
-            as_cells(plus, spec.plus))
+    return (
+        inner[np.asarray(player)],
+        as_cells(walls, spec.walls),
+        as_cells(minus, spec.minus),
+        as_cells(plus, spec.plus),
+    )
 
 
 def _masks(spec: GridSpec, cells: np.ndarray) -> np.ndarray:
@@ -196,13 +206,15 @@ class GridWorld:
     def split(self, train: int = 7500, test: int = 2500, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """A seeded train/test split of grid indices (disjoint, drawn without replacement)."""
         if train < 1 or test < 0:
-            raise NavtacticError(f"the split needs at least one training grid and no negative sizes "
-                                 f"(train={train}, test={test}).")
+            raise NavtacticError(
+                f"the split needs at least one training grid and no negative sizes (train={train}, test={test})."
+            )
         if train + test > len(self):
-            raise NavtacticError(f"a split of {train:,} + {test:,} grids is larger than the {len(self):,} grids "
-                                 f"of this task.")
+            raise NavtacticError(
+                f"a split of {train:,} + {test:,} grids is larger than the {len(self):,} grids of this task."
+            )
         order = np.random.default_rng(seed).permutation(len(self))
-        return np.sort(order[:train]), np.sort(order[train:train + test])
+        return np.sort(order[:train]), np.sort(order[train : train + test])
 
     # -- encoding -------------------------------------------------------------------------------
     def observe(self, grids: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -280,4 +292,4 @@ class GridWorld:
                 chars.append("+")
             else:
                 chars.append(".")
-        return "\n".join("".join(chars[r * s.width:(r + 1) * s.width]) for r in range(s.height))
+        return "\n".join("".join(chars[r * s.width : (r + 1) * s.width]) for r in range(s.height))

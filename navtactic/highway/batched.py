@@ -126,8 +126,21 @@ LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 """The meta-actions' codes (``DiscreteMetaAction.ACTIONS_ALL``'s indices); -1: a continuous action."""
 META_CODES = {"LANE_LEFT": LANE_LEFT, "IDLE": IDLE, "LANE_RIGHT": LANE_RIGHT, "FASTER": FASTER, "SLOWER": SLOWER}
 
-FEATURES = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h", "cos_d", "sin_d", "long_off",
-            "lat_off", "ang_off")
+FEATURES = (
+    "presence",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "heading",
+    "cos_h",
+    "sin_h",
+    "cos_d",
+    "sin_d",
+    "long_off",
+    "lat_off",
+    "ang_off",
+)
 """The Kinematics features the simulator computes (``Vehicle.to_dict``), in this column order."""
 
 ROAD_ENDS = 1
@@ -150,6 +163,7 @@ highway-env's numpy scalars do, instead of raising)."""
 # such a difference every step or so. So the corridor calls numpy's own loops (the ufunc's 'd' loop,
 # registered as a symbol that the compiled code links to, so cached kernels find it in every process).
 
+
 def _ufunc_loop(ufunc: np.ufunc, codes: str) -> int:
     """The address of ``ufunc``'s inner loop for the type codes (PyUFuncObject's public layout)."""
     import ctypes
@@ -159,7 +173,7 @@ def _ufunc_loop(ufunc: np.ufunc, codes: str) -> int:
     ntypes = ctypes.c_int.from_address(base + 48).value
     types = ctypes.string_at(ctypes.c_void_p.from_address(base + 64).value, ntypes * ufunc.nargs)
     want = bytes(np.dtype(c).num for c in codes)
-    index = [types[i * ufunc.nargs:(i + 1) * ufunc.nargs] for i in range(ntypes)].index(want)
+    index = [types[i * ufunc.nargs : (i + 1) * ufunc.nargs] for i in range(ntypes)].index(want)
     return int(ctypes.c_void_p.from_address(functions + 8 * index).value)
 
 
@@ -172,8 +186,10 @@ def _numpy_intrinsic(symbol: str, nin: int):
     def codegen(context, builder, signature, args):
         i8p, intp, double = ir.IntType(8).as_pointer(), ir.IntType(64), ir.DoubleType()
         loop = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.VoidType(), [i8p.as_pointer(), intp.as_pointer(), intp.as_pointer(),
-                                                            i8p]), symbol)
+            builder.module,
+            ir.FunctionType(ir.VoidType(), [i8p.as_pointer(), intp.as_pointer(), intp.as_pointer(), i8p]),
+            symbol,
+        )
         values = cgutils.alloca_once(builder, double, size=nin + 1)
         pointers = cgutils.alloca_once(builder, i8p, size=nin + 1)
         steps = cgutils.alloca_once(builder, intp, size=nin + 1)
@@ -181,19 +197,24 @@ def _numpy_intrinsic(symbol: str, nin: int):
         for j in range(nin + 1):
             if j < nin:
                 builder.store(args[j], builder.gep(values, [ir.Constant(intp, j)]))
-            builder.store(builder.bitcast(builder.gep(values, [ir.Constant(intp, j)]), i8p),
-                          builder.gep(pointers, [ir.Constant(intp, j)]))
+            builder.store(
+                builder.bitcast(builder.gep(values, [ir.Constant(intp, j)]), i8p),
+                builder.gep(pointers, [ir.Constant(intp, j)]),
+            )
             builder.store(ir.Constant(intp, 8), builder.gep(steps, [ir.Constant(intp, j)]))
         builder.store(ir.Constant(intp, 1), dims)
         builder.call(loop, [pointers, dims, steps, ir.Constant(i8p, None)])
         return builder.load(builder.gep(values, [ir.Constant(intp, nin)]))
 
     if nin == 1:
+
         def call(typingctx, x):
             return types.float64(types.float64), codegen
     else:
+
         def call(typingctx, x, y):
             return types.float64(types.float64, types.float64), codegen
+
     call.__name__ = symbol
     return intrinsic(call)
 
@@ -208,8 +229,12 @@ def _register_numpy_loops() -> bool:
     loop_type = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
     sample = np.random.default_rng(0).uniform(0.01, 0.99, (2, 64))
     try:
-        for name, ufunc, codes in (("tan", np.tan, "dd"), ("arctan", np.arctan, "dd"), ("arcsin", np.arcsin, "dd"),
-                                   ("power", np.power, "ddd")):
+        for name, ufunc, codes in (
+            ("tan", np.tan, "dd"),
+            ("arctan", np.arctan, "dd"),
+            ("arcsin", np.arcsin, "dd"),
+            ("power", np.power, "ddd"),
+        ):
             address = _ufunc_loop(ufunc, codes)
             arrays = [np.ascontiguousarray(sample[j]) for j in range(ufunc.nin)] + [np.empty(64)]
             pointers = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
@@ -232,6 +257,7 @@ _np_power = _numpy_intrinsic("navtactic_numpy_power", 2)
 
 
 # --- highway-env's helpers -------------------------------------------------------------------------------
+
 
 @_inline
 def _tan(x: float, exact: bool) -> float:
@@ -289,13 +315,15 @@ def _closest_lane(x: float, y: float, heading: float, lt) -> int:
 
 # --- IDM and MOBIL (highway_env.vehicle.behavior.IDMVehicle) ---------------------------------------------
 
+
 @_inline
 def _on_lane(f, b, v, lt, q, margin):
     """StraightLane.on_lane(vehicle v's position, margin) and v's longitudinal coordinate on lane q."""
     s_v = f[b, v, X] - lt[q, L_X]
     lat_v = f[b, v, Y] - lt[q, L_Y]
-    return (abs(lat_v) <= lt[q, L_WIDTH] / 2 + margin
-            and -VEHICLE_LENGTH <= s_v < lt[q, L_LENGTH] + VEHICLE_LENGTH), s_v
+    return (
+        abs(lat_v) <= lt[q, L_WIDTH] / 2 + margin and -VEHICLE_LENGTH <= s_v < lt[q, L_LENGTH] + VEHICLE_LENGTH
+    ), s_v
 
 
 @_inline
@@ -370,8 +398,9 @@ def _acceleration(f, k, b, i, j, front, lt, exact):
     controlled = kind == IDM or kind == MDP
     target = f[b, j, TARGET_SPEED] if controlled else 0.0  # a plain Vehicle has no target speed
     target = _clip(target, 0.0, lt[k[b, j, LANE], L_LIMIT])
-    acceleration = COMFORT_ACC_MAX * (1 - _power(max(f[b, j, SPEED], 0.0) / abs(_not_zero(target)),
-                                                 f[b, i, DELTA], exact))
+    acceleration = COMFORT_ACC_MAX * (
+        1 - _power(max(f[b, j, SPEED], 0.0) / abs(_not_zero(target)), f[b, i, DELTA], exact)
+    )
     if front >= 0:
         d = _lane_distance(f, k, b, j, front, lt)
         ratio = _desired_gap(f, b, j, front) / _not_zero(d)
@@ -391,8 +420,11 @@ def _mobil(f, k, b, n, i, lane, lt, li, exact):
     self_a = _acceleration(f, k, b, i, i, old_preceding, lt, exact)
     old_following_a = _acceleration(f, k, b, i, old_following, i, lt, exact)
     old_following_pred_a = _acceleration(f, k, b, i, old_following, old_preceding, lt, exact)
-    jerk = self_pred_a - self_a + POLITENESS * (new_following_pred_a - new_following_a
-                                                + old_following_pred_a - old_following_a)
+    jerk = (
+        self_pred_a
+        - self_a
+        + POLITENESS * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+    )
     return not jerk < LANE_CHANGE_MIN_ACC_GAIN
 
 
@@ -417,8 +449,10 @@ def _merge_policy(f, k, b, n, i, lt, li, exact):
     preceding, following = _neighbours(f, k, b, n, i, side, lt, li)
     if following >= 0 and _acceleration(f, k, b, i, following, i, lt, exact) < -limit:
         return
-    if preceding >= 0 and (_lane_distance(f, k, b, i, preceding, lt) < LENGTH
-                           or _acceleration(f, k, b, i, i, preceding, lt, exact) < -limit):
+    if preceding >= 0 and (
+        _lane_distance(f, k, b, i, preceding, lt) < LENGTH
+        or _acceleration(f, k, b, i, i, preceding, lt, exact) < -limit
+    ):
         return
     k[b, i, TARGET_LANE] = side
 
@@ -433,8 +467,12 @@ def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact):
         if li[lane, L_SEGMENT] != li[target, L_SEGMENT]:  # on another road than its target: no abort
             return
         for v in range(n):
-            if (v != i and k[b, v, LANE] != target and (k[b, v, KIND] == IDM or k[b, v, KIND] == MDP)
-                    and k[b, v, TARGET_LANE] == target):
+            if (
+                v != i
+                and k[b, v, LANE] != target
+                and (k[b, v, KIND] == IDM or k[b, v, KIND] == MDP)
+                and k[b, v, TARGET_LANE] == target
+            ):
                 d = _lane_distance(f, k, b, i, v, lt)
                 d_star = _desired_gap(f, b, i, v)
                 if 0 < d < d_star:
@@ -533,8 +571,9 @@ def _idm_act(f, k, b, n, i, lt, li, corridor, exact, errors):
         return
     _follow_road(f, k, b, i, lt, li, errors)
     _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact)
-    steering = _clip(_steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE,
-                     MAX_STEERING_ANGLE)
+    steering = _clip(
+        _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
+    )
     front, _ = _neighbours(f, k, b, n, i, k[b, i, LANE], lt, li)
     acceleration = _acceleration(f, k, b, i, i, front, lt, exact)
     if k[b, i, LANE] != k[b, i, TARGET_LANE]:
@@ -558,6 +597,7 @@ def _reachable(f, b, i, lane, lt, li):
 
 
 # --- the ego under meta-actions (highway_env.vehicle.controller.MDPVehicle) ----------------------------------
+
 
 @_inline
 def _speed_to_index(speed, speeds):
@@ -583,12 +623,14 @@ def _meta_act(f, k, b, i, code, speeds, lt, li):
 def _mdp_act(f, k, b, i, lt, li, exact, errors):
     """ControlledVehicle.act(): follow the target lane's centre at the target speed."""
     _follow_road(f, k, b, i, lt, li, errors)
-    f[b, i, STEER] = _clip(_steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE,
-                           MAX_STEERING_ANGLE)
+    f[b, i, STEER] = _clip(
+        _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
+    )
     f[b, i, ACC] = KP_A * (f[b, i, TARGET_SPEED] - f[b, i, SPEED])
 
 
 # --- kinematics and collisions (Vehicle.step, RoadObject.handle_collisions) ------------------------------
+
 
 @_inline
 def _vehicle_step(f, k, b, i, dt, lt, exact):
@@ -698,8 +740,13 @@ def _handle_collisions(f, k, b, i, j, dt, pa, pb):
     _polygon(f, k, b, j, pb)
     si, sj = f[b, i, SPEED], f[b, j, SPEED]
     intersecting, will_intersect, tx, ty = _polygons_intersecting(
-        pa, pb, si * np.cos(f[b, i, HEADING]) * dt, si * np.sin(f[b, i, HEADING]) * dt,
-        sj * np.cos(f[b, j, HEADING]) * dt, sj * np.sin(f[b, j, HEADING]) * dt)
+        pa,
+        pb,
+        si * np.cos(f[b, i, HEADING]) * dt,
+        si * np.sin(f[b, i, HEADING]) * dt,
+        sj * np.cos(f[b, j, HEADING]) * dt,
+        sj * np.sin(f[b, j, HEADING]) * dt,
+    )
     if will_intersect:
         if k[b, j, KIND] == OBSTACLE:  # the vehicle takes the whole push
             f[b, i, IMPACT_X], f[b, i, IMPACT_Y] = tx, ty
@@ -713,8 +760,9 @@ def _handle_collisions(f, k, b, i, j, dt, pa, pb):
 
 
 @_inline
-def _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, exact, active,
-                    errors):
+def _simulate_roads(
+    f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, exact, active, errors
+):
     """AbstractEnv._simulate for every active environment: the ego's action at the first frame (the
     controls ``actions``, or the meta-action ``meta`` with the target ``speeds``), then ``frames`` times
     Road.act and Road.step; the last ``objects`` slots of each road are its road objects. ``exact``
@@ -763,18 +811,17 @@ def _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li,
 @_jit
 def _simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, active, errors):
     """:func:`_simulate_roads` for the highways: IDMVehicle traffic, numba's tan & co."""
-    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, False, False, active,
-                    errors)
+    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, False, False, active, errors)
 
 
 @_jit
 def _simulate_corridor(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, active, errors):
     """:func:`_simulate_roads` for the corridor: CorridorVehicle traffic, numpy's own tan & co."""
-    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, True, True, active,
-                    errors)
+    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, True, True, active, errors)
 
 
 # --- the Kinematics observation (KinematicObservation.observe) -------------------------------------------
+
 
 @_jit
 def _row(f, k, b, v, lt, out):
@@ -843,8 +890,25 @@ def _observe(f, k, count, ego, lt, rows, columns, scaled, low, high, clip, see_b
 
 
 @_jit
-def _tactical(f, k, ego, lt, li, active, dt, duration, rewards, forward, crashed, offroad, corridor, route,
-              continues, length, progress_share):
+def _tactical(
+    f,
+    k,
+    ego,
+    lt,
+    li,
+    active,
+    dt,
+    duration,
+    rewards,
+    forward,
+    crashed,
+    offroad,
+    corridor,
+    route,
+    continues,
+    length,
+    progress_share,
+):
     """TacticalReward's terms for every active environment's ego; on the corridor first CorridorEnv.step's
     route bookkeeping (``route``, with ``continues[segment, index]``: that lane goes on to the next
     segment) and its share of the route driven into ``progress_share``."""
@@ -925,8 +989,9 @@ def _integers(words, pos, has32, u32, b, errors, n):
 
 
 @_jit
-def _create(f, k, words, pos, has32, u32, b, i, errors, kind, speed, lane_id, spacing, lt, exp_lanes,
-            checks, vmin, vmax):
+def _create(
+    f, k, words, pos, has32, u32, b, i, errors, kind, speed, lane_id, spacing, lt, exp_lanes, checks, vmin, vmax
+):
     """Vehicle.create_random as vehicle i on the one road of a one-segment network (its _from and _to
     draws take no numbers: one node each)."""
     lanes = lt.shape[0]
@@ -958,24 +1023,98 @@ def _create(f, k, words, pos, has32, u32, b, i, errors, kind, speed, lane_id, sp
 
 
 @_jit
-def _draw_vehicles(f, k, count, ego, words, pos, has32, u32, envs, lt, vehicles_count, behind, spacing,
-                   ego_spacing, initial_lane, exp_lanes, traffic_checks, ego_vmin, ego_vmax, errors):
+def _draw_vehicles(
+    f,
+    k,
+    count,
+    ego,
+    words,
+    pos,
+    has32,
+    u32,
+    envs,
+    lt,
+    vehicles_count,
+    behind,
+    spacing,
+    ego_spacing,
+    initial_lane,
+    exp_lanes,
+    traffic_checks,
+    ego_vmin,
+    ego_vmax,
+    errors,
+):
     for b in envs:
         f[b] = 0.0
         k[b] = 0
         errors[b] = 0
         i = 0
         for _ in range(behind):
-            _create(f, k, words, pos, has32, u32, b, i, errors, IDM, -1.0, -1, spacing, lt, exp_lanes,
-                    traffic_checks, MIN_SPEED, MAX_SPEED)
+            _create(
+                f,
+                k,
+                words,
+                pos,
+                has32,
+                u32,
+                b,
+                i,
+                errors,
+                IDM,
+                -1.0,
+                -1,
+                spacing,
+                lt,
+                exp_lanes,
+                traffic_checks,
+                MIN_SPEED,
+                MAX_SPEED,
+            )
             i += 1
-        _create(f, k, words, pos, has32, u32, b, i, errors, EGO, 25.0, initial_lane, ego_spacing, lt, exp_lanes,
-                1, ego_vmin, ego_vmax)
+        _create(
+            f,
+            k,
+            words,
+            pos,
+            has32,
+            u32,
+            b,
+            i,
+            errors,
+            EGO,
+            25.0,
+            initial_lane,
+            ego_spacing,
+            lt,
+            exp_lanes,
+            1,
+            ego_vmin,
+            ego_vmax,
+        )
         ego[b] = i
         i += 1
         for _ in range(vehicles_count - behind):
-            _create(f, k, words, pos, has32, u32, b, i, errors, IDM, -1.0, -1, spacing, lt, exp_lanes,
-                    traffic_checks, MIN_SPEED, MAX_SPEED)
+            _create(
+                f,
+                k,
+                words,
+                pos,
+                has32,
+                u32,
+                b,
+                i,
+                errors,
+                IDM,
+                -1.0,
+                -1,
+                spacing,
+                lt,
+                exp_lanes,
+                traffic_checks,
+                MIN_SPEED,
+                MAX_SPEED,
+            )
             i += 1
         count[b] = i
 
@@ -1000,9 +1139,35 @@ def _place(f, k, b, i, lt, lane, along):
 
 
 @_jit
-def _draw_corridor(f, k, count, ego, words, pos, has32, u32, envs, lt, li, starts, ends, first, lanes, length,
-                   vehicles_count, behind, spacing, ego_spacing, initial_lane, exp_lanes, ego_vmin, ego_vmax,
-                   objects, route, errors):
+def _draw_corridor(
+    f,
+    k,
+    count,
+    ego,
+    words,
+    pos,
+    has32,
+    u32,
+    envs,
+    lt,
+    li,
+    starts,
+    ends,
+    first,
+    lanes,
+    length,
+    vehicles_count,
+    behind,
+    spacing,
+    ego_spacing,
+    initial_lane,
+    exp_lanes,
+    ego_vmin,
+    ego_vmax,
+    objects,
+    route,
+    errors,
+):
     """CorridorEnv._make_vehicles draw for draw: the speeds, the gaps (``behind`` of the traffic before the
     ego), the ego's lane, then each car's lane and IDM exponent; the road objects after the vehicles."""
     limit0 = lt[first[0], L_LIMIT]
@@ -1056,6 +1221,7 @@ def _draw_corridor(f, k, count, ego, words, pos, has32, u32, envs, lt, li, start
 
 # --- the scenario: what the simulator models --------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Spec:
     """What a batched highway needs of a scenario's resolved config."""
@@ -1086,9 +1252,11 @@ class Spec:
 MODELLED = {"navtactic/highway-fast-v0": False, "navtactic/highway-v0": True, "navtactic/Corridor-v0": False}
 """The environments the simulator models and whether their traffic checks its own collisions
 (highway-fast-v0 and the corridor check only the ego's, highway-v0 every vehicle's)."""
-TRAFFIC = {"navtactic/highway-fast-v0": "highway_env.vehicle.behavior.IDMVehicle",
-           "navtactic/highway-v0": "highway_env.vehicle.behavior.IDMVehicle",
-           "navtactic/Corridor-v0": "navtactic.highway.corridor.CorridorVehicle"}
+TRAFFIC = {
+    "navtactic/highway-fast-v0": "highway_env.vehicle.behavior.IDMVehicle",
+    "navtactic/highway-v0": "highway_env.vehicle.behavior.IDMVehicle",
+    "navtactic/Corridor-v0": "navtactic.highway.corridor.CorridorVehicle",
+}
 """The traffic each environment's simulator models (its default ``other_vehicles_type``)."""
 
 
@@ -1106,21 +1274,27 @@ def spec_for(env_id: str, config: dict) -> Spec:
     """The simulator's spec of a scenario's environment and resolved config, or a NavtacticError that
     names what the simulator does not model."""
     if env_id not in MODELLED:
-        raise NavtacticError(f"the batched simulator models the straight highways and the corridor "
-                             f"({', '.join(MODELLED)}), not {env_id}.")
+        raise NavtacticError(
+            f"the batched simulator models the straight highways and the corridor "
+            f"({', '.join(MODELLED)}), not {env_id}."
+        )
 
     def need(ok: bool, what: str) -> None:
         if not ok:
             raise NavtacticError(f"the batched simulator does not model {what}.")
 
     traffic = TRAFFIC[env_id]
-    need(config.get("other_vehicles_type", traffic) == traffic,
-         f"traffic of type {config.get('other_vehicles_type')} here (only {traffic})")
+    need(
+        config.get("other_vehicles_type", traffic) == traffic,
+        f"traffic of type {config.get('other_vehicles_type')} here (only {traffic})",
+    )
     need(config.get("controlled_vehicles", 1) == 1, "more than one controlled vehicle")
     need(not config.get("manual_control", False), "manual control")
     action = dict(config["action"])
-    need(action.get("type") in ("ContinuousAction", "DiscreteAction", "DiscreteMetaAction"),
-         f"the action type {action.get('type')} (ContinuousAction, DiscreteAction and DiscreteMetaAction only)")
+    need(
+        action.get("type") in ("ContinuousAction", "DiscreteAction", "DiscreteMetaAction"),
+        f"the action type {action.get('type')} (ContinuousAction, DiscreteAction and DiscreteMetaAction only)",
+    )
     if action["type"] == "DiscreteMetaAction":
         speeds = action.get("target_speeds")
         need(speeds is None or len(speeds) >= 2, "meta-actions with fewer than two target speeds")
@@ -1128,8 +1302,10 @@ def spec_for(env_id: str, config: dict) -> Spec:
             raise NavtacticError("meta-actions need longitudinal or lateral actions (both are off).")
     else:
         need(not action.get("dynamical", False), "the dynamical (BicycleVehicle) ego")
-        need(action.get("longitudinal", True) and action.get("lateral", True),
-             "actions with only one of acceleration and steering")
+        need(
+            action.get("longitudinal", True) and action.get("lateral", True),
+            "actions with only one of acceleration and steering",
+        )
     observation = dict(config["observation"])
     need(observation.get("type") == "Kinematics", f"the observation type {observation.get('type')}")
     need(not observation.get("absolute", False), "absolute Kinematics coordinates")
@@ -1139,8 +1315,10 @@ def spec_for(env_id: str, config: dict) -> Spec:
     need(not unknown, f"the Kinematics features {unknown}")
     if observation.get("normalize", True):
         ranges = observation.get("features_range") or {}
-        need(set(ranges) >= {"x", "y", "vx", "vy"} & set(features),
-             "normalised observations without features_range for x, y, vx and vy")
+        need(
+            set(ranges) >= {"x", "y", "vx", "vy"} & set(features),
+            "normalised observations without features_range for x, y, vx and vy",
+        )
     simulation, policy = config["simulation_frequency"], config["policy_frequency"]
     frames = int(simulation // policy)
     need(frames >= 1, f"a policy frequency ({policy} Hz) above the simulation frequency ({simulation} Hz)")
@@ -1151,13 +1329,23 @@ def spec_for(env_id: str, config: dict) -> Spec:
     if corridor:
         need(not config.get("show_trajectories", False), "recorded trajectories (show_trajectories)")
         need(NUMPY_LOOPS, "the corridor without numpy's own tan, arctan, arcsin and power loops to call")
-    return Spec(lanes=0 if corridor else int(config["lanes_count"]), vehicles_count=int(config["vehicles_count"]),
-                vehicles_behind=behind,
-                density=float(config["vehicles_density"]), ego_spacing=float(config["ego_spacing"]),
-                initial_lane_id=config.get("initial_lane_id"), frames=frames, simulation_frequency=simulation,
-                policy_frequency=policy, duration=float(config["duration"]),
-                traffic_checks_collisions=MODELLED[env_id], action=action, observation=observation,
-                corridor=corridor, connected=corridor and bool(config.get("neighbour_vehicles_connected_lanes")))
+    return Spec(
+        lanes=0 if corridor else int(config["lanes_count"]),
+        vehicles_count=int(config["vehicles_count"]),
+        vehicles_behind=behind,
+        density=float(config["vehicles_density"]),
+        ego_spacing=float(config["ego_spacing"]),
+        initial_lane_id=config.get("initial_lane_id"),
+        frames=frames,
+        simulation_frequency=simulation,
+        policy_frequency=policy,
+        duration=float(config["duration"]),
+        traffic_checks_collisions=MODELLED[env_id],
+        action=action,
+        observation=observation,
+        corridor=corridor,
+        connected=corridor and bool(config.get("neighbour_vehicles_connected_lanes")),
+    )
 
 
 def stock_config(name: str, overrides: dict | None = None) -> tuple[str, dict]:
@@ -1184,6 +1372,7 @@ def stock_config(name: str, overrides: dict | None = None) -> tuple[str, dict]:
 
 # --- the lane table -----------------------------------------------------------------------------------------
 
+
 def lane_tables(network, connected: bool, road_end: int) -> tuple[np.ndarray, np.ndarray, dict]:
     """The float and integer lane tables (columns ``L_*``) of a highway-env road network whose roads are
     straight lanes along x laid one after the other (each road's one successor is the next road), read
@@ -1198,8 +1387,13 @@ def lane_tables(network, connected: bool, road_end: int) -> tuple[np.ndarray, np
     for _from, _to in roads:
         first[(_from, _to)] = len(rows)
         for i, lane in enumerate(network.graph[_from][_to]):
-            if (not isinstance(lane, StraightLane) or lane.direction[0] != 1.0 or lane.direction[1] != 0.0
-                    or lane.direction_lateral[0] != 0.0 or lane.direction_lateral[1] != 1.0):
+            if (
+                not isinstance(lane, StraightLane)
+                or lane.direction[0] != 1.0
+                or lane.direction[1] != 0.0
+                or lane.direction_lateral[0] != 0.0
+                or lane.direction_lateral[1] != 1.0
+            ):
                 raise NavtacticError("the batched simulator models straight lanes along x only.")
             rows[(_from, _to, i)] = len(rows)
     lt = np.zeros((len(rows), NLF))
@@ -1235,6 +1429,7 @@ def lane_tables(network, connected: bool, road_end: int) -> tuple[np.ndarray, np
 
 
 # --- the simulator -----------------------------------------------------------------------------------------
+
 
 class BatchedHighway:
     """B highway-env highways stepped at once, each with its own random generator.
@@ -1333,16 +1528,24 @@ class BatchedHighway:
             from highway_env.vehicle.controller import MDPVehicle
 
             longitudinal, lateral = a.get("longitudinal", True), a.get("lateral", True)
-            table = (DiscreteMetaAction.ACTIONS_ALL if longitudinal and lateral else
-                     DiscreteMetaAction.ACTIONS_LONGI if longitudinal else DiscreteMetaAction.ACTIONS_LAT)
+            table = (
+                DiscreteMetaAction.ACTIONS_ALL
+                if longitudinal and lateral
+                else DiscreteMetaAction.ACTIONS_LONGI
+                if longitudinal
+                else DiscreteMetaAction.ACTIONS_LAT
+            )
             self.meta_codes = np.array([META_CODES[table[i]] for i in range(len(table))], dtype=np.int64)
             speeds = a.get("target_speeds")
             self.target_speeds = np.array(MDPVehicle.DEFAULT_TARGET_SPEEDS if speeds is None else speeds, dtype=float)
         self.acceleration_range = tuple(a.get("acceleration_range") or (-5, 5.0))
         self.steering_range = tuple(a.get("steering_range") or (-np.pi / 4, np.pi / 4))
         speed_range = a.get("speed_range")
-        self.speed_range = ((float(speed_range[0]), float(speed_range[1])) if speed_range and self.meta_codes is None
-                            else (MIN_SPEED, MAX_SPEED))  # an MDPVehicle keeps Vehicle's own limits
+        self.speed_range = (
+            (float(speed_range[0]), float(speed_range[1]))
+            if speed_range and self.meta_codes is None
+            else (MIN_SPEED, MAX_SPEED)
+        )  # an MDPVehicle keeps Vehicle's own limits
         self.action_clip = bool(a.get("clip", True))
         box = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         if self.meta_codes is not None:
@@ -1356,8 +1559,9 @@ class BatchedHighway:
         else:
             self.action_table = None
             self.single_action_space = box
-        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.rows, len(self.features)),
-                                                       dtype=np.float32)
+        self.single_observation_space = gym.spaces.Box(
+            -np.inf, np.inf, shape=(self.rows, len(self.features)), dtype=np.float32
+        )
 
     def meta(self, actions) -> np.ndarray:
         """Each environment's meta-action code (:data:`META_CODES`), or -1 for all when actions are controls."""
@@ -1365,8 +1569,9 @@ class BatchedHighway:
             return np.full(self.num_envs, -1, dtype=np.int64)
         index = np.asarray(actions).astype(np.int64).reshape(self.num_envs)
         if ((index < 0) | (index >= len(self.meta_codes))).any():
-            raise NavtacticError(f"meta-actions are 0 to {len(self.meta_codes) - 1}, not {index.min()} to "
-                                 f"{index.max()}.")
+            raise NavtacticError(
+                f"meta-actions are 0 to {len(self.meta_codes) - 1}, not {index.min()} to {index.max()}."
+            )
         return self.meta_codes[index]
 
     def controls(self, actions) -> np.ndarray:
@@ -1412,21 +1617,63 @@ class BatchedHighway:
         for b in envs:
             left = self.words.shape[1] - self.word_pos[b]
             if left < need:
-                self.words[b, :left] = self.words[b, self.word_pos[b]:]
+                self.words[b, :left] = self.words[b, self.word_pos[b] :]
                 self.words[b, left:] = self.bitgens[b].random_raw(self.words.shape[1] - left)
                 self.word_pos[b] = 0
         initial = -1 if sp.initial_lane_id is None else int(sp.initial_lane_id)
         if sp.corridor:
-            _draw_corridor(self.f, self.k, self.count, self.ego, self.words, self.word_pos, self.has_uint32,
-                           self.uint32, envs, self.lt, self.li, self.starts, self.ends, self.seg_first, self.seg_lanes,
-                           self.road_length, sp.vehicles_count, sp.vehicles_behind, 1 / sp.density, sp.ego_spacing,
-                           initial, float(np.exp(-5 / 40 * self.seg_lanes[0])), self.speed_range[0],
-                           self.speed_range[1], self.objects, self.route, self.errors)
+            _draw_corridor(
+                self.f,
+                self.k,
+                self.count,
+                self.ego,
+                self.words,
+                self.word_pos,
+                self.has_uint32,
+                self.uint32,
+                envs,
+                self.lt,
+                self.li,
+                self.starts,
+                self.ends,
+                self.seg_first,
+                self.seg_lanes,
+                self.road_length,
+                sp.vehicles_count,
+                sp.vehicles_behind,
+                1 / sp.density,
+                sp.ego_spacing,
+                initial,
+                float(np.exp(-5 / 40 * self.seg_lanes[0])),
+                self.speed_range[0],
+                self.speed_range[1],
+                self.objects,
+                self.route,
+                self.errors,
+            )
         else:
-            _draw_vehicles(self.f, self.k, self.count, self.ego, self.words, self.word_pos, self.has_uint32,
-                           self.uint32, envs, self.lt, sp.vehicles_count, sp.vehicles_behind, 1 / sp.density,
-                           sp.ego_spacing, initial, float(np.exp(-5 / 40 * sp.lanes)), sp.traffic_checks_collisions,
-                           self.speed_range[0], self.speed_range[1], self.errors)
+            _draw_vehicles(
+                self.f,
+                self.k,
+                self.count,
+                self.ego,
+                self.words,
+                self.word_pos,
+                self.has_uint32,
+                self.uint32,
+                envs,
+                self.lt,
+                sp.vehicles_count,
+                sp.vehicles_behind,
+                1 / sp.density,
+                sp.ego_spacing,
+                initial,
+                float(np.exp(-5 / 40 * sp.lanes)),
+                sp.traffic_checks_collisions,
+                self.speed_range[0],
+                self.speed_range[1],
+                self.errors,
+            )
         if (self.errors[envs] & RNG_SHORT).any():
             raise NavtacticError("the simulator ran out of buffered random numbers while drawing a road.")
         if self.meta_codes is not None:  # the action type's vehicle_class: MDPVehicle(road, position, heading, speed)
@@ -1525,8 +1772,21 @@ class BatchedHighway:
 
     # stepping
     def observe(self) -> np.ndarray:
-        _observe(self.f, self.k, self.count, self.ego, self.lt, self.rows, self.columns, self.scaled, self.low,
-                 self.high, self.clip, self.see_behind, self._obs)
+        _observe(
+            self.f,
+            self.k,
+            self.count,
+            self.ego,
+            self.lt,
+            self.rows,
+            self.columns,
+            self.scaled,
+            self.low,
+            self.high,
+            self.clip,
+            self.see_behind,
+            self._obs,
+        )
         return self._obs.astype(np.float32)
 
     def step(self, actions, autoreset: bool = True, active: np.ndarray | None = None):
@@ -1541,19 +1801,51 @@ class BatchedHighway:
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
         simulate = _simulate_corridor if sp.corridor else _simulate
-        simulate(self.f, self.k, self.count, self.ego, controls, meta, self.target_speeds, sp.frames, self.dt,
-                 self.lt, self.li, len(self.objects), active, self.errors)
+        simulate(
+            self.f,
+            self.k,
+            self.count,
+            self.ego,
+            controls,
+            meta,
+            self.target_speeds,
+            sp.frames,
+            self.dt,
+            self.lt,
+            self.li,
+            len(self.objects),
+            active,
+            self.errors,
+        )
         if self.errors.any():
-            raise NavtacticError("a vehicle reached the end of the 10 km road, which the batched simulator "
-                                 "does not model.")
+            raise NavtacticError(
+                "a vehicle reached the end of the 10 km road, which the batched simulator does not model."
+            )
         self.steps[active] += 1
         rewards = np.zeros((self.num_envs, 3))
         forward = np.zeros(self.num_envs)
         crashed = np.zeros(self.num_envs, dtype=np.bool_)
         offroad = np.zeros(self.num_envs, dtype=np.bool_)
         share = np.zeros(self.num_envs)
-        _tactical(self.f, self.k, self.ego, self.lt, self.li, active, 1.0 / sp.policy_frequency, sp.duration, rewards,
-                  forward, crashed, offroad, sp.corridor, self.route, self.continues, self.road_length, share)
+        _tactical(
+            self.f,
+            self.k,
+            self.ego,
+            self.lt,
+            self.li,
+            active,
+            1.0 / sp.policy_frequency,
+            sp.duration,
+            rewards,
+            forward,
+            crashed,
+            offroad,
+            sp.corridor,
+            self.route,
+            self.continues,
+            self.road_length,
+            share,
+        )
         obs = self.observe()
         reward = (rewards[:, 0] + rewards[:, 1]) + rewards[:, 2]
         terminated = crashed | offroad
@@ -1563,8 +1855,13 @@ class BatchedHighway:
             truncated = (self.steps >= self.max_steps) & active
         else:
             truncated = ((self.time >= sp.duration) | (self.steps >= self.max_steps)) & active
-        info = {"rewards": rewards, "forward_speed": forward, "progress_m": forward * (1.0 / sp.policy_frequency),
-                "crashed": crashed, "offroad": offroad}
+        info = {
+            "rewards": rewards,
+            "forward_speed": forward,
+            "progress_m": forward * (1.0 / sp.policy_frequency),
+            "crashed": crashed,
+            "offroad": offroad,
+        }
         if sp.corridor:
             info.update(route_completed=completed & active, missed_lane=missed & active, route_progress=share)
         done = terminated | truncated
@@ -1586,5 +1883,13 @@ class BatchedHighway:
             self._draw(envs)
 
 
-__all__ = ["BatchedHighway", "FEATURES", "MODELLED", "SIMULATORS", "Spec", "check_simulator", "spec_for",
-           "stock_config"]
+__all__ = [
+    "BatchedHighway",
+    "FEATURES",
+    "MODELLED",
+    "SIMULATORS",
+    "Spec",
+    "check_simulator",
+    "spec_for",
+    "stock_config",
+]

@@ -34,6 +34,7 @@ def steps_per_second(make, seconds: float, seed: int = 0) -> float:
 
 def stock(env_id: str):
     """A maker of the stock highway-env environment ``env_id`` with its own defaults."""
+
     def make():
         import highway_env  # noqa: F401
 
@@ -42,8 +43,13 @@ def stock(env_id: str):
     return make
 
 
-def throughput(names: list[str] | None = None, seconds: float = 5.0, compare_episodes: int = 0,
-               compare_steps: int = 200, batch: int = BATCH) -> list[dict]:
+def throughput(
+    names: list[str] | None = None,
+    seconds: float = 5.0,
+    compare_episodes: int = 0,
+    compare_steps: int = 200,
+    batch: int = BATCH,
+) -> list[dict]:
     """Per scenario: our steps per second (continuous actions at 5 Hz, the tactical reward, the fast path),
     ``stock_steps_per_s`` (the same scenario on highway-env's own code) and, where one exists, the
     reference environment's with its own defaults (``reference_id``: discrete meta-actions at 1 Hz).
@@ -63,7 +69,10 @@ def throughput(names: list[str] | None = None, seconds: float = 5.0, compare_epi
             "stock_steps_per_s": stock_rate,
             "reference_id": reference_id,
             "reference_steps_per_s": steps_per_second(stock(reference_id), seconds) if reference_id else None,
-            "fast_steps_per_s": None, "batch": None, "speedup": None, "max_position_diff_m": None,
+            "fast_steps_per_s": None,
+            "batch": None,
+            "speedup": None,
+            "max_position_diff_m": None,
         }
         if s.env_id in MODELLED:
             fast = batched_steps_per_second(s.name, batch, seconds)
@@ -99,8 +108,15 @@ def batched_steps_per_second(name: str, batch: int, seconds: float, seed: int = 
     return steps / (time.perf_counter() - start)
 
 
-def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", overrides: dict | None = None,
-                    first_seed: int = 0, reference_fast_path: bool = False) -> dict:
+def compare_batched(
+    name: str,
+    episodes: int,
+    steps: int,
+    actions: str = "idm",
+    overrides: dict | None = None,
+    first_seed: int = 0,
+    reference_fast_path: bool = False,
+) -> dict:
     """Stock highway-env (its own code) and the batched simulator side by side: ``episodes`` episodes
     (seeds ``first_seed``, ...) of at most ``steps`` steps, both reset with the episode's seed (the
     simulator draws its own initial state) and given the same actions: navtactic's IDM+MOBIL driver's
@@ -124,8 +140,9 @@ def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", 
     sim = BatchedHighway(name, 1, overrides)
     discrete = isinstance(env.action_space, gym.spaces.Discrete)
     if discrete and actions != "random":
-        raise NavtacticError("the drivers give continuous actions; compare a DiscreteAction scenario with "
-                             "random actions.")
+        raise NavtacticError(
+            "the drivers give continuous actions; compare a DiscreteAction scenario with random actions."
+        )
     compared, worst, worst_obs, first_event = 0, 0.0, 0.0, None
     counts = {"ended": 0, "crashed": 0, "route_completed": 0, "missed_lane": 0, "merging": 0}
     corridor = sim.spec.corridor
@@ -158,20 +175,32 @@ def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", 
                 worst_obs = float("inf")  # NaN (an obstacle's heading) in one of them only
             worst_obs = max(worst_obs, float(np.nan_to_num(np.abs(both[0] - both[1]), nan=0.0).max()))
             keys = sim.lane_keys
-            events = ([bool(v.crashed) for v in vehicles] == list(sim.k[0, :n, CRASHED].astype(bool))
-                      and [v.lane_index for v in vehicles] == [keys[q] for q in sim.k[0, :n, LANE]]
-                      and [getattr(v, "target_lane_index", v.lane_index) for v in vehicles]
-                      == [keys[sim.k[0, i, TARGET_LANE if hasattr(v, "target_lane_index") else LANE]]
-                          for i, v in enumerate(vehicles)]
-                      and abs(reward - sim_reward[0]) <= 1e-9 and terminated == sim_terminated[0]
-                      and truncated == sim_truncated[0])
+            events = (
+                [bool(v.crashed) for v in vehicles] == list(sim.k[0, :n, CRASHED].astype(bool))
+                and [v.lane_index for v in vehicles] == [keys[q] for q in sim.k[0, :n, LANE]]
+                and [getattr(v, "target_lane_index", v.lane_index) for v in vehicles]
+                == [
+                    keys[sim.k[0, i, TARGET_LANE if hasattr(v, "target_lane_index") else LANE]]
+                    for i, v in enumerate(vehicles)
+                ]
+                and abs(reward - sim_reward[0]) <= 1e-9
+                and terminated == sim_terminated[0]
+                and truncated == sim_truncated[0]
+            )
             if corridor:
-                events = (events and info["route_completed"] == sim_info["route_completed"][0]
-                          and info["missed_lane"] == sim_info["missed_lane"][0]
-                          and abs(info["route_progress"] - sim_info["route_progress"][0]) <= 1e-9)
+                events = (
+                    events
+                    and info["route_completed"] == sim_info["route_completed"][0]
+                    and info["missed_lane"] == sim_info["missed_lane"][0]
+                    and abs(info["route_progress"] - sim_info["route_progress"][0]) <= 1e-9
+                )
                 lanes = sim.k[0, :n, LANE]
-                counts["merging"] += int(((lanes != sim.k[0, :n, TARGET_LANE])
-                                          & (sim.lt[lanes, L_ENDS_AT] - sim.f[0, :n, X] <= MERGE_LOOKAHEAD)).sum())
+                counts["merging"] += int(
+                    (
+                        (lanes != sim.k[0, :n, TARGET_LANE])
+                        & (sim.lt[lanes, L_ENDS_AT] - sim.f[0, :n, X] <= MERGE_LOOKAHEAD)
+                    ).sum()
+                )
             if not events and first_event is None:
                 first_event = compared
             if terminated or truncated:
@@ -182,15 +211,24 @@ def compare_batched(name: str, episodes: int, steps: int, actions: str = "idm", 
                     counts["missed_lane"] += int(info["missed_lane"])
                 break
     env.close()
-    return {"scenario": scenario(name).name, "episodes": episodes, "actions": actions, "steps": compared,
-            "max_position_diff_m": worst, "max_observation_diff": worst_obs, "first_event_difference_at_step":
-            first_event, **counts}
+    return {
+        "scenario": scenario(name).name,
+        "episodes": episodes,
+        "actions": actions,
+        "steps": compared,
+        "max_position_diff_m": worst,
+        "max_observation_diff": worst_obs,
+        "first_event_difference_at_step": first_event,
+        **counts,
+    }
 
 
 def vehicle_state(env) -> list[tuple]:
     """Every vehicle's position, speed, heading, lane and crash flag, exactly."""
-    return [(v.position.tobytes(), float(v.speed), float(v.heading), v.lane_index, bool(v.crashed))
-            for v in env.unwrapped.road.vehicles]
+    return [
+        (v.position.tobytes(), float(v.speed), float(v.heading), v.lane_index, bool(v.crashed))
+        for v in env.unwrapped.road.vehicles
+    ]
 
 
 def _same_reset(envs: list, seed: int) -> bool:
@@ -222,8 +260,11 @@ def compare_paths(name: str, seeds: int, steps: int, overrides: dict | None = No
             compared += 1
             a, b = (np.array([v.position for v in e.unwrapped.road.vehicles]) for e in envs)
             worst = max(worst, float(np.abs(a - b).max()) if a.shape == b.shape else float("inf"))
-            same = (out[0][0].tobytes() == out[1][0].tobytes() and out[0][1:4] == out[1][1:4]
-                    and vehicle_state(envs[0]) == vehicle_state(envs[1]))
+            same = (
+                out[0][0].tobytes() == out[1][0].tobytes()
+                and out[0][1:4] == out[1][1:4]
+                and vehicle_state(envs[0]) == vehicle_state(envs[1])
+            )
             if not same and first_diff is None:
                 first_diff = compared
             if out[0][2] or out[0][3]:
@@ -232,6 +273,12 @@ def compare_paths(name: str, seeds: int, steps: int, overrides: dict | None = No
                     first_diff = compared
     for env in envs:
         env.close()
-    return {"scenario": scenario(name).name, "steps": compared, "stock_path_steps_per_s": compared / seconds[0],
-            "fast_path_steps_per_s": compared / seconds[1], "fast_path_speedup": seconds[0] / seconds[1],
-            "max_position_diff_m": worst, "first_difference_at_step": first_diff}
+    return {
+        "scenario": scenario(name).name,
+        "steps": compared,
+        "stock_path_steps_per_s": compared / seconds[0],
+        "fast_path_steps_per_s": compared / seconds[1],
+        "fast_path_speedup": seconds[0] / seconds[1],
+        "max_position_diff_m": worst,
+        "first_difference_at_step": first_diff,
+    }

@@ -71,8 +71,10 @@ class CorridorVehicle(IDMVehicle):
         preceding, following = self.road.neighbour_vehicles(self, side)
         if following is not None and self.acceleration(ego_vehicle=following, front_vehicle=self) < -limit:
             return
-        if preceding is not None and (self.lane_distance_to(preceding) < self.LENGTH or self.acceleration(
-                ego_vehicle=self, front_vehicle=preceding) < -limit):
+        if preceding is not None and (
+            self.lane_distance_to(preceding) < self.LENGTH
+            or self.acceleration(ego_vehicle=self, front_vehicle=preceding) < -limit
+        ):
             return
         self.target_lane_index = side
 
@@ -158,19 +160,21 @@ class CorridorEnv(FastPath, AbstractEnv):
     @classmethod
     def default_config(cls) -> dict:
         config = super().default_config()
-        config.update({
-            "corridor": None,
-            "lane_width": StraightLane.DEFAULT_WIDTH,
-            "vehicles_count": 15,
-            "vehicles_behind": 4,
-            "vehicles_density": 1.0,
-            "ego_spacing": 1.5,
-            "initial_lane_id": None,
-            "other_vehicles_type": "navtactic.highway.corridor.CorridorVehicle",
-            "simulation_frequency": 5,
-            "policy_frequency": 5,
-            "neighbour_vehicles_connected_lanes": True,
-        })
+        config.update(
+            {
+                "corridor": None,
+                "lane_width": StraightLane.DEFAULT_WIDTH,
+                "vehicles_count": 15,
+                "vehicles_behind": 4,
+                "vehicles_density": 1.0,
+                "ego_spacing": 1.5,
+                "initial_lane_id": None,
+                "other_vehicles_type": "navtactic.highway.corridor.CorridorVehicle",
+                "simulation_frequency": 5,
+                "policy_frequency": 5,
+                "neighbour_vehicles_connected_lanes": True,
+            }
+        )
         return config
 
     # -- the road -------------------------------------------------------------------------------
@@ -205,8 +209,14 @@ class CorridorEnv(FastPath, AbstractEnv):
                 y = offset + i * width
                 lines = [c if i == 0 else n, c if i == lanes - 1 else s]
                 ends_here = not last and i not in continues
-                lane = StraightLane([x, y], [x + length, y], line_types=lines, width=width,
-                                    speed_limit=float(seg["speed_limit"]), forbidden=ends_here)
+                lane = StraightLane(
+                    [x, y],
+                    [x + length, y],
+                    line_types=lines,
+                    width=width,
+                    speed_limit=float(seg["speed_limit"]),
+                    forbidden=ends_here,
+                )
                 net.add_lane(node(k), node(k + 1), lane)
                 if ends_here:
                     drops.append(lane)
@@ -216,8 +226,12 @@ class CorridorEnv(FastPath, AbstractEnv):
             if not last:  # the first continuing lane lines up with the lane it leads to
                 lane, to = min(continues.items())
                 offset += (lane - min(to)) * width
-        self.road = Road(network=net, np_random=self.np_random, record_history=self.config["show_trajectories"],
-                         neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"])
+        self.road = Road(
+            network=net,
+            np_random=self.np_random,
+            record_history=self.config["show_trajectories"],
+            neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"],
+        )
         for lane in drops:  # the end of a lane that does not go on
             self.road.objects.append(LaneObstacle(self.road, lane.position(lane.length, 0)))
         for k in reversed(range(len(rows))):  # where each lane ends, followed along the lanes it leads to
@@ -273,8 +287,14 @@ class CorridorEnv(FastPath, AbstractEnv):
                 continue
             index, along = self._lane_at(pos, None)
             lane = self.road.network.get_lane(index)
-            car = other_type(self.road, lane.position(along, 0), lane.heading_at(along),
-                             min(v, lane.speed_limit), target_lane_index=index, target_speed=lane.speed_limit)
+            car = other_type(
+                self.road,
+                lane.position(along, 0),
+                lane.heading_at(along),
+                min(v, lane.speed_limit),
+                target_lane_index=index,
+                target_speed=lane.speed_limit,
+            )
             car.randomize_behavior()
             car.route = [(node(k), node(k + 1), None) for k in range(int(index[0][1:]), len(self.segments()))]
             car.check_collisions = False  # traffic collides with the ego and the lane ends, not with itself
@@ -295,8 +315,11 @@ class CorridorEnv(FastPath, AbstractEnv):
         if self.vehicle.position[0] >= self.length - self.END_MARGIN:
             self.route_completed = not self.missed_lane
         terminated = bool(terminated or self.route_completed or self.missed_lane)
-        info.update(route_completed=self.route_completed, missed_lane=self.missed_lane,
-                    route_progress=float(min(self.vehicle.position[0], self.length) / self.length))
+        info.update(
+            route_completed=self.route_completed,
+            missed_lane=self.missed_lane,
+            route_progress=float(min(self.vehicle.position[0], self.length) / self.length),
+        )
         return obs, reward, terminated, truncated, info
 
     def reset(self, *, seed=None, options=None):

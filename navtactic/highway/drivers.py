@@ -39,8 +39,10 @@ class Driver:
     def normalised(self, acceleration: float, steering: float) -> tuple[float, float]:
         """Physical commands [m/s², rad] in the action space's [-1, 1] (clipped to its ranges)."""
         kind = self.env.action_type
-        return (float(utils.lmap(acceleration, kind.acceleration_range, [-1, 1])),
-                float(utils.lmap(steering, kind.steering_range, [-1, 1])))
+        return (
+            float(utils.lmap(acceleration, kind.acceleration_range, [-1, 1])),
+            float(utils.lmap(steering, kind.steering_range, [-1, 1])),
+        )
 
 
 class _ShadowDriver(Driver):
@@ -52,10 +54,19 @@ class _ShadowDriver(Driver):
     def reset(self, env) -> None:
         super().reset(env)
         ego = self.env.vehicle
-        cls = getattr(self.env, "driver_class", self.vehicle_class) if self.vehicle_class is IDMVehicle else (
-            self.vehicle_class)
-        self.shadow = cls(self.env.road, ego.position.copy(), heading=ego.heading, speed=ego.speed,
-                                         target_lane_index=ego.lane_index, target_speed=ego.lane.speed_limit)
+        cls = (
+            getattr(self.env, "driver_class", self.vehicle_class)
+            if self.vehicle_class is IDMVehicle
+            else (self.vehicle_class)
+        )
+        self.shadow = cls(
+            self.env.road,
+            ego.position.copy(),
+            heading=ego.heading,
+            speed=ego.speed,
+            target_lane_index=ego.lane_index,
+            target_speed=ego.lane.speed_limit,
+        )
 
     def command(self) -> tuple[float, float]:
         ego, shadow, road = self.env.vehicle, self.shadow, self.env.road

@@ -61,8 +61,9 @@ class _TrafficAround:
                 self.road.vehicles.append(vehicle)
 
         spawn_traffic(behind)
-        ego = Vehicle.create_random(self.road, speed=25.0, lane_id=self.config["initial_lane_id"],
-                                    spacing=self.config["ego_spacing"])
+        ego = Vehicle.create_random(
+            self.road, speed=25.0, lane_id=self.config["initial_lane_id"], spacing=self.config["ego_spacing"]
+        )
         ego = self.action_type.vehicle_class(self.road, ego.position, ego.heading, ego.speed)
         self.controlled_vehicles = [ego]
         self.road.vehicles.append(ego)
@@ -100,8 +101,9 @@ class ContinuousMergeEnv(FastPath, MergeEnv):
 
     def _make_road(self) -> None:
         super()._make_road()
-        self.road.objects = [LaneObstacle(self.road, o.position, o.heading) if type(o) is Obstacle else o
-                             for o in self.road.objects]
+        self.road.objects = [
+            LaneObstacle(self.road, o.position, o.heading) if type(o) is Obstacle else o for o in self.road.objects
+        ]
 
 
 ENVS = {

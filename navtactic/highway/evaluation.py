@@ -67,10 +67,18 @@ def run_episode(env, policy, seed: int) -> Episode:
         steps += 1
     frequency = env.unwrapped.config["policy_frequency"]
     completed = info.get("route_completed")
-    return Episode(seed=seed, steps=steps, seconds=steps / frequency, episode_return=total, progress_m=progress,
-                   mean_speed=float(np.mean(speeds)), collision=collision, offroad=offroad,
-                   time_limit=bool(truncated and not terminated),
-                   route_completed=None if completed is None else bool(completed))
+    return Episode(
+        seed=seed,
+        steps=steps,
+        seconds=steps / frequency,
+        episode_return=total,
+        progress_m=progress,
+        mean_speed=float(np.mean(speeds)),
+        collision=collision,
+        offroad=offroad,
+        time_limit=bool(truncated and not terminated),
+        route_completed=None if completed is None else bool(completed),
+    )
 
 
 def summarise(episodes: list[Episode]) -> dict:
@@ -104,18 +112,25 @@ def check_fits(env, policy) -> None:
         return
     obs = tuple(description["observation_space"]["shape"])
     if tuple(env.observation_space.shape) != obs:
-        raise NavtacticError(f"the model was trained on observations of shape {obs}; this scenario gives "
-                             f"{tuple(env.observation_space.shape)}.")
+        raise NavtacticError(
+            f"the model was trained on observations of shape {obs}; this scenario gives "
+            f"{tuple(env.observation_space.shape)}."
+        )
     action = description["action_space"]
     kind = type(env.action_space).__name__
-    if action["type"] != kind or action.get("n", getattr(env.action_space, "n", None)) != getattr(
-            env.action_space, "n", None) or tuple(action.get("shape", ())) != tuple(env.action_space.shape or ()):
-        raise NavtacticError(f"the model acts in a {action['type']} space that this scenario's {kind} action space "
-                             f"is not.")
+    if (
+        action["type"] != kind
+        or action.get("n", getattr(env.action_space, "n", None)) != getattr(env.action_space, "n", None)
+        or tuple(action.get("shape", ())) != tuple(env.action_space.shape or ())
+    ):
+        raise NavtacticError(
+            f"the model acts in a {action['type']} space that this scenario's {kind} action space is not."
+        )
 
 
-def evaluate(scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None,
-             simulator: str = "stock"):
+def evaluate(
+    scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None, simulator: str = "stock"
+):
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
     them all at once on the batched simulator (a policy must then act on a batch of observations)."""
     from navtactic.highway.batched import check_simulator
@@ -196,5 +211,9 @@ def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, ove
     finally:
         env.close()
     frequency = env.unwrapped.config["policy_frequency"]
-    atomic_write(Path(path), lambda p: frames[0].save(p, format="GIF", save_all=True, append_images=frames[1:],
-                                                       duration=int(1000 / frequency), loop=0))
+    atomic_write(
+        Path(path),
+        lambda p: frames[0].save(
+            p, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / frequency), loop=0
+        ),
+    )

@@ -53,13 +53,19 @@ class FastKinematicObservation(KinematicObservation):
         if not self.env.road:
             return np.zeros(self.space().shape)
         rows = [self.observer_vehicle.to_dict()]
-        close = self.env.road.close_objects_to(self.observer_vehicle, self.env.PERCEPTION_DISTANCE,
-                                               count=self.vehicles_count - 1, see_behind=self.see_behind,
-                                               sort=self.order == "sorted", vehicles_only=not self.include_obstacles)
+        close = self.env.road.close_objects_to(
+            self.observer_vehicle,
+            self.env.PERCEPTION_DISTANCE,
+            count=self.vehicles_count - 1,
+            see_behind=self.see_behind,
+            sort=self.order == "sorted",
+            vehicles_only=not self.include_obstacles,
+        )
         if close:
             origin = _Origin(rows[0]) if not self.absolute else None  # the observer's to_dict, once
-            rows += [v.to_dict(origin, observe_intentions=self.observe_intentions)
-                     for v in close[-self.vehicles_count + 1:]]
+            rows += [
+                v.to_dict(origin, observe_intentions=self.observe_intentions) for v in close[-self.vehicles_count + 1 :]
+            ]
         obs = np.array([[row.get(f, np.nan) for f in self.features] for row in rows], dtype=np.float64)
         if self.normalize:
             if not self.features_range:
@@ -97,8 +103,12 @@ class FastRoad(Road):
         objects = self.vehicles + self.objects
         cache = self.__dict__.get("_fast_cache")
         stamp = self.__dict__.get("_fast_steps", 0)
-        if (cache is None or cache[0] != stamp or len(cache[1]) != len(objects)
-                or not all(map(operator.is_, cache[1], objects))):
+        if (
+            cache is None
+            or cache[0] != stamp
+            or len(cache[1]) != len(objects)
+            or not all(map(operator.is_, cache[1], objects))
+        ):
             positions = np.array([o.position for o in objects], dtype=np.float64).reshape(-1, 2)
             landmark = np.array([isinstance(o, Landmark) for o in objects], dtype=bool)
             cache = (stamp, objects, positions, landmark, {})
@@ -261,9 +271,21 @@ class FastRoadNetwork(RoadNetwork):
             rows = None
             if all(type(lane) in STRAIGHT for lane in lanes):
                 indices = [(f, t, i) for f, to in self.graph.items() for t, ls in to.items() for i in range(len(ls))]
-                rows = [(index, lane, float(lane.start[0]), float(lane.start[1]), float(lane.direction[0]),
-                         float(lane.direction[1]), float(lane.direction_lateral[0]), float(lane.direction_lateral[1]),
-                         float(lane.length), float(lane.heading)) for index, lane in zip(indices, lanes, strict=True)]
+                rows = [
+                    (
+                        index,
+                        lane,
+                        float(lane.start[0]),
+                        float(lane.start[1]),
+                        float(lane.direction[0]),
+                        float(lane.direction[1]),
+                        float(lane.direction_lateral[0]),
+                        float(lane.direction_lateral[1]),
+                        float(lane.length),
+                        float(lane.heading),
+                    )
+                    for index, lane in zip(indices, lanes, strict=True)
+                ]
             cache = (lanes, rows)
             self._fast_lanes = cache
         return cache[1]
@@ -323,11 +345,13 @@ class FastIDM:
         if ego_vehicle.lane and ego_vehicle.lane.speed_limit is not None:
             ego_target_speed = _clip(ego_target_speed, 0, ego_vehicle.lane.speed_limit)
         acceleration = self.COMFORT_ACC_MAX * (
-            1 - np.power(max(ego_vehicle.speed, 0) / abs(utils.not_zero(ego_target_speed)), self.DELTA))
+            1 - np.power(max(ego_vehicle.speed, 0) / abs(utils.not_zero(ego_target_speed)), self.DELTA)
+        )
         if front_vehicle:
             d = ego_vehicle.lane_distance_to(front_vehicle)
             acceleration -= self.COMFORT_ACC_MAX * np.power(
-                self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2)
+                self.desired_gap(ego_vehicle, front_vehicle) / utils.not_zero(d), 2
+            )
         return acceleration
 
 
@@ -337,10 +361,16 @@ _FAST_CLASSES: dict[type, type] = {}
 def fast_class(cls: type) -> type:
     """``cls`` with :class:`FastIDM` on top if it is highway-env's IDM with its own two methods, else ``cls``."""
     if cls not in _FAST_CLASSES:
-        plain = (issubclass(cls, IDMVehicle) and cls.steering_control is ControlledVehicle.steering_control
-                 and cls.acceleration is IDMVehicle.acceleration)
-        methods = {"steering_control": FastIDM.steering_control, "acceleration": FastIDM.acceleration,
-                   "__module__": cls.__module__}  # one base: a vehicle's class can then be swapped in place
+        plain = (
+            issubclass(cls, IDMVehicle)
+            and cls.steering_control is ControlledVehicle.steering_control
+            and cls.acceleration is IDMVehicle.acceleration
+        )
+        methods = {
+            "steering_control": FastIDM.steering_control,
+            "acceleration": FastIDM.acceleration,
+            "__module__": cls.__module__,
+        }  # one base: a vehicle's class can then be swapped in place
         _FAST_CLASSES[cls] = type(f"Fast{cls.__name__}", (cls,), methods) if plain else cls
     return _FAST_CLASSES[cls]
 
@@ -379,5 +409,13 @@ class FastPath:
                 vehicle.__class__ = fast_class(type(vehicle))
 
 
-__all__ = ["EPS", "FastIDM", "FastKinematicObservation", "FastPath", "FastRoad", "FastRoadNetwork", "FastStraightLane",
-           "fast_class"]
+__all__ = [
+    "EPS",
+    "FastIDM",
+    "FastKinematicObservation",
+    "FastPath",
+    "FastRoad",
+    "FastRoadNetwork",
+    "FastStraightLane",
+    "fast_class",
+]

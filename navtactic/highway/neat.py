@@ -39,8 +39,14 @@ from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
 GENOME = "genome.json"
 ENCODING = "kinematics"
 NUM_OUTPUTS = 2
-OPTIONS = {**CORE_OPTIONS, "generations": 1000, "workers": 1, "episodes": 3, "validation_episodes": 10,
-           "progress_weight": 1.0}
+OPTIONS = {
+    **CORE_OPTIONS,
+    "generations": 1000,
+    "workers": 1,
+    "episodes": 3,
+    "validation_episodes": 10,
+    "progress_weight": 1.0,
+}
 """Every option of highway NEAT with its default (``generations`` is a cap; ``--minutes`` usually stops)."""
 
 
@@ -66,8 +72,10 @@ class HighwayNeatPolicy(NetDriver):
     def __init__(self, genome: dict, observation_shape: tuple[int, ...]) -> None:
         super().__init__(net_from_dict(genome, NUM_OUTPUTS))
         self.genome = genome
-        self.description = {"observation_space": {"type": "Box", "shape": list(observation_shape)},
-                            "action_space": {"type": "Box", "shape": [NUM_OUTPUTS]}}
+        self.description = {
+            "observation_space": {"type": "Box", "shape": list(observation_shape)},
+            "action_space": {"type": "Box", "shape": [NUM_OUTPUTS]},
+        }
 
     def save(self, directory: Path) -> None:
         genome_io.save_genome_file(Path(directory) / GENOME, self.genome, self.net.num_inputs, ENCODING, NUM_OUTPUTS)
@@ -78,8 +86,10 @@ def load(directory: Path, sidecar: dict) -> HighwayNeatPolicy:
     data = genome_io.load_genome_file(Path(directory) / GENOME, NUM_OUTPUTS, (ENCODING,))
     shape = tuple(sidecar.get("observation_shape") or ())
     if int(np.prod(shape)) != data["num_inputs"]:
-        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but its "
-                             f"sidecar's observations have shape {shape}.")
+        raise NavtacticError(
+            f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but its "
+            f"sidecar's observations have shape {shape}."
+        )
     try:
         return HighwayNeatPolicy(data, shape)
     except ValueError as exc:
@@ -108,8 +118,17 @@ class HighwayNeatTask:
 
     num_outputs = NUM_OUTPUTS
 
-    def __init__(self, env_name: str, overrides: dict, seed: int, episodes: int, validation: int,
-                 workers: int, simulator: str = "stock", progress_weight: float = 1.0) -> None:
+    def __init__(
+        self,
+        env_name: str,
+        overrides: dict,
+        seed: int,
+        episodes: int,
+        validation: int,
+        workers: int,
+        simulator: str = "stock",
+        progress_weight: float = 1.0,
+    ) -> None:
         self.env_name, self.overrides, self.seed = env_name, overrides, seed
         self.progress_weight = float(progress_weight)
         self.episodes, self.validation = episodes, validation
@@ -118,8 +137,10 @@ class HighwayNeatTask:
         probe = make_env(env_name, overrides)
         self.observation_shape = tuple(probe.observation_space.shape)
         if not (hasattr(probe.action_space, "shape") and probe.action_space.shape == (NUM_OUTPUTS,)):
-            raise NavtacticError(f"neat drives with continuous (acceleration, steering) actions; this scenario's "
-                                 f"action space is {probe.action_space}.")
+            raise NavtacticError(
+                f"neat drives with continuous (acceleration, steering) actions; this scenario's "
+                f"action space is {probe.action_space}."
+            )
         probe.close()
         self.num_inputs = int(np.prod(self.observation_shape))
         self.steps = 0
@@ -169,7 +190,7 @@ class HighwayNeatTask:
             return actions
 
         rows = run_episodes(self.env_name, act, [s for _ in nets for s in seeds], sim=self.sims[width])
-        return [rows[i * len(seeds):(i + 1) * len(seeds)] for i in range(len(nets))]
+        return [rows[i * len(seeds) : (i + 1) * len(seeds)] for i in range(len(nets))]
 
     def score(self, episodes: list[Episode]) -> float:
         """A genome's fitness on its episodes: the mean tactical return, its progress term times
@@ -184,12 +205,15 @@ class HighwayNeatTask:
     def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
         (rows,) = self.run([net], self.seeds("validation", self.validation))
         score = self.score(rows)
-        return score, {"generation": generation + 1, "generation_fitness": float(fitness),
-                       "validation_score": score,
-                       "validation_return": float(np.mean([e.episode_return for e in rows])),
-                       "validation_collision_rate": float(np.mean([e.collision for e in rows])),
-                       "validation_speed": float(np.mean([e.mean_speed for e in rows])),
-                       "env_steps": self.steps}
+        return score, {
+            "generation": generation + 1,
+            "generation_fitness": float(fitness),
+            "validation_score": score,
+            "validation_return": float(np.mean([e.episode_return for e in rows])),
+            "validation_collision_rate": float(np.mean([e.collision for e in rows])),
+            "validation_speed": float(np.mean([e.mean_speed for e in rows])),
+            "env_steps": self.steps,
+        }
 
     def close(self) -> None:
         if self.pool is not None:
@@ -204,14 +228,25 @@ def resolve_options(job: HighwayTrainJob) -> dict:
     options["minutes"], options["workers"] = job.minutes, job.workers
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
-        raise NavtacticError(f"neat does not take {', '.join(unknown)}; options: "
-                             f"{', '.join(sorted(set(OPTIONS) - {'minutes', 'workers', 'generations'}))}.")
+        raise NavtacticError(
+            f"neat does not take {', '.join(unknown)}; options: "
+            f"{', '.join(sorted(set(OPTIONS) - {'minutes', 'workers', 'generations'}))}."
+        )
     opts = {**OPTIONS, **options}
     if opts["neat_config"] is not None:
         opts["neat_config"] = str(opts["neat_config"])
-    check_whole_numbers(opts, {"generations": "--steps (generations)", "checkpoint_every": "checkpoint_every",
-                               "workers": "--workers", "weights_first": "weights_first", "episodes": "episodes",
-                               "validation_episodes": "validation_episodes"}, at_least_zero=("weights_first",))
+    check_whole_numbers(
+        opts,
+        {
+            "generations": "--steps (generations)",
+            "checkpoint_every": "checkpoint_every",
+            "workers": "--workers",
+            "weights_first": "weights_first",
+            "episodes": "episodes",
+            "validation_episodes": "validation_episodes",
+        },
+        at_least_zero=("weights_first",),
+    )
     weight = opts["progress_weight"]
     if isinstance(weight, bool) or not isinstance(weight, int | float) or not 0 < weight < float("inf"):
         raise NavtacticError(f"neat's progress_weight must be a positive number, not {weight!r}.")
@@ -231,20 +266,38 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     tasks: list[HighwayNeatTask] = []
 
     def make_task(o: dict) -> HighwayNeatTask:
-        tasks.append(HighwayNeatTask(job.env, job.overrides, job.seed, o["episodes"], o["validation_episodes"],
-                                     o["workers"], job.simulator, o["progress_weight"]))
+        tasks.append(
+            HighwayNeatTask(
+                job.env,
+                job.overrides,
+                job.seed,
+                o["episodes"],
+                o["validation_episodes"],
+                o["workers"],
+                job.simulator,
+                o["progress_weight"],
+            )
+        )
         return tasks[-1]
 
     start = time.perf_counter()
-    run = Evolution(out=out, seed=job.seed, algo="neat", opts=opts, given=set(job.options) | (
-                    {"generations"} if job.steps is not None else set()),
-                    identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
-                    shipped_config=shipped_config_path("navtactic.highway", "neat.cfg"), resume=job.resume,
-                    make_task=make_task)
+    run = Evolution(
+        out=out,
+        seed=job.seed,
+        algo="neat",
+        opts=opts,
+        given=set(job.options) | ({"generations"} if job.steps is not None else set()),
+        identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
+        shipped_config=shipped_config_path("navtactic.highway", "neat.cfg"),
+        resume=job.resume,
+        make_task=make_task,
+    )
 
     def describe(row: dict) -> str:
-        return (f"gen {row['generation']} validation return {row['validation_return']:.2f}, "
-                f"collisions {100 * row['validation_collision_rate']:.0f}%")
+        return (
+            f"gen {row['generation']} validation return {row['validation_return']:.2f}, "
+            f"collisions {100 * row['validation_collision_rate']:.0f}%"
+        )
 
     try:
         evolve(run, job.progress, describe)
@@ -259,13 +312,33 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
 
     atomic_write_json(out / "curve.json", curve)
     steps = curve[-1]["env_steps"] if curve else 0
-    summary = {"algo": "neat", "env": job.env, "seed": job.seed, "out": str(out), "train_steps": int(steps),
-               "train_seconds": round(info["train_seconds"], 3), "generations": info["generations"],
-               "best_fitness": info["best_fitness"], "minutes": job.minutes, "simulator": job.simulator}
-    write_sidecar(out, kind="neat", config={k: v for k, v in opts.items() if k != "workers"}, seed=job.seed,
-                  metrics={}, extra={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides},
-                                     "observation_shape": list(task.observation_shape),
-                                     "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
-                                     "generations": info["generations"], "wall_seconds": time.perf_counter() - start,
-                                     "simulator": job.simulator})
+    summary = {
+        "algo": "neat",
+        "env": job.env,
+        "seed": job.seed,
+        "out": str(out),
+        "train_steps": int(steps),
+        "train_seconds": round(info["train_seconds"], 3),
+        "generations": info["generations"],
+        "best_fitness": info["best_fitness"],
+        "minutes": job.minutes,
+        "simulator": job.simulator,
+    }
+    write_sidecar(
+        out,
+        kind="neat",
+        config={k: v for k, v in opts.items() if k != "workers"},
+        seed=job.seed,
+        metrics={},
+        extra={
+            "level": "highway",
+            "task": {"scenario": s.name, "overrides": job.overrides},
+            "observation_shape": list(task.observation_shape),
+            "train_steps": summary["train_steps"],
+            "train_seconds": summary["train_seconds"],
+            "generations": info["generations"],
+            "wall_seconds": time.perf_counter() - start,
+            "simulator": job.simulator,
+        },
+    )
     return policy, summary

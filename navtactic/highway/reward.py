@@ -40,8 +40,9 @@ class TacticalReward(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self.steps = 0
-        info.update(rewards=dict.fromkeys(TERMS, 0.0), forward_speed=self.forward_speed(), progress_m=0.0,
-                    offroad=False)
+        info.update(
+            rewards=dict.fromkeys(TERMS, 0.0), forward_speed=self.forward_speed(), progress_m=0.0, offroad=False
+        )
         return obs, info
 
     def forward_speed(self) -> float:
@@ -68,5 +69,10 @@ class TacticalReward(gym.Wrapper):
         }
         self.steps += 1
         info.update(rewards=rewards, forward_speed=forward, progress_m=forward * dt, offroad=offroad)
-        return (obs, sum(rewards.values()), bool(terminated or crashed or offroad),
-                bool(truncated or self.steps >= self.max_steps), info)
+        return (
+            obs,
+            sum(rewards.values()),
+            bool(terminated or crashed or offroad),
+            bool(truncated or self.steps >= self.max_steps),
+            info,
+        )

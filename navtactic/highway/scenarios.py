@@ -115,20 +115,45 @@ and 1.5 km through Berlin-Adlershof (24 edges, 1-3 lanes, 13.9 m/s, lanes that e
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
-        Scenario("highway-fast", "navtactic/highway-fast-v0", "highway-env's highway-fast-v0: 3 lanes, 20 "
-                 "vehicles (5 of them behind the ego), 5 Hz simulation", duration=30.0,
-                 config={"vehicles_behind": 5}, reference_id="highway-fast-v0"),
-        Scenario("highway", "navtactic/highway-v0", "highway-env's highway-v0: 4 lanes, 50 vehicles (12 of them "
-                 "behind the ego), 15 Hz simulation", duration=40.0, config={"vehicles_behind": 12},
-                 reference_id="highway-v0"),
-        Scenario("exit", "exit-v0", "highway-env's exit: leave the highway at the exit on the right",
-                 duration=18.0, reference_id="exit-v0"),
-        Scenario("corridor", "navtactic/Corridor-v0", "lanes built from a navigation route on a SUMO network "
-                 "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
-                 "is the route at 60% of its speed limits plus 10 s", duration=0.0,
-                 config={"route": EXAMPLE_ROUTES["A10KW"]}),
-        Scenario("merge", "navtactic/merge-continuous-v0", "highway-env's merge-v0 (vehicles join from an "
-                 "access ramp), made to accept continuous actions", duration=20.0, reference_id="merge-v0"),
+        Scenario(
+            "highway-fast",
+            "navtactic/highway-fast-v0",
+            "highway-env's highway-fast-v0: 3 lanes, 20 vehicles (5 of them behind the ego), 5 Hz simulation",
+            duration=30.0,
+            config={"vehicles_behind": 5},
+            reference_id="highway-fast-v0",
+        ),
+        Scenario(
+            "highway",
+            "navtactic/highway-v0",
+            "highway-env's highway-v0: 4 lanes, 50 vehicles (12 of them behind the ego), 15 Hz simulation",
+            duration=40.0,
+            config={"vehicles_behind": 12},
+            reference_id="highway-v0",
+        ),
+        Scenario(
+            "exit",
+            "exit-v0",
+            "highway-env's exit: leave the highway at the exit on the right",
+            duration=18.0,
+            reference_id="exit-v0",
+        ),
+        Scenario(
+            "corridor",
+            "navtactic/Corridor-v0",
+            "lanes built from a navigation route on a SUMO network "
+            "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
+            "is the route at 60% of its speed limits plus 10 s",
+            duration=0.0,
+            config={"route": EXAMPLE_ROUTES["A10KW"]},
+        ),
+        Scenario(
+            "merge",
+            "navtactic/merge-continuous-v0",
+            "highway-env's merge-v0 (vehicles join from an access ramp), made to accept continuous actions",
+            duration=20.0,
+            reference_id="merge-v0",
+        ),
     )
 }
 
@@ -172,8 +197,9 @@ def corridor_segments(route: dict | None) -> list[dict]:
     """The segments of a route spec ``{"net": NET, "from": EDGE, "to": EDGE}``: A* on the network, then
     :func:`navtactic.nav.corridor.corridor`."""
     if not isinstance(route, dict) or not {"net", "from", "to"} <= set(route):
-        raise NavtacticError("the corridor scenario needs a route: --net NET --from EDGE --to EDGE "
-                             "(env config route = {net, from, to}).")
+        raise NavtacticError(
+            "the corridor scenario needs a route: --net NET --from EDGE --to EDGE (env config route = {net, from, to})."
+        )
     return [dict(s) for s in _corridor(str(route["net"]), str(route["from"]), str(route["to"]))]
 
 

@@ -61,27 +61,74 @@ class Algo:
 
 
 def _algos() -> dict[str, Algo]:
-    off_policy = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": 1000, "batch_size": 256,
-                  "tau": 0.005, "train_freq": 1, "gradient_steps": 1}
+    off_policy = {
+        "learning_rate": 3e-4,
+        "buffer_size": 200_000,
+        "learning_starts": 1000,
+        "batch_size": 256,
+        "tau": 0.005,
+        "train_freq": 1,
+        "gradient_steps": 1,
+    }
     return {
         "sac": Algo("SAC", off_policy, steps=200_000, net_arch=[128, 128]),
         "td3": Algo("TD3", off_policy | {"action_noise_sigma": 0.1}, steps=200_000, net_arch=[128, 128]),
-        "ppo": Algo("PPO", {"learning_rate": 3e-4, "n_steps": 1024, "batch_size": 64, "n_epochs": 10,
-                            "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0}, steps=200_000),
-        "dqn": Algo("DQN", {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 1000, "batch_size": 32,
-                            "train_freq": 1, "gradient_steps": 1, "target_update_interval": 250,
-                            "exploration_fraction": 0.7}, steps=100_000,
-                    action={"type": "DiscreteAction", "actions_per_axis": 5}),
-        "dqn-meta": Algo("DQN", {"learning_rate": 5e-4, "buffer_size": 15_000, "learning_starts": 200,
-                                 "batch_size": 32, "train_freq": 1, "gradient_steps": 1,
-                                 "target_update_interval": 50, "exploration_fraction": 0.7}, steps=20_000,
-                         action={"type": "DiscreteMetaAction"}, env={"policy_frequency": 1}),
+        "ppo": Algo(
+            "PPO",
+            {
+                "learning_rate": 3e-4,
+                "n_steps": 1024,
+                "batch_size": 64,
+                "n_epochs": 10,
+                "gae_lambda": 0.95,
+                "clip_range": 0.2,
+                "ent_coef": 0.0,
+            },
+            steps=200_000,
+        ),
+        "dqn": Algo(
+            "DQN",
+            {
+                "learning_rate": 5e-4,
+                "buffer_size": 15_000,
+                "learning_starts": 1000,
+                "batch_size": 32,
+                "train_freq": 1,
+                "gradient_steps": 1,
+                "target_update_interval": 250,
+                "exploration_fraction": 0.7,
+            },
+            steps=100_000,
+            action={"type": "DiscreteAction", "actions_per_axis": 5},
+        ),
+        "dqn-meta": Algo(
+            "DQN",
+            {
+                "learning_rate": 5e-4,
+                "buffer_size": 15_000,
+                "learning_starts": 200,
+                "batch_size": 32,
+                "train_freq": 1,
+                "gradient_steps": 1,
+                "target_update_interval": 50,
+                "exploration_fraction": 0.7,
+            },
+            steps=20_000,
+            action={"type": "DiscreteMetaAction"},
+            env={"policy_frequency": 1},
+        ),
     }
 
 
 ALGOS = _algos()
-OPTIONS = {"actions_per_axis", "net_arch", "reward_scale", *{k for a in ALGOS.values() for k in a.hyper}, "gamma",
-           "n_envs"}
+OPTIONS = {
+    "actions_per_axis",
+    "net_arch",
+    "reward_scale",
+    *{k for a in ALGOS.values() for k in a.hyper},
+    "gamma",
+    "n_envs",
+}
 BATCHED_ENVS = 16
 """Roads a learner trains on at once on the batched simulator, unless ``n_envs`` says otherwise."""
 
@@ -156,9 +203,12 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
     check_simulator(job.simulator)
-    hyper = copy.deepcopy(algo.hyper) | {"net_arch": list(algo.net_arch), "gamma": s.discount_at(frequency),
-                                         "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
-                                         "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
+    hyper = copy.deepcopy(algo.hyper) | {
+        "net_arch": list(algo.net_arch),
+        "gamma": s.discount_at(frequency),
+        "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
+        "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1,
+    }
     action = copy.deepcopy(algo.action)
     for key, value in job.options.items():
         if key == "actions_per_axis":
@@ -213,8 +263,9 @@ def build_model(algo: Algo, hyper: dict, env, seed: int):
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hyper["action_noise_sigma"] * np.ones(n))
     from stable_baselines3.common.logger import Logger
 
-    model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs(algo, hyper),
-                **kwargs)
+    model = cls(
+        "MlpPolicy", env, seed=seed, verbose=0, device="cpu", policy_kwargs=policy_kwargs(algo, hyper), **kwargs
+    )
     model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default makes a folder in /tmp per run
     return model
 
@@ -294,11 +345,17 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         if not off_policy:
             raise NavtacticError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
         meta = sb3.load_checkpoint(model, checkpoint_dir)
-        if (meta.get("algo") != job.algo or meta.get("env") != job.env or meta.get("seed") != job.seed
-                or meta.get("simulator", "stock") != job.simulator):
-            raise NavtacticError(f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
-                                 f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
-                                 f"{meta.get('simulator', 'stock')}).")
+        if (
+            meta.get("algo") != job.algo
+            or meta.get("env") != job.env
+            or meta.get("seed") != job.seed
+            or meta.get("simulator", "stock") != job.simulator
+        ):
+            raise NavtacticError(
+                f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
+                f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
+                f"{meta.get('simulator', 'stock')})."
+            )
         if batched:
             vec.resume(sb3.checkpoint_dir(checkpoint_dir) / "simulator.npz")
             returns[:] = meta["returns"]
@@ -315,8 +372,14 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     description = sb3.describe(model, algo.sb3, policy_kwargs(algo, hyper))
 
     def checkpoint() -> None:
-        extra = {"algo": job.algo, "env": job.env, "seed": job.seed, "simulator": job.simulator,
-                 "train_seconds": seconds_before + time.perf_counter() - start, "curve": curve}
+        extra = {
+            "algo": job.algo,
+            "env": job.env,
+            "seed": job.seed,
+            "simulator": job.simulator,
+            "train_seconds": seconds_before + time.perf_counter() - start,
+            "curve": curve,
+        }
         files = {}
         if batched:
             extra.update(returns=returns.tolist(), episodes=episodes[0])
@@ -346,9 +409,14 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
                 ended = np.flatnonzero(self.locals["dones"])
                 for i in ended:
                     crashed = self.locals["infos"][i]["rewards"]["collision"] != 0
-                    curve.append({"steps": int(self.num_timesteps), "seconds": round(
-                        seconds_before + time.perf_counter() - start, 2), "return": round(float(returns[i]), 5),
-                        "collision": bool(crashed)})
+                    curve.append(
+                        {
+                            "steps": int(self.num_timesteps),
+                            "seconds": round(seconds_before + time.perf_counter() - start, 2),
+                            "return": round(float(returns[i]), 5),
+                            "collision": bool(crashed),
+                        }
+                    )
                     returns[i] = 0.0
                     episodes[0] += 1
                 overdue = time.perf_counter() - last_checkpoint[0] >= job.checkpoint_minutes * 60
@@ -362,8 +430,12 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
                 return deadline is None or time.perf_counter() - start < deadline
 
         # SB3 counts total_timesteps from the steps already done when it does not reset them
-        model.learn(total_timesteps=total - done_before, callback=Callback(), reset_num_timesteps=not job.resume,
-                    progress_bar=False)
+        model.learn(
+            total_timesteps=total - done_before,
+            callback=Callback(),
+            reset_num_timesteps=not job.resume,
+            progress_bar=False,
+        )
     train_seconds = seconds_before + time.perf_counter() - start
     vec.close()
     job.out.mkdir(parents=True, exist_ok=True)
@@ -371,13 +443,34 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     atomic_write_json(job.out / "curve.json", curve)
     task = {"scenario": scenario(job.env).name, "overrides": overrides}
     train_episodes = episodes[0] if batched else env.index
-    summary = {"algo": job.algo, "env": job.env, "seed": job.seed, "out": str(job.out),
-               "train_steps": int(model.num_timesteps), "train_seconds": round(train_seconds, 3),
-               "train_episodes": train_episodes, "step_budget": total, "minutes": job.minutes,
-               "simulator": job.simulator}
-    write_sidecar(job.out, kind=job.algo, config=hyper, seed=job.seed, metrics={},
-                  extra={"level": "highway", "task": task, "model": description,
-                         "train_steps": summary["train_steps"], "train_seconds": summary["train_seconds"],
-                         "train_episodes": train_episodes, "step_budget": total, "minutes": job.minutes,
-                         "simulator": job.simulator})
+    summary = {
+        "algo": job.algo,
+        "env": job.env,
+        "seed": job.seed,
+        "out": str(job.out),
+        "train_steps": int(model.num_timesteps),
+        "train_seconds": round(train_seconds, 3),
+        "train_episodes": train_episodes,
+        "step_budget": total,
+        "minutes": job.minutes,
+        "simulator": job.simulator,
+    }
+    write_sidecar(
+        job.out,
+        kind=job.algo,
+        config=hyper,
+        seed=job.seed,
+        metrics={},
+        extra={
+            "level": "highway",
+            "task": task,
+            "model": description,
+            "train_steps": summary["train_steps"],
+            "train_seconds": summary["train_seconds"],
+            "train_episodes": train_episodes,
+            "step_budget": total,
+            "minutes": job.minutes,
+            "simulator": job.simulator,
+        },
+    )
     return load(job.out, read_json(job.out / "policy.json", "model sidecar")), summary

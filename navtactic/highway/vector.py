@@ -49,9 +49,13 @@ class HighwayVectorEnv(VectorEnv):
 
     def step(self, actions):
         obs, reward, terminated, truncated, info = self.sim.step(actions)
-        infos = {"forward_speed": info["forward_speed"], "progress_m": info["progress_m"],
-                 "crashed": info["crashed"], "offroad": info["offroad"],
-                 "rewards": {name: info["rewards"][:, t] for t, name in enumerate(TERMS)}}
+        infos = {
+            "forward_speed": info["forward_speed"],
+            "progress_m": info["progress_m"],
+            "crashed": info["crashed"],
+            "offroad": info["offroad"],
+            "rewards": {name: info["rewards"][:, t] for t, name in enumerate(TERMS)},
+        }
         infos.update({key: info[key] for key in ROUTE if key in info})
         done = terminated | truncated
         if done.any():
@@ -69,8 +73,7 @@ def _sb3_vec_env_class():
         """``num_envs`` highway scenarios as one SB3 vector environment (auto-reset, ``terminal_observation``
         and ``TimeLimit.truncated`` in the infos, as SB3's own vector environments give them)."""
 
-        def __init__(self, name: str, num_envs: int, overrides: dict | None = None,
-                     reward_scale: float = 1.0) -> None:
+        def __init__(self, name: str, num_envs: int, overrides: dict | None = None, reward_scale: float = 1.0) -> None:
             self.sim = BatchedHighway(name, num_envs, overrides)
             self.reward_scale = float(reward_scale)
             self.render_mode = None
@@ -105,8 +108,12 @@ def _sb3_vec_env_class():
             done = terminated | truncated
             infos = []
             for b in range(self.num_envs):
-                row = {"rewards": _term_dict(info["rewards"], b), "forward_speed": float(info["forward_speed"][b]),
-                       "progress_m": float(info["progress_m"][b]), "offroad": bool(info["offroad"][b])}
+                row = {
+                    "rewards": _term_dict(info["rewards"], b),
+                    "forward_speed": float(info["forward_speed"][b]),
+                    "progress_m": float(info["progress_m"][b]),
+                    "offroad": bool(info["offroad"][b]),
+                }
                 row.update({key: info[key][b].item() for key in ROUTE if key in info})
                 if done[b]:
                     row["terminal_observation"] = info["final_obs"][b]
@@ -162,14 +169,22 @@ class HighwaySimEnv(gym.Env):
 
     def _info(self, info: dict | None) -> dict:
         if info is None:
-            out = {"rewards": dict.fromkeys(TERMS, 0.0), "forward_speed": float(self.sim.forward_speed()[0]),
-                   "progress_m": 0.0, "offroad": False}
+            out = {
+                "rewards": dict.fromkeys(TERMS, 0.0),
+                "forward_speed": float(self.sim.forward_speed()[0]),
+                "progress_m": 0.0,
+                "offroad": False,
+            }
             if self.sim.spec.corridor:
                 out.update(route_completed=False, missed_lane=False, route_progress=0.0)
             return out
-        out = {"rewards": _term_dict(info["rewards"], 0), "forward_speed": float(info["forward_speed"][0]),
-               "progress_m": float(info["progress_m"][0]), "offroad": bool(info["offroad"][0]),
-               "crashed": bool(info["crashed"][0])}
+        out = {
+            "rewards": _term_dict(info["rewards"], 0),
+            "forward_speed": float(info["forward_speed"][0]),
+            "progress_m": float(info["progress_m"][0]),
+            "offroad": bool(info["offroad"][0]),
+            "crashed": bool(info["crashed"][0]),
+        }
         out.update({key: info[key][0].item() for key in ROUTE if key in info})
         return out
 
@@ -179,8 +194,14 @@ class HighwaySimEnv(gym.Env):
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info)
 
 
-def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray], seeds: list[int],
-                 overrides: dict | None = None, batch: int = 256, sim: BatchedHighway | None = None) -> list[Episode]:
+def run_episodes(
+    name: str,
+    act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    seeds: list[int],
+    overrides: dict | None = None,
+    batch: int = 256,
+    sim: BatchedHighway | None = None,
+) -> list[Episode]:
     """One episode per seed on the batched simulator, ``batch`` at a time: ``act(obs, which)`` gives the
     actions for the observations (M, rows, features) of the episodes ``which`` (indices into ``seeds``).
     Rows as :func:`navtactic.highway.evaluation.run_episode` gives them (on the corridor with
@@ -231,11 +252,21 @@ def run_episodes(name: str, act: Callable[[np.ndarray, np.ndarray], np.ndarray],
                 completed[slot_episode[ended]] = info["route_completed"][ended]
             fill(ended)
             obs = sim.observe()
-    return [Episode(seed=int(seeds[i]), steps=int(steps[i]), seconds=float(steps[i] / frequency),
-                    episode_return=float(totals[i]), progress_m=float(progress[i]),
-                    mean_speed=float(speed_sum[i] / steps[i]), collision=bool(collision[i]),
-                    offroad=bool(offroad[i]), time_limit=bool(time_limit[i]),
-                    route_completed=bool(completed[i]) if corridor else None) for i in range(len(seeds))]
+    return [
+        Episode(
+            seed=int(seeds[i]),
+            steps=int(steps[i]),
+            seconds=float(steps[i] / frequency),
+            episode_return=float(totals[i]),
+            progress_m=float(progress[i]),
+            mean_speed=float(speed_sum[i] / steps[i]),
+            collision=bool(collision[i]),
+            offroad=bool(offroad[i]),
+            time_limit=bool(time_limit[i]),
+            route_completed=bool(completed[i]) if corridor else None,
+        )
+        for i in range(len(seeds))
+    ]
 
 
 __all__ = ["HighwaySimEnv", "HighwayVectorEnv", "run_episodes", "sb3_vec_env"]

@@ -61,12 +61,14 @@ def load_policy(directory: str | Path, level: str | None = None) -> tuple[Policy
     found, kind = level_of(sidecar), sidecar["kind"]
     if found not in LEVELS:
         what = f"is not a {level} policy" if level else "holds no policy of a known level"
-        raise NavtacticError(f"{directory} {what}: its sidecar names neither a grid spec nor a level "
-                             f"({', '.join(LEVELS)}).")
+        raise NavtacticError(
+            f"{directory} {what}: its sidecar names neither a grid spec nor a level ({', '.join(LEVELS)})."
+        )
     if level is not None and found != level:
         raise NavtacticError(f"{directory} holds a {found} policy, not a {level} policy.")
     if (found, kind) not in LOADERS:
         kinds = sorted(k for lv, k in LOADERS if lv == found)
-        raise NavtacticError(f"{directory} holds a {found} policy of kind {kind!r}, which is not one of "
-                             f"{', '.join(kinds)}.")
+        raise NavtacticError(
+            f"{directory} holds a {found} policy of kind {kind!r}, which is not one of {', '.join(kinds)}."
+        )
     return resolve(LOADERS[found, kind])(directory, sidecar), sidecar

@@ -9,8 +9,15 @@ class TrainingProgress:
     def __init__(self, enabled: bool, description: str, total: int, completed: int = 0) -> None:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        self.bar = Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                            TextColumn("{task.fields[status]}"), disable=not enabled, transient=False)
+        self.bar = Progress(
+            TextColumn(description),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("{task.fields[status]}"),
+            disable=not enabled,
+            transient=False,
+        )
         self.task = self.bar.add_task(description, total=total, completed=completed, status="")
 
     def advance(self, status: str | None = None, steps: int = 1) -> None:

@@ -27,8 +27,12 @@ from gymnasium import spaces
 from navtactic.artifacts import atomic_write
 from navtactic.errors import NavtacticError
 
-ALGORITHMS = {"SAC": "stable_baselines3:SAC", "TD3": "stable_baselines3:TD3", "PPO": "stable_baselines3:PPO",
-              "DQN": "stable_baselines3:DQN"}
+ALGORITHMS = {
+    "SAC": "stable_baselines3:SAC",
+    "TD3": "stable_baselines3:TD3",
+    "PPO": "stable_baselines3:PPO",
+    "DQN": "stable_baselines3:DQN",
+}
 WEIGHTS = "model.pt"
 
 
@@ -47,15 +51,23 @@ def _bound(values: np.ndarray):
 
 def _unbound(value, shape: tuple[int, ...], dtype) -> np.ndarray:
     values = np.asarray([float(v) for v in (value if isinstance(value, list) else [value])], dtype=np.float64)
-    return np.broadcast_to(values.reshape(-1) if values.size > 1 else values, (int(np.prod(shape)),)
-                           ).reshape(shape).astype(dtype)
+    return (
+        np.broadcast_to(values.reshape(-1) if values.size > 1 else values, (int(np.prod(shape)),))
+        .reshape(shape)
+        .astype(dtype)
+    )
 
 
 def space_to_json(space: spaces.Space) -> dict:
     """A Box or Discrete space as JSON (infinite bounds as ``"inf"``; equal bounds as one number)."""
     if isinstance(space, spaces.Box):
-        return {"type": "Box", "shape": list(space.shape), "dtype": str(space.dtype),
-                "low": _bound(space.low), "high": _bound(space.high)}
+        return {
+            "type": "Box",
+            "shape": list(space.shape),
+            "dtype": str(space.dtype),
+            "low": _bound(space.low),
+            "high": _bound(space.high),
+        }
     if isinstance(space, spaces.Discrete):
         return {"type": "Discrete", "n": int(space.n)}
     raise NavtacticError(f"a {type(space).__name__} space cannot be saved; only Box and Discrete spaces.")
@@ -64,8 +76,9 @@ def space_to_json(space: spaces.Space) -> dict:
 def space_from_json(data: dict) -> spaces.Space:
     if data.get("type") == "Box":
         shape, dtype = tuple(data["shape"]), np.dtype(data["dtype"])
-        return spaces.Box(low=_unbound(data["low"], shape, dtype), high=_unbound(data["high"], shape, dtype),
-                          shape=shape, dtype=dtype)
+        return spaces.Box(
+            low=_unbound(data["low"], shape, dtype), high=_unbound(data["high"], shape, dtype), shape=shape, dtype=dtype
+        )
     if data.get("type") == "Discrete":
         return spaces.Discrete(int(data["n"]))
     raise NavtacticError(f"unknown space in a model description: {data!r}.")
@@ -73,9 +86,12 @@ def space_from_json(data: dict) -> spaces.Space:
 
 def describe(model, algorithm: str, policy_kwargs: dict) -> dict:
     """The JSON that, with the weights, rebuilds ``model``'s policy."""
-    return {"algorithm": algorithm, "policy_kwargs": policy_kwargs,
-            "observation_space": space_to_json(model.observation_space),
-            "action_space": space_to_json(model.action_space)}
+    return {
+        "algorithm": algorithm,
+        "policy_kwargs": policy_kwargs,
+        "observation_space": space_to_json(model.observation_space),
+        "action_space": space_to_json(model.action_space),
+    }
 
 
 def save_policy_weights(model, directory: Path) -> None:
@@ -86,9 +102,12 @@ def rebuild_policy(directory: Path, description: dict):
     """The SB3 policy of :func:`describe`'s JSON with the weights of ``directory``, in evaluation mode."""
     cls = algorithm_class(description["algorithm"])
     policy_cls = cls.policy_aliases["MlpPolicy"]
-    policy = policy_cls(space_from_json(description["observation_space"]),
-                        space_from_json(description["action_space"]), lambda _: 0.0,
-                        **_policy_kwargs(description["policy_kwargs"]))
+    policy = policy_cls(
+        space_from_json(description["observation_space"]),
+        space_from_json(description["action_space"]),
+        lambda _: 0.0,
+        **_policy_kwargs(description["policy_kwargs"]),
+    )
     path = Path(directory) / WEIGHTS
     if not path.is_file():
         raise NavtacticError(f"{directory} has no {WEIGHTS}; it is not a saved SB3 model.")
@@ -128,18 +147,24 @@ def save_checkpoint(model, directory: Path, extra: dict, files: dict | None = No
         shutil.rmtree(directory)
     directory.mkdir(parents=True)
     _, variables = model._get_torch_save_params()
-    state = {"params": model.get_parameters(), "torch_rng": torch.get_rng_state(),
-             "variables": {name: _attr(model, name).detach().clone() for name in variables}}
+    state = {
+        "params": model.get_parameters(),
+        "torch_rng": torch.get_rng_state(),
+        "variables": {name: _attr(model, name).detach().clone() for name in variables},
+    }
     atomic_write(directory / "state.pt", lambda p: torch.save(state, p))
     buffer = model.replay_buffer
     arrays = {name: getattr(buffer, name) for name in _BUFFER}
     atomic_write(directory / "buffer.npz", lambda p: _savez(p, arrays))
     np_state = np.random.get_state()
-    meta = {"counters": {c: int(getattr(model, c)) for c in _COUNTERS if hasattr(model, c)},
-            "buffer": {"pos": int(buffer.pos), "full": bool(buffer.full)},
-            "numpy_rng": [np_state[0], np_state[1].tolist(), *map(int, np_state[2:4]), float(np_state[4])],
-            "python_rng": _python_state(), "action_space_rng": model.action_space.np_random.bit_generator.state,
-            **extra}
+    meta = {
+        "counters": {c: int(getattr(model, c)) for c in _COUNTERS if hasattr(model, c)},
+        "buffer": {"pos": int(buffer.pos), "full": bool(buffer.full)},
+        "numpy_rng": [np_state[0], np_state[1].tolist(), *map(int, np_state[2:4]), float(np_state[4])],
+        "python_rng": _python_state(),
+        "action_space_rng": model.action_space.np_random.bit_generator.state,
+        **extra,
+    }
     if getattr(model, "exploration_rate", None) is not None:
         meta["exploration_rate"] = float(model.exploration_rate)
     for name, write in (files or {}).items():
@@ -190,8 +215,9 @@ def load_checkpoint(model, directory: Path) -> dict:
         with np.load(directory / "buffer.npz", allow_pickle=False) as data:
             arrays = {name: data[name] for name in _BUFFER}
     except (OSError, ValueError, KeyError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise NavtacticError(f"the checkpoint in {directory} cannot be read ({type(exc).__name__}); "
-                             f"start afresh without --resume.") from None
+        raise NavtacticError(
+            f"the checkpoint in {directory} cannot be read ({type(exc).__name__}); start afresh without --resume."
+        ) from None
     model.set_parameters(state["params"], exact_match=True)
     with torch.no_grad():
         for name, value in state["variables"].items():

@@ -33,9 +33,7 @@ def route(
     close: Annotated[
         list[str] | None, typer.Option(help="Close an edge, a lane (EDGE_INDEX) or junction:ID; repeatable.")
     ] = None,
-    algo: Annotated[
-        str, typer.Option(help="astar, alt (A* with landmarks), dijkstra or qlearning.")
-    ] = "astar",
+    algo: Annotated[str, typer.Option(help="astar, alt (A* with landmarks), dijkstra or qlearning.")] = "astar",
     junctions: Annotated[
         str | None,
         typer.Option(help="Junction cost model: first (SUMO's router), cheapest (sumolib) or none."),
@@ -84,9 +82,7 @@ def drive(
     traffic: Annotated[int, typer.Option(help="Background vehicles from randomTrips.py.")] = 0,
     seed: Annotated[int, typer.Option(help="Seed of SUMO and of the background trips.")] = 0,
     max_time: Annotated[float, typer.Option(help="Give up after this many simulated seconds.")] = 3600.0,
-    out: Annotated[
-        Path | None, typer.Option(help="Folder for ego.rou.xml, route.png and drive.json.")
-    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Folder for ego.rou.xml, route.png and drive.json.")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Drive the ego car along our A* route in SUMO (libsumo), re-planning around closures."""
@@ -98,13 +94,10 @@ def drive(
     state = "arrived" if r.arrived else f"did not arrive within {max_time:g} s"
     text = (
         f"ego {state}: travel time {r.travel_time:.1f} s, distance {r.distance:.1f} m, "
-        f"{r.replans} re-plans, {len(r.edges)} edges, {r.background} background vehicles\n  "
-        + " ".join(r.edges)
+        f"{r.replans} re-plans, {len(r.edges)} edges, {r.background} background vehicles\n  " + " ".join(r.edges)
     )
     d = r.to_dict()
-    _emit(
-        {k: d[k] for k in ("arrived", "travel_time", "distance", "replans", "edges", "closed")}, as_json, text
-    )
+    _emit({k: d[k] for k in ("arrived", "travel_time", "distance", "replans", "edges", "closed")}, as_json, text)
     if not r.arrived:
         raise typer.Exit(1)
 
@@ -122,9 +115,7 @@ def networks_list(
             rows.append({"name": net.name, "kind": net.kind, "about": net.about, "built": False})
             continue
         path = generate(net) if net.kind == "generated" else net.path
-        rows.append(
-            {"name": net.name, "kind": net.kind, "about": net.about, "built": True, **network_summary(path)}
-        )
+        rows.append({"name": net.name, "kind": net.kind, "about": net.about, "built": True, **network_summary(path)})
     lines = [f"{'name':<14}{'kind':<11}{'junctions':>10}{'edges':>8}{'lanes':>8}  geo  about"]
     for r in rows:
         if r["built"]:

@@ -67,8 +67,9 @@ def corridor(graph: RoadGraph, edges: list[str]) -> list[Segment]:
             j = idx[k + 1]
             arcs = [a for a in range(int(graph.indptr[i]), int(graph.indptr[i + 1])) if int(graph.head[a]) == j]
             if not arcs:
-                raise NavtacticError(f"route edges {e} and {edges[k + 1]} are not connected for vehicle class "
-                                     f"{graph.vclass}.")
+                raise NavtacticError(
+                    f"route edges {e} and {edges[k + 1]} are not connected for vehicle class {graph.vclass}."
+                )
             theirs = {sumo: hw for hw, sumo in enumerate(order[k + 1])}
             links: dict[int, set[int]] = {}
             a = arcs[0]
@@ -79,6 +80,13 @@ def corridor(graph: RoadGraph, edges: list[str]) -> list[Segment]:
             if not links:
                 raise NavtacticError(f"no lane of route edge {e} continues onto {edges[k + 1]}.")
             continues = {hw: tuple(sorted(to)) for hw, to in sorted(links.items())}
-        segments.append(Segment(edge=e, length=float(graph.length[i]), speed_limit=float(graph.speed[i]),
-                                lanes=len(order[k]), continues=continues))
+        segments.append(
+            Segment(
+                edge=e,
+                length=float(graph.length[i]),
+                speed_limit=float(graph.speed[i]),
+                lanes=len(order[k]),
+                continues=continues,
+            )
+        )
     return segments

@@ -102,9 +102,7 @@ def drive(
     """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times."""
     global _USED
     if _USED:
-        raise NavtacticError(
-            "libsumo allows one simulation per process; start a new process for another drive."
-        )
+        raise NavtacticError("libsumo allows one simulation per process; start a new process for another drive.")
     if traffic < 0:
         raise NavtacticError(f"--traffic must not be negative, not {traffic}.")
     path = resolve_network(spec)
@@ -212,9 +210,7 @@ def _run(
     if arrived and (not driven or driven[-1] != target):
         driven.append(target)
     travel = (sim.getTime() - depart) if (arrived and depart is not None) else float("nan")
-    return DriveResult(
-        arrived, round(travel, 3), round(distance, 3), replans, driven, routes, sorted(closures.edges)
-    )
+    return DriveResult(arrived, round(travel, 3), round(distance, 3), replans, driven, routes, sorted(closures.edges))
 
 
 def _ego_trip(tripinfo: Path) -> tuple[float, float]:

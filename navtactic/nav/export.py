@@ -53,9 +53,7 @@ def plot_route(
         segs = [graph.shapes[graph.index[e]] for e in edges if e in graph.index]
         label = "route" if k == 0 else f"re-plan {k}"
         ax.add_collection(
-            LineCollection(
-                segs, colors=colors[k % len(colors)], linewidths=2.5 - 0.3 * min(k, 3), label=label
-            )
+            LineCollection(segs, colors=colors[k % len(colors)], linewidths=2.5 - 0.3 * min(k, 3), label=label)
         )
         if segs:
             ax.plot(*segs[0][0], "o", color="green", ms=8)

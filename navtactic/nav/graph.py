@@ -102,9 +102,7 @@ class RoadGraph:
         """Cost of each arc p -> q: the junction between them plus the whole of q."""
         junctions = junctions or DEFAULT_JUNCTIONS[metric]
         if junctions not in JUNCTION_MODELS:
-            raise NavtacticError(
-                f"junction model must be one of {', '.join(JUNCTION_MODELS)}, not {junctions!r}."
-            )
+            raise NavtacticError(f"junction model must be one of {', '.join(JUNCTION_MODELS)}, not {junctions!r}.")
         via = {
             ("first", "length"): self.via_length_first,
             ("first", "time"): self.via_time_first,

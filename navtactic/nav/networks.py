@@ -194,9 +194,7 @@ def read_sumolib_net(path: Path, with_internal: bool = True):
     try:
         net = sumolib.net.readNet(str(path), withInternal=with_internal, maxcache=0)
     except (xml.sax.SAXException, EOFError, OSError, zlib.error, KeyError, ValueError, IndexError) as exc:
-        raise NavtacticError(
-            f"network {path} is truncated or not valid SUMO XML ({exc.__class__.__name__})."
-        ) from None
+        raise NavtacticError(f"network {path} is truncated or not valid SUMO XML ({exc.__class__.__name__}).") from None
     if not any(e.getFunction() == "" for e in net.getEdges()):
         raise NavtacticError(f"{path} is not a SUMO network with roads (no normal edges).")
     return net

@@ -178,9 +178,7 @@ class QRouter:
                 f"no route: the greedy Q route from {source} reaches no target "
                 f"({table.walks_found} training walks found one)."
             )
-        return Route(
-            [g.edge_ids[i] for i in path], self.path_cost(path), int(path.size), self.metric, "qlearning"
-        )
+        return Route([g.edge_ids[i] for i in path], self.path_cost(path), int(path.size), self.metric, "qlearning")
 
 
 def q_report(

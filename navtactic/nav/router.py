@@ -226,9 +226,7 @@ class Router:
             raise NoRouteError(f"no route from {source} to {target} for {g.vclass}{why}.")
         ids = self._ids
         off = self._path_off
-        return Route(
-            [ids[i] for i in self._ints[off : off + count].tolist()], cost, settled, self.metric, algo
-        )
+        return Route([ids[i] for i in self._ints[off : off + count].tolist()], cost, settled, self.metric, algo)
 
     def indices(
         self,

@@ -13,12 +13,22 @@ from navtactic.errors import NavtacticError
 BASE = {
     "name": "k",
     "experiments": {
-        "g": {"level": "grid", "seeds": [0, 1], "env": {"train_grids": 100, "test_grids": 50},
-              "policies": {"astar": {"algo": "astar"},
-                           "dqn": {"algo": "dqn", "budget": 10, "options": {"hidden": [8, 8], "lr": 0.01}}}},
-        "h": {"level": "highway", "seeds": [3], "env": {"settings": {"vehicles_density": 1.0}},
-              "eval": {"episodes": 2},
-              "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}}},
+        "g": {
+            "level": "grid",
+            "seeds": [0, 1],
+            "env": {"train_grids": 100, "test_grids": 50},
+            "policies": {
+                "astar": {"algo": "astar"},
+                "dqn": {"algo": "dqn", "budget": 10, "options": {"hidden": [8, 8], "lr": 0.01}},
+            },
+        },
+        "h": {
+            "level": "highway",
+            "seeds": [3],
+            "env": {"settings": {"vehicles_density": 1.0}},
+            "eval": {"episodes": 2},
+            "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}},
+        },
     },
 }
 
@@ -34,7 +44,12 @@ def only(data: dict, experiment: str, policy: str):
 def test_cells_per_seed_and_baselines_once():
     cells = cells_of(BASE)
     assert [(c.experiment, c.policy, c.seed) for c in cells] == [
-        ("g", "astar", None), ("g", "dqn", 0), ("g", "dqn", 1), ("h", "idm", None), ("h", "sac", 3)]
+        ("g", "astar", None),
+        ("g", "dqn", 0),
+        ("g", "dqn", 1),
+        ("h", "idm", None),
+        ("h", "sac", 3),
+    ]
     dqn = cells[1]
     assert dqn.train["options"] == {"hidden": [8, 8], "lr": 0.01, "updates": 10}  # the budget is dqn's updates
     assert cells[4].train["steps"] == 100 and cells[4].train["overrides"] == {"vehicles_density": 1.0}
@@ -44,8 +59,10 @@ def test_cells_per_seed_and_baselines_once():
 def test_sweeps_expand_into_the_cartesian_product():
     data = copy.deepcopy(BASE)
     g = data["experiments"]["g"]
-    g["policies"]["dqn"]["sweep"] = {"options.lr": [0.1, 0.2, 0.3], "options.hidden.0": {"start": 4, "stop": 8,
-                                                                                         "step": 4}}
+    g["policies"]["dqn"]["sweep"] = {
+        "options.lr": [0.1, 0.2, 0.3],
+        "options.hidden.0": {"start": 4, "stop": 8, "step": 4},
+    }
     dqn = only(data, "g", "dqn")
     assert len(dqn) == 3 * 2 * 2
     combos = {(c.params["options.lr"], c.params["options.hidden.0"], c.seed) for c in dqn}
@@ -55,17 +72,21 @@ def test_sweeps_expand_into_the_cartesian_product():
     # an experiment's sweep multiplies every policy, baselines too
     data["experiments"]["h"]["sweep"] = {"env": {"settings": {"vehicles_density": [1.0, 2.0]}}}
     idm = only(data, "h", "idm")
-    assert [c.evaluation["baseline"]["overrides"] for c in idm] == [{"vehicles_density": 1.0},
-                                                                    {"vehicles_density": 2.0}]
+    assert [c.evaluation["baseline"]["overrides"] for c in idm] == [
+        {"vehicles_density": 1.0},
+        {"vehicles_density": 2.0},
+    ]
     assert len(only(data, "h", "sac")) == 2
 
 
 def test_neat_values_and_budget_sweep():
     data = copy.deepcopy(BASE)
-    data["experiments"]["g"]["policies"]["neat"] = {"algo": "neat-thesis", "budget": 5,
-                                                    "neat": {"GridGenome.node_add_prob": 0.03},
-                                                    "sweep": {"neat.GridGenome.node_add_prob": [0.1, 0.5],
-                                                              "budget": [5, 7]}}
+    data["experiments"]["g"]["policies"]["neat"] = {
+        "algo": "neat-thesis",
+        "budget": 5,
+        "neat": {"GridGenome.node_add_prob": 0.03},
+        "sweep": {"neat.GridGenome.node_add_prob": [0.1, 0.5], "budget": [5, 7]},
+    }
     neat = only(data, "g", "neat")
     assert len(neat) == 2 * 2 * 2
     sets = {(tuple(c.train["options"]["neat_set"]), c.train["options"]["generations"]) for c in neat}
@@ -106,9 +127,11 @@ def test_a_training_input_changes_both_keys(what, change):
 
 def test_seed_changes_keys_and_evaluation_changes_only_the_cell_key():
     assert _keys(BASE, seed=0)[0] != _keys(BASE, seed=1)[0]
-    for change in (lambda d: d["experiments"]["g"].update(eval={"split": "all"}),
-                   lambda d: d["experiments"]["g"].update(eval={"episodes": 20}),
-                   lambda d: d["experiments"]["g"].update(eval={"episodes": 20, "seed": 1})):
+    for change in (
+        lambda d: d["experiments"]["g"].update(eval={"split": "all"}),
+        lambda d: d["experiments"]["g"].update(eval={"episodes": 20}),
+        lambda d: d["experiments"]["g"].update(eval={"episodes": 20, "seed": 1}),
+    ):
         data = copy.deepcopy(BASE)
         change(data)
         train, cell = _keys(data)
@@ -196,10 +219,12 @@ def test_a_changed_learner_default_changes_the_training_key(monkeypatch):
 
 def test_a_policy_trained_in_another_experiment_is_evaluated_in_this_ones_environment():
     data = copy.deepcopy(BASE)
-    data["experiments"]["c"] = {"level": "corridor", "env": {"settings": {"vehicles_density": 2.0}},
-                                "eval": {"episodes": 4},
-                                "policies": {"sac": {"algo": "sac",
-                                                     "trained_in": {"experiment": "h", "policy": "sac"}}}}
+    data["experiments"]["c"] = {
+        "level": "corridor",
+        "env": {"settings": {"vehicles_density": 2.0}},
+        "eval": {"episodes": 4},
+        "policies": {"sac": {"algo": "sac", "trained_in": {"experiment": "h", "policy": "sac"}}},
+    }
     source, there = only(data, "h", "sac"), only(data, "c", "sac")
     assert [c.seed for c in there] == [c.seed for c in source] == [3]
     assert there[0].train == source[0].train and there[0].train_key == source[0].train_key  # trained once
@@ -231,8 +256,12 @@ def test_minutes_is_the_highway_trainers_clock_and_part_of_the_training_key():
     data["experiments"]["h"]["policies"]["neat"] = {"algo": "neat", "budget": 2, "options": {"minutes": 5}}
     (cell,) = only(data, "h", "neat")
     assert _highway_job(cell.train, None).minutes == 5
-    for bad, why in ((0, "must be positive"), (-1.5, "must be positive"), ("30", "must be a number"),
-                     (True, "must be a number")):
+    for bad, why in (
+        (0, "must be positive"),
+        (-1.5, "must be positive"),
+        ("30", "must be a number"),
+        (True, "must be a number"),
+    ):
         sac["options"] = {"minutes": bad}
         with pytest.raises(NavtacticError, match=f"options.minutes {why}"):
             preflight({"k": ("k.toml", None)}, cells_of(data))

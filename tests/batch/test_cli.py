@@ -28,34 +28,58 @@ def write(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
     return path
 
 
-@pytest.mark.parametrize(("body", "words"), [
-    (GOOD.replace('algo = "astar"', 'algo = "astar"\ncolour = "red"'), ["unknown key",
-                                                                       "experiments.g.policies.astar.colour"]),
-    (GOOD.replace("seeds = [0]", 'seeds = "zero"'), ["experiments.g.seeds", "list"]),
-    (GOOD.replace('level = "grid"', 'level = "ocean"'), ["experiments.g.level", "ocean"]),
-    (GOOD.replace('algo = "astar"', 'algo = "telepathy"'), ["experiments.g.policies.astar.algo", "telepathy"]),
-    (GOOD.replace('algo = "astar"', 'algo = "dqn"\nsweep = { "options.lr" = [] }'),
-     ["experiments.g.policies.astar.sweep.options.lr", "empty"]),
-    (GOOD.replace('algo = "astar"', 'algo = "dqn"\noptions = { wings = 2 }'),
-     ["experiments.g.policies.astar", "wings"]),
-    (GOOD.replace('algo = "astar"', 'algo = "neat"\nsweep = { options = { workers = [1, 2] } }'),
-     ["experiments.g.policies.astar.options.workers", "--workers"]),
-    (GOOD.replace("train_grids = 50", "train_grids = 50000"), ["experiments.g.policies.astar", "50,000"]),
-    (GOOD.replace('level = "grid"', 'level = "corridor"').replace("env = { train_grids = 50, test_grids = 20 }",
-                                                                   'env = { net = "A10KW", from = "no-such-edge" }')
-     .replace('"astar"', '"idm"'), ["experiments.g.env", "no-such-edge"]),
-    (GOOD.replace('level = "grid"', 'level = "corridor"').replace("env = { train_grids = 50, test_grids = 20 }",
-                                                                   'env = { net = "Atlantis" }')
-     .replace('"astar"', '"idm"'), ["experiments.g.env", "Atlantis"]),
-    (GOOD.replace('level = "grid"', 'level = "navigation"').replace(
-        "env = { train_grids = 50, test_grids = 20 }", 'env = { net = "DRT", from = "143308562#2", to = "nowhere" }'),
-     ["experiments.g.env", "nowhere"]),
-    (GOOD.replace('level = "grid"', 'level = "navigation"').replace(
-        "env = { train_grids = 50, test_grids = 20 }",
-        'env = { net = "DRT", from = "143308562#2", to = "318210389#0", closures = ["junction:atlantis"] }'),
-     ["experiments.g.env", "atlantis"]),
-    ("name = [", ["is not valid toml"]),
-])
+@pytest.mark.parametrize(
+    ("body", "words"),
+    [
+        (
+            GOOD.replace('algo = "astar"', 'algo = "astar"\ncolour = "red"'),
+            ["unknown key", "experiments.g.policies.astar.colour"],
+        ),
+        (GOOD.replace("seeds = [0]", 'seeds = "zero"'), ["experiments.g.seeds", "list"]),
+        (GOOD.replace('level = "grid"', 'level = "ocean"'), ["experiments.g.level", "ocean"]),
+        (GOOD.replace('algo = "astar"', 'algo = "telepathy"'), ["experiments.g.policies.astar.algo", "telepathy"]),
+        (
+            GOOD.replace('algo = "astar"', 'algo = "dqn"\nsweep = { "options.lr" = [] }'),
+            ["experiments.g.policies.astar.sweep.options.lr", "empty"],
+        ),
+        (
+            GOOD.replace('algo = "astar"', 'algo = "dqn"\noptions = { wings = 2 }'),
+            ["experiments.g.policies.astar", "wings"],
+        ),
+        (
+            GOOD.replace('algo = "astar"', 'algo = "neat"\nsweep = { options = { workers = [1, 2] } }'),
+            ["experiments.g.policies.astar.options.workers", "--workers"],
+        ),
+        (GOOD.replace("train_grids = 50", "train_grids = 50000"), ["experiments.g.policies.astar", "50,000"]),
+        (
+            GOOD.replace('level = "grid"', 'level = "corridor"')
+            .replace("env = { train_grids = 50, test_grids = 20 }", 'env = { net = "A10KW", from = "no-such-edge" }')
+            .replace('"astar"', '"idm"'),
+            ["experiments.g.env", "no-such-edge"],
+        ),
+        (
+            GOOD.replace('level = "grid"', 'level = "corridor"')
+            .replace("env = { train_grids = 50, test_grids = 20 }", 'env = { net = "Atlantis" }')
+            .replace('"astar"', '"idm"'),
+            ["experiments.g.env", "Atlantis"],
+        ),
+        (
+            GOOD.replace('level = "grid"', 'level = "navigation"').replace(
+                "env = { train_grids = 50, test_grids = 20 }",
+                'env = { net = "DRT", from = "143308562#2", to = "nowhere" }',
+            ),
+            ["experiments.g.env", "nowhere"],
+        ),
+        (
+            GOOD.replace('level = "grid"', 'level = "navigation"').replace(
+                "env = { train_grids = 50, test_grids = 20 }",
+                'env = { net = "DRT", from = "143308562#2", to = "318210389#0", closures = ["junction:atlantis"] }',
+            ),
+            ["experiments.g.env", "atlantis"],
+        ),
+        ("name = [", ["is not valid toml"]),
+    ],
+)
 def test_bad_scenarios_exit_2_with_one_sentence(tmp_path, body, words):
     path = write(tmp_path, body)
     proc = run_cli("run", path, "--out", tmp_path / "out")
@@ -83,8 +107,17 @@ def test_a_ray_address_that_does_not_answer(tmp_path):
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = run_cli("run", write(tmp_path, GOOD), "--out", tmp_path / "out", "--backend", "ray", "--ray-address",
-                   f"127.0.0.1:{port}", fresh=True)
+    proc = run_cli(
+        "run",
+        write(tmp_path, GOOD),
+        "--out",
+        tmp_path / "out",
+        "--backend",
+        "ray",
+        "--ray-address",
+        f"127.0.0.1:{port}",
+        fresh=True,
+    )
     assert_clean_error(proc, 2, f"127.0.0.1:{port}", "does not answer")
     assert not (tmp_path / "out").exists()
 
@@ -141,8 +174,7 @@ def test_every_shipped_scenario_passes_the_checks_before_a_run():
 
 
 def test_only_runs_the_named_experiments_in_a_folder_of_their_own(tmp_path):
-    two = GOOD + GOOD.split("\n", 2)[2].replace("experiments.g", "experiments.h").replace("seeds = [0]",
-                                                                                          "seeds = [1]")
+    two = GOOD + GOOD.split("\n", 2)[2].replace("experiments.g", "experiments.h").replace("seeds = [0]", "seeds = [1]")
     path = write(tmp_path, two)
     out = tmp_path / "out"
     proc = run_cli("run", path, "--out", out, "--only", "h", "--json")

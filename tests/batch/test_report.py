@@ -19,16 +19,36 @@ from tests.conftest import assert_clean_error, run_cli
 
 SWEPT = {
     "name": "syn",
-    "experiments": {"g": {"level": "grid", "seeds": [0, 1], "policies": {
-        "dqn": {"algo": "dqn-thesis", "options": {"hidden": [10, 10]}, "anchor": "thesis-4.6",
-                "sweep": {"options.hidden.0": [10, 20], "options.hidden.1": [50, 100]}},
-        "astar": {"algo": "astar"}}}},
+    "experiments": {
+        "g": {
+            "level": "grid",
+            "seeds": [0, 1],
+            "policies": {
+                "dqn": {
+                    "algo": "dqn-thesis",
+                    "options": {"hidden": [10, 10]},
+                    "anchor": "thesis-4.6",
+                    "sweep": {"options.hidden.0": [10, 20], "options.hidden.1": [50, 100]},
+                },
+                "astar": {"algo": "astar"},
+            },
+        }
+    },
 }
 
 
 def grid_rows(solved: list[bool]) -> list[dict]:
-    return [{"episode": i, "grid": i, "solved": s, "steps": 4 if s else 10, "optimal_steps": 3,
-             "extra_steps": 1 if s else None} for i, s in enumerate(solved)]
+    return [
+        {
+            "episode": i,
+            "grid": i,
+            "solved": s,
+            "steps": 4 if s else 10,
+            "optimal_steps": 3,
+            "extra_steps": 1 if s else None,
+        }
+        for i, s in enumerate(solved)
+    ]
 
 
 def stored(tmp_path, rows_of) -> tuple:
@@ -37,8 +57,17 @@ def stored(tmp_path, rows_of) -> tuple:
     out = tmp_path / "out"
     for c in cells:
         write_cell(out, c, rows_of(c), {})
-    atomic_write_json(out / "batch.json", {"format": 1, "scenarios": {"syn": {}}, "cells": [c.to_dict() for c in cells],
-                                           "command": ["navtactic", "run", "syn.toml"], "versions": {}, "machine": {}})
+    atomic_write_json(
+        out / "batch.json",
+        {
+            "format": 1,
+            "scenarios": {"syn": {}},
+            "cells": [c.to_dict() for c in cells],
+            "command": ["navtactic", "run", "syn.toml"],
+            "versions": {},
+            "machine": {},
+        },
+    )
     return out, cells
 
 
@@ -82,8 +111,10 @@ def test_report_is_a_function_of_the_stored_rows(tmp_path):
     first = (out / "summary.csv").read_text(encoding="utf-8"), (out / "summary.md").read_text(encoding="utf-8")
     build_report(out, plots=False)
     build_report(out)
-    assert ((out / "summary.csv").read_text(encoding="utf-8"), (out / "summary.md").read_text(encoding="utf-8")) \
-        == first
+    assert (
+        (out / "summary.csv").read_text(encoding="utf-8"),
+        (out / "summary.md").read_text(encoding="utf-8"),
+    ) == first
     lines = (out / "episodes.csv").read_text(encoding="utf-8").splitlines()
     assert len(lines) == 1 + 3 * (4 * 2 + 1)
     assert lines[0].split(",")[:6] == ["scenario", "experiment", "level", "policy", "algo", "params"]
@@ -123,10 +154,12 @@ def test_anchors_follow_the_cell():
     assert anchor_figure("thesis-4.6", cell({"hidden": [150, 200]}))["mean"] == pytest.approx(0.8432)
     assert anchor_figure("thesis-4.6", cell({"hidden": [150, 201]})) is None
     assert anchor_figure("thesis-4.16", cell({})) is None  # thesis.cfg's own value is not the table's default
-    assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.03"]}))["mean"] \
-        == pytest.approx(0.4308)
-    assert anchor_figure("thesis-4.16", cell({"neat_set": ["A.b=1", "GridGenome.node_add_prob=0.30"]}))["mean"] \
-        == pytest.approx(0.5868)
+    assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.03"]}))["mean"] == pytest.approx(
+        0.4308
+    )
+    assert anchor_figure("thesis-4.16", cell({"neat_set": ["A.b=1", "GridGenome.node_add_prob=0.30"]}))[
+        "mean"
+    ] == pytest.approx(0.5868)
     assert anchor_figure("thesis-4.16", cell({"neat_set": ["GridGenome.node_add_prob=0.2"]})) is None
     assert anchor_figure("thesis-4.1.1", cell({}))["std"] == pytest.approx(0.0277)
     assert anchor_figure("thesis-4.3", cell({"optimizer": "adagrad"}))["mean"] == pytest.approx(0.1764)
@@ -159,23 +192,44 @@ def test_thesis_sweeps_quote_the_thesis_for_every_cell():
     assert values == sorted([45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24])
     from navtactic.grid.thesis import NEAT_SWEEPS
 
-    for table, n, experiment in (("4.17", 4, "table-4-17"), ("4.18", 5, "table-4-18"), ("4.19", 6, "table-4-19"),
-                                 ("4.17", 4, "table-4-17-border"), ("4.18", 5, "table-4-18-border")):
+    for table, n, experiment in (
+        ("4.17", 4, "table-4-17"),
+        ("4.18", 5, "table-4-18"),
+        ("4.19", 6, "table-4-19"),
+        ("4.17", 4, "table-4-17-border"),
+        ("4.18", 5, "table-4-18-border"),
+    ):
         mine = [c for c in cells if c.experiment == experiment]
         assert len(mine) == n * 3
         figures = {round(anchor_figure(c.anchor, c.to_dict())["mean"] * 100, 2) for c in mine}
         assert figures == set(NEAT_SWEEPS[table]), experiment
     # Table 4.20's default column is one training per seed and encoding, shared by the tables of that encoding
-    default = {"GridGenome.node_add_prob=0.03", "GridGenome.response_min_value=4.9",
-               "GridGenome.response_max_value=4.9", "ThesisReproduction.survival_threshold=0.2",
-               "ThesisReproduction.young_age_fitness_boost=1.1"}
-    defaults = {c.experiment: c.train_key for c in cells
-                if c.seed == 0 and default <= set(c.train["options"].get("neat_set", []))}
+    default = {
+        "GridGenome.node_add_prob=0.03",
+        "GridGenome.response_min_value=4.9",
+        "GridGenome.response_max_value=4.9",
+        "ThesisReproduction.survival_threshold=0.2",
+        "ThesisReproduction.young_age_fitness_boost=1.1",
+    }
+    defaults = {
+        c.experiment: c.train_key
+        for c in cells
+        if c.seed == 0 and default <= set(c.train["options"].get("neat_set", []))
+    }
     items = {defaults.pop(f"table-4-{n}") for n in (16, 17, 18, 19)}
     assert len(items) == 1 and set(defaults) == {"table-4-17-border", "table-4-18-border"}
     assert len(set(defaults.values())) == 1 and items.isdisjoint(defaults.values())
-    assert anchor_figure("thesis-4.17", {"train": {"options": {"neat_set": [
-        "GridGenome.response_min_value=1.0", "GridGenome.response_max_value=5.0"]}}}) is None
+    assert (
+        anchor_figure(
+            "thesis-4.17",
+            {
+                "train": {
+                    "options": {"neat_set": ["GridGenome.response_min_value=1.0", "GridGenome.response_max_value=5.0"]}
+                }
+            },
+        )
+        is None
+    )
 
 
 def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
@@ -192,8 +246,10 @@ def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
         d.mkdir(parents=True, exist_ok=True)
         slope = 0.01 * (1 + c.seed) * (1 + c.params["options.hidden.0"] / 10)
         with (d / "curve.csv").open("w", encoding="utf-8") as f:  # as the grid learners write it
-            f.write("grids_seen,solved_rate,fitness\n" + "".join(
-                f"{x},{'' if x == 150 else slope * x / 10},0\n" for x in range(0, 1001 + 100 * c.seed, 50)))
+            f.write(
+                "grids_seen,solved_rate,fitness\n"
+                + "".join(f"{x},{'' if x == 150 else slope * x / 10},0\n" for x in range(0, 1001 + 100 * c.seed, 50))
+            )
         seeds_of.setdefault(json.dumps(c.params, sort_keys=True), []).append(slope)
     build_report(out)
     with (out / "curves-syn-g.csv").open(newline="", encoding="utf-8") as f:
@@ -213,8 +269,9 @@ def test_learning_curves_are_the_seeds_curves_averaged(tmp_path):
     # an SB3 curve (one row per training episode): the return is averaged over the last 50 episodes
     d = tmp_path / "sb3"
     d.mkdir()
-    (d / "curve.json").write_text(json.dumps([{"steps": 10 * i, "return": float(i % 2), "collision": False}
-                                              for i in range(1, 201)]))
+    (d / "curve.json").write_text(
+        json.dumps([{"steps": 10 * i, "return": float(i % 2), "collision": False} for i in range(1, 201)])
+    )
     xl, yl, x, y = read_curve(d)
     assert xl == "environment steps" and "last 50" in yl and x[0] == 10 and y[0] == 1.0 and y[-1] == 0.5
 

@@ -99,8 +99,11 @@ def test_changed_options_retrain_only_what_they_change(reference, tmp_path):
     assert (r["ran"], r["reused"]) == (2, 1)
     assert len(set(os.listdir(out / "policies")) - policies) == 2
     # evaluation episodes change: every cell is evaluated again, nothing retrains
-    path = scenario(tmp_path, budget=21).read_text(encoding="utf-8").replace('split = "test"',
-                                                                            'split = "test", episodes = 30')
+    path = (
+        scenario(tmp_path, budget=21)
+        .read_text(encoding="utf-8")
+        .replace('split = "test"', 'split = "test", episodes = 30')
+    )
     (tmp_path / "tiny.toml").write_text(path, encoding="utf-8")
     trained = {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")}
     r = run_batch([tmp_path / "tiny.toml"], out, workers=2, progress=False)
@@ -136,9 +139,14 @@ def test_killed_mid_way_resumes_to_the_same_summary(reference, tmp_path):
     path = scenario(tmp_path)
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers",
-                             "1"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers", "1"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline and not list((out / "cells").glob("*.json")):
@@ -186,9 +194,15 @@ def test_a_batch_killed_alone_leaves_no_worker_training(tmp_path, sig):
     path.write_text(NEAT_TINY.replace("budget = 8", "budget = 100000"), encoding="utf-8")
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-    proc = subprocess.Popen([sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers",
-                             "2"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "navtactic", "run", str(path), "--out", str(out), "--workers", "2"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        text=True,
+    )
     workers: list[int] = []
     try:
         deadline = time.monotonic() + 120
@@ -279,7 +293,8 @@ def test_compare_sets_two_result_sets_side_by_side(reference, tmp_path):
 
 def test_navigation_routers_against_a_star(tmp_path):
     path = tmp_path / "nav.toml"
-    path.write_text("""
+    path.write_text(
+        """
 name = "nav"
 [experiments.drt]
 level = "navigation"
@@ -291,7 +306,9 @@ algo = "dijkstra"
 [experiments.drt.policies.qlearning]
 algo = "qlearning"
 budget = 1
-""", encoding="utf-8")
+""",
+        encoding="utf-8",
+    )
     out = tmp_path / "out"
     r = run_batch([path], out, workers=2, progress=False)
     assert (r["cells"], r["ran"]) == (2, 2)
@@ -314,9 +331,14 @@ def test_a_neat_cell_evaluates_its_genomes_in_its_own_process(monkeypatch, tmp_p
 
     seen = []
     monkeypatch.setattr(job, "fit_grid_policy", lambda j: seen.append(j))
-    train = {"level": "grid", "algo": "neat", "seed": 0, "options": {"generations": 2},
-             "spec": {"grid_size": 6, "walls": 1, "minus": 1, "plus": 1, "reward": "thesis"},
-             "split": {"train_grids": 10, "test_grids": 5, "split_seed": 0}}
+    train = {
+        "level": "grid",
+        "algo": "neat",
+        "seed": 0,
+        "options": {"generations": 2},
+        "spec": {"grid_size": 6, "walls": 1, "minus": 1, "plus": 1, "reward": "thesis"},
+        "split": {"train_grids": 10, "test_grids": 5, "split_seed": 0},
+    }
     train_policy(train, tmp_path)
     assert seen[0].options == {"generations": 2, "workers": 1}
 
@@ -328,10 +350,12 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     from navtactic.batch.schema import load_scenario
 
     path = tmp_path / "neat.toml"
-    path.write_text(TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
-                    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
-                    + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n',
-                    encoding="utf-8")
+    path.write_text(
+        TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+        + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
+        + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n',
+        encoding="utf-8",
+    )
     cell = next(c for c in expand(load_scenario(path)) if c.seed == 0)
     plain = ensure_policy(cell, tmp_path / "plain")
     # the same training stopped at generation 4 (its checkpoint), as a kill after a checkpoint leaves it
@@ -356,9 +380,11 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     assert sorted(p.name for p in killed.iterdir()) == sorted([cell.train_key, cell1.train_key])  # no lock left
 
 
-NEAT_TINY = (TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
-             + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
-             + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n')
+NEAT_TINY = (
+    TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
+    + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n'
+)
 
 
 def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_policies(tmp_path):
@@ -402,9 +428,12 @@ def test_a_cell_whose_learner_defaults_changed_since_the_batch_began_is_refused(
     from navtactic.errors import NavtacticError
 
     path = tmp_path / "neat.toml"
-    path.write_text(TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
-                    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 2\n'
-                    + 'options = { train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n', encoding="utf-8")
+    path.write_text(
+        TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
+        + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 2\n'
+        + 'options = { train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n',
+        encoding="utf-8",
+    )
     scenarios, cells = load_cells([path])
     cell = next(c for c in preflight(scenarios, cells) if c.seed == 0)
     monkeypatch.setitem(grid_neat.ALGOS["neat"]["options"], "encoding", "thesis")

@@ -16,19 +16,43 @@ ROOT = Path(__file__).resolve().parents[2]
 VALID = {
     "name": "t",
     "experiments": {
-        "g": {"level": "grid", "seeds": [0, 1], "env": {"train_grids": 100, "test_grids": 50},
-              "policies": {"astar": {"algo": "astar"},
-                           "dqn": {"algo": "dqn", "budget": 10, "options": {"hidden": [8]},
-                                   "sweep": {"options": {"lr": [0.001, 0.002]}}}}},
-        "h": {"level": "highway", "env": {"scenario": "merge", "settings": {"vehicles_density": 1.0}},
-              "eval": {"episodes": 2}, "sweep": {"env.settings.vehicles_density": [1.0, 2.0]},
-              "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}}},
-        "c": {"level": "corridor", "env": {"net": "A10KW", "from": "290296351", "to": "264308373"},
-              "policies": {"lane": {"algo": "lane"},
-                           "sac": {"algo": "sac", "trained_in": {"experiment": "h", "policy": "sac"}}}},
-        "n": {"level": "navigation", "env": {"net": "DRT", "from": "a", "to": "b", "closures": ["c"]},
-              "policies": {"astar": {"algo": "astar"}, "q": {"algo": "qlearning", "budget": 2,
-                                                             "options": {"gamma": 0.9}}}},
+        "g": {
+            "level": "grid",
+            "seeds": [0, 1],
+            "env": {"train_grids": 100, "test_grids": 50},
+            "policies": {
+                "astar": {"algo": "astar"},
+                "dqn": {
+                    "algo": "dqn",
+                    "budget": 10,
+                    "options": {"hidden": [8]},
+                    "sweep": {"options": {"lr": [0.001, 0.002]}},
+                },
+            },
+        },
+        "h": {
+            "level": "highway",
+            "env": {"scenario": "merge", "settings": {"vehicles_density": 1.0}},
+            "eval": {"episodes": 2},
+            "sweep": {"env.settings.vehicles_density": [1.0, 2.0]},
+            "policies": {"idm": {"algo": "idm"}, "sac": {"algo": "sac", "budget": 100}},
+        },
+        "c": {
+            "level": "corridor",
+            "env": {"net": "A10KW", "from": "290296351", "to": "264308373"},
+            "policies": {
+                "lane": {"algo": "lane"},
+                "sac": {"algo": "sac", "trained_in": {"experiment": "h", "policy": "sac"}},
+            },
+        },
+        "n": {
+            "level": "navigation",
+            "env": {"net": "DRT", "from": "a", "to": "b", "closures": ["c"]},
+            "policies": {
+                "astar": {"algo": "astar"},
+                "q": {"algo": "qlearning", "budget": 2, "options": {"gamma": 0.9}},
+            },
+        },
     },
 }
 
@@ -56,52 +80,103 @@ def test_valid_scenario_loads_with_defaults_and_flattened_sweeps():
     assert n.env.closures == ["c"] and n.env.metric == "time" and n.eval.random_queries == 0
 
 
-@pytest.mark.parametrize(("mutate", "words"), [
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budgett=3), ["unknown key",
-                                                                           "experiments.g.policies.dqn.budgett"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budget="many"), ["experiments.g.policies.dqn.budget",
-                                                                                "integer", "many"]),
-    (lambda d: d["experiments"]["g"].update(level="grids"), ["experiments.g.level", "unknown level", "grids"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(algo="sac"), ["experiments.g.policies.dqn.algo",
-                                                                             "sac"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"options.lr": []}),
-     ["experiments.g.policies.dqn.sweep.options.lr", "empty"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"options.lr": {"start": 1, "stop": 0,
-                                                                                     "step": 1}}),
-     ["experiments.g.policies.dqn.sweep.options.lr", "no value"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"lr": [1]}), ["sweep.lr", "not a key to sweep"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={
-        "options.a": {"start": 1, "stop": 100, "step": 1}, "options.b": {"start": 1, "stop": 100, "step": 1}}),
-     ["experiments.g.policies.dqn", "20,000 runs"]),
-    (lambda d: d["experiments"]["h"].update(sweep={"env.density": [1]}), ["experiments.h.sweep.env.density"]),
-    (lambda d: d["experiments"]["g"]["policies"]["astar"].update(budget=3), ["experiments.g.policies.astar.budget",
-                                                                             "baseline"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(anchor="table-9"), ["anchor", "table-9"]),
-    (lambda d: d["experiments"]["h"]["env"].update(scenario="autobahn"), ["experiments.h.env.scenario", "autobahn"]),
-    (lambda d: d["experiments"]["g"].update(seeds=[]), ["experiments.g.seeds"]),
-    (lambda d: d.pop("name"), ["'name'", "missing"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(neat={"A.b": 1}), ["experiments.g.policies.dqn.neat"]),
-    (lambda d: d["experiments"]["n"]["policies"]["q"]["options"].update(alpha=1), ["experiments.n.policies.q.options",
-                                                                                 "alpha"]),
-    (lambda d: d["experiments"]["n"]["env"].update(metric="fuel"), ["experiments.n.env.metric", "fuel"]),
-    (lambda d: d["experiments"]["n"]["env"].pop("to"), ["experiments.n.env.to", "missing"]),
-    (lambda d: d["experiments"]["n"]["policies"]["astar"].update(algo="idm"), ["experiments.n.policies.astar.algo"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="x"),
-     ["experiments.c.policies.sac.trained_in.experiment", "'x'"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(policy="ppo"),
-     ["experiments.c.policies.sac.trained_in.policy", "'ppo'"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(algo="idm", trained_in={"experiment": "h",
-                                                                                        "policy": "idm"}),
-     ["experiments.c.policies.sac.trained_in.policy", "trains nothing"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(algo="td3"), ["experiments.c.policies.sac.algo",
-                                                                             "'sac'"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"].update(options={"gamma": 0.9}),
-     ["experiments.c.policies.sac.options", "trained_in"]),
-    (lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="g", policy="dqn"),
-     ["experiments.c.policies.sac.trained_in.experiment", "grid"]),
-    (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(trained_in={"experiment": "h", "policy": "sac"}),
-     ["experiments.g.policies.dqn.trained_in", "grid"]),
-])
+@pytest.mark.parametrize(
+    ("mutate", "words"),
+    [
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budgett=3),
+            ["unknown key", "experiments.g.policies.dqn.budgett"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(budget="many"),
+            ["experiments.g.policies.dqn.budget", "integer", "many"],
+        ),
+        (lambda d: d["experiments"]["g"].update(level="grids"), ["experiments.g.level", "unknown level", "grids"]),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(algo="sac"),
+            ["experiments.g.policies.dqn.algo", "sac"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"options.lr": []}),
+            ["experiments.g.policies.dqn.sweep.options.lr", "empty"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(
+                sweep={"options.lr": {"start": 1, "stop": 0, "step": 1}}
+            ),
+            ["experiments.g.policies.dqn.sweep.options.lr", "no value"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(sweep={"lr": [1]}),
+            ["sweep.lr", "not a key to sweep"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(
+                sweep={
+                    "options.a": {"start": 1, "stop": 100, "step": 1},
+                    "options.b": {"start": 1, "stop": 100, "step": 1},
+                }
+            ),
+            ["experiments.g.policies.dqn", "20,000 runs"],
+        ),
+        (lambda d: d["experiments"]["h"].update(sweep={"env.density": [1]}), ["experiments.h.sweep.env.density"]),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["astar"].update(budget=3),
+            ["experiments.g.policies.astar.budget", "baseline"],
+        ),
+        (lambda d: d["experiments"]["g"]["policies"]["dqn"].update(anchor="table-9"), ["anchor", "table-9"]),
+        (
+            lambda d: d["experiments"]["h"]["env"].update(scenario="autobahn"),
+            ["experiments.h.env.scenario", "autobahn"],
+        ),
+        (lambda d: d["experiments"]["g"].update(seeds=[]), ["experiments.g.seeds"]),
+        (lambda d: d.pop("name"), ["'name'", "missing"]),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(neat={"A.b": 1}),
+            ["experiments.g.policies.dqn.neat"],
+        ),
+        (
+            lambda d: d["experiments"]["n"]["policies"]["q"]["options"].update(alpha=1),
+            ["experiments.n.policies.q.options", "alpha"],
+        ),
+        (lambda d: d["experiments"]["n"]["env"].update(metric="fuel"), ["experiments.n.env.metric", "fuel"]),
+        (lambda d: d["experiments"]["n"]["env"].pop("to"), ["experiments.n.env.to", "missing"]),
+        (
+            lambda d: d["experiments"]["n"]["policies"]["astar"].update(algo="idm"),
+            ["experiments.n.policies.astar.algo"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="x"),
+            ["experiments.c.policies.sac.trained_in.experiment", "'x'"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(policy="ppo"),
+            ["experiments.c.policies.sac.trained_in.policy", "'ppo'"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"].update(
+                algo="idm", trained_in={"experiment": "h", "policy": "idm"}
+            ),
+            ["experiments.c.policies.sac.trained_in.policy", "trains nothing"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"].update(algo="td3"),
+            ["experiments.c.policies.sac.algo", "'sac'"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"].update(options={"gamma": 0.9}),
+            ["experiments.c.policies.sac.options", "trained_in"],
+        ),
+        (
+            lambda d: d["experiments"]["c"]["policies"]["sac"]["trained_in"].update(experiment="g", policy="dqn"),
+            ["experiments.c.policies.sac.trained_in.experiment", "grid"],
+        ),
+        (
+            lambda d: d["experiments"]["g"]["policies"]["dqn"].update(trained_in={"experiment": "h", "policy": "sac"}),
+            ["experiments.g.policies.dqn.trained_in", "grid"],
+        ),
+    ],
+)
 def test_invalid_scenarios_name_the_key(mutate, words):
     message = bad(mutate)
     for w in words:
@@ -133,13 +208,42 @@ def test_shipped_scenarios_load():
 
 
 # -- fuzzing: whatever the content, the loader gives a Scenario or one NavtacticError sentence ----------------
-scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 10_000), st.floats(allow_nan=True),
-                    st.text(max_size=8), st.sampled_from(["grid", "highway", "corridor", "dqn", "astar", "idm",
-                                                          "options.lr", "env.walls", "budget"]))
-keys = st.sampled_from(["name", "experiments", "level", "policies", "algo", "budget", "options", "sweep", "env",
-                        "eval", "seeds", "start", "stop", "step", "neat", "anchor", "x", "g", "episodes"])
-values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=3),
-                                                       st.dictionaries(keys, inner, max_size=4)), max_leaves=20)
+scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 10_000),
+    st.floats(allow_nan=True),
+    st.text(max_size=8),
+    st.sampled_from(["grid", "highway", "corridor", "dqn", "astar", "idm", "options.lr", "env.walls", "budget"]),
+)
+keys = st.sampled_from(
+    [
+        "name",
+        "experiments",
+        "level",
+        "policies",
+        "algo",
+        "budget",
+        "options",
+        "sweep",
+        "env",
+        "eval",
+        "seeds",
+        "start",
+        "stop",
+        "step",
+        "neat",
+        "anchor",
+        "x",
+        "g",
+        "episodes",
+    ]
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(keys, inner, max_size=4)),
+    max_leaves=20,
+)
 
 
 def _check(data) -> None:
@@ -156,8 +260,27 @@ def test_fuzzed_content_never_escapes_as_another_error(data):
     _check(data)
 
 
-paths = st.lists(st.sampled_from(["experiments", "g", "h", "policies", "dqn", "idm", "env", "sweep", "eval",
-                                  "options", "budget", "level", "seeds"]), min_size=1, max_size=5)
+paths = st.lists(
+    st.sampled_from(
+        [
+            "experiments",
+            "g",
+            "h",
+            "policies",
+            "dqn",
+            "idm",
+            "env",
+            "sweep",
+            "eval",
+            "options",
+            "budget",
+            "level",
+            "seeds",
+        ]
+    ),
+    min_size=1,
+    max_size=5,
+)
 
 
 @settings(max_examples=150, deadline=None)

@@ -59,15 +59,27 @@ def _stock_state(env) -> dict:
 def _sim_state(sim: BatchedHighway, b: int = 0) -> dict:
     n = sim.count[b]
     f, k = sim.f[b, :n], sim.k[b, :n]
-    return {"position": f[:, [X, Y]], "speed": f[:, SPEED], "heading": f[:, HEADING], "lane": k[:, LANE],
-            "target_lane": k[:, TARGET_LANE], "target_speed": f[:, TARGET_SPEED], "timer": f[:, TIMER],
-            "delta": f[:, DELTA], "ego": int(sim.ego[b])}
+    return {
+        "position": f[:, [X, Y]],
+        "speed": f[:, SPEED],
+        "heading": f[:, HEADING],
+        "lane": k[:, LANE],
+        "target_lane": k[:, TARGET_LANE],
+        "target_speed": f[:, TARGET_SPEED],
+        "timer": f[:, TIMER],
+        "delta": f[:, DELTA],
+        "ego": int(sim.ego[b]),
+    }
 
 
-@pytest.mark.parametrize("name,overrides", [
-    ("highway-fast", None), ("highway", None),
-    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [10, 18, 26, 34]}}),
-])
+@pytest.mark.parametrize(
+    "name,overrides",
+    [
+        ("highway-fast", None),
+        ("highway", None),
+        ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [10, 18, 26, 34]}}),
+    ],
+)
 def test_reset_draws_highway_envs_initial_state_exactly(name, overrides):
     env = make_env(name, overrides)
     sim = BatchedHighway(name, 3, overrides)
@@ -108,19 +120,23 @@ def test_initial_states_follow_highway_envs_distribution():
         b = [v for s in stock for v in pick(s)]
         assert _ks_pvalue(a, b) > 1e-3
     assert _ks_pvalue(gaps(ours), gaps(stock)) > 1e-3
-    lanes = [np.bincount(np.concatenate([s["lane"] for s in states]), minlength=3) / (21 * 120)
-             for states in (ours, stock)]
+    lanes = [
+        np.bincount(np.concatenate([s["lane"] for s in states]), minlength=3) / (21 * 120) for states in (ours, stock)
+    ]
     assert np.abs(lanes[0] - lanes[1]).max() < 0.05
     assert {len(s["speed"]) for s in ours} == {len(s["speed"]) for s in stock} == {21}
 
 
-@pytest.mark.parametrize("name,actions,episodes,steps", [
-    ("highway-fast", "idm", 1, 150),
-    pytest.param("highway-fast", "idm", 3, 150, marks=pytest.mark.slow),  # 50 s: IDM+MOBIL drives stock slowly
-    ("highway-fast", "random", 6, 150),
-    ("highway", "idm", 1, 60),
-    ("highway", "random", 2, 60),
-])
+@pytest.mark.parametrize(
+    "name,actions,episodes,steps",
+    [
+        ("highway-fast", "idm", 1, 150),
+        pytest.param("highway-fast", "idm", 3, 150, marks=pytest.mark.slow),  # 50 s: IDM+MOBIL drives stock slowly
+        ("highway-fast", "random", 6, 150),
+        ("highway", "idm", 1, 60),
+        ("highway", "random", 2, 60),
+    ],
+)
 def test_trajectories_equal_stock_highway_env(name, actions, episodes, steps):
     r = compare_batched(name, episodes, steps, actions)
     assert r["steps"] >= episodes * 5
@@ -132,12 +148,15 @@ META = {"action": {"type": "DiscreteMetaAction"}, "policy_frequency": 1}
 """dqn-meta's action and frequency: highway-env's MDPVehicle changing lanes and target speeds at 1 Hz."""
 
 
-@pytest.mark.parametrize("name,overrides,episodes", [
-    ("highway-fast", META, 8),
-    ("highway-fast", {**META, "policy_frequency": 5}, 4),
-    ("highway", {"action": {"type": "DiscreteMetaAction", "target_speeds": [15, 20, 25, 30]}}, 2),
-    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "lateral": False}}, 2),
-])
+@pytest.mark.parametrize(
+    "name,overrides,episodes",
+    [
+        ("highway-fast", META, 8),
+        ("highway-fast", {**META, "policy_frequency": 5}, 4),
+        ("highway", {"action": {"type": "DiscreteMetaAction", "target_speeds": [15, 20, 25, 30]}}, 2),
+        ("highway-fast", {"action": {"type": "DiscreteMetaAction", "lateral": False}}, 2),
+    ],
+)
 def test_meta_actions_equal_stock_highway_env(name, overrides, episodes):
     r = compare_batched(name, episodes, 40, "random", overrides, first_seed=10)
     assert r["steps"] >= episodes * 5
@@ -195,7 +214,7 @@ def test_state_copied_out_of_highway_env_steps_on_equally():
         stock, ours = _stock_state(env), _sim_state(sim)
         assert np.abs(stock["position"] - ours["position"]).max() <= 1e-6
         np.testing.assert_array_equal(stock["target_lane"], ours["target_lane"])
-        assert [v.crashed for v in env.unwrapped.road.vehicles] == list(sim.k[0, :sim.count[0], CRASHED] == 1)
+        assert [v.crashed for v in env.unwrapped.road.vehicles] == list(sim.k[0, : sim.count[0], CRASHED] == 1)
         assert abs(reward - sim_reward[0]) < 1e-9 and terminated == sim_terminated[0]
         changing += int((stock["lane"] != stock["target_lane"]).sum())
         if terminated or truncated:
@@ -206,11 +225,13 @@ def test_state_copied_out_of_highway_env_steps_on_equally():
 @pytest.mark.slow
 def test_trajectories_equal_stock_highway_env_in_full():
     """Issue 10's fidelity check: 200 whole episodes across the scenarios, within 1e-6 m, the same events."""
-    runs = [compare_batched("highway-fast", 120, 150, "idm"),
-            compare_batched("highway-fast", 50, 150, "random", first_seed=1000),
-            compare_batched("highway", 20, 200, "idm", reference_fast_path=True),
-            compare_batched("highway", 10, 200, "random", first_seed=1000, reference_fast_path=True),
-            compare_batched("highway-fast", 30, 40, "random", META, first_seed=2000)]
+    runs = [
+        compare_batched("highway-fast", 120, 150, "idm"),
+        compare_batched("highway-fast", 50, 150, "random", first_seed=1000),
+        compare_batched("highway", 20, 200, "idm", reference_fast_path=True),
+        compare_batched("highway", 10, 200, "random", first_seed=1000, reference_fast_path=True),
+        compare_batched("highway-fast", 30, 40, "random", META, first_seed=2000),
+    ]
     assert sum(r["episodes"] for r in runs) >= 230
     for r in runs:
         assert r["first_event_difference_at_step"] is None, r
@@ -230,7 +251,12 @@ def test_episode_runner_gives_the_rows_of_stock_evaluation():
     for row, seed in zip(ours, seeds, strict=True):
         stock = run_episode(env, Steady(), seed)
         assert (row.seed, row.steps, row.collision, row.offroad, row.time_limit) == (
-            stock.seed, stock.steps, stock.collision, stock.offroad, stock.time_limit)
+            stock.seed,
+            stock.steps,
+            stock.collision,
+            stock.offroad,
+            stock.time_limit,
+        )
         assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
         assert row.mean_speed == pytest.approx(stock.mean_speed, abs=1e-9)
         assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
@@ -288,17 +314,24 @@ def test_sb3_learner_trains_on_the_vec_env():
     assert all(set(info) >= {"rewards", "forward_speed"} for info in infos)
 
 
-@pytest.mark.parametrize("name,overrides,words", [
-    ("merge", None, ["straight highways", "corridor", "merge-continuous-v0"]),
-    ("corridor", {"show_trajectories": True}, ["recorded trajectories"]),
-    ("corridor", {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"}, ["IDMVehicle", "CorridorVehicle"]),
-    ("merge", None, ["batched simulator", "merge"]),
-    ("highway-fast", {"other_vehicles_type": "highway_env.vehicle.behavior.LinearVehicle"}, ["LinearVehicle"]),
-    ("highway-fast", {"action": {"type": "MultiAgentAction"}}, ["MultiAgentAction"]),
-    ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [25]}}, ["two target speeds"]),
-    ("highway-fast", {"observation": {"type": "OccupancyGrid"}}, ["OccupancyGrid"]),
-    ("highway-fast", {"observation": {"order": "shuffled"}}, ["order", "shuffled"]),
-])
+@pytest.mark.parametrize(
+    "name,overrides,words",
+    [
+        ("merge", None, ["straight highways", "corridor", "merge-continuous-v0"]),
+        ("corridor", {"show_trajectories": True}, ["recorded trajectories"]),
+        (
+            "corridor",
+            {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"},
+            ["IDMVehicle", "CorridorVehicle"],
+        ),
+        ("merge", None, ["batched simulator", "merge"]),
+        ("highway-fast", {"other_vehicles_type": "highway_env.vehicle.behavior.LinearVehicle"}, ["LinearVehicle"]),
+        ("highway-fast", {"action": {"type": "MultiAgentAction"}}, ["MultiAgentAction"]),
+        ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [25]}}, ["two target speeds"]),
+        ("highway-fast", {"observation": {"type": "OccupancyGrid"}}, ["OccupancyGrid"]),
+        ("highway-fast", {"observation": {"order": "shuffled"}}, ["order", "shuffled"]),
+    ],
+)
 def test_unmodelled_scenarios_are_refused_by_name(name, overrides, words):
     with pytest.raises(NavtacticError) as err:
         BatchedHighway(name, 2, overrides)

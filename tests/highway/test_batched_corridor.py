@@ -39,8 +39,10 @@ DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
 def _stock(env) -> dict:
     vehicles = env.unwrapped.road.vehicles
     return {
-        "position": np.array([v.position for v in vehicles]), "speed": np.array([v.speed for v in vehicles]),
-        "heading": np.array([v.heading for v in vehicles]), "lane": [v.lane_index for v in vehicles],
+        "position": np.array([v.position for v in vehicles]),
+        "speed": np.array([v.speed for v in vehicles]),
+        "heading": np.array([v.heading for v in vehicles]),
+        "lane": [v.lane_index for v in vehicles],
         "target_lane": [getattr(v, "target_lane_index", v.lane_index) for v in vehicles],
         "target_speed": np.array([getattr(v, "target_speed", 0.0) for v in vehicles]),
         "timer": np.array([getattr(v, "timer", 0.0) for v in vehicles]),
@@ -54,10 +56,16 @@ def _ours(sim: BatchedHighway, b: int) -> dict:
     n = sim.count[b] - len(sim.objects)
     f, k = sim.f[b], sim.k[b]
     return {
-        "position": f[:n][:, [X, Y]], "speed": f[:n, SPEED], "heading": f[:n, HEADING],
-        "lane": [sim.lane_keys[q] for q in k[:n, LANE]], "target_lane": [sim.lane_keys[q] for q in k[:n, TARGET_LANE]],
-        "target_speed": f[:n, TARGET_SPEED], "timer": f[:n, TIMER], "delta": f[:n, DELTA], "min_speed": f[1:n, VMIN],
-        "objects": f[n:sim.count[b]][:, [X, Y]],
+        "position": f[:n][:, [X, Y]],
+        "speed": f[:n, SPEED],
+        "heading": f[:n, HEADING],
+        "lane": [sim.lane_keys[q] for q in k[:n, LANE]],
+        "target_lane": [sim.lane_keys[q] for q in k[:n, TARGET_LANE]],
+        "target_speed": f[:n, TARGET_SPEED],
+        "timer": f[:n, TIMER],
+        "delta": f[:n, DELTA],
+        "min_speed": f[1:n, VMIN],
+        "objects": f[n : sim.count[b]][:, [X, Y]],
     }
 
 
@@ -80,7 +88,7 @@ def test_reset_draws_the_corridors_initial_state_exactly(overrides):
         env.reset(seed=seed)
         _assert_same(_ours(sim, b), _stock(env))
         assert sim.ego[b] == 0 and len(sim.objects) == len(env.unwrapped.road.objects) >= 1
-        assert (sim.k[b, sim.count[b] - len(sim.objects):sim.count[b], LANE] >= 0).all()
+        assert (sim.k[b, sim.count[b] - len(sim.objects) : sim.count[b], LANE] >= 0).all()
     sim.reset_envs([2], [None])  # the next episode follows the stock environment's next reset
     env.reset()
     _assert_same(_ours(sim, 2), _stock(env))
@@ -97,15 +105,24 @@ def test_lane_drops_and_merges_equal_stock_highway_env():
     assert r["merging"] > 50 and r["route_completed"] == 1, r
 
 
-@pytest.mark.parametrize("overrides,actions,episodes,steps,first_seed", [
-    ({**DROP, "initial_lane_id": 0}, "lane", 1, 150, 0),  # the lane keeper runs into the lane's end
-    pytest.param({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0, marks=pytest.mark.slow),  # two more episodes
-    (DROP, "random", 4, 60, 0),
-    (None, "random", 3, 60, 0),
-    (DROP, "idm", 1, 110, 5),  # a car stands at the lane's end at a slightly negative speed: numpy's own tan & co
-    (None, "idm", 1, 170, 0),  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across segments
-    ({**DROP, "action": {"type": "DiscreteMetaAction"}}, "random", 3, 60, 10),
-])
+@pytest.mark.parametrize(
+    "overrides,actions,episodes,steps,first_seed",
+    [
+        ({**DROP, "initial_lane_id": 0}, "lane", 1, 150, 0),  # the lane keeper runs into the lane's end
+        pytest.param({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0, marks=pytest.mark.slow),  # two more episodes
+        (DROP, "random", 4, 60, 0),
+        (None, "random", 3, 60, 0),
+        (DROP, "idm", 1, 110, 5),  # a car stands at the lane's end at a slightly negative speed: numpy's own tan & co
+        (
+            None,
+            "idm",
+            1,
+            170,
+            0,
+        ),  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across segments
+        ({**DROP, "action": {"type": "DiscreteMetaAction"}}, "random", 3, 60, 10),
+    ],
+)
 def test_trajectories_equal_stock_on_the_corridor(overrides, actions, episodes, steps, first_seed):
     r = compare_batched("corridor", episodes, steps, actions, overrides, first_seed=first_seed)
     assert r["first_event_difference_at_step"] is None, r
@@ -117,8 +134,12 @@ def test_trajectories_equal_stock_on_the_corridor(overrides, actions, episodes, 
 def test_obstacles_are_observed_as_highway_env_observes_them():
     """A lane end ahead of the ego is a row of the Kinematics observation (its heading, which
     RoadObject.to_dict lacks, is NaN as in highway-env)."""
-    overrides = {**DROP, "initial_lane_id": 0, "vehicles_count": 0,
-                 "observation": {"features": ["presence", "x", "y", "vx", "heading", "lat_off", "long_off"]}}
+    overrides = {
+        **DROP,
+        "initial_lane_id": 0,
+        "vehicles_count": 0,
+        "observation": {"features": ["presence", "x", "y", "vx", "heading", "lat_off", "long_off"]},
+    }
     env = make_env("corridor", overrides)
     obs, _ = env.reset(seed=3)
     u = env.unwrapped
@@ -172,7 +193,13 @@ def test_stock_and_batched_evaluations_of_a_policy_give_the_same_figures():
     ours, our_summary = evaluate("corridor", Steady(), 6, seed=3, overrides=DROP, simulator="batched")
     for row, stock in zip(ours, rows, strict=True):
         assert (row.seed, row.steps, row.collision, row.offroad, row.time_limit, row.route_completed) == (
-            stock.seed, stock.steps, stock.collision, stock.offroad, stock.time_limit, stock.route_completed)
+            stock.seed,
+            stock.steps,
+            stock.collision,
+            stock.offroad,
+            stock.time_limit,
+            stock.route_completed,
+        )
         assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
         assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
     assert set(summary) == set(our_summary) and "route_completion_rate" in summary
@@ -196,13 +223,16 @@ def test_vector_envs_carry_the_route_fields():
 
 @pytest.mark.slow
 def test_corridor_trajectories_equal_stock_in_full():
-    runs = [compare_batched("corridor", 8, 300, "idm", DROP),
-            compare_batched("corridor", 4, 600, "idm", None, first_seed=100),
-            compare_batched("corridor", 20, 100, "random", DROP, first_seed=1000),
-            compare_batched("corridor", 20, 100, "random", None, first_seed=2000),
-            compare_batched("corridor", 10, 150, "lane", {**DROP, "initial_lane_id": 0}, first_seed=3000),
-            compare_batched("corridor", 10, 60, "random", {**DROP, "action": {"type": "DiscreteMetaAction"}},
-                            first_seed=4000)]
+    runs = [
+        compare_batched("corridor", 8, 300, "idm", DROP),
+        compare_batched("corridor", 4, 600, "idm", None, first_seed=100),
+        compare_batched("corridor", 20, 100, "random", DROP, first_seed=1000),
+        compare_batched("corridor", 20, 100, "random", None, first_seed=2000),
+        compare_batched("corridor", 10, 150, "lane", {**DROP, "initial_lane_id": 0}, first_seed=3000),
+        compare_batched(
+            "corridor", 10, 60, "random", {**DROP, "action": {"type": "DiscreteMetaAction"}}, first_seed=4000
+        ),
+    ]
     for r in runs:
         assert r["first_event_difference_at_step"] is None, r
         assert r["max_position_diff_m"] <= 1e-6, r

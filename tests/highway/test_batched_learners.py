@@ -18,8 +18,18 @@ TINY = {"learning_starts": 40, "batch_size": 16, "buffer_size": 2000, "net_arch"
 
 
 def job(out: Path, steps: int, **kw) -> HighwayTrainJob:
-    return HighwayTrainJob(algo="sac", env="highway-fast", seed=5, out=out, steps=steps, options=dict(TINY),
-                           progress=False, checkpoint_minutes=0, simulator="batched", **kw)
+    return HighwayTrainJob(
+        algo="sac",
+        env="highway-fast",
+        seed=5,
+        out=out,
+        steps=steps,
+        options=dict(TINY),
+        progress=False,
+        checkpoint_minutes=0,
+        simulator="batched",
+        **kw,
+    )
 
 
 def same_weights(a: Path, b: Path) -> bool:
@@ -49,10 +59,15 @@ def test_neat_fitness_on_the_batched_simulator_equals_highway_envs():
     rng = np.random.default_rng(0)
     nets = []
     for _ in range(4):
-        nodes = [{"key": o, "bias": float(rng.normal(0, 0.3)), "response": 1.0, "activation": "tanh",
-                  "aggregation": "sum"} for o in range(2)]
-        links = [{"in": -i, "out": o, "weight": float(rng.normal(0, 0.3)), "enabled": True}
-                 for i in range(1, 64) for o in range(2)]
+        nodes = [
+            {"key": o, "bias": float(rng.normal(0, 0.3)), "response": 1.0, "activation": "tanh", "aggregation": "sum"}
+            for o in range(2)
+        ]
+        links = [
+            {"in": -i, "out": o, "weight": float(rng.normal(0, 0.3)), "enabled": True}
+            for i in range(1, 64)
+            for o in range(2)
+        ]
         nets.append(net_from_dict({"num_inputs": 63, "nodes": nodes, "connections": links}, 2))
     stock = HighwayNeatTask("highway-fast", {}, 3, episodes=2, validation=1, workers=1)
     batched = HighwayNeatTask("highway-fast", {}, 3, episodes=2, validation=1, workers=1, simulator="batched")
@@ -66,10 +81,17 @@ def test_neat_on_the_batched_simulator_resumed_equals_uninterrupted(tmp_path):
     from navtactic.highway.neat import train_neat
 
     def neat_job(out: Path, generations: int, resume: bool = False) -> HighwayTrainJob:
-        return HighwayTrainJob(algo="neat", env="highway-fast", seed=2, out=out, steps=generations, progress=False,
-                               resume=resume, simulator="batched",
-                               options={"episodes": 4, "validation_episodes": 4, "checkpoint_every": 1,
-                                        "neat_set": ["NEAT.pop_size=8"]})
+        return HighwayTrainJob(
+            algo="neat",
+            env="highway-fast",
+            seed=2,
+            out=out,
+            steps=generations,
+            progress=False,
+            resume=resume,
+            simulator="batched",
+            options={"episodes": 4, "validation_episodes": 4, "checkpoint_every": 1, "neat_set": ["NEAT.pop_size=8"]},
+        )
 
     _, summary = train_neat(neat_job(tmp_path / "whole", 3))
     assert summary["simulator"] == "batched"
@@ -89,9 +111,18 @@ def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path, algo
     if algo == "sac":
         train(job(out, 100))
     else:
-        train(HighwayTrainJob(algo="dqn-meta", env="highway-fast", seed=5, out=out, steps=100, progress=False,
-                              options={"learning_starts": 20, "buffer_size": 500, "n_envs": 4},
-                              simulator="batched"))
+        train(
+            HighwayTrainJob(
+                algo="dqn-meta",
+                env="highway-fast",
+                seed=5,
+                out=out,
+                steps=100,
+                progress=False,
+                options={"learning_starts": 20, "buffer_size": 500, "n_envs": 4},
+                simulator="batched",
+            )
+        )
     figures = []
     for sim in ("stock", "batched"):
         proc = run_cli("tactical", "eval", out, "--episodes", "4", "--sim", sim, "--json")
@@ -102,13 +133,19 @@ def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path, algo
         assert figures[0][key] == pytest.approx(figures[1][key], abs=1e-6), key
 
 
-@pytest.mark.parametrize("args,words", [
-    (["train", "--algo", "sac", "--env", "merge", "--sim", "batched", "--steps", "10"], ["batched simulator"]),
-    (["train", "--algo", "sac", "--env", "highway-fast", "--sim", "warp", "--steps", "10"], ["simulator", "warp"]),
-    (["train", "--algo", "sac", "--env", "highway-fast", "--set", "n_envs=4", "--steps", "10"], ["n_envs", "batched"]),
-    (["train", "--algo", "neat", "--env", "merge", "--sim", "batched", "--steps", "1"], ["batched simulator"]),
-    (["eval", "--baseline", "idm", "--env", "highway-fast", "--sim", "batched"], ["stock"]),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["train", "--algo", "sac", "--env", "merge", "--sim", "batched", "--steps", "10"], ["batched simulator"]),
+        (["train", "--algo", "sac", "--env", "highway-fast", "--sim", "warp", "--steps", "10"], ["simulator", "warp"]),
+        (
+            ["train", "--algo", "sac", "--env", "highway-fast", "--set", "n_envs=4", "--steps", "10"],
+            ["n_envs", "batched"],
+        ),
+        (["train", "--algo", "neat", "--env", "merge", "--sim", "batched", "--steps", "1"], ["batched simulator"]),
+        (["eval", "--baseline", "idm", "--env", "highway-fast", "--sim", "batched"], ["stock"]),
+    ],
+)
 def test_batched_bad_input_is_one_sentence(tmp_path, args, words):
     if args[0] == "train":
         args = [*args, "--out", str(tmp_path / "run")]
@@ -120,9 +157,18 @@ def test_neat_minutes_count_the_training_time_before_a_resume(tmp_path):
     from navtactic.highway.neat import train_neat
 
     def neat_job(generations: int, minutes: float | None = None, resume: bool = False) -> HighwayTrainJob:
-        return HighwayTrainJob(algo="neat", env="highway-fast", seed=1, out=tmp_path / "run", steps=generations,
-                               minutes=minutes, progress=False, resume=resume, simulator="batched",
-                               options={"episodes": 2, "validation_episodes": 2, "neat_set": ["NEAT.pop_size=6"]})
+        return HighwayTrainJob(
+            algo="neat",
+            env="highway-fast",
+            seed=1,
+            out=tmp_path / "run",
+            steps=generations,
+            minutes=minutes,
+            progress=False,
+            resume=resume,
+            simulator="batched",
+            options={"episodes": 2, "validation_episodes": 2, "neat_set": ["NEAT.pop_size=6"]},
+        )
 
     train_neat(neat_job(2))
     _, summary = train_neat(neat_job(10, minutes=1e-4, resume=True))

@@ -21,18 +21,32 @@ def test_eval_baseline_json_contract():
     assert "mean forward speed" in proc.stdout and "m/s [" in proc.stdout
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--baseline", "rally", "--env", "highway-fast"], ["unknown driver", "rally"]),
-    (["--baseline", "idm", "--env", "autobahn"], ["unknown highway scenario", "autobahn"]),
-    (["--baseline", "idm", "--env", "merge", "--episodes", "0"], ["--episodes", "positive"]),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--baseline", "rally", "--env", "highway-fast"], ["unknown driver", "rally"]),
+        (["--baseline", "idm", "--env", "autobahn"], ["unknown highway scenario", "autobahn"]),
+        (["--baseline", "idm", "--env", "merge", "--episodes", "0"], ["--episodes", "positive"]),
+    ],
+)
 def test_eval_bad_input_is_one_sentence(args, words):
     assert_clean_error(run_cli("tactical", "eval", *args), 2, *words)
 
 
 def test_bench_highway_measures_ours_and_stock():
-    proc = run_cli("bench", "highway", "--env", "merge", "--seconds", "0.3", "--compare-episodes", "1",
-                   "--compare-steps", "30", "--json")
+    proc = run_cli(
+        "bench",
+        "highway",
+        "--env",
+        "merge",
+        "--seconds",
+        "0.3",
+        "--compare-episodes",
+        "1",
+        "--compare-steps",
+        "30",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
     assert row["scenario"] == "merge" and row["reference_id"] == "merge-v0"
@@ -47,8 +61,21 @@ def test_bench_highway_measures_ours_and_stock():
 
 
 def test_bench_highway_measures_the_batched_simulator():
-    proc = run_cli("bench", "highway", "--env", "highway-fast", "--seconds", "0.3", "--batch", "8",
-                   "--compare-episodes", "1", "--compare-steps", "25", "--json")
+    proc = run_cli(
+        "bench",
+        "highway",
+        "--env",
+        "highway-fast",
+        "--seconds",
+        "0.3",
+        "--batch",
+        "8",
+        "--compare-episodes",
+        "1",
+        "--compare-steps",
+        "25",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
     assert row["batch"] == 8 and row["fast_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0

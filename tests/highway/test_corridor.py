@@ -37,8 +37,9 @@ def test_the_road_follows_the_route_segments():
 
 
 def test_idm_completes_a_route_without_lane_drops():
-    rows, summary = evaluate("corridor", driver("idm"), episodes=2,
-                             overrides={"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}})
+    rows, summary = evaluate(
+        "corridor", driver("idm"), episodes=2, overrides={"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}}
+    )
     assert summary["route_completion_rate"] == 1.0 and summary["collision_rate"] == 0.0
     assert all(r.route_completed and not r.time_limit for r in rows)
 
@@ -84,11 +85,14 @@ def test_sb3_check_env_accepts_the_corridor():
     check_env(make_env("corridor", DROP), warn=False)
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--env", "corridor", "--net", "corridor-drop", "--from", "ab"], ["all of --net, --from and --to"]),
-    (["--env", "corridor", "--net", "corridor-drop", "--from", "ab", "--to", "zz"], ["zz", "not an edge"]),
-    (["--env", "corridor", "--net", "corridor-drop", "--from", "bc", "--to", "cx"], ["cx", "may not be used"]),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--env", "corridor", "--net", "corridor-drop", "--from", "ab"], ["all of --net, --from and --to"]),
+        (["--env", "corridor", "--net", "corridor-drop", "--from", "ab", "--to", "zz"], ["zz", "not an edge"]),
+        (["--env", "corridor", "--net", "corridor-drop", "--from", "bc", "--to", "cx"], ["cx", "may not be used"]),
+    ],
+)
 def test_bad_corridor_routes_are_one_sentence(args, words):
     assert_clean_error(run_cli("tactical", "eval", "--baseline", "idm", *args, "--episodes", "1"), 2, *words)
 
@@ -121,7 +125,8 @@ def test_the_closest_lane_lookup_equals_highway_envs_full_scan(route):
         for heading in (None, float(rng.uniform(-np.pi, np.pi))):
             position = np.array([x, y])
             assert net.get_closest_lane_index(position, heading) == RoadNetwork.get_closest_lane_index(
-                net, position, heading), (x, y, heading)
+                net, position, heading
+            ), (x, y, heading)
 
 
 def test_each_lane_knows_where_it_ends_along_the_lanes_it_leads_to():
@@ -143,8 +148,14 @@ def test_traffic_leaves_a_lane_that_ends(speed, before_end):
     env.reset(seed=0)
     u = env.unwrapped
     lane = u.road.network.graph["s1"]["s2"][0]
-    car = CorridorVehicle(u.road, lane.position(lane.length - before_end, 0), lane.heading_at(0), speed,
-                          target_lane_index=("s1", "s2", 0), target_speed=20.0)
+    car = CorridorVehicle(
+        u.road,
+        lane.position(lane.length - before_end, 0),
+        lane.heading_at(0),
+        speed,
+        target_lane_index=("s1", "s2", 0),
+        target_speed=20.0,
+    )
     car.route = [("s1", "s2", None), ("s2", "s3", None)]
     u.road.vehicles = [car]
     for _ in range(150):

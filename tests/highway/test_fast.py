@@ -58,9 +58,11 @@ def test_the_neighbour_search_equals_highway_envs_on_crowded_roads(connected):
                 assert fast.neighbour_vehicles(vehicle, lane_index) == expected, (trial, lane_index)
 
 
-@pytest.mark.parametrize("name, overrides", [("highway-fast", {}), ("highway", {"vehicles_count": 30}),
-                                             ("corridor", DROP), ("corridor", {}), ("merge", {})],
-                         ids=["highway-fast", "highway", "corridor-drop", "corridor-A10KW", "merge"])
+@pytest.mark.parametrize(
+    "name, overrides",
+    [("highway-fast", {}), ("highway", {"vehicles_count": 30}), ("corridor", DROP), ("corridor", {}), ("merge", {})],
+    ids=["highway-fast", "highway", "corridor-drop", "corridor-A10KW", "merge"],
+)
 def test_whole_runs_equal_stock_highway_env_bit_for_bit(name, overrides):
     result = compare_paths(name, seeds=2, steps=120, overrides=overrides)
     assert result["steps"] == 240
@@ -90,4 +92,5 @@ def test_the_closest_lane_lookup_equals_highway_envs_ties_included():
         for heading in (None, 0.0, float(rng.uniform(-np.pi, np.pi))):
             position = np.array([x, y])
             assert fast.get_closest_lane_index(position, heading) == RoadNetwork.get_closest_lane_index(
-                network, position, heading), (x, y, heading)
+                network, position, heading
+            ), (x, y, heading)

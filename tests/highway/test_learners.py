@@ -20,7 +20,10 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 TINY = {"learning_starts": 30, "batch_size": 16, "buffer_size": 1000, "net_arch": [16, 16]}
 TINY_CLI = {
-    "sac": TINY, "td3": TINY, "dqn": TINY | {"actions_per_axis": 3}, "dqn-meta": TINY,
+    "sac": TINY,
+    "td3": TINY,
+    "dqn": TINY | {"actions_per_axis": 3},
+    "dqn-meta": TINY,
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1, "net_arch": [16, 16]},
     "neat": {"episodes": 1, "validation_episodes": 1},
 }
@@ -34,8 +37,22 @@ def sets(options: dict) -> list[str]:
 def test_each_learner_trains_and_evaluates_through_the_cli(tmp_path, algo):
     out = tmp_path / algo
     budget = "2" if algo == "neat" else "80"
-    proc = run_cli("tactical", "train", "--algo", algo, "--env", "highway-fast", "--steps", budget, "--seed", "1",
-                   "--out", out, *sets(TINY_CLI[algo]), "--json")
+    proc = run_cli(
+        "tactical",
+        "train",
+        "--algo",
+        algo,
+        "--env",
+        "highway-fast",
+        "--steps",
+        budget,
+        "--seed",
+        "1",
+        "--out",
+        out,
+        *sets(TINY_CLI[algo]),
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert summary["train_seconds"] > 0 and summary["train_steps"] >= (1 if algo == "neat" else 80)
@@ -50,8 +67,12 @@ def test_each_learner_trains_and_evaluates_through_the_cli(tmp_path, algo):
 def test_learners_act_in_their_own_action_types(tmp_path):
     from navtactic.highway.train import resolve_algo
 
-    kinds = {algo: resolve_algo(HighwayTrainJob(algo=algo, env="highway-fast", seed=0, out=tmp_path))[2]
-             .get("action", {}).get("type") for algo in ("sac", "dqn", "dqn-meta")}
+    kinds = {
+        algo: resolve_algo(HighwayTrainJob(algo=algo, env="highway-fast", seed=0, out=tmp_path))[2]
+        .get("action", {})
+        .get("type")
+        for algo in ("sac", "dqn", "dqn-meta")
+    }
     assert kinds == {"sac": None, "dqn": "DiscreteAction", "dqn-meta": "DiscreteMetaAction"}
 
 
@@ -85,8 +106,17 @@ def test_spaces_round_trip_through_json():
 
 
 def job(out: Path, steps: int, algo: str = "sac", **kw) -> HighwayTrainJob:
-    return HighwayTrainJob(algo=algo, env="highway-fast", seed=5, out=out, steps=steps, options=TINY,
-                           progress=False, checkpoint_minutes=0, **kw)
+    return HighwayTrainJob(
+        algo=algo,
+        env="highway-fast",
+        seed=5,
+        out=out,
+        steps=steps,
+        options=TINY,
+        progress=False,
+        checkpoint_minutes=0,
+        **kw,
+    )
 
 
 def weights(out: Path) -> dict:
@@ -151,23 +181,32 @@ def test_a_kill_between_checkpoint_folders_leaves_a_whole_checkpoint(tmp_path):
         train(job(out, 360, resume=True))
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--algo", "a2c", "--env", "highway-fast"], ["unknown highway algorithm", "a2c"]),
-    (["--algo", "sac", "--env", "autobahn"], ["unknown highway scenario", "autobahn"]),
-    (["--algo", "sac", "--env", "highway-fast", "--steps", "0"], ["--steps", "positive"]),
-    (["--algo", "sac", "--env", "highway-fast", "--minutes", "-1"], ["--minutes", "positive"]),
-    (["--algo", "sac", "--env", "highway-fast", "--env-set", 'action={"type": "DiscreteMetaAction"}'],
-     ["sac needs continuous actions"]),
-    (["--algo", "sac", "--env", "highway-fast", "--set", "actions_per_axis=3"], ["actions_per_axis", "dqn"]),
-    (["--algo", "dqn", "--env", "highway-fast", "--set", "actions_per_axis=1"], ["actions_per_axis", "at least 2"]),
-    (["--algo", "sac", "--env", "highway-fast", "--set", "flux=3"], ["unknown option", "flux"]),
-    (["--algo", "neat", "--env", "highway-fast", "--set", "flux=3"], ["neat does not take", "flux"]),
-    (["--algo", "sac", "--env", "highway-fast", "--resume"], ["no checkpoint"]),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--algo", "a2c", "--env", "highway-fast"], ["unknown highway algorithm", "a2c"]),
+        (["--algo", "sac", "--env", "autobahn"], ["unknown highway scenario", "autobahn"]),
+        (["--algo", "sac", "--env", "highway-fast", "--steps", "0"], ["--steps", "positive"]),
+        (["--algo", "sac", "--env", "highway-fast", "--minutes", "-1"], ["--minutes", "positive"]),
+        (
+            ["--algo", "sac", "--env", "highway-fast", "--env-set", 'action={"type": "DiscreteMetaAction"}'],
+            ["sac needs continuous actions"],
+        ),
+        (["--algo", "sac", "--env", "highway-fast", "--set", "actions_per_axis=3"], ["actions_per_axis", "dqn"]),
+        (["--algo", "dqn", "--env", "highway-fast", "--set", "actions_per_axis=1"], ["actions_per_axis", "at least 2"]),
+        (["--algo", "sac", "--env", "highway-fast", "--set", "flux=3"], ["unknown option", "flux"]),
+        (["--algo", "neat", "--env", "highway-fast", "--set", "flux=3"], ["neat does not take", "flux"]),
+        (["--algo", "sac", "--env", "highway-fast", "--resume"], ["no checkpoint"]),
+    ],
+)
 def test_train_bad_input_is_one_sentence(tmp_path, args, words):
-    assert_clean_error(run_cli("tactical", "train", *args, "--steps", "5", "--out", tmp_path / "x")
-                       if "--steps" not in args else
-                       run_cli("tactical", "train", *args, "--out", tmp_path / "x"), 2, *words)
+    assert_clean_error(
+        run_cli("tactical", "train", *args, "--steps", "5", "--out", tmp_path / "x")
+        if "--steps" not in args
+        else run_cli("tactical", "train", *args, "--out", tmp_path / "x"),
+        2,
+        *words,
+    )
     assert not (tmp_path / "x" / "policy.json").exists()
 
 
@@ -175,8 +214,11 @@ def test_a_folder_with_files_is_not_written_over(tmp_path):
     out = tmp_path / "taken"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    assert_clean_error(run_cli("tactical", "train", "--algo", "sac", "--env", "highway-fast", "--steps", "5",
-                               "--out", out), 2, "already holds files")
+    assert_clean_error(
+        run_cli("tactical", "train", "--algo", "sac", "--env", "highway-fast", "--steps", "5", "--out", out),
+        2,
+        "already holds files",
+    )
     assert [p.name for p in out.iterdir()] == ["notes.txt"]
 
 
@@ -202,8 +244,7 @@ def test_gif_of_an_episode(tmp_path):
     from PIL import Image
 
     path = tmp_path / "idm.gif"
-    proc = run_cli("tactical", "eval", "--baseline", "idm", "--env", "highway-fast", "--episodes", "1",
-                   "--gif", path)
+    proc = run_cli("tactical", "eval", "--baseline", "idm", "--env", "highway-fast", "--episodes", "1", "--gif", path)
     assert proc.returncode == 0, proc.stderr
     with Image.open(path) as gif:
         assert gif.n_frames == 151  # 30 s at 5 Hz, and the last state
@@ -213,9 +254,16 @@ def test_highway_neat_resumed_equals_uninterrupted(tmp_path):
     from navtactic.highway.neat import train_neat
 
     def neat_job(out: Path, generations: int, resume: bool = False) -> HighwayTrainJob:
-        return HighwayTrainJob(algo="neat", env="highway-fast", seed=2, out=out, steps=generations, progress=False,
-                               resume=resume, options={"episodes": 1, "validation_episodes": 1,
-                                                       "checkpoint_every": 1, "neat_set": ["NEAT.pop_size=8"]})
+        return HighwayTrainJob(
+            algo="neat",
+            env="highway-fast",
+            seed=2,
+            out=out,
+            steps=generations,
+            progress=False,
+            resume=resume,
+            options={"episodes": 1, "validation_episodes": 1, "checkpoint_every": 1, "neat_set": ["NEAT.pop_size=8"]},
+        )
 
     train_neat(neat_job(tmp_path / "whole", 3))
     train_neat(neat_job(tmp_path / "parts", 2))
@@ -250,8 +298,17 @@ def test_the_corridor_reward_scale_is_its_routes_episode_length(tmp_path):
     from navtactic.highway.train import resolve_algo
 
     route = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
-    run = HighwayTrainJob(algo="sac", env="corridor", seed=0, out=tmp_path / "c", steps=40, options=TINY,
-                          overrides=route, progress=False, checkpoint_minutes=0)
+    run = HighwayTrainJob(
+        algo="sac",
+        env="corridor",
+        seed=0,
+        out=tmp_path / "c",
+        steps=40,
+        options=TINY,
+        overrides=route,
+        progress=False,
+        checkpoint_minutes=0,
+    )
     _, hyper, _ = resolve_algo(run)
     assert hyper["reward_scale"] == pytest.approx(make_env("corridor", route).duration * 5)
     assert train(run)[1]["train_steps"] >= 40
@@ -262,18 +319,57 @@ def test_neat_progress_weight_scales_the_progress_term_only():
     from navtactic.highway.evaluation import Episode
     from navtactic.highway.neat import HighwayNeatTask
 
-    rows = [Episode(seed=0, steps=150, seconds=30, episode_return=0.7, progress_m=630, mean_speed=21, collision=False,
-                    offroad=False, time_limit=True),
-            Episode(seed=1, steps=40, seconds=8, episode_return=0.2 - 2.0, progress_m=160, mean_speed=20,
-                    collision=True, offroad=True, time_limit=False)]
+    rows = [
+        Episode(
+            seed=0,
+            steps=150,
+            seconds=30,
+            episode_return=0.7,
+            progress_m=630,
+            mean_speed=21,
+            collision=False,
+            offroad=False,
+            time_limit=True,
+        ),
+        Episode(
+            seed=1,
+            steps=40,
+            seconds=8,
+            episode_return=0.2 - 2.0,
+            progress_m=160,
+            mean_speed=20,
+            collision=True,
+            offroad=True,
+            time_limit=False,
+        ),
+    ]
     one = HighwayNeatTask("highway-fast", {}, 3, episodes=1, validation=1, workers=1, simulator="batched")
-    two = HighwayNeatTask("highway-fast", {}, 3, episodes=1, validation=1, workers=1, simulator="batched",
-                          progress_weight=2.0)
+    two = HighwayNeatTask(
+        "highway-fast", {}, 3, episodes=1, validation=1, workers=1, simulator="batched", progress_weight=2.0
+    )
     assert one.score(rows) == pytest.approx((0.7 - 1.8) / 2)
     assert two.score(rows) == pytest.approx((1.4 + 0.4 - 2.0) / 2)
 
 
 def test_neat_progress_weight_must_be_positive(tmp_path):
-    assert_clean_error(run_cli("tactical", "train", "--algo", "neat", "--env", "highway-fast", "--sim", "batched",
-                               "--steps", "1", "--set", "progress_weight=0", "--out", str(tmp_path / "run")),
-                       2, "progress_weight", "positive")
+    assert_clean_error(
+        run_cli(
+            "tactical",
+            "train",
+            "--algo",
+            "neat",
+            "--env",
+            "highway-fast",
+            "--sim",
+            "batched",
+            "--steps",
+            "1",
+            "--set",
+            "progress_weight=0",
+            "--out",
+            str(tmp_path / "run"),
+        ),
+        2,
+        "progress_weight",
+        "positive",
+    )

@@ -31,8 +31,10 @@ def test_every_scenario_takes_continuous_actions(name):
     env.close()
 
 
-@pytest.mark.parametrize("name, overrides", [
-    ("merge", {}), ("corridor", {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}, "vehicles_count": 0})])
+@pytest.mark.parametrize(
+    "name, overrides",
+    [("merge", {}), ("corridor", {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}, "vehicles_count": 0})],
+)
 def test_obstacles_in_view_are_observed_without_nan(name, overrides):
     env = make_env(name, overrides)
     obs, _ = env.reset(seed=0)

@@ -15,8 +15,10 @@ def nets() -> dict[str, Path]:
     """detour (with junction lanes), plain (no junction lanes) and noleft (no left turn b -> c)."""
     from navtactic.nav.networks import resolve_network
 
-    return {key: resolve_network(name) for key, name in
-            (("detour", "detour"), ("plain", "detour-plain"), ("noleft", "detour-noleft"))}
+    return {
+        key: resolve_network(name)
+        for key, name in (("detour", "detour"), ("plain", "detour-plain"), ("noleft", "detour-noleft"))
+    }
 
 
 def edge_sum(path: Path, edges: list[str], metric: str) -> float:

@@ -36,11 +36,14 @@ def test_a_corridor_turning_off_keeps_the_lanes_that_lead_there(graph):
     assert ab.continues == {2: (0,)} and bx.lanes == 1
 
 
-@pytest.mark.parametrize("edges,words", [
-    (["ab", "cd"], "not connected"),
-    (["ab", "zz"], "not an edge"),
-    ([], "at least one edge"),
-])
+@pytest.mark.parametrize(
+    "edges,words",
+    [
+        (["ab", "cd"], "not connected"),
+        (["ab", "zz"], "not an edge"),
+        ([], "at least one edge"),
+    ],
+)
 def test_routes_a_corridor_cannot_follow(graph, edges, words):
     with pytest.raises(NavtacticError, match=words):
         corridor(graph, edges)

@@ -86,9 +86,7 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         representatives, members = {}, {}
         for sid in sorted(self.species):
             s = self.species[sid]
-            _, rep = min(
-                ((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0]
-            )
+            _, rep = min(((distances(s.representative, population[g]), g) for g in unspeciated), key=lambda x: x[0])
             representatives[sid], members[sid] = rep, [rep]
             unspeciated.remove(rep)
         for gid in unspeciated:
@@ -366,21 +364,24 @@ def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndar
     n, rng = len(w), c.rng
     if c.weight_mutation == "multineat":
         perturb, replace = multineat_weight_choice(n, c)
-        w[perturb] = np.clip(w[perturb] + c.weight_mutate_power * signed(rng, int(perturb.sum())),
-                             c.weight_min_value, c.weight_max_value)
+        w[perturb] = np.clip(
+            w[perturb] + c.weight_mutate_power * signed(rng, int(perturb.sum())), c.weight_min_value, c.weight_max_value
+        )
         w[replace] = multineat_weights(rng, int(replace.sum()), c)
         return w, en  # MultiNEAT links are switched off only by add-neuron splits
     r = rng.random(n)
     perturb = r < c.weight_mutate_rate
     replace = ~perturb & (r < c.weight_mutate_rate + c.weight_replace_rate)
-    w[perturb] = np.clip(w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())),
-                         c.weight_min_value, c.weight_max_value)
+    w[perturb] = np.clip(
+        w[perturb] + rng.normal(0.0, c.weight_mutate_power, int(perturb.sum())), c.weight_min_value, c.weight_max_value
+    )
     k = int(replace.sum())
     if k:
         kind = c.weight_init_type.lower()
         if "gauss" in kind or "normal" in kind:
-            w[replace] = np.clip(rng.normal(c.weight_init_mean, c.weight_init_stdev, k), c.weight_min_value,
-                                 c.weight_max_value)
+            w[replace] = np.clip(
+                rng.normal(c.weight_init_mean, c.weight_init_stdev, k), c.weight_min_value, c.weight_max_value
+            )
         else:
             lo = max(c.weight_min_value, c.weight_init_mean - 2 * c.weight_init_stdev)
             hi = min(c.weight_max_value, c.weight_init_mean + 2 * c.weight_init_stdev)
@@ -403,8 +404,9 @@ def multineat_weights(rng: np.random.Generator, n: int, c) -> np.ndarray:
     """New weights as MultiNEAT draws them (``RandFloatSigned() * WeightReplacementMaxPower``), around
     ``weight_init_mean`` within the initial weights' range (mean +- 2 stdev: WeightReplacementMaxPower 1.0
     for the thesis's [-1, 1]); clamped to the weight bounds."""
-    return np.clip(c.weight_init_mean + 2.0 * c.weight_init_stdev * signed(rng, n), c.weight_min_value,
-                   c.weight_max_value)
+    return np.clip(
+        c.weight_init_mean + 2.0 * c.weight_init_stdev * signed(rng, n), c.weight_min_value, c.weight_max_value
+    )
 
 
 def multineat_weight_choice(n: int, c) -> tuple[np.ndarray, np.ndarray]:
@@ -625,8 +627,18 @@ class ObjectGenome(neat.DefaultGenome):
         nk1, nv1, _, nc1, ck1, cv1 = self.arrays()
         nk2, nv2, _, nc2, ck2, cv2 = other.arrays()
         return genome_distance(
-            nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2,
-            float(config.compatibility_weight_coefficient), float(config.compatibility_disjoint_coefficient),
+            nk1,
+            nv1,
+            nc1,
+            ck1,
+            cv1,
+            nk2,
+            nv2,
+            nc2,
+            ck2,
+            cv2,
+            float(config.compatibility_weight_coefficient),
+            float(config.compatibility_disjoint_coefficient),
         )
 
 
@@ -688,8 +700,13 @@ class GridGenome(ObjectGenome):
     def _append_gene(self, gene) -> None:
         """Add a neat-python connection gene (a new key) as the last link."""
         a, b = gene.key
-        self.set_links(np.append(self.src, a), np.append(self.dst, b), np.append(self.inn, gene.innovation),
-                       np.append(self.w, gene.weight), np.append(self.en, bool(gene.enabled)))
+        self.set_links(
+            np.append(self.src, a),
+            np.append(self.dst, b),
+            np.append(self.inn, gene.innovation),
+            np.append(self.w, gene.weight),
+            np.append(self.en, bool(gene.enabled)),
+        )
 
     def _find(self, a: int, b: int) -> int:
         hit = np.flatnonzero((self.src == a) & (self.dst == b))
@@ -699,8 +716,9 @@ class GridGenome(ObjectGenome):
     def connections(self):
         """neat-python's view of the links (key -> connection gene), rebuilt at each access, read-only."""
         genes = {}
-        for a, b, i, w, e in zip(self.src.tolist(), self.dst.tolist(), self.inn.tolist(), self.w.tolist(),
-                                 self.en.tolist(), strict=True):
+        for a, b, i, w, e in zip(
+            self.src.tolist(), self.dst.tolist(), self.inn.tolist(), self.w.tolist(), self.en.tolist(), strict=True
+        ):
             gene = object.__new__(LinkView)
             for name, value in (("key", (a, b)), ("innovation", i), ("weight", w), ("enabled", e)):
                 object.__setattr__(gene, name, value)
@@ -720,8 +738,13 @@ class GridGenome(ObjectGenome):
         ref.configure_new(config)
         self.nodes = ref.nodes
         genes = list(ref.connections.values())
-        self.set_links([g.key[0] for g in genes], [g.key[1] for g in genes], [g.innovation for g in genes],
-                       [g.weight for g in genes], [bool(g.enabled) for g in genes])
+        self.set_links(
+            [g.key[0] for g in genes],
+            [g.key[1] for g in genes],
+            [g.innovation for g in genes],
+            [g.weight for g in genes],
+            [bool(g.enabled) for g in genes],
+        )
 
     def configure_crossover(self, genome1, genome2, config):
         parent1, parent2 = fitter_first(genome1, genome2)
@@ -935,8 +958,9 @@ def config_from_text(text: str, num_inputs: int, where: str, num_outputs: int = 
     return _parse(parser, where, num_inputs, set(), num_outputs)
 
 
-def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given: set,
-           num_outputs: int = 4) -> neat.Config:
+def _parse(
+    parser: configparser.ConfigParser, where: str, num_inputs: int, given: set, num_outputs: int = 4
+) -> neat.Config:
     """Our checks of the task's needs, then neat-python's own parsing, then unknown keys."""
     g = parser["GridGenome"]
     try:
@@ -962,8 +986,11 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
         )
     from navtactic.learn.neat.evaluator import ACTIVATIONS
 
-    bad = [a for a in g.get("activation_options", "").split() + g.get("output_activation", "").split()
-           if a not in ACTIVATIONS]
+    bad = [
+        a
+        for a in g.get("activation_options", "").split() + g.get("output_activation", "").split()
+        if a not in ACTIVATIONS
+    ]
     if bad:
         raise NavtacticError(
             f"NEAT config {where}: unknown activation(s) {', '.join(bad)}; "
@@ -981,8 +1008,11 @@ def _parse(parser: configparser.ConfigParser, where: str, num_inputs: int, given
             value = math.nan
         if not 0.0 <= value <= high:
             raise NavtacticError(f"NEAT config {where}: {key} must be {what}.")
-    for section, key in (("ThesisReproduction", "species_offspring"), ("ThesisReproduction", "parent_selection"),
-                         ("GridGenome", "weight_mutation")):
+    for section, key in (
+        ("ThesisReproduction", "species_offspring"),
+        ("ThesisReproduction", "parent_selection"),
+        ("GridGenome", "weight_mutation"),
+    ):
         value = parser.get(section, key, fallback=RULES[0]).strip()
         if value not in RULES:
             raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(RULES)}, not {value!r}.")

@@ -116,13 +116,9 @@ def save_checkpoint(path: Path, pop: neat.Population, rand: RunRandom, state: di
 def read_checkpoint(path: Path) -> dict:
     data = read_json(path, "NEAT checkpoint")
     if not isinstance(data, dict) or data.get("format") != genome_io.CHECKPOINT_FORMAT:
-        raise NavtacticError(
-            f"{path} is not a navtactic NEAT checkpoint (no format {genome_io.CHECKPOINT_FORMAT!r})."
-        )
+        raise NavtacticError(f"{path} is not a navtactic NEAT checkpoint (no format {genome_io.CHECKPOINT_FORMAT!r}).")
     if data.get("version") != genome_io.VERSION:
-        raise NavtacticError(
-            f"NEAT checkpoint {path} has version {data.get('version')!r}, not {genome_io.VERSION}."
-        )
+        raise NavtacticError(f"NEAT checkpoint {path} has version {data.get('version')!r}, not {genome_io.VERSION}.")
     need = (
         "config_text",
         "config_sha",
@@ -200,7 +196,6 @@ def parse_overrides(items: list[str] | None) -> dict[str, dict[str, str]]:
     return out
 
 
-
 def check_whole_numbers(opts: dict, names: dict[str, str], at_least_zero: tuple[str, ...] = ()) -> None:
     """Options that must be whole numbers of at least 1 (or 0, for ``at_least_zero``), named as the
     user gives them."""
@@ -221,15 +216,30 @@ class Evolution:
     :meth:`close` closes the task.
     """
 
-    def __init__(self, *, out: Path, seed: int, algo: str, opts: dict, given: set[str], identity: dict,
-                 shipped_config: Path, resume: bool, make_task: Callable[[dict], NeatTask]) -> None:
+    def __init__(
+        self,
+        *,
+        out: Path,
+        seed: int,
+        algo: str,
+        opts: dict,
+        given: set[str],
+        identity: dict,
+        shipped_config: Path,
+        resume: bool,
+        make_task: Callable[[dict], NeatTask],
+    ) -> None:
         self.out, self.seed, self.algo, self.identity = Path(out), int(seed), algo, identity
         self.ckpt_path = self.out / CHECKPOINT
         data = self._checkpoint() if resume else None
         if data is not None:
             saved = data["options"]
-            opts = {**saved, "generations": opts["generations"] if "generations" in given else saved["generations"],
-                    "minutes": opts["minutes"], "workers": opts["workers"]}
+            opts = {
+                **saved,
+                "generations": opts["generations"] if "generations" in given else saved["generations"],
+                "minutes": opts["minutes"],
+                "workers": opts["workers"],
+            }
         self.opts = opts
         self.task = make_task(opts)
         n_inputs, n_outputs = self.task.num_inputs, self.task.num_outputs
@@ -264,13 +274,17 @@ class Evolution:
         if not self.ckpt_path.is_file():
             raise NavtacticError(f"--resume: {self.out} holds no NEAT checkpoint ({CHECKPOINT}).")
         data = read_checkpoint(self.ckpt_path)
-        same = data["seed"] == self.seed and data.get("algo", self.algo) == self.algo and all(
-            data.get(k) == v for k, v in self.identity.items())
+        same = (
+            data["seed"] == self.seed
+            and data.get("algo", self.algo) == self.algo
+            and all(data.get(k) == v for k, v in self.identity.items())
+        )
         if not same:
             setting = ", ".join(f"{k} {data.get(k)}" for k in self.identity)
             raise NavtacticError(
                 f"--resume: the checkpoint in {self.out} is of another run ({data.get('algo', self.algo)}, seed "
-                f"{data['seed']}, {setting}); give the same algorithm, seed and task options.")
+                f"{data['seed']}, {setting}); give the same algorithm, seed and task options."
+            )
         return data
 
     @property
@@ -317,16 +331,21 @@ class Evolution:
 
     def save_checkpoint(self) -> None:
         text = self.text
-        save_checkpoint(self.ckpt_path, self.pop, self.random, {
-            "config_text": text,
-            "config_sha": hashlib.sha256(text.encode()).hexdigest(),
-            "algo": self.algo,
-            "options": {k: v for k, v in self.opts.items() if k not in ("minutes", "workers")},
-            "seed": self.seed,
-            **self.identity,
-            "curve": self.curve,
-            "seconds": time.perf_counter() - self.started,
-        })
+        save_checkpoint(
+            self.ckpt_path,
+            self.pop,
+            self.random,
+            {
+                "config_text": text,
+                "config_sha": hashlib.sha256(text.encode()).hexdigest(),
+                "algo": self.algo,
+                "options": {k: v for k, v in self.opts.items() if k not in ("minutes", "workers")},
+                "seed": self.seed,
+                **self.identity,
+                "curve": self.curve,
+                "seconds": time.perf_counter() - self.started,
+            },
+        )
 
     def best_genome(self) -> dict:
         """The run's best genome (by the fitness :meth:`NeatTask.judge` gave it) as JSON."""

@@ -63,8 +63,26 @@ ACTIVATIONS = {
 ACTIVATION_CODES = {
     name: i
     for i, name in enumerate(
-        ("sigmoid", "tanh", "sin", "gauss", "relu", "elu", "lelu", "selu", "softplus", "identity",
-         "clamped", "inv", "log", "exp", "abs", "hat", "square", "cube")
+        (
+            "sigmoid",
+            "tanh",
+            "sin",
+            "gauss",
+            "relu",
+            "elu",
+            "lelu",
+            "selu",
+            "softplus",
+            "identity",
+            "clamped",
+            "inv",
+            "log",
+            "exp",
+            "abs",
+            "hat",
+            "square",
+            "cube",
+        )
     )
 }
 """Activation names as integer codes (the grid's numba rollout reads them) (the same 18 as neat-python's built-ins)."""
@@ -129,8 +147,12 @@ def compile_genome(genome, genome_config) -> CompiledNet:
     if hasattr(genome, "link_table"):
         src, dst, _, w, en = genome.link_table()
         return compile_arrays(len(input_keys), output_keys, nodes, src[en], dst[en], w[en])
-    return compile_parts(len(input_keys), output_keys, nodes,
-                         [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled])
+    return compile_parts(
+        len(input_keys),
+        output_keys,
+        nodes,
+        [(k[0], k[1], c.weight) for k, c in genome.connections.items() if c.enabled],
+    )
 
 
 def feed_forward_layers(
@@ -193,18 +215,30 @@ def compile_parts(
     links: list[tuple[int, int, float]],
 ) -> CompiledNet:
     """Compile from plain parts: node key -> (bias, response, activation, aggregation), enabled links."""
-    return compile_arrays(num_inputs, output_keys, nodes, np.array([a for a, _, _ in links], dtype=np.int64),
-                          np.array([b for _, b, _ in links], dtype=np.int64),
-                          np.array([w for _, _, w in links], dtype=np.float64))
+    return compile_arrays(
+        num_inputs,
+        output_keys,
+        nodes,
+        np.array([a for a, _, _ in links], dtype=np.int64),
+        np.array([b for _, b, _ in links], dtype=np.int64),
+        np.array([w for _, _, w in links], dtype=np.float64),
+    )
 
 
-def compile_arrays(num_inputs: int, output_keys: list[int], nodes: dict[int, tuple[float, float, str, str]],
-                   src: np.ndarray, dst: np.ndarray, w: np.ndarray) -> CompiledNet:
+def compile_arrays(
+    num_inputs: int,
+    output_keys: list[int],
+    nodes: dict[int, tuple[float, float, str, str]],
+    src: np.ndarray,
+    dst: np.ndarray,
+    w: np.ndarray,
+) -> CompiledNet:
     """Compile from node parts and the enabled links as arrays (sources, targets, weights; inputs are
     -1 .. -num_inputs)."""
     neuron = src >= 0
-    layers, required = _layers(output_keys, list(zip(src[neuron].tolist(), dst[neuron].tolist(), strict=True)),
-                               set(np.unique(dst).tolist()))
+    layers, required = _layers(
+        output_keys, list(zip(src[neuron].tolist(), dst[neuron].tolist(), strict=True)), set(np.unique(dst).tolist())
+    )
     order = [k for layer in layers for k in sorted(layer)]
     n = len(order)
     top = max([*order, *nodes, *output_keys, int(dst.max(initial=-1)), int(src.max(initial=-1)), 0]) + 1
@@ -235,9 +269,7 @@ def compile_arrays(num_inputs: int, output_keys: list[int], nodes: dict[int, tup
         for j, k in enumerate(keys):
             b, r, act, agg = nodes[k]
             if agg != "sum":
-                raise ValueError(
-                    f"node {k} aggregates with {agg!r}; the batched evaluator supports 'sum' only"
-                )
+                raise ValueError(f"node {k} aggregates with {agg!r}; the batched evaluator supports 'sum' only")
             if act not in ACTIVATIONS:
                 raise ValueError(f"node {k} has the unknown activation {act!r}")
             bias[start + j], response[start + j] = b, r

@@ -47,8 +47,7 @@ def genome_to_dict(genome) -> dict[str, Any]:
             for k, n in genome.nodes.items()
         ],
         "connections": [
-            {"in": a, "out": b, "weight": w, "enabled": e, "innovation": i}
-            for a, b, i, w, e in _links(genome)
+            {"in": a, "out": b, "weight": w, "enabled": e, "innovation": i} for a, b, i, w, e in _links(genome)
         ],
     }
 
@@ -147,8 +146,7 @@ def load_genome_file(path: Path, num_outputs: int, encodings: tuple[str, ...]) -
         raise NavtacticError(f"{path} is not a navtactic NEAT genome (no format {GENOME_FORMAT!r}).")
     if data.get("version") != VERSION:
         raise NavtacticError(
-            f"{path} is a NEAT genome of version {data.get('version')!r}; this navtactic "
-            f"reads version {VERSION}."
+            f"{path} is a NEAT genome of version {data.get('version')!r}; this navtactic reads version {VERSION}."
         )
     try:
         num_inputs = _int(data["num_inputs"], "num_inputs")

@@ -72,8 +72,7 @@ def structure(genome: dict, num_inputs: int) -> dict:
 def structure_markdown(s: dict) -> str:
     head = "| Type | Input | Hidden | Between | Output | Sum | Links |\n|---|---|---|---|---|---|---|\n"
     return (
-        head
-        + f"| Count | {s['input']:,} | {s['hidden']:,} | {s['between']:,} | {s['output']} | {s['sum']:,} | "
+        head + f"| Count | {s['input']:,} | {s['hidden']:,} | {s['between']:,} | {s['output']} | {s['sum']:,} | "
         f"{s['links']:,} |\n"
     )
 
@@ -92,9 +91,7 @@ def plot_network(genome: dict, num_inputs: int, path: Path, title: str = "") -> 
     column: dict[int, list[int]] = {}
     for k in sorted(d):
         column.setdefault(last if k in outputs else d[k], []).append(k)
-    xy: dict[int, tuple[float, float]] = {
-        -(i + 1): (0.0, 1.0 - (i + 0.5) / num_inputs) for i in range(num_inputs)
-    }
+    xy: dict[int, tuple[float, float]] = {-(i + 1): (0.0, 1.0 - (i + 0.5) / num_inputs) for i in range(num_inputs)}
     for x, keys in column.items():
         for j, k in enumerate(keys):
             xy[k] = (x / last, 1.0 - (j + 0.5) / len(keys))
@@ -141,9 +138,7 @@ def plot_layers(s: dict, path: Path) -> None:
 
     names = [row["layer"] for row in s["layers"]]
     counts = [row["neurons"] for row in s["layers"]]
-    colours = (
-        ["turquoise"] + ["darkgreen" if "between" in n else "limegreen" for n in names[1:-1]] + ["orange"]
-    )
+    colours = ["turquoise"] + ["darkgreen" if "between" in n else "limegreen" for n in names[1:-1]] + ["orange"]
     fig, ax = plt.subplots(figsize=(max(5, 0.6 * len(names)), 4))
     bars = ax.bar(range(len(names)), counts, color=colours)
     ax.bar_label(bars, fontsize=8)
