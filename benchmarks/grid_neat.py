@@ -25,7 +25,8 @@ import sys
 from pathlib import Path
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text
-from navtactic.batch.runner import machine, read_batch, run_batch
+from navtactic.batch.runner import run_batch
+from navtactic.batch.store import machine, read_batch
 from navtactic.errors import NavtacticError
 from navtactic.grid.job import first_reached, read_curve_csv
 from navtactic.grid.metrics import format_rate

@@ -37,6 +37,7 @@ def side(kind: str, warm: int, measured: int) -> dict:
     import navtactic.learn.neat.config as cfg
     import navtactic.learn.neat.core as core
     from navtactic.grid.job import GridTrainJob
+    from navtactic.grid.level import GRID
     from navtactic.grid.neat import grid_evolution
     from navtactic.grid.world import GridWorld
     from navtactic.learn.neat.distance import numpy_distance
@@ -55,7 +56,8 @@ def side(kind: str, warm: int, measured: int) -> dict:
         options={"workers": 1, "generations": 10**6, "checkpoint_every": 10**6},
     )
     world = GridWorld(job.spec)
-    run = grid_evolution(job, world, *world.split(job.train_grids, job.test_grids, job.split_seed))
+    split = world.split(job.train_grids, job.test_grids, job.split_seed)
+    run = grid_evolution(job, world, *split, GRID.learner(job.algo).options)
     parts: dict[str, float] = {}
 
     def timed(obj, name: str, label: str) -> None:
@@ -99,7 +101,7 @@ def side(kind: str, warm: int, measured: int) -> dict:
 
 
 def measure(compare: str, warm: int, measured: int) -> dict:
-    from navtactic.batch.runner import machine
+    from navtactic.batch.store import machine
 
     _, *kinds = COMPARISONS[compare]
     procs = [

@@ -26,14 +26,24 @@ from pathlib import Path
 
 import numpy as np
 
+from navtactic import registry
 from navtactic.artifacts import measured_report
 from navtactic.highway.bench import throughput
-from navtactic.highway.drivers import BASELINES, HACKS, driver
+from navtactic.highway.drivers import HACKS, IDMDriver, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.evaluation import format_interval as interval
 from navtactic.highway.scenarios import COMMON, EXAMPLE_ROUTES, SCENARIOS, make_env
 
 STEERING = (0.05, 0.1, 0.2)
+
+
+BASELINES = registry.names("highway", "baseline")
+"""The highway baselines of the registry (IDM+MOBIL, lane keeping); the audit policies are :data:`HACKS`."""
+
+
+def policy_of(name: str):
+    """A baseline of the registry, or an audit policy, by name."""
+    return registry.learner("highway", name).make() if name in BASELINES else driver(name)
 
 
 ROUTES = {**EXAMPLE_ROUTES, "corridor-drop": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
@@ -45,7 +55,7 @@ def measure_scenario(name: str, args) -> dict:
     rows = {}
     for policy in [*BASELINES, *HACKS]:
         episodes = args.episodes if policy in BASELINES else args.audit_episodes
-        _, summary = evaluate(name, driver(policy), episodes=episodes, seed=0)
+        _, summary = evaluate(name, policy_of(policy), episodes=episodes, seed=0)
         rows[policy] = summary
     s = SCENARIOS[name]
     env = make_env(name)
@@ -68,7 +78,7 @@ def measure_scenario(name: str, args) -> dict:
                 "lanes": [s["lanes"] for s in env.unwrapped.config["corridor"]],
                 "duration": env.unwrapped.config["duration"],
                 "policies": {
-                    p: evaluate(name, driver(p), episodes=args.episodes, seed=0, overrides={"route": route})[1]
+                    p: evaluate(name, policy_of(p), episodes=args.episodes, seed=0, overrides={"route": route})[1]
                     for p in BASELINES
                 },
             }
@@ -94,7 +104,7 @@ def measure(args) -> dict:
     for r in STEERING:
         _, summary = evaluate(
             "highway-fast",
-            driver("idm"),
+            IDMDriver(),
             episodes=args.episodes,
             seed=0,
             overrides={"action": {"steering_range": [-r, r]}},

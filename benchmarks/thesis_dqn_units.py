@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 
 from navtactic.grid.world import GridWorld
-from navtactic.learn.policy import load_policy
+from navtactic.registry import load_policy
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from navtactic.errors import NavtacticError
+from navtactic.errors import NavtacticError, PolicyFileError
 
 SIDECAR = "policy.json"
 _VERSIONED = (
@@ -96,6 +96,15 @@ def measured_report(
     return atomic_write_text(results / f"{stem}.md", report(data))
 
 
+def read_text(path: str | Path, what: str) -> str:
+    """A text file's content; a file that cannot be read (missing, a folder, not UTF-8) is a NavtacticError
+    naming ``what``."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        raise NavtacticError(f"{what} {path} cannot be read.") from None
+
+
 def read_json(path: str | Path, what: str) -> Any:
     """Read a JSON file; a missing or corrupt file is a NavtacticError naming ``what``."""
     path = Path(path)
@@ -121,8 +130,11 @@ def read_sidecar(directory: str | Path) -> dict:
     """Read the sidecar of a policy folder; a missing folder or sidecar is a clear error."""
     directory = Path(directory)
     if not directory.is_dir():
-        raise NavtacticError(f"model directory {directory} does not exist.")
-    data = read_json(directory / SIDECAR, "model sidecar")
+        raise PolicyFileError(f"model directory {directory} does not exist.")
+    try:
+        data = read_json(directory / SIDECAR, "model sidecar")
+    except NavtacticError as exc:
+        raise PolicyFileError(str(exc)) from None
     if not isinstance(data, dict) or "kind" not in data:
-        raise NavtacticError(f"{directory / SIDECAR} is not a navtactic policy sidecar (no 'kind').")
+        raise PolicyFileError(f"{directory / SIDECAR} is not a navtactic policy sidecar (no 'kind').")
     return data

@@ -130,7 +130,8 @@ def grid_train(
     as_json: JsonFlag = False,
 ) -> None:
     """Train a grid policy, save it into OUT and print its Table 4.13 figures."""
-    from navtactic.grid.job import GridTrainJob, train_grid_policy
+    from navtactic.grid.job import GridTrainJob
+    from navtactic.grid.level import train_grid_policy
     from navtactic.grid.metrics import GridMetrics, format_table
     from navtactic.grid.world import GridSpec
 
@@ -196,7 +197,7 @@ def grid_eval(
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate a saved grid policy: the Table 4.13 figures on the chosen grid set."""
-    from navtactic.grid.job import evaluate_policy_dir
+    from navtactic.grid.level import evaluate_policy_dir
     from navtactic.grid.metrics import format_table
 
     metrics, sidecar = evaluate_policy_dir(model, split)
@@ -428,8 +429,10 @@ def tactical_train(
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
     overrides.update(route_overrides(net, from_edge, to_edge))
-    from navtactic.highway.train import HighwayTrainJob, train
+    from navtactic.highway.train import HighwayTrainJob
+    from navtactic.registry import level
 
+    trainer = level("highway").trainer(algo)
     job = HighwayTrainJob(
         algo=algo,
         env=env,
@@ -444,12 +447,7 @@ def tactical_train(
         resume=resume,
         simulator=sim,
     )
-    if algo == "neat":
-        from navtactic.highway.neat import train_neat
-
-        _, summary = train_neat(job)
-    else:
-        _, summary = train(job)
+    _, summary = trainer.train(job)
     emit(
         summary,
         as_json,
@@ -488,11 +486,11 @@ def tactical_eval(
     """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
     import warnings
 
-    from navtactic.highway.evaluation import evaluate, format_interval, task_policy
+    from navtactic.highway.evaluation import evaluate, format_interval
 
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
-    name, policy, env_name, overrides = task_policy(model, baseline, env)
+    name, policy, env_name, overrides = tactical_policy(model, baseline, env)
     overrides = {**overrides, **route_overrides(net, from_edge, to_edge)}
     if gif is not None:
         from navtactic.highway.evaluation import write_gif
@@ -514,6 +512,32 @@ def tactical_eval(
     for label, key, scale, unit in rows:
         text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")
     emit({"policy": name, "env": env_name, "simulator": sim, **summary}, as_json, "\n".join(text))
+
+
+def tactical_policy(model: Path | None, baseline: str | None, env: str | None) -> tuple[str, object, str, dict]:
+    """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder, a baseline of the
+    registry or an audit policy; a model drives where it was trained unless ``env`` names another scenario
+    (:func:`~navtactic.highway.evaluation.policy_task`)."""
+    from navtactic.highway.drivers import HACKS, driver
+    from navtactic.highway.evaluation import policy_task
+    from navtactic.highway.scenarios import scenario
+    from navtactic.registry import learners, load_policy
+
+    if (model is None) == (baseline is None):
+        raise NavtacticError("name either a model folder or --baseline, not both or neither.")
+    if baseline is not None:
+        if env is None:
+            raise NavtacticError("--baseline needs --env, the scenario to drive in.")
+        scenario(env)
+        made = {e.name: e for e in learners("highway", "baseline")}
+        if baseline in made:
+            return baseline, made[baseline].make(), env, {}
+        if baseline not in HACKS:
+            raise NavtacticError(f"unknown driver {baseline!r}; choose one of {', '.join([*made, *HACKS])}.")
+        return baseline, driver(baseline), env, {}
+    policy, sidecar = load_policy(model, "highway")
+    env_name, overrides = policy_task(sidecar, env)
+    return f"{sidecar['kind']} ({model})", policy, env_name, overrides
 
 
 @app.command("run")

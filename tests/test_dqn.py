@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from navtactic.grid.job import GridTrainJob, evaluate_policy_dir, train_grid_policy
+from navtactic.grid.job import GridTrainJob
+from navtactic.grid.level import evaluate_policy_dir, train_grid_policy
 from navtactic.grid.metrics import evaluate
-from navtactic.learn.policy import load_policy
+from navtactic.registry import load_policy
 
 FAST = {"updates": 250, "envs": 256, "batch": 256, "eval_every": 125, "target_every": 50, "threads": 1}
 
@@ -101,7 +102,8 @@ def test_dqn_thesis_learns_and_repeats(tmp_path, world):
 def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world):
     """With lr 0 and no exploration the network never changes and plays greedily: every epoch leaves
     unsolved exactly the training grids that the initial network fails, however often each is repeated."""
-    from navtactic.grid.dqn import THESIS_DEFAULTS, build_net
+    from navtactic.grid.dqn import build_net
+    from navtactic.grid.options import DqnThesisOptions
 
     opts = {"lr": 0.0, "epsilon_start": 0.0, "epsilon_floor": 0.0, "epochs": 3, "max_repeats": 2, "curve_every": 1000}
     summary = train_grid_policy(
@@ -117,7 +119,7 @@ def test_dqn_thesis_counts_every_grid_left_unsolved_in_training(tmp_path, world)
     )
     train, _ = world.split(200, 50, 0)
     torch.manual_seed(5)  # the run's initial weights
-    net = build_net(world.spec, {**THESIS_DEFAULTS, **opts})
+    net = build_net(world.spec, {**DqnThesisOptions.defaults(), **opts})
     initial = evaluate(world, train, lambda obs: net(torch.as_tensor(obs)).argmax(1).numpy())
     assert 0 < initial.unsolved < 200
     assert summary["unsolved_in_training"] == 3 * initial.unsolved
@@ -190,10 +192,11 @@ def test_tiny_dnn_fit_clears_the_optimiser_state_every_step():
     """tiny-dnn's fit resets the optimiser on every call: momentum becomes plain gradient descent, adagrad
     a sign step of alpha, Adam's bias-correction powers fall once per weight and bias vector."""
     from navtactic.errors import NavtacticError
-    from navtactic.grid.dqn import THESIS_DEFAULTS, TinyDnnFit, _config
+    from navtactic.grid.dqn import TinyDnnFit
+    from navtactic.grid.options import DqnThesisOptions
 
     with pytest.raises(NavtacticError, match="fit_reset takes true or false, not 1"):
-        _config(THESIS_DEFAULTS, {"fit_reset": 1}, "dqn-thesis")
+        DqnThesisOptions.resolve({"fit_reset": 1}, "dqn-thesis")
     sgd = _tiny_dnn_steps("sgd", False)
     assert all(torch.equal(a, b) for a, b in zip(_tiny_dnn_steps("momentum", True), sgd, strict=True))
     assert not all(torch.equal(a, b) for a, b in zip(_tiny_dnn_steps("momentum", False), sgd, strict=True))
@@ -217,10 +220,11 @@ def test_tiny_dnn_fit_clears_the_optimiser_state_every_step():
 def test_thesis_encoding_holds_each_item_only(world):
     """dqn-thesis reads the grid as thesis 3.3 encodes it: the wall layer holds the wall item, not the 20
     border cells; the network answers as one that is shown the observation without them."""
-    from navtactic.grid.dqn import THESIS_DEFAULTS, ItemsOnly, build_net
+    from navtactic.grid.dqn import ItemsOnly, build_net
+    from navtactic.grid.options import DqnThesisOptions
     from navtactic.grid.world import border_mask
 
-    assert THESIS_DEFAULTS["border"] is False
+    assert DqnThesisOptions.defaults()["border"] is False
     obs = torch.from_numpy(world.observe(np.arange(5), world.player[:5]))
     kept = ItemsOnly(world.spec)(obs)
     assert (obs[:, 36:72].sum(dim=1) == 21).all() and (kept[:, 36:72].sum(dim=1) == 1).all()

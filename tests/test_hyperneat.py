@@ -9,7 +9,8 @@ import pytest
 
 from navtactic.errors import NavtacticError
 from navtactic.grid.hyperneat import MAX_WEIGHT, MOVES, Substrate, express
-from navtactic.grid.job import GridTrainJob, evaluate_policy_dir, train_grid_policy
+from navtactic.grid.job import GridTrainJob
+from navtactic.grid.level import evaluate_policy_dir, train_grid_policy
 from navtactic.grid.neat_rollout import Encoding
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat.evaluator import compile_parts
@@ -202,7 +203,10 @@ def test_bad_substrate_and_cppn_config_are_one_sentence(tmp_path):
         "--no-progress",
     )
     assert_clean_error(r, 2, "8 inputs", "needs 5 inputs")
-    for setting, words in (("cppn_query=dist", "cppn_query 'dist'"), ("express_threshold=1", "express_threshold")):
+    for setting, words in (
+        ("cppn_query=dist", "cppn_query takes one of ends, offset, not 'dist'"),
+        ("express_threshold=1", "express_threshold"),
+    ):
         r = run_cli(
             "grid",
             "train",

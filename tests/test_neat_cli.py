@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from navtactic.grid.job import train_grid_policy
+from navtactic.grid.level import train_grid_policy
 from navtactic.grid.neat import grid_config_path
 from tests.conftest import assert_clean_error, run_cli
 

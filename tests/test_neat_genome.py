@@ -9,6 +9,7 @@ import pytest
 import navtactic.learn.neat.config as neat_config
 from navtactic.errors import NavtacticError
 from navtactic.grid.job import GridTrainJob
+from navtactic.grid.level import GRID
 from navtactic.grid.neat import grid_evolution
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
@@ -70,7 +71,8 @@ def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations:
         },
     )
     world = GridWorld(job.spec)
-    run = grid_evolution(job, world, *world.split(job.train_grids, job.test_grids, job.split_seed))
+    split = world.split(job.train_grids, job.test_grids, job.split_seed)
+    run = grid_evolution(job, world, *split, GRID.learner(job.algo).options)
     try:
         for _ in range(generations):
             run.step()

@@ -18,19 +18,14 @@ import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.job import (
-    GridTrainJob,
-    evaluate_policy_dir,
-    fit_grid_policy,
-    read_curve_csv,
-    train_grid_policy,
-)
+from navtactic.grid.job import GridTrainJob, read_curve_csv
+from navtactic.grid.level import GRID, evaluate_policy_dir, fit_grid_policy, train_grid_policy
 from navtactic.grid.neat import grid_config_path
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import load_config
 from navtactic.learn.neat.distance import numpy_distance
-from navtactic.learn.policy import load_policy
+from navtactic.registry import load_policy
 from tests.conftest import ROOT, run_cli
 
 SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--neat-set", "NEAT.pop_size=24"]
@@ -337,7 +332,7 @@ def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, worl
     seeds = (7, 8)
     outer = random.getstate()
     jobs = [small_job(tmp_path / f"turns{s}", seed=s, algo="neat-thesis") for s in seeds]
-    runs = [grid_evolution(job, world, train, test) for job in jobs]
+    runs = [grid_evolution(job, world, train, test, GRID.learner(job.algo).options) for job in jobs]
     try:
         for _ in range(3):
             for run in runs:

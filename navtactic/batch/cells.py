@@ -18,8 +18,9 @@ import json
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from navtactic.batch.schema import BASELINES, GRID_ALGOS, HIGHWAY_ALGOS, Scenario, sweep_values
-from navtactic.errors import NavtacticError
+from navtactic import registry
+from navtactic.batch.schema import ScenarioFile, set_dotted, sweep_values
+from navtactic.level import Learner, Level
 
 KEY_LENGTH = 16
 
@@ -88,84 +89,22 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
-def _set(target: dict, dotted: str, value: Any, where: str) -> None:
-    """Set ``target[a][b] = value`` for ``dotted = "a.b"``, creating tables on the way; a whole number
-    indexes a list (``"hidden.0"``: the first hidden layer of the list the policy gives)."""
-    parts = dotted.split(".")
-    node: Any = target
-    for i, part in enumerate(parts):
-        last = i == len(parts) - 1
-        if isinstance(node, list):
-            if not part.isdigit() or int(part) >= len(node):
-                raise NavtacticError(
-                    f"{where}: sweep key {dotted!r} indexes a list of {len(node)} values with {part!r}."
-                )
-            if last:
-                node[int(part)] = value
-            else:
-                node = node[int(part)]
-        elif isinstance(node, dict):
-            if last:
-                node[part] = value
-            else:
-                node = node.setdefault(part, {})
-        else:
-            raise NavtacticError(
-                f"{where}: sweep key {dotted!r} goes into {node!r}, which is neither a table nor a list."
-            )
-
-
 def _neat_set(values: dict) -> list[str]:
     return sorted(f"{k}={v}" for k, v in values.items())
 
 
-def resolve_train(level: str, env: dict, algo: str, budget: int | None, options: dict, neat: dict, seed: int) -> dict:
-    """The training inputs of one run as one dict: what determines the trained policy, and nothing else."""
+def resolve_train(
+    level: Level, env: dict, learner: Learner, budget: int | None, options: dict, neat: dict, seed: int
+) -> dict:
+    """The training inputs of one run as one dict: what determines the trained policy, and nothing else (a
+    policy's ``neat`` table is its learner's ``neat_set`` option)."""
     options = copy.deepcopy(options)
     if neat:
         options["neat_set"] = _neat_set(neat)
-    if level == "navigation":
-        if budget is not None:
-            options["epochs"] = budget
-        return {"level": "navigation", **navigation_task(env), "algo": algo, "options": options, "seed": seed}
-    if level == "grid":
-        if budget is not None:
-            options[GRID_ALGOS[algo]] = budget
-        split = {k: env[k] for k in ("train_grids", "test_grids", "split_seed")}
-        spec = {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")}
-        return {"level": "grid", "spec": spec, "split": split, "algo": algo, "options": options, "seed": seed}
-    return {
-        "level": "highway",
-        **highway_task(level, env),
-        "algo": algo,
-        "options": options,
-        "steps": budget,
-        "seed": seed,
-    }
+    return level.train_inputs(env, learner, budget, options, seed)
 
 
-def highway_task(level: str, env: dict) -> dict:
-    """The highway scenario, its config overrides and the simulator of a highway or corridor experiment."""
-    overrides = copy.deepcopy(env.get("settings", {}))
-    if level == "corridor":
-        overrides["route"] = {"net": env["net"], "from": env["from"], "to": env["to"]}
-        return {"scenario": "corridor", "overrides": overrides, "simulator": env["simulator"]}
-    return {"scenario": env["scenario"], "overrides": overrides, "simulator": env["simulator"]}
-
-
-def navigation_task(env: dict) -> dict:
-    """The network, route end points, metric, closures and vehicle class of a navigation experiment."""
-    return {
-        "net": env["net"],
-        "from": env["from"],
-        "to": env["to"],
-        "metric": env["metric"],
-        "closures": sorted(env["closures"]),
-        "vclass": env["vclass"],
-    }
-
-
-def expand(scenario: Scenario) -> list[Cell]:
+def expand(scenario: ScenarioFile) -> list[Cell]:
     """Every cell of ``scenario``: experiments and policies in file order, the cartesian product of their
     sweeps, then the training seeds (a baseline runs once). A policy ``trained_in`` another gives one cell per
     cell of that policy: its training inputs, evaluated in this experiment's environment."""
@@ -176,9 +115,11 @@ def expand(scenario: Scenario) -> list[Cell]:
     return cells
 
 
-def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
+def _policy_cells(scenario: ScenarioFile, ename: str, pname: str) -> list[Cell]:
     exp = scenario.experiments[ename]
     pol = exp.policies[pname]
+    level = registry.level(exp.level)
+    learner = level.learner(pol.algo)
     env_base = exp.env.model_dump(by_alias=True)
     eval_settings = exp.eval.model_dump()
     sweeps = {**exp.sweep, **pol.sweep}
@@ -193,15 +134,15 @@ def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
         for key, value in params.items():
             section, _, rest = key.partition(".")
             if section == "env":
-                _set(env, "from" if rest == "from_" else rest, value, where)
+                set_dotted(env, "from" if rest == "from_" else rest, value, where)
             elif section == "options":
-                _set(options, rest, value, where)
+                set_dotted(options, rest, value, where)
             elif section == "neat":
                 neat[rest] = value
             else:
                 budget = value
         if pol.trained_in is not None:  # the source's trained policies, driven in this experiment's environment
-            task = highway_task(exp.level, env)
+            there = level.evaluation_environment(env)
             for src in _policy_cells(scenario, pol.trained_in.experiment, pol.trained_in.policy):
                 cells.append(
                     Cell(
@@ -213,23 +154,13 @@ def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
                         {**src.params, **params},
                         src.seed,
                         src.train,
-                        {**eval_settings, "env": task},
+                        {**eval_settings, "env": there},
                         pol.anchor,
                     )
                 )
             continue
-        if pol.algo in BASELINES:
-            if exp.level == "navigation":
-                base = {"level": "navigation", "algo": pol.algo, **navigation_task(env)}
-            elif exp.level == "grid":
-                base = {
-                    "level": "grid",
-                    "algo": pol.algo,
-                    "spec": {k: env[k] for k in ("grid_size", "walls", "minus", "plus", "reward")},
-                    "split": {k: env[k] for k in ("train_grids", "test_grids", "split_seed")},
-                }
-            else:  # the drivers read highway-env's road: they drive stock highway-env whatever learners use
-                base = {"level": "highway", "algo": pol.algo, **highway_task(exp.level, env), "simulator": "stock"}
+        if not learner.trains:
+            base = level.baseline_inputs(env, pol.algo)
             cells.append(
                 Cell(
                     scenario.name,
@@ -246,7 +177,7 @@ def _policy_cells(scenario: Scenario, ename: str, pname: str) -> list[Cell]:
             )
             continue
         for seed in pol.seeds or exp.seeds:
-            train = resolve_train(exp.level, env, pol.algo, budget, options, neat, seed)
+            train = resolve_train(level, env, learner, budget, options, neat, seed)
             cells.append(
                 Cell(
                     scenario.name,
@@ -275,4 +206,4 @@ def unique(cells: list[Cell]) -> list[Cell]:
     return out
 
 
-__all__ = ["Cell", "digest", "expand", "unique", "resolve_train", "HIGHWAY_ALGOS"]
+__all__ = ["Cell", "digest", "expand", "unique", "resolve_train"]

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.stats import t as student_t
 
 from navtactic.batch.cells import format_value, short_key
-from navtactic.batch.report import METRICS, group_key, load_rows
+from navtactic.batch.report import group_key, load_rows, metrics
 
 ALPHA = 0.05
 
@@ -43,7 +43,7 @@ def _figures(out: Path) -> dict[tuple, dict]:
     for cell, rows in cells:
         _scen, exp, policy, params = group_key(cell)
         g = groups.setdefault((exp, policy, params), {"level": cell["level"], "metrics": {}})
-        for name, _label, value, _pct in METRICS[cell["level"]]:
+        for name, _label, value, _pct in metrics(cell["level"]):
             vals = [v for v in (value(r) for r in rows) if v is not None]
             if vals:
                 seeds, episodes = g["metrics"].setdefault(name, ([], []))
@@ -59,7 +59,7 @@ def compare(a: str | Path, b: str | Path) -> dict:
     for key in [k for k in fa if k in fb]:
         exp, policy, params = key
         level = fa[key]["level"]
-        for name, label, _v, pct in METRICS[level]:
+        for name, label, _v, pct in metrics(level):
             if name not in fa[key]["metrics"] or name not in fb[key]["metrics"]:
                 continue
             (sa, ea), (sb, eb) = fa[key]["metrics"][name], fb[key]["metrics"][name]

@@ -13,65 +13,35 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from navtactic import registry
 from navtactic.artifacts import atomic_write, atomic_write_text
-from navtactic.batch.anchors import anchor_figure
 from navtactic.batch.cells import format_value, short_key
-from navtactic.batch.schema import BASELINES
+from navtactic.batch.store import read_batch, read_cell
 from navtactic.errors import NavtacticError
+from navtactic.level import Figure, Metric
 from navtactic.stats import ci95
 
-Metric = tuple[str, str, Callable[[dict], float | None], bool]
-"""(name, label, value of one episode row (None: the row does not count), shown in percent)."""
+
+def metrics(level: str) -> list[Metric]:
+    """The figures a report shows for an experiment of ``level`` (the level's own, :attr:`Level.metrics`)."""
+    return registry.level(level).metrics
 
 
-def _flag(key: str) -> Callable[[dict], float | None]:
-    return lambda r: None if r.get(key) is None else float(bool(r[key]))
+def anchor_figure(name: str | None, cell: dict) -> Figure | None:
+    """The reference figure for ``cell`` under its level's anchor ``name`` (None: no anchor, or none for this
+    cell)."""
+    return None if name is None else registry.level(cell["level"]).anchors[name](cell)
 
 
-def _number(key: str, only: str | None = None) -> Callable[[dict], float | None]:
-    def value(r: dict) -> float | None:
-        if only is not None and not r.get(only):
-            return None
-        v = r.get(key)
-        return None if v is None else float(v)
-
-    return value
+def is_baseline(level: str, algo: str) -> bool:
+    """Whether ``algo`` of ``level`` trains nothing (a baseline or an exact router)."""
+    return not registry.level(level).learner(algo).trains
 
 
-METRICS: dict[str, list[Metric]] = {
-    "grid": [
-        ("result_value", "result value", _flag("solved"), True),
-        (
-            "optimal_rate",
-            "optimal steps (of solved)",
-            lambda r: float(r["extra_steps"] == 0) if r["solved"] else None,
-            True,
-        ),
-        ("extra_steps", "extra steps per solved grid", _number("extra_steps", only="solved"), False),
-    ],
-    "highway": [
-        ("collision_rate", "collision rate", _flag("collision"), True),
-        ("offroad_rate", "off-road rate", _flag("offroad"), True),
-        ("mean_speed", "mean speed [m/s]", _number("mean_speed"), False),
-        ("mean_return", "mean return", _number("episode_return"), False),
-        ("mean_progress_m", "progress [m]", _number("progress_m"), False),
-    ],
-}
-METRICS["corridor"] = [
-    *METRICS["highway"],
-    ("route_completion_rate", "route completion", _flag("route_completed"), True),
-]
-METRICS["navigation"] = [
-    ("route_found", "route found", _flag("found"), True),
-    ("optimal_rate", "at A*'s cost (of found)", _flag("optimal"), True),
-    ("cost_ratio", "cost / A*'s cost", _number("cost_ratio"), False),
-    ("settled", "nodes settled", _number("settled"), False),
-]
 SUMMARY_FIELDS = [
     "scenario",
     "experiment",
@@ -102,8 +72,6 @@ def rerun_command(record: dict) -> str:
 def load_rows(out: Path, partial: bool = False) -> tuple[dict, list[tuple[dict, list[dict]]]]:
     """The batch record and, for every cell of it in order, (cell, its rows); a cell not yet committed
     is an error naming how many are missing, or with ``partial`` left out."""
-    from navtactic.batch.runner import read_batch, read_cell
-
     record = read_batch(out)
     cells, missing, stored = [], 0, {}
     for cell in record["cells"]:
@@ -189,7 +157,7 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
     out = []
     for members in groups.values():
         first = members[0][0]
-        for name, _label, value, _pct in METRICS[first["level"]]:
+        for name, _label, value, _pct in metrics(first["level"]):
             per_seed, episodes = [], []
             for _cell, rows in members:
                 vals = [v for v in (value(r) for r in rows) if v is not None]
@@ -298,7 +266,7 @@ def markdown(
             policies.setdefault((r["policy"], r["params"]), {})[r["metric"]] = r
         for by_metric in policies.values():
             any_row = next(iter(by_metric.values()))
-            baseline = any_row["algo"] in BASELINES
+            baseline = is_baseline(any_row["level"], any_row["algo"])
             cells = [_label(any_row), "—" if baseline else str(any_row["seeds"]), str(any_row["episodes"])]
             anchor = "—"
             for name, _lab, _v, pct in metrics:
@@ -346,7 +314,7 @@ def _experiments(summary: list[dict]) -> list[tuple[tuple[str, str], str, list[d
     for row in summary:
         by_exp.setdefault((row["scenario"], row["experiment"]), []).append(row)
     return [
-        (key, rows[0]["level"], rows, [m for m in METRICS[rows[0]["level"]] if any(r["metric"] == m[0] for r in rows)])
+        (key, rows[0]["level"], rows, [m for m in metrics(rows[0]["level"]) if any(r["metric"] == m[0] for r in rows)])
         for key, rows in by_exp.items()
     ]
 

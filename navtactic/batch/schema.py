@@ -5,16 +5,16 @@ A scenario file holds a ``name`` and one or more experiments, each of one level:
     name = "quickstart"
 
     [experiments.grid]
-    level = "grid"                      # grid, highway, corridor or navigation
+    level = "grid"                      # a level of navtactic.registry: grid, highway, corridor, navigation
     seeds = [0, 1, 2]                   # training seeds
     env = { train_grids = 500, test_grids = 250 }
     eval = { split = "test" }
 
     [experiments.grid.policies.dqn]
     algo = "dqn"
-    budget = 300                        # dqn: updates, dqn-thesis: epochs, neat*: generations, highway: steps
-    options = { hidden = [64, 64] }     # learner options (those of --set)
-    neat = { "GridGenome.node_add_prob" = 0.05 }   # neat*: neat-python config values (those of --neat-set)
+    budget = 300                        # what the learner counts: dqn updates, neat generations, sac steps, ...
+    options = { hidden = [64, 64] }     # learner options (those of --set), checked against its options model
+    neat = { "GridGenome.node_add_prob" = 0.05 }   # NEAT learners: neat-python config values (--neat-set)
 
     [experiments.grid.policies.dqn.sweep]
     "options.hidden" = [[64], [64, 64]]            # a list of values ...
@@ -29,7 +29,10 @@ A wall-time budget is the option ``minutes`` (the learners' ``--minutes``): the 
 ``budget`` (or the learner's default) is then only a cap, e.g. ``budget = 3000000, options = { minutes = 30 }``
 for SAC. It is part of the training key, so the same minutes on another machine reuse the policy.
 
-The environment of each level (``env``) and its evaluation (``eval``):
+The learners of each level, their options with their defaults and what their budget counts are the
+registry's (:mod:`navtactic.registry`); a policy's options are checked against its learner's options model
+when the file is read, so a mistyped or ill-typed option is refused before anything trains. The
+environment of each level (``env``) and its evaluation (``eval``) are the level's models:
 
 - grid: ``grid_size``, ``walls``, ``minus``, ``plus``, ``reward``, ``train_grids``, ``test_grids``,
   ``split_seed``; eval ``split`` (test, train, all), ``episodes`` (grids drawn from it), ``seed``.
@@ -51,42 +54,19 @@ the policy's own action, observation and decision frequency.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
-from navtactic.batch.anchors import ANCHORS
-from navtactic.errors import NavtacticError
+from navtactic import registry
+from navtactic.errors import OptionError, ScenarioError
+from navtactic.level import Learner, Level
 
-GRID_ALGOS = {
-    "dqn": "updates",
-    "dqn-thesis": "epochs",
-    "neat": "generations",
-    "neat-thesis": "generations",
-    "hyperneat": "generations",
-    "astar": None,
-}
-"""Grid policies and the option their ``budget`` sets (``astar``: the A* oracle, nothing to train)."""
-HIGHWAY_ALGOS = {
-    "sac": "steps",
-    "td3": "steps",
-    "ppo": "steps",
-    "dqn": "steps",
-    "dqn-meta": "steps",
-    "neat": "generations",
-    "idm": None,
-    "lane": None,
-}
-"""Highway policies and what their ``budget`` counts (``idm``, ``lane``: baselines, nothing to train)."""
-NAVIGATION_ALGOS = {"astar": None, "alt": None, "dijkstra": None, "qlearning": "epochs"}
-"""Navigation routers: exact searches (nothing to train) and the thesis's tabular Q-learning router
-(``budget``: its training epochs; options: gamma, max_steps, discount)."""
-QLEARNING_OPTIONS = {"gamma", "max_steps", "discount", "epochs"}
-BASELINES = {"astar", "idm", "lane", "alt", "dijkstra"}
 SWEEP_SECTIONS = {"experiment": ("env",), "policy": ("options", "neat", "budget")}
 MAX_RUNS = 10_000
 
@@ -170,6 +150,33 @@ def sweep_values(value: SweepValue) -> list:
     return value.values() if isinstance(value, Range) else list(value)
 
 
+def set_dotted(target: dict, dotted: str, value: Any, where: str) -> None:
+    """Set ``target[a][b] = value`` for ``dotted = "a.b"``, creating tables on the way; a whole number
+    indexes a list (``"hidden.0"``: the first hidden layer of the list the policy gives)."""
+    parts = dotted.split(".")
+    node: Any = target
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise ScenarioError(
+                    f"{where}: sweep key {dotted!r} indexes a list of {len(node)} values with {part!r}."
+                )
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise ScenarioError(
+                f"{where}: sweep key {dotted!r} goes into {node!r}, which is neither a table nor a list."
+            )
+
+
 class TrainedIn(Strict):
     """Where a policy that trains nothing here was trained: an experiment and a policy of the same scenario."""
 
@@ -177,7 +184,7 @@ class TrainedIn(Strict):
     policy: str
 
 
-class Policy(Strict):
+class PolicySpec(Strict):
     """One policy of an experiment: its learner, its budget and options, and what of them to sweep."""
 
     algo: str
@@ -186,127 +193,70 @@ class Policy(Strict):
     neat: dict[str, str | int | float | bool] = Field(default_factory=dict)
     seeds: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, min_length=1)
     anchor: str | None = None
-    """A thesis figure to quote beside this policy (see navtactic.batch.report.ANCHORS)."""
+    """A reference figure to quote beside this policy (one of its level's anchors)."""
     sweep: dict[str, Any] = Field(default_factory=dict)
     """As written; :func:`parse_scenario` replaces it by its flattened form (``{"options.lr": [...]}``)."""
     trained_in: TrainedIn | None = None
     """Evaluate the policies trained by another policy of the scenario here, in this experiment's
-    environment, instead of training one (a highway or corridor policy, same algo; nothing else given)."""
-
-
-class EvalGrid(Strict):
-    split: Literal["test", "train", "all"] = "test"
-    episodes: Annotated[int, Field(gt=0)] | None = None
-    """Grids to evaluate on, drawn from the split with ``seed`` (none: every grid of the split)."""
-    seed: Annotated[int, Field(ge=0)] = 0
-
-
-class EvalHighway(Strict):
-    episodes: Annotated[int, Field(gt=0)] = 10
-    seed: Annotated[int, Field(ge=0)] = 0
-    """Which block of evaluation seeds (the same block for every policy)."""
-
-
-class GridEnv(Strict):
-    grid_size: Annotated[int, Field(ge=3, le=12)] = 6
-    walls: Annotated[int, Field(ge=0)] = 1
-    minus: Annotated[int, Field(ge=0)] = 1
-    plus: Annotated[int, Field(ge=1)] = 1
-    reward: Literal["thesis", "steps"] = "thesis"
-    train_grids: Annotated[int, Field(gt=0)] = 7500
-    test_grids: Annotated[int, Field(ge=0)] = 2500
-    split_seed: Annotated[int, Field(ge=0)] = 0
-
-
-class HighwayEnv(Strict):
-    scenario: Literal["highway-fast", "highway", "exit", "merge"] = "highway-fast"
-    settings: dict[str, Any] = Field(default_factory=dict)
-    """highway-env config keys on top of the scenario's (those of --env-set)."""
-    simulator: Literal["stock", "batched"] = "stock"
-
-
-class CorridorEnv(Strict):
-    net: str = "A10KW"
-    from_: str = Field("290296351", alias="from")
-    to: str = "264308373"
-    settings: dict[str, Any] = Field(default_factory=dict)
-    simulator: Literal["stock", "batched"] = "stock"
-
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
-
-
-class NavigationEnv(Strict):
-    net: str
-    from_: str = Field(alias="from")
-    to: str
-    metric: Literal["time", "length"] = "time"
-    closures: list[str] = Field(default_factory=list)
-    """Closed edges, lanes (``EDGE_INDEX``) or junctions (``junction:ID``)."""
-    vclass: str = "passenger"
-
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
-
-
-class EvalNavigation(Strict):
-    random_queries: Annotated[int, Field(ge=0, le=10_000)] = 0
-    """Routing queries between random edges, drawn with ``seed``, after the one from ``from`` to ``to``."""
-    seed: Annotated[int, Field(ge=0)] = 0
+    environment, instead of training one (a level that drives policies trained elsewhere, same algo; nothing
+    else given)."""
 
 
 class _Experiment(Strict):
     seeds: list[Annotated[int, Field(ge=0)]] = Field(default_factory=lambda: [0, 1, 2], min_length=1)
-    policies: dict[str, Policy] = Field(min_length=1)
+    policies: dict[str, PolicySpec] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
     description: str = ""
 
 
-class GridExperiment(_Experiment):
-    level: Literal["grid"]
-    env: GridEnv = Field(default_factory=GridEnv)
-    eval: EvalGrid = Field(default_factory=EvalGrid)
-    ALGOS: ClassVar[dict] = GRID_ALGOS
+def _experiment_model(lv: Level) -> type[_Experiment]:
+    """The model of an experiment of level ``lv``: its level tag, its level's env and eval models."""
+
+    def field(model: type[BaseModel]) -> tuple:
+        try:
+            model()
+        except ValidationError:  # the model has required keys: the table is required
+            return (model, ...)
+        return (model, Field(default_factory=model))
+
+    return create_model(
+        f"{lv.name.title().replace('-', '')}Experiment",
+        __base__=_Experiment,
+        level=(Literal[lv.name], ...),
+        env=field(lv.env_model),
+        eval=field(lv.eval_model),
+    )
 
 
-class HighwayExperiment(_Experiment):
-    level: Literal["highway"]
-    env: HighwayEnv = Field(default_factory=HighwayEnv)
-    eval: EvalHighway = Field(default_factory=EvalHighway)
-    ALGOS: ClassVar[dict] = HIGHWAY_ALGOS
+@functools.lru_cache(maxsize=4)
+def _scenario_model(names: tuple[str, ...]) -> type[BaseModel]:
+    """The model of a whole scenario file over the levels ``names`` (built again when a level is registered)."""
+    models = tuple(_experiment_model(registry.level(n)) for n in names)
+    experiment = Annotated[Union[models], Field(discriminator="level")]  # noqa: UP007 - a tuple of models
+    key = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+    return create_model(
+        "ScenarioFile",
+        __base__=Strict,
+        name=(Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)], ...),
+        description=(str, ""),
+        experiments=(dict[key, experiment], Field(min_length=1)),
+    )
 
 
-class CorridorExperiment(_Experiment):
-    level: Literal["corridor"]
-    env: CorridorEnv = Field(default_factory=CorridorEnv)
-    eval: EvalHighway = Field(default_factory=EvalHighway)
-    ALGOS: ClassVar[dict] = HIGHWAY_ALGOS
+ScenarioFile = BaseModel
+"""A validated scenario file (``name``, ``description``, ``experiments``): an instance of the model that
+:func:`parse_scenario` builds from the registry's levels."""
 
 
-class NavigationExperiment(_Experiment):
-    level: Literal["navigation"]
-    env: NavigationEnv
-    eval: EvalNavigation = Field(default_factory=EvalNavigation)
-    ALGOS: ClassVar[dict] = NAVIGATION_ALGOS
-
-
-Experiment = Annotated[
-    GridExperiment | HighwayExperiment | CorridorExperiment | NavigationExperiment, Field(discriminator="level")
-]
-LEVELS = ("grid", "highway", "corridor", "navigation")
-
-
-class Scenario(Strict):
-    """A whole scenario file: its name and its experiments."""
-
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)]
-    description: str = ""
-    experiments: dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")], Experiment] = Field(min_length=1)
+def _level_names() -> tuple[str, ...]:
+    return tuple(registry.levels())
 
 
 def _loc(loc: tuple) -> str:
     """A pydantic error location as a dotted key, without the union tags and internal names pydantic adds."""
     cleaned = []
     for i, p in enumerate(loc):
-        if i == 2 and loc[0] == "experiments" and p in LEVELS:
+        if i == 2 and loc[0] == "experiments" and p in _level_names():
             continue
         if isinstance(p, str) and (p.startswith("function-") or p in ("list[any]", "Range", "constrained-int")):
             continue
@@ -325,23 +275,24 @@ def describe_error(path: Path | str, exc: ValidationError) -> str:
         return f"{path}: key {key!r} is missing."
     if kind == "union_tag_invalid":
         tag = err.get("ctx", {}).get("tag")
-        return f"{path}: key '{key}.level' names an unknown level {tag!r}; expected one of {', '.join(LEVELS)}."
+        return f"{path}: key '{key}.level' names an unknown level {tag!r}; expected one of {', '.join(_level_names())}."
     if kind == "union_tag_not_found":
-        return f"{path}: key '{key}.level' is missing; expected one of {', '.join(LEVELS)}."
+        return f"{path}: key '{key}.level' is missing; expected one of {', '.join(_level_names())}."
     msg = msg.removeprefix("Value error, ").rstrip(".")
     got = err.get("input")
     shown = "" if kind in ("value_error", "assertion_error") or isinstance(got, dict) else f" (got {got!r})"
     return f"{path}: key {key!r}: {msg[0].lower() + msg[1:]}{shown}."
 
 
-def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
-    """What the models alone do not check: algos of the level, what baselines take, sweep keys and values;
-    the sweeps flattened."""
+def _semantics(scenario: ScenarioFile, path: Path | str) -> ScenarioFile:
+    """What the models alone do not check: algos of the level, what baselines take, the learners' options,
+    sweep keys and values; the sweeps flattened."""
     for ename, exp in scenario.experiments.items():
         base = f"experiments.{ename}"
+        lv = registry.level(exp.level)
 
         def fail(key: str, message: str) -> None:
-            raise NavtacticError(f"{path}: key {key!r} {message}.")
+            raise ScenarioError(f"{path}: key {key!r} {message}.")
 
         try:
             exp_sweep = flatten_sweep(exp.sweep, SWEEP_SECTIONS["experiment"], "an experiment sweeps env.KEY")
@@ -361,26 +312,22 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
         object.__setattr__(exp, "sweep", exp_sweep)
         for pname, p in exp.policies.items():
             pkey = f"{base}.policies.{pname}"
-            if p.algo not in exp.ALGOS:
+            if p.algo not in lv.table:
                 fail(
                     f"{pkey}.algo",
-                    f"names an unknown {exp.level} policy {p.algo!r}; expected one of {', '.join(exp.ALGOS)}",
+                    f"names an unknown {exp.level} policy {p.algo!r}; expected one of {', '.join(lv.table)}",
                 )
-            if p.algo in BASELINES:
+            entry = lv.learner(p.algo)
+            if not entry.trains:
                 for field in ("budget", "options", "neat", "sweep"):
                     if getattr(p, field):
                         fail(f"{pkey}.{field}", f"is not taken by the baseline {p.algo}, which trains nothing")
             if p.trained_in is not None:
                 _check_trained_in(scenario, exp, p, f"{pkey}.trained_in", fail)
-            if p.anchor is not None and p.anchor not in ANCHORS:
-                fail(f"{pkey}.anchor", f"names an unknown anchor {p.anchor!r}; expected one of {', '.join(ANCHORS)}")
-            if exp.level == "navigation" and set(p.options) - QLEARNING_OPTIONS:
-                fail(
-                    f"{pkey}.options",
-                    f"holds {', '.join(sorted(set(p.options) - QLEARNING_OPTIONS))}, which "
-                    f"qlearning does not take; it takes {', '.join(sorted(QLEARNING_OPTIONS))}",
-                )
-            if p.neat and "neat" not in p.algo:
+            if p.anchor is not None and p.anchor not in lv.anchors:
+                known = f"expected one of {', '.join(lv.anchors)}" if lv.anchors else f"{exp.level} has none"
+                fail(f"{pkey}.anchor", f"names an unknown anchor {p.anchor!r}; {known}")
+            if p.neat and "neat_set" not in entry.options.model_fields:
                 fail(f"{pkey}.neat", f"holds neat-python values, which only neat learners take, not {p.algo}")
             try:
                 pol_sweep = flatten_sweep(
@@ -399,24 +346,50 @@ def _semantics(scenario: Scenario, path: Path | str) -> Scenario:
                     isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in sweep_values(values)
                 ):
                     fail(f"{pkey}.sweep.budget", "takes positive whole numbers")
-            object.__setattr__(p, "sweep", pol_sweep)
             runs = math.prod(len(sweep_values(v)) for v in {**exp_sweep, **pol_sweep}.values()) * (
-                1 if p.algo in BASELINES else len(p.seeds or exp.seeds)
+                1 if not entry.trains else len(p.seeds or exp.seeds)
             )
             if runs > MAX_RUNS:
                 fail(pkey, f"expands into {runs:,} runs, more than the {MAX_RUNS:,} a batch takes")
+            if entry.trains and p.trained_in is None:
+                _check_options(entry, p, pol_sweep, pkey, fail, str(path))
+            object.__setattr__(p, "sweep", pol_sweep)
     return scenario
 
 
-def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callable[[str, str], None]) -> None:
-    """A policy evaluated where it was not trained: a trained highway or corridor policy of the same scenario,
-    of the same algo, which this policy does not configure again."""
+def _check_options(
+    entry: Learner, p: PolicySpec, sweep: dict[str, SweepValue], key: str, fail: Callable[[str, str], None], where: str
+) -> None:
+    """The policy's options, and each value its sweep gives an option, checked against the learner's options
+    model (the options are independent of each other, so each swept value is checked on its own)."""
+
+    def check(options: dict, at: str) -> None:
+        try:
+            entry.options.check(options, p.algo)
+        except OptionError as exc:
+            fail(at, str(exc).rstrip("."))
+
+    check(p.options, f"{key}.options")
+    for sweep_key, values in sweep.items():
+        section, _, rest = sweep_key.partition(".")
+        if section != "options":
+            continue
+        for value in sweep_values(values):
+            options = {k: (list(v) if isinstance(v, list) else v) for k, v in p.options.items()}
+            set_dotted(options, rest, value, f"{where}: {key}")
+            check(options, f"{key}.sweep.{sweep_key}")
+
+
+def _check_trained_in(scenario: ScenarioFile, exp, p: PolicySpec, key: str, fail: Callable[[str, str], None]) -> None:
+    """A policy evaluated where it was not trained: a trained policy of the same scenario, of a level that drives
+    policies trained elsewhere, of the same algo, which this policy does not configure again."""
     t = p.trained_in
-    if exp.level not in ("highway", "corridor"):
+    able = [n for n, lv in registry.levels().items() if lv.drives_elsewhere]
+    if not registry.level(exp.level).drives_elsewhere:
         fail(
             key,
-            f"evaluates a policy trained elsewhere, which {exp.level} experiments do not; highway and "
-            "corridor experiments do",
+            f"evaluates a policy trained elsewhere, which {exp.level} experiments do not; "
+            f"{' and '.join(able)} experiments do",
         )
     for field in ("budget", "options", "neat", "sweep", "seeds"):
         if getattr(p, field):
@@ -432,8 +405,8 @@ def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callab
             f"names an experiment {t.experiment!r} the scenario does not hold; it holds "
             f"{', '.join(scenario.experiments)}",
         )
-    if source_exp.level not in ("highway", "corridor"):
-        fail(f"{key}.experiment", f"names a {source_exp.level} experiment; a highway or corridor one was expected")
+    if not registry.level(source_exp.level).drives_elsewhere:
+        fail(f"{key}.experiment", f"names a {source_exp.level} experiment; a {' or '.join(able)} one was expected")
     source = source_exp.policies.get(t.policy)
     if source is None:
         fail(
@@ -441,7 +414,7 @@ def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callab
             f"names a policy {t.policy!r} that experiments.{t.experiment} does not hold; it holds "
             f"{', '.join(source_exp.policies)}",
         )
-    if source.algo in BASELINES or source.trained_in is not None:
+    if not registry.level(source_exp.level).learner(source.algo).trains or source.trained_in is not None:
         fail(f"{key}.policy", f"names {t.policy!r}, which trains nothing there")
     if source.algo != p.algo:
         fail(
@@ -450,24 +423,24 @@ def _check_trained_in(scenario: Scenario, exp, p: Policy, key: str, fail: Callab
         )
 
 
-def parse_scenario(data: Any, path: Path | str = "<scenario>") -> Scenario:
-    """A scenario from parsed TOML; bad content is one NavtacticError naming ``path`` and the key."""
+def parse_scenario(data: Any, path: Path | str = "<scenario>") -> ScenarioFile:
+    """A scenario from parsed TOML; bad content is one ScenarioError naming ``path`` and the key."""
     try:
-        scenario = Scenario.model_validate(data)
+        scenario = _scenario_model(_level_names()).model_validate(data)
     except ValidationError as exc:
-        raise NavtacticError(describe_error(path, exc)) from None
+        raise ScenarioError(describe_error(path, exc)) from None
     return _semantics(scenario, path)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path) -> ScenarioFile:
     """Read and validate a scenario file."""
     path = Path(path)
     if not path.is_file():
-        raise NavtacticError(f"scenario file {path} does not exist.")
+        raise ScenarioError(f"scenario file {path} does not exist.")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError:
-        raise NavtacticError(f"{path} is not a text file.") from None
+        raise ScenarioError(f"{path} is not a text file.") from None
     except tomllib.TOMLDecodeError as exc:
-        raise NavtacticError(f"{path} is not valid TOML: {str(exc).rstrip('.')}.") from None
+        raise ScenarioError(f"{path} is not valid TOML: {str(exc).rstrip('.')}.") from None
     return parse_scenario(data, path)

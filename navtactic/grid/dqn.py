@@ -20,51 +20,12 @@ import torch
 from torch import nn
 
 from navtactic.artifacts import atomic_write
-from navtactic.errors import NavtacticError
+from navtactic.errors import NavtacticError, PolicyFileError
 from navtactic.grid.metrics import evaluate, format_rate
+from navtactic.grid.options import DqnOptions, DqnThesisOptions
 from navtactic.grid.world import GridSpec, GridWorld, border_inputs
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run, torch_settings
-
-THESIS_DEFAULTS = {
-    "epochs": 1,
-    "gamma": 0.9,  # not stated in the thesis; 0.9 is the usual choice for this 10-step task
-    "lr": 0.01,
-    "hidden": [150, 200],
-    "optimizer": "sgd",
-    "border": False,  # the wall layer holds the wall items only (thesis 3.3); True: the border cells too
-    "fit_reset": False,  # True: the optimiser as tiny-dnn 1.0's fit runs it once per transition (TinyDnnFit)
-    "max_repeats": 1,  # 1: every grid is played once per epoch (4.1.9 uses 5..500)
-    "view": "flat",
-    "epsilon_start": 1.0,
-    "epsilon_floor": 0.1,
-    "epsilon_decay": "grid",  # ε falls by 1/len(train) per grid ('grid') or per move ('step', step 10 read literally)
-    "init": "xavier",  # tiny-dnn's Xavier-uniform weights and zero biases, or 'torch' (nn.Linear's own)
-    "order": "shuffled",  # the training grids in a fresh random order each epoch, or 'enumeration' order
-    "curve_every": 250,
-}
-FAST_DEFAULTS = {
-    "updates": 8000,
-    "gamma": 0.9,
-    "lr": 2e-3,
-    "hidden": [256, 256],
-    "optimizer": "adam",
-    "batch": 512,
-    "envs": 2048,
-    "env_steps_per_update": 1,
-    "target_every": 200,
-    "epsilon_start": 1.0,
-    "epsilon_floor": 0.05,
-    "epsilon_fraction": 0.4,
-    "eval_every": 500,
-    "minutes": None,
-    "threads": 1,  # small batches: a second thread gains little, and a busy core stalls both
-    "loss": "huber",
-    "view": "ego",
-    "priority_alpha": 1.0,
-}
-OPTIMIZERS = ("sgd", "momentum", "adam", "rmsprop", "adagrad")
-LOSSES = ("huber", "mse")
 
 
 class EgoView(nn.Module):
@@ -195,60 +156,18 @@ def load(directory: Path, sidecar: dict) -> QPolicy:
     config = sidecar.get("config", {})
     path = Path(directory) / QPolicy.WEIGHTS
     if not path.is_file():
-        raise NavtacticError(f"{directory} has no {QPolicy.WEIGHTS}; it is not a complete DQN policy folder.")
+        raise PolicyFileError(f"{directory} has no {QPolicy.WEIGHTS}; it is not a complete DQN policy folder.")
     net = build_net(spec, config)
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         net.load_state_dict(state)
     except Exception as exc:  # torch raises many types for foreign or corrupt files
-        raise NavtacticError(
+        raise PolicyFileError(
             f"{path} is not a DQN state_dict for a {spec.height}x{spec.width} grid "
             f"with hidden layers {config.get('hidden')} ({exc.__class__.__name__})."
         ) from None
     net.eval()
     return QPolicy(sidecar["kind"], spec, config, net)
-
-
-def _config(defaults: dict, options: dict, algo: str) -> dict:
-    unknown = sorted(set(options) - set(defaults))
-    if unknown:
-        raise NavtacticError(f"{algo} does not take the option(s) {', '.join(unknown)}.")
-    for key, value in options.items():
-        default = defaults[key]
-        numeric = isinstance(default, int | float) and not isinstance(default, bool)
-        if numeric and (not isinstance(value, int | float) or isinstance(value, bool)):
-            raise NavtacticError(f"{algo} option {key} takes a number, not {value!r}.")
-        if numeric and value < 0:
-            raise NavtacticError(f"{algo} option {key} must not be negative, not {value}.")
-        if isinstance(default, int) and not isinstance(default, bool) and not float(value).is_integer():
-            raise NavtacticError(f"{algo} option {key} takes a whole number, not {value!r}.")
-        if isinstance(default, bool) and not isinstance(value, bool):
-            raise NavtacticError(f"{algo} option {key} takes true or false, not {value!r}.")
-        if isinstance(default, str) and not isinstance(value, str):
-            raise NavtacticError(f"{algo} option {key} takes a word, not {value!r}.")
-        if isinstance(default, list) and (
-            not isinstance(value, list) or not value or not all(isinstance(v, int) and v > 0 for v in value)
-        ):
-            raise NavtacticError(f"{algo} option {key} takes a list of positive whole numbers, not {value!r}.")
-    config = {**defaults, **options}
-    for key, value in config.items():
-        if isinstance(defaults[key], int) and not isinstance(defaults[key], bool):
-            config[key] = int(value)
-    for key in ("updates", "batch", "envs", "target_every", "eval_every", "epochs", "max_repeats", "curve_every"):
-        if key in config and config[key] < 1:
-            raise NavtacticError(f"{algo} option {key} must be at least 1, not {config[key]}.")
-    for key, allowed in (
-        ("loss", LOSSES),
-        ("epsilon_decay", ("grid", "step")),
-        ("view", ("flat", "ego", "both")),
-        ("init", ("xavier", "torch")),
-        ("order", ("shuffled", "enumeration")),
-    ):
-        if key in config and config[key] not in allowed:
-            raise NavtacticError(f"{algo} option {key} takes one of {', '.join(allowed)}, not {config[key]!r}.")
-    if config["optimizer"] not in OPTIMIZERS:
-        raise NavtacticError(f"unknown optimizer {config['optimizer']!r}; choose one of {', '.join(OPTIMIZERS)}.")
-    return config
 
 
 def _optimizer(name: str, params, lr: float) -> torch.optim.Optimizer:
@@ -306,7 +225,7 @@ class TinyDnnFit(torch.optim.Optimizer):
 # ---------------------------------------------------------------------------------------------------
 def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
     """Trainer registered for dqn-thesis: Algorithm 1 (:func:`_train_thesis`) inside the run's torch scope."""
-    cfg = _config(THESIS_DEFAULTS, job.options, "dqn-thesis")
+    cfg = DqnThesisOptions.resolve(job.options, "dqn-thesis")
     # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
     # from a numpy Generator; one thread (one-sample steps: threads only add overhead)
     with torch_run(job.seed, threads=1):
@@ -441,7 +360,7 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
             "dqn learns the thesis reward only (the 'steps' reward depends on the step count, "
             "which is not part of the state); use dqn-thesis for it."
         )
-    cfg = _config(FAST_DEFAULTS, job.options, "dqn")
+    cfg = DqnOptions.resolve(job.options, "dqn")
     # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
     # and sampling from a numpy Generator
     with torch_run(job.seed, threads=cfg["threads"]):

@@ -5,26 +5,21 @@ from __future__ import annotations
 import csv
 import io
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from navtactic.artifacts import SIDECAR, atomic_write, atomic_write_text, read_sidecar, write_sidecar
+from navtactic.artifacts import SIDECAR, atomic_write, atomic_write_text, write_sidecar
 from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import GridMetrics, evaluate
 from navtactic.grid.thesis import final_result
 from navtactic.grid.world import GridSpec, GridWorld
-from navtactic.learn.policy import Policy, load_policy, resolve
+from navtactic.learn.policy import Policy
 
-# algorithm name -> "module:function" that trains: (GridTrainJob, world, train, test) -> (policy, info dict).
-TRAINERS: dict[str, str] = {
-    "dqn": "navtactic.grid.dqn:train_dqn",
-    "dqn-thesis": "navtactic.grid.dqn:train_thesis",
-    "neat": "navtactic.grid.neat:train_neat",
-    "neat-thesis": "navtactic.grid.neat:train_neat",
-    "hyperneat": "navtactic.grid.neat:train_neat",
-}
+Trainer = Callable[["GridTrainJob", GridWorld, np.ndarray, np.ndarray], tuple[Policy, dict]]
+"""A grid learner's trainer: (job, world, training grids, test grids) -> (policy, info with its curve)."""
 
 
 @dataclass
@@ -146,19 +141,12 @@ def first_reached(curve: list[dict], level: float) -> dict | None:
     return next((row for row in curve if row["solved_rate"] is not None and row["solved_rate"] >= level), None)
 
 
-def train_grid_policy(job: GridTrainJob) -> dict:
-    """Train ``job.algo``, save it into ``job.out`` with sidecar, curve and plot; return the summary."""
-    return fit_grid_policy(job)[1]
-
-
-def fit_grid_policy(job: GridTrainJob) -> tuple[Policy, dict]:
-    """:func:`train_grid_policy`, returning the trained policy object too."""
-    if job.algo not in TRAINERS:
-        raise NavtacticError(f"unknown algorithm {job.algo!r}; choose one of {', '.join(sorted(TRAINERS))}.")
+def train_with(job: GridTrainJob, trainer: Trainer) -> tuple[Policy, dict]:
+    """Train with ``trainer`` (the learner ``job.algo``'s), save the policy into ``job.out`` with its sidecar,
+    curve and plot; return the policy and the summary (with the Table 4.13 figures on train, test and all)."""
     check_out_dir(job.out, job.resume)
     world = GridWorld(job.spec)
     train, test = world.split(job.train_grids, job.test_grids, job.split_seed)
-    trainer = resolve(TRAINERS[job.algo])
     start = time.perf_counter()
     policy, info = trainer(job, world, train, test)
     train_seconds = info.pop("train_seconds", time.perf_counter() - start)
@@ -201,13 +189,12 @@ def policy_config(policy: Policy) -> dict:
     return dict(getattr(policy, "config", {}))
 
 
-def evaluate_policy_dir(directory: Path, split: str) -> tuple[GridMetrics, dict]:
-    """Load a saved grid policy and compute its Table 4.13 figures on the named grid set."""
-    policy, sidecar = load_policy(directory, level="grid")
+def evaluate_saved(policy: Policy, sidecar: dict, split: str) -> GridMetrics:
+    """A saved grid policy's Table 4.13 figures on the named grid set of the task and split it was trained on."""
     spec = GridSpec.from_dict(sidecar["grid_spec"])
     world = GridWorld(spec)
     grids = grid_sets(world, sidecar.get("split", {"train_grids": 7500, "test_grids": 2500, "split_seed": 0}), split)
-    return evaluate(world, grids, policy.act), sidecar
+    return evaluate(world, grids, policy.act)
 
 
-__all__ = ["GridTrainJob", "train_grid_policy", "fit_grid_policy", "evaluate_policy_dir", "grid_sets", "read_sidecar"]
+__all__ = ["GridTrainJob", "train_with", "evaluate_saved", "grid_sets"]

@@ -21,42 +21,22 @@ from typing import Any
 
 import numpy as np
 
-from navtactic.errors import NavtacticError
+from navtactic.errors import PolicyFileError
 from navtactic.grid.neat_rollout import Encoding, grid_fitness, grid_rollout, max_returns
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import (  # noqa: F401  (CHECKPOINT, read_checkpoint: the run's files)
     CHECKPOINT,
-    CORE_OPTIONS,
     Evolution,
-    check_whole_numbers,
     evolve,
     read_checkpoint,
 )
 from navtactic.learn.neat.evaluator import CompiledNet, compile_genome, net_from_dict
+from navtactic.learn.neat.options import NeatOptions
 
 GENOME = "genome.json"
 CPPN = "cppn.json"
-OPTIONS = {**CORE_OPTIONS, "encoding": "items", "train_sample": 0}
-"""Every option of the grid's NEAT learners with the defaults of ``neat-thesis``."""
-ALGOS = {
-    "neat": {"shipped_config": "fast.cfg", "options": {"encoding": "ego", "train_sample": 1500}},
-    "neat-thesis": {"shipped_config": "thesis.cfg", "options": {}},
-    "hyperneat": {
-        "shipped_config": "hyperneat.cfg",
-        "options": {
-            "encoding": "ego",
-            "train_sample": 1500,
-            "substrate_hidden": 0,
-            "hidden_activation": "sigmoid",
-            "cppn_query": "offset",
-            "express_threshold": 0.2,
-        },
-    },
-}
-"""Each NEAT learner's config file (when ``neat_config`` is not given) and its own option defaults (keys
-beyond :data:`OPTIONS` are options of that learner alone: HyperNEAT's substrate)."""
 
 
 # -- the policy -----------------------------------------------------------------------------------
@@ -106,14 +86,14 @@ def load(directory: Path, sidecar: dict) -> NeatPolicy:
     spec = GridSpec.from_dict(sidecar["grid_spec"])
     expected = Encoding.input_count(spec, data["encoding"])
     if data["num_inputs"] != expected:
-        raise NavtacticError(
+        raise PolicyFileError(
             f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but the "
             f"{data['encoding']} encoding of this grid has {expected}."
         )
     try:
         return NeatPolicy(sidecar["kind"], spec, data, data["encoding"], sidecar.get("config"))
     except ValueError as exc:
-        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} cannot be compiled: {exc}.") from None
+        raise PolicyFileError(f"NEAT genome {Path(directory) / GENOME} cannot be compiled: {exc}.") from None
 
 
 # -- fitness --------------------------------------------------------------------------------------
@@ -154,32 +134,6 @@ class FitnessPool:
         if self.pool is not None:
             self.pool.terminate()
             self.pool.join()
-
-
-# -- options --------------------------------------------------------------------------------------
-def resolve_options(algo: str, options: dict) -> dict:
-    """The learner's defaults under the given options, checked."""
-    unknown = sorted(set(options) - set(OPTIONS) - set(ALGOS[algo]["options"]))
-    if unknown:
-        raise NavtacticError(f"{algo} does not take {', '.join(unknown)}.")
-    opts = {**OPTIONS, **ALGOS[algo]["options"], **options}
-    if opts["encoding"] not in Encoding.NAMES:
-        raise NavtacticError(f"unknown encoding {opts['encoding']!r}; choose {', '.join(Encoding.NAMES)}.")
-    if opts["neat_config"] is not None:  # a path; kept as text so checkpoints and sidecars are JSON
-        opts["neat_config"] = str(opts["neat_config"])
-    # named as the user gives them: flags (--checkpoint-every) or --set keys (train_sample)
-    check_whole_numbers(
-        opts,
-        {
-            "generations": "--generations",
-            "checkpoint_every": "--checkpoint-every",
-            "workers": "--workers",
-            "weights_first": "--weights-first",
-            "train_sample": "train_sample",
-        },
-        at_least_zero=("weights_first", "train_sample"),
-    )
-    return opts
 
 
 def _sample(seed: int, generation: int, n: int, size: int) -> np.ndarray | None:
@@ -244,8 +198,11 @@ class GridNeatTask:
         self.pool.close()
 
 
-def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray) -> Evolution:
-    """The NEAT core's run for a grid job (fresh, or from its checkpoint with ``job.resume``)."""
+def grid_evolution(
+    job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray, options: type[NeatOptions]
+) -> Evolution:
+    """The NEAT core's run for a grid job (fresh, or from its checkpoint with ``job.resume``) with the learner's
+    options model ``options`` (its defaults and its shipped config file)."""
 
     def make_task(opts: dict) -> GridNeatTask:
         encoding = Encoding(world, opts["encoding"])
@@ -268,10 +225,10 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
         out=Path(job.out),
         seed=job.seed,
         algo=job.algo,
-        opts=resolve_options(job.algo, job.options),
+        opts=options.resolve(job.options, job.algo),
         given=set(job.options),
         identity={"split": job.split_config(), "grid_spec": job.spec.to_dict()},
-        shipped_config=grid_config_path(ALGOS[job.algo]["shipped_config"]),
+        shipped_config=grid_config_path(options.shipped_config),
         resume=job.resume,
         make_task=make_task,
     )
@@ -291,10 +248,12 @@ def grid_policy(run: Evolution, job) -> NeatPolicy:
     )
 
 
-def train_neat(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray):
-    """Trainer registered for the grid's NEAT learners (see :func:`navtactic.learn.neat.core.evolve`);
-    returns (NeatPolicy, info with curve, generations, ...)."""
-    run = grid_evolution(job, world, train_idx, test_idx)
+def train_neat(
+    job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray, options: type[NeatOptions]
+) -> tuple[NeatPolicy, dict]:
+    """The grid's NEAT learners' trainer (see :func:`navtactic.learn.neat.core.evolve`), with the learner's
+    options model; returns (NeatPolicy, info with curve, generations, ...)."""
+    run = grid_evolution(job, world, train_idx, test_idx, options)
 
     def describe(row: dict) -> str:
         rate = "-" if row["solved_rate"] is None else f"{100 * row['solved_rate']:.1f}%"

@@ -132,7 +132,7 @@ def compare_batched(
     and how many vehicle-steps had a car changing lanes within the merge look-ahead of its lane's end
     (``merging``)."""
     from navtactic.highway.batched import CRASHED, L_ENDS_AT, LANE, MERGE_LOOKAHEAD, TARGET_LANE, BatchedHighway, X, Y
-    from navtactic.highway.drivers import driver
+    from navtactic.highway.drivers import IDMDriver, LaneDriver
 
     if actions not in ("idm", "lane", "random"):
         raise NavtacticError(f"compare with actions 'idm', 'lane' or 'random', not {actions!r}.")
@@ -150,7 +150,7 @@ def compare_batched(
         seed = first_seed + episode
         obs, _ = env.reset(seed=seed)
         sim.reset([seed])
-        drive = driver(actions) if actions != "random" else None
+        drive = {"idm": IDMDriver, "lane": LaneDriver}[actions]() if actions != "random" else None
         if drive is not None:
             drive.reset(env)
         rng = np.random.default_rng(seed)

@@ -3,9 +3,9 @@
 A driver is told the episode's environment at reset and picks each continuous action (acceleration,
 steering in [-1, 1]) from the simulator's state, through the same action space a learner has:
 
-- :class:`IDMDriver` (``idm``): highway-env's IDM for speed and MOBIL for lane changes, the model that
+- :class:`IDMDriver` (the baseline ``idm``): highway-env's IDM for speed and MOBIL for lane changes, the model that
   drives highway-env's own traffic, with the lane's speed limit as its target speed.
-- :class:`LaneDriver` (``lane``): keeps its lane at its starting speed.
+- :class:`LaneDriver` (the baseline ``lane``): keeps its lane at its starting speed.
 - The reward audit (:data:`HACKS`): policies that farmed highway-env's own reward (stand still, turn
   around and drive against the lane, spin, weave, leave the road); under the tactical reward each
   must score clearly below IDM (a test says so).
@@ -128,15 +128,13 @@ HACKS = {
     "leave-road": lambda: _Scripted("leave-road", lambda d: (1.0, 0.3)),
 }
 """Policies that farmed highway-env's own reward with continuous actions, for the reward audit."""
-BASELINES = {"idm": IDMDriver, "lane": LaneDriver}
 
 
 def driver(name: str) -> Driver:
-    """A baseline (``idm``, ``lane``) or an audit policy of :data:`HACKS` by name."""
+    """An audit policy of :data:`HACKS` by name (the baselines ``idm`` and ``lane`` are the registry's:
+    ``navtactic.registry.learner("highway", "idm").make()``)."""
     from navtactic.errors import NavtacticError
 
-    if name in BASELINES:
-        return BASELINES[name]()
-    if name in HACKS:
-        return HACKS[name]()
-    raise NavtacticError(f"unknown driver {name!r}; choose one of {', '.join([*BASELINES, *HACKS])}.")
+    if name not in HACKS:
+        raise NavtacticError(f"unknown driver {name!r}; choose one of {', '.join(HACKS)}.")
+    return HACKS[name]()

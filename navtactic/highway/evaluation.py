@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from navtactic.errors import NavtacticError
+from navtactic.errors import NavtacticError, PolicyFileError
+from navtactic.highway.drivers import Driver
 from navtactic.highway.scenarios import make_env
 from navtactic.stats import ci95
 
@@ -52,7 +53,7 @@ def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
 
 def run_episode(env, policy, seed: int) -> Episode:
     obs, info = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
+    if isinstance(policy, Driver):
         policy.reset(env)
     total, progress, speeds, steps = 0.0, 0.0, [], 0
     collision = offroad = False
@@ -140,7 +141,7 @@ def evaluate(
     if simulator == "batched":
         from navtactic.highway.vector import HighwaySimEnv, run_episodes
 
-        if hasattr(policy, "reset"):
+        if isinstance(policy, Driver):
             raise NavtacticError("this driver reads highway-env's road itself; evaluate it with --sim stock.")
         check_fits(HighwaySimEnv(scenario, overrides), policy)
         rows = run_episodes(scenario, lambda obs, which: policy.act(obs), seeds, overrides)
@@ -159,31 +160,21 @@ INTERFACE = ("action", "observation", "policy_frequency")
 actions, highway-env's meta-actions), what it observes, and how often it decides."""
 
 
-def task_policy(model, baseline: str | None, env: str | None):
-    """What `tactical eval` evaluates: (name, policy, scenario, overrides) of a model folder or a driver.
+def policy_task(sidecar: dict, env: str | None) -> tuple[str, dict]:
+    """Where a saved policy drives: (scenario, overrides) from its sidecar.
 
-    A model runs on the scenario it was trained on, with its training overrides, unless ``env`` names
-    another: then that scenario with only the overrides of :data:`INTERFACE` (how the model acts and
-    sees; check_fits asks for the same shapes), not those of the road and its traffic."""
-    from navtactic.highway.drivers import driver
+    A policy runs on the scenario it was trained on, with its training overrides, unless ``env`` names another:
+    then that scenario with only the overrides of :data:`INTERFACE` (how the policy acts and sees; check_fits
+    asks for the same shapes), not those of the road and its traffic."""
     from navtactic.highway.scenarios import scenario
-    from navtactic.learn.policy import load_policy
 
-    if (model is None) == (baseline is None):
-        raise NavtacticError("name either a model folder or --baseline, not both or neither.")
-    if baseline is not None:
-        if env is None:
-            raise NavtacticError("--baseline needs --env, the scenario to drive in.")
-        scenario(env)
-        return baseline, driver(baseline), env, {}
-    policy, sidecar = load_policy(model, level="highway")
     task = sidecar.get("task") or {}
     if "scenario" not in task:
-        raise NavtacticError(f"{model}'s sidecar names no highway scenario.")
-    name, trained, overrides = f"{sidecar['kind']} ({model})", task["scenario"], task.get("overrides", {})
+        raise PolicyFileError(f"the policy's sidecar (kind {sidecar.get('kind')!r}) names no highway scenario.")
+    trained, overrides = task["scenario"], task.get("overrides", {})
     if env is None or scenario(env).name == scenario(trained).name:
-        return name, policy, trained, overrides
-    return name, policy, env, {k: v for k, v in overrides.items() if k in INTERFACE}
+        return trained, overrides
+    return env, {k: v for k, v in overrides.items() if k in INTERFACE}
 
 
 def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None) -> None:
@@ -200,7 +191,7 @@ def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, ove
     frames = []
     try:
         obs, _ = env.reset(seed=episode_seeds(episodes, seed)[0])
-        if hasattr(policy, "reset"):
+        if isinstance(policy, Driver):
             policy.reset(env)
         done = False
         while not done:

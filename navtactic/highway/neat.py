@@ -25,29 +25,21 @@ from typing import Any
 import numpy as np
 
 from navtactic.artifacts import write_sidecar
-from navtactic.errors import NavtacticError
+from navtactic.errors import NavtacticError, PolicyFileError
 from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
+from navtactic.highway.options import HighwayNeatOptions
 from navtactic.highway.reward import COLLISION, OFFROAD
 from navtactic.highway.scenarios import make_env, scenario
 from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
-from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
+from navtactic.learn.neat.core import Evolution, evolve
 from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
 
 GENOME = "genome.json"
 ENCODING = "kinematics"
 NUM_OUTPUTS = 2
-OPTIONS = {
-    **CORE_OPTIONS,
-    "generations": 1000,
-    "workers": 1,
-    "episodes": 3,
-    "validation_episodes": 10,
-    "progress_weight": 1.0,
-}
-"""Every option of highway NEAT with its default (``generations`` is a cap; ``--minutes`` usually stops)."""
 
 
 class NetDriver:
@@ -86,14 +78,14 @@ def load(directory: Path, sidecar: dict) -> HighwayNeatPolicy:
     data = genome_io.load_genome_file(Path(directory) / GENOME, NUM_OUTPUTS, (ENCODING,))
     shape = tuple(sidecar.get("observation_shape") or ())
     if int(np.prod(shape)) != data["num_inputs"]:
-        raise NavtacticError(
+        raise PolicyFileError(
             f"NEAT genome {Path(directory) / GENOME} has {data['num_inputs']} inputs, but its "
             f"sidecar's observations have shape {shape}."
         )
     try:
         return HighwayNeatPolicy(data, shape)
     except ValueError as exc:
-        raise NavtacticError(f"NEAT genome {Path(directory) / GENOME} cannot be compiled: {exc}.") from None
+        raise PolicyFileError(f"NEAT genome {Path(directory) / GENOME} cannot be compiled: {exc}.") from None
 
 
 # -- fitness in worker processes -------------------------------------------------------------------
@@ -222,35 +214,13 @@ class HighwayNeatTask:
 
 
 def resolve_options(job: HighwayTrainJob) -> dict:
+    """Every option of the job's run, checked (:class:`~navtactic.highway.options.HighwayNeatOptions`):
+    ``job.steps`` is its generations, ``job.minutes`` and ``job.workers`` its clock and processes."""
     options = dict(job.options)
     if job.steps is not None:
         options["generations"] = job.steps
     options["minutes"], options["workers"] = job.minutes, job.workers
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise NavtacticError(
-            f"neat does not take {', '.join(unknown)}; options: "
-            f"{', '.join(sorted(set(OPTIONS) - {'minutes', 'workers', 'generations'}))}."
-        )
-    opts = {**OPTIONS, **options}
-    if opts["neat_config"] is not None:
-        opts["neat_config"] = str(opts["neat_config"])
-    check_whole_numbers(
-        opts,
-        {
-            "generations": "--steps (generations)",
-            "checkpoint_every": "checkpoint_every",
-            "workers": "--workers",
-            "weights_first": "weights_first",
-            "episodes": "episodes",
-            "validation_episodes": "validation_episodes",
-        },
-        at_least_zero=("weights_first",),
-    )
-    weight = opts["progress_weight"]
-    if isinstance(weight, bool) or not isinstance(weight, int | float) or not 0 < weight < float("inf"):
-        raise NavtacticError(f"neat's progress_weight must be a positive number, not {weight!r}.")
-    return opts
+    return HighwayNeatOptions.resolve(options, "neat")
 
 
 def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
@@ -288,7 +258,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
         opts=opts,
         given=set(job.options) | ({"generations"} if job.steps is not None else set()),
         identity={"level": "highway", "task": {"scenario": s.name, "overrides": job.overrides}},
-        shipped_config=shipped_config_path("navtactic.highway", "neat.cfg"),
+        shipped_config=shipped_config_path("navtactic.highway", HighwayNeatOptions.shipped_config),
         resume=job.resume,
         make_task=make_task,
     )

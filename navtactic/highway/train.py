@@ -35,9 +35,18 @@ import gymnasium as gym
 import numpy as np
 
 from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
-from navtactic.errors import NavtacticError
+from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
 from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE
+from navtactic.highway.options import (
+    TASK_DEFAULTS,
+    DqnMetaOptions,
+    DqnOptions,
+    PpoOptions,
+    SacOptions,
+    SB3Options,
+    Td3Options,
+)
 from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
@@ -48,87 +57,29 @@ CHECKPOINT = "checkpoint"
 
 @dataclass(frozen=True)
 class Algo:
-    """An SB3 learner: its class, its action type, its hyperparameters and its default step budget."""
+    """An SB3 learner: its options (hyperparameters with their defaults, and the SB3 class), its default step
+    budget and the action type it needs."""
 
-    sb3: str
-    hyper: dict
+    options: type[SB3Options]
     steps: int
     action: dict | None = None
     """highway-env action config replacing the scenario's continuous one (None: keep it)."""
     env: dict = field(default_factory=dict)
     """highway-env config the learner needs on top of the scenario's (before the job's own overrides)."""
-    net_arch: list = field(default_factory=lambda: [256, 256])
+
+    @property
+    def sb3(self) -> str:
+        return self.options.sb3
 
 
-def _algos() -> dict[str, Algo]:
-    off_policy = {
-        "learning_rate": 3e-4,
-        "buffer_size": 200_000,
-        "learning_starts": 1000,
-        "batch_size": 256,
-        "tau": 0.005,
-        "train_freq": 1,
-        "gradient_steps": 1,
-    }
-    return {
-        "sac": Algo("SAC", off_policy, steps=200_000, net_arch=[128, 128]),
-        "td3": Algo("TD3", off_policy | {"action_noise_sigma": 0.1}, steps=200_000, net_arch=[128, 128]),
-        "ppo": Algo(
-            "PPO",
-            {
-                "learning_rate": 3e-4,
-                "n_steps": 1024,
-                "batch_size": 64,
-                "n_epochs": 10,
-                "gae_lambda": 0.95,
-                "clip_range": 0.2,
-                "ent_coef": 0.0,
-            },
-            steps=200_000,
-        ),
-        "dqn": Algo(
-            "DQN",
-            {
-                "learning_rate": 5e-4,
-                "buffer_size": 15_000,
-                "learning_starts": 1000,
-                "batch_size": 32,
-                "train_freq": 1,
-                "gradient_steps": 1,
-                "target_update_interval": 250,
-                "exploration_fraction": 0.7,
-            },
-            steps=100_000,
-            action={"type": "DiscreteAction", "actions_per_axis": 5},
-        ),
-        "dqn-meta": Algo(
-            "DQN",
-            {
-                "learning_rate": 5e-4,
-                "buffer_size": 15_000,
-                "learning_starts": 200,
-                "batch_size": 32,
-                "train_freq": 1,
-                "gradient_steps": 1,
-                "target_update_interval": 50,
-                "exploration_fraction": 0.7,
-            },
-            steps=20_000,
-            action={"type": "DiscreteMetaAction"},
-            env={"policy_frequency": 1},
-        ),
-    }
-
-
-ALGOS = _algos()
-OPTIONS = {
-    "actions_per_axis",
-    "net_arch",
-    "reward_scale",
-    *{k for a in ALGOS.values() for k in a.hyper},
-    "gamma",
-    "n_envs",
+ALGOS = {
+    "sac": Algo(SacOptions, steps=200_000),
+    "td3": Algo(Td3Options, steps=200_000),
+    "ppo": Algo(PpoOptions, steps=200_000),
+    "dqn": Algo(DqnOptions, steps=100_000, action={"type": "DiscreteAction"}),
+    "dqn-meta": Algo(DqnMetaOptions, steps=20_000, action={"type": "DiscreteMetaAction"}, env={"policy_frequency": 1}),
 }
+"""The SB3 learners by name (highway NEAT is :mod:`navtactic.highway.neat`)."""
 BATCHED_ENVS = 16
 """Roads a learner trains on at once on the batched simulator, unless ``n_envs`` says otherwise."""
 
@@ -190,43 +141,28 @@ class EpisodeSeeds(gym.Wrapper):
 
 
 def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
-    """The learner, its hyperparameters (options applied) and the env overrides it trains on."""
+    """The learner, its hyperparameters (the task's defaults under the options) and the env overrides it trains on."""
     if job.algo not in ALGOS:
         raise NavtacticError(f"unknown highway algorithm {job.algo!r}; choose one of {', '.join([*ALGOS, 'neat'])}.")
     algo = ALGOS[job.algo]
-    unknown = sorted(set(job.options) - OPTIONS)
-    if unknown:
-        raise NavtacticError(f"unknown option {unknown[0]!r} for {job.algo}; options: {', '.join(sorted(OPTIONS))}.")
+    opts = algo.options.resolve(job.options, job.algo)
     s = scenario(job.env)
     overrides = copy.deepcopy(algo.env) | copy.deepcopy(job.overrides)
     frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
     if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
         raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
     check_simulator(job.simulator)
-    hyper = copy.deepcopy(algo.hyper) | {
-        "net_arch": list(algo.net_arch),
+    task = {
         "gamma": s.discount_at(frequency),
         "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
         "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1,
     }
+    hyper = {k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k] for k in algo.options.hyper_names()}
+    if hyper["n_envs"] != 1 and job.simulator != "batched":
+        raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
     action = copy.deepcopy(algo.action)
-    for key, value in job.options.items():
-        if key == "actions_per_axis":
-            if action is None or action["type"] != "DiscreteAction":
-                raise NavtacticError(f"actions_per_axis is an option of dqn, not of {job.algo}.")
-            if not isinstance(value, int) or value < 2:
-                raise NavtacticError(f"actions_per_axis must be an integer of at least 2, not {value!r}.")
-            action["actions_per_axis"] = value
-        elif key == "n_envs":
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise NavtacticError(f"n_envs must be a whole number of at least 1, not {value!r}.")
-            if value != 1 and job.simulator != "batched":
-                raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
-            hyper[key] = value
-        elif key not in hyper:
-            raise NavtacticError(f"{key} is not an option of {job.algo}.")
-        else:
-            hyper[key] = value
+    if "actions_per_axis" in opts:
+        action["actions_per_axis"] = opts["actions_per_axis"]
     if action is not None:
         overrides["action"] = {**overrides.get("action", {}), **action}
     return algo, hyper, overrides
@@ -276,7 +212,7 @@ def policy_kwargs(algo: Algo, hyper: dict) -> dict:
 
 
 class HighwayPolicy:
-    """A trained SB3 policy on a highway scenario: deterministic actions for observations."""
+    """A trained SB3 policy on a highway scenario: deterministic actions for a batch of observations (or one)."""
 
     def __init__(self, kind: str, policy, description: dict) -> None:
         self.kind, self.policy, self.description = kind, policy, description
@@ -284,18 +220,23 @@ class HighwayPolicy:
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0]
 
+    def save(self, directory: Path) -> None:
+        """The policy's weights (its ``state_dict``); the sidecar's ``model`` entry describes how to rebuild it."""
+        sb3.save_policy_weights(self.policy, directory)
+
 
 def load(directory: Path, sidecar: dict) -> HighwayPolicy:
+    """Loader of the SB3 kinds: the policy rebuilt from the sidecar's description and the saved weights."""
     description = sidecar.get("model")
     if not isinstance(description, dict):
-        raise NavtacticError(f"{directory}'s sidecar does not describe an SB3 model.")
+        raise PolicyFileError(f"{directory}'s sidecar does not describe an SB3 model.")
     return HighwayPolicy(sidecar["kind"], sb3.rebuild_policy(directory, description), description)
 
 
 def check_out_dir(out: Path, resume: bool) -> None:
     if resume:
         if sb3.checkpoint_dir(out / CHECKPOINT) is None:
-            raise NavtacticError(f"{out} has no checkpoint to resume from.")
+            raise CheckpointError(f"{out} has no checkpoint to resume from.")
     elif out.exists() and any(out.iterdir()):
         raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
 
@@ -343,7 +284,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     checkpoint_dir = job.out / CHECKPOINT
     if job.resume:
         if not off_policy:
-            raise NavtacticError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
+            raise CheckpointError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
         meta = sb3.load_checkpoint(model, checkpoint_dir)
         if (
             meta.get("algo") != job.algo
@@ -351,7 +292,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
             or meta.get("seed") != job.seed
             or meta.get("simulator", "stock") != job.simulator
         ):
-            raise NavtacticError(
+            raise CheckpointError(
                 f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
                 f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
                 f"{meta.get('simulator', 'stock')})."
@@ -365,7 +306,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         curve[:] = meta.get("curve", [])
         done_before, seconds_before = model.num_timesteps, meta["train_seconds"]
         if done_before >= total:
-            raise NavtacticError(f"{job.out} has already trained {done_before} of {total} steps.")
+            raise CheckpointError(f"{job.out} has already trained {done_before} of {total} steps.")
     start = time.perf_counter()
     deadline = None if job.minutes is None else job.minutes * 60.0 - seconds_before
     last_checkpoint = [time.perf_counter()]
@@ -439,7 +380,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     train_seconds = seconds_before + time.perf_counter() - start
     vec.close()
     job.out.mkdir(parents=True, exist_ok=True)
-    sb3.save_policy_weights(model, job.out)
+    HighwayPolicy(job.algo, model.policy, description).save(job.out)
     atomic_write_json(job.out / "curve.json", curve)
     task = {"scenario": scenario(job.env).name, "overrides": overrides}
     train_episodes = episodes[0] if batched else env.index

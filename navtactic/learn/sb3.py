@@ -25,7 +25,7 @@ import torch
 from gymnasium import spaces
 
 from navtactic.artifacts import atomic_write
-from navtactic.errors import NavtacticError
+from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
 
 ALGORITHMS = {
     "SAC": "stable_baselines3:SAC",
@@ -94,8 +94,9 @@ def describe(model, algorithm: str, policy_kwargs: dict) -> dict:
     }
 
 
-def save_policy_weights(model, directory: Path) -> None:
-    atomic_write(Path(directory) / WEIGHTS, lambda p: torch.save(model.policy.state_dict(), p))
+def save_policy_weights(policy, directory: Path) -> None:
+    """An SB3 policy's ``state_dict`` as ``model.pt`` in ``directory``."""
+    atomic_write(Path(directory) / WEIGHTS, lambda p: torch.save(policy.state_dict(), p))
 
 
 def rebuild_policy(directory: Path, description: dict):
@@ -110,13 +111,13 @@ def rebuild_policy(directory: Path, description: dict):
     )
     path = Path(directory) / WEIGHTS
     if not path.is_file():
-        raise NavtacticError(f"{directory} has no {WEIGHTS}; it is not a saved SB3 model.")
+        raise PolicyFileError(f"{directory} has no {WEIGHTS}; it is not a saved SB3 model.")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         policy.load_state_dict(state)
     except (RuntimeError, ValueError, OSError, EOFError, pickle.UnpicklingError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise NavtacticError(f"{path} does not hold this model's weights ({first[:160]}).") from None
+        raise PolicyFileError(f"{path} does not hold this model's weights ({first[:160]}).") from None
     policy.set_training_mode(False)
     return policy
 
@@ -207,7 +208,7 @@ def load_checkpoint(model, directory: Path) -> dict:
     """Put a :func:`save_checkpoint` back into a freshly built ``model``; return its ``extra`` fields."""
     found = checkpoint_dir(directory)
     if found is None:
-        raise NavtacticError(f"{Path(directory).parent} has no checkpoint to resume from.")
+        raise CheckpointError(f"{Path(directory).parent} has no checkpoint to resume from.")
     directory = found
     try:
         meta = json.loads((directory / "checkpoint.json").read_text(encoding="utf-8"))
@@ -215,7 +216,7 @@ def load_checkpoint(model, directory: Path) -> dict:
         with np.load(directory / "buffer.npz", allow_pickle=False) as data:
             arrays = {name: data[name] for name in _BUFFER}
     except (OSError, ValueError, KeyError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise NavtacticError(
+        raise CheckpointError(
             f"the checkpoint in {directory} cannot be read ({type(exc).__name__}); start afresh without --resume."
         ) from None
     model.set_parameters(state["params"], exact_match=True)
@@ -226,7 +227,7 @@ def load_checkpoint(model, directory: Path) -> dict:
     buffer = model.replay_buffer
     for name, values in arrays.items():
         if getattr(buffer, name).shape != values.shape:
-            raise NavtacticError(f"the checkpoint in {directory} has a replay buffer of another shape.")
+            raise CheckpointError(f"the checkpoint in {directory} has a replay buffer of another shape.")
         getattr(buffer, name)[...] = values
     buffer.pos, buffer.full = meta["buffer"]["pos"], meta["buffer"]["full"]
     for name, value in meta["counters"].items():

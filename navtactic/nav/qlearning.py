@@ -19,6 +19,7 @@ from numba import njit
 
 from navtactic.errors import NavtacticError, NoRouteError
 from navtactic.nav.graph import RoadGraph
+from navtactic.nav.options import QLearningOptions
 from navtactic.nav.router import Closures, Route
 
 REWARD = 100.0
@@ -100,6 +101,9 @@ class QTable:
     walks_found: int
 
 
+_DEFAULTS = QLearningOptions.defaults()
+
+
 class QRouter:
     """Tabular Q routing on a RoadGraph for one metric (the metric sets the cost-aware discount)."""
 
@@ -107,10 +111,10 @@ class QRouter:
         self,
         graph: RoadGraph,
         metric: str = "time",
-        gamma: float = 0.8,
-        max_steps: int = 500,
-        epochs: int = 1,
-        discount: str = "cost",
+        gamma: float = _DEFAULTS["gamma"],
+        max_steps: int = _DEFAULTS["max_steps"],
+        epochs: int = _DEFAULTS["epochs"],
+        discount: str = _DEFAULTS["discount"],
         seed: int = 0,
     ) -> None:
         if discount not in ("cost", "step"):

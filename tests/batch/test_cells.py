@@ -8,7 +8,7 @@ import pytest
 
 from navtactic.batch.cells import digest, expand, unique
 from navtactic.batch.schema import parse_scenario
-from navtactic.errors import NavtacticError
+from navtactic.errors import NavtacticError, ScenarioError
 
 BASE = {
     "name": "k",
@@ -186,6 +186,12 @@ def test_learners_use_the_experiments_simulator_and_the_baselines_drive_stock_hi
     assert idm.key == only(BASE, "h", "idm")[0].key  # so the simulator setting does not change their cell
 
 
+def patch_default(monkeypatch, model, key: str, value) -> None:
+    """Change one default of a learner's options model for the test (as a release that changes it would)."""
+    defaults = {**model.defaults(), key: value}
+    monkeypatch.setattr(model, "defaults", classmethod(lambda cls: dict(defaults)))
+
+
 def _resolved_keys(data: dict) -> dict:
     from navtactic.batch.runner import preflight
 
@@ -197,17 +203,17 @@ def test_a_changed_learner_default_changes_the_training_key(monkeypatch):
     """The runner's preflight resolves each learner's defaults into its training inputs: a default that
     changes retrains a cached policy, as a changed option does, the other learners keep their keys, and
     a default given explicitly keeps the key."""
-    from navtactic.grid import dqn
-    from navtactic.highway import train
+    from navtactic.grid.options import DqnThesisOptions
+    from navtactic.highway.options import SacOptions
 
     data = copy.deepcopy(BASE)
     data["experiments"]["g"]["policies"]["thesis"] = {"algo": "dqn-thesis", "budget": 1}
     before = _resolved_keys(data)
     assert _resolved_keys(data) == before
-    monkeypatch.setitem(dqn.THESIS_DEFAULTS, "gamma", 0.95)
+    patch_default(monkeypatch, DqnThesisOptions, "gamma", 0.95)
     after = _resolved_keys(data)
     assert {k for k in before if before[k] != after[k]} == {("g", "thesis", 0), ("g", "thesis", 1)}
-    monkeypatch.setitem(train.ALGOS["sac"].hyper, "learning_rate", 1e-3)
+    patch_default(monkeypatch, SacOptions, "learning_rate", 1e-3)
     assert _resolved_keys(data)[("h", "sac", 3)] != before[("h", "sac", 3)]
     monkeypatch.undo()
     assert _resolved_keys(data) == before
@@ -239,7 +245,7 @@ def test_minutes_is_the_highway_trainers_clock_and_part_of_the_training_key():
     """``options.minutes`` of a highway learner becomes its trainer's wall-time budget (not a learner option)
     and changes the training key as any other option does; a budget that is not a positive number is refused
     before anything trains."""
-    from navtactic.batch.runner import _highway_job, preflight
+    from navtactic.highway.level import highway_job
 
     data = copy.deepcopy(BASE)
     before = _resolved_keys(data)
@@ -251,17 +257,17 @@ def test_minutes_is_the_highway_trainers_clock_and_part_of_the_training_key():
     sac["options"] = {"minutes": 20}
     assert _resolved_keys(data)[("h", "sac", 3)] not in (before[("h", "sac", 3)], thirty[("h", "sac", 3)])
     (cell,) = only(data, "h", "sac")
-    job = _highway_job(cell.train, None)
+    job = highway_job(cell.train, None)
     assert job.minutes == 20 and "minutes" not in job.options
     data["experiments"]["h"]["policies"]["neat"] = {"algo": "neat", "budget": 2, "options": {"minutes": 5}}
     (cell,) = only(data, "h", "neat")
-    assert _highway_job(cell.train, None).minutes == 5
+    assert highway_job(cell.train, None).minutes == 5
     for bad, why in (
-        (0, "must be positive"),
-        (-1.5, "must be positive"),
-        ("30", "must be a number"),
-        (True, "must be a number"),
+        (0, "must be above 0"),
+        (-1.5, "must be above 0"),
+        ("30", "takes a number"),
+        (True, "takes a number"),
     ):
         sac["options"] = {"minutes": bad}
-        with pytest.raises(NavtacticError, match=f"options.minutes {why}"):
-            preflight({"k": ("k.toml", None)}, cells_of(data))
+        with pytest.raises(ScenarioError, match=f"policies.sac.options' sac option minutes {why}"):
+            cells_of(data)

@@ -50,7 +50,7 @@ def write(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
             GOOD.replace('algo = "astar"', 'algo = "neat"\nsweep = { options = { workers = [1, 2] } }'),
             ["experiments.g.policies.astar.options.workers", "--workers"],
         ),
-        (GOOD.replace("train_grids = 50", "train_grids = 50000"), ["experiments.g.policies.astar", "50,000"]),
+        (GOOD.replace("train_grids = 50", "train_grids = 50000"), ["experiments.g.env", "50,000"]),
         (
             GOOD.replace('level = "grid"', 'level = "corridor"')
             .replace("env = { train_grids = 50, test_grids = 20 }", 'env = { net = "A10KW", from = "no-such-edge" }')

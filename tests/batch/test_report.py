@@ -9,11 +9,10 @@ import json
 import pytest
 
 from navtactic.artifacts import atomic_write_json
-from navtactic.batch.anchors import anchor_figure
 from navtactic.batch.cells import expand
-from navtactic.batch.report import build_report
-from navtactic.batch.runner import write_cell
+from navtactic.batch.report import anchor_figure, build_report
 from navtactic.batch.schema import parse_scenario
+from navtactic.batch.store import write_cell
 from navtactic.stats import ci95
 from tests.conftest import assert_clean_error, run_cli
 
@@ -149,7 +148,7 @@ def test_an_unfinished_batch_is_refused_or_reported_in_part(tmp_path):
 
 def test_anchors_follow_the_cell():
     def cell(options):
-        return {"train": {"options": options}}
+        return {"level": "grid", "train": {"options": options}}
 
     assert anchor_figure("thesis-4.6", cell({"hidden": [150, 200]}))["mean"] == pytest.approx(0.8432)
     assert anchor_figure("thesis-4.6", cell({"hidden": [150, 201]})) is None
@@ -223,9 +222,10 @@ def test_thesis_sweeps_quote_the_thesis_for_every_cell():
         anchor_figure(
             "thesis-4.17",
             {
+                "level": "grid",
                 "train": {
                     "options": {"neat_set": ["GridGenome.response_min_value=1.0", "GridGenome.response_max_value=5.0"]}
-                }
+                },
             },
         )
         is None

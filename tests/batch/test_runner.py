@@ -9,11 +9,13 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from navtactic.batch.runner import read_cell, run_batch
+from navtactic.batch.runner import run_batch
+from navtactic.batch.store import checksum, read_cell
 from tests.conftest import ROOT, run_cli
 
 TINY = """
@@ -52,7 +54,7 @@ def reference(tmp_path_factory) -> dict:
     tmp = tmp_path_factory.mktemp("ref")
     path = scenario(tmp)
     out = tmp / "out"
-    result = run_batch([path], out, workers=2, progress=False)
+    result = run_batch([path], out, backend="inline", progress=False)
     return {"path": path, "out": out, "result": result, "summary": text(out / "summary.csv")}
 
 
@@ -76,7 +78,7 @@ def test_rerunning_reuses_everything_and_report_rebuilds_the_same_tables(referen
     out = reference["out"]
     before = {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()}
     md = text(out / "summary.md")
-    r = run_batch([reference["path"]], out, workers=2, progress=False)
+    r = run_batch([reference["path"]], out, backend="inline", progress=False)
     assert (r["ran"], r["reused"]) == (0, 3)
     assert {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()} == before
     for name in ("summary.csv", "summary.md", "episodes.csv"):
@@ -95,7 +97,7 @@ def test_changed_options_retrain_only_what_they_change(reference, tmp_path):
     shutil.copytree(reference["out"], out)
     policies = set(os.listdir(out / "policies"))
     path = scenario(tmp_path, budget=21)  # the dqn budget changes: its two cells retrain, the oracle does not
-    r = run_batch([path], out, workers=2, progress=False)
+    r = run_batch([path], out, backend="inline", progress=False)
     assert (r["ran"], r["reused"]) == (2, 1)
     assert len(set(os.listdir(out / "policies")) - policies) == 2
     # evaluation episodes change: every cell is evaluated again, nothing retrains
@@ -106,14 +108,14 @@ def test_changed_options_retrain_only_what_they_change(reference, tmp_path):
     )
     (tmp_path / "tiny.toml").write_text(path, encoding="utf-8")
     trained = {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")}
-    r = run_batch([tmp_path / "tiny.toml"], out, workers=2, progress=False)
+    r = run_batch([tmp_path / "tiny.toml"], out, backend="inline", progress=False)
     assert (r["ran"], r["reused"]) == (3, 0)
     assert {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")} == trained
     assert ",30,result_value," in text(out / "summary.csv")
     # dqn's default gamma given explicitly, and other evaluation episodes: the same trained policies serve
     path = path.replace("episodes = 30", "episodes = 40").replace("[16, 16] }", "[16, 16], gamma = 0.9 }")
     (tmp_path / "tiny.toml").write_text(path, encoding="utf-8")
-    r = run_batch([tmp_path / "tiny.toml"], out, workers=2, progress=False)
+    r = run_batch([tmp_path / "tiny.toml"], out, backend="inline", progress=False)
     assert (r["ran"], r["reused"]) == (3, 0)
     assert {p.parent.name: p.stat().st_mtime_ns for p in (out / "policies").glob("*/batch-train.json")} == trained
 
@@ -130,7 +132,7 @@ def test_a_corrupt_or_partial_cell_is_redone(reference, tmp_path):
     data["rows"][0]["solved"] = not data["rows"][0]["solved"]  # a changed row: the checksum fails
     cells[1].write_text(json.dumps(data), encoding="utf-8")
     assert read_cell(out, cells[0].stem) is None and read_cell(out, cells[1].stem) is None
-    r = run_batch([reference["path"]], out, workers=2, progress=False)
+    r = run_batch([reference["path"]], out, backend="inline", progress=False)
     assert (r["ran"], r["reused"]) == (2, 1)
     assert text(out / "summary.csv") == reference["summary"]
 
@@ -271,11 +273,9 @@ def test_compare_sets_two_result_sets_side_by_side(reference, tmp_path):
     for cell in (out / "cells").iterdir():
         data = json.loads(text(cell))
         if data["cell"]["algo"] == "dqn" and data["cell"]["seed"] == 0:
-            from navtactic.batch.runner import _checksum
-
             for row in data["rows"]:
                 row.update(solved=True, steps=row["optimal_steps"], extra_steps=0)
-            data["sha256"] = _checksum(data["cell"], data["rows"])
+            data["sha256"] = checksum(data["cell"], data["rows"])
             cell.write_text(json.dumps(data), encoding="utf-8")
     md = tmp_path / "cmp.md"
     proc = run_cli("compare", reference["out"], out, "--out", md, "--json")
@@ -310,7 +310,7 @@ budget = 1
         encoding="utf-8",
     )
     out = tmp_path / "out"
-    r = run_batch([path], out, workers=2, progress=False)
+    r = run_batch([path], out, backend="inline", progress=False)
     assert (r["cells"], r["ran"]) == (2, 2)
     rows = {}
     for cell in (out / "cells").iterdir():
@@ -327,10 +327,11 @@ budget = 1
 def test_a_neat_cell_evaluates_its_genomes_in_its_own_process(monkeypatch, tmp_path):
     """A cell is one process: NEAT must not fork a pool inside it (inside a Ray worker that can hang)."""
     import navtactic.grid.job as job
-    from navtactic.batch.runner import train_policy
+    from navtactic.batch.cells import Cell
+    from navtactic.batch.worker import train_policy
 
     seen = []
-    monkeypatch.setattr(job, "fit_grid_policy", lambda j: seen.append(j))
+    monkeypatch.setattr(job, "train_with", lambda j, trainer: seen.append(j))
     train = {
         "level": "grid",
         "algo": "neat",
@@ -339,15 +340,15 @@ def test_a_neat_cell_evaluates_its_genomes_in_its_own_process(monkeypatch, tmp_p
         "spec": {"grid_size": 6, "walls": 1, "minus": 1, "plus": 1, "reward": "thesis"},
         "split": {"train_grids": 10, "test_grids": 5, "split_seed": 0},
     }
-    train_policy(train, tmp_path)
+    train_policy(Cell("s", "e", "grid", "neat", "neat", {}, 0, train, {}), tmp_path)
     assert seen[0].options == {"generations": 2, "workers": 1}
 
 
 def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     """A cell whose training died after a checkpoint goes on from it, and ends as an uninterrupted one."""
     from navtactic.batch.cells import expand
-    from navtactic.batch.runner import ensure_policy, train_policy
     from navtactic.batch.schema import load_scenario
+    from navtactic.batch.worker import ensure_policy, train_policy
 
     path = tmp_path / "neat.toml"
     path.write_text(
@@ -362,7 +363,7 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path):
     killed = tmp_path / "killed" / "policies"
     work = killed / f".{cell.train_key}.training"
     work.mkdir(parents=True)
-    train_policy({**cell.train, "options": {**cell.train["options"], "generations": 4}}, work)
+    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 4}}), work)
     assert json.loads((work / "checkpoint.json").read_text())["generation"] == 4
     resumed = ensure_policy(cell, tmp_path / "killed")
     assert resumed == killed / cell.train_key and not work.exists()
@@ -390,13 +391,14 @@ NEAT_TINY = (
 def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_policies(tmp_path):
     """The runner keeps a training folder a kill left and the rerun goes on from its checkpoint; --reuse
     copies a policy of the same training inputs from another results folder instead of training it."""
-    from navtactic.batch.runner import load_cells, preflight, train_policy
+    from navtactic.batch.runner import load_cells, preflight
+    from navtactic.batch.worker import train_policy
 
     path = tmp_path / "neat.toml"
     path.write_text(NEAT_TINY, encoding="utf-8")
     plain, killed = tmp_path / "plain", tmp_path / "killed"
-    run_batch([path], plain, progress=False)
-    run_batch([path], killed, progress=False)
+    run_batch([path], plain, backend="inline", progress=False)
+    run_batch([path], killed, backend="inline", progress=False)
     cells = preflight(*load_cells([path]))
     cell = next(c for c in cells if c.seed == 0)
     # the seed-0 training as a kill after generation 4's checkpoint leaves it, its cell not committed
@@ -405,15 +407,15 @@ def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_polic
         f.unlink()
     work = killed / "policies" / f".{cell.train_key}.training"
     work.mkdir()
-    train_policy({**cell.train, "options": {**cell.train["options"], "generations": 4}}, work)
-    r = run_batch([path], killed, progress=False)
+    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 4}}), work)
+    r = run_batch([path], killed, backend="inline", progress=False)
     assert r["ran"] == 2 and not work.exists()
     info = json.loads((killed / "policies" / cell.train_key / "policy.json").read_text())["info"]
     assert info["resumed"] and info["generations"] == 8
     assert text(killed / "summary.csv") == text(plain / "summary.csv")
     # a third folder reuses both trained policies of the first: copied as they are, not trained again
     again = tmp_path / "again"
-    r = run_batch([path], again, progress=False, reuse=[plain])
+    r = run_batch([path], again, backend="inline", progress=False, reuse=[plain])
     assert r["ran"] == 2 and text(again / "summary.csv") == text(plain / "summary.csv")
     for key in {c.train_key for c in cells}:
         assert text(again / "policies" / key / "policy.json") == text(plain / "policies" / key / "policy.json")
@@ -423,9 +425,11 @@ def test_a_cell_whose_learner_defaults_changed_since_the_batch_began_is_refused(
     """The training key is made from the configuration resolved when the batch starts; a worker that would
     train with other defaults (the code changed under a running batch) stops in one sentence instead of
     storing a policy under a key that does not describe it."""
-    import navtactic.grid.neat as grid_neat
-    from navtactic.batch.runner import ensure_policy, load_cells, preflight
+    from navtactic.batch.runner import load_cells, preflight
+    from navtactic.batch.worker import ensure_policy
     from navtactic.errors import NavtacticError
+    from navtactic.grid.options import FastNeatOptions
+    from tests.batch.test_cells import patch_default
 
     path = tmp_path / "neat.toml"
     path.write_text(
@@ -436,7 +440,7 @@ def test_a_cell_whose_learner_defaults_changed_since_the_batch_began_is_refused(
     )
     scenarios, cells = load_cells([path])
     cell = next(c for c in preflight(scenarios, cells) if c.seed == 0)
-    monkeypatch.setitem(grid_neat.ALGOS["neat"]["options"], "encoding", "thesis")
+    patch_default(monkeypatch, FastNeatOptions, "encoding", "thesis")
     with pytest.raises(NavtacticError, match="changed since this batch began"):
         ensure_policy(cell, tmp_path / "out")
     assert sorted(p.name for p in (tmp_path / "out" / "policies").iterdir()) == []  # nothing trained, no lock
@@ -473,7 +477,7 @@ def test_a_policy_trained_in_one_experiment_drives_in_another(tmp_path):
     path = tmp_path / "transfer.toml"
     path.write_text(TRANSFER, encoding="utf-8")
     out = tmp_path / "out"
-    r = run_batch([path], out, workers=2, progress=False)
+    r = run_batch([path], out, backend="inline", progress=False)
     assert (r["cells"], r["ran"]) == (2, 2)
     assert len(list((out / "policies").iterdir())) == 1  # trained once, in experiment h
     cells = {c["experiment"]: c for c in json.loads(text(out / "batch.json"))["cells"]}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navtactic.highway.drivers import driver
+from navtactic.highway.drivers import IDMDriver, LaneDriver
 from navtactic.highway.evaluation import evaluate, run_episode
 from navtactic.highway.scenarios import make_env
 from tests.conftest import assert_clean_error, run_cli
@@ -38,7 +38,7 @@ def test_the_road_follows_the_route_segments():
 
 def test_idm_completes_a_route_without_lane_drops():
     rows, summary = evaluate(
-        "corridor", driver("idm"), episodes=2, overrides={"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}}
+        "corridor", IDMDriver(), episodes=2, overrides={"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}}
     )
     assert summary["route_completion_rate"] == 1.0 and summary["collision_rate"] == 0.0
     assert all(r.route_completed and not r.time_limit for r in rows)
@@ -46,7 +46,7 @@ def test_idm_completes_a_route_without_lane_drops():
 
 def test_leaving_a_segment_in_a_lane_that_ends_misses_the_route():
     env = make_env("corridor", DROP | {"vehicles_count": 0, "initial_lane_id": 0})
-    lane = driver("lane")
+    lane = LaneDriver()
     obs, _ = env.reset(seed=1)
     env.unwrapped.road.objects.clear()  # no obstacle: the car drives out of bc's left lane
     lane.reset(env)
@@ -56,7 +56,7 @@ def test_leaving_a_segment_in_a_lane_that_ends_misses_the_route():
         done = terminated or truncated
     assert info["missed_lane"] and not info["route_completed"]
     assert env.unwrapped.vehicle.lane_index[0] == "s2"
-    with_obstacle = run_episode(env, driver("lane"), seed=1)  # the lane keeper runs into the lane's end
+    with_obstacle = run_episode(env, LaneDriver(), seed=1)  # the lane keeper runs into the lane's end
     assert with_obstacle.collision and with_obstacle.route_completed is False
 
 

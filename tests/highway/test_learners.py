@@ -86,7 +86,7 @@ def test_a_rebuilt_policy_acts_exactly_as_the_trained_one(tmp_path, algo):
     kwargs = {"n_steps": 32, "batch_size": 16} if algo == "PPO" else {"learning_starts": 10, "batch_size": 16}
     model = cls("MlpPolicy", env, seed=3, device="cpu", policy_kwargs={"net_arch": [16, 8]}, **kwargs)
     model.learn(64)
-    sb3.save_policy_weights(model, tmp_path)
+    sb3.save_policy_weights(model.policy, tmp_path)
     description = json.loads(json.dumps(sb3.describe(model, algo, {"net_arch": [16, 8]})))
     rebuilt = sb3.rebuild_policy(tmp_path, description)
     obs = np.random.default_rng(0).normal(size=(50, *env.observation_space.shape)).astype(np.float32)
@@ -192,9 +192,12 @@ def test_a_kill_between_checkpoint_folders_leaves_a_whole_checkpoint(tmp_path):
             ["--algo", "sac", "--env", "highway-fast", "--env-set", 'action={"type": "DiscreteMetaAction"}'],
             ["sac needs continuous actions"],
         ),
-        (["--algo", "sac", "--env", "highway-fast", "--set", "actions_per_axis=3"], ["actions_per_axis", "dqn"]),
+        (
+            ["--algo", "sac", "--env", "highway-fast", "--set", "actions_per_axis=3"],
+            ["sac", "does not take", "actions_per_axis"],
+        ),
         (["--algo", "dqn", "--env", "highway-fast", "--set", "actions_per_axis=1"], ["actions_per_axis", "at least 2"]),
-        (["--algo", "sac", "--env", "highway-fast", "--set", "flux=3"], ["unknown option", "flux"]),
+        (["--algo", "sac", "--env", "highway-fast", "--set", "flux=3"], ["sac does not take the option(s) flux"]),
         (["--algo", "neat", "--env", "highway-fast", "--set", "flux=3"], ["neat does not take", "flux"]),
         (["--algo", "sac", "--env", "highway-fast", "--resume"], ["no checkpoint"]),
     ],
@@ -278,18 +281,20 @@ def test_highway_neat_resumed_equals_uninterrupted(tmp_path):
 
 
 def test_a_model_runs_on_its_own_scenario_or_on_another_as_that_one_is(tmp_path):
-    from navtactic.highway.evaluation import task_policy
+    from navtactic.highway.evaluation import policy_task
+    from navtactic.registry import load_policy
 
     run = job(tmp_path / "m", 40)
     run.overrides = {"vehicles_count": 5}
     train(run)
+    _, sidecar = load_policy(tmp_path / "m", "highway")
     for env in (None, "highway-fast", "navtactic/highway-fast-v0"):
-        assert task_policy(tmp_path / "m", None, env)[2:] == ("highway-fast", {"vehicles_count": 5})
-    assert task_policy(tmp_path / "m", None, "corridor")[2:] == ("corridor", {})
+        assert policy_task(sidecar, env) == ("highway-fast", {"vehicles_count": 5})
+    assert policy_task(sidecar, "corridor") == ("corridor", {})
     run = job(tmp_path / "d", 40, algo="dqn")  # its quantized actions go with it, the traffic does not
     run.overrides = {"vehicles_count": 5}
     train(run)
-    _, policy, name, overrides = task_policy(tmp_path / "d", None, "corridor")
+    name, overrides = policy_task(load_policy(tmp_path / "d", "highway")[1], "corridor")
     assert name == "corridor" and set(overrides) == {"action"} and overrides["action"]["type"] == "DiscreteAction"
 
 
@@ -371,5 +376,5 @@ def test_neat_progress_weight_must_be_positive(tmp_path):
         ),
         2,
         "progress_weight",
-        "positive",
+        "must be above 0",
     )

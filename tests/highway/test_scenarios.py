@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.drivers import HACKS, driver
+from navtactic.highway.drivers import HACKS, IDMDriver, LaneDriver, driver
 from navtactic.highway.evaluation import episode_seeds, evaluate
 from navtactic.highway.reward import COLLISION, OFFROAD
 from navtactic.highway.scenarios import FEATURES, FEATURES_RANGE, SCENARIOS, make_env
@@ -38,7 +38,7 @@ def test_every_scenario_takes_continuous_actions(name):
 def test_obstacles_in_view_are_observed_without_nan(name, overrides):
     env = make_env(name, overrides)
     obs, _ = env.reset(seed=0)
-    lane, seen = driver("lane"), 0
+    lane, seen = LaneDriver(), 0
     lane.reset(env)
     done = False
     while not done:
@@ -134,18 +134,18 @@ def test_a_crash_costs_more_than_a_whole_drive_earns():
 def test_reward_hacks_score_clearly_below_idm():
     """Stand still, turn around, spin, weave, leave the road: each earned highway-env's own reward
     with continuous actions; on the same seeds each scores far below IDM+MOBIL here."""
-    _, idm = evaluate("highway-fast", driver("idm"), episodes=2)
+    _, idm = evaluate("highway-fast", IDMDriver(), episodes=2)
     assert idm["collision_rate"] == 0 and idm["offroad_rate"] == 0 and idm["mean_return"] > 0.5
     for name in HACKS:
         _, hack = evaluate("highway-fast", driver(name), episodes=2)
         assert hack["mean_return"] < 0.5 * idm["mean_return"], (name, hack)
-    _, lane = evaluate("highway-fast", driver("lane"), episodes=2)
+    _, lane = evaluate("highway-fast", LaneDriver(), episodes=2)
     assert lane["mean_return"] < idm["mean_return"]
 
 
 def test_same_seeds_same_evaluation_and_disjoint_from_training_seeds():
-    first, summary = evaluate("highway-fast", driver("idm"), episodes=2, seed=4)
-    again, summary_again = evaluate("highway-fast", driver("idm"), episodes=2, seed=4)
+    first, summary = evaluate("highway-fast", IDMDriver(), episodes=2, seed=4)
+    again, summary_again = evaluate("highway-fast", IDMDriver(), episodes=2, seed=4)
     assert [r.to_dict() for r in first] == [r.to_dict() for r in again] and summary == summary_again
     low, high = summary["mean_speed_ci"]
     assert low <= summary["mean_speed"] <= high

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from navtactic.grid import thesis
+from navtactic.level import Figure
 
 _H = [10, 20, 50, 100, 150, 200, 500, 1000]
 TABLE_4_6 = [
@@ -34,9 +35,6 @@ _SWEEP_VALUES = {
     "4.18": [0.1, 0.2, 0.3, 0.4, 0.5],
     "4.19": [1.0, 1.1, 1.2, 1.3, 1.5, 2.0],
 }
-
-Figure = dict
-"""``{"metric": name, "mean": share, "std": share or None, "label": where the thesis gives it}``."""
 
 
 def _options(cell: dict) -> dict:
@@ -164,8 +162,3 @@ ANCHORS: dict[str, Callable[[dict], Figure | None]] = {
     "thesis-4.24": _fixed("result_value", thesis.NEAT_FINAL["test"], None, "thesis Table 4.24 (10,000 generations)"),
 }
 """Anchor names a scenario may give, each a function of a cell (its dict) to the thesis's figure or None."""
-
-
-def anchor_figure(name: str | None, cell: dict) -> Figure | None:
-    """The thesis's figure for ``cell`` under anchor ``name`` (None: no anchor, or none for this cell)."""
-    return None if name is None else ANCHORS[name](cell)
