@@ -25,6 +25,19 @@ An experiment's own ``sweep`` table sweeps its environment (``"env.settings.vehi
 ``neat`` values and ``budget``. Every combination is a run (the cartesian product), for every
 training seed; a baseline runs once per combination.
 
+Settings that several policies share stand once in a preset file, which holds ``[presets.NAME]`` tables of
+policy settings (any key of a policy; a preset may name another with ``preset = "NAME"``). A scenario file
+names its preset files with ``extends`` (a path relative to it, or a list of them), and a policy with
+``preset = "NAME"`` is that preset's table deep-merged with its own keys: tables merge key by key, and the
+policy's value wins (a swept key replaces either)::
+
+    extends = "presets/thesis-neat.toml"      # [presets.default-column] neat = { ... }
+
+    [experiments.grid.policies.neat-thesis]
+    algo = "neat-thesis"
+    preset = "default-column"
+    neat = { "GridGenome.node_add_prob" = 0.05 }   # the preset's neat table, this one value replaced
+
 A wall-time budget is the option ``minutes`` (the learners' ``--minutes``): the clock stops training, and
 ``budget`` (or the learner's default) is then only a cap, e.g. ``budget = 3000000, options = { minutes = 30 }``
 for SAC. It is part of the training key, so the same minutes on another machine reuse the policy.
@@ -459,8 +472,103 @@ def parse_scenario(data: Any, path: Path | str = "<scenario>") -> Scenario:
     return _semantics(scenario, path)
 
 
+def apply_presets(data: Any, path: Path) -> Any:
+    """Parsed TOML of the scenario file ``path`` with its presets applied: the files its ``extends`` names
+    (relative to it) are read, each policy that names a ``preset`` becomes that preset's table deep-merged
+    with its own keys (tables merge key by key, the policy's value wins; a preset may name a preset), and
+    ``extends`` and ``preset`` are gone. Bad presets are one NavtacticError naming the file and key."""
+    import copy
+
+    policy_keys = set(Policy.model_fields) | {"preset"}
+
+    def fail(where: Path, key: str, message: str) -> None:
+        raise NavtacticError(f"{where}: key {key!r} {message}.")
+
+    def merge(base: dict, over: dict) -> dict:
+        out = copy.deepcopy(base)
+        for k, v in over.items():
+            out[k] = merge(out[k], v) if isinstance(out.get(k), dict) and isinstance(v, dict) else copy.deepcopy(v)
+        return out
+
+    if not isinstance(data, dict):
+        return data
+    files = data.pop("extends", [])
+    if isinstance(files, str):
+        files = [files]
+    if not isinstance(files, list) or not all(isinstance(f, str) and f for f in files):
+        fail(path, "extends", f"needs a preset file or a list of them (paths relative to this file), not {files!r}")
+    presets: dict[str, tuple[Path, dict]] = {}  # name: (its file, its table)
+    for name in files:
+        source = path.parent / name
+        if not source.is_file():
+            fail(path, "extends", f"names {name!r}, and {source} is not a file")
+        try:
+            held = tomllib.loads(source.read_text(encoding="utf-8"))
+        except UnicodeDecodeError:
+            fail(path, "extends", f"names {name!r}, and {source} is not a text file")
+        except tomllib.TOMLDecodeError as exc:
+            fail(path, "extends", f"names {name!r}, and {source} is not valid TOML: {str(exc).rstrip('.')}")
+        for key in sorted(set(held) - {"presets"}):
+            fail(source, key, "is not a key of a preset file, which holds [presets.NAME] tables only")
+        if not isinstance(held.get("presets"), dict):
+            fail(source, "presets", "is missing or not a table of [presets.NAME] tables")
+        for pname, table in held["presets"].items():
+            key = f"presets.{pname}"
+            if not isinstance(table, dict):
+                fail(source, key, f"needs a table of policy settings, not {table!r}")
+            for k in sorted(set(table) - policy_keys):
+                fail(source, f"{key}.{k}", f"is not a key of a policy; keys: {', '.join(sorted(policy_keys))}")
+            if "preset" in table and not isinstance(table["preset"], str):
+                fail(source, f"{key}.preset", f"needs the name of a preset, not {table['preset']!r}")
+            if pname in presets:
+                fail(source, key, f"is also a preset of {presets[pname][0]}")
+            try:  # the preset's own values, typed as a policy's (algo aside, which a preset may leave out)
+                Policy.model_validate({"algo": "", **{k: v for k, v in table.items() if k != "preset"}})
+            except ValidationError as exc:
+                err, node, where = exc.errors(include_url=False)[0], table, [key]
+                for part in err["loc"]:  # the part of the location that is in the file (no union tags)
+                    if not (
+                        isinstance(node, dict) and part in node or isinstance(node, list) and part in range(len(node))
+                    ):
+                        break
+                    node = node[part]
+                    where.append(str(part))
+                fail(source, ".".join(where), f"is not a policy setting: {err['msg'][0].lower()}{err['msg'][1:]}")
+            presets[pname] = (source, table)
+
+    def resolve(name: str, chain: tuple[str, ...]) -> dict:
+        source, table = presets[name]
+        if name in chain:
+            fail(source, f"presets.{name}.preset", f"closes a cycle of presets ({' -> '.join((*chain, name))})")
+        own = {k: v for k, v in table.items() if k != "preset"}
+        if "preset" not in table:
+            return own
+        parent = table["preset"]
+        if parent not in presets:
+            fail(source, f"presets.{name}.preset", f"names an unknown preset {parent!r}; known: {', '.join(presets)}")
+        return merge(resolve(parent, (*chain, name)), own)
+
+    resolved = {name: resolve(name, ()) for name in presets}  # every preset checked, used or not
+    experiments = data.get("experiments")
+    for ename, exp in experiments.items() if isinstance(experiments, dict) else ():
+        policies = exp.get("policies") if isinstance(exp, dict) else None
+        for pname, policy in policies.items() if isinstance(policies, dict) else ():
+            if not isinstance(policy, dict) or "preset" not in policy:
+                continue
+            key, name = f"experiments.{ename}.policies.{pname}.preset", policy.pop("preset")
+            if not isinstance(name, str):
+                fail(path, key, f"needs the name of a preset, not {name!r}")
+            if not files:
+                fail(path, key, f'names a preset {name!r}, but the file extends no preset file (extends = "FILE")')
+            if name not in presets:
+                known = ", ".join(presets) or "none"
+                fail(path, key, f"names an unknown preset {name!r}; those of {', '.join(files)} are {known}")
+            policies[pname] = merge(resolved[name], policy)
+    return data
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+    """Read and validate a scenario file (its presets applied)."""
     path = Path(path)
     if not path.is_file():
         raise NavtacticError(f"scenario file {path} does not exist.")
@@ -470,4 +578,4 @@ def load_scenario(path: str | Path) -> Scenario:
         raise NavtacticError(f"{path} is not a text file.") from None
     except tomllib.TOMLDecodeError as exc:
         raise NavtacticError(f"{path} is not valid TOML: {str(exc).rstrip('.')}.") from None
-    return parse_scenario(data, path)
+    return parse_scenario(apply_presets(data, path), path)

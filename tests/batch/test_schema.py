@@ -193,6 +193,115 @@ def test_file_errors_name_the_file(tmp_path):
         load_scenario(broken)
 
 
+# -- presets: policy settings shared through `extends` ----------------------------------------------------
+PRESETS = """
+[presets.base]
+budget = 7
+options = { hidden = [8], lr = 0.001 }
+neat = { "A.x" = 1, "A.y" = 2 }
+
+[presets.child]
+preset = "base"
+options = { lr = 0.002 }
+neat = { "A.y" = 3 }
+"""
+USES = """
+name = "p"
+extends = "presets/p.toml"
+[experiments.g]
+level = "grid"
+seeds = [0]
+[experiments.g.policies.own]
+algo = "neat"
+preset = "child"
+options = { hidden = [16] }
+neat = { "A.z" = 4 }
+[experiments.g.policies.plain]
+algo = "neat"
+preset = "base"
+"""
+
+
+def write_presets(tmp_path: Path, scenario: str = USES, presets: str = PRESETS, name: str = "p.toml") -> Path:
+    (tmp_path / "presets").mkdir(exist_ok=True)
+    (tmp_path / "presets" / name).write_text(presets, encoding="utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text(scenario, encoding="utf-8")
+    return path
+
+
+def test_a_policy_is_its_preset_deep_merged_with_its_own_keys(tmp_path):
+    s = load_scenario(write_presets(tmp_path))
+    own, plain = s.experiments["g"].policies["own"], s.experiments["g"].policies["plain"]
+    assert own.budget == 7  # from base, through child
+    assert own.options == {"hidden": [16], "lr": 0.002}  # the policy's value wins, tables merge key by key
+    assert own.neat == {"A.x": 1, "A.y": 3, "A.z": 4}
+    assert (plain.budget, plain.options, plain.neat) == (7, {"hidden": [8], "lr": 0.001}, {"A.x": 1, "A.y": 2})
+    (tmp_path / "more.toml").write_text("[presets.other]\nbudget = 9\n", encoding="utf-8")
+    listed = USES.replace('extends = "presets/p.toml"', 'extends = ["presets/p.toml", "more.toml"]')
+    listed = listed.replace('preset = "base"', 'preset = "other"')
+    assert load_scenario(write_presets(tmp_path, listed)).experiments["g"].policies["plain"].budget == 9
+    (tmp_path / "more.toml").write_text("[presets.base]\nbudget = 9\n", encoding="utf-8")
+    with pytest.raises(NavtacticError, match=r"more.toml: key 'presets.base' is also a preset of .*p.toml\.$"):
+        load_scenario(write_presets(tmp_path, listed))
+
+
+@pytest.mark.parametrize(
+    ("scenario", "presets", "where", "words"),
+    [
+        (USES.replace("p.toml", "gone.toml"), PRESETS, "s.toml", ["'extends'", "gone.toml", "not a file"]),
+        (USES, "[presets.base\n", "s.toml", ["'extends'", "p.toml", "not valid TOML"]),
+        (USES.replace('"presets/p.toml"', "3"), PRESETS, "s.toml", ["'extends'", "not 3"]),
+        (USES.replace('"presets/p.toml"', '["presets/p.toml", 3]'), PRESETS, "s.toml", ["'extends'", "3"]),
+        (USES.replace('preset = "child"', 'preset = "nephew"'), PRESETS, "s.toml", ["policies.own.preset", "nephew"]),
+        (USES.replace('preset = "child"', "preset = 1"), PRESETS, "s.toml", ["policies.own.preset", "needs the name"]),
+        (
+            USES.replace('extends = "presets/p.toml"\n', ""),
+            PRESETS,
+            "s.toml",
+            ["experiments.g.policies.own.preset", "extends no preset file"],
+        ),
+        (USES, PRESETS.replace('preset = "base"', 'preset = "child"'), "p.toml", ["presets.child.preset", "cycle"]),
+        (USES, PRESETS + '[presets.base2]\npreset = "uncle"\n', "p.toml", ["presets.base2.preset", "uncle"]),
+        (USES, PRESETS.replace('preset = "base"', "preset = 2"), "p.toml", ["presets.child.preset", "needs the name"]),
+        (USES, PRESETS.replace("budget = 7", "budgett = 7"), "p.toml", ["presets.base.budgett", "not a key"]),
+        (USES, PRESETS.replace("budget = 7", 'budget = "many"'), "p.toml", ["presets.base.budget", "integer"]),
+        (USES, PRESETS.replace('"A.x" = 1', '"A.x" = [1]'), "p.toml", ["presets.base.neat.A.x"]),
+        (USES, 'name = "x"\n' + PRESETS, "p.toml", ["'name'", "preset file"]),
+        (USES, "presets = 3\n", "p.toml", ["'presets'", "table"]),
+        (USES, "[presets]\nbase = 3\n", "p.toml", ["'presets.base'", "table"]),
+    ],
+)
+def test_bad_presets_are_one_sentence_naming_file_and_key(tmp_path, scenario, presets, where, words):
+    with pytest.raises(NavtacticError) as info:
+        load_scenario(write_presets(tmp_path, scenario, presets))
+    message = str(info.value)
+    assert message.split(": key ", 1)[0].endswith(where) and message.endswith(".") and "\n" not in message, message
+    for w in words:
+        assert w.lower() in message.lower(), (w, message)
+
+
+def test_a_bad_preset_stops_the_run_before_anything_is_written(tmp_path):
+    from tests.conftest import assert_clean_error, run_cli
+
+    path = write_presets(tmp_path, USES.replace('preset = "child"', 'preset = "nephew"'))
+    out = tmp_path / "out"
+    assert_clean_error(run_cli("run", path, "--out", out), 2, "s.toml", "policies.own.preset", "nephew")
+    assert not out.exists()
+
+
+def test_thesis_sweeps_table_4_16_keeps_the_cells_of_its_committed_batch_record():
+    import json
+
+    from navtactic.batch.runner import load_cells, preflight
+
+    scenarios, cells = load_cells([ROOT / "scenarios" / "thesis-sweeps.toml"])
+    cells = preflight(scenarios, [c for c in cells if c.experiment == "table-4-16"])
+    record = json.loads((ROOT / "results/thesis-sweeps-table-4-16/batch/batch.json").read_text(encoding="utf-8"))
+    keys = ("experiment", "policy", "params", "seed", "train_key", "key")
+    assert [{k: c.to_dict()[k] for k in keys} for c in cells] == [{k: c[k] for k in keys} for c in record["cells"]]
+
+
 def test_range_includes_its_stop_and_keeps_whole_numbers():
     assert Range(start=1, stop=3, step=1).values() == [1, 2, 3]
     assert Range(start=0.01, stop=0.03, step=0.01).values() == [0.01, 0.02, 0.03]
