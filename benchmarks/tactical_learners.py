@@ -1,119 +1,48 @@
-"""Every tactical learner and baseline on highway-fast and on the corridor (the A10KW route), on the same
-evaluation seeds; writes results/tactical-learners.md and .json.
+"""Every tactical learner and baseline on highway-fast, on the batched simulator and on the corridor (the A10KW
+route), on the same evaluation seeds; writes results/tactical-learners.md and .json.
 
-Run from the project root:
+The runs are the cells of ``scenarios/tactical-learners.toml``, run (or reused) by the batch runner: each
+policy trained once per seed, then driven on stock highway-env (experiment ``highway-fast``), on the batched
+simulator (``batched``) and on the corridor (``corridor``), its own experiment's and the others' through
+``trained_in``; baselines drive the same episodes. This script gathers the figures from the batch folder (the
+cells' evaluation rows, the policies' sidecars: training steps and seconds) into the JSON and renders the
+report from it. Run from the project root:
 
-    python benchmarks/tactical_learners.py                  # trains what is missing, evaluates, reports
-    python benchmarks/tactical_learners.py --parallel 1     # one run at a time
-    python benchmarks/tactical_learners.py --report-only    # rebuild the .md from the JSON
-    python benchmarks/tactical_learners.py --only neat-ep32   # these groups only; the JSON keeps the rest
+    python benchmarks/tactical_learners.py --workers 2        # into runs/tactical-learners, then the report
+    python benchmarks/tactical_learners.py --only corridor    # one experiment: tactical-learners-corridor.md
+    python benchmarks/tactical_learners.py --report-only      # rebuild the .md from the JSON
 
-Each run is `navtactic tactical train` in its own process (``--parallel`` at a time, one core each),
-into ``--work``/<run>; a finished run (its ``policy.json`` exists) is kept, a run with a checkpoint is
-resumed, anything else starts afresh, so the command can be stopped and started again. Every policy
-is then evaluated with `navtactic tactical eval` on the same ``--episodes`` evaluation seeds (disjoint
-from every training seed); baselines drive the same episodes. On the corridor every policy drives the
-same ``--corridor-episodes``: those trained there, and those trained on highway-fast as they are.
-Every figure in the report comes from the JSON this command wrote.
+The batch runner keeps what is done: stopped and started again, the command trains and evaluates only what is
+missing (a training resumes from its checkpoint). ``--only EXPERIMENT`` runs that experiment's cells, which
+train the policies it drives from the other experiments (``trained_in``), into a folder of its own.
 
-The same runs are ``scenarios/tactical-learners.toml`` for the batch runner (``navtactic run
-scenarios/tactical-learners.toml --workers 2``), which will replace this script once its summary is committed.
+Every figure in the report comes from the JSON this command wrote (the committed one was measured by this
+script's earlier form, which trained and evaluated the same runs with ``navtactic tactical train`` and
+``eval``; its report says so).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from navtactic.artifacts import atomic_write_json, atomic_write_text
+from navtactic.batch.runner import machine, read_batch, read_cell, run_batch
+from navtactic.errors import NavtacticError
+from navtactic.highway.evaluation import Episode, summarise
 from navtactic.highway.evaluation import format_interval as interval
 from navtactic.stats import format_mean_std
 
+SCENARIO = Path("scenarios/tactical-learners.toml")
+STOCK, BATCHED, CORRIDOR = "highway-fast", "batched", "corridor"
+"""The scenario's experiments: where a policy drives (stock highway-env, the batched simulator, the corridor)."""
+EVALUATIONS = {STOCK: "evaluation", BATCHED: "batched_evaluation", CORRIDOR: "corridor_evaluation"}
 ENV = "highway-fast"
-NEAT_BATCHED = {"episodes": 16, "validation_episodes": 100, "neat_set": ["NEAT.pop_size=100"]}
-"""NEAT on the batched simulator: 16 episodes a genome and 100 to judge each generation's best (each
-costs a second at most there), a population of 100."""
-RUNS = [
-    *[{"name": f"sac-s{s}", "algo": "sac", "seed": s, "minutes": 30} for s in range(3)],
-    # a longer horizon: γ = 0.99 a step (0.95 a second) instead of 0.8 a second
-    {"name": "sac-gamma99-s0", "algo": "sac", "seed": 0, "minutes": 30, "set": {"gamma": 0.99}},
-    *[{"name": f"dqn-s{s}", "algo": "dqn", "seed": s, "minutes": 10} for s in range(3)],
-    *[{"name": f"neat-s{s}", "algo": "neat", "seed": s, "minutes": 10} for s in range(3)],
-    {"name": "td3-s0", "algo": "td3", "seed": 0, "minutes": 10},
-    {"name": "ppo-s0", "algo": "ppo", "seed": 0, "minutes": 10},
-    # highway-env's scripts/sb3_highway_dqn.py as it is (1 Hz, γ = 0.8, 20,000 steps), in our scenario
-    {"name": "dqn-meta-s0", "algo": "dqn-meta", "seed": 0},
-    # on the corridor itself: the default route, 2.75 km of the A10 ring
-    *[{"name": f"sac-corridor-s{s}", "algo": "sac", "seed": s, "minutes": 30, "env": "corridor"} for s in range(3)],
-    # NEAT trained on the batched simulator (issue 10): a generation's episodes at once, highway-env's dynamics
-    *[
-        {"name": f"neat-batched-s{s}", "algo": "neat", "seed": s, "minutes": 30, "sim": "batched", "set": NEAT_BATCHED}
-        for s in range(3)
-    ],
-    # SAC on the batched simulator: 16 roads at once, 16 gradient steps per batch of 16 transitions (as many
-    # updates per transition as sac-s*); the clock stops it, so the step budget is only a cap
-    *[
-        {
-            "name": f"sac-batched-s{s}",
-            "algo": "sac",
-            "seed": s,
-            "minutes": 30,
-            "steps": 3_000_000,
-            "sim": "batched",
-            "set": {"n_envs": 16, "gradient_steps": 16},
-        }
-        for s in range(3)
-    ],
-    # DQN on the batched simulator: 16 roads at once, 16 gradient steps per batch (as many updates per transition
-    # as dqn-s* and dqn-meta-s0), the same budgets
-    *[
-        {
-            "name": f"dqn-batched-s{s}",
-            "algo": "dqn",
-            "seed": s,
-            "minutes": 10,
-            "sim": "batched",
-            "set": {"n_envs": 16, "gradient_steps": 16},
-        }
-        for s in range(3)
-    ],
-    {
-        "name": "dqn-meta-batched-s0",
-        "algo": "dqn-meta",
-        "seed": 0,
-        "sim": "batched",
-        "set": {"n_envs": 16, "gradient_steps": 16},
-    },
-    # NEAT on the batched simulator with twice as many episodes a genome: a less noisy fitness, fewer generations
-    # (a screen on one seed: it drove as neat-batched does, so seeds 1 and 2 were not trained)
-    {
-        "name": "neat-ep32-s0",
-        "algo": "neat",
-        "seed": 0,
-        "minutes": 30,
-        "sim": "batched",
-        "set": {**NEAT_BATCHED, "episodes": 32},
-    },
-    # the fitness weighs the drive's progress twice (penalties as they are): more speed for more risk (a screen)
-    {
-        "name": "neat-pw2-s0",
-        "algo": "neat",
-        "seed": 0,
-        "minutes": 30,
-        "sim": "batched",
-        "set": {**NEAT_BATCHED, "progress_weight": 2.0},
-    },
-]
-CORRIDOR = "corridor"
-BASELINES = ("idm", "lane")
 LABELS = {
     "sac": "SAC",
     "sac-gamma99": "SAC, γ = 0.99 a step",
@@ -134,176 +63,108 @@ LABELS = {
 }
 
 
-def navtactic(*args: str) -> list[str]:
-    return [sys.executable, "-m", "navtactic", *map(str, args)]
-
-
-def train_command(run: dict, out: Path, resume: bool) -> list[str]:
-    args = [
-        "tactical",
-        "train",
-        "--algo",
-        run["algo"],
-        "--env",
-        run.get("env", ENV),
-        "--seed",
-        run["seed"],
-        "--out",
-        out,
-        "--no-progress",
-        "--json",
-    ]
-    if "minutes" in run:
-        args += ["--minutes", run["minutes"]]
-    if "steps" in run:
-        args += ["--steps", run["steps"]]
-    if "sim" in run:
-        args += ["--sim", run["sim"]]
-    for key, value in run.get("set", {}).items():
-        args += ["--set", f"{key}={json.dumps(value)}"]
-    for key, value in run.get("env_set", {}).items():
-        args += ["--env-set", f"{key}={json.dumps(value)}"]
-    return navtactic(*args, *(["--resume"] if resume else []))
-
-
-def resumable(out: Path) -> bool:
-    return (out / "checkpoint" / "checkpoint.json").is_file() or (out / "checkpoint.json").is_file()
-
-
-def claim(lock: Path) -> bool:
-    """Take ``lock`` for this process unless a live process holds it (two benchmark commands on one
-    work folder share the runs out); a lock of a process that has ended is taken over."""
-    try:
-        holder = int(lock.read_text().strip())
-        os.kill(holder, 0)
-        return holder == os.getpid()
-    except (OSError, ValueError):
-        pass
-    lock.write_text(str(os.getpid()))
-    return True
-
-
-def run_pool(commands: list[tuple[str, list[str], Path]], parallel: int) -> None:
-    """Run ``(name, command, log)`` entries, ``parallel`` at a time, each under its lock (entries another
-    live process holds are left to it); a failure stops the benchmark."""
-    waiting, running = list(commands), []
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    while waiting or running:
-        while waiting and len(running) < parallel:
-            name, command, log = waiting.pop(0)
-            if not claim(log.with_suffix(".lock")):
-                print(f"  {name} runs in another process", flush=True)
-                continue
-            print(f"  start {name}", flush=True)
-            running.append(
-                (
-                    name,
-                    subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env),
-                    log,
-                    time.perf_counter(),
-                )
-            )
-        time.sleep(2)
-        for entry in list(running):
-            name, proc, log, started = entry
-            if proc.poll() is None:
-                continue
-            running.remove(entry)
-            log.with_suffix(".lock").unlink(missing_ok=True)
-            if proc.returncode != 0:
-                tail = log.read_text(encoding="utf-8", errors="replace").strip().splitlines()[-1:]
-                for _, other, _, _ in running:
-                    other.terminate()
-                raise SystemExit(f"{name} failed ({tail[0] if tail else 'no output'}); see {log}.")
-            print(f"  done  {name} ({time.perf_counter() - started:.0f} s)", flush=True)
-
-
-def measure(args, runs: list[dict], baselines: tuple[str, ...]) -> dict:
-    work = Path(args.work)
-    work.mkdir(parents=True, exist_ok=True)
-    training = []
-    for run in runs:
-        out = work / run["name"]
-        if (out / "policy.json").is_file():
-            continue
-        resume = resumable(out)
-        if out.exists() and not resume:
-            import shutil
-
-            shutil.rmtree(out)
-        training.append((run["name"], train_command(run, out, resume), work / f"{run['name']}.train.log"))
-    print(f"training {len(training)} of {len(runs)} runs ...", flush=True)
-    run_pool(training, args.parallel)
-    unfinished = [r["name"] for r in runs if not (work / r["name"] / "policy.json").is_file()]
-    if unfinished:
-        raise SystemExit(f"{', '.join(unfinished)} still train in another process; run this command again after.")
-    evaluations, targets = [], {}
-    on_highway = [r["name"] for r in runs if r.get("env", ENV) == ENV]
-    for env, names, episodes, tag in (
-        (ENV, on_highway, args.episodes, "eval"),
-        (CORRIDOR, [r["name"] for r in runs], args.corridor_episodes, "corridor"),
-        (ENV, on_highway, args.episodes, "batched"),
-    ):
-        for name in names + ([] if tag == "batched" else list(baselines)):  # the drivers read highway-env's road
-            target = work / f"{name}.{tag}-{episodes}.json"
-            targets[(tag, name)] = target
-            if target.is_file():
-                continue
-            what = ["--baseline", name] if name in BASELINES else [work / name]
-            sim = ["--sim", "batched"] if tag == "batched" else []
-            evaluations.append(
-                (
-                    f"{name} on {env} ({tag})",
-                    [*navtactic("tactical", "eval", *what, "--env", env, "--episodes", episodes, *sim, "--json")],
-                    work / f"{name}.{tag}.log",
-                )
-            )
-    print(f"{len(evaluations)} evaluations ...", flush=True)
-    run_pool(evaluations, args.parallel)
-    out = {
-        "command": " ".join(["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]),
-        "env": ENV,
-        "episodes": args.episodes,
-        "corridor_episodes": args.corridor_episodes,
-        "runs": [],
-        "baselines": {},
-        "corridor_baselines": {},
-        "environment": {
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-            "loadavg_1min_end": round(os.getloadavg()[0], 2),
-        },
+# -- the figures of a batch folder ----------------------------------------------------------------
+def cell_summary(out: Path, cell: dict) -> dict:
+    """One cell's evaluation as `navtactic tactical eval --json` gives it: the means over its episode rows
+    with their 95% intervals, and the wall time of the evaluation."""
+    data = read_cell(out, cell["key"])
+    if data is None:
+        where = f"{cell['experiment']}/{cell['policy']}" + ("" if cell["seed"] is None else f" seed {cell['seed']}")
+        raise NavtacticError(f"{out} holds no finished cell {cell['key']} ({where}); run the batch again.")
+    fields = set(Episode.__dataclass_fields__)
+    episodes = [Episode(**{k: v for k, v in row.items() if k in fields}) for row in data["rows"]]
+    task = cell["evaluation"].get("env") or cell["evaluation"].get("baseline") or cell["train"]
+    return {
+        "env": task["scenario"],
+        "simulator": task["simulator"],
+        **summarise(episodes),
+        "eval_seconds": data["seconds"]["eval"],
     }
-    for (tag, name), target in targets.items():
-        if not target.is_file():  # the evaluation's JSON line is the last line of its log
-            log = work / f"{name}.{tag}.log"
-            lines = log.read_text(encoding="utf-8").strip().splitlines()
-            try:
-                json.loads(lines[-1])
-            except (IndexError, json.JSONDecodeError):
-                raise SystemExit(f"{name} is still evaluated elsewhere; run this command again after.") from None
-            atomic_write_text(target, lines[-1] + "\n")
 
-    def evaluation(tag: str, name: str) -> dict | None:
-        target = targets.get((tag, name))
-        return json.loads(target.read_text(encoding="utf-8")) | {"policy": name} if target else None
 
-    for run in runs:
-        sidecar = json.loads((work / run["name"] / "policy.json").read_text(encoding="utf-8"))
-        out["runs"].append(
-            {
-                **run,
-                "train_seconds": sidecar["train_seconds"],
-                "train_steps": sidecar["train_steps"],
-                "evaluation": evaluation("eval", run["name"]),
-                "corridor_evaluation": evaluation("corridor", run["name"]),
-                "batched_evaluation": evaluation("batched", run["name"]),
-            }
-        )
-    for name in baselines:
-        out["baselines"][name] = evaluation("eval", name)
-        out["corridor_baselines"][name] = evaluation("corridor", name)
-    return out
+def group_name(experiments: dict, experiment: str, policy: str) -> str:
+    """The runs of one trained policy: the name the highway-fast experiment gives the policy that drives it
+    there (``sac``, ``sac-batched``, ``neat-ep32``), else POLICY-EXPERIMENT (``sac-corridor``)."""
+    for name, p in experiments.get(STOCK, {}).get("policies", {}).items():
+        source = p.get("trained_in") or {"experiment": STOCK, "policy": name}
+        if (source["experiment"], source["policy"]) == (experiment, policy):
+            return name
+    return f"{policy}-{experiment}"
+
+
+def gather(out: Path, command: list[str]) -> dict:
+    """The report's JSON from the batch folder ``out`` of the scenario: one run per trained policy (its
+    sidecar's training steps and seconds, its evaluation in each experiment that drives it), the baselines."""
+    record = read_batch(out)
+    experiments = next(iter(record["scenarios"].values()))["scenario"]["experiments"]
+    runs: dict[str, dict] = {}  # by training key, in the order of the cells that train them
+    baselines: dict[str, dict] = {STOCK: {}, CORRIDOR: {}}
+    for cell in record["cells"]:
+        if cell["train"] is None:
+            if cell["experiment"] in baselines:
+                baselines[cell["experiment"]][cell["policy"]] = cell_summary(out, cell) | {"policy": cell["policy"]}
+            continue
+        run = runs.setdefault(cell["train_key"], {"cells": []})
+        run["cells"].append(cell)
+        if "env" not in cell["evaluation"]:  # the cell that trains it, in its own experiment
+            run["trained"] = cell
+    rows = []
+    for train_key, run in runs.items():
+        trained = run.get("trained") or run["cells"][0]
+        t = trained["train"]
+        source = experiments.get(trained["experiment"], {}).get("policies", {}).get(trained["policy"], {})
+        if "trained_in" in source and source["trained_in"]:  # trained in an experiment this run left out
+            trained = {**trained, **source["trained_in"]}
+        group = group_name(experiments, trained["experiment"], trained["policy"])
+        sidecar = json.loads((out / "policies" / train_key / "policy.json").read_text(encoding="utf-8"))
+        options = dict(t["options"])
+        minutes = options.pop("minutes", None)
+        row = {
+            "name": f"{group}-s{trained['seed']}",
+            "algo": trained["algo"],
+            "seed": trained["seed"],
+            **({"minutes": minutes} if minutes is not None else {}),
+            **({"set": options} if options else {}),
+            **({"steps": t["steps"]} if t["steps"] is not None else {}),
+            **({"sim": "batched"} if t["simulator"] == "batched" else {}),
+            **({"env": CORRIDOR} if t["scenario"] == "corridor" else {}),
+            "experiment": trained["experiment"],
+            "policy": trained["policy"],
+            "train_key": train_key,
+            "train_seconds": sidecar["train_seconds"],
+            "train_steps": sidecar["train_steps"],
+            "steps_per_second": round(sidecar["train_steps"] / sidecar["train_seconds"], 1)
+            if sidecar["train_seconds"]
+            else None,
+        }
+        for experiment, field in EVALUATIONS.items():
+            there = [c for c in run["cells"] if c["experiment"] == experiment]
+            row[field] = cell_summary(out, there[0]) | {"policy": row["name"]} if there else None
+        rows.append(row)
+
+    def episodes(experiment: str) -> int | None:  # the scenario's, whether or not --only ran the experiment
+        return experiments.get(experiment, {}).get("eval", {}).get("episodes")
+
+    return {
+        "command": " ".join(command),
+        "scenario": next(iter(record["scenarios"].values()))["file"],
+        "batch": str(out),
+        "only": record.get("only"),
+        "env": experiments.get(STOCK, {}).get("env", {}).get("scenario", ENV),
+        "episodes": episodes(STOCK),
+        "corridor_episodes": episodes(CORRIDOR),
+        "runs": rows,
+        "baselines": baselines[STOCK],
+        "corridor_baselines": baselines[CORRIDOR],
+        "environment": {**machine(), "python": platform.python_version()},
+    }
+
+
+def measure(only: list[str] | None, workers: int, scenario: Path = SCENARIO, out: Path | None = None) -> dict:
+    """Run (or reuse) the scenario's cells, ``only`` those experiments if given, and gather the report's JSON."""
+    command = ["python", "benchmarks/tactical_learners.py", *sys.argv[1:]]
+    result = run_batch([scenario], out=out, workers=workers, only=only, command=command)
+    return gather(Path(result["out"]), command)
 
 
 FIGURES = (
@@ -325,15 +186,29 @@ def report(d: dict) -> str:
     for run in d["runs"]:
         if run.get("evaluation"):
             groups.setdefault(group_of(run), []).append(run)
+    if "batch" in d:  # gathered from a batch folder of the scenario
+        measured = (
+            f"Measured by `{d['command']}`, which ran the cells of `{d['scenario']}` through the batch runner "
+            f"into `{d['batch']}`; every figure below is computed from "
+            f"`{d.get('json', 'results/tactical-learners.json')}`, which that command "
+            "gathered there from the cells' evaluation rows and the policies' sidecars. Machine: "
+            f"{d['environment'].get('cpu', 'processor not recorded')}, {d['environment']['cpus']} CPUs, Python "
+            f"{d['environment']['python']}. A run's budget is wall time on one core, so its steps show how far it "
+            "got."
+        )
+    else:  # measured by this script's earlier form, which ran `navtactic tactical train` and `eval` itself
+        measured = (
+            f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
+            "is computed from `results/tactical-learners.json`, "
+            f"which {'those commands' if len(d.get('commands', [])) > 1 else 'that command'} wrote. "
+            f"Machine: {d['environment']['cpus']} CPUs, Python "
+            f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
+            "benchmarks: a run's budget is wall time, so its steps show how far it got."
+        )
     lines = [
         "# Tactical learners on highway-fast and the corridor",
         "",
-        f"Measured by {', '.join(f'`{c}`' for c in d.get('commands', [d['command']]))}; every figure below "
-        "is computed from `results/tactical-learners.json`, "
-        f"which {'those commands' if len(d.get('commands', [])) > 1 else 'that command'} wrote. "
-        f"Machine: {d['environment']['cpus']} CPUs, Python "
-        f"{d['environment']['python']}. Runs trained two at a time, at times beside evaluations and other "
-        "benchmarks: a run's budget is wall time, so its steps show how far it got.",
+        measured,
         "",
         f"The scenario is `{d['env']}` as `results/tactical.md` describes it (continuous actions at 5 Hz, the "
         "tactical reward, a quarter of the traffic starting behind the ego). Every policy drove the same "
@@ -367,7 +242,8 @@ def report(d: dict) -> str:
         "## Per run",
         "",
         "Each run's evaluation on stock highway-env and the same episodes on the batched simulator "
-        "(`tactical eval --sim batched`), with the wall time of each evaluation where it was recorded.",
+        + ("(experiment `batched`)" if "batch" in d else "(`tactical eval --sim batched`)")
+        + ", with the wall time of each evaluation where it was recorded.",
         "",
         "| run | training time | steps | collision rate | off-road rate | mean speed m/s | return | "
         "collision rate, batched simulator | mean speed, batched | evaluation s: stock / batched |",
@@ -510,41 +386,29 @@ def corridor_report(d: dict) -> list[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", default="runs/tactical", help="Folder for the runs (kept between calls).")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--corridor-episodes", type=int, default=20)
-    parser.add_argument("--parallel", type=int, default=2)
-    parser.add_argument("--out", default="results")
-    parser.add_argument("--report-only", action="store_true")
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--workers", type=int, default=2, help="cells side by side, one core each")
     parser.add_argument(
         "--only",
         action="append",
-        metavar="GROUP",
-        help="Train and evaluate only these groups of runs (a run's name without -sN); the other "
-        "runs and the baselines keep their figures in the JSON.",
+        metavar="EXPERIMENT",
+        help="run only these experiments of the scenario (highway-fast, batched, corridor); the report is then "
+        "tactical-learners-EXPERIMENT.md and .json",
     )
+    parser.add_argument("--results", type=Path, default=Path("results"))
+    parser.add_argument("--report-only", action="store_true", help="rebuild the report from the JSON, run nothing")
     args = parser.parse_args()
-    out = Path(args.out)
-    if args.report_only:
-        data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
-    elif args.only:
-        unknown = sorted(set(args.only) - {group_of(r) for r in RUNS})
-        if unknown:
-            raise SystemExit(
-                f"no runs in group {', '.join(unknown)}; groups: {', '.join(sorted({group_of(r) for r in RUNS}))}."
-            )
-        fresh = measure(args, [r for r in RUNS if group_of(r) in args.only], ())
-        data = json.loads((out / "tactical-learners.json").read_text(encoding="utf-8"))
-        done = {r["name"]: r for r in data["runs"]} | {r["name"]: r for r in fresh["runs"]}
-        data["runs"] = [done[r["name"]] for r in RUNS if r["name"] in done]
-        data["commands"] = sorted(set(data.get("commands", [data["command"]])) | {fresh["command"]})
-        atomic_write_json(out / "tactical-learners.json", data)
-    else:
-        data = measure(args, RUNS, BASELINES)
-        atomic_write_json(out / "tactical-learners.json", data)
-    atomic_write_text(out / "tactical-learners.md", report(data))
-    print(f"wrote {out / 'tactical-learners.md'}")
+    stem = "tactical-learners" + "".join(f"-{e}" for e in sorted(set(args.only or ())))
+    md, js = args.results / f"{stem}.md", args.results / f"{stem}.json"
+    try:
+        data = json.loads(js.read_text(encoding="utf-8")) if args.report_only else measure(args.only, args.workers)
+    except NavtacticError as exc:
+        sys.exit(f"error: {exc}")
+    if not args.report_only:
+        data["json"] = js.as_posix()
+        atomic_write_json(js, data)
+    atomic_write_text(md, report(data))
+    print(f"wrote {md}")
 
 
 if __name__ == "__main__":
