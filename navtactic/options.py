@@ -14,7 +14,7 @@ asked for (``updates = 8000.0`` is 8000).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, ClassVar
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, PlainValidator, ValidationError
 
@@ -51,8 +51,9 @@ def _in_range(value: float, least: float | None, most: float | None, above: floa
         raise ValueError(f"must be {_range_text(least, most, above, below)}, not {value!r}")
 
 
-def whole(least: int | None = None, most: int | None = None, optional: bool = False) -> Any:
-    """A whole number (a float with a whole value is taken as that int), within the bounds."""
+def whole(least: int | None = None, most: int | None = None, optional: bool = False) -> PlainValidator:
+    """A whole number (a float with a whole value is taken as that int), within the bounds:
+    ``Annotated[int, whole(least=1)]``."""
 
     def check(value: Any) -> int | None:
         if value is None and optional:
@@ -64,7 +65,7 @@ def whole(least: int | None = None, most: int | None = None, optional: bool = Fa
         _in_range(value, least, most, None, None)
         return int(value)
 
-    return Annotated[int | None if optional else int, PlainValidator(check)]
+    return PlainValidator(check)
 
 
 def number(
@@ -84,15 +85,11 @@ def number(
         _in_range(value, least, most, above, below)
         return value
 
-    return Annotated[int | float | None if optional else int | float, PlainValidator(check)]
+    return PlainValidator(check)
 
 
-class Choices(tuple):
-    """The values a word option takes (in its type's metadata, for help texts)."""
-
-
-def word(*choices: str, optional: bool = False) -> Any:
-    """One of ``choices`` (any text when none are given)."""
+def word(*choices: str, optional: bool = False) -> PlainValidator:
+    """One of ``choices`` (any text when none are given): ``Annotated[str, word("a", "b")]``."""
 
     def check(value: Any) -> str | None:
         if value is None and optional:
@@ -103,27 +100,31 @@ def word(*choices: str, optional: bool = False) -> Any:
             raise ValueError(f"takes one of {', '.join(choices)}, not {value!r}")
         return value
 
-    return Annotated[str | None if optional else str, PlainValidator(check), Choices(choices)]
+    check.choices = choices  # type: ignore[attr-defined]  # read by choices()
+    return PlainValidator(check)
 
 
 def choices(model: type[Options], key: str) -> tuple[str, ...]:
     """The values the word option ``key`` of ``model`` takes (empty: any word, or not a word option)."""
-    return next((m for m in model.model_fields[key].metadata if isinstance(m, Choices)), ())
+    for m in model.model_fields[key].metadata:
+        if isinstance(m, PlainValidator) and hasattr(m.func, "choices"):
+            return tuple(m.func.choices)
+    return ()
 
 
-def flag() -> Any:
-    """true or false."""
+def flag() -> PlainValidator:
+    """true or false: ``Annotated[bool, flag()]``."""
 
     def check(value: Any) -> bool:
         if not isinstance(value, bool):
             raise _bad("true or false", value)
         return value
 
-    return Annotated[bool, PlainValidator(check)]
+    return PlainValidator(check)
 
 
-def sizes() -> Any:
-    """A non-empty list of positive whole numbers (layer sizes)."""
+def sizes() -> PlainValidator:
+    """A non-empty list of positive whole numbers (layer sizes): ``Annotated[list[int], sizes()]``."""
 
     def check(value: Any) -> list[int]:
         if (
@@ -134,11 +135,11 @@ def sizes() -> Any:
             raise _bad("a list of positive whole numbers", value)
         return list(value)
 
-    return Annotated[list[int], PlainValidator(check)]
+    return PlainValidator(check)
 
 
-def texts(optional: bool = True) -> Any:
-    """A list of texts (``Section.key=value`` settings), or None."""
+def texts(optional: bool = True) -> PlainValidator:
+    """A list of texts (``Section.key=value`` settings), or None: ``Annotated[list[str] | None, texts()]``."""
 
     def check(value: Any) -> list[str] | None:
         if value is None and optional:
@@ -147,11 +148,12 @@ def texts(optional: bool = True) -> Any:
             raise _bad("a list of texts", value)
         return list(value)
 
-    return Annotated[list[str] | None if optional else list[str], PlainValidator(check)]
+    return PlainValidator(check)
 
 
-def path_text() -> Any:
-    """A file path, kept as text (so checkpoints and sidecars stay JSON), or None."""
+def path_text() -> PlainValidator:
+    """A file path, kept as text (so checkpoints and sidecars stay JSON), or None:
+    ``Annotated[str | None, path_text()]``."""
 
     def check(value: Any) -> str | None:
         if value is None:
@@ -160,12 +162,7 @@ def path_text() -> Any:
             raise _bad("a file path", value)
         return str(value)
 
-    return Annotated[str | None, PlainValidator(check)]
-
-
-def anything() -> Any:
-    """Any value: the learner checks it itself (minutes, whose check names the caller's flag)."""
-    return Annotated[Any, PlainValidator(lambda value: value)]
+    return PlainValidator(check)
 
 
 class Options(BaseModel):

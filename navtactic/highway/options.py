@@ -10,7 +10,7 @@ scale SB3's defaults are tuned for), and 16 roads on the batched simulator (1 on
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 from navtactic.learn.neat.options import NeatOptions
 from navtactic.options import Options, number, sizes, whole
@@ -24,11 +24,11 @@ NOT_HYPER = ("actions_per_axis", "minutes")
 class SB3Options(Options):
     """What every SB3 learner takes besides its algorithm's hyperparameters."""
 
-    net_arch: sizes() = [256, 256]
-    gamma: number(least=0, most=1, optional=True) = None
-    reward_scale: number(above=0, optional=True) = None
-    n_envs: whole(least=1, optional=True) = None
-    minutes: number(above=0, optional=True) = None
+    net_arch: Annotated[list[int], sizes()] = [256, 256]
+    gamma: Annotated[int | float | None, number(least=0, most=1, optional=True)] = None
+    reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
+    n_envs: Annotated[int | None, whole(least=1, optional=True)] = None
+    minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
 
     sb3: ClassVar[str] = ""
     """The stable-baselines3 class."""
@@ -40,74 +40,74 @@ class SB3Options(Options):
 
 
 class _OffPolicy(SB3Options):
-    learning_rate: number(above=0) = 3e-4
-    buffer_size: whole(least=1) = 200_000
-    learning_starts: whole(least=0) = 1000
-    batch_size: whole(least=1) = 256
-    tau: number(above=0, most=1) = 0.005
-    train_freq: whole(least=1) = 1
-    gradient_steps: whole(least=-1) = 1
+    learning_rate: Annotated[int | float, number(above=0)] = 3e-4
+    buffer_size: Annotated[int, whole(least=1)] = 200_000
+    learning_starts: Annotated[int, whole(least=0)] = 1000
+    batch_size: Annotated[int, whole(least=1)] = 256
+    tau: Annotated[int | float, number(above=0, most=1)] = 0.005
+    train_freq: Annotated[int, whole(least=1)] = 1
+    gradient_steps: Annotated[int, whole(least=-1)] = 1
     """SB3's gradient steps after each rollout (-1: as many as the rollout's environment steps)."""
 
 
 class SacOptions(_OffPolicy):
-    net_arch: sizes() = [128, 128]
+    net_arch: Annotated[list[int], sizes()] = [128, 128]
     sb3: ClassVar[str] = "SAC"
 
 
 class Td3Options(_OffPolicy):
-    net_arch: sizes() = [128, 128]
-    action_noise_sigma: number(least=0) = 0.1
+    net_arch: Annotated[list[int], sizes()] = [128, 128]
+    action_noise_sigma: Annotated[int | float, number(least=0)] = 0.1
     sb3: ClassVar[str] = "TD3"
 
 
 class PpoOptions(SB3Options):
-    learning_rate: number(above=0) = 3e-4
-    n_steps: whole(least=1) = 1024
-    batch_size: whole(least=1) = 64
-    n_epochs: whole(least=1) = 10
-    gae_lambda: number(least=0, most=1) = 0.95
-    clip_range: number(above=0) = 0.2
-    ent_coef: number(least=0) = 0.0
+    learning_rate: Annotated[int | float, number(above=0)] = 3e-4
+    n_steps: Annotated[int, whole(least=1)] = 1024
+    batch_size: Annotated[int, whole(least=1)] = 64
+    n_epochs: Annotated[int, whole(least=1)] = 10
+    gae_lambda: Annotated[int | float, number(least=0, most=1)] = 0.95
+    clip_range: Annotated[int | float, number(above=0)] = 0.2
+    ent_coef: Annotated[int | float, number(least=0)] = 0.0
     sb3: ClassVar[str] = "PPO"
 
 
 class _Dqn(SB3Options):
-    learning_rate: number(above=0) = 5e-4
-    buffer_size: whole(least=1) = 15_000
-    batch_size: whole(least=1) = 32
-    train_freq: whole(least=1) = 1
-    gradient_steps: whole(least=-1) = 1
-    exploration_fraction: number(least=0, most=1) = 0.7
+    learning_rate: Annotated[int | float, number(above=0)] = 5e-4
+    buffer_size: Annotated[int, whole(least=1)] = 15_000
+    batch_size: Annotated[int, whole(least=1)] = 32
+    train_freq: Annotated[int, whole(least=1)] = 1
+    gradient_steps: Annotated[int, whole(least=-1)] = 1
+    exploration_fraction: Annotated[int | float, number(least=0, most=1)] = 0.7
     sb3: ClassVar[str] = "DQN"
 
 
 class DqnOptions(_Dqn):
     """The thesis's MLP-DQN on the continuous space quantized: ``actions_per_axis`` values per axis."""
 
-    learning_starts: whole(least=0) = 1000
-    target_update_interval: whole(least=1) = 250
-    actions_per_axis: whole(least=2) = 5
+    learning_starts: Annotated[int, whole(least=0)] = 1000
+    target_update_interval: Annotated[int, whole(least=1)] = 250
+    actions_per_axis: Annotated[int, whole(least=2)] = 5
 
 
 class DqnMetaOptions(_Dqn):
     """highway-env's scripts/sb3_highway_dqn.py: meta-actions at 1 Hz."""
 
-    learning_starts: whole(least=0) = 200
-    target_update_interval: whole(least=1) = 50
+    learning_starts: Annotated[int, whole(least=0)] = 200
+    target_update_interval: Annotated[int, whole(least=1)] = 50
 
 
 class HighwayNeatOptions(NeatOptions):
     """NEAT on the highway: the flattened Kinematics observation in, two tanh outputs as the action."""
 
-    generations: whole(least=1) = 1000
+    generations: Annotated[int, whole(least=1)] = 1000
     """A cap: ``minutes`` usually stops the run."""
-    workers: whole(least=1) = 1
-    episodes: whole(least=1) = 3
+    workers: Annotated[int, whole(least=1)] = 1
+    episodes: Annotated[int, whole(least=1)] = 3
     """Training episodes a genome drives each generation (the same for every genome of a generation)."""
-    validation_episodes: whole(least=1) = 10
+    validation_episodes: Annotated[int, whole(least=1)] = 10
     """Fixed episodes the generation's best is judged on."""
-    progress_weight: number(above=0) = 1.0
+    progress_weight: Annotated[int | float, number(above=0)] = 1.0
     """The progress term's weight in the fitness (the collision and off-road penalties stay)."""
 
     shipped_config: ClassVar[str] = "neat.cfg"

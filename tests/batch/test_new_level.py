@@ -30,7 +30,7 @@ class CoinEval(Settings):
 
 
 class GuessOptions(Options):
-    threshold: number(least=0, most=1) = 0.5
+    threshold: Annotated[int | float, number(least=0, most=1)] = 0.5
 
 
 class Guess:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 from navtactic.options import Options, number, path_text, texts, whole
 
@@ -10,15 +10,15 @@ from navtactic.options import Options, number, path_text, texts, whole
 class NeatOptions(Options):
     """The NEAT core's options; a task's learner adds its own fields and may change the defaults."""
 
-    generations: whole(least=1) = 100
-    minutes: number(above=0, optional=True) = None
+    generations: Annotated[int, whole(least=1)] = 100
+    minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
     """Wall time of the run [min] (None: ``generations`` alone stops it)."""
-    neat_config: path_text() = None
+    neat_config: Annotated[str | None, path_text()] = None
     """A neat-python config file instead of the learner's shipped one."""
-    weights_first: whole(least=0) = 0
-    checkpoint_every: whole(least=1) = 10
-    workers: whole(least=1) = 2
-    neat_set: texts() = None
+    weights_first: Annotated[int, whole(least=0)] = 0
+    checkpoint_every: Annotated[int, whole(least=1)] = 10
+    workers: Annotated[int, whole(least=1)] = 2
+    neat_set: Annotated[list[str] | None, texts()] = None
     """neat-python settings as ``Section.key=value`` on top of the config file."""
 
     shipped_config: ClassVar[str] = ""
