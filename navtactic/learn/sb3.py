@@ -95,8 +95,14 @@ def describe(model, algorithm: str, policy_kwargs: dict) -> dict:
 
 
 def save_policy_weights(policy, directory: Path) -> None:
-    """An SB3 policy's ``state_dict`` as ``model.pt`` in ``directory``."""
-    atomic_write(Path(directory) / WEIGHTS, lambda p: torch.save(policy.state_dict(), p))
+    """An SB3 policy's ``state_dict`` as ``model.pt`` in ``directory`` (through a file object, so the archive's
+    inner name, and so the file's bytes, do not depend on the temporary file's name)."""
+
+    def write(path: Path) -> None:
+        with open(path, "wb") as f:
+            torch.save(policy.state_dict(), f)
+
+    atomic_write(Path(directory) / WEIGHTS, write)
 
 
 def rebuild_policy(directory: Path, description: dict):
