@@ -1,4 +1,4 @@
-"""Reports of a batch folder from its stored rows only: episodes.csv, summary.csv, summary.md and PNG plots.
+"""Reports of a batch folder from its stored rows only: episodes.csv, seeds.csv, summary.csv, summary.md, PNG plots.
 
 Per policy (and swept values) every metric is first computed per training seed from that seed's
 episodes; the table gives the mean and the population standard deviation over the seeds (thesis eq.
@@ -149,6 +149,39 @@ def _round(x: float | None, digits: int = 6) -> float | None:
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), digits)
 
 
+def _values(rows: list[dict], value) -> list[float]:
+    """A metric's values over a cell's episode rows (the rows it does not count left out)."""
+    return [v for v in (value(r) for r in rows) if v is not None]
+
+
+SEED_FIELDS = ["scenario", "experiment", "level", "policy", "algo", "params", "seed", "episodes", "metric", "value"]
+
+
+def seed_rows(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
+    """One row per cell (a policy's training seed; a baseline's one cell) and metric: the mean over the cell's
+    episodes, the figure :func:`summarise` takes the mean and spread of over the seeds."""
+    out = []
+    for cell, rows in cells:
+        for name, _label, value, _pct in metrics(cell["level"]):
+            vals = _values(rows, value)
+            if vals:
+                out.append(
+                    {
+                        "scenario": cell["scenario"],
+                        "experiment": cell["experiment"],
+                        "level": cell["level"],
+                        "policy": cell["policy"],
+                        "algo": cell["algo"],
+                        "params": json.dumps(cell["params"], sort_keys=True),
+                        "seed": "" if cell["seed"] is None else cell["seed"],
+                        "episodes": len(rows),
+                        "metric": name,
+                        "value": _round(float(np.mean(vals))),
+                    }
+                )
+    return out
+
+
 def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
     """Summary rows: one per policy (and swept values) and metric, in cell order."""
     groups: dict[tuple, list[tuple[dict, list[dict]]]] = {}
@@ -160,7 +193,7 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
         for name, _label, value, _pct in metrics(first["level"]):
             per_seed, episodes = [], []
             for _cell, rows in members:
-                vals = [v for v in (value(r) for r in rows) if v is not None]
+                vals = _values(rows, value)
                 episodes.extend(vals)
                 if vals:
                     per_seed.append(float(np.mean(vals)))
@@ -239,6 +272,7 @@ def markdown(
     plots: list[str],
     training: dict[tuple, list[float]] | None = None,
     missing: int = 0,
+    seeds: list[dict] | None = None,
 ) -> str:
     """summary.md: a table per experiment, the thesis's figure beside ours, the training minutes of each
     trained policy, how the batch was made; a partial report (``missing`` cells left out) says so first."""
@@ -282,6 +316,7 @@ def markdown(
             (_label(next(iter(by_metric.values()))), (training or {}).get((scen, exp, policy, params)))
             for (policy, params), by_metric in policies.items()
         ]
+        lines += _per_seed_lines(seeds or [], scen, exp, metrics[0])
         times = [(label, m) for label, m in times if m]
         if times:
             lines += [
@@ -306,6 +341,26 @@ def markdown(
         "",
     ]
     return "\n".join(lines)
+
+
+def _per_seed_lines(seeds: list[dict], scen: str, exp: str, metric: Metric) -> list[str]:
+    """The first figure of each policy with more than one training seed, seed by seed (seeds.csv has them all)."""
+    name, label, _value, pct = metric
+    by_policy: dict[tuple, list[dict]] = {}
+    for r in seeds:
+        if (r["scenario"], r["experiment"], r["metric"]) == (scen, exp, name) and r["seed"] != "":
+            by_policy.setdefault((r["policy"], r["params"]), []).append(r)
+    parts = [
+        f"{_label(rs[0])}: " + ", ".join(f"{_fmt(r['value'], pct)} (seed {r['seed']})" for r in rs)
+        for rs in by_policy.values()
+        if len(rs) > 1
+    ]
+    if not parts:
+        return []
+    return [
+        f"{label[0].upper()}{label[1:]} per training seed (every figure in seeds.csv): " + "; ".join(parts) + ".",
+        "",
+    ]
 
 
 def _experiments(summary: list[dict]) -> list[tuple[tuple[str, str], str, list[dict], list[Metric]]]:
@@ -527,8 +582,10 @@ def build_report(out: str | Path, plots: bool = True, partial: bool = False) -> 
     atomic_write_text(out / "episodes.csv", _csv(fields, episodes))
     summary = summarise(cells)
     atomic_write_text(out / "summary.csv", _csv(SUMMARY_FIELDS, summary))
+    seeds = seed_rows(cells)
+    atomic_write_text(out / "seeds.csv", _csv(SEED_FIELDS, seeds))
     written = _plots(out, summary) + _curve_files(out, learning_curves(out, cells)) if plots else []
-    text = markdown(record, summary, written, training_minutes(out, cells), missing)
+    text = markdown(record, summary, written, training_minutes(out, cells), missing, seeds)
     atomic_write_text(out / "summary.md", text)
     return {
         "episodes": len(episodes),

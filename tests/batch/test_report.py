@@ -301,3 +301,34 @@ def test_a_grid_learners_x_axis_survives_its_curve_file(tmp_path):
     assert read_curve_csv(tmp_path / "curve.csv") == curve
     x_label, y_label, x, y = read_curve(tmp_path)
     assert (x_label, y_label, list(x), list(y)) == ("generations", "test result value [%]", [1, 2, 3], [0, 10, 20])
+
+
+def test_every_seeds_figure_is_in_seeds_csv_and_the_summary_is_their_mean(tmp_path):
+    """seeds.csv holds each training seed's figure (a baseline's one cell), so a reader can check any seed; the
+    summary's mean is their mean, and summary.md lists the first figure seed by seed."""
+    out, cells = stored(
+        tmp_path, lambda c: grid_rows([True, c.seed == 1, c.seed == 1 and c.params["options.hidden.0"] == 20])
+    )
+    build_report(out)
+    with (out / "seeds.csv").open(encoding="utf-8") as f:
+        seeds = list(csv.DictReader(f))
+    summary = read_summary(out)
+    assert len([r for r in seeds if r["metric"] == "result_value"]) == len(cells)  # 4 x 2 seeds + the oracle
+    for row in summary:
+        mine = [
+            float(r["value"])
+            for r in seeds
+            if (r["policy"], r["params"], r["metric"]) == (row["policy"], row["params"], row["metric"])
+        ]
+        assert len(mine) == int(row["seeds"]) and float(row["mean"]) == pytest.approx(sum(mine) / len(mine))
+    one = {
+        (r["seed"], r["metric"]): float(r["value"])
+        for r in seeds
+        if r["policy"] == "dqn" and json.loads(r["params"]) == {"options.hidden.0": 20, "options.hidden.1": 50}
+    }
+    assert one[("0", "result_value")] == pytest.approx(1 / 3) and one[("1", "result_value")] == pytest.approx(1.0)
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    assert (
+        "Result value per training seed (every figure in seeds.csv): dqn hidden.0=10 hidden.1=50: 33.33% (seed 0), "
+        "66.67% (seed 1)" in md
+    )
