@@ -42,27 +42,18 @@ A wall-time budget is the option ``minutes`` (the learners' ``--minutes``): the 
 ``budget`` (or the learner's default) is then only a cap, e.g. ``budget = 3000000, options = { minutes = 30 }``
 for SAC. It is part of the training key, so the same minutes on another machine reuse the policy.
 
-The learners of each level, their options with their defaults and what their budget counts are the
-registry's (:mod:`navtactic.registry`); a policy's options are checked against its learner's options model
-when the file is read, so a mistyped or ill-typed option is refused before anything trains. The
-environment of each level (``env``) and its evaluation (``eval``) are the level's models:
+The levels, their learners, each learner's options with their defaults and what its budget counts are the
+registry's (:mod:`navtactic.registry`; ``navtactic learners`` lists them); a policy's options are checked
+against its learner's options model when the file is read, so a mistyped or ill-typed option is refused before
+anything trains. An experiment's environment (``env``) and evaluation (``eval``) are its level's models: the
+built-in levels' are in ``navtactic/grid/level.py`` (grid), ``navtactic/highway/level.py`` (highway,
+corridor) and ``navtactic/nav/level.py`` (navigation).
 
-- grid: ``grid_size``, ``walls``, ``minus``, ``plus``, ``reward``, ``train_grids``, ``test_grids``,
-  ``split_seed``; eval ``split`` (test, train, all), ``episodes`` (grids drawn from it), ``seed``.
-- highway: ``scenario`` (highway-fast, highway, exit, merge), ``settings`` (highway-env config),
-  ``simulator`` (where learners train and are evaluated: ``stock`` highway-env or ``batched``, its
-  batched simulator; the baselines read highway-env's road and always drive stock highway-env); eval
-  ``episodes``, ``seed`` (the block of evaluation seeds, the same for every policy).
-- corridor: ``net``, ``from``, ``to`` (a route on a SUMO network), ``settings``, ``simulator`` (as highway);
-  eval as highway.
-- navigation: ``net``, ``from``, ``to``, ``metric`` (time, length), ``closures``, ``vclass``; eval
-  ``random_queries`` (more queries between random edges), ``seed``. Policies: astar, alt, dijkstra,
-  qlearning (budget: epochs).
-
-A highway or corridor policy can be evaluated where it was not trained: ``trained_in = { experiment =
-"highway", policy = "ppo" }`` (with the same ``algo`` and nothing else) drives the policies that policy
-trained, one per training seed, in this experiment's environment: its road, traffic and simulator, with
-the policy's own action, observation and decision frequency.
+On a level that drives policies trained elsewhere (highway, corridor), a policy can be evaluated where it
+was not trained: ``trained_in = { experiment = "highway", policy = "ppo" }`` (with the same ``algo`` and
+nothing else) drives the policies that policy trained, one per training seed, in this experiment's
+environment: its road, traffic and simulator, with the policy's own action, observation and decision
+frequency.
 """
 
 from __future__ import annotations
