@@ -1,28 +1,17 @@
-"""Navigation commands of the navtactic CLI: route, drive, networks list and bench routing."""
+"""The navigation commands: route between two edges, drive in SUMO, list the known road networks."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from navtactic.errors import NavtacticError
+from navtactic.cli.options import JsonFlag, NetArg, emit
 
 networks_app = typer.Typer(
     help="Road networks: the real ones in the SUMO wheel and generated recipes.", no_args_is_help=True
 )
-
-JsonFlag = Annotated[bool, typer.Option("--json", help="End with one JSON line of the results.")]
-NetArg = Annotated[str, typer.Argument(help="A .net.xml(.gz) path or a known network name (networks list).")]
-
-
-def _emit(result: dict, as_json: bool, text: str | None) -> None:
-    if text:
-        typer.echo(text)
-    if as_json:
-        typer.echo(json.dumps(result, sort_keys=True))
 
 
 def route(
@@ -69,7 +58,7 @@ def route(
         f"{result.algo} {metric} route {from_edge} -> {to_edge}: {len(result.edges)} edges, "
         f"cost {result.cost:.3f} {unit}, {result.settled} settled\n  " + " ".join(result.edges)
     )
-    _emit(result.to_dict(), as_json, text)
+    emit(result.to_dict(), as_json, text)
 
 
 def drive(
@@ -97,11 +86,12 @@ def drive(
         f"{r.replans} re-plans, {len(r.edges)} edges, {r.background} background vehicles\n  " + " ".join(r.edges)
     )
     d = r.to_dict()
-    _emit({k: d[k] for k in ("arrived", "travel_time", "distance", "replans", "edges", "closed")}, as_json, text)
+    emit({k: d[k] for k in ("arrived", "travel_time", "distance", "replans", "edges", "closed")}, as_json, text)
     if not r.arrived:
         raise typer.Exit(1)
 
 
+@networks_app.command("list")
 def networks_list(
     build: Annotated[bool, typer.Option("--build", help="Generate recipes not yet in the cache.")] = False,
     as_json: JsonFlag = False,
@@ -125,67 +115,4 @@ def networks_list(
             )
         else:
             lines.append(f"{r['name']:<14}{r['kind']:<11}{'(not built: --build)':>26}  {'':<4} {r['about']}")
-    _emit({"networks": rows}, as_json, "\n".join(lines))
-
-
-def bench_routing(
-    net: NetArg,
-    queries: Annotated[int, typer.Option(help="Random reachable pairs to route.")] = 1000,
-    seed: Annotated[int, typer.Option(help="Seed of the pairs and the landmarks.")] = 0,
-    landmarks: Annotated[int, typer.Option(help="ALT landmarks.")] = 16,
-    sumolib_queries: Annotated[
-        int | None, typer.Option(help="Route only the first N pairs with sumolib (slow on big networks).")
-    ] = None,
-    as_json: JsonFlag = False,
-) -> None:
-    """navtactic A* against libsumo dijkstra/astar and sumolib on the same pairs, same run."""
-    from navtactic.nav.bench import bench_routing as run
-    from navtactic.nav.bench import format_bench
-
-    if queries <= 0:
-        raise NavtacticError(f"--queries must be positive, not {queries}.")
-    if landmarks < 0:
-        raise NavtacticError(f"--landmarks must not be negative, not {landmarks}.")
-    r = run(
-        net,
-        queries=queries,
-        seed=seed,
-        landmarks=landmarks,
-        sumolib_queries=sumolib_queries,
-        progress=None if as_json else typer.echo,
-    )
-    _emit(r, as_json, format_bench(r))
-
-
-def bench_qlearning(
-    net: NetArg,
-    targets: Annotated[int, typer.Option(help="Random targets to train for.")] = 5,
-    seed: Annotated[int, typer.Option(help="Seed of the targets and the walks.")] = 0,
-    metric: Annotated[str, typer.Option(help="length or time.")] = "time",
-    discount: Annotated[str, typer.Option(help="cost (γ per mean arc cost) or step (the thesis).")] = "cost",
-    epochs: Annotated[int, typer.Option(help="Passes with every edge as a start.")] = 1,
-    as_json: JsonFlag = False,
-) -> None:
-    """The Q-learning router next to A*: arrival and optimality shares, training and query time."""
-    from navtactic.nav.qlearning import q_report
-
-    if targets <= 0 or epochs <= 0:
-        raise NavtacticError("--targets and --epochs must be positive.")
-    r = q_report(net, targets=targets, seed=seed, metric=metric, discount=discount, epochs=epochs)
-    text = (
-        f"{r['network']}: {r['targets']} targets, {r['starts']} starts; greedy Q arrives "
-        f"{r['arrive_share']:.1%}, at A*'s cost {r['optimal_share_of_arrived']:.1%} of those; "
-        f"training {r['train_s_per_target']:.3f} s/target; query Q {r['q_query_ms']:.4f} ms, "
-        f"A* {r['astar_query_ms']:.4f} ms"
-    )
-    _emit(r, as_json, text)
-
-
-def register(app: typer.Typer, bench_app: typer.Typer) -> None:
-    """Add the navigation commands to the navtactic app."""
-    app.command("route")(route)
-    app.command("drive")(drive)
-    app.add_typer(networks_app, name="networks")
-    networks_app.command("list")(networks_list)
-    bench_app.command("routing")(bench_routing)
-    bench_app.command("qlearning")(bench_qlearning)
+    emit({"networks": rows}, as_json, "\n".join(lines))

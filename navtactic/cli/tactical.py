@@ -1,0 +1,182 @@
+"""The tactical commands: train and evaluate policies on highway-env lanes with continuous actions."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from navtactic.cli.options import JsonFlag, emit, parse_settings, positive
+from navtactic.errors import NavtacticError
+
+app = typer.Typer(help="The tactical level on highway-env lanes with continuous actions.", no_args_is_help=True)
+
+SimOption = Annotated[
+    str,
+    typer.Option(
+        help="Where the episodes run: stock (highway-env) or batched (navtactic's "
+        "batched simulator: highway-env's dynamics, many roads at once; "
+        "highway and highway-fast)."
+    ),
+]
+
+
+NetOption = Annotated[
+    str | None, typer.Option(help="corridor: the SUMO network of the route (a path or a known name such as A10KW).")
+]
+FromOption = Annotated[str | None, typer.Option("--from", help="corridor: the route's start edge.")]
+ToOption = Annotated[str | None, typer.Option("--to", help="corridor: the route's target edge.")]
+
+
+def route_overrides(net: str | None, from_edge: str | None, to_edge: str | None) -> dict:
+    """The corridor's route as env config, when --net, --from and --to are given (all or none)."""
+    given = [v is not None for v in (net, from_edge, to_edge)]
+    if not any(given):
+        return {}
+    if not all(given):
+        raise NavtacticError("a corridor route needs all of --net, --from and --to.")
+    return {"route": {"net": net, "from": from_edge, "to": to_edge}}
+
+
+@app.command("train")
+def tactical_train(
+    algo: Annotated[
+        str,
+        typer.Option(
+            help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
+            "space quantized), dqn-meta (highway-env's meta-actions), neat."
+        ),
+    ],
+    env: Annotated[
+        str, typer.Option(help="Scenario: highway-fast, highway, exit, corridor or merge (or its highway-env id).")
+    ],
+    out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar and checkpoints.")],
+    seed: Annotated[int, typer.Option(help="Seed of the run (weights, exploration, training episodes).")] = 0,
+    steps: Annotated[
+        int | None,
+        typer.Option(help="Environment steps to train (default: the learner's own budget); neat: generations."),
+    ] = None,
+    minutes: Annotated[
+        float | None,
+        typer.Option(
+            help="Stop after this many minutes of wall time (schedules "
+            "such as dqn's exploration still run over --steps or the "
+            "learner's own budget: give both)."
+        ),
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as JSON, else as text); repeatable."),
+    ] = None,
+    env_set: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A highway-env config key as KEY=VALUE on top of the scenario's (e.g. vehicles_density=1.5)."
+        ),
+    ] = None,
+    net: NetOption = None,
+    from_edge: FromOption = None,
+    to_edge: ToOption = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue from the checkpoint in --out.")] = False,
+    workers: Annotated[int, typer.Option(help="neat: processes evaluating genomes.")] = 1,
+    sim: SimOption = "stock",
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    as_json: JsonFlag = False,
+) -> None:
+    """Train a tactical policy on a highway scenario and save it into OUT (evaluate it with `tactical eval OUT`)."""
+    import warnings
+
+    positive("--steps", steps)
+    positive("--minutes", minutes)
+    positive("--workers", workers)
+    warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
+    options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
+    overrides.update(route_overrides(net, from_edge, to_edge))
+    from navtactic.highway.train import HighwayTrainJob, train
+
+    job = HighwayTrainJob(
+        algo=algo,
+        env=env,
+        seed=seed,
+        out=out,
+        steps=steps,
+        minutes=minutes,
+        options=options,
+        overrides=overrides,
+        workers=workers,
+        progress=progress and not as_json,
+        resume=resume,
+        simulator=sim,
+    )
+    if algo == "neat":
+        from navtactic.highway.neat import train_neat
+
+        _, summary = train_neat(job)
+    else:
+        _, summary = train(job)
+    emit(
+        summary,
+        as_json,
+        f"{algo} on {env}, seed {seed}: {summary['train_steps']} steps in "
+        f"{summary['train_seconds']:.0f} s, saved to {out}",
+    )
+
+
+@app.command("eval")
+def tactical_eval(
+    model: Annotated[Path | None, typer.Argument(help="A folder written by `tactical train`.")] = None,
+    baseline: Annotated[
+        str | None,
+        typer.Option(
+            help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
+            "lane), or an audit policy: stand-still, turn-around, spin, "
+            "weave, leave-road."
+        ),
+    ] = None,
+    env: Annotated[
+        str | None,
+        typer.Option(
+            help="Scenario: highway-fast, highway, exit, corridor or merge "
+            "(a model: by default the one it was trained on)."
+        ),
+    ] = None,
+    episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
+    seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
+    gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,
+    net: NetOption = None,
+    from_edge: FromOption = None,
+    to_edge: ToOption = None,
+    sim: SimOption = "stock",
+    as_json: JsonFlag = False,
+) -> None:
+    """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
+    import warnings
+
+    from navtactic.highway.evaluation import evaluate, format_interval, task_policy
+
+    positive("--episodes", episodes)
+    warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
+    name, policy, env_name, overrides = task_policy(model, baseline, env)
+    overrides = {**overrides, **route_overrides(net, from_edge, to_edge)}
+    if gif is not None:
+        from navtactic.highway.evaluation import write_gif
+
+        write_gif(env_name, policy, gif, seed=seed, episodes=episodes, overrides=overrides)
+    started = time.perf_counter()
+    _, summary = evaluate(env_name, policy, episodes=episodes, seed=seed, overrides=overrides, simulator=sim)
+    summary["eval_seconds"] = round(time.perf_counter() - started, 3)
+    rows = [
+        ("collision rate", "collision_rate", 100, "%"),
+        ("off-road rate", "offroad_rate", 100, "%"),
+        ("mean forward speed", "mean_speed", 1, " m/s"),
+        ("mean return", "mean_return", 1, ""),
+        ("mean progress", "mean_progress_m", 1, " m"),
+    ]
+    if "route_completion_rate" in summary:
+        rows.append(("route completion", "route_completion_rate", 100, "%"))
+    text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
+    for label, key, scale, unit in rows:
+        text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")
+    emit({"policy": name, "env": env_name, "simulator": sim, **summary}, as_json, "\n".join(text))
