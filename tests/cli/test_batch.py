@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import socket
 from pathlib import Path
 
@@ -87,10 +88,19 @@ def test_bad_scenarios_exit_2_with_one_sentence(tmp_path, body, words):
     assert not (tmp_path / "out").exists()  # nothing written
 
 
-def test_a_folder_of_another_scenario_is_refused_untouched(tmp_path):
-    out = tmp_path / "out"
-    proc = run_cli("run", write(tmp_path, GOOD), "--out", out)
+@pytest.fixture(scope="module")
+def good_run(tmp_path_factory) -> Path:
+    """One finished run of GOOD (one cell, run in a worker process of its own); a test copies it."""
+    tmp = tmp_path_factory.mktemp("good")
+    out = tmp / "out"
+    proc = run_cli("run", write(tmp, GOOD), "--out", out)
     assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_a_folder_of_another_scenario_is_refused_untouched(tmp_path, good_run):
+    out = tmp_path / "out"
+    shutil.copytree(good_run, out)
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     other = write(tmp_path, GOOD.replace('name = "good"', 'name = "other"'), "other.toml")
     proc = run_cli("run", other, "--out", out)
@@ -122,7 +132,7 @@ def test_a_ray_address_that_does_not_answer(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_bad_options_and_folders(tmp_path):
+def test_bad_options_and_folders(tmp_path, good_run):
     path = write(tmp_path, GOOD)
     assert_clean_error(run_cli("run", path, "--workers", "0", "--out", tmp_path / "o"), 2, "--workers")
     assert_clean_error(run_cli("run", path, "--backend", "slurm", "--out", tmp_path / "o"), 2, "--backend", "slurm")
@@ -135,14 +145,13 @@ def test_bad_options_and_folders(tmp_path):
     out = tmp_path / "o"
     assert_clean_error(run_cli("run", path, "--out", out, "--reuse", tmp_path), 2, "--reuse", "batch.json")
     assert not out.exists()  # refused before anything is written
-    assert run_cli("run", path, "--out", out).returncode == 0
+    shutil.copytree(good_run, out)
     assert_clean_error(run_cli("run", path, "--out", out, "--reuse", out), 2, "--reuse", "output folder")
 
 
-def test_report_of_an_unfinished_batch_names_what_is_missing(tmp_path):
+def test_report_of_an_unfinished_batch_names_what_is_missing(tmp_path, good_run):
     out = tmp_path / "out"
-    proc = run_cli("run", write(tmp_path, GOOD), "--out", out)
-    assert proc.returncode == 0, proc.stderr
+    shutil.copytree(good_run, out)
     record = json.loads((out / "batch.json").read_text(encoding="utf-8"))
     for cell in (out / "cells").iterdir():
         cell.unlink()

@@ -1,4 +1,4 @@
-"""The NEAT command line: bench neat-eval, and bad input ending in one sentence with nothing overwritten."""
+"""The grid NEAT learners through the CLI: bad input ends in one sentence with nothing overwritten."""
 
 from __future__ import annotations
 
@@ -51,15 +51,6 @@ def run_dir(tmp_path_factory) -> Path:
         )
     )
     return out
-
-
-def test_bench_neat_eval_reports_agreement_with_neat_python():
-    r = cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json")
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    # agreement is the test; the speed-up is a benchmark figure, measured, not asserted
-    assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
-    assert result["hidden_nodes_max"] > 0 and result["disabled_links_max"] > 0 and result["genomes"] == 3
 
 
 def edited_config(tmp_path: Path, old: str, new: str) -> Path:

@@ -8,7 +8,8 @@ import pytest
 
 from tests.conftest import assert_clean_error, run_cli
 
-TINY = ["--train-grids", "400", "--test-grids", "200", "--updates", "40", "--no-progress"]
+TINY = ["--train-grids", "400", "--test-grids", "200", "--updates", "40", "--hidden", "16", "--no-progress"]
+"""A tiny budget and a small network: the network is not the subject here."""
 
 
 @pytest.fixture(scope="module")
@@ -119,18 +120,10 @@ def test_retrain_into_same_folder_keeps_old_files_on_error(trained):
     assert (out / "qnet.pt").read_bytes() == before
 
 
-def test_bench_grid_json():
-    proc = run_cli("bench", "grid", "--seconds", "0.3", "--batch", "512", "--json")
-    assert proc.returncode == 0, proc.stderr
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
-    assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
-
-
 @pytest.mark.parametrize(
     "algo,budget",
     [
-        ("dqn", ["--updates", "40"]),
+        ("dqn", ["--updates", "40", "--hidden", "16"]),
         ("neat-thesis", ["--generations", "2", "--workers", "1", "--neat-set", "NEAT.pop_size=10"]),
     ],
 )

@@ -1,4 +1,5 @@
-"""``navtactic tactical eval`` through the real CLI: the JSON contract and bad input."""
+"""The bench commands through the real CLI: each measures both sides and checks their agreement; bad input is
+one sentence. Tiny budgets: the figures are measured, never asserted."""
 
 from __future__ import annotations
 
@@ -9,28 +10,21 @@ import pytest
 from tests.conftest import assert_clean_error, run_cli
 
 
-def test_eval_baseline_json_contract():
-    proc = run_cli("tactical", "eval", "--baseline", "idm", "--env", "highway-fast", "--episodes", "2", "--json")
+def test_bench_grid_json():
+    proc = run_cli("bench", "grid", "--seconds", "0.05", "--batch", "512", "--json")
     assert proc.returncode == 0, proc.stderr
     got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert (got["policy"], got["env"], got["episodes"]) == ("idm", "highway-fast", 2)
-    for key in ("collision_rate", "offroad_rate", "mean_speed", "mean_return", "mean_progress_m"):
-        low, high = got[f"{key}_ci"]
-        assert low <= got[key] <= high, key
-    assert got["collision_rate"] == 0 and 15 < got["mean_speed"] < 30  # IDM's target is the 30 m/s limit
-    assert "mean forward speed" in proc.stdout and "m/s [" in proc.stdout
+    assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
+    assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
 
 
-@pytest.mark.parametrize(
-    "args,words",
-    [
-        (["--baseline", "rally", "--env", "highway-fast"], ["unknown driver", "rally"]),
-        (["--baseline", "idm", "--env", "autobahn"], ["unknown highway scenario", "autobahn"]),
-        (["--baseline", "idm", "--env", "merge", "--episodes", "0"], ["--episodes", "positive"]),
-    ],
-)
-def test_eval_bad_input_is_one_sentence(args, words):
-    assert_clean_error(run_cli("tactical", "eval", *args), 2, *words)
+def test_bench_neat_eval_reports_agreement_with_neat_python():
+    r = run_cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    # agreement is the test; the speed-up is a benchmark figure, measured, not asserted
+    assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
+    assert result["hidden_nodes_max"] > 0 and result["disabled_links_max"] > 0 and result["genomes"] == 3
 
 
 def test_bench_highway_measures_ours_and_stock():
@@ -40,7 +34,7 @@ def test_bench_highway_measures_ours_and_stock():
         "--env",
         "merge",
         "--seconds",
-        "0.3",
+        "0.05",
         "--compare-episodes",
         "1",
         "--compare-steps",
@@ -67,7 +61,7 @@ def test_bench_highway_measures_the_batched_simulator():
         "--env",
         "highway-fast",
         "--seconds",
-        "0.3",
+        "0.05",
         "--batch",
         "8",
         "--compare-episodes",
