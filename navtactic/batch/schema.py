@@ -61,6 +61,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from navtactic.batch.anchors import ANCHORS
 from navtactic.errors import NavtacticError
+from navtactic.seeding import MAX_SEED
 
 GRID_ALGOS = {
     "dqn": "updates",
@@ -184,7 +185,7 @@ class Policy(Strict):
     budget: Annotated[int, Field(gt=0)] | None = None
     options: dict[str, Any] = Field(default_factory=dict)
     neat: dict[str, str | int | float | bool] = Field(default_factory=dict)
-    seeds: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, min_length=1)
+    seeds: list[Annotated[int, Field(ge=0, le=MAX_SEED)]] | None = Field(default=None, min_length=1)
     anchor: str | None = None
     """A thesis figure to quote beside this policy (see navtactic.batch.report.ANCHORS)."""
     sweep: dict[str, Any] = Field(default_factory=dict)
@@ -198,12 +199,12 @@ class EvalGrid(Strict):
     split: Literal["test", "train", "all"] = "test"
     episodes: Annotated[int, Field(gt=0)] | None = None
     """Grids to evaluate on, drawn from the split with ``seed`` (none: every grid of the split)."""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
 
 
 class EvalHighway(Strict):
     episodes: Annotated[int, Field(gt=0)] = 10
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     """Which block of evaluation seeds (the same block for every policy)."""
 
 
@@ -215,7 +216,7 @@ class GridEnv(Strict):
     reward: Literal["thesis", "steps"] = "thesis"
     train_grids: Annotated[int, Field(gt=0)] = 7500
     test_grids: Annotated[int, Field(ge=0)] = 2500
-    split_seed: Annotated[int, Field(ge=0)] = 0
+    split_seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
 
 
 class HighwayEnv(Strict):
@@ -250,11 +251,11 @@ class NavigationEnv(Strict):
 class EvalNavigation(Strict):
     random_queries: Annotated[int, Field(ge=0, le=10_000)] = 0
     """Routing queries between random edges, drawn with ``seed``, after the one from ``from`` to ``to``."""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
 
 
 class _Experiment(Strict):
-    seeds: list[Annotated[int, Field(ge=0)]] = Field(default_factory=lambda: [0, 1, 2], min_length=1)
+    seeds: list[Annotated[int, Field(ge=0, le=MAX_SEED)]] = Field(default_factory=lambda: [0, 1, 2], min_length=1)
     policies: dict[str, Policy] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
     description: str = ""

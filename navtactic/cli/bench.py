@@ -9,6 +9,7 @@ import typer
 
 from navtactic.cli.options import JsonFlag, NetArg, emit, positive
 from navtactic.errors import NavtacticError
+from navtactic.seeding import check_seed
 
 app = typer.Typer(help="Benchmarks that print their figures (and JSON with --json).", no_args_is_help=True)
 
@@ -115,6 +116,7 @@ def bench_neat_eval(
     """The batched NEAT evaluator against FeedForwardNetwork.activate, same genomes, same grids, same run."""
     from navtactic.grid.neat_bench import neat_eval_benchmark
 
+    check_seed(seed, "--seed")
     positive("--genomes", genomes)
     positive("--grids", grids)
     r = neat_eval_benchmark(genomes=genomes, grids=grids, seed=seed)
@@ -142,6 +144,7 @@ def bench_routing(
     from navtactic.nav.bench import bench_routing as run
     from navtactic.nav.bench import format_bench
 
+    check_seed(seed, "--seed")
     if queries <= 0:
         raise NavtacticError(f"--queries must be positive, not {queries}.")
     if landmarks < 0:
@@ -170,6 +173,7 @@ def bench_qlearning(
     """The Q-learning router next to A*: arrival and optimality shares, training and query time."""
     from navtactic.nav.qlearning import q_report
 
+    check_seed(seed, "--seed")
     if targets <= 0 or epochs <= 0:
         raise NavtacticError("--targets and --epochs must be positive.")
     r = q_report(net, targets=targets, seed=seed, metric=metric, discount=discount, epochs=epochs)

@@ -9,6 +9,7 @@ import typer
 
 from navtactic.cli.options import JsonFlag, emit, parse_settings, positive
 from navtactic.errors import NavtacticError
+from navtactic.seeding import check_seed
 
 app = typer.Typer(help="The thesis grid task: train and evaluate DQN and NEAT policies.", no_args_is_help=True)
 
@@ -83,6 +84,8 @@ def grid_train(
     as_json: JsonFlag = False,
 ) -> None:
     """Train a grid policy, save it into OUT and print its Table 4.13 figures."""
+    check_seed(seed, "--seed")
+    check_seed(split_seed, "--split-seed")
     from navtactic.grid.job import GridTrainJob, train_grid_policy
     from navtactic.grid.metrics import GridMetrics, format_table
     from navtactic.grid.world import GridSpec

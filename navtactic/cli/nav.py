@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from navtactic.cli.options import JsonFlag, NetArg, emit
+from navtactic.seeding import check_seed
 
 networks_app = typer.Typer(
     help="Road networks: the real ones in the SUMO wheel and generated recipes.", no_args_is_help=True
@@ -34,6 +35,7 @@ def route(
     as_json: JsonFlag = False,
 ) -> None:
     """The optimal route between two edges; JSON has edges, cost and settled."""
+    check_seed(episodes_seed, "--seed")
     from navtactic.nav.graph import load_graph
     from navtactic.nav.router import Closures, Router
 
@@ -75,6 +77,7 @@ def drive(
     as_json: JsonFlag = False,
 ) -> None:
     """Drive the ego car along our A* route in SUMO (libsumo), re-planning around closures."""
+    check_seed(seed, "--seed")
     from navtactic.nav.drive import ClosureEvent
     from navtactic.nav.drive import drive as run
 

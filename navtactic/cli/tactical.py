@@ -10,6 +10,7 @@ import typer
 
 from navtactic.cli.options import JsonFlag, emit, parse_settings, positive
 from navtactic.errors import NavtacticError
+from navtactic.seeding import check_seed
 
 app = typer.Typer(help="The tactical level on highway-env lanes with continuous actions.", no_args_is_help=True)
 
@@ -88,6 +89,7 @@ def tactical_train(
     """Train a tactical policy on a highway scenario and save it into OUT (evaluate it with `tactical eval OUT`)."""
     import warnings
 
+    check_seed(seed, "--seed")
     positive("--steps", steps)
     positive("--minutes", minutes)
     positive("--workers", workers)
@@ -156,6 +158,7 @@ def tactical_eval(
 
     from navtactic.highway.evaluation import evaluate, format_interval, task_policy
 
+    check_seed(seed, "--seed")
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     name, policy, env_name, overrides = task_policy(model, baseline, env)

@@ -16,6 +16,7 @@ from navtactic.grid.metrics import GridMetrics, evaluate
 from navtactic.grid.thesis import final_result
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.policy import Policy, load_policy, resolve
+from navtactic.seeding import check_seed
 
 # algorithm name -> "module:function" that trains: (GridTrainJob, world, train, test) -> (policy, info dict).
 TRAINERS: dict[str, str] = {
@@ -153,6 +154,7 @@ def train_grid_policy(job: GridTrainJob) -> dict:
 
 def fit_grid_policy(job: GridTrainJob) -> tuple[Policy, dict]:
     """:func:`train_grid_policy`, returning the trained policy object too."""
+    check_seed(job.seed, "seed")
     if job.algo not in TRAINERS:
         raise NavtacticError(f"unknown algorithm {job.algo!r}; choose one of {', '.join(sorted(TRAINERS))}.")
     check_out_dir(job.out, job.resume)

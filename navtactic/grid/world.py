@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from navtactic.errors import NavtacticError
+from navtactic.seeding import check_seed
 
 ACTIONS = ("up", "down", "left", "right")
 REWARD_PLUS = 10.0
@@ -205,6 +206,7 @@ class GridWorld:
     # -- splits ---------------------------------------------------------------------------------
     def split(self, train: int = 7500, test: int = 2500, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """A seeded train/test split of grid indices (disjoint, drawn without replacement)."""
+        check_seed(seed, "split seed")
         if train < 1 or test < 0:
             raise NavtacticError(
                 f"the split needs at least one training grid and no negative sizes (train={train}, test={test})."

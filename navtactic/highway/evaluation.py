@@ -13,6 +13,7 @@ import numpy as np
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.scenarios import make_env
+from navtactic.seeding import check_seed
 from navtactic.stats import ci95
 
 EVAL_SEED_BASE = 1_000_000
@@ -45,6 +46,7 @@ class Episode:
 
 def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
     """The seeds of ``episodes`` evaluation episodes (the same for every policy with the same ``seed``)."""
+    check_seed(seed, "seed")
     if episodes < 1:
         raise NavtacticError(f"episodes must be at least 1, not {episodes}.")
     return [EVAL_SEED_BASE + seed * episodes + i for i in range(episodes)]

@@ -35,6 +35,7 @@ from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import CORE_OPTIONS, Evolution, check_whole_numbers, evolve
 from navtactic.learn.neat.evaluator import CompiledNet, net_from_dict
+from navtactic.seeding import check_seed
 
 GENOME = "genome.json"
 ENCODING = "kinematics"
@@ -256,6 +257,7 @@ def resolve_options(job: HighwayTrainJob) -> dict:
 def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     """Evolve a highway NEAT policy (``job.steps``: generations) and save it with its sidecar into
     ``job.out``; return it and the summary."""
+    check_seed(job.seed, "seed")
     check_budget(job)
     s = scenario(job.env)
     out = Path(job.out)

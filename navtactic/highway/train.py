@@ -42,6 +42,7 @@ from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_con
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom, torch_run
+from navtactic.seeding import check_seed
 
 CHECKPOINT = "checkpoint"
 
@@ -302,6 +303,7 @@ def check_out_dir(out: Path, resume: bool) -> None:
 
 def train(job: HighwayTrainJob) -> tuple[HighwayPolicy, dict]:
     """Train ``job``, save the policy and its sidecar into ``job.out``; return it with the summary."""
+    check_seed(job.seed, "seed")
     check_budget(job)
     algo, hyper, overrides = resolve_algo(job)
     check_out_dir(job.out, job.resume)

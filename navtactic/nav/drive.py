@@ -18,6 +18,7 @@ from navtactic.nav.graph import load_graph
 from navtactic.nav.networks import resolve_network, sumo_home
 from navtactic.nav.reference import PARITY_OPTIONS
 from navtactic.nav.router import Closures, Router
+from navtactic.seeding import check_seed
 
 EGO = "ego"
 _USED = False
@@ -100,6 +101,7 @@ def drive(
     out_dir: Path | None = None,
 ) -> DriveResult:
     """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times."""
+    check_seed(seed, "seed")
     global _USED
     if _USED:
         raise NavtacticError("libsumo allows one simulation per process; start a new process for another drive.")

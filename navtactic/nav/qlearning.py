@@ -20,6 +20,7 @@ from numba import njit
 from navtactic.errors import NavtacticError, NoRouteError
 from navtactic.nav.graph import RoadGraph
 from navtactic.nav.router import Closures, Route
+from navtactic.seeding import check_seed
 
 REWARD = 100.0
 OBSTACLE = -100.0
@@ -113,6 +114,7 @@ class QRouter:
         discount: str = "cost",
         seed: int = 0,
     ) -> None:
+        check_seed(seed, "seed")
         if discount not in ("cost", "step"):
             raise NavtacticError(f"discount must be cost or step, not {discount!r}.")
         self.graph, self.metric, self.gamma, self.max_steps = graph, metric, gamma, max_steps

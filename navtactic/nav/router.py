@@ -10,6 +10,7 @@ import numpy as np
 from navtactic.errors import NavtacticError, NoRouteError
 from navtactic.nav.graph import RoadGraph, check_metric
 from navtactic.nav.search import layout, one_to_all, pack, query, reverse_csr
+from navtactic.seeding import check_seed
 
 ALGOS = ("astar", "dijkstra", "alt")
 MODES = {"dijkstra": 0, "astar": 1, "alt": 2}
@@ -125,6 +126,7 @@ class Router:
         seed: int = 0,
     ) -> None:
         check_metric(metric)
+        check_seed(seed, "seed")
         self.graph = graph
         self.metric = metric
         self.edge_cost = graph.edge_cost(metric)
