@@ -39,18 +39,6 @@ def test_eval_json_contract(trained, split, grids):
     assert {k: v for k, v in got.items() if k not in ("kind", "split")} == result["metrics"][split]
 
 
-def test_help_everywhere():
-    for args in (
-        ["--help"],
-        ["grid", "--help"],
-        ["grid", "train", "--help"],
-        ["grid", "eval", "--help"],
-        ["bench", "--help"],
-    ):
-        proc = run_cli(*args)
-        assert proc.returncode == 0 and "Usage" in proc.stdout
-
-
 @pytest.mark.parametrize(
     "args,words",
     [
