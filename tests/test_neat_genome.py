@@ -275,7 +275,7 @@ def test_multineat_parents_are_the_fittest_of_a_tournament_among_the_best():
     ],
 )
 def test_multineat_options_out_of_range_are_refused_at_load(setting, words):
-    """The MultiNEAT options' bounds and choices, in one sentence (tests/test_neat_cli.py checks one of them
+    """The MultiNEAT options' bounds and choices, in one sentence (tests/cli/test_neat.py checks one of them
     through the CLI, exit code 2 and nothing written)."""
     with pytest.raises(NavtacticError, match=words):
         _config(setting)

@@ -114,9 +114,9 @@ def bench_neat_eval(
     as_json: JsonFlag = False,
 ) -> None:
     """The batched NEAT evaluator against FeedForwardNetwork.activate, same genomes, same grids, same run."""
+    check_seed(seed, "--seed")
     from navtactic.grid.neat_bench import neat_eval_benchmark
 
-    check_seed(seed, "--seed")
     positive("--genomes", genomes)
     positive("--grids", grids)
     r = neat_eval_benchmark(genomes=genomes, grids=grids, seed=seed)
@@ -141,12 +141,11 @@ def bench_routing(
     as_json: JsonFlag = False,
 ) -> None:
     """navtactic A* against libsumo dijkstra/astar and sumolib on the same pairs, same run."""
+    check_seed(seed, "--seed")
     from navtactic.nav.bench import bench_routing as run
     from navtactic.nav.bench import format_bench
 
-    check_seed(seed, "--seed")
-    if queries <= 0:
-        raise NavtacticError(f"--queries must be positive, not {queries}.")
+    positive("--queries", queries)
     if landmarks < 0:
         raise NavtacticError(f"--landmarks must not be negative, not {landmarks}.")
     r = run(
@@ -171,9 +170,9 @@ def bench_qlearning(
     as_json: JsonFlag = False,
 ) -> None:
     """The Q-learning router next to A*: arrival and optimality shares, training and query time."""
+    check_seed(seed, "--seed")
     from navtactic.nav.qlearning import q_report
 
-    check_seed(seed, "--seed")
     if targets <= 0 or epochs <= 0:
         raise NavtacticError("--targets and --epochs must be positive.")
     r = q_report(net, targets=targets, seed=seed, metric=metric, discount=discount, epochs=epochs)

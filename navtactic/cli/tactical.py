@@ -87,9 +87,9 @@ def tactical_train(
     as_json: JsonFlag = False,
 ) -> None:
     """Train a tactical policy on a highway scenario and save it into OUT (evaluate it with `tactical eval OUT`)."""
+    check_seed(seed, "--seed")
     import warnings
 
-    check_seed(seed, "--seed")
     positive("--steps", steps)
     positive("--minutes", minutes)
     positive("--workers", workers)
@@ -154,11 +154,11 @@ def tactical_eval(
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate a trained model or a driver: collision, off-road, speed, return and progress, with 95% intervals."""
+    check_seed(seed, "--seed")
     import warnings
 
     from navtactic.highway.evaluation import evaluate, format_interval, task_policy
 
-    check_seed(seed, "--seed")
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     name, policy, env_name, overrides = task_policy(model, baseline, env)
