@@ -108,6 +108,7 @@ def test_retrain_into_same_folder_keeps_old_files_on_error(trained):
     assert (out / "qnet.pt").read_bytes() == before
 
 
+@pytest.mark.usefixtures("shared_astar")
 @pytest.mark.parametrize(
     "algo,budget",
     [

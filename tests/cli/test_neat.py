@@ -28,6 +28,7 @@ SMALL = [
 
 
 cli = functools.partial(run_cli, timeout=120)
+pytestmark = pytest.mark.usefixtures("shared_astar")
 
 
 def snapshot(directory: Path) -> dict[str, str]:
@@ -35,7 +36,7 @@ def snapshot(directory: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
+def run_dir(tmp_path_factory, shared_astar) -> Path:
     from navtactic.grid.job import GridTrainJob
 
     out = tmp_path_factory.mktemp("cli") / "run"
