@@ -24,11 +24,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from navtactic.options import NoOptions, Options
+from navtactic.seeding import MAX_SEED
 
 Metric = tuple[str, str, Callable[[dict], float | None], bool]
 """A report's figure: (name, label, its value for one episode row (None: the row does not count), shown in %)."""
@@ -73,6 +74,10 @@ class Learner:
 def policy_level(sidecar: dict) -> str | None:
     """The level a sidecar's policy was trained for (grid sidecars before levels had only a grid spec)."""
     return sidecar.get("level") or ("grid" if "grid_spec" in sidecar else None)
+
+
+Seed = Annotated[int, Field(ge=0, le=MAX_SEED)]
+"""A seed in a scenario file: a whole number from 0 to :data:`~navtactic.seeding.MAX_SEED`."""
 
 
 class Settings(BaseModel):

@@ -69,7 +69,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from navtactic import registry
 from navtactic.errors import OptionError, ScenarioError
-from navtactic.level import Learner, Level
+from navtactic.level import Learner, Level, Seed
 
 SWEEP_SECTIONS = {"experiment": ("env",), "policy": ("options", "neat", "budget")}
 MAX_RUNS = 10_000
@@ -195,7 +195,7 @@ class PolicySpec(Strict):
     budget: Annotated[int, Field(gt=0)] | None = None
     options: dict[str, Any] = Field(default_factory=dict)
     neat: dict[str, str | int | float | bool] = Field(default_factory=dict)
-    seeds: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, min_length=1)
+    seeds: list[Seed] | None = Field(default=None, min_length=1)
     anchor: str | None = None
     """A reference figure to quote beside this policy (one of its level's anchors)."""
     sweep: dict[str, Any] = Field(default_factory=dict)
@@ -207,7 +207,7 @@ class PolicySpec(Strict):
 
 
 class _Experiment(Strict):
-    seeds: list[Annotated[int, Field(ge=0)]] = Field(default_factory=lambda: [0, 1, 2], min_length=1)
+    seeds: list[Seed] = Field(default_factory=lambda: [0, 1, 2], min_length=1)
     policies: dict[str, PolicySpec] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
     description: str = ""

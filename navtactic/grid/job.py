@@ -17,6 +17,7 @@ from navtactic.grid.metrics import GridMetrics, evaluate
 from navtactic.grid.thesis import final_result
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.policy import Policy
+from navtactic.seeding import check_seed
 
 Trainer = Callable[["GridTrainJob", GridWorld, np.ndarray, np.ndarray], tuple[Policy, dict]]
 """A grid learner's trainer: (job, world, training grids, test grids) -> (policy, info with its curve)."""
@@ -144,6 +145,7 @@ def first_reached(curve: list[dict], level: float) -> dict | None:
 def train_with(job: GridTrainJob, trainer: Trainer) -> tuple[Policy, dict]:
     """Train with ``trainer`` (the learner ``job.algo``'s), save the policy into ``job.out`` with its sidecar,
     curve and plot; return the policy and the summary (with the Table 4.13 figures on train, test and all)."""
+    check_seed(job.seed, "seed")
     check_out_dir(job.out, job.resume)
     world = GridWorld(job.spec)
     train, test = world.split(job.train_grids, job.test_grids, job.split_seed)

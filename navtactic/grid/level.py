@@ -19,7 +19,7 @@ from navtactic.artifacts import read_text
 from navtactic.errors import CheckpointError, NavtacticError
 from navtactic.grid.anchors import ANCHORS
 from navtactic.grid.options import DqnOptions, DqnThesisOptions, FastNeatOptions, GridNeatOptions, HyperNeatOptions
-from navtactic.level import Learner, Level, Settings, flag, number
+from navtactic.level import Learner, Level, Seed, Settings, flag, number
 
 SPEC_KEYS = ("grid_size", "walls", "minus", "plus", "reward")
 SPLIT_KEYS = ("train_grids", "test_grids", "split_seed")
@@ -33,14 +33,14 @@ class GridEnv(Settings):
     reward: Literal["thesis", "steps"] = "thesis"
     train_grids: Annotated[int, Field(gt=0)] = 7500
     test_grids: Annotated[int, Field(ge=0)] = 2500
-    split_seed: Annotated[int, Field(ge=0)] = 0
+    split_seed: Seed = 0
 
 
 class EvalGrid(Settings):
     split: Literal["test", "train", "all"] = "test"
     episodes: Annotated[int, Field(gt=0)] | None = None
     """Grids to evaluate on, drawn from the split with ``seed`` (none: every grid of the split)."""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
 
 
 def grid_spec(spec: dict):

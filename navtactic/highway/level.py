@@ -28,7 +28,7 @@ from navtactic.highway.options import (
     SacOptions,
     Td3Options,
 )
-from navtactic.level import Learner, Level, Settings, flag, number
+from navtactic.level import Learner, Level, Seed, Settings, flag, number
 
 
 class HighwayEnv(Settings):
@@ -52,7 +52,7 @@ class CorridorEnv(Settings):
 
 class EvalHighway(Settings):
     episodes: Annotated[int, Field(gt=0)] = 10
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     """Which block of evaluation seeds (the same block for every policy)."""
 
 

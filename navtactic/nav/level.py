@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field
 
-from navtactic.level import Learner, Level, Settings, flag, number
+from navtactic.level import Learner, Level, Seed, Settings, flag, number
 from navtactic.nav.options import QLearningOptions
 
 
@@ -33,7 +33,7 @@ class NavigationEnv(Settings):
 class EvalNavigation(Settings):
     random_queries: Annotated[int, Field(ge=0, le=10_000)] = 0
     """Routing queries between random edges, drawn with ``seed``, after the one from ``from`` to ``to``."""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
 
 
 LEARNERS = (

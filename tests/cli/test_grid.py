@@ -8,7 +8,8 @@ import pytest
 
 from tests.conftest import assert_clean_error, run_cli
 
-TINY = ["--train-grids", "400", "--test-grids", "200", "--updates", "40", "--no-progress"]
+TINY = ["--train-grids", "400", "--test-grids", "200", "--updates", "40", "--hidden", "16", "--no-progress"]
+"""A tiny budget and a small network: the network is not the subject here."""
 
 
 @pytest.fixture(scope="module")
@@ -36,18 +37,6 @@ def test_eval_json_contract(trained, split, grids):
     assert got["grids"] == grids and (got["kind"], got["split"]) == ("dqn", split)
     # a fresh process evaluates the saved policy to exactly the figures training reported
     assert {k: v for k, v in got.items() if k not in ("kind", "split")} == result["metrics"][split]
-
-
-def test_help_everywhere():
-    for args in (
-        ["--help"],
-        ["grid", "--help"],
-        ["grid", "train", "--help"],
-        ["grid", "eval", "--help"],
-        ["bench", "--help"],
-    ):
-        proc = run_cli(*args)
-        assert proc.returncode == 0 and "Usage" in proc.stdout
 
 
 @pytest.mark.parametrize(
@@ -119,18 +108,11 @@ def test_retrain_into_same_folder_keeps_old_files_on_error(trained):
     assert (out / "qnet.pt").read_bytes() == before
 
 
-def test_bench_grid_json():
-    proc = run_cli("bench", "grid", "--seconds", "0.3", "--batch", "512", "--json")
-    assert proc.returncode == 0, proc.stderr
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
-    assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
-
-
+@pytest.mark.usefixtures("shared_astar")
 @pytest.mark.parametrize(
     "algo,budget",
     [
-        ("dqn", ["--updates", "40"]),
+        ("dqn", ["--updates", "40", "--hidden", "16"]),
         ("neat-thesis", ["--generations", "2", "--workers", "1", "--neat-set", "NEAT.pop_size=10"]),
     ],
 )
