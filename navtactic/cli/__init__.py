@@ -13,7 +13,7 @@ import sys
 
 import typer
 
-from navtactic.cli import batch, bench, grid, nav, tactical
+from navtactic.cli import batch, bench, grid, learners, nav, tactical
 from navtactic.errors import NavtacticError
 
 app = typer.Typer(
@@ -26,6 +26,7 @@ app = typer.Typer(
 app.command("run")(batch.run)
 app.command("report")(batch.report)
 app.command("compare")(batch.compare)
+app.command("learners")(learners.learners)
 app.command("route")(nav.route)
 app.command("drive")(nav.drive)
 app.add_typer(grid.app, name="grid")

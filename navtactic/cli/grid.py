@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from navtactic import registry
 from navtactic.cli.options import JsonFlag, emit, parse_settings, positive
 from navtactic.errors import NavtacticError
 from navtactic.seeding import check_seed
@@ -31,9 +32,7 @@ def grid_train(
     algo: Annotated[
         str,
         typer.Option(
-            help="Learner: dqn (our best DQN), dqn-thesis (Algorithm 1 as written), "
-            "neat (our best NEAT setup), neat-thesis (the thesis's NEAT config), "
-            "hyperneat (a CPPN painting the weights on the grid's geometry)."
+            help=f"Learner: {registry.level('grid').help_text('learner')} (navtactic learners grid: their options)."
         ),
     ],
     out: Annotated[Path, typer.Option(help="Folder for the policy, its sidecar, curve and plot.")],

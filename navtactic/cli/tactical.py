@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from navtactic import registry
 from navtactic.cli.options import JsonFlag, emit, parse_settings, positive
 from navtactic.errors import NavtacticError
 from navtactic.seeding import check_seed
@@ -46,8 +47,8 @@ def tactical_train(
     algo: Annotated[
         str,
         typer.Option(
-            help="Learner: sac, td3, ppo (continuous actions), dqn (the continuous "
-            "space quantized), dqn-meta (highway-env's meta-actions), neat."
+            help=f"Learner: {registry.level('highway').help_text('learner')} (navtactic learners highway: their "
+            "options)."
         ),
     ],
     env: Annotated[
@@ -155,9 +156,8 @@ def tactical_eval(
     baseline: Annotated[
         str | None,
         typer.Option(
-            help="Instead of a model: idm (IDM+MOBIL), lane (keeps its "
-            "lane), or an audit policy: stand-still, turn-around, spin, "
-            "weave, leave-road."
+            help=f"Instead of a model: a baseline, {registry.level('highway').help_text('baseline')}; or an audit "
+            "policy: stand-still, turn-around, spin, weave, leave-road."
         ),
     ] = None,
     env: Annotated[

@@ -15,6 +15,7 @@ COMMANDS = {
     "run": None,
     "report": None,
     "compare": None,
+    "learners": None,
     "route": None,
     "drive": None,
     "grid": {"train", "eval", "info"},
