@@ -36,6 +36,7 @@ COMPARISONS = {
 def side(kind: str, warm: int, measured: int) -> dict:
     import navtactic.learn.neat.config as cfg
     import navtactic.learn.neat.core as core
+    import navtactic.learn.neat.genome as genome
     from navtactic.grid.job import GridTrainJob
     from navtactic.grid.neat import grid_evolution
     from navtactic.grid.world import GridWorld
@@ -43,9 +44,9 @@ def side(kind: str, warm: int, measured: int) -> dict:
 
     algo = next(a for a, *sides in COMPARISONS.values() if kind in sides)
     if kind == "objects":
-        cfg.GENOME_TYPE = type("GridGenome", (cfg.ObjectGenome,), {})
+        cfg.GENOME_TYPE = type("GridGenome", (genome.ObjectGenome,), {})
     if kind == "numpy-distance":
-        cfg.GridGenome.distance = numpy_distance
+        genome.GridGenome.distance = numpy_distance
     out = Path(tempfile.mkdtemp(prefix=f"neat-genome-{kind}-"))
     job = GridTrainJob(
         algo=algo,

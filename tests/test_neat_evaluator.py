@@ -19,8 +19,9 @@ from navtactic.grid.neat_rollout import (
     reference_rollout,
 )
 from navtactic.grid.world import REWARD_HIT, REWARD_PLUS, REWARD_STEP, GridWorld
-from navtactic.learn.neat.config import GridGenome, load_config
+from navtactic.learn.neat.config import load_config
 from navtactic.learn.neat.evaluator import ACTIVATIONS, compile_genome, compile_parts, feed_forward_layers
+from navtactic.learn.neat.genome import GridGenome
 from navtactic.learn.runscope import RunRandom
 
 

@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 
 import navtactic.learn.neat.config as neat_config
+import navtactic.learn.neat.genome as neat_genome
 from navtactic.errors import NavtacticError
 from navtactic.grid.job import GridTrainJob
 from navtactic.grid.neat import grid_evolution
 from navtactic.grid.world import GridWorld
 from navtactic.learn.neat import genome_io
+from navtactic.learn.neat.reproduction import ThesisReproduction
 
 STRUCTURE = [
     "GridGenome.node_add_prob=0.5",
@@ -88,9 +90,9 @@ def evolve(monkeypatch, tmp_path, genome_type, neat_set: list[str], generations:
     "neat_set", [[], STRUCTURE, SINGLE, MULTINEAT], ids=["fast.cfg", "structure", "single-structural", "multineat"]
 )
 def test_array_genome_evolves_the_same_populations_as_gene_objects(monkeypatch, tmp_path, neat_set):
-    reference = type("GridGenome", (neat_config.ObjectGenome,), {})  # the config's section name
+    reference = type("GridGenome", (neat_genome.ObjectGenome,), {})  # the config's section name
     objects = evolve(monkeypatch, tmp_path, reference, neat_set)
-    arrays = evolve(monkeypatch, tmp_path, neat_config.GridGenome, neat_set)
+    arrays = evolve(monkeypatch, tmp_path, neat_genome.GridGenome, neat_set)
     assert arrays == objects
     population = arrays[0]
     assert len(population) == 30 and len(arrays[2]) == 12
@@ -101,7 +103,7 @@ def test_array_genome_evolves_the_same_populations_as_gene_objects(monkeypatch, 
 
 
 def test_connections_view_is_read_only_and_matches_the_link_table():
-    genome = neat_config.GridGenome(0)
+    genome = neat_genome.GridGenome(0)
     genome.set_links([-1, -2, 5], [0, 5, 1], [7, 8, 9], [0.5, -1.0, 2.0], [True, False, True])
     view = genome.connections
     assert [(k, c.innovation, c.weight, c.enabled) for k, c in view.items()] == [
@@ -113,7 +115,7 @@ def test_connections_view_is_read_only_and_matches_the_link_table():
         view[(-1, 0)].weight = 3.0
     with pytest.raises(TypeError):
         view[(-3, 0)] = view[(-1, 0)]
-    assert neat_config.enabled_links(genome) == 2 and genome.size() == (0, 2)
+    assert neat_genome.enabled_links(genome) == 2 and genome.size() == (0, 2)
     assert genome._creates_cycle(5, 5) and genome._creates_cycle(1, 5) and not genome._creates_cycle(5, 1)
     genome.set_links([-1, 5, 6], [5, 6, 1], [1, 2, 3], np.ones(3), np.ones(3, bool))
     assert genome._creates_cycle(6, 5) and genome._creates_cycle(1, 5) and not genome._creates_cycle(5, 1)
@@ -138,27 +140,27 @@ def test_multineat_weight_mutation_perturbs_and_replaces_in_multineats_shares():
     ).genome_config
     c.rng = np.random.default_rng(1)
     n = 200_000
-    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    perturb, replace = neat_genome.multineat_weight_choice(n, c)
     tail = np.arange(n) > int(0.95 * n)
     assert not (perturb & replace).any()
     assert perturb[~tail].all()
     assert abs(perturb[tail].mean() - 0.2) < 0.01 and abs(replace[tail].mean() - 0.8) < 0.01
     c.weight_mutate_rate = 0.5  # the rest: perturbed with the rate, half of them replaced with 0.1 more
-    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    perturb, replace = neat_genome.multineat_weight_choice(n, c)
     assert abs(perturb[~tail].mean() - 0.5) < 0.01 and abs(replace[~tail].mean() - 0.05) < 0.005
     c.weight_severe_prob = 1.0
-    perturb, replace = neat_config.multineat_weight_choice(n, c)
+    perturb, replace = neat_genome.multineat_weight_choice(n, c)
     assert abs(perturb.mean() - 0.7) < 0.01 and abs(replace.mean() - 0.2) < 0.01
     w = np.full(n, 0.5)  # steps and new weights: RandFloat() - RandFloat(), triangular within the range
     c.weight_severe_prob, c.weight_mutate_rate, c.weight_mutate_power = 0.0, 1.0, 0.25
-    out, _ = neat_config.mutated_links(w.copy(), np.ones(n, bool), c)
+    out, _ = neat_genome.mutated_links(w.copy(), np.ones(n, bool), c)
     step = out[~tail] - 0.5
     assert np.abs(step).max() <= 0.25 and abs(np.abs(step).mean() - 0.25 / 3) < 0.003
     assert abs((np.abs(out[tail] - 0.5) > 0.25).mean() - 0.8 * 0.75) < 0.02  # the replaced ones leave the step
-    new = neat_config.multineat_weights(c.rng, n, c)
+    new = neat_genome.multineat_weights(c.rng, n, c)
     assert np.abs(new).max() <= 1.0 and abs(np.abs(new).mean() - 1 / 3) < 0.003
     c.weight_mutate_power = 1.0
-    genome = neat_config.GridGenome(0)  # a start genome's weights are drawn the same way
+    genome = neat_genome.GridGenome(0)  # a start genome's weights are drawn the same way
     c.innovation_tracker = neat.innovation.InnovationTracker()
     genome.configure_new(c)
     assert len(genome.w) == 576 and np.abs(genome.w).max() <= 1.0 and abs(genome.w.std() - 6**-0.5) < 0.04
@@ -175,13 +177,13 @@ def test_a_baby_that_draws_a_trait_mutation_stays_as_it_is(traits, unchanged):
     )
     gc = config.genome_config
     gc.innovation_tracker = neat.innovation.InnovationTracker()
-    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
-    parent = neat_config.GridGenome(0)
+    reproduction = ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    parent = neat_genome.GridGenome(0)
     parent.configure_new(gc)
     parent.fitness = 1.0
     same = 0
     for i in range(200):
-        child = neat_config.GridGenome(i + 1)
+        child = neat_genome.GridGenome(i + 1)
         child.configure_crossover(parent, parent, gc)
         reproduction.mutate_baby(child, gc)
         same += bool(np.array_equal(child.w, parent.w))
@@ -197,7 +199,7 @@ def test_multineat_species_offspring_follow_the_mean_fitness_raised_to_a_floor()
         "ThesisReproduction.young_age_fitness_boost=2.0",
         "ThesisReproduction.old_age_threshold=30",
     )
-    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    reproduction = ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
     member = type("Member", (), {})
 
     def species(created, *fitness):
@@ -219,12 +221,12 @@ def test_average_mating_gives_matching_links_the_mean_of_the_parents_weights():
     for average, expect in ((1.0, "mean"), (0.0, "either")):
         gc = _config(f"GridGenome.weight_average_prob={average}").genome_config
         gc.innovation_tracker = neat.innovation.InnovationTracker()
-        mom, dad = neat_config.GridGenome(1), neat_config.GridGenome(2)
+        mom, dad = neat_genome.GridGenome(1), neat_genome.GridGenome(2)
         mom.configure_new(gc)
         dad.configure_new(gc)
         mom.fitness, dad.fitness = 1.0, 0.5
         mom._append_gene(type("Gene", (), {"key": (-1, 9), "innovation": 10**6, "weight": 3.0, "enabled": True})())
-        child = neat_config.GridGenome(3)
+        child = neat_genome.GridGenome(3)
         child.configure_crossover(mom, dad, gc)
         w = child.w[:576]
         if expect == "mean":
@@ -241,7 +243,7 @@ def test_multineat_parents_are_the_fittest_of_a_tournament_among_the_best():
     import random
 
     config = _config("ThesisReproduction.parent_selection=multineat", "ThesisReproduction.survival_threshold=0.2")
-    reproduction = neat_config.ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
+    reproduction = ThesisReproduction(config.reproduction_config, neat.reporting.ReporterSet(), None)
     member = type("Member", (), {})
     ranked = []
     for i in range(10):

@@ -249,7 +249,7 @@ def varied_population(trained) -> tuple[list, object]:
 
 
 def test_distance_matrix_equals_genome_distance(trained):
-    from navtactic.learn.neat.config import DistanceMatrix
+    from navtactic.learn.neat.species import DistanceMatrix
 
     genomes, gc = varied_population(trained)
     d = DistanceMatrix(genomes + genomes[:3], gc)
@@ -279,7 +279,7 @@ def test_compiled_distance_is_the_numpy_distance_to_the_bit(trained):
 
 
 def test_a_run_with_the_compiled_distance_is_the_run_with_numpys(tmp_path, monkeypatch):
-    from navtactic.learn.neat.config import GridGenome
+    from navtactic.learn.neat.genome import GridGenome
 
     train_grid_policy(small_job(tmp_path / "compiled", seed=5, generations=5, algo="neat-thesis"))
     monkeypatch.setattr(GridGenome, "distance", numpy_distance)
@@ -293,7 +293,7 @@ def test_a_run_with_the_compiled_distance_is_the_run_with_numpys(tmp_path, monke
 
 
 def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch):
-    from navtactic.learn.neat.config import DistanceMatrix
+    from navtactic.learn.neat.species import DistanceMatrix
 
     rows = []
     real_row = DistanceMatrix.row

@@ -2,9 +2,11 @@
 
 A task (:class:`NeatTask`) supplies what is particular to it: the network's input and output counts,
 the fitness of a generation's compiled networks, how the generation's best is judged for the curve,
-and what identifies the task in a checkpoint. This module does the rest with neat-python and the
-classes of :mod:`navtactic.learn.neat.config`: one generation at a time (:meth:`Evolution.step`),
-the run's best genome, the whole state in ``checkpoint.json`` every ``checkpoint_every`` generations
+and what identifies the task in a checkpoint. This module does the rest with neat-python and our
+genome, species and reproduction classes (:mod:`~navtactic.learn.neat.genome`,
+:mod:`~navtactic.learn.neat.species`, :mod:`~navtactic.learn.neat.reproduction`, named by the config
+that :mod:`~navtactic.learn.neat.config` loads): one generation at a time (:meth:`Evolution.step`), the
+run's best genome, the whole state in ``checkpoint.json`` every ``checkpoint_every`` generations
 (atomically), and ``--resume`` from it with the same random states, so a resumed run equals an
 uninterrupted one. A run's random numbers come from its own states (Python's ``random`` through
 :class:`~navtactic.learn.runscope.RunRandom`, the genome config's generator), so runs in one process,
@@ -28,8 +30,9 @@ import numpy as np
 from navtactic.artifacts import atomic_write_text, read_json
 from navtactic.errors import NavtacticError
 from navtactic.learn.neat import genome_io
-from navtactic.learn.neat.config import config_from_text, config_text, enabled_links, load_config
+from navtactic.learn.neat.config import config_from_text, config_text, load_config
 from navtactic.learn.neat.evaluator import CompiledNet, compile_genome
+from navtactic.learn.neat.genome import enabled_links
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom
 

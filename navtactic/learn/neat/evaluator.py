@@ -141,7 +141,7 @@ class CompiledNet:
 
 def compile_genome(genome, genome_config) -> CompiledNet:
     """Compile a neat-python genome (or anything with ``nodes`` and ``connections`` genes, or with
-    :class:`~navtactic.learn.neat.config.GridGenome`'s link table)."""
+    :class:`~navtactic.learn.neat.genome.GridGenome`'s link table)."""
     input_keys, output_keys = list(genome_config.input_keys), list(genome_config.output_keys)
     nodes = {k: (n.bias, n.response, n.activation, n.aggregation) for k, n in genome.nodes.items()}
     if hasattr(genome, "link_table"):
