@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.neat import GridNeatTask
 from navtactic.grid.neat_rollout import Encoding
+from navtactic.learn.neat.core import NeatTask
 from navtactic.learn.neat.evaluator import ACTIVATIONS, CompiledNet, compile_arrays
 
 QUERIES = {"ends": 5, "offset": 8}
@@ -203,20 +203,21 @@ class Substrate:
         }
 
 
-class HyperNeatTask(GridNeatTask):
-    """The grid's NEAT task on the networks that the CPPNs paint (the core evolves and compiles CPPNs)."""
+class HyperNeatTask:
+    """A grid task for the NEAT core (:class:`~navtactic.grid.neat.GridNeatTask`) played by the networks that
+    the CPPNs paint: the core evolves and compiles CPPNs, ``grid`` judges the substrate networks."""
 
-    def __init__(
-        self, encoding: Encoding, train_idx, test_idx, seed: int, train_sample: int, workers: int, substrate: Substrate
-    ) -> None:
-        super().__init__(encoding, train_idx, test_idx, seed, train_sample, workers)
-        self.substrate = substrate
+    def __init__(self, grid: NeatTask, substrate: Substrate) -> None:
+        self.grid, self.substrate = grid, substrate
         self.num_inputs, self.num_outputs = substrate.cppn_inputs, substrate.cppn_outputs
 
     def fitness(self, nets: list[CompiledNet], generation: int) -> list[float]:
-        return super().fitness([self.substrate.network(n)[0] for n in nets], generation)
+        return self.grid.fitness([self.substrate.network(n)[0] for n in nets], generation)
 
     def judge(self, net: CompiledNet, generation: int, fitness: float) -> tuple[float, dict]:
         painted, links = self.substrate.network(net)
-        full, row = super().judge(painted, generation, fitness)
+        full, row = self.grid.judge(painted, generation, fitness)
         return full, {**row, "substrate_links": links}
+
+    def close(self) -> None:
+        self.grid.close()

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from navtactic.errors import NavtacticError
+from navtactic.grid.hyperneat import HyperNeatTask, Substrate
 from navtactic.grid.neat_rollout import Encoding, grid_fitness, grid_rollout, max_returns
 from navtactic.grid.world import GridSpec, GridWorld
 from navtactic.learn.neat import genome_io
@@ -247,11 +248,10 @@ class GridNeatTask:
 def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.ndarray) -> Evolution:
     """The NEAT core's run for a grid job (fresh, or from its checkpoint with ``job.resume``)."""
 
-    def make_task(opts: dict) -> GridNeatTask:
+    def make_task(opts: dict) -> GridNeatTask | HyperNeatTask:
         encoding = Encoding(world, opts["encoding"])
-        if job.algo == "hyperneat":
-            from navtactic.grid.hyperneat import HyperNeatTask, Substrate
-
+        substrate = None
+        if job.algo == "hyperneat":  # checked before the grid task starts its worker processes
             substrate = Substrate.of(
                 encoding,
                 opts["substrate_hidden"],
@@ -259,10 +259,8 @@ def grid_evolution(job, world: GridWorld, train_idx: np.ndarray, test_idx: np.nd
                 opts["cppn_query"],
                 opts["express_threshold"],
             )
-            return HyperNeatTask(
-                encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"], substrate
-            )
-        return GridNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"])
+        task = GridNeatTask(encoding, train_idx, test_idx, job.seed, opts["train_sample"], opts["workers"])
+        return task if substrate is None else HyperNeatTask(task, substrate)
 
     return Evolution(
         out=Path(job.out),
