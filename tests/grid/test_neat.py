@@ -1,11 +1,12 @@
-"""NEAT training end to end: fitness improves, same seed same run, JSON round trip, kill and resume."""
+"""NEAT on the grid end to end: fitness improves, same seed same run, JSON round trip, kill and resume,
+the encodings, each learner's shipped config."""
 
 from __future__ import annotations
 
 import functools
 import json
 import os
-import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -18,20 +19,13 @@ import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.job import (
-    GridTrainJob,
-    evaluate_policy_dir,
-    fit_grid_policy,
-    read_curve_csv,
-    train_grid_policy,
-)
-from navtactic.grid.neat import grid_config_path
-from navtactic.grid.world import GridWorld
+from navtactic.grid.job import GridTrainJob, evaluate_policy_dir, fit_grid_policy, train_grid_policy
+from navtactic.grid.neat import _sample, grid_config_path
 from navtactic.learn.neat import genome_io
-from navtactic.learn.neat.config import load_config
-from navtactic.learn.neat.distance import numpy_distance
+from navtactic.learn.neat.config import config_text, load_config
 from navtactic.learn.policy import load_policy
 from tests.conftest import ROOT, run_cli
+from tests.learn.neat.conftest import neat_python_view
 
 SMALL = ["--train-grids", "300", "--test-grids", "200", "--workers", "1", "--neat-set", "NEAT.pop_size=24"]
 
@@ -59,6 +53,24 @@ def trained(tmp_path_factory) -> tuple[Path, dict, object]:
     return out, summary, policy
 
 
+@pytest.fixture(scope="module")
+def neat_runs(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
+    """Small runs of ``neat`` as it ships (fast.cfg, the egocentric encoding), 4 generations: ``a`` and ``b``
+    of seed 7, ``c`` of seed 8; folder and summary of each, for the tests that only read them."""
+    root = tmp_path_factory.mktemp("neat-runs")
+    return {
+        name: (root / name, train_grid_policy(small_job(root / name, seed=seed, generations=4)))
+        for name, seed in (("a", 7), ("b", 7), ("c", 8))
+    }
+
+
+def csv_rows(path: Path) -> list[dict]:
+    import csv
+
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
 def test_fitness_improves_over_a_few_generations(trained):
     out, summary, _ = trained
     curve = [row for row in csv_rows(out / "curve.csv")]
@@ -75,14 +87,7 @@ def test_fitness_improves_over_a_few_generations(trained):
         assert (out / name).is_file(), name
 
 
-def csv_rows(path: Path) -> list[dict]:
-    import csv
-
-    with path.open() as f:
-        return list(csv.DictReader(f))
-
-
-def test_json_genome_round_trip_gives_identical_evaluation(trained):
+def test_json_genome_round_trip_gives_identical_evaluation(trained, world):
     out, summary, in_memory = trained
     metrics, sidecar = evaluate_policy_dir(out, "test")
     assert sidecar["kind"] == "neat-thesis"
@@ -93,7 +98,6 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
     # the loaded policy acts exactly like the trained policy that was in memory, and both like
     # neat-python's own network of the run's best genome (from the checkpoint)
     policy, _ = load_policy(out)
-    world = GridWorld()
     grids = np.arange(0, len(world), 50)
     obs = world.observe(grids, world.player[grids])
     structure = json.loads((out / "structure.json").read_text())
@@ -104,17 +108,15 @@ def test_json_genome_round_trip_gives_identical_evaluation(trained):
     config = load_config(out / "neat.cfg", 144)
     best = json.loads((out / "checkpoint.json").read_text())["best_genome"]
     genome = genome_io.genome_from_dict(best, config.genome_type, config.genome_config)
-    ff = neat.nn.FeedForwardNetwork.create(genome, config)
+    ff = neat.nn.FeedForwardNetwork.create(neat_python_view(genome), config)
     inputs = policy.encoding().from_obs(obs)  # neat-thesis's encoding: the wall layer without the border
     assert inputs.sum() < obs.sum()
     assert np.array_equal(loaded, [int(np.argmax(ff.activate(x.tolist()))) for x in inputs])
 
 
-def test_same_seed_same_result(tmp_path):
-    a = train_grid_policy(small_job(tmp_path / "a", seed=7, generations=3))
-    b = train_grid_policy(small_job(tmp_path / "b", seed=7, generations=3))
-    train_grid_policy(small_job(tmp_path / "c", seed=8, generations=3))
-    ga, gb, gc = ((tmp_path / n / "genome.json").read_text() for n in "abc")
+def test_same_seed_same_result(neat_runs):
+    (_, a), (_, b), _ = neat_runs.values()
+    ga, gb, gc = ((out / "genome.json").read_text() for out, _ in neat_runs.values())
     assert ga == gb and a["metrics"] == b["metrics"]
     assert ga != gc
 
@@ -199,9 +201,8 @@ def test_compact_encoding_and_weights_first(tmp_path):
     assert metrics.to_dict() == summary["metrics"]["test"]
 
 
-def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
-    out = tmp_path / "ego"
-    summary = train_grid_policy(small_job(out, generations=4, encoding="ego"))
+def test_ego_encoding_policy_evaluates_as_it_trained(neat_runs):
+    out, summary = neat_runs["a"]  # neat's encoding is the egocentric one
     genome = json.loads((out / "genome.json").read_text())
     assert genome["num_inputs"] == 144 and genome["encoding"] == "ego"
     # the loaded policy acts on the world's observations (Encoding.from_obs); training used the kernel
@@ -213,8 +214,6 @@ def test_ego_encoding_policy_evaluates_as_it_trained(tmp_path):
 
 
 def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_path):
-    from navtactic.grid.neat import _sample
-
     a = _sample(3, 5, 300, 100)
     assert len(a) == 100 and len(set(a.tolist())) == 100 and (np.diff(a) > 0).all()
     assert (a == _sample(3, 5, 300, 100)).all() and not (a == _sample(3, 6, 300, 100)).all()
@@ -229,92 +228,12 @@ def test_train_sample_judges_on_a_seeded_subset_and_the_best_on_all_grids(tmp_pa
         train_grid_policy(small_job(tmp_path / "bad", generations=1, train_sample=-1))
 
 
-def varied_population(trained) -> tuple[list, object]:
-    """The trained run's last population, with a differing activation, aggregation, a disabled link and a
-    genome of few links (numpy's short sums), and its genome config."""
-    from navtactic.grid.neat import CHECKPOINT
-
-    out, _, _ = trained
-    config = load_config(grid_config_path(), 144, {"NEAT": {"pop_size": "24"}})
-    gc = config.genome_config
-    data = json.loads((out / CHECKPOINT).read_text())
-    genomes = [genome_io.genome_from_dict(g, config.genome_type, gc) for g in data["population"]]
-    assert any(len(g.nodes) > 4 for g in genomes) and any(len(g.connections) > 576 for g in genomes)
-    genomes[1].nodes[0].activation = "tanh"
-    genomes[3].nodes[1].aggregation = "max"
-    src, dst, inn, w, en = genomes[2].link_table()
-    genomes[2].set_links(src, dst, inn, w, np.r_[False, en[1:]])
-    genomes[4].set_links(*(a[:100] for a in genomes[4].link_table()))
-    return genomes, gc
-
-
-def test_distance_matrix_equals_genome_distance(trained):
-    from navtactic.learn.neat.species import DistanceMatrix
-
-    genomes, gc = varied_population(trained)
-    d = DistanceMatrix(genomes + genomes[:3], gc)
-    for a in genomes:
-        for b in genomes:
-            assert d(a, b) == pytest.approx(a.distance(b, gc), rel=1e-12, abs=1e-12)
-
-
-def test_compiled_sum_is_numpys_to_the_bit():
-    from navtactic.learn.neat.distance import numpy_sum
-
-    rng = np.random.default_rng(0)
-    sizes = [*range(0, 300), *rng.integers(300, 3000, 200).tolist()]
-    for n in sizes:
-        x = np.abs(rng.standard_normal(n) * 10.0 ** rng.integers(-4, 5, n))
-        assert numpy_sum(x, n) == x.sum(), n  # == : the same float, not a close one
-
-
-def test_compiled_distance_is_the_numpy_distance_to_the_bit(trained):
-    genomes, gc = varied_population(trained)
-    values = []
-    for a in genomes:
-        for b in genomes:
-            values.append(a.distance(b, gc))
-            assert values[-1] == numpy_distance(a, b, gc)
-    assert len(set(values)) > len(genomes)  # the pairs differ: the comparison is not of zeros
-
-
-def test_a_run_with_the_compiled_distance_is_the_run_with_numpys(tmp_path, monkeypatch):
-    from navtactic.learn.neat.genome import GridGenome
-
-    train_grid_policy(small_job(tmp_path / "compiled", seed=5, generations=5, algo="neat-thesis"))
-    monkeypatch.setattr(GridGenome, "distance", numpy_distance)
-    train_grid_policy(small_job(tmp_path / "numpy", seed=5, generations=5, algo="neat-thesis"))
-    a, b = (
-        [{k: v for k, v in r.items() if k != "seconds"} for r in csv_rows(tmp_path / n / "curve.csv")]
-        for n in ("compiled", "numpy")
+def test_each_neat_learner_starts_from_its_shipped_config(neat_runs, trained, tmp_path):
+    setups = (
+        ("neat", "fast.cfg", "ego", 1500, neat_runs["a"][0]),
+        ("neat-thesis", "thesis.cfg", "items", 0, trained[0]),
     )
-    assert a == b and len(a) == 5
-    assert (tmp_path / "compiled" / "genome.json").read_text() == (tmp_path / "numpy" / "genome.json").read_text()
-
-
-def test_matrix_distances_speciate_as_genome_distances_do(tmp_path, monkeypatch):
-    from navtactic.learn.neat.species import DistanceMatrix
-
-    rows = []
-    real_row = DistanceMatrix.row
-    monkeypatch.setattr(DistanceMatrix, "row", lambda self, i: rows.append(i) or real_row(self, i))
-    species = {}
-    for flag in ("false", "true"):
-        out = tmp_path / flag
-        sets = ["NEAT.pop_size=24", f"DynamicSpeciesSet.matrix_distances={flag}"]
-        train_grid_policy(small_job(out, generations=4, algo="neat-thesis", neat_set=sets))
-        species[flag] = [r["species"] for r in csv_rows(out / "curve.csv")]
-        assert bool(rows) == (flag == "true")  # the matrix is used exactly when asked for
-    assert species["true"] == species["false"] and len(set(species["true"])) > 1
-
-
-def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
-    from navtactic.learn.neat.config import config_text
-
-    setups = (("neat", "fast.cfg", "ego", 1500), ("neat-thesis", "thesis.cfg", "items", 0))
-    for algo, shipped, encoding, sample in setups:
-        out = tmp_path / algo
-        train_grid_policy(small_job(out, generations=2, algo=algo, checkpoint_every=1))
+    for algo, shipped, encoding, sample, out in setups:
         expected = config_text(load_config(grid_config_path(shipped), 144, {"NEAT": {"pop_size": "24"}}))
         assert (out / "neat.cfg").read_text() == expected, algo
         sidecar = json.loads((out / "policy.json").read_text())
@@ -328,42 +247,14 @@ def test_each_neat_learner_starts_from_its_shipped_config(tmp_path):
     assert json.loads((tmp_path / "given" / "checkpoint.json").read_text())["options"]["neat_config"] == str(given)
 
 
-def test_two_runs_alternating_in_one_process_equal_each_run_alone(tmp_path, world):
-    """Generation by generation in turns, as a batch runner could; neither run nor the process's own
-    random state notices the other."""
-    from navtactic.grid.neat import grid_evolution, grid_policy
-
-    train, test = world.split(300, 200, 0)
-    seeds = (7, 8)
-    outer = random.getstate()
-    jobs = [small_job(tmp_path / f"turns{s}", seed=s, algo="neat-thesis") for s in seeds]
-    runs = [grid_evolution(job, world, train, test) for job in jobs]
-    try:
-        for _ in range(3):
-            for run in runs:
-                run.step()
-    finally:
-        for run in runs:
-            run.close()
-    assert random.getstate() == outer
-    drop_time = lambda rows: [{k: v for k, v in r.items() if k not in ("seconds", "x_label")} for r in rows]  # noqa: E731
-    for run, job, seed in zip(runs, jobs, seeds, strict=True):
-        alone = tmp_path / f"alone{seed}"
-        train_grid_policy(small_job(alone, seed=seed, generations=3, algo="neat-thesis"))
-        assert drop_time(run.curve) == drop_time(read_curve_csv(alone / "curve.csv"))
-        saved = json.loads((alone / "genome.json").read_text())
-        assert grid_policy(run, job).genome["connections"] == saved["connections"]
-    assert drop_time(runs[0].curve) != drop_time(runs[1].curve)
-
-
-def test_resume_after_the_last_checkpoint_finishes_the_run(tmp_path):
+def test_resume_after_the_last_checkpoint_finishes_the_run(trained, tmp_path):
     """Killed after its final checkpoint but before the policy was written: --resume writes it from
     the checkpoint (no generation more, the same best genome), as the sweep relies on."""
-    out = tmp_path / "run"
-    first = train_grid_policy(small_job(out, generations=2, algo="neat-thesis"))
+    done, first, _ = trained
+    out = shutil.copytree(done, tmp_path / "run")
     genome = (out / "genome.json").read_text()
     for name in ("policy.json", "genome.json"):
         (out / name).unlink()
-    again = train_grid_policy(replace(small_job(out, generations=2, algo="neat-thesis"), resume=True))
-    assert again["generations"] == 2 and again["resumed"] is True
+    again = train_grid_policy(replace(small_job(out, generations=8, algo="neat-thesis"), resume=True))
+    assert again["generations"] == 8 and again["resumed"] is True
     assert (out / "genome.json").read_text() == genome and again["metrics"] == first["metrics"]

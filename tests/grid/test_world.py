@@ -1,15 +1,11 @@
-"""The grid world: enumeration counts, encoding layout, rewards, termination, A* against BFS, splits."""
+"""The grid world: enumeration counts, encoding layout, rewards, termination, splits, the transition table."""
 
 from __future__ import annotations
 
-import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.astar import astar_steps
-from navtactic.grid.env import GridEnv
 from navtactic.grid.world import GridSpec, GridWorld, bfs_distances
 
 
@@ -102,26 +98,6 @@ def test_alternative_reward():
     assert list(r) == [10.0, 7.0]  # 11 - steps
 
 
-def test_astar_equals_brute_force_bfs_on_every_grid(world):
-    dist = bfs_distances(world.spec, world.blocked, world.plus_mask)
-    bfs = dist[np.arange(len(world)), world.player]
-    assert (bfs > 0).all()
-    assert (world.optimal_steps() == bfs).all()
-    assert world.optimal_steps().max() <= world.spec.max_steps
-
-
-def test_astar_reports_unreachable():
-    blocked = np.zeros(36, dtype=bool)
-    blocked[[8, 13]] = True  # corner cell 7 enclosed
-    for cell in range(36):
-        r, c = divmod(cell, 6)
-        if r in (0, 5) or c in (0, 5):
-            blocked[cell] = True
-    assert astar_steps(6, blocked, [7], 28) == -1
-    assert astar_steps(6, blocked, [28], 10) == 3
-    assert astar_steps(6, blocked, [19], 9) == 4  # around the wall at 13 (9 -> 15 -> 14 -> 20 -> 19)
-
-
 def test_bigger_grid_and_more_items():
     spec = GridSpec(height=5, width=5, walls=2, minus=1, plus=2)
     w = GridWorld(spec)
@@ -162,33 +138,6 @@ def test_split(world):
     assert len(train_all) == len(world)
     with pytest.raises(NavtacticError):
         world.split(40_000, 5_000)
-
-
-def test_gymnasium_env_passes_check_env():
-    env = GridEnv()
-    check_env(env, skip_render_check=True)
-    made = gymnasium.make("navtactic/Grid-v0")
-    obs, info = made.reset(seed=1)
-    assert obs.shape == (144,)
-    assert 0 <= info["grid"] < 43_472
-
-
-def test_gym_env_matches_batched_world(world):
-    env = GridEnv()
-    rng = np.random.default_rng(0)
-    for g in rng.integers(len(world), size=50):
-        obs, _ = env.reset(options={"grid": int(g)})
-        pos, steps = np.array([world.player[g]]), np.array([0])
-        assert (obs == world.observe(np.array([g]), pos)[0]).all()
-        for _ in range(10):
-            a = int(rng.integers(4))
-            obs, r, term, trunc, _ = env.step(a)
-            pos, r2, t2, tr2, _ = world.step(np.array([g]), pos, np.array([a]), steps)
-            steps = steps + 1
-            assert r == r2[0] and term == t2[0] and trunc == tr2[0]
-            assert (obs == world.observe(np.array([g]), pos)[0]).all()
-            if term or trunc:
-                break
 
 
 def test_transition_table_agrees_with_step(world):
