@@ -52,28 +52,11 @@ def test_sidecar_and_round_trip(dqn_run, world):
     assert set(state) == set(policy.net.state_dict())
 
 
-def test_dqn_same_seed_same_numbers(dqn_run, tmp_path):
-    _, first = dqn_run
-    again = train_grid_policy(
-        GridTrainJob(
-            algo="dqn",
-            seed=1,
-            out=tmp_path / "again",
-            train_grids=3000,
-            test_grids=500,
-            options=dict(FAST),
-            progress=False,
-        )
-    )
-    assert again["metrics"] == first["metrics"]
-    a = torch.load(dqn_run[0] / "qnet.pt", weights_only=True)
-    b = torch.load(tmp_path / "again" / "qnet.pt", weights_only=True)
-    assert all(torch.equal(a[k], b[k]) for k in a)
-
-
 def test_dqn_thesis_learns_and_repeats(tmp_path, world):
-    """Algorithm 1 as written (SGD, no replay) fits a small training set over repeated epochs."""
-    opts = {"curve_every": 300, "epochs": 30, "max_repeats": 2}
+    """Algorithm 1 as written (SGD, no replay) fits a small training set over repeated epochs, the same
+    for the same seed. Ten epochs of the 30 grids solve more than half of them (random play 3%; 30 epochs
+    87%, in three times the time): the bound of random + 10% holds by far."""
+    opts = {"curve_every": 300, "epochs": 10, "max_repeats": 2}
 
     def run(seed, out):
         return train_grid_policy(
@@ -135,8 +118,11 @@ def test_thesis_network_shape():
 
 @pytest.mark.parametrize("algo,options", [("dqn", {**FAST, "updates": 60}), ("dqn-thesis", {"curve_every": 100})])
 def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path, algo, options):
-    """Seed 1, then seed 2, then seed 1 again: the first and the last run are the same; the process's
-    torch generator, thread count, denormal flushing and Python random state are as they were."""
+    """Seed 1, then seed 2, then seed 1 again: the first and the last run are the same (same seed, same
+    numbers: the metrics and every weight); the process's torch generator, thread count, denormal flushing
+    and Python random state are as they were. For ``dqn`` this is also the check that a run of seed 1 with
+    the options of ``dqn_run`` repeats it: the same code (play, replay, target refreshes, the test curve at
+    the last update) with fewer updates on fewer grids, so that run is not trained twice."""
     import random
 
     from navtactic.learn.runscope import flushing_denormals
