@@ -4,7 +4,7 @@
 --compare distance: the genomic distance in numpy against the compiled one (navtactic.learn.neat.distance),
   --algo neat-thesis (the thesis's configuration, whose speciation calls the distance pair by pair).
 Both sides of a comparison evolve the same run (seed 0: the same populations generation by generation,
-tests/test_neat_genome.py and tests/test_neat_train.py; the report checks the curves agree); each side runs
+tests/learn/neat/test_genome.py and test_distance.py; the report checks the curves agree); each side runs
 in its own process, both at once (one core each), evolves WARM generations, then times MEASURED more and
 splits them into compilation, the rollout kernel, reproduction and speciation. Writes
 results/neat-<compare>.json and .md. Run from the project root, beside nothing else:
