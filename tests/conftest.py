@@ -12,12 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from navtactic.grid.world import GridWorld
+from navtactic.grid.world import GridWorld, shared_world
 
 
 @pytest.fixture(scope="session")
 def world() -> GridWorld:
-    return GridWorld()
+    """The thesis's grid world, the one the library shares in this process (navtactic.grid.world.shared_world)."""
+    return shared_world()
 
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -172,9 +172,9 @@ def grid_info(
     as_json: JsonFlag = False,
 ) -> None:
     """Count the grids of a task: placements, unsolvable ones dropped, grids kept."""
-    from navtactic.grid.world import GridSpec, GridWorld
+    from navtactic.grid.world import GridSpec, shared_world
 
-    world = GridWorld(GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus))
+    world = shared_world(GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus))
     result = {
         "placements": world.placements,
         "dropped": world.dropped,

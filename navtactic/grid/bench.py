@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from navtactic.grid.env import GridEnv, shared_world
-from navtactic.grid.world import GridSpec
+from navtactic.grid.env import GridEnv
+from navtactic.grid.world import GridSpec, shared_world
 
 
 def _batched(seconds: float, batch: int, rng: np.random.Generator) -> float:

@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from navtactic.errors import NavtacticError
-from navtactic.grid.world import ACTIONS, GridSpec, GridWorld
-
-
-@lru_cache(maxsize=8)
-def shared_world(spec: GridSpec) -> GridWorld:
-    """One enumerated world per spec and process; environments share it read-only."""
-    return GridWorld(spec)
+from navtactic.grid.world import ACTIONS, GridSpec, shared_world
 
 
 class GridEnv(gym.Env):

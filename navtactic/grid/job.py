@@ -15,7 +15,7 @@ from navtactic.artifacts import SIDECAR, atomic_write, atomic_write_text, write_
 from navtactic.errors import NavtacticError
 from navtactic.grid.metrics import GridMetrics, evaluate
 from navtactic.grid.thesis import final_result
-from navtactic.grid.world import GridSpec, GridWorld
+from navtactic.grid.world import GridSpec, GridWorld, shared_world
 from navtactic.learn.policy import Policy
 from navtactic.seeding import check_seed
 
@@ -147,7 +147,7 @@ def train_with(job: GridTrainJob, trainer: Trainer) -> tuple[Policy, dict]:
     curve and plot; return the policy and the summary (with the Table 4.13 figures on train, test and all)."""
     check_seed(job.seed, "seed")
     check_out_dir(job.out, job.resume)
-    world = GridWorld(job.spec)
+    world = shared_world(job.spec)
     train, test = world.split(job.train_grids, job.test_grids, job.split_seed)
     start = time.perf_counter()
     policy, info = trainer(job, world, train, test)
@@ -194,7 +194,7 @@ def policy_config(policy: Policy) -> dict:
 def evaluate_saved(policy: Policy, sidecar: dict, split: str) -> GridMetrics:
     """A saved grid policy's Table 4.13 figures on the named grid set of the task and split it was trained on."""
     spec = GridSpec.from_dict(sidecar["grid_spec"])
-    world = GridWorld(spec)
+    world = shared_world(spec)
     grids = grid_sets(world, sidecar.get("split", {"train_grids": 7500, "test_grids": 2500, "split_seed": 0}), split)
     return evaluate(world, grids, policy.act)
 

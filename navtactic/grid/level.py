@@ -9,7 +9,6 @@ row is one grid: solved, steps, A*'s steps.
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -57,11 +56,10 @@ def grid_spec(spec: dict):
     )
 
 
-@functools.lru_cache(maxsize=16)
-def _grid_count(spec: tuple) -> int:
-    from navtactic.grid.world import GridWorld
+def _grid_count(spec: dict) -> int:
+    from navtactic.grid.world import shared_world
 
-    return len(GridWorld(grid_spec(dict(spec))))
+    return len(shared_world(grid_spec(spec)))
 
 
 # -- the learners: trainers (job, world, train grids, test grids) -> (policy, info) and loaders -------------
@@ -165,7 +163,7 @@ class GridLevel(Level):
 
     def check_environment(self, environment: dict) -> None:
         spec, split = environment["spec"], environment["split"]
-        total = _grid_count(tuple(sorted(spec.items())))
+        total = _grid_count(spec)
         if split["train_grids"] + split["test_grids"] > total:
             raise NavtacticError(
                 f"a split of {split['train_grids']:,} + {split['test_grids']:,} grids is larger "
@@ -211,10 +209,10 @@ class GridLevel(Level):
 
         from navtactic.grid.job import grid_sets
         from navtactic.grid.metrics import rollout
-        from navtactic.grid.world import GridWorld
+        from navtactic.grid.world import shared_world
 
         source = train or evaluation["baseline"]
-        world = GridWorld(grid_spec(source["spec"]))
+        world = shared_world(grid_spec(source["spec"]))
         grids = grid_sets(world, source["split"], evaluation["split"])
         if evaluation["episodes"] is not None and evaluation["episodes"] < len(grids):
             rng = np.random.default_rng(evaluation["seed"])

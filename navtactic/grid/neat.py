@@ -24,7 +24,7 @@ import numpy as np
 from navtactic.errors import PolicyFileError
 from navtactic.grid.hyperneat import HyperNeatTask, Substrate
 from navtactic.grid.neat_rollout import Encoding, grid_fitness, grid_rollout, max_returns
-from navtactic.grid.world import GridSpec, GridWorld
+from navtactic.grid.world import GridSpec, GridWorld, shared_world
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import (  # noqa: F401  (CHECKPOINT, read_checkpoint: the run's files)
@@ -62,7 +62,7 @@ class NeatPolicy:
 
     def encoding(self) -> Encoding:
         if self._encoding is None:
-            self._encoding = Encoding(GridWorld(self.spec), self.encoding_name)
+            self._encoding = Encoding(shared_world(self.spec), self.encoding_name)
         return self._encoding
 
     def act(self, obs: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ layers of ``height*width`` binary values (Figure 3.4): player, walls (border inc
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import asdict, dataclass
@@ -295,3 +296,10 @@ class GridWorld:
             else:
                 chars.append(".")
         return "\n".join("".join(chars[r * s.width : (r + 1) * s.width]) for r in range(s.height))
+
+
+@functools.lru_cache(maxsize=8)
+def shared_world(spec: GridSpec | None = None) -> GridWorld:
+    """One enumerated world per spec and process, shared read-only by training, evaluation and environments
+    (enumerating the thesis's 43,472 grids and A*'s step counts on them take seconds, the same every time)."""
+    return GridWorld(spec or GridSpec())
