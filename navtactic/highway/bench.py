@@ -1,5 +1,5 @@
 """Environment steps per second on the highway scenarios: ours as configured, and stock highway-env;
-the fast path (:mod:`navtactic.highway.fast`) and the batched simulator (:mod:`navtactic.highway.batched`)
+the fast path (:mod:`navtactic.highway.fast`) and the batched simulator (:mod:`navtactic.highway.sim`)
 against highway-env's own code, step for step."""
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def throughput(
     Where the batched simulator models the scenario: ``fast_steps_per_s`` (``batch`` environments, one
     core), ``speedup`` over stock and, with ``compare_episodes``, :func:`compare_batched`'s
     ``max_position_diff_m``. With ``compare_episodes``, also :func:`compare_paths` (``fast_path``)."""
-    from navtactic.highway.batched import MODELLED
+    from navtactic.highway.sim.spec import MODELLED
 
     rows = []
     for name in names or list(SCENARIOS):
@@ -89,7 +89,7 @@ def throughput(
 def batched_steps_per_second(name: str, batch: int, seconds: float, seed: int = 0) -> float:
     """Environment steps per second of the batched simulator with ``batch`` environments and random
     continuous actions (the episodes that end are reset in the same step, and that is counted)."""
-    from navtactic.highway.batched import BatchedHighway
+    from navtactic.highway.sim.simulator import BatchedHighway
 
     sim = BatchedHighway(name, batch)
     sim.reset(seed)
@@ -131,8 +131,9 @@ def compare_batched(
     many of those in a crash, and on the corridor how many with the route completed or a lane missed,
     and how many vehicle-steps had a car changing lanes within the merge look-ahead of its lane's end
     (``merging``)."""
-    from navtactic.highway.batched import CRASHED, L_ENDS_AT, LANE, MERGE_LOOKAHEAD, TARGET_LANE, BatchedHighway, X, Y
     from navtactic.highway.drivers import driver
+    from navtactic.highway.sim.layout import CRASHED, L_ENDS_AT, LANE, MERGE_LOOKAHEAD, TARGET_LANE, X, Y
+    from navtactic.highway.sim.simulator import BatchedHighway
 
     if actions not in ("idm", "lane", "random"):
         raise NavtacticError(f"compare with actions 'idm', 'lane' or 'random', not {actions!r}.")

@@ -7,40 +7,15 @@ road (the drivers of :mod:`navtactic.highway.drivers`), ``reset(env)`` after eac
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
 import numpy as np
 
 from navtactic.errors import NavtacticError
+from navtactic.highway.episode import Episode
 from navtactic.highway.scenarios import make_env
 from navtactic.stats import ci95
 
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds EVAL_SEED_BASE + i, disjoint from training seeds (which stay below)."""
-
-
-@dataclass(frozen=True)
-class Episode:
-    """One evaluation episode: how it ended and what it earned."""
-
-    seed: int
-    steps: int
-    seconds: float
-    """Simulated time [s]."""
-    episode_return: float
-    progress_m: float
-    """Distance driven along the lanes [m] (forward speed times step length, summed)."""
-    mean_speed: float
-    """Mean forward speed along the lane [m/s]."""
-    collision: bool
-    offroad: bool
-    time_limit: bool
-    """The episode ran to its time limit (no crash, not off the road, no goal of its own)."""
-    route_completed: bool | None = None
-    """The corridor: the ego reached the end of its route (None on scenarios without a route)."""
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
@@ -133,12 +108,12 @@ def evaluate(
 ):
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
     them all at once on the batched simulator (a policy must then act on a batch of observations)."""
-    from navtactic.highway.batched import check_simulator
+    from navtactic.highway.sim.spec import check_simulator
 
     check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
     if simulator == "batched":
-        from navtactic.highway.vector import HighwaySimEnv, run_episodes
+        from navtactic.highway.sim.vector import HighwaySimEnv, run_episodes
 
         if hasattr(policy, "reset"):
             raise NavtacticError("this driver reads highway-env's road itself; evaluate it with --sim stock.")

@@ -26,10 +26,11 @@ import numpy as np
 
 from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError
-from navtactic.highway.batched import check_simulator
-from navtactic.highway.evaluation import EVAL_SEED_BASE, Episode, run_episode
+from navtactic.highway.episode import Episode
+from navtactic.highway.evaluation import EVAL_SEED_BASE, run_episode
 from navtactic.highway.reward import COLLISION, OFFROAD
 from navtactic.highway.scenarios import make_env, scenario
+from navtactic.highway.sim.spec import check_simulator
 from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
@@ -145,7 +146,7 @@ class HighwayNeatTask:
         self.num_inputs = int(np.prod(self.observation_shape))
         self.steps = 0
         if simulator == "batched":
-            from navtactic.highway.batched import BatchedHighway
+            from navtactic.highway.sim.simulator import BatchedHighway
 
             BatchedHighway(env_name, 1, overrides)  # refuses a scenario it does not model, before any work
             self.pool = None
@@ -173,8 +174,8 @@ class HighwayNeatTask:
 
     def _run_batched(self, nets: list[CompiledNet], seeds: list[int]) -> list[list[Episode]]:
         """Every net's episodes at once: episode ``i`` is net ``i // len(seeds)`` on seed ``i % len(seeds)``."""
-        from navtactic.highway.batched import BatchedHighway
-        from navtactic.highway.vector import run_episodes
+        from navtactic.highway.sim.simulator import BatchedHighway
+        from navtactic.highway.sim.vector import run_episodes
 
         width = len(nets) * len(seeds)
         if width not in self.sims:

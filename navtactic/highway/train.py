@@ -36,9 +36,9 @@ import numpy as np
 
 from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
 from navtactic.errors import NavtacticError
-from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE
 from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
+from navtactic.highway.sim.spec import check_simulator
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom, torch_run
@@ -323,7 +323,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     scale = float(hyper["reward_scale"])
     batched = job.simulator == "batched"
     if batched:
-        from navtactic.highway.vector import sb3_vec_env
+        from navtactic.highway.sim.vector import sb3_vec_env
 
         vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
         vec.seed_each([episode_seed(job.seed, i) for i in range(vec.num_envs)])

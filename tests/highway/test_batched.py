@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.batched import (
+from navtactic.highway.bench import compare_batched
+from navtactic.highway.evaluation import run_episode
+from navtactic.highway.scenarios import make_env
+from navtactic.highway.sim.layout import (
     CRASHED,
     DELTA,
     HEADING,
@@ -18,14 +21,11 @@ from navtactic.highway.batched import (
     TARGET_LANE,
     TARGET_SPEED,
     TIMER,
-    BatchedHighway,
     X,
     Y,
 )
-from navtactic.highway.bench import compare_batched
-from navtactic.highway.evaluation import run_episode
-from navtactic.highway.scenarios import make_env
-from navtactic.highway.vector import HighwaySimEnv, HighwayVectorEnv, run_episodes, sb3_vec_env
+from navtactic.highway.sim.simulator import BatchedHighway
+from navtactic.highway.sim.vector import HighwaySimEnv, HighwayVectorEnv, run_episodes, sb3_vec_env
 
 warnings.filterwarnings("ignore", category=DeprecationWarning)
 

@@ -8,7 +8,10 @@ import warnings
 import numpy as np
 import pytest
 
-from navtactic.highway.batched import (
+from navtactic.highway.bench import compare_batched
+from navtactic.highway.evaluation import evaluate
+from navtactic.highway.scenarios import make_env
+from navtactic.highway.sim.layout import (
     COMPLETED,
     DELTA,
     HEADING,
@@ -20,14 +23,11 @@ from navtactic.highway.batched import (
     TARGET_SPEED,
     TIMER,
     VMIN,
-    BatchedHighway,
     X,
     Y,
 )
-from navtactic.highway.bench import compare_batched
-from navtactic.highway.evaluation import evaluate
-from navtactic.highway.scenarios import make_env
-from navtactic.highway.vector import HighwaySimEnv, HighwayVectorEnv
+from navtactic.highway.sim.simulator import BatchedHighway
+from navtactic.highway.sim.vector import HighwaySimEnv, HighwayVectorEnv
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::UserWarning")
 warnings.filterwarnings("ignore", category=DeprecationWarning)

@@ -316,7 +316,7 @@ def test_the_corridor_reward_scale_is_its_routes_episode_length(tmp_path):
 
 def test_neat_progress_weight_scales_the_progress_term_only():
     """progress_weight 1 is the tactical return; another weight scales what the drive earned, not the penalties."""
-    from navtactic.highway.evaluation import Episode
+    from navtactic.highway.episode import Episode
     from navtactic.highway.neat import HighwayNeatTask
 
     rows = [

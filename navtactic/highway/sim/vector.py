@@ -1,7 +1,7 @@
 """The batched simulator as the environments learners use: a gymnasium ``VectorEnv``, an SB3 ``VecEnv``,
 a single gymnasium ``Env``, and an episode runner that evaluates policies on many seeds at once.
 
-Every one of them is :class:`~navtactic.highway.batched.BatchedHighway` underneath, so an
+Every one of them is :class:`~navtactic.highway.sim.simulator.BatchedHighway` underneath, so an
 environment reset with seed ``s`` starts where stock highway-env's ``make_env(scenario)`` reset with
 ``s`` starts, and steps as it does (within 1e-6 m).
 """
@@ -16,9 +16,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.batched import BatchedHighway
-from navtactic.highway.evaluation import Episode
+from navtactic.highway.episode import Episode
 from navtactic.highway.reward import TERMS
+from navtactic.highway.sim.simulator import BatchedHighway
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
 """The corridor's info fields (CorridorEnv.step's)."""

@@ -1,0 +1,29 @@
+"""One evaluation episode's row: how it ended and what it earned (stock and batched evaluation give the same rows)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One evaluation episode: how it ended and what it earned."""
+
+    seed: int
+    steps: int
+    seconds: float
+    """Simulated time [s]."""
+    episode_return: float
+    progress_m: float
+    """Distance driven along the lanes [m] (forward speed times step length, summed)."""
+    mean_speed: float
+    """Mean forward speed along the lane [m/s]."""
+    collision: bool
+    offroad: bool
+    time_limit: bool
+    """The episode ran to its time limit (no crash, not off the road, no goal of its own)."""
+    route_completed: bool | None = None
+    """The corridor: the ego reached the end of its route (None on scenarios without a route)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)

@@ -1,0 +1,165 @@
+"""What the ego sees and earns: the Kinematics observation (``KinematicObservation.observe``, road objects
+included) and the tactical reward's terms, with the corridor's route bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navtactic.highway.sim.exact import clamp, wrap_to_pi
+from navtactic.highway.sim.layout import (
+    COMPLETED,
+    CRASHED,
+    END_MARGIN,
+    HEADING,
+    KIND,
+    L_INDEX,
+    L_LIMIT,
+    L_SEGMENT,
+    L_X,
+    L_Y,
+    LANE,
+    LAST_LANE,
+    LENGTH,
+    MISSED,
+    OBSTACLE,
+    PERCEPTION_DISTANCE,
+    SEGMENT,
+    SPEED,
+    X,
+    Y,
+    jit,
+)
+from navtactic.highway.sim.road import lane_distance, on_lane
+
+FEATURES = (
+    "presence",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "heading",
+    "cos_h",
+    "sin_h",
+    "cos_d",
+    "sin_d",
+    "long_off",
+    "lat_off",
+    "ang_off",
+)
+"""The Kinematics features the simulator computes (``Vehicle.to_dict``), in this column order."""
+
+
+@jit
+def _row(f, k, b, v, lt, out):
+    """Vehicle.to_dict of vehicle v in FEATURES' order."""
+    h, speed = f[b, v, HEADING], f[b, v, SPEED]
+    c, s = np.cos(h), np.sin(h)
+    out[0] = 1.0
+    out[1] = f[b, v, X]
+    out[2] = f[b, v, Y]
+    out[3] = speed * c
+    out[4] = speed * s
+    out[5] = h
+    if k[b, v, KIND] == OBSTACLE:  # RoadObject.to_dict: no velocity, no heading (NaN in the observation)
+        out[3] = out[4] = 0.0
+        out[5] = np.nan
+    out[6] = c
+    out[7] = s
+    out[8] = 0.0
+    out[9] = 0.0
+    out[10] = f[b, v, X] - lt[k[b, v, LANE], L_X]
+    out[11] = f[b, v, Y] - lt[k[b, v, LANE], L_Y]
+    out[12] = wrap_to_pi(h - 0.0)
+
+
+@jit
+def kinematics(f, k, count, ego, lt, rows, columns, scaled, low, high, clip, see_behind, out):
+    """The Kinematics observation of every environment's ego into ``out`` (B, rows, len(columns))."""
+    full = np.empty(len(FEATURES))
+    origin = np.empty(len(FEATURES))
+    keys = np.empty(count.max() if count.size else 0)
+    order = np.empty(count.max() if count.size else 0, dtype=np.int64)
+    for b in range(f.shape[0]):
+        n, e = count[b], ego[b]
+        out[b] = 0.0
+        _row(f, k, b, e, lt, origin)
+        for c in range(len(columns)):
+            out[b, 0, c] = origin[columns[c]]
+        m = 0
+        for v in range(n):  # close_objects_to: within the perception distance, then sorted (stable)
+            if v == e:
+                continue
+            dx, dy = f[b, v, X] - f[b, e, X], f[b, v, Y] - f[b, e, Y]
+            if not np.sqrt(dx * dx + dy * dy) < PERCEPTION_DISTANCE:
+                continue
+            along = lane_distance(f, k, b, e, v, lt)
+            if (not see_behind or k[b, v, KIND] == OBSTACLE) and not -2 * LENGTH < along:
+                continue
+            key = abs(along)
+            p = m
+            while p > 0 and keys[p - 1] > key:
+                keys[p], order[p] = keys[p - 1], order[p - 1]
+                p -= 1
+            keys[p], order[p] = key, v
+            m += 1
+        for r in range(min(m, rows - 1)):
+            _row(f, k, b, order[r], lt, full)
+            for q in range(1, 5):
+                full[q] -= origin[q]
+            for c in range(len(columns)):
+                out[b, r + 1, c] = full[columns[c]]
+        for r in range(min(m, rows - 1) + 1):
+            for c in range(len(columns)):
+                if scaled[c]:
+                    value = -1 + (out[b, r, c] - low[c]) * (1 - -1) / (high[c] - low[c])
+                    out[b, r, c] = clamp(value, -1.0, 1.0) if clip else value
+
+
+@jit
+def tactical(
+    f,
+    k,
+    ego,
+    lt,
+    li,
+    active,
+    dt,
+    duration,
+    rewards,
+    forward,
+    crashed,
+    offroad,
+    corridor,
+    route,
+    continues,
+    length,
+    progress_share,
+):
+    """TacticalReward's terms for every active environment's ego; on the corridor first CorridorEnv.step's
+    route bookkeeping (``route``, with ``continues[segment, index]``: that lane goes on to the next
+    segment) and its share of the route driven into ``progress_share``."""
+    for b in range(f.shape[0]):
+        if not active[b]:
+            continue
+        e = ego[b]
+        lane = k[b, e, LANE]
+        if corridor:
+            segment = li[lane, L_SEGMENT]
+            if segment > route[b, SEGMENT]:
+                last = route[b, LAST_LANE]
+                if not (last < continues.shape[1] and continues[route[b, SEGMENT], last]):
+                    route[b, MISSED] = 1
+                route[b, SEGMENT] = segment
+            route[b, LAST_LANE] = li[lane, L_INDEX]
+            if f[b, e, X] >= length - END_MARGIN:
+                route[b, COMPLETED] = not route[b, MISSED]
+            progress_share[b] = min(f[b, e, X], length) / length
+        speed, h = f[b, e, SPEED], f[b, e, HEADING]
+        forward[b] = speed * np.cos(h) * 1.0 + speed * np.sin(h) * 0.0
+        on, _ = on_lane(f, b, e, lt, lane, 0.0)
+        crashed[b] = k[b, e, CRASHED] != 0
+        offroad[b] = not on and not (corridor and route[b, COMPLETED])
+        progress = clamp(forward[b] / lt[lane, L_LIMIT], -1.0, 1.0) * dt / duration
+        rewards[b, 0] = progress
+        rewards[b, 1] = -2.0 if crashed[b] else 0.0
+        rewards[b, 2] = -2.0 if offroad[b] and not crashed[b] else 0.0
