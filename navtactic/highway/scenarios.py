@@ -183,11 +183,19 @@ def make_env(name: str, overrides: dict | None = None) -> gym.Env:
 
 def resolved_config(name: str, overrides: dict | None = None) -> dict:
     """The scenario's whole highway-env config; for the corridor with its route's segments in place of
-    the route, and the time limit that route gives (``config["duration"]``, [s])."""
+    the route, and the time limit that route gives (``config["duration"]``, [s]). The corridor's
+    segments may also be given instead of a route (``overrides["corridor"]``, ``Segment.to_dict()``
+    rows): the same road without the network."""
     s = scenario(name)
     config = s.env_config(overrides)
     if s.name == "corridor":
-        segments = corridor_segments(config.pop("route", None))
+        route = config.pop("route", None)
+        given = (overrides or {}).get("corridor")
+        if given is not None and "route" in (overrides or {}):
+            raise NavtacticError("the corridor takes a route or its segments (config corridor), not both.")
+        if given is not None and not (isinstance(given, list) and given and all(isinstance(g, dict) for g in given)):
+            raise NavtacticError("the corridor's segments (config corridor) must be a list of segment tables.")
+        segments = [dict(g) for g in given] if given is not None else corridor_segments(route)
         config["corridor"] = segments
         config["duration"] = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
     return config

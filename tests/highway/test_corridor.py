@@ -110,11 +110,14 @@ def test_arriving_at_the_end_of_the_route_is_not_leaving_the_road():
     assert not info["offroad"] and info["rewards"]["offroad"] == 0.0 and reward > 0
 
 
-@pytest.mark.parametrize("route", [None, DROP["route"]], ids=["A10KW", "corridor-drop"])
-def test_the_closest_lane_lookup_equals_highway_envs_full_scan(route):
+@pytest.mark.parametrize("road", ["A10KW", "corridor-drop"])
+def test_the_closest_lane_lookup_equals_highway_envs_full_scan(road):
     from highway_env.road.road import RoadNetwork
 
-    env = make_env("corridor", {"vehicles_count": 0} | ({"route": route} if route else {}))
+    from tests.highway import golden
+
+    a10 = {"corridor": golden.load("resets-corridor-a10")["overrides"]["corridor"]}  # the A10 route's 6 segments
+    env = make_env("corridor", {"vehicles_count": 0} | (a10 if road == "A10KW" else DROP))
     env.reset(seed=0)
     net = env.unwrapped.road.network
     rng = np.random.default_rng(0)

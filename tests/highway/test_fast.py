@@ -1,6 +1,7 @@
 """The fast path equals highway-env's own code bit for bit: the neighbour search on hand-made roads full
 of ties and vehicles on lane edges, and whole random-action runs of every scenario (observations,
-rewards, terminations, every vehicle's position, speed, heading, lane and crash)."""
+rewards, terminations, every vehicle's position, speed, heading, lane and crash; highway-env's side of
+the whole runs is recorded in tests/data/highway, the ``_live`` test runs it)."""
 
 from __future__ import annotations
 
@@ -13,10 +14,11 @@ from highway_env.vehicle.objects import Landmark, Obstacle
 from navtactic.highway.bench import compare_paths
 from navtactic.highway.fast import FastKinematicObservation, FastRoad
 from navtactic.highway.scenarios import make_env
+from tests.highway import golden
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::UserWarning")
 
-DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
+DROP = golden.DROP
 
 
 def crowded(road: Road, rng: np.random.Generator, count: int) -> None:
@@ -59,11 +61,23 @@ def test_the_neighbour_search_equals_highway_envs_on_crowded_roads(connected):
 
 
 @pytest.mark.parametrize(
+    "record", ["paths-highway-fast", "paths-highway", "paths-corridor-drop", "paths-corridor-a10", "paths-merge"]
+)
+def test_whole_runs_equal_stock_highway_env_bit_for_bit(record):
+    """The fast path against highway-env's own code on the same random actions, two episodes of 120 steps
+    (highway-env's side recorded in tests/data/highway)."""
+    result = golden.compare_paths(record)
+    assert result["steps"] == 240
+    assert result["first_difference_at_step"] is None and result["max_position_diff_m"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
     "name, overrides",
     [("highway-fast", {}), ("highway", {"vehicles_count": 30}), ("corridor", DROP), ("corridor", {}), ("merge", {})],
     ids=["highway-fast", "highway", "corridor-drop", "corridor-A10KW", "merge"],
 )
-def test_whole_runs_equal_stock_highway_env_bit_for_bit(name, overrides):
+def test_whole_runs_equal_stock_highway_env_bit_for_bit_live(name, overrides):
     result = compare_paths(name, seeds=2, steps=120, overrides=overrides)
     assert result["steps"] == 240
     assert result["first_difference_at_step"] is None and result["max_position_diff_m"] == 0.0

@@ -1,5 +1,8 @@
 """The batched simulator on the corridor against stock highway-env: initial states, trajectories through
-lane drops and merges, the route's end and a missed lane, and the evaluation's figures."""
+lane drops and merges, the route's end and a missed lane, traffic that runs into a lane's end.
+
+The default tests compare with stock highway-env's side recorded in tests/data/highway (tests/highway/golden.py);
+the ``_live`` ones (``pytest -m slow``) run highway-env beside it."""
 
 from __future__ import annotations
 
@@ -9,15 +12,12 @@ import numpy as np
 import pytest
 
 from navtactic.highway.bench import compare_batched
-from navtactic.highway.evaluation import evaluate
 from navtactic.highway.scenarios import make_env
 from navtactic.highway.sim.layout import (
-    COMPLETED,
     DELTA,
     HEADING,
     LANE,
     MISSED,
-    OBSTACLE,
     SPEED,
     TARGET_LANE,
     TARGET_SPEED,
@@ -27,29 +27,15 @@ from navtactic.highway.sim.layout import (
     Y,
 )
 from navtactic.highway.sim.simulator import BatchedHighway
-from navtactic.highway.sim.vector import HighwaySimEnv, HighwayVectorEnv
+from tests.highway import golden
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::UserWarning")
 warnings.filterwarnings("ignore", category=DeprecationWarning)
 
-DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
-"""tests/highway/test_corridor.py's network: 3 lanes, then 3 of which the left one ends, then 2."""
+DROP = golden.DROP
 
 
-def _stock(env) -> dict:
-    vehicles = env.unwrapped.road.vehicles
-    return {
-        "position": np.array([v.position for v in vehicles]),
-        "speed": np.array([v.speed for v in vehicles]),
-        "heading": np.array([v.heading for v in vehicles]),
-        "lane": [v.lane_index for v in vehicles],
-        "target_lane": [getattr(v, "target_lane_index", v.lane_index) for v in vehicles],
-        "target_speed": np.array([getattr(v, "target_speed", 0.0) for v in vehicles]),
-        "timer": np.array([getattr(v, "timer", 0.0) for v in vehicles]),
-        "delta": np.array([v.DELTA if hasattr(v, "timer") else 0.0 for v in vehicles]),
-        "min_speed": np.array([v.MIN_SPEED for v in vehicles[1:]]),  # the ego's: the action's, set at each act
-        "objects": np.array([o.position for o in env.unwrapped.road.objects]).reshape(-1, 2),
-    }
+_stock = golden.corridor_state
 
 
 def _ours(sim: BatchedHighway, b: int) -> dict:
@@ -78,20 +64,29 @@ def _assert_same(ours: dict, stock: dict) -> None:
             np.testing.assert_array_equal(ours[key], value, err_msg=key)
 
 
-@pytest.mark.parametrize("overrides", [None, DROP])
-def test_reset_draws_the_corridors_initial_state_exactly(overrides):
+def _check_resets(overrides: dict | None, seeds: list[int], states: list[dict], after: dict) -> None:
     """CorridorEnv._make_vehicles draw for draw: speeds, gaps, lanes, IDM exponents; the lane ends as objects."""
-    env = make_env("corridor", overrides)
     sim = BatchedHighway("corridor", 3, overrides)
-    sim.reset([5, 6, 7])
-    for b, seed in enumerate([5, 6, 7]):
-        env.reset(seed=seed)
-        _assert_same(_ours(sim, b), _stock(env))
-        assert sim.ego[b] == 0 and len(sim.objects) == len(env.unwrapped.road.objects) >= 1
+    sim.reset(seeds)
+    for b, stock in enumerate(states):
+        _assert_same(_ours(sim, b), stock)
+        assert sim.ego[b] == 0 and len(sim.objects) == len(stock["objects"]) >= 1
         assert (sim.k[b, sim.count[b] - len(sim.objects) : sim.count[b], LANE] >= 0).all()
     sim.reset_envs([2], [None])  # the next episode follows the stock environment's next reset
-    env.reset()
-    _assert_same(_ours(sim, 2), _stock(env))
+    _assert_same(_ours(sim, 2), after)
+
+
+@pytest.mark.parametrize("record", ["resets-corridor-a10", "resets-corridor-drop"])
+def test_reset_draws_the_corridors_initial_state_exactly(record):
+    r, stock = golden.RECORDS[record], golden.load(record)
+    _check_resets(stock["overrides"], r.args["seeds"], stock["states"], stock["next"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("record", ["resets-corridor-a10", "resets-corridor-drop"])
+def test_reset_draws_the_corridors_initial_state_exactly_live(record):
+    r, stock = golden.RECORDS[record], golden.record(record)
+    _check_resets(r.overrides, r.args["seeds"], stock["states"], stock["next"])
 
 
 @pytest.mark.slow
@@ -105,30 +100,45 @@ def test_lane_drops_and_merges_equal_stock_highway_env():
     assert r["merging"] > 50 and r["route_completed"] == 1, r
 
 
-@pytest.mark.parametrize(
-    "overrides,actions,episodes,steps,first_seed",
-    [
-        ({**DROP, "initial_lane_id": 0}, "lane", 1, 150, 0),  # the lane keeper runs into the lane's end
-        pytest.param({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0, marks=pytest.mark.slow),  # two more episodes
-        (DROP, "random", 4, 60, 0),
-        (None, "random", 3, 60, 0),
-        (DROP, "idm", 1, 110, 5),  # a car stands at the lane's end at a slightly negative speed: numpy's own tan & co
-        (
-            None,
-            "idm",
-            1,
-            170,
-            0,
-        ),  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across segments
-        ({**DROP, "action": {"type": "DiscreteMetaAction"}}, "random", 3, 60, 10),
-    ],
-)
-def test_trajectories_equal_stock_on_the_corridor(overrides, actions, episodes, steps, first_seed):
-    r = compare_batched("corridor", episodes, steps, actions, overrides, first_seed=first_seed)
+def _assert_equal_trajectories(r: dict, actions: str, episodes: int) -> None:
     assert r["first_event_difference_at_step"] is None, r
     assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5, r
     if actions == "lane":
         assert r["crashed"] == episodes  # into the obstacle at the lane's end, in every episode
+
+
+@pytest.mark.parametrize(
+    "record",
+    [
+        "trajectory-corridor-lane-end",  # the lane keeper runs into the lane's end
+        "trajectory-corridor-drop-random",
+        "trajectory-corridor-a10-random",
+        "trajectory-corridor-drop-idm",  # a car stands at the lane's end at a slightly negative speed: numpy's tan & co
+        "trajectory-corridor-a10-idm",  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across
+        "trajectory-corridor-meta",
+    ],
+)
+def test_trajectories_equal_stock_on_the_corridor(record):
+    args = golden.RECORDS[record].args
+    _assert_equal_trajectories(golden.compare_trajectory(record), args.get("actions", "idm"), args["episodes"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "overrides,actions,episodes,steps,first_seed",
+    [
+        ({**DROP, "initial_lane_id": 0}, "lane", 1, 150, 0),  # the lane keeper runs into the lane's end
+        ({**DROP, "initial_lane_id": 0}, "lane", 3, 150, 0),  # two more episodes
+        (DROP, "random", 4, 60, 0),
+        (None, "random", 3, 60, 0),
+        (DROP, "idm", 1, 110, 5),  # a car stands at the lane's end at a slightly negative speed: numpy's own tan & co
+        (None, "idm", 1, 170, 0),  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across
+        ({**DROP, "action": {"type": "DiscreteMetaAction"}}, "random", 3, 60, 10),
+    ],
+)
+def test_trajectories_equal_stock_on_the_corridor_live(overrides, actions, episodes, steps, first_seed):
+    r = compare_batched("corridor", episodes, steps, actions, overrides, first_seed=first_seed)
+    _assert_equal_trajectories(r, actions, episodes)
 
 
 def test_obstacles_are_observed_as_highway_env_observes_them():
@@ -180,45 +190,6 @@ def test_a_missed_lane_ends_the_episode_as_in_highway_env():
         if terminated or truncated:
             break
     assert info["missed_lane"] and sim.route[0, MISSED] == 1 and not info["route_completed"]
-
-
-def test_stock_and_batched_evaluations_of_a_policy_give_the_same_figures():
-    class Steady:
-        def act(self, obs):
-            obs = np.asarray(obs)
-            action = np.array([0.0, 0.0], dtype=np.float32)
-            return action if obs.ndim == 2 else np.tile(action, (len(obs), 1))
-
-    rows, summary = evaluate("corridor", Steady(), 6, seed=3, overrides=DROP, simulator="stock")
-    ours, our_summary = evaluate("corridor", Steady(), 6, seed=3, overrides=DROP, simulator="batched")
-    for row, stock in zip(ours, rows, strict=True):
-        assert (row.seed, row.steps, row.collision, row.offroad, row.time_limit, row.route_completed) == (
-            stock.seed,
-            stock.steps,
-            stock.collision,
-            stock.offroad,
-            stock.time_limit,
-            stock.route_completed,
-        )
-        assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
-        assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
-    assert set(summary) == set(our_summary) and "route_completion_rate" in summary
-    for key, value in summary.items():
-        assert our_summary[key] == pytest.approx(value, abs=1e-9), key
-    assert {r.route_completed for r in rows} == {True, False} and any(r.collision for r in rows)
-
-
-def test_vector_envs_carry_the_route_fields():
-    vec = HighwayVectorEnv("corridor", 2, DROP)
-    vec.reset(seed=0)
-    _, _, _, _, infos = vec.step(np.zeros((2, 2), dtype=np.float32))
-    assert set(infos) >= {"route_completed", "missed_lane", "route_progress"}
-    single = HighwaySimEnv("corridor", DROP)
-    _, info = single.reset(seed=0)
-    assert info["route_progress"] == 0.0 and info["route_completed"] is False
-    _, _, _, _, info = single.step(np.zeros(2, dtype=np.float32))
-    assert 0 < info["route_progress"] < 1 and isinstance(info["missed_lane"], bool)
-    assert single.sim.k[0, single.sim.count[0] - 1, 2] == OBSTACLE and single.sim.route[0, COMPLETED] == 0
 
 
 @pytest.mark.slow

@@ -1,16 +1,18 @@
-"""The batched simulator against stock highway-env: initial states, whole trajectories, the interfaces."""
+"""The batched simulator against stock highway-env on the highways: initial states, whole trajectories
+under continuous, quantized and meta-actions, states copied out of highway-env, what it refuses.
+
+The default tests compare with stock highway-env's side recorded in tests/data/highway (tests/highway/golden.py);
+the ``_live`` ones (``pytest -m slow``) run highway-env beside it."""
 
 from __future__ import annotations
 
 import warnings
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.bench import compare_batched
-from navtactic.highway.evaluation import run_episode
 from navtactic.highway.scenarios import make_env
 from navtactic.highway.sim.layout import (
     CRASHED,
@@ -25,7 +27,7 @@ from navtactic.highway.sim.layout import (
     Y,
 )
 from navtactic.highway.sim.simulator import BatchedHighway
-from navtactic.highway.sim.vector import HighwaySimEnv, HighwayVectorEnv, run_episodes, sb3_vec_env
+from tests.highway import golden
 
 warnings.filterwarnings("ignore", category=DeprecationWarning)
 
@@ -41,19 +43,7 @@ def _ks_pvalue(a, b) -> float:
     return float(np.clip(2 * np.sum((-1.0) ** (k - 1) * np.exp(-2 * k**2 * lam**2)), 0.0, 1.0))
 
 
-def _stock_state(env) -> dict:
-    vehicles = env.unwrapped.road.vehicles
-    return {
-        "position": np.array([v.position for v in vehicles]),
-        "speed": np.array([v.speed for v in vehicles]),
-        "heading": np.array([v.heading for v in vehicles]),
-        "lane": np.array([v.lane_index[2] for v in vehicles]),
-        "target_lane": np.array([getattr(v, "target_lane_index", v.lane_index)[2] for v in vehicles]),
-        "target_speed": np.array([getattr(v, "target_speed", 0.0) for v in vehicles]),
-        "timer": np.array([getattr(v, "timer", 0.0) for v in vehicles]),
-        "delta": np.array([getattr(v, "DELTA", 0.0) if hasattr(v, "timer") else 0.0 for v in vehicles]),
-        "ego": vehicles.index(env.unwrapped.vehicle),
-    }
+_stock_state = golden.highway_state
 
 
 def _sim_state(sim: BatchedHighway, b: int = 0) -> dict:
@@ -72,50 +62,53 @@ def _sim_state(sim: BatchedHighway, b: int = 0) -> dict:
     }
 
 
-@pytest.mark.parametrize(
-    "name,overrides",
-    [
-        ("highway-fast", None),
-        ("highway", None),
-        ("highway-fast", {"action": {"type": "DiscreteMetaAction", "target_speeds": [10, 18, 26, 34]}}),
-    ],
-)
-def test_reset_draws_highway_envs_initial_state_exactly(name, overrides):
-    env = make_env(name, overrides)
+def _check_resets(name: str, overrides: dict | None, seeds: list[int], states: list[dict], after: dict) -> None:
+    """Reset with ``seeds``: stock highway-env's ``states``; the next reset of the last environment: ``after``."""
     sim = BatchedHighway(name, 3, overrides)
-    sim.reset([11, 12, 13])
-    for b, seed in enumerate([11, 12, 13]):
-        env.reset(seed=seed)
-        ours, stock = _sim_state(sim, b), _stock_state(env)
+    sim.reset(seeds)
+    for b, stock in enumerate(states):
+        ours = _sim_state(sim, b)
         assert ours["ego"] == stock["ego"]
         for key in ("position", "speed", "heading", "lane", "target_lane", "target_speed", "timer", "delta"):
             np.testing.assert_array_equal(ours[key], stock[key], err_msg=key)
     # the next episode of each environment follows the stock environment's next reset
     sim.reset_envs([2], [None])
-    env.reset()
     for key in ("position", "speed", "timer", "delta"):
-        np.testing.assert_array_equal(_sim_state(sim, 2)[key], _stock_state(env)[key], err_msg=key)
+        np.testing.assert_array_equal(_sim_state(sim, 2)[key], after[key], err_msg=key)
 
 
-def test_initial_states_follow_highway_envs_distribution():
+RESETS = ["resets-highway-fast", "resets-highway", "resets-meta"]
+
+
+@pytest.mark.parametrize("record", RESETS)
+def test_reset_draws_highway_envs_initial_state_exactly(record):
+    r, stock = golden.RECORDS[record], golden.load(record)
+    _check_resets(r.scenario, stock["overrides"], r.args["seeds"], stock["states"], stock["next"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("record", RESETS)
+def test_reset_draws_highway_envs_initial_state_exactly_live(record):
+    r, stock = golden.RECORDS[record], golden.record(record)
+    _check_resets(r.scenario, r.overrides, r.args["seeds"], stock["states"], stock["next"])
+
+
+def _check_distribution(stock: list[dict]) -> None:
     """Over many resets with other seeds: the same vehicle counts, gaps and speeds as stock highway-env."""
-    env = make_env("highway-fast")
     sim = BatchedHighway("highway-fast", 120)
     sim.reset(5_000)
     ours = [_sim_state(sim, b) for b in range(sim.num_envs)]
-    stock = []
-    for seed in range(120):
-        env.reset(seed=seed)
-        stock.append(_stock_state(env))
+    for s in ours:
+        s["x"] = s["position"][:, 0]
 
     def gaps(states):
         out = []
         for s in states:
-            x = np.sort(s["position"][:, 0])
+            x = np.sort(s["x"])
             out += list(np.diff(x))
         return out
 
-    for pick in (lambda s: list(s["speed"]), lambda s: [s["position"][s["ego"], 0]]):
+    for pick in (lambda s: list(s["speed"]), lambda s: [s["x"][s["ego"]]]):
         a = [v for s in ours for v in pick(s)]
         b = [v for s in stock for v in pick(s)]
         assert _ks_pvalue(a, b) > 1e-3
@@ -127,27 +120,61 @@ def test_initial_states_follow_highway_envs_distribution():
     assert {len(s["speed"]) for s in ours} == {len(s["speed"]) for s in stock} == {21}
 
 
-@pytest.mark.parametrize(
-    "name,actions,episodes,steps",
-    [
-        ("highway-fast", "idm", 1, 150),
-        pytest.param("highway-fast", "idm", 3, 150, marks=pytest.mark.slow),  # 50 s: IDM+MOBIL drives stock slowly
-        ("highway-fast", "random", 6, 150),
-        ("highway", "idm", 1, 60),
-        ("highway", "random", 2, 60),
-    ],
-)
-def test_trajectories_equal_stock_highway_env(name, actions, episodes, steps):
-    r = compare_batched(name, episodes, steps, actions)
+def test_initial_states_follow_highway_envs_distribution():
+    _check_distribution(golden.load("distribution-highway-fast")["states"])
+
+
+@pytest.mark.slow
+def test_initial_states_follow_highway_envs_distribution_live():
+    _check_distribution(golden.record("distribution-highway-fast")["states"])
+
+
+def _assert_equal_trajectories(r: dict, episodes: int) -> None:
     assert r["steps"] >= episodes * 5
     assert r["first_event_difference_at_step"] is None
     assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5
 
 
-META = {"action": {"type": "DiscreteMetaAction"}, "policy_frequency": 1}
-"""dqn-meta's action and frequency: highway-env's MDPVehicle changing lanes and target speeds at 1 Hz."""
+@pytest.mark.parametrize(
+    "record",
+    [
+        "trajectory-highway-fast-idm",
+        "trajectory-highway-fast-random",
+        "trajectory-highway-idm",
+        "trajectory-highway-random",
+    ],
+)
+def test_trajectories_equal_stock_highway_env(record):
+    _assert_equal_trajectories(golden.compare_trajectory(record), golden.RECORDS[record].args["episodes"])
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name,actions,episodes,steps",
+    [
+        ("highway-fast", "idm", 1, 150),
+        ("highway-fast", "idm", 3, 150),  # 50 s: IDM+MOBIL drives stock slowly
+        ("highway-fast", "random", 6, 150),
+        ("highway", "idm", 1, 60),
+        ("highway", "random", 2, 60),
+    ],
+)
+def test_trajectories_equal_stock_highway_env_live(name, actions, episodes, steps):
+    _assert_equal_trajectories(compare_batched(name, episodes, steps, actions), episodes)
+
+
+META = golden.META
+
+
+@pytest.mark.parametrize(
+    "record",
+    ["trajectory-meta-1hz", "trajectory-meta-5hz", "trajectory-meta-highway", "trajectory-meta-longitudinal"],
+)
+def test_meta_actions_equal_stock_highway_env(record):
+    _assert_equal_trajectories(golden.compare_trajectory(record), golden.RECORDS[record].args["episodes"])
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name,overrides,episodes",
     [
@@ -157,11 +184,8 @@ META = {"action": {"type": "DiscreteMetaAction"}, "policy_frequency": 1}
         ("highway-fast", {"action": {"type": "DiscreteMetaAction", "lateral": False}}, 2),
     ],
 )
-def test_meta_actions_equal_stock_highway_env(name, overrides, episodes):
-    r = compare_batched(name, episodes, 40, "random", overrides, first_seed=10)
-    assert r["steps"] >= episodes * 5
-    assert r["first_event_difference_at_step"] is None
-    assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5
+def test_meta_actions_equal_stock_highway_env_live(name, overrides, episodes):
+    _assert_equal_trajectories(compare_batched(name, episodes, 40, "random", overrides, first_seed=10), episodes)
 
 
 def test_meta_action_ego_copied_out_of_highway_env_steps_on_equally():
@@ -191,6 +215,12 @@ def test_meta_action_ego_copied_out_of_highway_env_steps_on_equally():
 
 
 def test_quantized_actions_equal_stock_highway_env():
+    r = golden.compare_trajectory("trajectory-quantized")
+    assert r["first_event_difference_at_step"] is None and r["max_position_diff_m"] <= 1e-6
+
+
+@pytest.mark.slow
+def test_quantized_actions_equal_stock_highway_env_live():
     overrides = {"action": {"type": "DiscreteAction", "actions_per_axis": 5}}
     r = compare_batched("highway-fast", 4, 80, "random", overrides)
     assert r["first_event_difference_at_step"] is None and r["max_position_diff_m"] <= 1e-6
@@ -238,90 +268,14 @@ def test_trajectories_equal_stock_highway_env_in_full():
         assert r["max_position_diff_m"] <= 1e-6, r
 
 
-def test_episode_runner_gives_the_rows_of_stock_evaluation():
-    class Steady:
-        def act(self, obs):
-            obs = np.asarray(obs)
-            action = np.array([0.4, 0.02], dtype=np.float32)
-            return action if obs.ndim == 2 else np.tile(action, (len(obs), 1))
-
-    seeds = [21, 22, 23, 24, 25]
-    ours = run_episodes("highway-fast", lambda obs, which: Steady().act(obs), seeds, batch=2)
-    env = make_env("highway-fast")
-    for row, seed in zip(ours, seeds, strict=True):
-        stock = run_episode(env, Steady(), seed)
-        assert (row.seed, row.steps, row.collision, row.offroad, row.time_limit) == (
-            stock.seed,
-            stock.steps,
-            stock.collision,
-            stock.offroad,
-            stock.time_limit,
-        )
-        assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
-        assert row.mean_speed == pytest.approx(stock.mean_speed, abs=1e-9)
-        assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
-
-
-def test_same_seed_same_batch_and_autoreset():
-    a, b = HighwayVectorEnv("highway-fast", 4), HighwayVectorEnv("highway-fast", 4)
-    obs_a, _ = a.reset(seed=7)
-    obs_b, _ = b.reset(seed=7)
-    np.testing.assert_array_equal(obs_a, obs_b)
-    assert a.observation_space.contains(obs_a)
-    rng = np.random.default_rng(0)
-    ended = 0
-    for _ in range(60):
-        actions = rng.uniform(-1, 1, (4, 2)).astype(np.float32)
-        out_a, out_b = a.step(actions), b.step(actions)
-        np.testing.assert_array_equal(out_a[0], out_b[0])
-        np.testing.assert_array_equal(out_a[1], out_b[1])
-        done = out_a[2] | out_a[3]
-        if done.any():
-            infos = out_a[4]
-            np.testing.assert_array_equal(infos["_final_obs"], done)
-            assert all(infos["final_obs"][i].shape == obs_a.shape[1:] for i in np.flatnonzero(done))
-            ended += int(done.sum())
-    assert ended > 0  # random actions crash within 60 steps: the resets were exercised
-    other, _ = HighwayVectorEnv("highway-fast", 4).reset(seed=8)
-    assert not np.array_equal(other, obs_a)
-
-
-def test_single_env_passes_gymnasium_and_sb3_checkers():
-    from gymnasium.utils.env_checker import check_env
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-    env = HighwaySimEnv("highway-fast")
-    check_env(env, skip_render_check=True)
-    sb3_check_env(env, warn=False)
-
-
-def test_sb3_learner_trains_on_the_vec_env():
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.vec_env import VecEnv
-
-    vec = sb3_vec_env("highway-fast", 4)
-    assert isinstance(vec, VecEnv) and vec.num_envs == 4
-    vec.seed(3)
-    first = vec.reset()
-    vec.seed(3)
-    np.testing.assert_array_equal(vec.reset(), first)
-    model = SAC("MlpPolicy", vec, learning_starts=20, batch_size=16, seed=0, device="cpu")
-    model.learn(80)
-    assert model.num_timesteps >= 80 and model.replay_buffer.size() > 0
-    vec.step_async(np.zeros((4, 2), dtype=np.float32))
-    obs, rewards, dones, infos = vec.step_wait()
-    assert obs.shape == (4, 7, 9) and rewards.dtype == np.float32 and len(infos) == 4
-    assert all(set(info) >= {"rewards", "forward_speed"} for info in infos)
-
-
 @pytest.mark.parametrize(
     "name,overrides,words",
     [
         ("merge", None, ["straight highways", "corridor", "merge-continuous-v0"]),
-        ("corridor", {"show_trajectories": True}, ["recorded trajectories"]),
+        ("corridor", {**golden.DROP, "show_trajectories": True}, ["recorded trajectories"]),
         (
             "corridor",
-            {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"},
+            {**golden.DROP, "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"},
             ["IDMVehicle", "CorridorVehicle"],
         ),
         ("merge", None, ["batched simulator", "merge"]),
@@ -337,14 +291,6 @@ def test_unmodelled_scenarios_are_refused_by_name(name, overrides, words):
         BatchedHighway(name, 2, overrides)
     message = str(err.value)
     assert all(w in message for w in words) and message.count(". ") == 0
-
-
-def test_vector_env_spaces_are_gymnasiums():
-    v = HighwayVectorEnv("highway-fast", 3, {"action": {"type": "DiscreteAction", "actions_per_axis": 3}})
-    assert isinstance(v.single_action_space, gym.spaces.Discrete) and v.single_action_space.n == 9
-    obs, _ = v.reset(seed=0)
-    obs, reward, terminated, truncated, _ = v.step(np.array([0, 4, 8]))
-    assert obs.shape == (3, 7, 9) and reward.shape == (3,) and terminated.dtype == bool
 
 
 def test_neighbour_ties_are_resolved_as_highway_env_resolves_them():

@@ -1,0 +1,87 @@
+"""The tactical reward: progress along the lane, no reversing, the time limit, a crash costing more than a
+drive earns, and the reward audit (the hacks that farmed highway-env's own reward) against IDM."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from navtactic.highway.drivers import HACKS, driver
+from navtactic.highway.evaluation import evaluate
+from navtactic.highway.reward import COLLISION, OFFROAD
+from navtactic.highway.scenarios import SCENARIOS, make_env
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+def test_full_brake_stops_at_zero_and_earns_no_progress():
+    env = make_env("highway-fast", {"vehicles_count": 1})
+    env.reset(seed=1)
+    progress, speeds = [], []
+    for _ in range(80):
+        _, _, terminated, _, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        progress.append(info["rewards"]["progress"])
+        speeds.append(env.unwrapped.vehicle.speed)
+        assert not terminated
+    # braking never turns into reversing: highway-env's speed floor (0 here, -40 m/s by default) is a
+    # correction after the step, so the speed dips one braking step (1 m/s) below 0 and comes back
+    assert min(speeds) >= -1.0 - 1e-9 and abs(speeds[-1]) < 0.01
+    assert progress[0] > 0 and abs(sum(progress[-20:])) < 1e-4
+    env.close()
+
+
+def test_progress_is_the_velocity_along_the_lane():
+    """Facing backwards at 20 m/s loses progress (highway-env's speed term paid for it); driving
+    straight along the lane at the limit earns the full share of the step."""
+    env = make_env("highway-fast", {"vehicles_count": 1, "lanes_count": 5, "initial_lane_id": 2})
+    env.reset(seed=2)
+    ego = env.unwrapped.vehicle
+    ego.heading, ego.speed = np.pi, 20.0
+    _, reward, terminated, _, info = env.step(np.array([0.0, 0.0], dtype=np.float32))
+    assert not terminated and info["forward_speed"] == pytest.approx(-20.0, abs=0.5)
+    assert info["rewards"]["progress"] == pytest.approx(-20.0 / 30.0 * 0.2 / 30.0, rel=0.03) and reward < 0
+    env.reset(seed=2)
+    env.unwrapped.vehicle.heading, env.unwrapped.vehicle.speed = 0.0, 30.0
+    _, _, _, _, info = env.step(np.array([0.0, 0.0], dtype=np.float32))
+    assert info["rewards"]["progress"] == pytest.approx(0.2 / 30.0, rel=1e-6)
+    env.close()
+
+
+def test_time_limit_is_the_scenarios_duration():
+    env = make_env("merge", {"vehicles_count": 0})  # merge-v0 has no time limit of its own
+    env.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        steps += 1
+        done = terminated or truncated
+    assert truncated and not terminated and steps == SCENARIOS["merge"].duration * 5
+    env.close()
+
+
+def test_a_crash_costs_more_than_a_whole_drive_earns():
+    """A full episode at the speed limit earns 1.0; a collision or leaving the road costs 2, so an
+    episode that ends in a crash returns less than nothing."""
+    env = make_env("highway-fast")
+    env.reset(seed=0)
+    total, info, terminated = 0.0, {}, False
+    while not terminated:  # flat out in its lane: it rear-ends someone
+        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+        total += reward
+        assert not truncated
+    assert info["rewards"]["collision"] == COLLISION and env.unwrapped.vehicle.crashed
+    assert 0 < total - COLLISION <= 1.0 and total < 0
+    assert OFFROAD == COLLISION < -1.0
+    env.close()
+
+
+def test_reward_hacks_score_clearly_below_idm():
+    """Stand still, turn around, spin, weave, leave the road: each earned highway-env's own reward
+    with continuous actions; on the same seeds each scores far below IDM+MOBIL here."""
+    _, idm = evaluate("highway-fast", driver("idm"), episodes=2)
+    assert idm["collision_rate"] == 0 and idm["offroad_rate"] == 0 and idm["mean_return"] > 0.5
+    for name in HACKS:
+        _, hack = evaluate("highway-fast", driver(name), episodes=2)
+        assert hack["mean_return"] < 0.5 * idm["mean_return"], (name, hack)
+    _, lane = evaluate("highway-fast", driver("lane"), episodes=2)
+    assert lane["mean_return"] < idm["mean_return"]
