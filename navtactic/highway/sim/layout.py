@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import re
 from pathlib import Path
 
 import numpy as np
@@ -98,9 +99,12 @@ PACKAGE = Path(__file__).resolve().parent
 
 
 def sources() -> list[Path]:
-    """The files whose code or constants the kernels compile in: every module of this package and
-    :mod:`navtactic.highway.corridor` (the corridor's driver constants)."""
-    return [*sorted(PACKAGE.glob("*.py")), Path(corridor.__file__).resolve()]
+    """The files whose code or constants the kernels compile in: the modules of this package that compile
+    code (a ``@jit`` or ``@inline`` function, or this one) and :mod:`navtactic.highway.corridor` (the
+    corridor's driver constants)."""
+    kernels = re.compile(r"^@(jit|inline)\b|\bnjit\(", re.MULTILINE)
+    modules = [path for path in sorted(PACKAGE.glob("*.py")) if kernels.search(path.read_text())]
+    return [*modules, Path(corridor.__file__).resolve()]
 
 
 def source_stamp(paths: list[Path]) -> str:

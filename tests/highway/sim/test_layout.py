@@ -19,7 +19,8 @@ def test_kernels_are_stamped_with_every_module_they_compile_in():
         assert isinstance(kernel._cache._impl.locator, layout.PackageCacheLocator)
         assert kernel._cache._impl.locator.get_source_stamp() == layout.source_stamp(layout.sources())
     names = {path.name for path in layout.sources()}
-    assert {"layout.py", "exact.py", "road.py", "drivers.py", "physics.py", "corridor.py"} <= names
+    kernels = {"layout.py", "exact.py", "streams.py", "road.py", "drivers.py", "physics.py", "observe.py", "spawn.py"}
+    assert names == kernels | {"corridor.py"}  # the modules without kernels may change without a recompile
 
 
 def test_the_stamp_follows_the_contents_of_every_file(tmp_path):
