@@ -64,3 +64,21 @@ def test_without_traffic_behind_the_road_is_stock_highway_env():
     positions = [np.array([v.position for v in env.road.vehicles]) for env in (ours, stock)]
     assert np.array_equal(*positions)
     assert [v.check_collisions for v in ours.road.vehicles] == [v.check_collisions for v in stock.road.vehicles]
+
+
+def test_traffic_that_runs_into_the_end_of_merges_ramp_crashes_there():
+    """merge-v0's ramp ends at an obstacle (here a LaneObstacle, observed without NaN): still an obstacle
+    that a car on the ramp too close to stop runs into."""
+    env = make_env("merge")
+    env.reset(seed=0)
+    u = env.unwrapped
+    (end,) = u.road.objects
+    car = u.road.vehicles[-1]  # the car that merges from the ramp
+    lane = u.road.network.get_lane(end.lane_index)
+    s, _ = lane.local_coordinates(end.position)
+    car.position, car.heading, car.speed = lane.position(s - 9.0, 0), lane.heading_at(s - 9.0), 18.0
+    car.on_state_update()
+    car.target_lane_index = car.lane_index
+    for _ in range(4):
+        env.step(np.zeros(2, dtype=np.float32))
+    assert car.crashed and end.crashed and car.position[0] < end.position[0]

@@ -20,3 +20,19 @@ def test_same_seeds_same_evaluation_and_disjoint_from_training_seeds():
     assert min(episode_seeds(100)) >= 1_000_000
     with pytest.raises(NavtacticError, match="at least 1"):
         episode_seeds(0)
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+def test_collisions_and_leaving_the_road_are_counted_apart(simulator):
+    """An episode that leaves the road is no collision, one that crashes on the road is not off it: each
+    row and summary counts them apart (stock run_episode and the batched run_episodes)."""
+    from tests.highway.golden import Steady
+
+    rows, summary = evaluate(
+        "highway-fast", Steady([0.0, 1.0]), 3, overrides={"initial_lane_id": 2}, simulator=simulator
+    )
+    assert [(r.offroad, r.collision) for r in rows] == [(True, False)] * 3
+    assert (summary["offroad_rate"], summary["collision_rate"]) == (1.0, 0.0)
+    rows, summary = evaluate("highway-fast", Steady([1.0, 0.0]), 3, simulator=simulator)  # flat out: it rear-ends
+    assert [(r.offroad, r.collision) for r in rows] == [(False, True)] * 3
+    assert (summary["offroad_rate"], summary["collision_rate"]) == (0.0, 1.0)

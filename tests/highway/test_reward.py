@@ -85,3 +85,24 @@ def test_reward_hacks_score_clearly_below_idm():
         assert hack["mean_return"] < 0.5 * idm["mean_return"], (name, hack)
     _, lane = evaluate("highway-fast", driver("lane"), episodes=2)
     assert lane["mean_return"] < idm["mean_return"]
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+def test_leaving_the_road_ends_the_episode_with_its_penalty(simulator):
+    """Steering off the right edge of the road: the step that leaves it ends the episode and costs
+    OFFROAD once, and is no collision (stock highway-env and the batched simulator alike)."""
+    from navtactic.highway.sim.vector import HighwaySimEnv
+
+    overrides = {"initial_lane_id": 2}
+    env = make_env("highway-fast", overrides) if simulator == "stock" else HighwaySimEnv("highway-fast", overrides)
+    env.reset(seed=0)
+    steps = 0
+    while steps < 20:
+        _, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0], dtype=np.float32))
+        steps += 1
+        if info["offroad"]:
+            break
+        assert not terminated and info["rewards"]["offroad"] == 0.0
+    assert info["offroad"] and terminated and not truncated and steps > 1
+    assert info["rewards"]["offroad"] == OFFROAD and info["rewards"]["collision"] == 0.0
+    assert reward == pytest.approx(info["rewards"]["progress"] + OFFROAD)

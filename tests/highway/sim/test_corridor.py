@@ -235,3 +235,49 @@ def test_traffic_that_runs_into_a_lane_end_is_pushed_off_it_as_in_highway_env():
         assert car.crashed == bool(sim.k[0, 1, 3])
         crashed |= car.crashed
     assert crashed
+
+
+def test_every_car_is_checked_against_the_lane_ends_as_in_highway_env():
+    """Not only the ego or the first car: the last two cars of the road, driven into the lane's end one
+    behind the other (traffic does not collide with itself), both crash there as in highway-env."""
+    overrides = {**DROP, "vehicles_count": 3, "vehicles_behind": 0}
+    env = make_env("corridor", overrides)
+    env.reset(seed=2)
+    u = env.unwrapped
+    end = u.road.objects[0].position[0]  # bc's left lane ends there
+    first, *last = u.road.vehicles[1:]
+    placed = [(first, end + 100.0, 4.0, 20.0), (last[0], end - 9.0, 0.3, 18.0), (last[1], end - 14.0, -0.2, 18.0)]
+    for car, x, y, speed in placed:
+        car.position, car.speed, car.heading = np.array([x, y]), speed, 0.0
+        car.on_state_update()
+        car.target_lane_index = car.lane_index
+    sim = BatchedHighway("corridor", 1, overrides)
+    sim.reset([2])
+    sim.copy_from_env(0, env)
+    for _ in range(10):
+        action = np.zeros(2, dtype=np.float32)
+        env.step(action)
+        sim.step(action[None], autoreset=False)
+        stock, ours = _stock(env), _ours(sim, 0)
+        assert np.abs(stock["position"] - ours["position"]).max() <= 1e-9
+        assert [v.crashed for v in u.road.vehicles] == list(sim.k[0, : len(u.road.vehicles), 3] == 1)
+    assert last[0].crashed and last[1].crashed and not first.crashed and not u.vehicle.crashed
+
+
+def test_arriving_at_the_end_of_the_route_is_not_leaving_the_road_as_in_highway_env():
+    """The step that completes the route carries the car past the last lane's end: no off-road penalty,
+    in the batched simulator as in highway-env (tests/highway/test_corridor.py's stock case)."""
+    overrides = {"route": {"net": "corridor-drop", "from": "ab", "to": "bc"}, "vehicles_count": 0}
+    env = make_env("corridor", overrides)
+    env.reset(seed=0)
+    ego = env.unwrapped.vehicle
+    ego.position = np.array([env.unwrapped.length - 1.0, ego.position[1]])
+    ego.speed = 35.0  # 7 m in the step: 6 m past the end, beyond the lane's slack of one car length
+    sim = BatchedHighway("corridor", 1, overrides)
+    sim.reset([0])
+    sim.copy_from_env(0, env)
+    _, reward, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    _, sim_reward, sim_terminated, _, sim_info = sim.step(np.zeros((1, 2), dtype=np.float32), autoreset=False)
+    assert info["route_completed"] and terminated and not info["offroad"] and reward > 0
+    assert sim_info["route_completed"][0] and sim_terminated[0] and not sim_info["offroad"][0]
+    assert sim_reward[0] == pytest.approx(reward, abs=1e-9) and sim_info["rewards"][0, 2] == 0.0

@@ -349,3 +349,22 @@ def test_traffic_gives_way_to_a_meta_action_ego_heading_for_the_same_lane():
     sim.step(np.array([1]), autoreset=False)
     i = road.vehicles.index(others[0])
     assert others[0].target_lane_index[2] == sim.k[0, i, TARGET_LANE] == 2  # it gave way
+
+
+def test_driving_against_the_lane_loses_progress_as_in_highway_env():
+    """The ego facing backwards at 20 m/s: the forward speed is negative and the progress term a loss,
+    in the batched simulator as in highway-env (tests/highway/test_reward.py's stock case)."""
+    overrides = {"vehicles_count": 1, "lanes_count": 5, "initial_lane_id": 2}
+    env = make_env("highway-fast", overrides)
+    env.reset(seed=2)
+    ego = env.unwrapped.vehicle
+    ego.heading, ego.speed = np.pi, 20.0
+    sim = BatchedHighway("highway-fast", 1, overrides)
+    sim.reset([2])
+    sim.copy_from_env(0, env)
+    _, reward, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    _, sim_reward, _, _, sim_info = sim.step(np.zeros((1, 2), dtype=np.float32), autoreset=False)
+    assert info["forward_speed"] < -19 and info["rewards"]["progress"] < 0 and reward < 0
+    assert sim_info["forward_speed"][0] == pytest.approx(info["forward_speed"], abs=1e-9)
+    assert sim_info["rewards"][0, 0] == pytest.approx(info["rewards"]["progress"], abs=1e-12)
+    assert sim_reward[0] == pytest.approx(reward, abs=1e-12)

@@ -153,3 +153,26 @@ def test_vector_envs_carry_the_route_fields():
     _, _, _, _, info = single.step(np.zeros(2, dtype=np.float32))
     assert 0 < info["route_progress"] < 1 and isinstance(info["missed_lane"], bool)
     assert single.sim.k[0, single.sim.count[0] - 1, 2] == OBSTACLE and single.sim.route[0, COMPLETED] == 0
+
+
+def test_sb3_vec_env_marks_the_time_limit_and_the_last_observation_as_the_gymnasium_one():
+    """SB3 reads ``TimeLimit.truncated`` to bootstrap at a time limit and ``terminal_observation`` for the
+    last state: both as the gymnasium vector environment's truncation and final observation say."""
+    overrides = {"duration": 4.0}  # 20 steps: some episodes end by the time limit, some in a crash
+    vec, gym_vec = sb3_vec_env("highway-fast", 6, overrides), HighwayVectorEnv("highway-fast", 6, overrides)
+    vec.seed(0)
+    vec.reset()
+    gym_vec.reset(seed=0)
+    rng = np.random.default_rng(0)
+    kinds = set()
+    for _ in range(60):
+        actions = rng.uniform(-1, 1, (6, 2)).astype(np.float32)
+        vec.step_async(actions)
+        _, _, dones, infos = vec.step_wait()
+        _, _, terminated, truncated, gym_infos = gym_vec.step(actions)
+        np.testing.assert_array_equal(dones, terminated | truncated)
+        for b in np.flatnonzero(dones):
+            assert infos[b]["TimeLimit.truncated"] == bool(truncated[b] and not terminated[b])
+            np.testing.assert_array_equal(infos[b]["terminal_observation"], gym_infos["final_obs"][b])
+            kinds.add(infos[b]["TimeLimit.truncated"])
+    assert kinds == {True, False}
