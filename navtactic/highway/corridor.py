@@ -26,7 +26,7 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.envs import LaneObstacle
+from navtactic.highway.envs import ForwardEgo, LaneObstacle
 from navtactic.highway.fast import FastPath
 
 
@@ -148,7 +148,7 @@ class CorridorNetwork(RoadNetwork):
         return node(j), node(j + 1), i
 
 
-class CorridorEnv(FastPath, AbstractEnv):
+class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
     """A corridor of segments; ``config["corridor"]`` holds them (``Segment.to_dict()`` rows)."""
 
     driver_class = CorridorVehicle

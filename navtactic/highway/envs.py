@@ -1,9 +1,11 @@
-"""highway-env environments changed for the tactical level: traffic behind the ego, continuous merge."""
+"""highway-env environments changed for the tactical level: an ego that does not reverse, traffic behind the
+ego, continuous merge."""
 
 from __future__ import annotations
 
 import numpy as np
 from highway_env import utils
+from highway_env.envs.common.action import ContinuousAction, DiscreteAction
 from highway_env.envs.highway_env import HighwayEnv, HighwayEnvFast
 from highway_env.envs.merge_env import MergeEnv
 from highway_env.vehicle.kinematics import Vehicle
@@ -25,6 +27,53 @@ class LaneObstacle(Obstacle):
         longitudinal, lateral = self.lane.local_coordinates(self.position)
         d.update(long_off=longitudinal, lat_off=lateral, ang_off=self.lane.local_angle(self.heading, longitudinal))
         return d
+
+
+class ForwardVehicle(Vehicle):
+    """highway-env's ``Vehicle`` whose speed never falls below the low end of its speed range.
+
+    ``ContinuousAction`` gives the ego the action's speed range (0 to 40 m/s in every scenario: no
+    reversing), but ``Vehicle.step`` only corrects the acceleration once the speed is already below
+    ``MIN_SPEED``: a full brake near a stop ends the step at about -1 m/s, and alternating full brake and
+    full throttle then drives the car backwards (12 m in a test) without ending the episode. Here the
+    speed after each step is raised back to ``MIN_SPEED``, so a stop is a stop; everything else is
+    ``Vehicle.step`` as it is (the batched simulator does the same for its ego).
+    """
+
+    def step(self, dt: float) -> None:
+        super().step(dt)
+        if self.speed < self.MIN_SPEED:
+            self.speed = float(self.MIN_SPEED)
+
+
+class ForwardContinuousAction(ContinuousAction):
+    """``ContinuousAction`` driving a :class:`ForwardVehicle` (the dynamical bicycle ego as it is)."""
+
+    @property
+    def vehicle_class(self):
+        return ForwardVehicle if not self.dynamical else super().vehicle_class
+
+
+class ForwardDiscreteAction(DiscreteAction):
+    """``DiscreteAction`` (quantized controls) driving a :class:`ForwardVehicle`."""
+
+    @property
+    def vehicle_class(self):
+        return ForwardVehicle if not self.dynamical else super().vehicle_class
+
+
+FORWARD_ACTIONS = {ContinuousAction: ForwardContinuousAction, DiscreteAction: ForwardDiscreteAction}
+
+
+class ForwardEgo:
+    """Environment mixin: an ego driven by controls (``ContinuousAction``, ``DiscreteAction``) is a
+    :class:`ForwardVehicle`; meta-actions keep highway-env's ``MDPVehicle``."""
+
+    def define_spaces(self) -> None:
+        super().define_spaces()
+        forward = FORWARD_ACTIONS.get(type(self.action_type))
+        if forward is not None:
+            self.action_type.__class__ = forward
 
 
 class _TrafficAround:
@@ -74,11 +123,11 @@ class _TrafficAround:
         pass
 
 
-class HighwayAroundEnv(FastPath, _TrafficAround, HighwayEnv):
+class HighwayAroundEnv(FastPath, ForwardEgo, _TrafficAround, HighwayEnv):
     """highway-v0 with part of the traffic behind the ego."""
 
 
-class HighwayFastAroundEnv(FastPath, _TrafficAround, HighwayEnvFast):
+class HighwayFastAroundEnv(FastPath, ForwardEgo, _TrafficAround, HighwayEnvFast):
     """highway-fast-v0 with part of the traffic behind the ego (collision checks only for the ego, as stock)."""
 
     def _after_vehicles(self) -> None:
@@ -87,7 +136,7 @@ class HighwayFastAroundEnv(FastPath, _TrafficAround, HighwayEnvFast):
                 vehicle.check_collisions = False
 
 
-class ContinuousMergeEnv(FastPath, MergeEnv):
+class ContinuousMergeEnv(FastPath, ForwardEgo, MergeEnv):
     """merge-v0 for continuous actions.
 
     merge-v0's reward counts a lane change as ``action in [0, 2]`` (a discrete meta-action), which
@@ -123,4 +172,13 @@ def register() -> None:
             gym.register(id=env_id, entry_point=entry_point)
 
 
-__all__ = ["ENVS", "ContinuousMergeEnv", "LaneObstacle", "HighwayAroundEnv", "HighwayFastAroundEnv", "register"]
+__all__ = [
+    "ENVS",
+    "ContinuousMergeEnv",
+    "ForwardEgo",
+    "ForwardVehicle",
+    "HighwayAroundEnv",
+    "HighwayFastAroundEnv",
+    "LaneObstacle",
+    "register",
+]

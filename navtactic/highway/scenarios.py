@@ -5,7 +5,8 @@ continuous-control task for the tactical level (the same for every scenario unle
 otherwise):
 
 - Actions: ``ContinuousAction`` (acceleration, steering), speeds from 0 to 40 m/s (no reversing:
-  highway-env's default allows -40 m/s), at a policy frequency of 5 Hz. At highway-env's default
+  highway-env's default allows -40 m/s, and 0 is a floor, :class:`~navtactic.highway.envs.ForwardVehicle`),
+  at a policy frequency of 5 Hz. At highway-env's default
   1 Hz one steering command holds for a whole second, long enough to cross a lane; at 5 Hz a
   decision lasts 0.2 s, as rl-agents' continuous configs use.
 - Steering: ±0.1 rad (highway-env's default is ±π/4; rl-agents' continuous configs use about ±0.1).

@@ -23,9 +23,9 @@ def test_full_brake_stops_at_zero_and_earns_no_progress():
         progress.append(info["rewards"]["progress"])
         speeds.append(env.unwrapped.vehicle.speed)
         assert not terminated
-    # braking never turns into reversing: highway-env's speed floor (0 here, -40 m/s by default) is a
-    # correction after the step, so the speed dips one braking step (1 m/s) below 0 and comes back
-    assert min(speeds) >= -1.0 - 1e-9 and abs(speeds[-1]) < 0.01
+    # braking never turns into reversing: the speed range's 0 m/s is a floor (highway-env's own speed
+    # floor is a correction after the step, which let the speed dip one braking step, 1 m/s, below 0)
+    assert min(speeds) >= 0.0 and abs(speeds[-1]) < 0.01
     assert progress[0] > 0 and abs(sum(progress[-20:])) < 1e-4
     env.close()
 
@@ -106,3 +106,33 @@ def test_leaving_the_road_ends_the_episode_with_its_penalty(simulator):
     assert info["offroad"] and terminated and not truncated and steps > 1
     assert info["rewards"]["offroad"] == OFFROAD and info["rewards"]["collision"] == 0.0
     assert reward == pytest.approx(info["rewards"]["progress"] + OFFROAD)
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+def test_braking_and_throttling_at_a_stop_never_reverses(simulator):
+    """After a full brake to a stop, full brake and full throttle in turn: the speed range's 0 m/s is a
+    floor, so the car stands or creeps forward, never backwards (highway-env corrects the speed only once
+    it is below the floor: about -1 m/s each braking step, 12 m backwards over these steps)."""
+    from navtactic.highway.sim.layout import SPEED, X
+    from navtactic.highway.sim.vector import HighwaySimEnv
+
+    overrides = {"vehicles_count": 1}
+    env = make_env("highway-fast", overrides) if simulator == "stock" else HighwaySimEnv("highway-fast", overrides)
+    env.reset(seed=1)
+
+    def ego() -> tuple[float, float]:
+        if simulator == "stock":
+            return float(env.unwrapped.vehicle.position[0]), float(env.unwrapped.vehicle.speed)
+        sim = env.sim
+        return float(sim.f[0, sim.ego[0], X]), float(sim.f[0, sim.ego[0], SPEED])
+
+    xs, speeds = [], []
+    for t in range(140):
+        brake = t < 30 or t % 2 == 0
+        _, _, terminated, truncated, _ = env.step(np.array([-1.0 if brake else 1.0, 0.0], dtype=np.float32))
+        x, speed = ego()
+        xs.append(x)
+        speeds.append(speed)
+        assert not (terminated or truncated)
+    assert min(speeds) >= 0.0 and speeds[29] == 0.0
+    assert np.all(np.diff(xs) >= 0.0)

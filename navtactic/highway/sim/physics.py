@@ -13,6 +13,7 @@ from navtactic.highway.sim.layout import (
     CHECKS,
     CRASHED,
     DIAGONAL,
+    EGO,
     HAS_IMPACT,
     HEADING,
     IDM,
@@ -67,6 +68,8 @@ def _vehicle_step(f, k, b, i, dt, lt, exact):
         k[b, i, HAS_IMPACT] = 0
     f[b, i, HEADING] = heading + speed * np.sin(beta) / (LENGTH / 2) * dt
     f[b, i, SPEED] = speed + f[b, i, ACC] * dt
+    if k[b, i, KIND] == EGO and f[b, i, SPEED] < f[b, i, VMIN]:  # navtactic's ForwardVehicle: no reversing
+        f[b, i, SPEED] = f[b, i, VMIN]
     k[b, i, LANE] = closest_lane(f[b, i, X], f[b, i, Y], f[b, i, HEADING], lt)
 
 
