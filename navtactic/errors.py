@@ -11,3 +11,12 @@ class NoRouteError(NavtacticError):
     """A valid question whose answer is 'there is no route'; the CLI exits with code 1."""
 
     exit_code = 1
+
+
+class ActionError(NavtacticError, ValueError):
+    """An action an environment cannot take: of the wrong shape or type, out of a discrete action's
+    range, or not finite (NaN or infinity); the message names the shape the environment takes."""
+
+
+class EpisodeOverError(NavtacticError, RuntimeError):
+    """A step after the episode ended (it was terminated or truncated) and before the next reset."""

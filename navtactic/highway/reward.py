@@ -16,6 +16,9 @@ crash step still pays. :class:`TacticalReward` replaces it with named terms, als
 
 Every episode is truncated at the scenario's time limit (merge-v0 has none of its own). ``info``
 also carries ``forward_speed`` [m/s] and ``progress_m`` (the forward speed times the step's length).
+
+An action of the wrong shape or type, or not finite, is an :class:`~navtactic.errors.ActionError`
+(:func:`check_action`; the batched simulator checks its actions the same way).
 """
 
 from __future__ import annotations
@@ -23,9 +26,57 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from navtactic.errors import ActionError
+
 COLLISION = -2.0
 OFFROAD = -2.0
 TERMS = ("progress", "collision", "offroad")
+
+
+def check_action(space: gym.Space, action) -> None:
+    """An :class:`~navtactic.errors.ActionError` unless ``action`` is one action of ``space``: for a
+    ``Box`` (controls) an array of its shape of finite numbers, for a ``Discrete`` space one integer of
+    its range."""
+    _check(space, action, ())
+
+
+def check_actions(space: gym.Space, actions, count: int) -> None:
+    """:func:`check_action` for a batch: ``count`` actions of ``space`` in one array."""
+    _check(space, actions, (count,))
+
+
+def _check(space: gym.Space, action, batch: tuple[int, ...]) -> None:
+    value = np.asarray(action) if isinstance(action, np.ndarray | list | tuple | int | float | np.generic) else None
+    if isinstance(space, gym.spaces.Discrete):
+        low, high = int(space.start), int(space.start + space.n - 1)
+        ok = value is not None and value.shape == batch and value.dtype.kind in "iu"
+        if not (ok and bool(((value >= low) & (value <= high)).all())):
+            what = f"an array of {batch[0]} integers" if batch else "one integer"
+            raise ActionError(
+                f"an action here is {what} from {low} to {high} (shape {batch}), not {_describe(action, value, batch)}."
+            )
+        return
+    shape = batch + tuple(space.shape)
+    ok = value is not None and value.shape == shape and value.dtype.kind in "iuf"
+    if not (ok and bool(np.isfinite(value).all())):
+        raise ActionError(
+            f"an action here is an array of shape {shape} of finite numbers, not {_describe(action, value, shape)}."
+        )
+
+
+def _describe(action, value: np.ndarray | None, shape: tuple[int, ...]) -> str:
+    """What was given instead of an action of ``shape``, in a few words."""
+    if value is None:
+        return "None" if action is None else f"a {type(action).__name__}"
+    if value.dtype.kind not in "iufb":
+        return "strings" if value.dtype.kind in "US" else f"an array of {value.dtype}"
+    if value.shape != shape:
+        return f"one of shape {value.shape}"
+    if value.dtype.kind == "f" and not np.isfinite(value).all():
+        return "one with NaN or infinity"
+    if value.size > 8:
+        return f"values from {value.min()} to {value.max()} ({value.dtype})"
+    return f"{value.tolist()} ({value.dtype})"
 
 
 class TacticalReward(gym.Wrapper):
@@ -54,6 +105,7 @@ class TacticalReward(gym.Wrapper):
         return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
 
     def step(self, action):
+        check_action(self.action_space, action)
         obs, _, terminated, truncated, info = self.env.step(action)
         env = self.env.unwrapped
         vehicle = env.vehicle

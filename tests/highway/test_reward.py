@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from navtactic.errors import ActionError, NavtacticError
 from navtactic.highway.drivers import HACKS, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.reward import COLLISION, OFFROAD
@@ -136,3 +137,51 @@ def test_braking_and_throttling_at_a_stop_never_reverses(simulator):
         assert not (terminated or truncated)
     assert min(speeds) >= 0.0 and speeds[29] == 0.0
     assert np.all(np.diff(xs) >= 0.0)
+
+
+def _env(simulator: str, overrides: dict | None = None):
+    from navtactic.highway.sim.vector import HighwaySimEnv
+
+    return make_env("highway-fast", overrides) if simulator == "stock" else HighwaySimEnv("highway-fast", overrides)
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+@pytest.mark.parametrize(
+    "action",
+    [np.zeros(3), np.zeros((1, 2)), np.array([np.nan, 0.0]), np.array([0.0, np.inf]), np.array(["a", "b"]), None],
+    ids=["three", "batch-of-one", "nan", "inf", "strings", "none"],
+)
+def test_an_action_of_the_wrong_shape_or_not_finite_is_one_clear_error(simulator, action):
+    env = _env(simulator)
+    env.reset(seed=0)
+    with pytest.raises(ActionError, match=r"of shape \(2,\) of finite numbers") as err:
+        env.step(action)
+    assert isinstance(err.value, ValueError) and isinstance(err.value, NavtacticError)
+    assert str(err.value).count(". ") == 0 and str(err.value).endswith(".")
+    env.step(np.zeros(2, dtype=np.float32))  # the environment goes on
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+@pytest.mark.parametrize("action", [5, -1, 1.0, np.array([1]), "1"], ids=["5", "-1", "float", "array", "string"])
+def test_a_meta_action_out_of_range_or_not_an_integer_is_one_clear_error(simulator, action):
+    env = _env(simulator, {"action": {"type": "DiscreteMetaAction"}})
+    env.reset(seed=0)
+    with pytest.raises(ActionError, match="one integer from 0 to 4"):
+        env.step(action)
+    env.step(np.int64(1))
+
+
+def test_the_batched_vector_envs_name_the_shape_of_their_actions():
+    from navtactic.highway.sim.vector import HighwayVectorEnv, sb3_vec_env
+
+    vec = HighwayVectorEnv("highway-fast", 4)
+    vec.reset(seed=0)
+    with pytest.raises(ActionError, match=r"shape \(4, 2\)"):
+        vec.step(np.zeros((3, 2), dtype=np.float32))
+    with pytest.raises(ActionError, match=r"shape \(4, 2\)"):
+        vec.step(np.full((4, 2), np.nan, dtype=np.float32))
+    sb3 = sb3_vec_env("highway-fast", 2, {"action": {"type": "DiscreteAction", "actions_per_axis": 3}})
+    sb3.reset()
+    sb3.step_async(np.array([0, 9]))
+    with pytest.raises(ActionError, match=r"an array of 2 integers from 0 to 8 \(shape \(2,\)\)"):
+        sb3.step_wait()

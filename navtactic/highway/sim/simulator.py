@@ -10,6 +10,7 @@ from highway_env.vehicle.controller import ControlledVehicle
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import CorridorEnv
+from navtactic.highway.reward import check_actions
 from navtactic.highway.sim.layout import (
     ACC,
     CHECKS,
@@ -187,14 +188,11 @@ class BatchedHighway:
         )
 
     def meta(self, actions) -> np.ndarray:
-        """Each environment's meta-action code (:data:`META_CODES`), or -1 for all when actions are controls."""
+        """Each environment's meta-action code (:data:`META_CODES`), or -1 for all when actions are controls
+        (``actions`` as :meth:`step` checks them)."""
         if self.meta_codes is None:
             return np.full(self.num_envs, -1, dtype=np.int64)
         index = np.asarray(actions).astype(np.int64).reshape(self.num_envs)
-        if ((index < 0) | (index >= len(self.meta_codes))).any():
-            raise NavtacticError(
-                f"meta-actions are 0 to {len(self.meta_codes) - 1}, not {index.min()} to {index.max()}."
-            )
         return self.meta_codes[index]
 
     def controls(self, actions) -> np.ndarray:
@@ -207,8 +205,6 @@ class BatchedHighway:
         if self.action_table is not None:
             actions = self.action_table[actions.astype(np.int64).reshape(self.num_envs)]
         actions = actions.reshape(self.num_envs, 2)
-        if not np.all(np.isfinite(actions)):
-            raise NavtacticError("continuous actions must be finite (got NaN or infinity).")
         if self.action_clip:
             actions = np.clip(actions, -1, 1)
         out = np.empty((self.num_envs, 2))
@@ -419,6 +415,7 @@ class BatchedHighway:
         ``route_completed``, ``missed_lane`` and ``route_progress``) and, with
         ``autoreset``, ``final_obs`` (the last observation of every environment, before the resets of those
         that ended)."""
+        check_actions(self.single_action_space, actions, self.num_envs)
         controls, meta = self.controls(actions), self.meta(actions)
         active = np.ones(self.num_envs, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
         sp = self.spec

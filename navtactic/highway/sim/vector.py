@@ -17,7 +17,7 @@ from gymnasium.vector.utils import batch_space
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.episode import Episode
-from navtactic.highway.reward import TERMS
+from navtactic.highway.reward import TERMS, check_action
 from navtactic.highway.sim.simulator import BatchedHighway
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
@@ -189,6 +189,7 @@ class HighwaySimEnv(gym.Env):
         return out
 
     def step(self, action):
+        check_action(self.action_space, action)
         actions = np.asarray(action)[None]
         obs, reward, terminated, truncated, info = self.sim.step(actions, autoreset=False)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info)
