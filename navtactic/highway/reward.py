@@ -18,7 +18,8 @@ Every episode is truncated at the scenario's time limit (merge-v0 has none of it
 also carries ``forward_speed`` [m/s] and ``progress_m`` (the forward speed times the step's length).
 
 An action of the wrong shape or type, or not finite, is an :class:`~navtactic.errors.ActionError`
-(:func:`check_action`; the batched simulator checks its actions the same way).
+(:func:`check_action`; the batched simulator checks its actions the same way), and a step after the
+episode ended, before the next reset, an :class:`~navtactic.errors.EpisodeOverError`.
 """
 
 from __future__ import annotations
@@ -26,11 +27,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from navtactic.errors import ActionError
+from navtactic.errors import ActionError, EpisodeOverError
 
 COLLISION = -2.0
 OFFROAD = -2.0
 TERMS = ("progress", "collision", "offroad")
+EPISODE_OVER = "the episode has ended (or not begun), so reset the environment before the next step."
 
 
 def check_action(space: gym.Space, action) -> None:
@@ -87,10 +89,13 @@ class TacticalReward(gym.Wrapper):
         self.duration = float(duration)
         self.max_steps = int(round(duration * env.unwrapped.config["policy_frequency"]))
         self.steps = 0
+        self.over = True
+        """The episode has ended (or not begun): no step until the next reset."""
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self.steps = 0
+        self.over = False
         info.update(
             rewards=dict.fromkeys(TERMS, 0.0), forward_speed=self.forward_speed(), progress_m=0.0, offroad=False
         )
@@ -105,6 +110,8 @@ class TacticalReward(gym.Wrapper):
         return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
 
     def step(self, action):
+        if self.over:
+            raise EpisodeOverError(EPISODE_OVER)
         check_action(self.action_space, action)
         obs, _, terminated, truncated, info = self.env.step(action)
         env = self.env.unwrapped
@@ -121,10 +128,7 @@ class TacticalReward(gym.Wrapper):
         }
         self.steps += 1
         info.update(rewards=rewards, forward_speed=forward, progress_m=forward * dt, offroad=offroad)
-        return (
-            obs,
-            sum(rewards.values()),
-            bool(terminated or crashed or offroad),
-            bool(truncated or self.steps >= self.max_steps),
-            info,
-        )
+        terminated = bool(terminated or crashed or offroad)
+        truncated = bool(truncated or self.steps >= self.max_steps)
+        self.over = terminated or truncated
+        return obs, sum(rewards.values()), terminated, truncated, info

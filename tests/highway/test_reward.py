@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navtactic.errors import ActionError, NavtacticError
+from navtactic.errors import ActionError, EpisodeOverError, NavtacticError
 from navtactic.highway.drivers import HACKS, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.reward import COLLISION, OFFROAD
@@ -185,3 +185,25 @@ def test_the_batched_vector_envs_name_the_shape_of_their_actions():
     sb3.step_async(np.array([0, 9]))
     with pytest.raises(ActionError, match=r"an array of 2 integers from 0 to 8 \(shape \(2,\)\)"):
         sb3.step_wait()
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+@pytest.mark.parametrize("ending", ["terminated", "truncated"])
+def test_a_step_after_the_episode_ended_is_refused_until_reset(simulator, ending):
+    """After the step that ends an episode (off the road, or at the time limit) no step pays a reward:
+    each is an EpisodeOverError until the next reset."""
+    env = _env(simulator, {"initial_lane_id": 2} if ending == "terminated" else {"duration": 1.0})
+    with pytest.raises(EpisodeOverError, match="reset"):  # nor before the first reset
+        env.step(np.zeros(2, dtype=np.float32))
+    action = np.array([0.0, 1.0] if ending == "terminated" else [0.0, 0.0], dtype=np.float32)
+    for _ in range(2):
+        env.reset(seed=0)
+        done = ()
+        while not any(done):
+            *_, terminated, truncated, _ = env.step(action)
+            done = (terminated, truncated)
+        assert done == ((True, False) if ending == "terminated" else (False, True))
+        for _ in range(2):
+            with pytest.raises(EpisodeOverError, match="reset") as err:
+                env.step(action)
+            assert isinstance(err.value, RuntimeError) and str(err.value).count(". ") == 0

@@ -15,9 +15,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from navtactic.errors import NavtacticError
+from navtactic.errors import EpisodeOverError, NavtacticError
 from navtactic.highway.episode import Episode
-from navtactic.highway.reward import TERMS, check_action
+from navtactic.highway.reward import EPISODE_OVER, TERMS, check_action
 from navtactic.highway.sim.simulator import BatchedHighway
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
@@ -161,10 +161,13 @@ class HighwaySimEnv(gym.Env):
         self.action_space = self.sim.single_action_space
         self.config = self.sim.config
         self.render_mode = None
+        self.over = True
+        """The episode has ended (or not begun): no step until the next reset."""
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.sim.reset_envs([0], [seed])
+        self.over = False
         return self.sim.observe()[0], self._info(None)
 
     def _info(self, info: dict | None) -> dict:
@@ -189,9 +192,12 @@ class HighwaySimEnv(gym.Env):
         return out
 
     def step(self, action):
+        if self.over:
+            raise EpisodeOverError(EPISODE_OVER)
         check_action(self.action_space, action)
         actions = np.asarray(action)[None]
         obs, reward, terminated, truncated, info = self.sim.step(actions, autoreset=False)
+        self.over = bool(terminated[0] or truncated[0])
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(info)
 
 
