@@ -161,15 +161,8 @@ ENVS = {
     "navtactic/merge-continuous-v0": "navtactic.highway.envs:ContinuousMergeEnv",
     "navtactic/Corridor-v0": "navtactic.highway.corridor:CorridorEnv",
 }
-"""Our environments' gymnasium ids and entry points (registered by :func:`register`)."""
-
-
-def register() -> None:
-    import gymnasium as gym
-
-    for env_id, entry_point in ENVS.items():
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point)
+"""navtactic's environment classes by their gymnasium ids; each id is registered as its scenario
+(:func:`navtactic.highway.scenarios.register`), the class with the scenario's config and the tactical reward."""
 
 
 __all__ = [
@@ -180,5 +173,4 @@ __all__ = [
     "HighwayAroundEnv",
     "HighwayFastAroundEnv",
     "LaneObstacle",
-    "register",
 ]

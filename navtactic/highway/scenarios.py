@@ -168,18 +168,55 @@ def scenario(name: str) -> Scenario:
     return found
 
 
-def make_env(name: str, overrides: dict | None = None) -> gym.Env:
-    """The scenario's environment with the tactical reward and its time limit."""
-    import highway_env  # noqa: F401  (registers highway-env's environments)
-
-    from navtactic.highway.envs import register
+def make_env(name: str, overrides: dict | None = None, render_mode: str | None = None) -> gym.Env:
+    """The scenario's environment with the tactical reward and its time limit (what ``gymnasium.make`` of
+    the scenario's id gives, see :func:`register`)."""
     from navtactic.highway.reward import TacticalReward
 
     s = scenario(name)
-    register()
     config = resolved_config(name, overrides)
-    env = gym.make(s.env_id, config=config)
+    if s.env_id in _ours():
+        env = environment_class(s.env_id)(config=config, render_mode=render_mode)
+    else:  # one of highway-env's own (exit-v0)
+        import highway_env  # noqa: F401  (registers highway-env's environments)
+
+        env = gym.make(s.env_id, config=config, render_mode=render_mode)
     return TacticalReward(env, duration=config["duration"])
+
+
+def environment_class(env_id: str) -> type:
+    """The highway-env environment class of ``env_id``: navtactic's (:data:`navtactic.highway.envs.ENVS`)
+    or one of highway-env's own."""
+    import importlib
+
+    entry = _ours().get(env_id)
+    if entry is None:
+        import highway_env  # noqa: F401  (registers highway-env's environments)
+
+        entry = gym.registry[env_id].entry_point
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        entry = getattr(importlib.import_module(module), attr)
+    return entry
+
+
+def _ours() -> dict[str, str]:
+    from navtactic.highway.envs import ENVS
+
+    return ENVS
+
+
+def register() -> None:
+    """Register navtactic's environment ids with gymnasium (``import navtactic.highway`` does): each makes its
+    scenario as :func:`make_env` does, ``gymnasium.make(id, config=...)`` with ``config`` as the overrides."""
+    for s in SCENARIOS.values():
+        if s.env_id.startswith("navtactic/") and s.env_id not in gym.registry:
+            gym.register(id=s.env_id, entry_point="navtactic.highway.scenarios:registered", kwargs={"scenario": s.name})
+
+
+def registered(scenario: str, config: dict | None = None, render_mode: str | None = None) -> gym.Env:
+    """The entry point of navtactic's gymnasium ids: :func:`make_env` of ``scenario``, ``config`` its overrides."""
+    return make_env(scenario, config, render_mode)
 
 
 def resolved_config(name: str, overrides: dict | None = None) -> dict:

@@ -62,3 +62,59 @@ def test_the_corridor_takes_its_segments_in_place_of_a_route():
         resolved_config("corridor", {**DROP, **segments})
     with pytest.raises(NavtacticError, match="list of segment tables"):
         resolved_config("corridor", {"corridor": "ab"})
+
+
+REGISTERED = [name for name, s in SCENARIOS.items() if s.env_id.startswith("navtactic/")]
+
+
+@pytest.mark.parametrize("name", REGISTERED)
+def test_every_registered_id_makes_its_scenario_and_passes_gymnasiums_checker(name):
+    """``gymnasium.make(id)`` gives the scenario as documented (continuous actions at 5 Hz, the tactical
+    reward, its traffic): the environment make_env gives, step for step; ``config=`` are its overrides."""
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    import navtactic.highway  # noqa: F401  (registers navtactic's ids)
+    from navtactic.highway.reward import TERMS
+
+    s = SCENARIOS[name]
+    env, ours = gym.make(s.env_id), make_env(name)
+    assert env.unwrapped.config == ours.unwrapped.config
+    assert env.action_space == ours.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    assert env.unwrapped.config["policy_frequency"] == 5
+    obs, info = env.reset(seed=3)
+    np.testing.assert_array_equal(obs, ours.reset(seed=3)[0])
+    assert set(info["rewards"]) == set(TERMS)
+    behind = s.config.get("vehicles_behind")
+    if behind is not None:
+        ego = env.unwrapped.vehicle
+        assert sum(v.position[0] < ego.position[0] for v in env.unwrapped.road.vehicles) == behind
+    for _ in range(5):
+        action = np.array([0.3, 0.05], dtype=np.float32)
+        out, expected = env.step(action), ours.step(action)
+        np.testing.assert_array_equal(out[0], expected[0])
+        assert out[1:4] == expected[1:4] and out[4]["rewards"] == expected[4]["rewards"]
+    smaller = gym.make(s.env_id, config={"vehicles_count": 3})
+    assert smaller.unwrapped.config == make_env(name, {"vehicles_count": 3}).unwrapped.config
+    check_env(gym.make(s.env_id), skip_render_check=True)
+
+
+def test_a_plain_gymnasium_make_after_importing_the_package_gives_the_scenario():
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    code = (
+        "import gymnasium as gym, navtactic.highway\n"
+        "env = gym.make('navtactic/highway-fast-v0')\n"
+        "obs, info = env.reset(seed=0)\n"
+        "c = env.unwrapped.config\n"
+        "print(type(env.action_space).__name__, c['policy_frequency'], c['vehicles_count'], c['vehicles_behind'],"
+        " sorted(info['rewards']))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["Box", "5", "20", "5", "['collision',", "'offroad',", "'progress']"]

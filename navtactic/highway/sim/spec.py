@@ -138,21 +138,11 @@ def spec_for(env_id: str, config: dict) -> Spec:
 
 def stock_config(name: str, overrides: dict | None = None) -> tuple[str, dict]:
     """A scenario's environment id and its whole config: highway-env's defaults under the scenario's."""
-    import gymnasium as gym
-
-    from navtactic.highway.envs import register
-    from navtactic.highway.scenarios import resolved_config, scenario
-
-    s = scenario(name)
-    register()
-    entry = gym.registry[s.env_id].entry_point
-    if isinstance(entry, str):
-        import importlib
-
-        module, _, attr = entry.partition(":")
-        entry = getattr(importlib.import_module(module), attr)
-    config = entry.default_config()
     from highway_env import utils
 
+    from navtactic.highway.scenarios import environment_class, resolved_config, scenario
+
+    s = scenario(name)
+    config = environment_class(s.env_id).default_config()
     utils.update_config(config, resolved_config(name, overrides))
     return s.env_id, config
