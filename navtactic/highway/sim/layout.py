@@ -141,9 +141,10 @@ class PackageCacheLocator:
 
 
 def _locators() -> list[type]:
-    """:class:`PackageCacheLocator` on each of numba's own file-backed locators, in numba's order."""
-    bases = [getattr(caching, name, None) for name in ("UserProvidedCacheLocator", "InTreeCacheLocator")]
-    bases.append(getattr(caching, "UserWideCacheLocator", None))
+    """:class:`PackageCacheLocator` on each of numba's own file-backed locators, in numba's order (older
+    numba versions name them with a leading underscore)."""
+    names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+    bases = [getattr(caching, name, None) or getattr(caching, f"_{name}", None) for name in names]
     return [type(f"Package{b.__name__}", (PackageCacheLocator, b), {"__module__": __name__}) for b in bases if b]
 
 
