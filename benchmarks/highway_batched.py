@@ -93,7 +93,7 @@ def report(d: dict) -> str:
         f"which it wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average "
         f"{env['loadavg_1min_end']} at the end.",
         "",
-        "`navtactic/highway/batched.py` keeps every vehicle of B highways in arrays and steps them in numba, "
+        "`navtactic/highway/sim/` keeps every vehicle of B highways in arrays and steps them in numba, "
         "following highway-env 1.12's `IDMVehicle`, `ControlledVehicle`, `Vehicle`, `Road` and "
         "`KinematicObservation` operation for operation; it draws initial states with the same calls on the "
         "same random generator as highway-env, so a seed starts the same road in both.",

@@ -122,7 +122,7 @@ def report(d: dict) -> str:
         "Where the rest of a step goes (cProfile): highway-env's per-vehicle Python itself: the kinematic "
         "`step`, IDM's `acceleration` (`np.power`, `lane_distance_to`), MOBIL every second, `local_coordinates` "
         "of the few vehicles and lanes measured exactly, a few microseconds of interpreter overhead per call. "
-        "Equal results leave no more to skip; the batched simulator (`navtactic/highway/batched.py`, "
+        "Equal results leave no more to skip; the batched simulator (`navtactic/highway/sim/`, "
         "`results/highway-batched.md`) steps many roads at once in compiled arrays instead, within 1e-6 m "
         "of highway-env rather than bit for bit.",
     ]

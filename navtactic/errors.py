@@ -33,3 +33,12 @@ class PolicyFileError(NavtacticError):
 class CheckpointError(NavtacticError):
     """No checkpoint to resume from, or one of another run, or one that cannot be read: a training can start
     afresh instead, which the batch runner does (saying so)."""
+
+
+class ActionError(NavtacticError, ValueError):
+    """An action an environment cannot take: of the wrong shape or type, out of a discrete action's
+    range, or not finite (NaN or infinity); the message names the shape the environment takes."""
+
+
+class EpisodeOverError(NavtacticError, RuntimeError):
+    """A step after the episode ended (it was terminated or truncated) and before the next reset."""

@@ -1,4 +1,4 @@
-"""The import graph of navtactic's grid and learn packages has no circles, lazy imports included."""
+"""The import graph of navtactic has no circles, lazy imports included."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from pathlib import Path
 import navtactic
 
 PACKAGE = Path(navtactic.__file__).resolve().parent
-CHECKED = ("navtactic.grid", "navtactic.learn")
 
 
 def module_names() -> dict[str, Path]:
@@ -73,12 +72,11 @@ def circles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def test_no_module_of_grid_or_learn_imports_a_module_that_imports_it_back():
+def test_no_module_imports_a_module_that_imports_it_back():
     names = module_names()
     graph = {name: imports(name, file, names) for name, file in names.items()}
     assert "navtactic.grid.hyperneat" in graph["navtactic.grid.neat"]  # the graph sees imports
     assert "navtactic.learn.neat.genome_io" in graph["navtactic.grid.neat"]  # `from package import module`
     assert "navtactic.learn.neat.report" in graph["navtactic.grid.neat"]  # and imports inside functions
     assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
-    ours = [c for c in circles(graph) if any(m == p or m.startswith(p + ".") for m in c for p in CHECKED)]
-    assert ours == []
+    assert circles(graph) == []

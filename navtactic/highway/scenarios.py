@@ -5,7 +5,8 @@ continuous-control task for the tactical level (the same for every scenario unle
 otherwise):
 
 - Actions: ``ContinuousAction`` (acceleration, steering), speeds from 0 to 40 m/s (no reversing:
-  highway-env's default allows -40 m/s), at a policy frequency of 5 Hz. At highway-env's default
+  highway-env's default allows -40 m/s, and 0 is a floor, :class:`~navtactic.highway.envs.ForwardVehicle`),
+  at a policy frequency of 5 Hz. At highway-env's default
   1 Hz one steering command holds for a whole second, long enough to cross a lane; at 5 Hz a
   decision lasts 0.2 s, as rl-agents' continuous configs use.
 - Steering: ±0.1 rad (highway-env's default is ±π/4; rl-agents' continuous configs use about ±0.1).
@@ -167,27 +168,72 @@ def scenario(name: str) -> Scenario:
     return found
 
 
-def make_env(name: str, overrides: dict | None = None) -> gym.Env:
-    """The scenario's environment with the tactical reward and its time limit."""
-    import highway_env  # noqa: F401  (registers highway-env's environments)
-
-    from navtactic.highway.envs import register
+def make_env(name: str, overrides: dict | None = None, render_mode: str | None = None) -> gym.Env:
+    """The scenario's environment with the tactical reward and its time limit (what ``gymnasium.make`` of
+    the scenario's id gives, see :func:`register`)."""
     from navtactic.highway.reward import TacticalReward
 
     s = scenario(name)
-    register()
     config = resolved_config(name, overrides)
-    env = gym.make(s.env_id, config=config)
+    if s.env_id in _ours():
+        env = environment_class(s.env_id)(config=config, render_mode=render_mode)
+    else:  # one of highway-env's own (exit-v0)
+        import highway_env  # noqa: F401  (registers highway-env's environments)
+
+        env = gym.make(s.env_id, config=config, render_mode=render_mode)
     return TacticalReward(env, duration=config["duration"])
+
+
+def environment_class(env_id: str) -> type:
+    """The highway-env environment class of ``env_id``: navtactic's (:data:`navtactic.highway.envs.ENVS`)
+    or one of highway-env's own."""
+    import importlib
+
+    entry = _ours().get(env_id)
+    if entry is None:
+        import highway_env  # noqa: F401  (registers highway-env's environments)
+
+        entry = gym.registry[env_id].entry_point
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        entry = getattr(importlib.import_module(module), attr)
+    return entry
+
+
+def _ours() -> dict[str, str]:
+    from navtactic.highway.envs import ENVS
+
+    return ENVS
+
+
+def register() -> None:
+    """Register navtactic's environment ids with gymnasium (``import navtactic.highway`` does): each makes its
+    scenario as :func:`make_env` does, ``gymnasium.make(id, config=...)`` with ``config`` as the overrides."""
+    for s in SCENARIOS.values():
+        if s.env_id.startswith("navtactic/") and s.env_id not in gym.registry:
+            gym.register(id=s.env_id, entry_point="navtactic.highway.scenarios:registered", kwargs={"scenario": s.name})
+
+
+def registered(scenario: str, config: dict | None = None, render_mode: str | None = None) -> gym.Env:
+    """The entry point of navtactic's gymnasium ids: :func:`make_env` of ``scenario``, ``config`` its overrides."""
+    return make_env(scenario, config, render_mode)
 
 
 def resolved_config(name: str, overrides: dict | None = None) -> dict:
     """The scenario's whole highway-env config; for the corridor with its route's segments in place of
-    the route, and the time limit that route gives (``config["duration"]``, [s])."""
+    the route, and the time limit that route gives (``config["duration"]``, [s]). The corridor's
+    segments may also be given instead of a route (``overrides["corridor"]``, ``Segment.to_dict()``
+    rows): the same road without the network."""
     s = scenario(name)
     config = s.env_config(overrides)
     if s.name == "corridor":
-        segments = corridor_segments(config.pop("route", None))
+        route = config.pop("route", None)
+        given = (overrides or {}).get("corridor")
+        if given is not None and "route" in (overrides or {}):
+            raise NavtacticError("the corridor takes a route or its segments (config corridor), not both.")
+        if given is not None and not (isinstance(given, list) and given and all(isinstance(g, dict) for g in given)):
+            raise NavtacticError("the corridor's segments (config corridor) must be a list of segment tables.")
+        segments = [dict(g) for g in given] if given is not None else corridor_segments(route)
         config["corridor"] = segments
         config["duration"] = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
     return config

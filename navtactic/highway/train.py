@@ -18,7 +18,7 @@ return is in the tactical reward's own units.
 Training episodes start from seeds drawn from the run's seed (always below the evaluation seeds of
 :mod:`navtactic.highway.evaluation`), one per episode, so a run is a function of its seed and its
 step count. With ``simulator = "batched"`` (``--sim batched``) the learner trains on ``n_envs``
-(default 16) roads of the batched simulator at once (:mod:`navtactic.highway.batched`): road ``i``
+(default 16) roads of the batched simulator at once (:mod:`navtactic.highway.sim`): road ``i``
 starts from the run's ``i``-th episode seed and each later episode of it goes on with that road's
 generator, as a highway-env environment's ``reset()`` does. ``--minutes`` stops on the clock instead;
 the sidecar records the steps it reached, and the same ``--steps`` repeats that run exactly.
@@ -36,7 +36,6 @@ import numpy as np
 
 from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
-from navtactic.highway.batched import check_simulator
 from navtactic.highway.evaluation import EVAL_SEED_BASE
 from navtactic.highway.options import (
     TASK_DEFAULTS,
@@ -48,6 +47,7 @@ from navtactic.highway.options import (
     Td3Options,
 )
 from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
+from navtactic.highway.sim.spec import check_simulator
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom, torch_run
@@ -266,7 +266,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     scale = float(hyper["reward_scale"])
     batched = job.simulator == "batched"
     if batched:
-        from navtactic.highway.vector import sb3_vec_env
+        from navtactic.highway.sim.vector import sb3_vec_env
 
         vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
         vec.seed_each([episode_seed(job.seed, i) for i in range(vec.num_envs)])

@@ -51,7 +51,7 @@ def interrupt_grid_info(monkeypatch, action) -> None:
     def world(*args, **kwargs):
         action()
 
-    monkeypatch.setattr("navtactic.grid.world.GridWorld", world)
+    monkeypatch.setattr("navtactic.grid.world.shared_world", world)
 
 
 def test_ctrl_c_ends_with_130(monkeypatch):
