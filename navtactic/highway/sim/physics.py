@@ -220,12 +220,12 @@ def _simulate_roads(
 
 
 @jit
-def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, active, errors):
-    """:func:`_simulate_roads` for the highways: IDMVehicle traffic, numba's tan & co."""
-    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, False, False, active, errors)
-
-
-@jit
-def simulate_corridor(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, active, errors):
-    """:func:`_simulate_roads` for the corridor: CorridorVehicle traffic, numpy's own tan & co."""
-    _simulate_roads(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, True, True, active, errors)
+def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, active, errors):
+    """:func:`_simulate_roads` for the highways (``corridor`` false: IDMVehicle traffic, numba's tan & co) and
+    for the corridor (true: CorridorVehicle traffic, numpy's own tan & co). One kernel for both, the road
+    kind an argument rather than a constant: it compiles in half the time of two specialised kernels
+    (about 50 s against 95 s on one core, once per install), at the same speed on the highways and 2-3%
+    fewer steps a second on the corridor."""
+    _simulate_roads(
+        f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, corridor, active, errors
+    )

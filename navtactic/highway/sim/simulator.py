@@ -49,7 +49,7 @@ from navtactic.highway.sim.layout import (
     Y,
 )
 from navtactic.highway.sim.observe import FEATURES, kinematics, tactical
-from navtactic.highway.sim.physics import simulate, simulate_corridor
+from navtactic.highway.sim.physics import simulate
 from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
 from navtactic.highway.sim.spec import spec_for, stock_config
@@ -420,8 +420,7 @@ class BatchedHighway:
         active = np.ones(self.num_envs, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
-        kernel = simulate_corridor if sp.corridor else simulate
-        kernel(
+        simulate(
             self.f,
             self.k,
             self.count,
@@ -434,6 +433,7 @@ class BatchedHighway:
             self.lt,
             self.li,
             len(self.objects),
+            sp.corridor,
             active,
             self.errors,
         )

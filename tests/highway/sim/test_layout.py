@@ -10,7 +10,6 @@ def test_kernels_are_stamped_with_every_module_they_compile_in():
     with every module whose code or constants the kernels compile in."""
     for kernel in (
         physics.simulate,
-        physics.simulate_corridor,
         observe.kinematics,
         observe.tactical,
         spawn.draw_vehicles,
