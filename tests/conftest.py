@@ -5,8 +5,11 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
+import time
 import traceback
 from pathlib import Path
 
@@ -22,6 +25,54 @@ def world() -> GridWorld:
 
 
 ROOT = Path(__file__).resolve().parents[1]
+KERNELS = "NAVTACTIC_TEST_KERNELS"
+"""The environment variable naming the file the session's background compile writes when it is done."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Start compiling the batched simulator's kernels in the background, once per test run, before any worker
+    starts (workers inherit the variable and wait for it where they need the simulator; the others run meanwhile).
+    A run that names only other tests (``pytest tests/test_install.py``) starts none."""
+    if hasattr(config, "workerinput") or os.environ.get(KERNELS):
+        return
+    named = [Path(a.split("::")[0]).resolve() for a in config.args if not a.startswith("-")]
+    needed = [ROOT / "tests" / "highway", ROOT / "tests" / "cli" / "test_bench.py"]
+    if named and not any(p == n or n.is_relative_to(p) or p.is_relative_to(n) for p in named for n in needed):
+        return
+    folder = Path(tempfile.mkdtemp(prefix="navtactic-kernels-"))
+    os.environ[KERNELS] = str(folder / "done")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    config._navtactic_kernels = (  # type: ignore[attr-defined]
+        subprocess.Popen(
+            [sys.executable, "-m", "tests.kernels", os.environ[KERNELS]],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        ),
+        folder,
+    )
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    started = getattr(config, "_navtactic_kernels", None)
+    if started is not None:
+        process, folder = started
+        process.kill()
+        process.wait()
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(KERNELS, None)
+
+
+def wait_for_kernels(timeout: float = 900.0) -> None:
+    """Wait until the session's background compile (if one runs) has written its file; then the kernels load from
+    numba's cache instead of compiling in every worker at once. A failed compile only ends the wait."""
+    marker = os.environ.get(KERNELS)
+    if not marker:
+        return
+    deadline = time.monotonic() + timeout
+    while not Path(marker).exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
 
 
 def run_cli(*args: str, fresh: bool = False, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from tests.conftest import assert_clean_error, run_cli
+from tests.conftest import assert_clean_error, run_cli, wait_for_kernels
 
 
 def test_bench_grid_json():
@@ -55,6 +55,7 @@ def test_bench_highway_measures_ours_and_stock():
 
 
 def test_bench_highway_measures_the_batched_simulator():
+    wait_for_kernels()
     proc = run_cli(
         "bench",
         "highway",
