@@ -54,6 +54,13 @@ def pytest_configure(config: pytest.Config) -> None:
     )
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests that wait for the background compile run last (xdist deals files out in this order), so the
+    workers run everything else while the kernels compile."""
+    waiting = [ROOT / "tests" / "highway", ROOT / "tests" / "cli" / "test_bench.py"]
+    items.sort(key=lambda item: any(Path(item.path).is_relative_to(w) for w in waiting))
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
     started = getattr(config, "_navtactic_kernels", None)
     if started is not None:

@@ -150,10 +150,11 @@ def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
 
 
 def test_a_longer_budget_resumed_from_a_checkpoint_equals_one_run(tmp_path):
-    """SAC's updates do not depend on the budget: 300 steps, then resumed to 600, is one 600-step run."""
-    train(job(tmp_path / "whole", 600))
-    train(job(tmp_path / "parts", 300))
-    train(job(tmp_path / "parts", 600, resume=True))
+    """SAC's updates do not depend on the budget: 150 steps (learning from step 30 on), then resumed to 300, is one
+    300-step run."""
+    train(job(tmp_path / "whole", 300))
+    train(job(tmp_path / "parts", 150))
+    train(job(tmp_path / "parts", 300, resume=True))
     assert same_weights(tmp_path / "whole", tmp_path / "parts")
     curve = json.loads((tmp_path / "parts" / "curve.json").read_text())
     whole = json.loads((tmp_path / "whole" / "curve.json").read_text())
