@@ -35,6 +35,8 @@ def pytest_configure(config: pytest.Config) -> None:
     A run that names only other tests (``pytest tests/test_install.py``) starts none."""
     if hasattr(config, "workerinput") or os.environ.get(KERNELS):
         return
+    if hasattr(config.option, "loadscopereorder"):  # xdist: deal files out in collection order (the waiting ones last)
+        config.option.loadscopereorder = False
     named = [Path(a.split("::")[0]).resolve() for a in config.args if not a.startswith("-")]
     needed = [ROOT / "tests" / "highway", ROOT / "tests" / "cli" / "test_bench.py"]
     if named and not any(p == n or n.is_relative_to(p) or p.is_relative_to(n) for p in named for n in needed):
