@@ -17,7 +17,7 @@ from navtactic.options import Options, choices
 
 def test_every_level_lists_its_learners_and_the_corridor_shares_the_highways():
     levels = registry.levels()
-    assert list(levels) == ["grid", "highway", "corridor", "navigation"]
+    assert list(levels)[:4] == ["grid", "highway", "corridor", "navigation"]  # the built-in ones, then any added
     assert registry.names("grid") == ["astar", "dqn", "dqn-thesis", "neat", "neat-thesis", "hyperneat"]
     assert registry.names("highway", "baseline") == ["idm", "lane"]
     assert registry.names("corridor") == registry.names("highway")

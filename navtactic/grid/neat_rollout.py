@@ -188,10 +188,10 @@ class Encoding:
         layers = obs.reshape(len(obs), 4, c)
         if self.name == "ego":
             out = np.zeros((len(obs), self.num_inputs + 1))
-            rows = np.arange(len(obs))[:, None]
             index = self.ego_index[layers[:, 0].argmax(axis=1)]  # (n, 3, cells)
-            for layer in range(3):
-                np.add.at(out, (rows, index[:, layer]), layers[:, layer + 1])
+            # each input of the window is one cell's of one layer (a plain assignment, not a sum); the cells
+            # outside the window all land on the last column, which is dropped
+            out[np.arange(len(obs))[:, None, None], index] = layers[:, 1:]
             return out[:, :-1]
         layers = layers[:, :, self.inner]
         return (
