@@ -15,7 +15,7 @@ name = "tiny"
 [experiments.grid]
 level = "grid"
 seeds = [0, 1]
-env = {{ train_grids = 200, test_grids = 60 }}
+env = {{ grid_size = 5, train_grids = 200, test_grids = 60 }}
 eval = {{ split = "test" }}
 
 [experiments.grid.policies.astar]

@@ -118,7 +118,7 @@ def test_compare_sets_two_result_sets_side_by_side(reference, tmp_path):
     assert dqn["over"] == "seeds" and dqn["n_a"] == dqn["n_b"] == 2
     summary = [line for line in reference["summary"].splitlines() if ",dqn," in line and ",result_value," in line][0]
     mean_a = float(summary.split(",result_value,")[1].split(",")[0])
-    assert dqn["a"] == pytest.approx(mean_a) and dqn["b"] > dqn["a"]
+    assert dqn["a"] == pytest.approx(mean_a, abs=1e-6) and dqn["b"] > dqn["a"]  # summary.csv rounds to 6 digits
     assert "| grid | dqn | result value |" in md.read_text(encoding="utf-8")
 
 

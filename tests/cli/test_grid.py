@@ -126,6 +126,8 @@ def test_no_test_grids_means_no_test_figure_for_every_learner(tmp_path, algo, bu
         algo,
         "--out",
         out,
+        "--grid-size",
+        "5",  # the figures' convention, not the task, is the subject: a smaller task is enough
         "--train-grids",
         "300",
         "--test-grids",

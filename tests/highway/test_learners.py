@@ -25,7 +25,7 @@ TINY_CLI = {
     "dqn": TINY | {"actions_per_axis": 3},
     "dqn-meta": TINY,
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1, "net_arch": [16, 16]},
-    "neat": {"episodes": 1, "validation_episodes": 1},
+    "neat": {"episodes": 1, "validation_episodes": 1, "neat_set": ["NEAT.pop_size=12"]},
 }
 
 
@@ -152,9 +152,10 @@ def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
 def test_a_longer_budget_resumed_from_a_checkpoint_equals_one_run(tmp_path):
     """SAC's updates do not depend on the budget: 150 steps (learning from step 30 on), then resumed to 300, is one
     300-step run."""
-    train(job(tmp_path / "whole", 300))
-    train(job(tmp_path / "parts", 150))
-    train(job(tmp_path / "parts", 300, resume=True))
+    few = {"vehicles_count": 5}  # the resume is the subject, not the traffic: a lighter road
+    train(job(tmp_path / "whole", 300, overrides=few))
+    train(job(tmp_path / "parts", 150, overrides=few))
+    train(job(tmp_path / "parts", 300, resume=True, overrides=few))
     assert same_weights(tmp_path / "whole", tmp_path / "parts")
     curve = json.loads((tmp_path / "parts" / "curve.json").read_text())
     whole = json.loads((tmp_path / "whole" / "curve.json").read_text())
