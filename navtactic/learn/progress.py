@@ -2,19 +2,33 @@
 
 from __future__ import annotations
 
+import random
+from types import ModuleType
+
+
+def _rich_progress() -> ModuleType:
+    """``rich.progress``, imported without touching Python's global random state: rich draws from it when it is
+    first imported (``rich.style``'s id counter), so a process's first training would otherwise change the state
+    its caller sees (runs keep their random numbers to themselves; a test says so)."""
+    state = random.getstate()
+    try:
+        from rich import progress
+    finally:
+        random.setstate(state)
+    return progress
+
 
 class TrainingProgress:
     """A rich progress bar (nothing at all when ``enabled`` is false); use it as a context manager."""
 
     def __init__(self, enabled: bool, description: str, total: int, completed: int = 0) -> None:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-        self.bar = Progress(
-            TextColumn(description),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TextColumn("{task.fields[status]}"),
+        p = _rich_progress()
+        self.bar = p.Progress(
+            p.TextColumn(description),
+            p.BarColumn(),
+            p.MofNCompleteColumn(),
+            p.TimeElapsedColumn(),
+            p.TextColumn("{task.fields[status]}"),
             disable=not enabled,
             transient=False,
         )
@@ -30,5 +44,5 @@ class TrainingProgress:
         self.bar.start()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.bar.stop()
