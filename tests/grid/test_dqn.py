@@ -11,6 +11,7 @@ import torch
 from navtactic.grid.job import GridTrainJob
 from navtactic.grid.level import evaluate_policy_dir, train_grid_policy
 from navtactic.grid.metrics import evaluate
+from navtactic.grid.world import GridSpec
 from navtactic.registry import load_policy
 
 FAST = {"updates": 250, "envs": 256, "batch": 256, "eval_every": 125, "target_every": 50, "threads": 1}
@@ -137,6 +138,7 @@ def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path
                 algo=algo,
                 seed=seed,
                 out=tmp_path / f"{i}",
+                spec=GridSpec(height=5, width=5),  # the process's state is the subject, not the task
                 train_grids=300,
                 test_grids=100,
                 options=dict(options),
