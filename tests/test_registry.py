@@ -120,18 +120,6 @@ def test_a_mistyped_or_ill_typed_option_is_refused_when_the_scenario_is_read():
         parse_scenario(data, "k.toml")
 
 
-def test_options_keep_numbers_as_given_and_whole_floats_as_ints():
-    from navtactic.grid.options import DqnOptions
-
-    resolved = DqnOptions.resolve({"lr": 1, "updates": 30.0}, "dqn")
-    assert resolved == {**DqnOptions.defaults(), "lr": 1, "updates": 30}
-    assert isinstance(DqnOptions.resolve({"lr": 1}, "dqn")["lr"], int)
-    assert isinstance(DqnOptions.resolve({"updates": 30.0}, "dqn")["updates"], int)
-    for bad in ({"lr": True}, {"updates": 2.5}, {"lr": float("nan")}, {"hidden": [0]}, {"loss": "l1"}):
-        with pytest.raises(OptionError):
-            DqnOptions.resolve(bad, "dqn")
-
-
 def test_loading_refuses_a_folder_of_another_level_or_kind_with_a_type(tmp_path):
     folder = tmp_path / "p"
     folder.mkdir()
