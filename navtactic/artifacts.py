@@ -49,7 +49,7 @@ _UMASK = _read_umask()
 that other threads (torch's, Ray's) create meanwhile."""
 
 
-def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` on a temporary file in the folder of ``path``, then rename it over ``path``.
 
     A crash or an exception inside ``write`` leaves any earlier file at ``path`` untouched.

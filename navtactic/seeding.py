@@ -11,6 +11,7 @@ Negative seeds are refused too: numpy's generators refuse them, and the evaluati
 from __future__ import annotations
 
 import operator
+from typing import SupportsIndex, cast
 
 from navtactic.errors import NavtacticError
 
@@ -21,8 +22,8 @@ MAX_SEED = 2**31 - 1
 def check_seed(value: object, what: str = "seed") -> int:
     """``value`` as an ``int`` if it is a whole number from 0 to :data:`MAX_SEED`; else a NavtacticError naming
     ``what`` (an option such as ``--seed``, or a parameter such as ``split_seed``)."""
-    try:
-        seed = None if isinstance(value, bool) else operator.index(value)
+    try:  # operator.index raises TypeError for anything that is no index
+        seed = None if isinstance(value, bool) else operator.index(cast(SupportsIndex, value))
     except TypeError:
         seed = None
     if seed is None or not 0 <= seed <= MAX_SEED:

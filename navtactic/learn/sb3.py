@@ -19,6 +19,7 @@ import pickle  # only for the error type of torch.load(weights_only=True)
 import random
 import shutil
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
@@ -26,6 +27,10 @@ from gymnasium import spaces
 
 from navtactic.artifacts import atomic_write
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.policies import BasePolicy
 
 ALGORITHMS = {
     "SAC": "stable_baselines3:SAC",
@@ -36,7 +41,7 @@ ALGORITHMS = {
 WEIGHTS = "model.pt"
 
 
-def algorithm_class(name: str):
+def algorithm_class(name: str) -> type[BaseAlgorithm]:
     if name not in ALGORITHMS:
         raise NavtacticError(f"unknown SB3 algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}.")
     module, attr = ALGORITHMS[name].split(":")
@@ -105,7 +110,7 @@ def save_policy_weights(policy, directory: Path) -> None:
     atomic_write(Path(directory) / WEIGHTS, write)
 
 
-def rebuild_policy(directory: Path, description: dict):
+def rebuild_policy(directory: Path, description: dict) -> BasePolicy:
     """The SB3 policy of :func:`describe`'s JSON with the weights of ``directory``, in evaluation mode."""
     cls = algorithm_class(description["algorithm"])
     policy_cls = cls.policy_aliases["MlpPolicy"]
@@ -163,7 +168,8 @@ def save_checkpoint(model, directory: Path, extra: dict, files: dict | None = No
     buffer = model.replay_buffer
     arrays = {name: getattr(buffer, name) for name in _BUFFER}
     atomic_write(directory / "buffer.npz", lambda p: _savez(p, arrays))
-    np_state = np.random.get_state()
+    # the legacy tuple, numpy's default (its stubs give the default as the dict form)
+    np_state = cast(tuple[str, np.ndarray, int, int, float], np.random.get_state())
     meta = {
         "counters": {c: int(getattr(model, c)) for c in _COUNTERS if hasattr(model, c)},
         "buffer": {"pos": int(buffer.pos), "full": bool(buffer.full)},

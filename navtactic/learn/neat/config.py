@@ -152,9 +152,9 @@ def _parse(
         ("ThesisReproduction", "parent_selection"),
         ("GridGenome", "weight_mutation"),
     ):
-        value = parser.get(section, key, fallback=RULES[0]).strip()
-        if value not in RULES:
-            raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(RULES)}, not {value!r}.")
+        rule = parser.get(section, key, fallback=RULES[0]).strip()
+        if rule not in RULES:
+            raise NavtacticError(f"NEAT config {where}: {key} must be one of {', '.join(RULES)}, not {rule!r}.")
     with tempfile.TemporaryDirectory() as d:
         file = Path(d) / "config.cfg"
         with file.open("w", encoding="utf-8") as f:

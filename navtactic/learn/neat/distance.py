@@ -113,7 +113,7 @@ def matches(k1: np.ndarray, k2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def genome_distance(nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2, coeff, disjoint_coeff):
+def genome_distance(nk1, nv1, nc1, ck1, cv1, nk2, nv2, nc2, ck2, cv2, coeff, disjoint_coeff) -> float:
     """The distance of two genomes from their sorted gene arrays (:meth:`ObjectGenome.arrays`).
 
     ``nk`` node keys, ``nv`` their (bias, response, time constant), ``nc`` their (activation,

@@ -14,6 +14,7 @@ input-weight matrix and plays all grids in one numba kernel.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,7 @@ def _safe_exp_minus_one(z: np.ndarray) -> np.ndarray:
     return np.exp(np.minimum(z, 0.0)) - 1.0
 
 
-ACTIVATIONS = {
+ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "sigmoid": lambda z: 1.0 / (1.0 + np.exp(-_clip(5.0 * z, -60.0, 60.0))),
     "tanh": lambda z: np.tanh(_clip(2.5 * z, -60.0, 60.0)),
     "sin": lambda z: np.sin(_clip(5.0 * z, -60.0, 60.0)),

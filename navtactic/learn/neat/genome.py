@@ -10,11 +10,19 @@ from __future__ import annotations
 
 import random
 import types
+from typing import IO, TypeAlias
 
 import neat
 import numpy as np
 
 from navtactic.learn.neat.distance import genome_distance
+
+NodeArrays: TypeAlias = tuple[np.ndarray, np.ndarray, list[tuple[str, str]], np.ndarray]
+"""Sorted node keys, their (bias, response, time constant), (activation, aggregation) names, their codes."""
+GeneArrays: TypeAlias = tuple[np.ndarray, np.ndarray, list[tuple[str, str]], np.ndarray, np.ndarray, np.ndarray]
+""":data:`NodeArrays`, then the sorted link key codes and their (weight, enabled) rows."""
+LinkArrays: TypeAlias = tuple[list[tuple[int, int]], np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Link keys, innovations, key codes, weights, enabled flags, in gene order."""
 
 
 def mutated_links(w: np.ndarray, en: np.ndarray, c) -> tuple[np.ndarray, np.ndarray]:
@@ -110,8 +118,11 @@ class ObjectGenome(neat.DefaultGenome):
       mutations and node genes use neat-python's own code and ``random``.
     """
 
+    _arrays: GeneArrays | None
+    _links: LinkArrays | None
+
     @classmethod
-    def parse_config(cls, param_dict):
+    def parse_config(cls, param_dict: dict[str, str]) -> neat.genome.DefaultGenomeConfig:
         """neat-python's genome config plus ``output_activation`` (MultiNEAT's OutputActType): the
         activation of the four output neurons, which then never mutates; empty or absent: the output
         neurons are drawn like hidden ones (``activation_default`` / ``activation_options``). Also
@@ -134,7 +145,7 @@ class ObjectGenome(neat.DefaultGenome):
         return config
 
     @classmethod
-    def write_config(cls, f, config):
+    def write_config(cls, f: IO[str], config: neat.genome.DefaultGenomeConfig) -> None:
         config.save(f)
         f.write(f"output_activation       = {config.output_activation or ''}\n")
         f.write(f"weight_mutation         = {config.weight_mutation}\n")
@@ -152,7 +163,7 @@ class ObjectGenome(neat.DefaultGenome):
         """Forget the cached gene arrays (after any change of the genes)."""
         self._arrays = self._links = None
 
-    def link_arrays(self):
+    def link_arrays(self) -> LinkArrays:
         """The link genes in their dict order: keys, innovations, key codes, weights, enabled flags
         (cached until the genome changes)."""
         cached = getattr(self, "_links", None)
@@ -167,7 +178,7 @@ class ObjectGenome(neat.DefaultGenome):
             cached = self._links = (keys, inn, code, w, e)
         return cached
 
-    def configure_new(self, config):
+    def configure_new(self, config: neat.genome.DefaultGenomeConfig) -> None:
         """neat-python's initial genome; with ``weight_mutation = multineat`` its weights are redrawn as
         MultiNEAT draws a start population's (``Randomize_LinkWeights``: :func:`multineat_weights`)."""
         self.changed()
@@ -177,11 +188,11 @@ class ObjectGenome(neat.DefaultGenome):
             for gene, weight in zip(genes, multineat_weights(config.rng, len(genes), config).tolist(), strict=True):
                 gene.weight = weight
 
-    def add_connection(self, *args, **kwargs):
+    def add_connection(self, *args, **kwargs) -> None:
         self.changed()
         return super().add_connection(*args, **kwargs)
 
-    def configure_crossover(self, genome1, genome2, config):
+    def configure_crossover(self, genome1, genome2, config: neat.genome.DefaultGenomeConfig) -> None:
         self.changed()
         parent1, parent2 = fitter_first(genome1, genome2)
         keys, inn1, code1, w1, e1 = parent1.link_arrays()
@@ -213,7 +224,7 @@ class ObjectGenome(neat.DefaultGenome):
             ng2 = parent2.nodes.get(key)
             self.nodes[key] = ng1.copy() if ng2 is None else ng1.crossover(ng2)
 
-    def mutate(self, config):
+    def mutate(self, config: neat.genome.DefaultGenomeConfig) -> None:
         """neat-python's structural mutations, then all link genes at once, then the node genes."""
         self.changed()
         c = config
@@ -260,7 +271,7 @@ class ObjectGenome(neat.DefaultGenome):
         for g, v, e in zip(genes, w.tolist(), en.tolist(), strict=True):
             g.weight, g.enabled = v, e
 
-    def arrays(self):
+    def arrays(self) -> GeneArrays:
         """Sorted gene keys with their values, cached until the genome changes."""
         cached = getattr(self, "_arrays", None)
         if cached is None:
@@ -272,7 +283,7 @@ class ObjectGenome(neat.DefaultGenome):
             cached = self._arrays = (*self.node_arrays(), code, cv)
         return cached
 
-    def node_arrays(self):
+    def node_arrays(self) -> NodeArrays:
         """Sorted node keys, their (bias, response, time constant), (activation, aggregation) names and
         codes of those names (equal names, equal codes)."""
         nk = np.fromiter(sorted(self.nodes), dtype=np.int64, count=len(self.nodes))
@@ -282,7 +293,7 @@ class ObjectGenome(neat.DefaultGenome):
         codes = np.array([[name_code(a), name_code(b)] for a, b in names], dtype=np.int64).reshape(-1, 2)
         return nk, nv, names, codes
 
-    def distance(self, other, config):
+    def distance(self, other: ObjectGenome, config: neat.genome.DefaultGenomeConfig) -> float:
         """``DefaultGenome.distance``'s value, the same float as its numpy form gave (compiled)."""
         nk1, nv1, _, nc1, ck1, cv1 = self.arrays()
         nk2, nv2, _, nc2, ck2, cv2 = other.arrays()
@@ -373,7 +384,7 @@ class GridGenome(ObjectGenome):
         return int(hit[0]) if len(hit) else -1
 
     @property
-    def connections(self):
+    def connections(self) -> types.MappingProxyType[tuple[int, int], LinkView]:
         """neat-python's view of the links (key -> connection gene), rebuilt at each access, read-only."""
         genes = {}
         for a, b, i, w, e in zip(
@@ -388,11 +399,11 @@ class GridGenome(ObjectGenome):
     def changed(self) -> None:
         self._arrays = None
 
-    def size(self):
+    def size(self) -> tuple[int, int]:
         return len(self.nodes), int(self.en.sum())
 
     # -- creation and crossover ------------------------------------------------------------------
-    def configure_new(self, config):
+    def configure_new(self, config: neat.genome.DefaultGenomeConfig) -> None:
         """neat-python's initial genome (made once per genome of the first generation)."""
         ref = ObjectGenome(self.key)
         ref.configure_new(config)
@@ -406,7 +417,7 @@ class GridGenome(ObjectGenome):
             [bool(g.enabled) for g in genes],
         )
 
-    def configure_crossover(self, genome1, genome2, config):
+    def configure_crossover(self, genome1, genome2, config: neat.genome.DefaultGenomeConfig) -> None:
         parent1, parent2 = fitter_first(genome1, genome2)
         src, dst, inn1, w1, e1 = parent1.link_table()
         picks = config.rng.random((len(src), 3))
@@ -438,7 +449,15 @@ class GridGenome(ObjectGenome):
             for k in config.output_keys:
                 self.nodes[k].activation = config.output_activation
 
-    def add_connection(self, config, input_key, output_key, weight, enabled, innovation=None):
+    def add_connection(
+        self,
+        config: neat.genome.DefaultGenomeConfig,
+        input_key: int,
+        output_key: int,
+        weight: float,
+        enabled: bool,
+        innovation: int | None = None,
+    ) -> None:
         """``DefaultGenome.add_connection``: a new gene (its attributes drawn, then set) as the last link."""
         assert isinstance(input_key, int) and isinstance(output_key, int) and output_key >= 0
         assert isinstance(enabled, bool)
@@ -455,7 +474,7 @@ class GridGenome(ObjectGenome):
             self.w[at], self.en[at] = gene.weight, gene.enabled
             self.changed()
 
-    def mutate_add_node(self, config):
+    def mutate_add_node(self, config: neat.genome.DefaultGenomeConfig) -> None:
         """``DefaultGenome.mutate_add_node`` on the link table."""
         if not len(self.src):
             if config.check_structural_mutation_surer():
@@ -476,7 +495,7 @@ class GridGenome(ObjectGenome):
         self.add_connection(config, i, new_node_id, 1.0, True, innovation=in_innovation)
         self.add_connection(config, new_node_id, o, weight, True, innovation=out_innovation)
 
-    def mutate_add_connection(self, config):
+    def mutate_add_connection(self, config: neat.genome.DefaultGenomeConfig) -> None:
         """``DefaultGenome.mutate_add_connection`` on the link table."""
         out_node = random.choice(list(self.nodes))
         possible_inputs = list((set(self.nodes) - set(config.output_keys)) | set(config.input_keys))
@@ -514,7 +533,7 @@ class GridGenome(ObjectGenome):
                     stack.append(b)
         return False
 
-    def mutate_delete_node(self, config):
+    def mutate_delete_node(self, config: neat.genome.DefaultGenomeConfig) -> int:
         available = [k for k in self.nodes if k not in config.output_keys]
         if not available:
             return -1
@@ -524,14 +543,14 @@ class GridGenome(ObjectGenome):
         del self.nodes[del_key]
         return del_key
 
-    def mutate_delete_connection(self):
+    def mutate_delete_connection(self) -> None:
         if len(self.src):
             keep = np.ones(len(self.src), dtype=bool)
             keep[random.choice(range(len(self.src)))] = False
             self.set_links(self.src[keep], self.dst[keep], self.inn[keep], self.w[keep], self.en[keep])
 
     # -- distance --------------------------------------------------------------------------------
-    def arrays(self):
+    def arrays(self) -> GeneArrays:
         """:meth:`ObjectGenome.arrays` from the link table."""
         cached = self._arrays
         if cached is None:

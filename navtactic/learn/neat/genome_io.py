@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import NavtacticError
+
+if TYPE_CHECKING:
+    import neat
 
 GENOME_FORMAT = "navtactic-neat-genome"
 CHECKPOINT_FORMAT = "navtactic-neat-checkpoint"
@@ -101,7 +104,9 @@ def check_genes(data: dict, num_inputs: int, output_keys: list[int]) -> None:
         _int(c.get("innovation", 0), f"link {a}->{b} innovation")
 
 
-def genome_from_dict(data: dict, genome_type, genome_config):
+def genome_from_dict(
+    data: dict, genome_type: type[neat.DefaultGenome], genome_config: neat.genome.DefaultGenomeConfig
+) -> neat.DefaultGenome:
     """Rebuild a neat-python genome from :func:`genome_to_dict` output (for checkpoints)."""
     g = genome_type(data["key"])
     g.fitness = data.get("fitness")

@@ -24,7 +24,7 @@ class ThesisReproduction(neat.DefaultReproduction):
     ``tournament_size``); their defaults are neat-python's, with its random draws."""
 
     @classmethod
-    def parse_config(cls, param_dict):
+    def parse_config(cls, param_dict: dict[str, str]) -> DefaultClassConfig:
         return DefaultClassConfig(
             param_dict,
             [
@@ -56,13 +56,16 @@ class ThesisReproduction(neat.DefaultReproduction):
             return c.old_age_penalty
         return 1.0
 
-    def reproduce(self, config, species, pop_size, generation):
+    def reproduce(
+        self, config: neat.Config, species: neat.DefaultSpeciesSet, pop_size: int, generation: int
+    ) -> dict[int, neat.DefaultGenome]:
         """DefaultReproduction.reproduce, with the species' adjusted fitness scaled by age and each
         baby made by crossover (then maybe mutated) or by mutating a copy of one parent."""
         c = self.reproduction_config
         config.genome_config.innovation_tracker = self.innovation_tracker
         self.innovation_tracker.reset_generation()
-        all_fitnesses, remaining = [], []
+        all_fitnesses: list[float] = []
+        remaining: list[neat.species.Species] = []
         for sid, s, stagnant in self.stagnation.update(species, generation):
             if stagnant:
                 self.reporters.species_stagnant(sid, s)

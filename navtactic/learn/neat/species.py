@@ -9,18 +9,25 @@ from __future__ import annotations
 
 import copy
 import itertools
+from typing import TYPE_CHECKING
 
 import neat
 import numpy as np
 from neat.config import ConfigParameter, DefaultClassConfig
+
+if TYPE_CHECKING:
+    from navtactic.learn.neat.genome import ObjectGenome
 
 
 class DynamicSpeciesSet(neat.DefaultSpeciesSet):
     """Speciation whose threshold moves to keep the number of species in a range (MultiNEAT's
     DynamicCompatibility with MinSpecies, MaxSpecies, CompatTresholdModifier, MinCompatTreshold)."""
 
+    species: dict[int, neat.species.Species]
+    indexer: itertools.count[int]
+
     @classmethod
-    def parse_config(cls, param_dict):
+    def parse_config(cls, param_dict: dict[str, str]) -> DefaultClassConfig:
         return DefaultClassConfig(
             param_dict,
             [
@@ -38,7 +45,7 @@ class DynamicSpeciesSet(neat.DefaultSpeciesSet):
         super().__init__(config, reporters)
         self.threshold = config.compatibility_threshold
 
-    def speciate(self, config, population, generation):
+    def speciate(self, config: neat.Config, population: dict[int, neat.DefaultGenome], generation: int) -> None:
         """Speciate at the current threshold, then move the threshold by one step (MultiNEAT). Where the
         population splits into so many species that neat-python's reproduction cannot give each two
         members (more than twice MaxSpecies), the threshold is raised and the split redone (ours)."""
@@ -99,9 +106,9 @@ class DistanceMatrix:
     summation order (a few ulp), so a run with it is not bit-identical to one without it.
     Called like neat-python's ``GenomeDistanceCache``: ``distances(genome0, genome1)``."""
 
-    def __init__(self, genomes: list, config) -> None:
+    def __init__(self, genomes: list[ObjectGenome], config: neat.genome.DefaultGenomeConfig) -> None:
         self.index: dict[int, int] = {}
-        uniq = []
+        uniq: list[ObjectGenome] = []
         for g in genomes:
             if id(g) not in self.index:
                 self.index[id(g)] = len(uniq)
