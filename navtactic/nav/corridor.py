@@ -62,7 +62,7 @@ def corridor(graph: RoadGraph, edges: list[str]) -> list[Segment]:
     for k, (e, i) in enumerate(zip(edges, idx, strict=True)):
         ours = {sumo: hw for hw, sumo in enumerate(order[k])}
         if k + 1 == len(edges):
-            continues = {hw: () for hw in range(len(order[k]))}
+            continues: dict[int, tuple[int, ...]] = {hw: () for hw in range(len(order[k]))}
         else:
             j = idx[k + 1]
             arcs = [a for a in range(int(graph.indptr[i]), int(graph.indptr[i + 1])) if int(graph.head[a]) == j]

@@ -12,6 +12,7 @@ import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import cast
 
 from navtactic.errors import NavtacticError
 from navtactic.nav.graph import load_graph
@@ -221,7 +222,8 @@ def _ego_trip(tripinfo: Path) -> tuple[float, float]:
 
     for trip in ET.parse(tripinfo).getroot().iter("tripinfo"):
         if trip.get("id") == EGO:
-            return float(trip.get("duration")), float(trip.get("routeLength"))
+            # SUMO writes both attributes of every trip
+            return float(cast(str, trip.get("duration"))), float(cast(str, trip.get("routeLength")))
     raise NavtacticError("SUMO wrote no trip information for the ego car.")
 
 

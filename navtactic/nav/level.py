@@ -10,12 +10,16 @@ ratio, the nodes settled.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field
 
 from navtactic.level import Learner, Level, Seed, Settings, flag, number
 from navtactic.nav.options import QLearningOptions
+
+if TYPE_CHECKING:
+    from navtactic.nav.graph import RoadGraph
+    from navtactic.nav.router import Closures
 
 
 class NavigationEnv(Settings):
@@ -53,7 +57,7 @@ LEARNERS = (
 TASK_KEYS = ("net", "from", "to", "metric", "closures", "vclass")
 
 
-def navigation_setup(task: dict):
+def navigation_setup(task: dict) -> tuple[RoadGraph, Closures]:
     """The compiled network and the closures of a navigation task; unknown networks, edges or closures refused."""
     from navtactic.nav.graph import load_graph
     from navtactic.nav.router import Closures
@@ -156,6 +160,7 @@ class NavigationLevel(Level):
         if learner.trains:
             from navtactic.nav.qlearning import QRouter
 
+            assert seed is not None  # a learner's cell has a seed
             q = QRouter(graph, task["metric"], seed=seed, **task["options"])
 
             def plan(s: str, t: str):

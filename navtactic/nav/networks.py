@@ -13,8 +13,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from navtactic.errors import NavtacticError
+
+if TYPE_CHECKING:
+    import sumolib
 
 DATA = Path(str(resources.files("navtactic.nav") / "data"))
 """Shipped with the package: ``recipes.toml`` and the small hand-written networks under ``small/``."""
@@ -184,7 +188,7 @@ def check_net_file(path: Path) -> None:
         raise NavtacticError(f"{path} is not a SUMO network (no <net> element).")
 
 
-def read_sumolib_net(path: Path, with_internal: bool = True):
+def read_sumolib_net(path: Path, with_internal: bool = True) -> sumolib.net.Net:
     """Read a network with sumolib (routing cache off), turning parse errors into one sentence."""
     import xml.sax
 

@@ -11,9 +11,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 from navtactic.errors import NavtacticError
+
+if TYPE_CHECKING:
+    import sumolib
+
+T = TypeVar("T")
 
 # The options under which SUMO's time costs equal ours: no penalty for minor links or turnarounds.
 PARITY_OPTIONS = ["--weights.minor-penalty", "0", "--weights.turnaround-penalty", "0"]
@@ -43,14 +50,16 @@ TIMING_PASSES = 5
 TIMING_BUDGET_S = 1.0
 
 
-def best_of(fn, passes: int = TIMING_PASSES, budget_s: float = TIMING_BUDGET_S) -> tuple[object, float, int]:
+def best_of(
+    fn: Callable[[], T], passes: int = TIMING_PASSES, budget_s: float = TIMING_BUDGET_S
+) -> tuple[T, float, int]:
     """Run ``fn`` up to ``passes`` times (garbage collector paused): (last result, best seconds, passes)."""
     import gc
 
     best = float("inf")
     spent = 0.0
     done = 0
-    out = None
+    out: T | None = None
     while done < passes and (done == 0 or spent < budget_s):
         enabled = gc.isenabled()
         gc.disable()
@@ -64,7 +73,7 @@ def best_of(fn, passes: int = TIMING_PASSES, budget_s: float = TIMING_BUDGET_S) 
         best = min(best, elapsed)
         spent += elapsed
         done += 1
-    return out, best, done
+    return cast(T, out), best, done  # at least one pass runs when passes >= 1
 
 
 def _child(job_path: str) -> None:
@@ -114,18 +123,18 @@ def libsumo_routes(
         return json.loads(out.read_text(encoding="utf-8"))
 
 
-def sumolib_net(path: str | Path):
+def sumolib_net(path: str | Path) -> sumolib.net.Net:
     """sumolib's view of a network for reference routing: internal lanes on, routing cache off."""
     from navtactic.nav.networks import read_sumolib_net
 
     return read_sumolib_net(Path(path), with_internal=True)
 
 
-def sumolib_routes(net, pairs: list[tuple[str, str]], vclass: str = "passenger") -> dict:
+def sumolib_routes(net: sumolib.net.Net, pairs: list[tuple[str, str]], vclass: str = "passenger") -> dict[str, Any]:
     """Route ``pairs`` by length with sumolib's getShortestPath (first and last edge in full)."""
 
     def run() -> list[float | None]:
-        costs = []
+        costs: list[float | None] = []
         for a, b in pairs:
             path, cost = net.getShortestPath(net.getEdge(a), net.getEdge(b), vClass=vclass, withInternal=True)
             costs.append(cost if path is not None else None)

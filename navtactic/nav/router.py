@@ -214,8 +214,10 @@ class Router:
         if s == t:
             raise NavtacticError(f"start and target are the same edge ({source}); give two different edges.")
         opens = self._opens
-        if masks is not None or closures:
-            edge_open, arc_open = masks if masks is not None else closures.masks(g)
+        if masks is None and closures:
+            masks = closures.masks(g)
+        if masks is not None:
+            edge_open, arc_open = masks
             for role, i in (("start", s), ("target", t)):
                 if not edge_open[i]:
                     raise NoRouteError(f"no route: the {role} edge {g.edge_ids[i]} is closed.")

@@ -92,7 +92,7 @@ def layout(n: int, m: int, k: int) -> dict[str, tuple[int, int]]:
     return out
 
 
-def pack(indptr, head, arc_cost, edge_cost, xy, scale, lm_from, lm_to):
+def pack(indptr, head, arc_cost, edge_cost, xy, scale, lm_from, lm_to) -> tuple[np.ndarray, np.ndarray]:
     """The packed (ints, floats) of a graph: CSR, costs, end points, landmark table and work space.
 
     The landmark table is stored node-major: row v holds d(L_j, v) for every landmark j, then d(v, L_j),
@@ -120,7 +120,7 @@ def pack(indptr, head, arc_cost, edge_cost, xy, scale, lm_from, lm_to):
 
 
 @njit(cache=True)
-def query(ints, floats, opens, source, target, mode):
+def query(ints, floats, opens, source, target, mode) -> tuple[float, int, int]:
     """One query on packed arrays. mode 0 = Dijkstra, 1 = A* (straight line), 2 = ALT (landmarks too).
 
     Returns (cost, settled, count): the route is ints[path offset : + count], source first; count is 0
@@ -229,7 +229,7 @@ def query(ints, floats, opens, source, target, mode):
 
 
 @njit(cache=True)
-def one_to_all(indptr, head, weight, arc_open, edge_open, source, dist_out):
+def one_to_all(indptr, head, weight, arc_open, edge_open, source, dist_out) -> None:
     """Dijkstra from ``source`` over all arcs (arc costs only: the source's own cost is 0)."""
     n = indptr.shape[0] - 1
     for i in range(n):
