@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -27,6 +28,9 @@ from navtactic.grid.world import GridSpec, GridWorld, border_inputs
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run, torch_settings
 
+if TYPE_CHECKING:
+    from navtactic.grid.job import GridTrainJob
+
 
 class EgoView(nn.Module):
     """A fixed re-indexing of the observation around the player (no weights).
@@ -35,6 +39,8 @@ class EgoView(nn.Module):
     ``(2h-1) x (2w-1)`` canvas; cells outside the grid read 0. A move's value depends on where the
     items are relative to the player, so an MLP on this view learns one rule for all player cells.
     """
+
+    index: torch.Tensor
 
     def __init__(self, height: int, width: int, keep_flat: bool = False) -> None:
         super().__init__()
@@ -63,6 +69,8 @@ class EgoView(nn.Module):
 class ItemsOnly(nn.Module):
     """Clears the border cells of the wall layer (no weights): each item layer then holds its items only,
     as thesis 3.3 encodes a grid ("all values are set to zero except the used item")."""
+
+    keep: torch.Tensor
 
     def __init__(self, spec: GridSpec) -> None:
         super().__init__()
@@ -94,8 +102,9 @@ class QNet(nn.Module):
         super().__init__()
         layers: list[nn.Module] = [] if border else [ItemsOnly(GridSpec(height=grid[0], width=grid[1]))]
         if view in ("ego", "both"):
-            layers.append(EgoView(*grid, keep_flat=view == "both"))
-            inputs = layers[-1].out_features
+            ego = EgoView(*grid, keep_flat=view == "both")
+            layers.append(ego)
+            inputs = ego.out_features
         elif view != "flat":
             raise NavtacticError(f"unknown network view {view!r}; choose flat, ego or both.")
         sizes = [inputs, *hidden]
@@ -199,7 +208,7 @@ class TinyDnnFit(torch.optim.Optimizer):
         self.b1_t, self.b2_t = 0.9, 0.999
 
     @torch.no_grad()
-    def step(self, closure=None) -> None:
+    def step(self, closure: None = None) -> None:  # type: ignore[override]  # tiny-dnn's fit takes no closure
         eps = 1e-8
         for group in self.param_groups:
             lr = group["lr"]
@@ -223,7 +232,7 @@ class TinyDnnFit(torch.optim.Optimizer):
 # ---------------------------------------------------------------------------------------------------
 # dqn-thesis: Algorithm 1 / Figure 3.5
 # ---------------------------------------------------------------------------------------------------
-def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
+def train_thesis(job: GridTrainJob, world: GridWorld, train: np.ndarray, test: np.ndarray) -> tuple[QPolicy, dict]:
     """Trainer registered for dqn-thesis: Algorithm 1 (:func:`_train_thesis`) inside the run's torch scope."""
     cfg = DqnThesisOptions.resolve(job.options, "dqn-thesis")
     # -- seeding: the network's initial weights from torch's generator (scoped to the run), all play
@@ -232,7 +241,9 @@ def train_thesis(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
         return _train_thesis(job, cfg, np.random.default_rng(job.seed), world, train, test)
 
 
-def _train_thesis(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
+def _train_thesis(
+    job: GridTrainJob, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray
+) -> tuple[QPolicy, dict]:
     """Algorithm 1: for each training grid, play up to 10 steps, one SGD step per transition."""
     net = build_net(world.spec, cfg)
     opt = (
@@ -349,7 +360,7 @@ def _q_table(net: QNet, all_obs: torch.Tensor, chunk: int = 16384) -> np.ndarray
     return torch.cat([net(all_obs[i : i + chunk]) for i in range(0, len(all_obs), chunk)]).numpy()
 
 
-def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
+def train_dqn(job: GridTrainJob, world: GridWorld, train: np.ndarray, test: np.ndarray) -> tuple[QPolicy, dict]:
     """Our fast DQN: ε-greedy play on all training grids at once, replay, full four-action backups.
 
     The target network is kept as a table of its Q-values over all states (one forward pass each
@@ -367,7 +378,9 @@ def train_dqn(job, world: GridWorld, train: np.ndarray, test: np.ndarray):
         return _train_dqn(job, cfg, np.random.default_rng(job.seed), world, train, test)
 
 
-def _train_dqn(job, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray):
+def _train_dqn(
+    job: GridTrainJob, cfg: dict, rng: np.random.Generator, world: GridWorld, train: np.ndarray, test: np.ndarray
+) -> tuple[QPolicy, dict]:
     """The learning loop of :func:`train_dqn`: play, replay, backups, target refreshes, test curve."""
     loss_fn = {"huber": nn.functional.smooth_l1_loss, "mse": nn.functional.mse_loss}[cfg["loss"]]
     net = build_net(world.spec, cfg)

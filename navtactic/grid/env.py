@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -37,7 +39,7 @@ class GridEnv(gym.Env):
     def _obs(self) -> np.ndarray:
         return self.world.observe(self._grid, self._pos)[0]
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if options and "grid" in options:
             grid = int(options["grid"])
@@ -48,11 +50,11 @@ class GridEnv(gym.Env):
         self._grid[0], self._pos[0], self._steps[0] = grid, self.world.player[grid], 0
         return self._obs(), {"grid": grid}
 
-    def step(self, action):
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         new, reward, term, trunc, plus = self.world.step(self._grid, self._pos, np.array([int(action)]), self._steps)
         self._pos, self._steps = new, self._steps + 1
         info = {"grid": int(self._grid[0]), "reached_plus": bool(plus[0]), "steps": int(self._steps[0])}
         return self._obs(), float(reward[0]), bool(term[0]), bool(trunc[0]), info
 
-    def render(self):
+    def render(self) -> str:
         return self.world.render(int(self._grid[0]), int(self._pos[0]))

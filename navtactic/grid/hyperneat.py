@@ -102,7 +102,7 @@ class Substrate:
             offsets = [
                 (dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1) if (dr, dc) != (0, 0)
             ]
-            layers = ("wall", "minus", "plus")
+            layers: tuple[str, ...] = ("wall", "minus", "plus")
             pos = [(dc / reach, dr / reach) for dr, dc in offsets]
         elif encoding.name in ("thesis", "items"):  # the whole grid, border included
             layers = ("player", "wall", "minus", "plus")
@@ -161,11 +161,16 @@ class Substrate:
             group.append(self.cppn_outputs - 1)
             src.append(0)
             dst.append(k)
-        rows = np.array(rows)
+        points = np.array(rows)
         if self.query == "offset":  # x2 - x1, y2 - y1 and the distance, before the constant
-            delta = rows[:, 2:4] - rows[:, 0:2]
-            rows = np.column_stack([rows[:, :4], delta, np.hypot(delta[:, 0], delta[:, 1]), rows[:, 4]])
-        cached = self._queries = (rows, np.array(group), np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64))
+            delta = points[:, 2:4] - points[:, 0:2]
+            points = np.column_stack([points[:, :4], delta, np.hypot(delta[:, 0], delta[:, 1]), points[:, 4]])
+        cached = self._queries = (
+            points,
+            np.array(group),
+            np.array(src, dtype=np.int64),
+            np.array(dst, dtype=np.int64),
+        )
         return cached
 
     def paint(self, cppn: CompiledNet) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ row is one grid: solved, steps, A*'s steps.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -19,6 +19,11 @@ from navtactic.errors import CheckpointError, NavtacticError
 from navtactic.grid.anchors import ANCHORS
 from navtactic.grid.options import DqnOptions, DqnThesisOptions, FastNeatOptions, GridNeatOptions, HyperNeatOptions
 from navtactic.level import Learner, Level, Seed, Settings, flag, number
+
+if TYPE_CHECKING:
+    from navtactic.grid.job import GridTrainJob
+    from navtactic.grid.world import GridSpec
+    from navtactic.learn.policy import Policy
 
 SPEC_KEYS = ("grid_size", "walls", "minus", "plus", "reward")
 SPLIT_KEYS = ("train_grids", "test_grids", "split_seed")
@@ -42,7 +47,7 @@ class EvalGrid(Settings):
     seed: Seed = 0
 
 
-def grid_spec(spec: dict):
+def grid_spec(spec: dict) -> GridSpec:
     """The :class:`~navtactic.grid.world.GridSpec` of a task's spec dict (``grid_size``, ``walls``, ...)."""
     from navtactic.grid.world import GridSpec
 
@@ -194,6 +199,7 @@ class GridLevel(Level):
             resume=resume,
             **train["split"],
         )
+        assert learner.train is not None  # a learner that trains has a trainer
         train_with(job, learner.train)
 
     def evaluate(
@@ -250,15 +256,17 @@ def evaluate_policy_dir(directory: str | Path, split: str) -> tuple:
     return evaluate_saved(policy, sidecar, split), sidecar
 
 
-def fit_grid_policy(job) -> tuple:
+def fit_grid_policy(job: GridTrainJob) -> tuple[Policy, dict]:
     """Train the grid learner ``job.algo`` (a :class:`~navtactic.grid.job.GridTrainJob`), save it into
     ``job.out`` with sidecar, curve and plot (:func:`~navtactic.grid.job.train_with`); return the policy and
     the summary."""
     from navtactic.grid.job import train_with
 
-    return train_with(job, GRID.trainer(job.algo).train)
+    trainer = GRID.trainer(job.algo).train
+    assert trainer is not None  # GRID.trainer gives learners that train
+    return train_with(job, trainer)
 
 
-def train_grid_policy(job) -> dict:
+def train_grid_policy(job: GridTrainJob) -> dict:
     """:func:`fit_grid_policy`'s summary."""
     return fit_grid_policy(job)[1]

@@ -94,7 +94,7 @@ def rollout_kernel(
     reward,
     plus_pays_steps,
     max_steps,
-):
+) -> tuple[np.ndarray, np.ndarray]:
     """Play every grid of ``starts`` greedily; (return, reached plus) per grid.
 
     The input part of node ``j`` in a state of episode ``i`` is ``static[i, j] + player[cell, j]``

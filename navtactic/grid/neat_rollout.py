@@ -271,7 +271,9 @@ def grid_fitness(
     return float(returns.sum() / best_returns.sum()), float(solved.mean())
 
 
-def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray):
+def reference_rollout(
+    genome, config, encoding: Encoding, grids: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, list[float]]]]:
     """The same episodes as :func:`grid_rollout`, one grid and one step at a time through neat-python's
     ``FeedForwardNetwork.activate`` (as the thesis evaluated, Algorithm 2): the return and whether the
     plus was reached per grid, and the (grid, position, outputs) of every state visited."""
@@ -281,7 +283,7 @@ def reference_rollout(genome, config, encoding: Encoding, grids: np.ndarray):
     net = neat.nn.FeedForwardNetwork.create(genome, config)
     returns = np.zeros(len(grids))
     solved = np.zeros(len(grids), dtype=bool)
-    visited = []
+    visited: list[tuple[int, int, list[float]]] = []
     for i, g in enumerate(np.asarray(grids, dtype=np.int64).tolist()):
         one = np.array([g])
         pos, steps = world.player[one].copy(), np.zeros(1, dtype=np.int64)

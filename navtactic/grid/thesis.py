@@ -5,6 +5,26 @@ Nothing here is used by a learner; reports and plots name each figure as the the
 
 from __future__ import annotations
 
+from typing import TypedDict
+
+
+class DqnFinalRun(TypedDict):
+    """The record of :data:`DQN_FINAL`."""
+
+    test: float
+    optimal: float
+    time: str
+    run: str
+
+
+class NeatFinalRun(TypedDict):
+    """The record of :data:`NEAT_FINAL`."""
+
+    test: float
+    generations: int
+    time: str
+
+
 DQN_DEFAULT = {"mean": 0.8376, "std": 0.0277, "runs": 100, "seconds": 100.88}
 """4.1.1: 100 runs of the default configuration (one epoch of 7,500 grids), test result value."""
 DQN_EPOCHS = {1: 86.08, 2: 95.12, 3: 96.92, 4: 97.20, 5: 98.12}
@@ -30,10 +50,10 @@ DQN_ALPHAS = {
     0.005: 83.88,
 }
 """Table 4.4: test result value in % of one run per learning rate (alpha) of gradient descent."""
-DQN_FINAL = {"test": 0.9848, "optimal": 0.9952, "time": "22:55 min", "run": "R1001"}
+DQN_FINAL: DqnFinalRun = {"test": 0.9848, "optimal": 0.9952, "time": "22:55 min", "run": "R1001"}
 """Table 4.13: the final MLP run (10 epochs, up to five repeats), on the 2,500 test grids."""
 
-NEAT_FINAL = {"test": 0.6996, "generations": 10_000, "time": "9 d 22 h"}
+NEAT_FINAL: NeatFinalRun = {"test": 0.6996, "generations": 10_000, "time": "9 d 22 h"}
 """Table 4.24, combination 1-2-3: the final NEAT run on the 2,500 test grids."""
 NEAT_SWEEPS = {
     "4.16": [45.08, 43.08, 48.72, 58.16, 58.68, 66.28, 62.64, 57.24],
@@ -43,7 +63,7 @@ NEAT_SWEEPS = {
 }
 """Tables 4.16-4.19: test result value in % of one run per parameter value after 1,000 generations."""
 
-FINAL_RESULT = {
+FINAL_RESULT: dict[str, tuple[float, str]] = {
     "dqn": (DQN_FINAL["test"], "thesis R1001"),
     "neat": (NEAT_FINAL["test"], "thesis final run"),
     "hyperneat": (NEAT_FINAL["test"], "thesis's final NEAT run"),

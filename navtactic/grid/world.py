@@ -227,7 +227,9 @@ class GridWorld:
         return obs
 
     # -- dynamics -------------------------------------------------------------------------------
-    def step(self, grids: np.ndarray, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray):
+    def step(
+        self, grids: np.ndarray, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Move the players of ``grids`` from ``positions`` by ``actions``; ``steps`` counts moves so far.
 
         Returns ``(new_positions, rewards, terminated, truncated, reached_plus)``: reaching a plus pays
