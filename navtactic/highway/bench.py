@@ -8,12 +8,17 @@ import hashlib
 import itertools
 import json
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.scenarios import SCENARIOS, make_env, scenario
+
+if TYPE_CHECKING:
+    from highway_env.envs.common.abstract import AbstractEnv
 
 BATCH = 256
 """Environments the batched simulator steps at once in ``navtactic bench highway``."""
@@ -35,10 +40,10 @@ def steps_per_second(make, seconds: float, seed: int = 0) -> float:
     return rate
 
 
-def stock(env_id: str):
+def stock(env_id: str) -> Callable[[], gym.Env]:
     """A maker of the stock highway-env environment ``env_id`` with its own defaults."""
 
-    def make():
+    def make() -> gym.Env:
         import highway_env  # noqa: F401
 
         return gym.make(env_id)
@@ -66,7 +71,7 @@ def throughput(
         s = scenario(name)
         reference_id = s.reference_id or None
         stock_rate = steps_per_second(lambda name=s.name: make_env(name, {"fast_path": False}), seconds)
-        row = {
+        row: dict[str, Any] = {
             "scenario": s.name,
             "navtactic_steps_per_s": steps_per_second(lambda name=s.name: make_env(name), seconds),
             "stock_steps_per_s": stock_rate,
@@ -167,6 +172,7 @@ def stock_trajectory(
     if actions not in ("idm", "lane", "random"):
         raise NavtacticError(f"compare with actions 'idm', 'lane' or 'random', not {actions!r}.")
     env = make_env(name, {**(overrides or {}), "fast_path": reference_fast_path})
+    highway: AbstractEnv = env.unwrapped
     discrete = isinstance(env.action_space, gym.spaces.Discrete)
     if discrete and actions != "random":
         raise NavtacticError(
@@ -181,21 +187,22 @@ def stock_trajectory(
         seed = first_seed + episode
         obs, _ = env.reset(seed=seed)
         if not rows:
-            graph = env.unwrapped.road.network.graph
+            graph = highway.road.network.graph
             keys = [(f, t, i) for f, to in graph.items() for t, lanes in to.items() for i in range(len(lanes))]
             rows = {key: q for q, key in enumerate(keys)}
         drive = {"idm": IDMDriver, "lane": LaneDriver}[actions]() if actions != "random" else None
         if drive is not None:
             drive.reset(env)
         rng = np.random.default_rng(seed)
-        road = env.unwrapped.road.vehicles
+        road = highway.road.vehicles
         seeds.append(seed)
         vehicles.append(len(road))
-        egos.append(road.index(env.unwrapped.vehicle))
+        egos.append(road.index(highway.vehicle))
         length = 0
         for _ in range(steps):
+            action: int | np.ndarray
             if discrete:
-                action = int(rng.integers(env.action_space.n))
+                action = int(rng.integers(cast(gym.spaces.Discrete, env.action_space).n))
             else:
                 action = (rng.uniform(-1, 1, 2) if drive is None else np.asarray(drive.act(obs))).astype(np.float32)
             obs, reward, terminated, truncated, info = env.step(action)
@@ -207,7 +214,7 @@ def stock_trajectory(
             if corridor:
                 for key in ROUTE_STEPS:
                     per_step[key].append(info[key])
-            for v in env.unwrapped.road.vehicles:
+            for v in highway.road.vehicles:
                 per_vehicle["position"].append(np.array(v.position, dtype=np.float64))  # a copy: it moves in place
                 per_vehicle["crashed"].append(bool(v.crashed))
                 per_vehicle["lane"].append(rows[v.lane_index])

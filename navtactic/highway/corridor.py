@@ -18,6 +18,8 @@ missed its route), and at the time limit.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 from highway_env import utils
 from highway_env.envs.common.abstract import AbstractEnv
@@ -28,6 +30,9 @@ from highway_env.vehicle.behavior import IDMVehicle
 from navtactic.errors import NavtacticError
 from navtactic.highway.envs import ForwardEgo, LaneObstacle
 from navtactic.highway.fast import FastPath
+
+if TYPE_CHECKING:
+    from highway_env.envs.common.action import Action
 
 
 def node(k: int) -> str:
@@ -52,6 +57,8 @@ class CorridorVehicle(IDMVehicle):
     CREEP_ROOM = 1.5  # [m] between the car's front and what stands ahead of it in its lane
     MIN_SPEED = 0.0
     """[m/s] Traffic does not reverse (highway-env's vehicles may, down to -40 m/s, when IDM brakes hard)."""
+    target_lane_index: tuple[str, str, int]
+    timer: float
 
     def change_lane_policy(self) -> None:
         _from, _to, here = self.lane_index
@@ -119,7 +126,7 @@ class CorridorNetwork(RoadNetwork):
         self.starts.append(float(start))
         self.ends.append(float(end))
 
-    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None):
+    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None) -> tuple[str, str, int]:
         if len(self.ends) != len(self.graph):
             return super().get_closest_lane_index(position, heading)
         x, last = float(position[0]), len(self.ends) - 1
@@ -304,7 +311,7 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
     def _segment_of(self, vehicle) -> int:
         return int(vehicle.lane_index[0][1:])
 
-    def step(self, action):
+    def step(self, action: Action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)
         k = self._segment_of(self.vehicle)
         if k > self.segment_index:
@@ -322,7 +329,7 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
         )
         return obs, reward, terminated, truncated, info
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = super().reset(seed=seed, options=options)
         info.update(route_completed=False, missed_lane=False, route_progress=0.0)
         return obs, info

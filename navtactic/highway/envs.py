@@ -3,6 +3,8 @@ ego, continuous merge."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from highway_env import utils
 from highway_env.envs.common.action import ContinuousAction, DiscreteAction
@@ -12,6 +14,11 @@ from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
 from navtactic.highway.fast import FastPath
+
+if TYPE_CHECKING:  # the mixins below are put on highway-env's environments: checked as one, plain objects at run time
+    from highway_env.envs.common.abstract import AbstractEnv as _EnvBase
+else:
+    _EnvBase = object
 
 
 class LaneObstacle(Obstacle):
@@ -40,6 +47,8 @@ class ForwardVehicle(Vehicle):
     ``Vehicle.step`` as it is (the batched simulator does the same for its ego).
     """
 
+    speed: float
+
     def step(self, dt: float) -> None:
         super().step(dt)
         if self.speed < self.MIN_SPEED:
@@ -65,7 +74,7 @@ class ForwardDiscreteAction(DiscreteAction):
 FORWARD_ACTIONS = {ContinuousAction: ForwardContinuousAction, DiscreteAction: ForwardDiscreteAction}
 
 
-class ForwardEgo:
+class ForwardEgo(_EnvBase):
     """Environment mixin: an ego driven by controls (``ContinuousAction``, ``DiscreteAction``) is a
     :class:`ForwardVehicle`; meta-actions keep highway-env's ``MDPVehicle``."""
 
@@ -76,7 +85,7 @@ class ForwardEgo:
             self.action_type.__class__ = forward
 
 
-class _TrafficAround:
+class _TrafficAround(_EnvBase):
     """Spawns up to ``config["vehicles_behind"]`` of the traffic behind the ego (highway-env issue #312).
 
     highway-env places the ego first and every other vehicle ahead of the last one, so nothing comes

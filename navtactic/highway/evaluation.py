@@ -7,6 +7,8 @@ road (the drivers of :mod:`navtactic.highway.drivers`), ``reset(env)`` after eac
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from navtactic.errors import NavtacticError, PolicyFileError
@@ -15,6 +17,9 @@ from navtactic.highway.episode import Episode
 from navtactic.highway.scenarios import make_env
 from navtactic.seeding import check_seed
 from navtactic.stats import ci95
+
+if TYPE_CHECKING:
+    from highway_env.envs.common.abstract import AbstractEnv
 
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds EVAL_SEED_BASE + i, disjoint from training seeds (which stay below)."""
@@ -69,7 +74,7 @@ def summarise(episodes: list[Episode]) -> dict:
         "mean_progress_m": [e.progress_m for e in episodes],
     }
     if all(e.route_completed is not None for e in episodes):
-        columns["route_completion_rate"] = [float(e.route_completed) for e in episodes]
+        columns["route_completion_rate"] = [float(bool(e.route_completed)) for e in episodes]
     out: dict = {"episodes": len(episodes)}
     for name, values in columns.items():
         out[name] = float(np.mean(values))
@@ -108,7 +113,7 @@ def check_fits(env, policy) -> None:
 
 def evaluate(
     scenario: str, policy, episodes: int, seed: int = 0, overrides: dict | None = None, simulator: str = "stock"
-):
+) -> tuple[list[Episode], dict]:
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
     them all at once on the batched simulator (a policy must then act on a batch of observations)."""
     from navtactic.highway.sim.spec import check_simulator
@@ -172,13 +177,14 @@ def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, ove
             policy.reset(env)
         done = False
         while not done:
-            frames.append(Image.fromarray(env.render()))
+            frames.append(Image.fromarray(cast(np.ndarray, env.render())))  # an rgb_array frame
             obs, _, terminated, truncated, _ = env.step(policy.act(obs))
             done = terminated or truncated
-        frames.append(Image.fromarray(env.render()))
+        frames.append(Image.fromarray(cast(np.ndarray, env.render())))
     finally:
         env.close()
-    frequency = env.unwrapped.config["policy_frequency"]
+    highway: AbstractEnv = env.unwrapped
+    frequency = highway.config["policy_frequency"]
     atomic_write(
         Path(path),
         lambda p: frames[0].save(

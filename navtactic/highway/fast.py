@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import operator
 from bisect import bisect_left, bisect_right
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 from highway_env import utils
@@ -40,6 +41,15 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
+
+if TYPE_CHECKING:  # the mixins below are put on highway-env's classes: checked as those, plain objects at run time
+    from highway_env.envs.common.abstract import AbstractEnv as _EnvBase
+    from highway_env.vehicle.behavior import IDMVehicle as _IDMBase
+else:
+    _EnvBase = _IDMBase = object
+
+_LaneKey: TypeAlias = tuple[tuple[int, float], ...]
+_LaneHits: TypeAlias = tuple[list[float], list[int], list[int]]
 
 EPS = 1e-6
 """[m] Margin of the numpy pre-selection: a vehicle within it of any threshold is measured exactly
@@ -97,7 +107,9 @@ class _Origin:
 class FastRoad(Road):
     """highway-env's road with a neighbour search and collision checks that skip what cannot matter."""
 
-    def _objects(self) -> tuple[list, np.ndarray, np.ndarray, dict]:
+    _fast_cache: tuple[int, list, np.ndarray, np.ndarray, dict[_LaneKey, _LaneHits]]
+
+    def _objects(self) -> tuple[list, np.ndarray, np.ndarray, dict[_LaneKey, _LaneHits]]:
         """All vehicles and objects in highway-env's order, their positions, which may be neighbours,
         and a per-lane cache of projections; rebuilt after each step or when the lists change."""
         objects = self.vehicles + self.objects
@@ -137,7 +149,7 @@ class FastRoad(Road):
                     lanes_offsets.append((prev_lane, -prev_lane.length))
         return lanes_offsets
 
-    def _on_lanes(self, lanes_offsets: list) -> tuple[list, list, list, list]:
+    def _on_lanes(self, lanes_offsets: list) -> tuple[list, list[float], list[int], list[int]]:
         """Which objects lie on the search lanes: (all objects, in highway-env's order; the approximate
         positions along the first lane of those on it, sorted; their indices in that order; the indices
         of those too close to a lane's edge to tell), cached until the next step."""
@@ -167,7 +179,9 @@ class FastRoad(Road):
         cache[key] = (along[order].tolist(), order.tolist(), np.flatnonzero(unsure).tolist())
         return objects, *cache[key]
 
-    def neighbour_vehicles(self, vehicle, lane_index=None):
+    def neighbour_vehicles(
+        self, vehicle: Vehicle, lane_index: tuple[str, str, int] | None = None
+    ) -> tuple[Vehicle | None, Vehicle | None]:
         lane_index = lane_index or vehicle.lane_index
         if not lane_index:
             return None, None
@@ -238,6 +252,7 @@ class FastStraightLane(StraightLane):
     move), so the remembered one is the one highway-env would compute."""
 
     MEMORY = 4096
+    _fast_memo: dict[bytes, tuple[float, float]]
 
     def local_coordinates(self, position: np.ndarray) -> tuple[float, float]:
         if type(position) is not np.ndarray or position.dtype != np.float64 or position.shape != (2,):
@@ -290,7 +305,7 @@ class FastRoadNetwork(RoadNetwork):
             self._fast_lanes = cache
         return cache[1]
 
-    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None):
+    def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None) -> tuple[str, str, int]:
         rows = self._straight_lanes()
         if not rows or len(rows) < 3:
             return super().get_closest_lane_index(position, heading)
@@ -319,7 +334,7 @@ def _clip(x, low, high):
     return min(max(x, low), high)
 
 
-class FastIDM:
+class FastIDM(_IDMBase):
     """The two methods :func:`fast_class` puts on highway-env's ``IDMVehicle`` (or a subclass that keeps
     them): ``steering_control`` and ``acceleration`` line for line, with :func:`_clip` for ``np.clip`` on
     numbers, four to five calls per vehicle and frame that cost more than the arithmetic around them."""
@@ -358,7 +373,7 @@ class FastIDM:
 _FAST_CLASSES: dict[type, type] = {}
 
 
-def fast_class(cls: type) -> type:
+def fast_class(cls: type[Any]) -> type:
     """``cls`` with :class:`FastIDM` on top if it is highway-env's IDM with its own two methods, else ``cls``."""
     if cls not in _FAST_CLASSES:
         plain = (
@@ -375,7 +390,7 @@ def fast_class(cls: type) -> type:
     return _FAST_CLASSES[cls]
 
 
-class FastPath:
+class FastPath(_EnvBase):
     """Environment mixin: with ``config["fast_path"]`` a Kinematics observation is a
     :class:`FastKinematicObservation`, and after each reset the road, its network, its straight lanes
     and its IDM traffic are the fast versions above; without it, stock highway-env."""

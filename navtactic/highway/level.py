@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal
 
 from pydantic import ConfigDict, Field
 
@@ -29,6 +29,9 @@ from navtactic.highway.options import (
     Td3Options,
 )
 from navtactic.level import Learner, Level, Seed, Settings, flag, number
+
+if TYPE_CHECKING:
+    from navtactic.highway.train import HighwayTrainJob
 
 
 class HighwayEnv(Settings):
@@ -120,7 +123,7 @@ LEARNERS = (
 )
 
 
-def highway_job(train: dict, out: Path | None, resume: bool = False):
+def highway_job(train: dict, out: Path | None, resume: bool = False) -> HighwayTrainJob:
     """The highway trainer's job for training inputs ``train`` (a preflight check passes ``out`` None). The option
     ``minutes`` is the trainer's wall-time budget (as ``--minutes``), not a learner option."""
     from navtactic.highway.train import HighwayTrainJob
@@ -146,7 +149,7 @@ class HighwayLevel(Level):
     name = "highway"
     policy_level = "highway"
     about = "highway-env's highway, exit and merge scenarios with continuous actions and traffic behind"
-    env_model = HighwayEnv
+    env_model: ClassVar[type[Settings]] = HighwayEnv
     eval_model = EvalHighway
     metrics = [
         ("collision_rate", "collision rate", flag("collision"), True),
@@ -220,6 +223,7 @@ class HighwayLevel(Level):
         return resolved
 
     def train(self, learner: Learner, train: dict, out: Path, resume: bool = False) -> None:
+        assert learner.train is not None  # a learner that trains has a trainer
         learner.train(highway_job(train, out, resume))
 
     def evaluate(
@@ -234,15 +238,18 @@ class HighwayLevel(Level):
         from navtactic.highway.evaluation import INTERFACE, evaluate, policy_task
 
         if policy is None:
+            assert learner.make is not None  # a highway baseline is a driver made afresh
             base = evaluation["baseline"]
             policy, env, overrides, simulator = learner.make(), base["scenario"], base["overrides"], base["simulator"]
         elif "env" in evaluation:  # trained in another experiment: this one's road, traffic and simulator, the
             # policy's own action, observation and decision frequency
+            assert sidecar is not None  # a trained policy comes with its sidecar
             _, trained = policy_task(sidecar, None)
             there = evaluation["env"]
             env, simulator = there["scenario"], there["simulator"]
             overrides = {**there["overrides"], **{k: v for k, v in trained.items() if k in INTERFACE}}
         else:
+            assert sidecar is not None and train is not None  # a policy trained in this experiment
             env, overrides = policy_task(sidecar, None)
             simulator = train["simulator"]
         rows, _ = evaluate(

@@ -20,7 +20,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -129,7 +129,7 @@ class HighwayNeatTask:
         self.simulator = simulator
         self.sims: dict[int, Any] = {}
         probe = make_env(env_name, overrides)
-        self.observation_shape = tuple(probe.observation_space.shape)
+        self.observation_shape = tuple(cast(tuple[int, ...], probe.observation_space.shape))  # a Box
         if not (hasattr(probe.action_space, "shape") and probe.action_space.shape == (NUM_OUTPUTS,)):
             raise NavtacticError(
                 f"neat drives with continuous (acceleration, steering) actions; this scenario's "
@@ -231,7 +231,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     check_seed(job.seed, "seed")
     check_budget(job)
     s = scenario(job.env)
-    out = Path(job.out)
+    out = Path(job.folder())
     check_simulator(job.simulator)
     if not job.resume and out.exists() and any(out.iterdir()):
         raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")

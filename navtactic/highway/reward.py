@@ -24,10 +24,15 @@ episode ended, before the next reset, an :class:`~navtactic.errors.EpisodeOverEr
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, cast
+
 import gymnasium as gym
 import numpy as np
 
 from navtactic.errors import ActionError, EpisodeOverError
+
+if TYPE_CHECKING:
+    from highway_env.envs.common.abstract import AbstractEnv
 
 COLLISION = -2.0
 OFFROAD = -2.0
@@ -51,16 +56,21 @@ def _check(space: gym.Space, action, batch: tuple[int, ...]) -> None:
     value = np.asarray(action) if isinstance(action, np.ndarray | list | tuple | int | float | np.generic) else None
     if isinstance(space, gym.spaces.Discrete):
         low, high = int(space.start), int(space.start + space.n - 1)
-        ok = value is not None and value.shape == batch and value.dtype.kind in "iu"
-        if not (ok and bool(((value >= low) & (value <= high)).all())):
+        ok = (
+            value is not None
+            and value.shape == batch
+            and value.dtype.kind in "iu"
+            and bool(((value >= low) & (value <= high)).all())
+        )
+        if not ok:
             what = f"an array of {batch[0]} integers" if batch else "one integer"
             raise ActionError(
                 f"an action here is {what} from {low} to {high} (shape {batch}), not {_describe(action, value, batch)}."
             )
         return
-    shape = batch + tuple(space.shape)
-    ok = value is not None and value.shape == shape and value.dtype.kind in "iuf"
-    if not (ok and bool(np.isfinite(value).all())):
+    shape = batch + tuple(cast(tuple[int, ...], space.shape))  # a Box: its shape is set
+    ok = value is not None and value.shape == shape and value.dtype.kind in "iuf" and bool(np.isfinite(value).all())
+    if not ok:
         raise ActionError(
             f"an action here is an array of shape {shape} of finite numbers, not {_describe(action, value, shape)}."
         )
@@ -87,12 +97,13 @@ class TacticalReward(gym.Wrapper):
     def __init__(self, env: gym.Env, duration: float) -> None:
         super().__init__(env)
         self.duration = float(duration)
-        self.max_steps = int(round(duration * env.unwrapped.config["policy_frequency"]))
+        highway: AbstractEnv = env.unwrapped
+        self.max_steps = int(round(duration * highway.config["policy_frequency"]))
         self.steps = 0
         self.over = True
         """The episode has ended (or not begun): no step until the next reset."""
 
-    def reset(self, **kwargs):
+    def reset(self, **kwargs) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self.steps = 0
         self.over = False
@@ -103,18 +114,19 @@ class TacticalReward(gym.Wrapper):
 
     def forward_speed(self) -> float:
         """The ego's velocity along the direction of its lane [m/s] (negative: against the lane)."""
-        vehicle = self.env.unwrapped.vehicle
+        env: AbstractEnv = self.env.unwrapped
+        vehicle = env.vehicle
         lane = vehicle.lane
         longitudinal, _ = lane.local_coordinates(vehicle.position)
         heading = lane.heading_at(longitudinal)
         return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
 
-    def step(self, action):
+    def step(self, action: np.ndarray | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.over:
             raise EpisodeOverError(EPISODE_OVER)
         check_action(self.action_space, action)
         obs, _, terminated, truncated, info = self.env.step(action)
-        env = self.env.unwrapped
+        env: AbstractEnv = self.env.unwrapped
         vehicle = env.vehicle
         dt = 1.0 / env.config["policy_frequency"]
         forward = self.forward_speed()

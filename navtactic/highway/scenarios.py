@@ -31,10 +31,14 @@ from __future__ import annotations
 import copy
 import functools
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import gymnasium as gym
 
 from navtactic.errors import NavtacticError
+
+if TYPE_CHECKING:
+    from highway_env.envs.common.abstract import AbstractEnv
 
 POLICY_FREQUENCY = 5  # [Hz]
 DISCOUNT_PER_SECOND = 0.8
@@ -184,12 +188,12 @@ def make_env(name: str, overrides: dict | None = None, render_mode: str | None =
     return TacticalReward(env, duration=config["duration"])
 
 
-def environment_class(env_id: str) -> type:
+def environment_class(env_id: str) -> type[AbstractEnv]:
     """The highway-env environment class of ``env_id``: navtactic's (:data:`navtactic.highway.envs.ENVS`)
     or one of highway-env's own."""
     import importlib
 
-    entry = _ours().get(env_id)
+    entry: object = _ours().get(env_id)
     if entry is None:
         import highway_env  # noqa: F401  (registers highway-env's environments)
 
@@ -197,7 +201,7 @@ def environment_class(env_id: str) -> type:
     if isinstance(entry, str):
         module, _, attr = entry.partition(":")
         entry = getattr(importlib.import_module(module), attr)
-    return entry
+    return cast("type[AbstractEnv]", entry)  # the entry points of these ids are environment classes
 
 
 def _ours() -> dict[str, str]:

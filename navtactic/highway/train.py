@@ -30,6 +30,7 @@ import copy
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 import gymnasium as gym
 import numpy as np
@@ -52,6 +53,12 @@ from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import RunRandom, torch_run
 from navtactic.seeding import check_seed
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from navtactic.highway.sim.sb3_vec import HighwayVecEnv
 
 CHECKPOINT = "checkpoint"
 
@@ -93,7 +100,8 @@ class HighwayTrainJob:
     algo: str
     env: str
     seed: int
-    out: Path
+    out: Path | None
+    """The folder the policy is saved into (None: a job that is only resolved, never trained)."""
     steps: int | None = None
     minutes: float | None = None
     options: dict = field(default_factory=dict)
@@ -108,6 +116,12 @@ class HighwayTrainJob:
     resume: bool = False
     checkpoint_minutes: float = 5.0
 
+    def folder(self) -> Path:
+        """:attr:`out`, which a job that trains has."""
+        if self.out is None:
+            raise ValueError("a highway training job needs an output folder")
+        return self.out
+
 
 class ScaledReward(gym.RewardWrapper):
     """The learner's reward times ``scale`` (the evaluation's figures stay in the tactical reward's units)."""
@@ -116,8 +130,8 @@ class ScaledReward(gym.RewardWrapper):
         super().__init__(env)
         self.scale = float(scale)
 
-    def reward(self, reward):
-        return reward * self.scale
+    def reward(self, reward: SupportsFloat) -> float:
+        return cast(float, reward) * self.scale  # the tactical reward's float
 
 
 def episode_seed(run_seed: int, index: int) -> int:
@@ -135,7 +149,7 @@ class EpisodeSeeds(gym.Wrapper):
     def episode_seed(self, index: int) -> int:
         return episode_seed(self.run_seed, index)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         seed = self.episode_seed(self.index)
         self.index += 1
         return self.env.reset(seed=seed, options=options)
@@ -162,9 +176,9 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     if hyper["n_envs"] != 1 and job.simulator != "batched":
         raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
     action = copy.deepcopy(algo.action)
-    if "actions_per_axis" in opts:
-        action["actions_per_axis"] = opts["actions_per_axis"]
     if action is not None:
+        if "actions_per_axis" in opts:  # dqn's quantized actions
+            action["actions_per_axis"] = opts["actions_per_axis"]
         overrides["action"] = {**overrides.get("action", {}), **action}
     return algo, hyper, overrides
 
@@ -189,14 +203,14 @@ def _check_action_space(algo_name: str, algo: Algo, space: gym.Space) -> None:
         raise NavtacticError(f"{algo_name} needs continuous actions; this scenario's action space is {space}.")
 
 
-def build_model(algo: Algo, hyper: dict, env, seed: int):
+def build_model(algo: Algo, hyper: dict, env: gym.Env | VecEnv, seed: int) -> BaseAlgorithm:
     """The SB3 model for ``hyper`` on ``env`` (a gymnasium env or VecEnv)."""
     cls = sb3.algorithm_class(algo.sb3)
     kwargs = {k: v for k, v in hyper.items() if k not in ("net_arch", "action_noise_sigma", "reward_scale", "n_envs")}
     if "action_noise_sigma" in hyper:
         from stable_baselines3.common.noise import NormalActionNoise
 
-        n = env.action_space.shape[0]
+        n = cast(tuple[int, ...], env.action_space.shape)[0]  # a Box: action noise is for continuous actions
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hyper["action_noise_sigma"] * np.ones(n))
     from stable_baselines3.common.logger import Logger
 
@@ -247,7 +261,7 @@ def train(job: HighwayTrainJob) -> tuple[HighwayPolicy, dict]:
     check_seed(job.seed, "seed")
     check_budget(job)
     algo, hyper, overrides = resolve_algo(job)
-    check_out_dir(job.out, job.resume)
+    check_out_dir(job.folder(), job.resume)
     total = job.steps or algo.steps
     random_state = RunRandom(job.seed)
     numpy_outer = np.random.get_state()
@@ -262,18 +276,24 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    out = job.folder()
+
     off_policy = algo.sb3 != "PPO"
     scale = float(hyper["reward_scale"])
     batched = job.simulator == "batched"
+    batched_vec: HighwayVecEnv | None = None
+    """The batched simulator's roads (``--sim batched``; None on highway-env)."""
+    env: EpisodeSeeds | None = None
+    """highway-env's environment (``--sim stock``; None on the batched simulator)."""
+    vec: VecEnv
     if batched:
         from navtactic.highway.sim.vector import sb3_vec_env
 
-        vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
-        vec.seed_each([episode_seed(job.seed, i) for i in range(vec.num_envs)])
-        env = None
+        vec = batched_vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
+        batched_vec.seed_each([episode_seed(job.seed, i) for i in range(batched_vec.num_envs)])
     else:
-        env = EpisodeSeeds(make_env(job.env, overrides), job.seed)
-        vec = DummyVecEnv([lambda: ScaledReward(env, scale)])
+        env = stock = EpisodeSeeds(make_env(job.env, overrides), job.seed)
+        vec = DummyVecEnv([lambda: ScaledReward(stock, scale)])
     _check_action_space(job.algo, algo, vec.action_space)
     n = vec.num_envs
     model = build_model(algo, hyper, vec, job.seed)
@@ -283,7 +303,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     returns = np.zeros(n)
     """The return of each road's episode under way (tactical units)."""
     episodes = [0]
-    checkpoint_dir = job.out / CHECKPOINT
+    checkpoint_dir = out / CHECKPOINT
     if job.resume:
         if not off_policy:
             raise CheckpointError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
@@ -295,20 +315,21 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
             or meta.get("simulator", "stock") != job.simulator
         ):
             raise CheckpointError(
-                f"the checkpoint in {job.out} is of another run ({meta.get('algo')} on "
+                f"the checkpoint in {out} is of another run ({meta.get('algo')} on "
                 f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
                 f"{meta.get('simulator', 'stock')})."
             )
-        if batched:
-            vec.resume(sb3.checkpoint_dir(checkpoint_dir) / "simulator.npz")
+        if batched_vec is not None:
+            found = cast(Path, sb3.checkpoint_dir(checkpoint_dir))  # load_checkpoint has found it
+            batched_vec.resume(found / "simulator.npz")
             returns[:] = meta["returns"]
             episodes[0] = meta["episodes"]
-        else:
+        elif env is not None:
             env.index = meta["next_episode"]
         curve[:] = meta.get("curve", [])
         done_before, seconds_before = model.num_timesteps, meta["train_seconds"]
         if done_before >= total:
-            raise CheckpointError(f"{job.out} has already trained {done_before} of {total} steps.")
+            raise CheckpointError(f"{out} has already trained {done_before} of {total} steps.")
     start = time.perf_counter()
     deadline = None if job.minutes is None else job.minutes * 60.0 - seconds_before
     last_checkpoint = [time.perf_counter()]
@@ -324,10 +345,10 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
             "curve": curve,
         }
         files = {}
-        if batched:
+        if batched_vec is not None:
             extra.update(returns=returns.tolist(), episodes=episodes[0])
-            files["simulator.npz"] = vec.sim.save_state
-        else:
+            files["simulator.npz"] = batched_vec.sim.save_state
+        elif env is not None:
             extra["next_episode"] = env.index - 1
         sb3.save_checkpoint(model, checkpoint_dir, extra, files)
         last_checkpoint[0] = time.perf_counter()
@@ -381,16 +402,16 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         )
     train_seconds = seconds_before + time.perf_counter() - start
     vec.close()
-    job.out.mkdir(parents=True, exist_ok=True)
-    HighwayPolicy(job.algo, model.policy, description).save(job.out)
-    atomic_write_json(job.out / "curve.json", curve)
+    out.mkdir(parents=True, exist_ok=True)
+    HighwayPolicy(job.algo, model.policy, description).save(out)
+    atomic_write_json(out / "curve.json", curve)
     task = {"scenario": scenario(job.env).name, "overrides": overrides}
-    train_episodes = episodes[0] if batched else env.index
+    train_episodes = episodes[0] if env is None else env.index
     summary = {
         "algo": job.algo,
         "env": job.env,
         "seed": job.seed,
-        "out": str(job.out),
+        "out": str(out),
         "train_steps": int(model.num_timesteps),
         "train_seconds": round(train_seconds, 3),
         "train_episodes": train_episodes,
@@ -399,7 +420,7 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         "simulator": job.simulator,
     }
     write_sidecar(
-        job.out,
+        out,
         kind=job.algo,
         config=hyper,
         seed=job.seed,
@@ -416,4 +437,4 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
             "simulator": job.simulator,
         },
     )
-    return load(job.out, read_json(job.out / "policy.json", "model sidecar")), summary
+    return load(out, read_json(out / "policy.json", "model sidecar")), summary

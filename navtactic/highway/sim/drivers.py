@@ -262,7 +262,7 @@ def _creep(f, k, b, n, i, lt, li, exact):
 
 
 @inline
-def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors):
+def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors) -> None:
     if k[b, i, CRASHED]:
         return
     follow_road(f, k, b, i, lt, li, errors)
@@ -293,7 +293,7 @@ def _speed_to_index(speed, speeds):
 
 
 @jit
-def meta_act(f, k, b, i, code, speeds, lt, li):
+def meta_act(f, k, b, i, code, speeds, lt, li) -> None:
     """MDPVehicle.act(meta-action): a new target speed from the current speed, or a new target lane."""
     if code == FASTER or code == SLOWER:
         index = _speed_to_index(f[b, i, SPEED], speeds) + (1 if code == FASTER else -1)
@@ -307,7 +307,7 @@ def meta_act(f, k, b, i, code, speeds, lt, li):
 
 
 @jit
-def mdp_act(f, k, b, i, lt, li, exact, errors):
+def mdp_act(f, k, b, i, lt, li, exact, errors) -> None:
     """ControlledVehicle.act(): follow the target lane's centre at the target speed."""
     follow_road(f, k, b, i, lt, li, errors)
     f[b, i, STEER] = clamp(

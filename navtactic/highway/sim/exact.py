@@ -4,6 +4,8 @@ of numpy's ufuncs through ctypes, and the small helpers of ``highway_env.utils``
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from navtactic.highway.sim.layout import PI, inline
@@ -22,12 +24,13 @@ def _ufunc_loop(ufunc: np.ufunc, codes: str) -> int:
     import ctypes
 
     base = id(ufunc)
-    functions = ctypes.c_void_p.from_address(base + 32).value
+    # the pointers a ufunc holds are never NULL (c_void_p reads NULL as None)
+    functions = cast(int, ctypes.c_void_p.from_address(base + 32).value)
     ntypes = ctypes.c_int.from_address(base + 48).value
-    types = ctypes.string_at(ctypes.c_void_p.from_address(base + 64).value, ntypes * ufunc.nargs)
+    types = ctypes.string_at(cast(int, ctypes.c_void_p.from_address(base + 64).value), ntypes * ufunc.nargs)
     want = bytes(np.dtype(c).num for c in codes)
     index = [types[i * ufunc.nargs : (i + 1) * ufunc.nargs] for i in range(ntypes)].index(want)
-    return int(ctypes.c_void_p.from_address(functions + 8 * index).value)
+    return int(cast(int, ctypes.c_void_p.from_address(functions + 8 * index).value))
 
 
 def _numpy_intrinsic(symbol: str, nin: int):
@@ -64,8 +67,8 @@ def _numpy_intrinsic(symbol: str, nin: int):
         def call(typingctx, x):
             return types.float64(types.float64), codegen
     else:
-
-        def call(typingctx, x, y):
+        # numba reads the intrinsic's arity from its signature: one name, two signatures
+        def call(typingctx, x, y):  # type: ignore[misc]
             return types.float64(types.float64, types.float64), codegen
 
     call.__name__ = symbol

@@ -7,7 +7,9 @@ from __future__ import annotations
 import functools
 import hashlib
 import re
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from highway_env.road.lane import AbstractLane
@@ -20,6 +22,11 @@ from numba.core import caching
 
 from navtactic.highway import corridor
 from navtactic.highway.corridor import CorridorEnv, CorridorVehicle
+
+if TYPE_CHECKING:  # the mixin below is put on numba's locators: checked as one, a plain object at run time
+    from numba.core.caching import _CacheLocator as _LocatorBase
+else:
+    _LocatorBase = object
 
 # highway-env's constants, read from its classes so that they are its own.
 LENGTH = float(Vehicle.LENGTH)
@@ -121,7 +128,7 @@ def _file_digest(path: str, mtime_ns: int, size: int) -> bytes:
     return hashlib.sha256(Path(path).read_bytes()).digest()
 
 
-class PackageCacheLocator:
+class PackageCacheLocator(_LocatorBase):
     """numba's cache locators for this package's kernels, with the stamp of every file they compile in.
 
     numba's cache keeps a compiled function until its own source file changes; a kernel here compiles in
@@ -131,16 +138,16 @@ class PackageCacheLocator:
     """
 
     @classmethod
-    def from_function(cls, py_func, py_file):
+    def from_function(cls, py_func: Callable, py_file: str) -> PackageCacheLocator | None:
         if Path(py_file).resolve().parent != PACKAGE:
             return None
         return super().from_function(py_func, py_file)
 
-    def get_source_stamp(self):
+    def get_source_stamp(self) -> str:
         return source_stamp(sources())
 
 
-def _locators() -> list[type]:
+def _locators() -> list[type[PackageCacheLocator]]:
     """:class:`PackageCacheLocator` on each of numba's own file-backed locators, in numba's order (older
     numba versions name them with a leading underscore)."""
     names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")

@@ -73,7 +73,7 @@ def _row(f, k, b, v, lt, out):
 
 
 @jit
-def kinematics(f, k, count, ego, lt, rows, columns, scaled, low, high, clip, see_behind, out):
+def kinematics(f, k, count, ego, lt, rows, columns, scaled, low, high, clip, see_behind, out) -> None:
     """The Kinematics observation of every environment's ego into ``out`` (B, rows, len(columns))."""
     full = np.empty(len(FEATURES))
     origin = np.empty(len(FEATURES))
@@ -134,7 +134,7 @@ def tactical(
     continues,
     length,
     progress_share,
-):
+) -> None:
     """TacticalReward's terms for every active environment's ego; on the corridor first CorridorEnv.step's
     route bookkeeping (``route``, with ``continues[segment, index]``: that lane goes on to the next
     segment) and its share of the route driven into ``progress_share``."""

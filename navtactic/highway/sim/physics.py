@@ -220,7 +220,7 @@ def _simulate_roads(
 
 
 @jit
-def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, active, errors):
+def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, active, errors) -> None:
     """:func:`_simulate_roads` for the highways (``corridor`` false: IDMVehicle traffic, numba's tan & co) and
     for the corridor (true: CorridorVehicle traffic, numpy's own tan & co). One kernel for both, the road
     kind an argument rather than a constant: it compiles in half the time of two specialised kernels

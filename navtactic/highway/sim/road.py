@@ -52,7 +52,7 @@ def closest_lane(x: float, y: float, heading: float, lt) -> int:
 
 
 @inline
-def on_lane(f, b, v, lt, q, margin):
+def on_lane(f, b, v, lt, q, margin) -> tuple[bool, float]:
     """StraightLane.on_lane(vehicle v's position, margin) and v's longitudinal coordinate on lane q."""
     s_v = f[b, v, X] - lt[q, L_X]
     lat_v = f[b, v, Y] - lt[q, L_Y]
@@ -62,14 +62,14 @@ def on_lane(f, b, v, lt, q, margin):
 
 
 @inline
-def lane_distance(f, k, b, i, v, lt):
+def lane_distance(f, k, b, i, v, lt) -> float:
     """Vehicle.lane_distance_to: v's longitudinal coordinate less i's, both on i's lane."""
     x0 = lt[k[b, i, LANE], L_X]
     return (f[b, v, X] - x0) - (f[b, i, X] - x0)
 
 
 @inline
-def reachable(f, b, i, lane, lt, li):
+def reachable(f, b, i, lane, lt, li) -> bool:
     """StraightLane.is_reachable_from(vehicle i's position): never for a forbidden lane."""
     if li[lane, L_FORBIDDEN]:
         return False
@@ -107,7 +107,7 @@ def _next_lane(f, k, b, i, lt, li, errors):
 
 
 @inline
-def follow_road(f, k, b, i, lt, li, errors):
+def follow_road(f, k, b, i, lt, li, errors) -> None:
     """ControlledVehicle.follow_road: past the end of its target lane (StraightLane.after_end) a vehicle
     targets the next lane."""
     target = k[b, i, TARGET_LANE]

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle
+from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import CorridorEnv
-from navtactic.highway.reward import check_actions
+from navtactic.highway.reward import TERMS, check_actions
 from navtactic.highway.sim.layout import (
     ACC,
     CHECKS,
@@ -53,6 +56,14 @@ from navtactic.highway.sim.physics import simulate
 from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
 from navtactic.highway.sim.spec import spec_for, stock_config
+
+ROUTE = ("route_completed", "missed_lane", "route_progress")
+"""The corridor's info fields (CorridorEnv.step's), in :meth:`BatchedHighway.step`'s info on the corridor."""
+
+
+def term_dict(rewards: np.ndarray, b: int) -> dict[str, float]:
+    """Environment ``b``'s reward terms (the rows of ``info["rewards"]``) by name, as TacticalReward gives them."""
+    return {name: float(rewards[b, t]) for t, name in enumerate(TERMS)}
 
 
 class BatchedHighway:
@@ -172,6 +183,7 @@ class BatchedHighway:
         )  # an MDPVehicle keeps Vehicle's own limits
         self.action_clip = bool(a.get("clip", True))
         box = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.single_action_space: gym.spaces.Discrete | gym.spaces.Box
         if self.meta_codes is not None:
             self.action_table = None
             self.single_action_space = gym.spaces.Discrete(len(self.meta_codes))
@@ -213,7 +225,7 @@ class BatchedHighway:
         return out
 
     # resets
-    def reset(self, seed: int | list[int] | None = None) -> np.ndarray:
+    def reset(self, seed: int | Sequence[int | None] | None = None) -> np.ndarray:
         """Reset every environment: seeds ``seed + i`` (gymnasium's rule for vector environments), or a
         list of seeds; with None (or a None in the list) an environment goes on with its generator (fresh
         entropy the first time), as a gymnasium environment's ``reset()`` does."""
@@ -237,7 +249,8 @@ class BatchedHighway:
             left = self.words.shape[1] - self.word_pos[b]
             if left < need:
                 self.words[b, :left] = self.words[b, self.word_pos[b] :]
-                self.words[b, left:] = self.bitgens[b].random_raw(self.words.shape[1] - left)
+                bitgen = cast(np.random.PCG64, self.bitgens[b])  # reset_envs gave each env it draws a generator
+                self.words[b, left:] = bitgen.random_raw(self.words.shape[1] - left)
                 self.word_pos[b] = 0
         initial = -1 if sp.initial_lane_id is None else int(sp.initial_lane_id)
         if sp.corridor:
@@ -386,8 +399,8 @@ class BatchedHighway:
             if state is None:
                 self.bitgens[b] = None
             else:
-                self.bitgens[b] = np.random.PCG64()
-                self.bitgens[b].state = state
+                self.bitgens[b] = bitgen = np.random.PCG64()
+                bitgen.state = state
 
     # stepping
     def observe(self) -> np.ndarray:
@@ -408,7 +421,9 @@ class BatchedHighway:
         )
         return self._obs.astype(np.float32)
 
-    def step(self, actions, autoreset: bool = True, active: np.ndarray | None = None):
+    def step(
+        self, actions: ArrayLike, autoreset: bool = True, active: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """One policy step of every environment (or of the ``active`` ones; the others stand still):
         (obs, rewards, terminated, truncated, info), where info holds arrays (``rewards`` (B, 3): progress,
         collision, offroad; ``forward_speed``; ``progress_m``; ``crashed``; ``offroad``; on the corridor
@@ -503,4 +518,4 @@ class BatchedHighway:
             self._draw(envs)
 
 
-__all__ = ["BatchedHighway"]
+__all__ = ["ROUTE", "BatchedHighway", "term_dict"]

@@ -101,7 +101,7 @@ def draw_vehicles(
     ego_vmin,
     ego_vmax,
     errors,
-):
+) -> None:
     for b in envs:
         f[b] = 0.0
         k[b] = 0
@@ -224,7 +224,7 @@ def draw_corridor(
     objects,
     route,
     errors,
-):
+) -> None:
     """CorridorEnv._make_vehicles draw for draw: the speeds, the gaps (``behind`` of the traffic before the
     ego), the ego's lane, then each car's lane and IDM exponent; the road objects after the vehicles."""
     limit0 = lt[first[0], L_LIMIT]

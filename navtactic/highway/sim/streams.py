@@ -22,7 +22,7 @@ def _next64(words, pos, b, errors):
 
 
 @jit
-def uniform(words, pos, b, errors, low, high):
+def uniform(words, pos, b, errors, low, high) -> float:
     """Generator.uniform(low, high): low + (high - low) * next_double (PCG64's 53-bit double)."""
     return low + (high - low) * ((_next64(words, pos, b, errors) >> np.uint64(11)) * (1.0 / 9007199254740992.0))
 
@@ -39,7 +39,7 @@ def _next_uint32(words, pos, has32, u32, b, errors):
 
 
 @jit
-def integers(words, pos, has32, u32, b, errors, n):
+def integers(words, pos, has32, u32, b, errors, n) -> int | np.int64:
     """Generator.integers(0, n) (and Generator.choice(n)) for 1 <= n < 2**32: Lemire's bounded 32-bit draw."""
     rng = np.uint64(n - 1)
     if rng == 0:

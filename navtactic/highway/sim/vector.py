@@ -9,23 +9,21 @@ environment reset with seed ``s`` starts where stock highway-env's ``make_env(sc
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike
 
 from navtactic.errors import EpisodeOverError, NavtacticError
 from navtactic.highway.episode import Episode
 from navtactic.highway.reward import EPISODE_OVER, TERMS, check_action
-from navtactic.highway.sim.simulator import BatchedHighway
+from navtactic.highway.sim.simulator import ROUTE, BatchedHighway, term_dict
 
-ROUTE = ("route_completed", "missed_lane", "route_progress")
-"""The corridor's info fields (CorridorEnv.step's)."""
-
-
-def _term_dict(rewards: np.ndarray, b: int) -> dict[str, float]:
-    return {name: float(rewards[b, t]) for t, name in enumerate(TERMS)}
+if TYPE_CHECKING:
+    from navtactic.highway.sim.sb3_vec import HighwayVecEnv
 
 
 class HighwayVectorEnv(VectorEnv):
@@ -42,12 +40,14 @@ class HighwayVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         if options:
             raise NavtacticError("the batched highway takes no reset options.")
         return self.sim.reset(seed), {}
 
-    def step(self, actions):
+    def step(self, actions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.sim.step(actions)
         infos = {
             "forward_speed": info["forward_speed"],
@@ -66,87 +66,11 @@ class HighwayVectorEnv(VectorEnv):
         return obs, reward, terminated, truncated, infos
 
 
-def _sb3_vec_env_class():
-    from stable_baselines3.common.vec_env import VecEnv
-
-    class HighwayVecEnv(VecEnv):
-        """``num_envs`` highway scenarios as one SB3 vector environment (auto-reset, ``terminal_observation``
-        and ``TimeLimit.truncated`` in the infos, as SB3's own vector environments give them)."""
-
-        def __init__(self, name: str, num_envs: int, overrides: dict | None = None, reward_scale: float = 1.0) -> None:
-            self.sim = BatchedHighway(name, num_envs, overrides)
-            self.reward_scale = float(reward_scale)
-            self.render_mode = None
-            super().__init__(num_envs, self.sim.single_observation_space, self.sim.single_action_space)
-            self._actions = None
-            self.resumed = False
-
-        def reset(self):
-            if self.resumed:  # the roads of a checkpoint go on where they were
-                self.resumed = False
-                return self.sim.observe()
-            obs = self.sim.reset(list(self._seeds))
-            self._reset_seeds()
-            return obs
-
-        def seed_each(self, seeds: list[int | None]) -> None:
-            """The seeds of each road's next reset (SB3's ``seed(s)`` gives roads ``s + i``)."""
-            if len(seeds) != self.num_envs:
-                raise NavtacticError(f"seed_each needs {self.num_envs} seeds, not {len(seeds)}.")
-            self._seeds = list(seeds)
-
-        def resume(self, path) -> None:
-            """Put back the simulator of :meth:`BatchedHighway.save_state`; the next reset goes on from it."""
-            self.sim.load_state(path)
-            self.resumed = True
-
-        def step_async(self, actions) -> None:
-            self._actions = actions
-
-        def step_wait(self):
-            obs, reward, terminated, truncated, info = self.sim.step(self._actions)
-            done = terminated | truncated
-            infos = []
-            for b in range(self.num_envs):
-                row = {
-                    "rewards": _term_dict(info["rewards"], b),
-                    "forward_speed": float(info["forward_speed"][b]),
-                    "progress_m": float(info["progress_m"][b]),
-                    "offroad": bool(info["offroad"][b]),
-                }
-                row.update({key: info[key][b].item() for key in ROUTE if key in info})
-                if done[b]:
-                    row["terminal_observation"] = info["final_obs"][b]
-                    row["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
-                infos.append(row)
-            return obs, (reward * self.reward_scale).astype(np.float32), done, infos
-
-        def close(self) -> None:
-            pass
-
-        def get_attr(self, attr_name, indices=None):
-            return [getattr(self, attr_name)] * len(self._indices(indices))
-
-        def set_attr(self, attr_name, value, indices=None) -> None:
-            setattr(self, attr_name, value)
-
-        def env_method(self, method_name, *args, indices=None, **kwargs):
-            raise NavtacticError(f"the batched highway has no per-environment method {method_name}.")
-
-        def env_is_wrapped(self, wrapper_class, indices=None):
-            return [False] * len(self._indices(indices))
-
-        def _indices(self, indices) -> list[int]:
-            if indices is None:
-                return list(range(self.num_envs))
-            return [indices] if isinstance(indices, int) else list(indices)
-
-    return HighwayVecEnv
-
-
-def sb3_vec_env(name: str, num_envs: int, overrides: dict | None = None, reward_scale: float = 1.0):
+def sb3_vec_env(name: str, num_envs: int, overrides: dict | None = None, reward_scale: float = 1.0) -> HighwayVecEnv:
     """The batched highway as an SB3 ``VecEnv`` (SB3 is imported only here)."""
-    return _sb3_vec_env_class()(name, num_envs, overrides, reward_scale)
+    from navtactic.highway.sim.sb3_vec import HighwayVecEnv
+
+    return HighwayVecEnv(name, num_envs, overrides, reward_scale)
 
 
 class HighwaySimEnv(gym.Env):
@@ -164,7 +88,7 @@ class HighwaySimEnv(gym.Env):
         self.over = True
         """The episode has ended (or not begun): no step until the next reset."""
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self.sim.reset_envs([0], [seed])
         self.over = False
@@ -182,7 +106,7 @@ class HighwaySimEnv(gym.Env):
                 out.update(route_completed=False, missed_lane=False, route_progress=0.0)
             return out
         out = {
-            "rewards": _term_dict(info["rewards"], 0),
+            "rewards": term_dict(info["rewards"], 0),
             "forward_speed": float(info["forward_speed"][0]),
             "progress_m": float(info["progress_m"][0]),
             "offroad": bool(info["offroad"][0]),
@@ -191,7 +115,7 @@ class HighwaySimEnv(gym.Env):
         out.update({key: info[key][0].item() for key in ROUTE if key in info})
         return out
 
-    def step(self, action):
+    def step(self, action: ArrayLike) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.over:
             raise EpisodeOverError(EPISODE_OVER)
         check_action(self.action_space, action)
@@ -238,7 +162,7 @@ def run_episodes(
 
     fill(np.arange(width))
     obs = sim.observe()
-    neutral = np.zeros((width, *sim.single_action_space.shape), dtype=sim.single_action_space.dtype)
+    neutral = np.zeros((width, *(sim.single_action_space.shape or ())), dtype=sim.single_action_space.dtype)
     while (slot_episode >= 0).any():
         active = slot_episode >= 0
         actions = neutral.copy()
