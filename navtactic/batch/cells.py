@@ -63,6 +63,12 @@ class Cell:
         """The policy and its swept values, as a table shows them."""
         return self.policy + "".join(f" {short_key(k)}={format_value(v)}" for k, v in self.params.items())
 
+    def training(self) -> dict:
+        """:attr:`train` of a cell that trains (a baseline's cell has none)."""
+        if self.train is None:
+            raise ValueError(f"{self.experiment}/{self.policy} is a baseline's cell, which trains nothing")
+        return self.train
+
     def to_dict(self) -> dict:
         return {**asdict(self), "train_key": self.train_key, "key": self.key}
 

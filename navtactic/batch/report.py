@@ -14,6 +14,7 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from navtactic.batch.store import read_batch, read_cell
 from navtactic.errors import NavtacticError
 from navtactic.level import Figure, Metric
 from navtactic.stats import ci95
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure as PlotFigure
 
 
 def metrics(level: str) -> list[Metric]:
@@ -204,7 +208,7 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
             std = float(np.std(per_seed if over == "seeds" else episodes))
             low, high = ci95(per_seed if over == "seeds" else episodes)
             fig = anchor_figure(first.get("anchor"), first)
-            anchored = fig is not None and fig["metric"] == name
+            shown = fig if fig is not None and fig["metric"] == name else None
             out.append(
                 {
                     "scenario": first["scenario"],
@@ -221,12 +225,16 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
                     "ci_low": _round(low),
                     "ci_high": _round(high),
                     "ci_over": over,
-                    "anchor_mean": fig["mean"] if anchored else None,
-                    "anchor_std": fig["std"] if anchored else None,
-                    "anchor_label": fig["label"] if anchored else None,
+                    "anchor_mean": shown["mean"] if shown is not None else None,
+                    "anchor_std": shown["std"] if shown is not None else None,
+                    "anchor_label": shown["label"] if shown is not None else None,
                 }
             )
     return out
+
+
+def _write_png(path: Path, fig: PlotFigure) -> None:
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
 
 
 def _fmt(value: float | None, pct: bool) -> str:
@@ -252,7 +260,7 @@ def training_minutes(out: Path, cells: list[tuple[dict, list[dict]]]) -> dict[tu
     """Per trained policy (and swept values): the minutes each of its seeds' training took, from the
     ``train_seconds`` that the learner recorded in its policy folder (a policy trained once and reused by a
     later batch keeps its own time)."""
-    found: dict[tuple, list[float]] = {}
+    found: dict[tuple, dict[str, float]] = {}  # minutes by training key
     for cell, _rows in cells:
         key = cell.get("train_key")
         minutes = found.setdefault(group_key(cell), {})
@@ -304,11 +312,11 @@ def markdown(
             cells = [_label(any_row), "—" if baseline else str(any_row["seeds"]), str(any_row["episodes"])]
             anchor = "—"
             for name, _lab, _v, pct in metrics:
-                r = by_metric.get(name)
-                cells.append("—" if r is None else _fmt_interval(r, pct))
-                if r is not None and r["anchor_label"]:
-                    std = "" if r["anchor_std"] is None else f" ± {_fmt(r['anchor_std'], pct).rstrip('%')}"
-                    anchor = f"{_fmt(r['anchor_mean'], pct)}{std} ({r['anchor_label']})"
+                got = by_metric.get(name)
+                cells.append("—" if got is None else _fmt_interval(got, pct))
+                if got is not None and got["anchor_label"]:
+                    std = "" if got["anchor_std"] is None else f" ± {_fmt(got['anchor_std'], pct).rstrip('%')}"
+                    anchor = f"{_fmt(got['anchor_mean'], pct)}{std} ({got['anchor_label']})"
             cells.append(anchor)
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
@@ -317,11 +325,11 @@ def markdown(
             for (policy, params), by_metric in policies.items()
         ]
         lines += _per_seed_lines(seeds or [], scen, exp, metrics[0])
-        times = [(label, m) for label, m in times if m]
-        if times:
+        timed = [(label, m) for label, m in times if m]
+        if timed:
             lines += [
                 "Training minutes per seed (mean ± std over seeds, as each learner recorded them): "
-                + "; ".join(f"{label} {np.mean(m):.1f} ± {np.std(m):.1f}" for label, m in times)
+                + "; ".join(f"{label} {np.mean(m):.1f} ± {np.std(m):.1f}" for label, m in timed)
                 + ".",
                 "",
             ]
@@ -403,7 +411,7 @@ def _plots(out: Path, summary: list[dict]) -> list[str]:
         fig.suptitle(f"{scen} / {exp}: mean and 95% interval", fontsize=10)
         fig.tight_layout()
         name = f"plot-{scen}-{exp}.png"
-        atomic_write(out / name, lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        _write_png(out / name, fig)
         plt.close(fig)
         written.append(name)
         written.extend(_heatmaps(out, scen, exp, rows, metrics[0], plt))
@@ -440,7 +448,7 @@ def _heatmaps(out: Path, scen: str, exp: str, rows: list[dict], metric: Metric, 
         fig.colorbar(im, ax=ax)
         fig.tight_layout()
         fname = f"heatmap-{scen}-{exp}-{policy}.png"
-        atomic_write(out / fname, lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        _write_png(out / fname, fig)
         plt.close(fig)
         written.append(fname)
     return written
@@ -563,7 +571,7 @@ def _curve_files(out: Path, curves: list[dict]) -> list[str]:
             ax.legend(fontsize=7)
         fig.suptitle(f"{scen} / {exp}: training curves, mean ± std over seeds", fontsize=10)
         fig.tight_layout()
-        atomic_write(out / f"{name}.png", lambda p, f=fig: f.savefig(p, format="png", dpi=100))
+        _write_png(out / f"{name}.png", fig)
         plt.close(fig)
         written += [f"{name}.png"]
     return written

@@ -12,9 +12,10 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from navtactic import registry
 from navtactic.artifacts import package_versions
@@ -148,7 +149,7 @@ def _clock(seconds: float) -> str:
 
 # -- the batch ------------------------------------------------------------------------------------
 def run_batch(
-    paths: list[str | Path],
+    paths: Sequence[str | Path],
     out: str | Path | None = None,
     workers: int = 1,
     backend: str = "local",
@@ -156,7 +157,7 @@ def run_batch(
     command: list[str] | None = None,
     progress: bool | None = None,
     only: list[str] | None = None,
-    reuse: list[str | Path] | None = None,
+    reuse: Sequence[str | Path] | None = None,
 ) -> dict:
     """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``, or ``runs/<name>@<experiments>``
     with ``only``): every cell not yet committed (of the experiments ``only`` names, if it names any), then
@@ -188,7 +189,7 @@ def run_batch(
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)
     cells = unique(all_cells)
-    record = {
+    record: dict[str, Any] = {
         "scenarios": {
             n: {"file": str(p), "scenario": s.model_dump(mode="json", by_alias=True)} for n, (p, s) in scenarios.items()
         },

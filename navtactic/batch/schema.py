@@ -63,13 +63,13 @@ import math
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NoReturn, Union, cast
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from navtactic import registry
 from navtactic.errors import OptionError, ScenarioError
-from navtactic.level import Learner, Level, Seed
+from navtactic.level import Learner, Level, Seed, Settings
 
 SWEEP_SECTIONS = {"experiment": ("env",), "policy": ("options", "neat", "budget")}
 MAX_RUNS = 10_000
@@ -211,6 +211,10 @@ class _Experiment(Strict):
     policies: dict[str, PolicySpec] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict)
     description: str = ""
+    if TYPE_CHECKING:  # the fields :func:`_experiment_model` adds for each level
+        level: str
+        env: Settings
+        eval: Settings
 
 
 def _experiment_model(lv: Level) -> type[_Experiment]:
@@ -223,33 +227,41 @@ def _experiment_model(lv: Level) -> type[_Experiment]:
             return (model, ...)
         return (model, Field(default_factory=model))
 
+    tag: Any = Literal[lv.name]  # a type made at run time, for pydantic
     return create_model(
         f"{lv.name.title().replace('-', '')}Experiment",
         __base__=_Experiment,
-        level=(Literal[lv.name], ...),
+        level=(tag, ...),
         env=field(lv.env_model),
         eval=field(lv.eval_model),
     )
 
 
+class ScenarioFile(Strict):
+    """A validated scenario file (``name``, ``description``, ``experiments``): an instance of the model that
+    :func:`parse_scenario` builds on this class from the registry's levels."""
+
+    if TYPE_CHECKING:  # the fields :func:`_scenario_model` adds
+        name: str
+        description: str
+        experiments: dict[str, _Experiment]
+
+
 @functools.lru_cache(maxsize=4)
-def _scenario_model(names: tuple[str, ...]) -> type[BaseModel]:
+def _scenario_model(names: tuple[str, ...]) -> type[ScenarioFile]:
     """The model of a whole scenario file over the levels ``names`` (built again when a level is registered)."""
     models = tuple(_experiment_model(registry.level(n)) for n in names)
-    experiment = Annotated[Union[models], Field(discriminator="level")]  # noqa: UP007 - a tuple of models
-    key = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+    # types made at run time, for pydantic
+    experiment: Any = Annotated[Union[models], Field(discriminator="level")]  # noqa: UP007 - a tuple of models
+    key: Any = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+    name: Any = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)]
     return create_model(
         "ScenarioFile",
-        __base__=Strict,
-        name=(Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)], ...),
+        __base__=ScenarioFile,
+        name=(name, ...),
         description=(str, ""),
         experiments=(dict[key, experiment], Field(min_length=1)),
     )
-
-
-ScenarioFile = BaseModel
-"""A validated scenario file (``name``, ``description``, ``experiments``): an instance of the model that
-:func:`parse_scenario` builds from the registry's levels."""
 
 
 def _level_names() -> tuple[str, ...]:
@@ -295,7 +307,7 @@ def _semantics(scenario: ScenarioFile, path: Path | str) -> ScenarioFile:
         base = f"experiments.{ename}"
         lv = registry.level(exp.level)
 
-        def fail(key: str, message: str) -> None:
+        def fail(key: str, message: str) -> NoReturn:
             raise ScenarioError(f"{path}: key {key!r} {message}.")
 
         try:
@@ -362,7 +374,12 @@ def _semantics(scenario: ScenarioFile, path: Path | str) -> ScenarioFile:
 
 
 def _check_options(
-    entry: Learner, p: PolicySpec, sweep: dict[str, SweepValue], key: str, fail: Callable[[str, str], None], where: str
+    entry: Learner,
+    p: PolicySpec,
+    sweep: dict[str, SweepValue],
+    key: str,
+    fail: Callable[[str, str], NoReturn],
+    where: str,
 ) -> None:
     """The policy's options, and each value its sweep gives an option, checked against the learner's options
     model (the options are independent of each other, so each swept value is checked on its own)."""
@@ -384,10 +401,12 @@ def _check_options(
             check(options, f"{key}.sweep.{sweep_key}")
 
 
-def _check_trained_in(scenario: ScenarioFile, exp, p: PolicySpec, key: str, fail: Callable[[str, str], None]) -> None:
+def _check_trained_in(
+    scenario: ScenarioFile, exp: _Experiment, p: PolicySpec, key: str, fail: Callable[[str, str], NoReturn]
+) -> None:
     """A policy evaluated where it was not trained: a trained policy of the same scenario, of a level that drives
     policies trained elsewhere, of the same algo, which this policy does not configure again."""
-    t = p.trained_in
+    t = cast(TrainedIn, p.trained_in)  # the caller checks it is set
     able = [n for n, lv in registry.levels().items() if lv.drives_elsewhere]
     if not registry.level(exp.level).drives_elsewhere:
         fail(
@@ -445,7 +464,7 @@ def apply_presets(data: Any, path: Path) -> Any:
 
     policy_keys = set(PolicySpec.model_fields) | {"preset"}
 
-    def fail(where: Path, key: str, message: str) -> None:
+    def fail(where: Path, key: str, message: str) -> NoReturn:
         raise ScenarioError(f"{where}: key {key!r} {message}.")
 
     def merge(base: dict, over: dict) -> dict:
@@ -489,13 +508,14 @@ def apply_presets(data: Any, path: Path) -> Any:
             try:  # the preset's own values, typed as a policy's (algo aside, which a preset may leave out)
                 PolicySpec.model_validate({"algo": "", **{k: v for k, v in table.items() if k != "preset"}})
             except ValidationError as exc:
-                err, node, where = exc.errors(include_url=False)[0], table, [key]
+                err, where = exc.errors(include_url=False)[0], [key]
+                node: Any = table  # a TOML value: tables, arrays and scalars
                 for part in err["loc"]:  # the part of the location that is in the file (no union tags)
                     if not (
                         isinstance(node, dict) and part in node or isinstance(node, list) and part in range(len(node))
                     ):
                         break
-                    node = node[part]
+                    node = node[cast(Any, part)]  # a key of that table or an index of that array
                     where.append(str(part))
                 fail(source, ".".join(where), f"is not a policy setting: {err['msg'][0].lower()}{err['msg'][1:]}")
             presets[pname] = (source, table)
@@ -516,7 +536,9 @@ def apply_presets(data: Any, path: Path) -> Any:
     experiments = data.get("experiments")
     for ename, exp in experiments.items() if isinstance(experiments, dict) else ():
         policies = exp.get("policies") if isinstance(exp, dict) else None
-        for pname, policy in policies.items() if isinstance(policies, dict) else ():
+        if not isinstance(policies, dict):
+            continue
+        for pname, policy in policies.items():
             if not isinstance(policy, dict) or "preset" not in policy:
                 continue
             key, name = f"experiments.{ename}.policies.{pname}.preset", policy.pop("preset")

@@ -37,7 +37,7 @@ def resolved_training(cell: Cell) -> dict:
     import json
 
     level, learner = learner_of(cell)
-    return json.loads(json.dumps(level.resolve(learner, cell.train), sort_keys=True, default=str))
+    return json.loads(json.dumps(level.resolve(learner, cell.training()), sort_keys=True, default=str))
 
 
 def one_process(learner: Learner, train: dict) -> dict:
@@ -51,7 +51,7 @@ def one_process(learner: Learner, train: dict) -> dict:
 def train_policy(cell: Cell, out: Path, resume: bool = False) -> None:
     """Train the cell's policy into the folder ``out`` through its level (``resume``: from its checkpoint there)."""
     level, learner = learner_of(cell)
-    level.train(learner, one_process(learner, cell.train), out, resume)
+    level.train(learner, one_process(learner, cell.training()), out, resume)
 
 
 def ensure_policy(cell: Cell, root: Path, reuse: tuple[Path, ...] = ()) -> Path:
@@ -65,24 +65,25 @@ def ensure_policy(cell: Cell, root: Path, reuse: tuple[Path, ...] = ()) -> Path:
     through a lock file, which the system releases when its holder dies. A cell whose learner configuration,
     resolved again before it trains, differs from the one its key was made from (the code or a config file
     changed while the batch ran) is refused, so no policy is stored under another configuration's key."""
+    train = cell.training()
     final = policy_path(root, str(cell.train_key))
-    if policy_ready(final, cell.train):
+    if policy_ready(final, train):
         return final
     final.parent.mkdir(parents=True, exist_ok=True)
     with _locked(final.parent / f".{cell.train_key}.lock"):
-        if policy_ready(final, cell.train):  # another cell trained it while this one waited
+        if policy_ready(final, train):  # another cell trained it while this one waited
             return final
         if final.exists():  # a folder whose record does not match: not ours to trust
             shutil.rmtree(final)
         for other in reuse:
             source = policy_path(other, str(cell.train_key))
-            if policy_ready(source, cell.train):
+            if policy_ready(source, train):
                 copy = final.parent / f".{cell.train_key}.copy"
                 shutil.rmtree(copy, ignore_errors=True)
                 shutil.copytree(source, copy)
                 os.replace(copy, final)
                 return final
-        if "resolved" in cell.train and resolved_training(cell) != cell.train["resolved"]:
+        if "resolved" in train and resolved_training(cell) != train["resolved"]:
             # the learner would train with defaults other than the ones its key was made from
             raise NavtacticError(
                 f"the configuration of {cell.experiment}/{cell.policy} (seed {cell.seed}) changed since this batch "

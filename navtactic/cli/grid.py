@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -105,7 +105,7 @@ def grid_train(
     if gamma is not None and not 0 <= gamma <= 1:
         raise NavtacticError(f"--gamma must lie in [0, 1], not {gamma}.")
     spec = GridSpec(height=grid_size, width=grid_size, walls=walls, minus=minus, plus=plus, reward=reward)
-    options = {
+    options: dict[str, Any] = {
         "epochs": epochs,
         "updates": updates,
         "gamma": gamma,

@@ -115,6 +115,7 @@ def tactical_train(
         resume=resume,
         simulator=sim,
     )
+    assert trainer.train is not None  # Level.trainer gives learners that train
     _, summary = trainer.train(job)
     emit(
         summary,
@@ -141,10 +142,13 @@ def tactical_policy(model: Path | None, baseline: str | None, env: str | None) -
         scenario(env)
         made = {e.name: e for e in learners("highway", "baseline")}
         if baseline in made:
-            return baseline, made[baseline].make(), env, {}
+            make = made[baseline].make
+            assert make is not None  # a highway baseline is a driver made afresh
+            return baseline, make(), env, {}
         if baseline not in HACKS:
             raise NavtacticError(f"unknown driver {baseline!r}; choose one of {', '.join([*made, *HACKS])}.")
         return baseline, driver(baseline), env, {}
+    assert model is not None  # exactly one of model and baseline is given
     policy, sidecar = load_policy(model, "highway")
     env_name, overrides = policy_task(sidecar, env)
     return f"{sidecar['kind']} ({model})", policy, env_name, overrides
