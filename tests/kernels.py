@@ -1,10 +1,11 @@
-"""Compile (and cache) the batched simulator's numba kernels once, for a test run: ``python -m tests.kernels MARKER``.
+"""Compile (and cache) the numba kernels once, for a test run: ``python -m tests.kernels MARKER``.
 
-A clean checkout has no numba cache, and the simulator's kernel takes about a minute to compile. Under pytest-xdist
-every worker that meets the simulator would compile it at the same time; instead the test session starts this in
-the background (tests/conftest.py), the workers run other tests meanwhile, and the simulator's tests wait for
+A clean checkout has no numba cache, and the batched simulator's kernel takes about a minute to compile. Under
+pytest-xdist every worker that meets the simulator would compile it at the same time; instead the test session starts
+this in the background (tests/conftest.py), the workers run other tests meanwhile, and the simulator's tests wait for
 MARKER (tests/highway/conftest.py), which holds ``ok`` or, if compiling failed, the error (the tests then compile
-on their own and fail where the simulator is wrong).
+on their own and fail where the simulator is wrong). The grid's NEAT rollout (a few seconds) compiles first and
+nothing waits for it: it is cached before most workers and fresh test processes meet it, instead of compiling in each.
 """
 
 from __future__ import annotations
@@ -14,6 +15,21 @@ import traceback
 from pathlib import Path
 
 import numpy as np
+
+
+def compile_grid_kernels() -> None:
+    """Two generations of a tiny grid NEAT run: the rollout kernel compiles and is cached."""
+    import tempfile
+
+    from navtactic.grid.job import GridTrainJob
+    from navtactic.grid.level import fit_grid_policy
+
+    with tempfile.TemporaryDirectory() as folder:
+        options = {"generations": 2, "workers": 1, "neat_set": ["NEAT.pop_size=6"]}
+        job = GridTrainJob(
+            "neat", 0, Path(folder) / "neat", train_grids=20, test_grids=10, progress=False, options=options
+        )
+        fit_grid_policy(job)
 
 
 def compile_kernels() -> None:
@@ -32,6 +48,7 @@ def compile_kernels() -> None:
 if __name__ == "__main__":
     marker = Path(sys.argv[1])
     try:
+        compile_grid_kernels()
         compile_kernels()
         result = "ok"
     except Exception:  # noqa: BLE001 - reported to the waiting tests, which then compile on their own

@@ -41,7 +41,7 @@ def text(path: Path) -> str:
 
 NEAT_TINY = (
     TINY.format(budget=0, extra="").split("[experiments.grid.policies.astar]")[0]
-    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 8\n'
+    + '[experiments.grid.policies.neat]\nalgo = "neat"\nbudget = 4\n'
     + 'options = { checkpoint_every = 2, train_sample = 0 }\nneat = { "NEAT.pop_size" = 12 }\n'
 )
 

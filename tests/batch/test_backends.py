@@ -67,33 +67,13 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _children(pid: int) -> list[int]:
-    """The processes whose parent is ``pid`` (from /proc)."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        if ppid == pid:
-            found.append(int(stat.parent.name))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "kill-9"])
 def test_a_batch_killed_alone_leaves_no_worker_training(tmp_path, sig):
     """SIGTERM to the batch process alone (not its process group) ends it with 143 and ends its workers;
     after kill -9 of it alone, its workers notice their parent is gone and end too."""
     path = tmp_path / "long.toml"
-    path.write_text(NEAT_TINY.replace("budget = 8", "budget = 100000"), encoding="utf-8")
+    path.write_text(NEAT_TINY.replace("budget = 4", "budget = 100000"), encoding="utf-8")
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     proc = subprocess.Popen(

@@ -168,17 +168,17 @@ def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_polic
     run_batch([path], killed, backend="inline", progress=False)
     cells = preflight(*load_cells([path]))
     cell = next(c for c in cells if c.seed == 0)
-    # the seed-0 training as a kill after generation 4's checkpoint leaves it, its cell not committed
+    # the seed-0 training as a kill after generation 2's checkpoint leaves it, its cell not committed
     shutil.rmtree(killed / "policies" / cell.train_key)
     for f in (killed / "cells").iterdir():
         f.unlink()
     work = killed / "policies" / f".{cell.train_key}.training"
     work.mkdir()
-    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 4}}), work)
+    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 2}}), work)
     r = run_batch([path], killed, backend="inline", progress=False)
     assert r["ran"] == 2 and not work.exists()
     info = json.loads((killed / "policies" / cell.train_key / "policy.json").read_text())["info"]
-    assert info["resumed"] and info["generations"] == 8
+    assert info["resumed"] and info["generations"] == 4
     assert text(killed / "summary.csv") == text(plain / "summary.csv")
     # a third folder reuses both trained policies of the first: copied as they are, not trained again
     again = tmp_path / "again"

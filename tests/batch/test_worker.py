@@ -41,16 +41,16 @@ def test_a_killed_training_resumes_from_the_learners_checkpoint(tmp_path, capsys
     path.write_text(NEAT_TINY, encoding="utf-8")
     cell = next(c for c in expand(load_scenario(path)) if c.seed == 0)
     plain = ensure_policy(cell, tmp_path / "plain")
-    # the same training stopped at generation 4 (its checkpoint), as a kill after a checkpoint leaves it
+    # the same training stopped at generation 2 (its checkpoint), as a kill after a checkpoint leaves it
     killed = tmp_path / "killed" / "policies"
     work = killed / f".{cell.train_key}.training"
     work.mkdir(parents=True)
-    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 4}}), work)
-    assert json.loads((work / "checkpoint.json").read_text())["generation"] == 4
+    train_policy(replace(cell, train={**cell.train, "options": {**cell.train["options"], "generations": 2}}), work)
+    assert json.loads((work / "checkpoint.json").read_text())["generation"] == 2
     resumed = ensure_policy(cell, tmp_path / "killed")
     assert resumed == killed / cell.train_key and not work.exists()
     info = json.loads((resumed / "policy.json").read_text())["info"]
-    assert info["resumed"] and info["generations"] == 8
+    assert info["resumed"] and info["generations"] == 4
     assert json.loads((resumed / "genome.json").read_text()) == json.loads((plain / "genome.json").read_text())
     # a training folder without a checkpoint (killed before the first) starts afresh, and says so
     cell1 = next(c for c in expand(load_scenario(path)) if c.seed == 1)
