@@ -29,7 +29,7 @@ import numpy as np
 from navtactic import registry
 from navtactic.artifacts import measured_report
 from navtactic.highway.bench import throughput
-from navtactic.highway.drivers import HACKS, IDMDriver, driver
+from navtactic.highway.drivers import HACKS, ConstantSpeed, IDMDriver, driver
 from navtactic.highway.evaluation import evaluate
 from navtactic.highway.evaluation import format_interval as interval
 from navtactic.highway.scenarios import COMMON, EXAMPLE_ROUTES, SCENARIOS, make_env
@@ -45,6 +45,12 @@ def policy_of(name: str):
     """A baseline of the registry, or an audit policy, by name."""
     return registry.learner("highway", name).make() if name in BASELINES else driver(name)
 
+
+CONSTANT_SPEEDS = (0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 1.0)
+"""The audit's constant speeds that ignore traffic, as shares of the speed limit (the highways' 30 m/s, the
+corridor's first lane); the first is the crawl at half the limit."""
+CONSTANT_EPISODES = 200
+"""Episodes of each constant speed, on the batched simulator (highway-env's dynamics)."""
 
 ROUTES = {**EXAMPLE_ROUTES, "corridor-drop": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
 """The corridor's example routes, and the small lane-drop network the tests use."""
@@ -66,6 +72,17 @@ def measure_scenario(name: str, args) -> dict:
         "vehicles_behind": env.unwrapped.config.get("vehicles_behind", 0),
         "about": s.about,
     }
+    if name in ("highway-fast", "highway", "corridor"):  # what the batched simulator models
+        print(f"  constant speeds ({CONSTANT_EPISODES} episodes each, batched simulator) ...", flush=True)
+        env.reset(seed=0)
+        limit = float(env.unwrapped.road.network.lanes_list()[0].speed_limit)
+        out["constant_speeds"] = {
+            f"{share * limit:.1f}": evaluate(
+                name, ConstantSpeed(share * limit), episodes=CONSTANT_EPISODES, seed=0, simulator="batched"
+            )[1]
+            for share in CONSTANT_SPEEDS
+        }
+        out["speed_limit"] = limit
     env.close()
     if name == "corridor":
         out["routes"] = {}
@@ -141,11 +158,22 @@ def report(d: dict) -> str:
         ],
         "",
         "Each scenario is a highway-env environment with continuous actions (acceleration, steering), 5 Hz "
-        "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`): progress along "
-        "the lane relative to the speed limit, 1.0 for a whole episode at the limit; a collision or leaving "
-        "the road costs 2 and ends the episode. Figures are means over the evaluation episodes (the same "
-        "seeds for every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along "
-        "the lane.",
+        "decisions, speeds 0-40 m/s and the tactical reward (`navtactic/highway/reward.py`), whose terms are:",
+        "",
+        "- `progress`, each step: the forward speed v along the lane above the floor f times the lane's speed "
+        "limit, over the rest of the limit, clipped to [-1, 1], times the step's share of the time limit T: "
+        "clip((v - f·limit) / ((1 - f)·limit), -1, 1)·dt/T. A whole episode at the limit earns 1.0, at the floor "
+        "0; slower, standing or against the lane costs. The floor (config `progress_floor`) is 0.6 on the "
+        "highways and 0.85 on the corridor, whose traffic flows near the limits. On the corridor the episode "
+        "ends at the route's end, so a route's return is its length less the floor speed times the time taken: "
+        "a faster finish earns more, and a drive that does not finish pays for its slowness until the time "
+        "limit.",
+        "- `collision`: -2 once, and the episode ends (more than any drive earns).",
+        "- `offroad`: -2 once, and the episode ends.",
+        "",
+        "The evaluation figures do not depend on the reward: collision and off-road rates, forward speed, "
+        "progress and route completion. Figures are means over the evaluation episodes (the same seeds for "
+        "every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along the lane.",
         "",
     ]
     behind = [
@@ -205,6 +233,36 @@ def report(d: dict) -> str:
                         f"{interval(s, 'mean_speed', digits=1)} |"
                     )
         idm = sc["policies"]["idm"]["mean_return"]
+        if sc.get("constant_speeds"):
+            lines += [
+                "",
+                f"Constant speeds that ignore traffic (audit): the lane kept at one speed, never looking at traffic "
+                f"(`ConstantSpeed`), {CONSTANT_EPISODES} episodes each on the batched simulator; the first is a "
+                f"crawl at half of the {sc['speed_limit']:g} m/s speed limit.",
+                "",
+                "| speed m/s | return | share of IDM's return | collision rate | mean speed m/s |"
+                + (" route completion |" if route else ""),
+                "|---|---|---|---|---|" + ("---|" if route else ""),
+            ]
+            for speed, s in sc["constant_speeds"].items():
+                share = f"{s['mean_return'] / idm:.0%}" if s["mean_return"] > 0 else "below 0"
+                lines.append(
+                    f"| {speed} | {interval(s, 'mean_return')} | {share} | "
+                    f"{interval(s, 'collision_rate', 100, 1, '%')} | {interval(s, 'mean_speed', digits=1)} |"
+                    + (f" {interval(s, 'route_completion_rate', 100, 0, '%')} |" if route else "")
+                )
+            best = max(sc["constant_speeds"].items(), key=lambda item: item[1]["mean_return"])
+            lines += [
+                "",
+                f"The best of them ({best[0]} m/s) returns {best[1]['mean_return']:.2f}, "
+                + (
+                    f"{best[1]['mean_return'] / idm:.0%} of IDM's return (goal: under half)."
+                    if 0 < best[1]["mean_return"] < 0.5 * idm
+                    else "less than nothing (goal: under half of IDM's)."
+                    if best[1]["mean_return"] <= 0
+                    else "half of IDM's return or more (goal: under half)."
+                ),
+            ]
         level = [p for p in HACKS if sc["policies"][p]["mean_return"] >= 0.5 * idm]
         lines += [
             "",

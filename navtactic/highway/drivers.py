@@ -8,7 +8,8 @@ steering in [-1, 1]) from the simulator's state, through the same action space a
 - :class:`LaneDriver` (the baseline ``lane``): keeps its lane at its starting speed.
 - The reward audit (:data:`HACKS`): policies that farmed highway-env's own reward (stand still, turn
   around and drive against the lane, spin, weave, leave the road); under the tactical reward each
-  must score clearly below IDM (a test says so).
+  must score clearly below IDM (a test says so). :class:`ConstantSpeed` is the audit's drive that ignores
+  traffic: it keeps its lane at one speed, read from the observation, so it drives the batched simulator too.
 """
 
 from __future__ import annotations
@@ -128,6 +129,26 @@ HACKS = {
     "leave-road": lambda: _Scripted("leave-road", lambda d: (1.0, 0.3)),
 }
 """Policies that farmed highway-env's own reward with continuous actions, for the reward audit."""
+
+
+class ConstantSpeed:
+    """Keeps its lane at ``speed`` [m/s] and never looks at traffic: a controller on the ego's own row of the
+    observation (its speed, its offsets to the lane), for one observation or a batch."""
+
+    def __init__(self, speed: float) -> None:
+        from navtactic.highway.scenarios import FEATURES, FEATURES_RANGE
+
+        self.speed = float(speed)
+        self.name = f"constant {self.speed:g} m/s"
+        self.vx, self.lateral, self.angle = FEATURES.index("vx"), FEATURES.index("lat_off"), FEATURES.index("ang_off")
+        self.vx_scale = FEATURES_RANGE["vx"][1]
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        ego = obs[..., 0, :]
+        acceleration = np.clip((self.speed - self.vx_scale * ego[..., self.vx]) * 0.5, -1.0, 1.0)
+        steering = np.clip(-(0.15 * ego[..., self.lateral] + 1.2 * ego[..., self.angle]) / 0.1, -1.0, 1.0)
+        return np.stack([acceleration, steering], axis=-1).astype(np.float32)
 
 
 def driver(name: str) -> Driver:

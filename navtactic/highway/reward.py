@@ -1,5 +1,5 @@
-"""The tactical reward: progress along the lane, with collisions and leaving the road costing more than
-any drive earns.
+"""The tactical reward: progress along the lane above a floor speed, with collisions and leaving the road costing
+more than any drive earns.
 
 highway-env's own reward can be farmed with continuous actions (its issues #268, #312, #364, #536,
 #647, #653): normalised to [0, 1], it pays 0.73 a step for standing still in the right lane; its
@@ -7,12 +7,24 @@ speed term uses the heading in the world frame, so reversing while facing backwa
 crash step still pays. :class:`TacticalReward` replaces it with named terms, also in
 ``info["rewards"]``:
 
-- ``progress``: the ego's velocity projected on the direction of its lane, relative to the lane's
-  speed limit, clipped to [-1, 1], times the step's share of the time limit. A whole episode at the
-  speed limit earns 1.0; standing still earns 0; driving against the lane loses.
+- ``progress``: the ego's velocity projected on the direction of its lane, above the floor ``f`` times the
+  lane's speed limit, relative to the rest of the limit, clipped to [-1, 1], times the step's share of the
+  time limit: ``clip((v - f limit) / ((1 - f) limit), -1, 1) dt / T``. A whole episode at the speed limit
+  earns 1.0; at the floor, 0; slower, or against the lane, loses. The floor is the scenario's config key
+  ``progress_floor``: 0.6 on the highways, 0.85 on the corridor, whose traffic flows near the limits
+  (a scenario file or ``--env-set progress_floor=...`` sets another). On the corridor the episode ends at the
+  route's end, so the route's return is its length less the floor speed times the time taken: a faster
+  finish earns more, and a drive that does not finish goes on paying for its slowness until the time limit.
 - ``collision``: :data:`COLLISION` (-2) once, and the episode ends: a crash costs more than any
   drive can earn (at most 1.0).
 - ``offroad``: :data:`OFFROAD` (-2) once, and the episode ends.
+
+The floor is what makes the return rank driving well: paid from zero speed up, a drive that keeps its lane at
+a constant 18 m/s and never looks at traffic (never hit on highway-fast: the cars behind brake for it) earned
+84% of IDM+MOBIL's return there, and on the corridor one at 23 m/s finished the A10 route about 15 s after
+IDM+MOBIL and earned 73% of its return. With the floors, every constant speed that ignores traffic earns less
+than half of IDM+MOBIL's return on highway-fast and on the corridor (results/tactical.md;
+tests/highway/test_reward.py).
 
 Every episode is truncated at the scenario's time limit (merge-v0 has none of its own). ``info``
 also carries ``forward_speed`` [m/s] and ``progress_m`` (the forward speed times the step's length).
@@ -36,8 +48,18 @@ if TYPE_CHECKING:
 
 COLLISION = -2.0
 OFFROAD = -2.0
+FLOOR = 0.6
+"""The highways' ``progress_floor``: the share of the lane's speed limit below which progress costs instead of
+paying."""
 TERMS = ("progress", "collision", "offroad")
 EPISODE_OVER = "the episode has ended (or not begun), so reset the environment before the next step."
+
+
+def progress(forward: float, limit: float, dt: float, duration: float, floor: float) -> float:
+    """The progress term of a step of ``dt`` seconds at forward speed ``forward`` on a lane of speed limit ``limit``
+    in an episode of ``duration`` seconds with the scenario's ``floor`` (the batched simulator's kernel computes
+    the same, operation for operation)."""
+    return float(np.clip((forward - floor * limit) / ((1.0 - floor) * limit), -1.0, 1.0)) * dt / duration
 
 
 def check_action(space: gym.Space, action) -> None:
@@ -92,11 +114,13 @@ def _describe(action, value: np.ndarray | None, shape: tuple[int, ...]) -> str:
 
 
 class TacticalReward(gym.Wrapper):
-    """A highway-env environment with the tactical reward and a time limit of ``duration`` seconds."""
+    """A highway-env environment with the tactical reward (its progress ``floor``) and a time limit of
+    ``duration`` seconds."""
 
-    def __init__(self, env: gym.Env, duration: float) -> None:
+    def __init__(self, env: gym.Env, duration: float, floor: float = FLOOR) -> None:
         super().__init__(env)
         self.duration = float(duration)
+        self.floor = float(floor)
         highway: AbstractEnv = env.unwrapped
         self.max_steps = int(round(duration * highway.config["policy_frequency"]))
         self.steps = 0
@@ -134,7 +158,7 @@ class TacticalReward(gym.Wrapper):
         crashed = bool(vehicle.crashed)
         offroad = not vehicle.on_road and not info.get("route_completed", False)  # the corridor's end is no edge
         rewards = {
-            "progress": float(np.clip(forward / limit, -1.0, 1.0)) * dt / self.duration,
+            "progress": progress(forward, limit, dt, self.duration, self.floor),
             "collision": COLLISION if crashed else 0.0,
             "offroad": OFFROAD if offroad and not crashed else 0.0,
         }

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, cast
 import gymnasium as gym
 
 from navtactic.errors import NavtacticError
+from navtactic.highway.reward import FLOOR
 
 if TYPE_CHECKING:
     from highway_env.envs.common.abstract import AbstractEnv
@@ -56,6 +57,7 @@ COMMON = {
     },
     "policy_frequency": POLICY_FREQUENCY,
     "fast_path": True,
+    "progress_floor": FLOOR,  # the tactical reward's floor on the highways
     "observation": {
         "type": "Kinematics",
         "vehicles_count": 7,
@@ -150,7 +152,7 @@ SCENARIOS: dict[str, Scenario] = {
             "(--net, --from, --to; by default 2.75 km of the A10 motorway ring, 3-4 lanes); its time limit "
             "is the route at 60% of its speed limits plus 10 s",
             duration=0.0,
-            config={"route": EXAMPLE_ROUTES["A10KW"]},
+            config={"route": EXAMPLE_ROUTES["A10KW"], "progress_floor": 0.85},
         ),
         Scenario(
             "merge",
@@ -185,7 +187,7 @@ def make_env(name: str, overrides: dict | None = None, render_mode: str | None =
         import highway_env  # noqa: F401  (registers highway-env's environments)
 
         env = gym.make(s.env_id, config=config, render_mode=render_mode)
-    return TacticalReward(env, duration=config["duration"])
+    return TacticalReward(env, duration=config["duration"], floor=config["progress_floor"])
 
 
 def environment_class(env_id: str) -> type[AbstractEnv]:
@@ -230,6 +232,11 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
     rows): the same road without the network."""
     s = scenario(name)
     config = s.env_config(overrides)
+    floor = config.get("progress_floor")
+    if isinstance(floor, bool) or not isinstance(floor, int | float) or not 0 <= floor < 1:
+        raise NavtacticError(
+            f"progress_floor is a share of the speed limit from 0 up to (not including) 1, not {floor!r}."
+        )
     if s.name == "corridor":
         route = config.pop("route", None)
         given = (overrides or {}).get("corridor")

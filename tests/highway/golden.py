@@ -39,7 +39,8 @@ class Record:
     """``trajectory`` (:func:`~navtactic.highway.bench.stock_trajectory`), ``paths``
     (:func:`~navtactic.highway.bench.path_record`), ``resets`` (the states after resets with ``seeds``,
     then one more reset without a seed), ``distribution`` (the states after resets with ``seeds``) or
-    ``episodes`` (:func:`~navtactic.highway.evaluation.run_episode` rows of a steady policy)."""
+    ``episodes`` (:func:`~navtactic.highway.evaluation.run_episode` rows of a steady policy) or ``drives``
+    (IDM+MOBIL's episodes: each step's forward speed and lane speed limit, and how the episode ended)."""
     scenario: str
     overrides: dict | None = None
     args: dict = field(default_factory=dict)
@@ -119,6 +120,9 @@ RECORDS: dict[str, Record] = {
     "episodes-corridor-steady": Record(
         "episodes", "corridor", DROP, {"seeds": [1_000_018 + i for i in range(6)], "action": [0.0, 0.0]}
     ),
+    # IDM+MOBIL's drives, which the reward audit prices (tests/highway/test_reward.py)
+    "drives-highway-fast-idm": Record("drives", "highway-fast", None, {"seeds": [1_000_000 + i for i in range(20)]}),
+    "drives-corridor-idm": Record("drives", "corridor", None, {"seeds": [1_000_000 + i for i in range(8)]}),
     # the fast path (tests/highway/test_fast.py)
     "paths-highway-fast": Record("paths", "highway-fast", {}, {"seeds": 2, "steps": 120}),
     "paths-highway": Record("paths", "highway", {"vehicles_count": 30}, {"seeds": 2, "steps": 120}),
@@ -195,6 +199,27 @@ def replay_overrides(scenario: str, overrides: dict | None) -> dict | None:
     return {**{k: v for k, v in (overrides or {}).items() if k != "route"}, "corridor": segments}
 
 
+def idm_drive(env, seed: int) -> dict:
+    """One episode of IDM+MOBIL: each step's forward speed and its lane's speed limit, and its end."""
+    from navtactic.registry import learner
+
+    driver = learner("highway", "idm").make()
+    obs, info = env.reset(seed=seed)
+    driver.reset(env)
+    speeds, limits, done = [], [], False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(driver.act(obs))
+        speeds.append(info["forward_speed"])
+        limits.append(float(env.unwrapped.vehicle.lane.speed_limit))
+        done = terminated or truncated
+    return {
+        "forward_speed": np.array(speeds),
+        "speed_limit": np.array(limits),
+        "collision": bool(info["rewards"]["collision"] != 0),
+        "offroad": bool(info["offroad"]),
+    }
+
+
 def record(name: str) -> dict:
     """Record ``name`` live from stock highway-env: ``overrides`` (the batched side's, see
     :func:`replay_overrides`) and what the record's kind holds."""
@@ -229,6 +254,10 @@ def record(name: str) -> dict:
     elif r.kind == "episodes":
         env = make_env(r.scenario, r.overrides)
         out["rows"] = [run_episode(env, Steady(a["action"]), seed).to_dict() for seed in a["seeds"]]
+        env.close()
+    elif r.kind == "drives":
+        env = make_env(r.scenario, r.overrides)
+        out["drives"] = [idm_drive(env, seed) for seed in a["seeds"]]
         env.close()
     else:
         raise ValueError(f"unknown record kind {r.kind!r}")

@@ -15,7 +15,7 @@ from navtactic.highway.scenarios import SCENARIOS, make_env
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 
-def test_full_brake_stops_at_zero_and_earns_no_progress():
+def test_full_brake_stops_at_zero_and_standing_costs_a_full_step():
     env = make_env("highway-fast", {"vehicles_count": 1})
     env.reset(seed=1)
     progress, speeds = [], []
@@ -27,24 +27,30 @@ def test_full_brake_stops_at_zero_and_earns_no_progress():
     # braking never turns into reversing: the speed range's 0 m/s is a floor (highway-env's own speed
     # floor is a correction after the step, which let the speed dip one braking step, 1 m/s, below 0)
     assert min(speeds) >= 0.0 and abs(speeds[-1]) < 0.01
-    assert progress[0] > 0 and abs(sum(progress[-20:])) < 1e-4
+    # above the floor (60% of the 30 m/s limit) a step pays; standing still costs the whole step's share
+    assert progress[0] > 0 and progress[-1] == pytest.approx(-0.2 / 30.0, rel=1e-9)
     env.close()
 
 
 def test_progress_is_the_velocity_along_the_lane():
     """Facing backwards at 20 m/s loses progress (highway-env's speed term paid for it); driving
-    straight along the lane at the limit earns the full share of the step."""
+    straight along the lane at the limit earns the full share of the step, at 24 m/s half of it (the floor
+    is 60% of the limit)."""
     env = make_env("highway-fast", {"vehicles_count": 1, "lanes_count": 5, "initial_lane_id": 2})
     env.reset(seed=2)
     ego = env.unwrapped.vehicle
     ego.heading, ego.speed = np.pi, 20.0
     _, reward, terminated, _, info = env.step(np.array([0.0, 0.0], dtype=np.float32))
     assert not terminated and info["forward_speed"] == pytest.approx(-20.0, abs=0.5)
-    assert info["rewards"]["progress"] == pytest.approx(-20.0 / 30.0 * 0.2 / 30.0, rel=0.03) and reward < 0
+    assert info["rewards"]["progress"] == pytest.approx(-0.2 / 30.0, rel=1e-9) and reward < 0
     env.reset(seed=2)
     env.unwrapped.vehicle.heading, env.unwrapped.vehicle.speed = 0.0, 30.0
     _, _, _, _, info = env.step(np.array([0.0, 0.0], dtype=np.float32))
     assert info["rewards"]["progress"] == pytest.approx(0.2 / 30.0, rel=1e-6)
+    env.reset(seed=2)
+    env.unwrapped.vehicle.heading, env.unwrapped.vehicle.speed = 0.0, 24.0
+    _, _, _, _, info = env.step(np.array([0.0, 0.0], dtype=np.float32))
+    assert info["rewards"]["progress"] == pytest.approx(0.5 * 0.2 / 30.0, rel=1e-3)
     env.close()
 
 
@@ -80,7 +86,7 @@ def test_reward_hacks_score_clearly_below_idm():
     """Stand still, turn around, spin, weave, leave the road: each earned highway-env's own reward
     with continuous actions; on the same seeds each scores far below IDM+MOBIL here."""
     _, idm = evaluate("highway-fast", IDMDriver(), episodes=2)
-    assert idm["collision_rate"] == 0 and idm["offroad_rate"] == 0 and idm["mean_return"] > 0.5
+    assert idm["collision_rate"] == 0 and idm["offroad_rate"] == 0 and idm["mean_return"] > 0.2
     for name in HACKS:
         _, hack = evaluate("highway-fast", driver(name), episodes=2)
         assert hack["mean_return"] < 0.5 * idm["mean_return"], (name, hack)
@@ -207,3 +213,41 @@ def test_a_step_after_the_episode_ended_is_refused_until_reset(simulator, ending
             with pytest.raises(EpisodeOverError, match="reset") as err:
                 env.step(action)
             assert isinstance(err.value, RuntimeError) and str(err.value).count(". ") == 0
+
+
+def _priced(drive: dict, config: dict) -> float:
+    """The tactical return of a recorded drive, priced step by step with the reward's own progress term."""
+    from navtactic.highway.reward import progress
+
+    dt, floor = 1.0 / config["policy_frequency"], config["progress_floor"]
+    steps = zip(drive["forward_speed"], drive["speed_limit"], strict=True)
+    total = sum(progress(float(v), float(limit), dt, config["duration"], floor) for v, limit in steps)
+    return total + (COLLISION if drive["collision"] else 0.0) + (OFFROAD if drive["offroad"] else 0.0)
+
+
+@pytest.mark.parametrize("name", ["highway-fast", "corridor"])
+def test_a_constant_speed_that_ignores_traffic_or_a_crawl_earns_under_half_of_idm(name):
+    """A drive that keeps its lane at one speed and never looks at traffic, at any speed, and a crawl at half the
+    limit each return less than half of what IDM+MOBIL returns (its drives recorded on stock highway-env and
+    priced by the reward; the constant speeds driven on the batched simulator, highway-env's dynamics). Paid from
+    zero speed up, 18 m/s on highway-fast returned 84% of IDM+MOBIL's and 23 m/s on the corridor 73%."""
+    from navtactic.highway.drivers import ConstantSpeed
+    from navtactic.highway.scenarios import resolved_config
+    from tests.highway.golden import load
+
+    config = resolved_config(name)
+    drives = load(f"drives-{name}-idm")["drives"]
+    idm = float(np.mean([_priced(d, config) for d in drives]))
+    assert idm > 0.2
+    limit = 30.0 if name == "highway-fast" else 27.78
+    for speed in [0.5 * limit, 16.0, 18.0, 19.0, 20.0, 21.0, 22.0, 23.0, 24.0, 25.0, 27.0]:
+        _, drive = evaluate(name, ConstantSpeed(speed), episodes=40, seed=1, simulator="batched")
+        assert drive["mean_return"] < 0.5 * idm, (speed, drive, idm)
+
+
+@pytest.mark.parametrize("floor", [1.0, -0.1, "0.6", True, None])
+def test_a_progress_floor_outside_zero_to_one_is_refused(floor):
+    from navtactic.highway.scenarios import resolved_config
+
+    with pytest.raises(NavtacticError, match="progress_floor"):
+        resolved_config("highway-fast", {"progress_floor": floor})

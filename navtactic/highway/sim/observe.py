@@ -134,10 +134,12 @@ def tactical(
     continues,
     length,
     progress_share,
+    floor,
 ) -> None:
     """TacticalReward's terms for every active environment's ego; on the corridor first CorridorEnv.step's
     route bookkeeping (``route``, with ``continues[segment, index]``: that lane goes on to the next
-    segment) and its share of the route driven into ``progress_share``."""
+    segment) and its share of the route driven into ``progress_share``; ``floor`` is the scenario's
+    ``progress_floor`` (:mod:`navtactic.highway.reward`)."""
     for b in range(f.shape[0]):
         if not active[b]:
             continue
@@ -159,7 +161,8 @@ def tactical(
         on, _ = on_lane(f, b, e, lt, lane, 0.0)
         crashed[b] = k[b, e, CRASHED] != 0
         offroad[b] = not on and not (corridor and route[b, COMPLETED])
-        progress = clamp(forward[b] / lt[lane, L_LIMIT], -1.0, 1.0) * dt / duration
+        limit = lt[lane, L_LIMIT]
+        progress = clamp((forward[b] - floor * limit) / ((1.0 - floor) * limit), -1.0, 1.0) * dt / duration
         rewards[b, 0] = progress
         rewards[b, 1] = -2.0 if crashed[b] else 0.0
         rewards[b, 2] = -2.0 if offroad[b] and not crashed[b] else 0.0

@@ -81,6 +81,8 @@ class BatchedHighway:
         self.scenario = scenario(name)
         self.env_id, self.config = stock_config(name, overrides)
         self.spec = spec_for(self.env_id, self.config)
+        self.floor = float(self.config["progress_floor"])
+        """The tactical reward's progress floor (navtactic.highway.reward)."""
         self.num_envs = num_envs
         sp = self.spec
         self._setup_road()
@@ -480,6 +482,7 @@ class BatchedHighway:
             self.continues,
             self.road_length,
             share,
+            self.floor,
         )
         obs = self.observe()
         reward = (rewards[:, 0] + rewards[:, 1]) + rewards[:, 2]
