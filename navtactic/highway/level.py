@@ -24,6 +24,7 @@ from navtactic.highway.options import (
     DqnMetaOptions,
     DqnOptions,
     HighwayNeatOptions,
+    PpoBatchedOptions,
     PpoOptions,
     SacOptions,
     Td3Options,
@@ -72,6 +73,18 @@ def _train_neat(job):
     return train_neat(job)
 
 
+def _train_ppo_batched(job):
+    from navtactic.highway.ppo import train
+
+    return train(job)
+
+
+def _load_ppo_batched(directory: Path, sidecar: dict):
+    from navtactic.highway.ppo import load
+
+    return load(directory, sidecar)
+
+
 def _load_sb3(directory: Path, sidecar: dict):
     from navtactic.highway.train import load
 
@@ -110,6 +123,16 @@ LEARNERS = (
     _sb3("ppo", "SB3's PPO, continuous actions", PpoOptions),
     _sb3("dqn", "the thesis's MLP-DQN (SB3's DQN) on the continuous space quantized", DqnOptions),
     _sb3("dqn-meta", "SB3's DQN on highway-env's meta-actions at 1 Hz, as highway-env's own script", DqnMetaOptions),
+    Learner(
+        "highway",
+        "ppo-batched",
+        "learner",
+        "PPO on hundreds of roads of the batched simulator at once, large batches, normalised observations",
+        PpoBatchedOptions,
+        "steps",
+        _train_ppo_batched,
+        _load_ppo_batched,
+    ),
     Learner(
         "highway",
         "neat",
@@ -211,6 +234,18 @@ class HighwayLevel(Level):
                 "neat_config": read_text(path, "NEAT config"),
                 "env": resolved_config(train["scenario"], train["overrides"]),
             }
+        if issubclass(learner.options, PpoBatchedOptions):
+            from navtactic.highway.ppo import STEPS
+            from navtactic.highway.ppo import resolve_options as resolve_ppo
+
+            resolved = {
+                "options": resolve_ppo(job),
+                "steps": train["steps"] or STEPS,
+                "env": resolved_config(train["scenario"], train["overrides"]),
+            }
+            if job.minutes is not None:
+                resolved["minutes"] = job.minutes
+            return resolved
         algo, hyper, overrides = resolve_algo(job)
         resolved = {
             "sb3": algo.sb3,

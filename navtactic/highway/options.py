@@ -72,6 +72,31 @@ class PpoOptions(SB3Options):
     sb3: ClassVar[str] = "PPO"
 
 
+class PpoBatchedOptions(Options):
+    """``ppo-batched`` (:mod:`navtactic.highway.ppo`): PPO on ``n_envs`` roads of the batched simulator at once, a
+    rollout of ``n_steps`` steps of each (``n_envs × n_steps`` transitions an update) in minibatches of
+    ``batch_size``. ``gamma`` and ``reward_scale`` default to the task's, as the SB3 learners'."""
+
+    n_envs: Annotated[int, whole(least=1)] = 512
+    n_steps: Annotated[int, whole(least=1)] = 64
+    batch_size: Annotated[int, whole(least=2)] = 8192
+    n_epochs: Annotated[int, whole(least=1)] = 4
+    learning_rate: Annotated[int | float, number(above=0)] = 3e-4
+    gamma: Annotated[int | float | None, number(least=0, most=1, optional=True)] = None
+    gae_lambda: Annotated[int | float, number(least=0, most=1)] = 0.95
+    clip_range: Annotated[int | float, number(above=0)] = 0.2
+    ent_coef: Annotated[int | float, number(least=0)] = 0.0
+    vf_coef: Annotated[int | float, number(least=0)] = 0.5
+    max_grad_norm: Annotated[int | float, number(above=0)] = 0.5
+    log_std_init: Annotated[int | float, number()] = -0.5
+    normalize_reward: bool = False
+    """Divide the learner's rewards by the running standard deviation of its discounted returns (SB3's
+    ``VecNormalize``), so a crash's penalty does not swamp the value network's targets."""
+    net_arch: Annotated[list[int], sizes()] = [64, 64]
+    reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
+    minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
+
+
 class _Dqn(SB3Options):
     learning_rate: Annotated[int | float, number(above=0)] = 5e-4
     buffer_size: Annotated[int, whole(least=1)] = 15_000

@@ -1,0 +1,97 @@
+"""ppo-batched: PPO on many roads of the batched simulator at once (navtactic/highway/ppo.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from navtactic.errors import CheckpointError
+from navtactic.highway.ppo import RunningNorm, train
+from navtactic.highway.train import HighwayTrainJob
+from navtactic.registry import load_policy
+from tests.conftest import assert_clean_error, run_cli
+
+TINY = {"n_envs": 8, "n_steps": 8, "batch_size": 32, "n_epochs": 2, "net_arch": [16, 16]}
+"""64 transitions an update, two minibatches of 32 twice over."""
+
+
+def job(out: Path, steps: int, seed: int = 3, resume: bool = False, **options) -> HighwayTrainJob:
+    return HighwayTrainJob(
+        algo="ppo-batched",
+        env="highway-fast",
+        seed=seed,
+        out=out,
+        steps=steps,
+        options={**TINY, **options},
+        progress=False,
+        simulator="batched",
+        resume=resume,
+    )
+
+
+def weights(folder: Path) -> dict:
+    return torch.load(folder / "policy.pt", weights_only=True)
+
+
+def same_weights(a: Path, b: Path) -> bool:
+    wa, wb = weights(a), weights(b)
+    return wa.keys() == wb.keys() and all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_a_run_saves_a_policy_that_acts_as_it_did_in_training(tmp_path):
+    policy, summary = train(job(tmp_path / "run", 128))
+    assert summary["train_steps"] == 128 and summary["simulator"] == "batched"
+    sidecar = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert sidecar["kind"] == "ppo-batched" and sidecar["config"]["n_envs"] == 8
+    assert sidecar["config"]["gamma"] == pytest.approx(0.8**0.2)  # the task's γ: 0.8 a second at 5 Hz
+    loaded, _ = load_policy(tmp_path / "run")
+    obs = np.random.default_rng(0).uniform(-1, 1, (5, 7, 9)).astype(np.float32)
+    a, b = policy.act(obs), loaded.act(obs)
+    assert a.shape == (5, 2) and np.array_equal(a, b) and np.abs(a).max() <= 1.0
+    assert np.allclose(loaded.act(obs[0]), a[0], atol=1e-6)  # one observation: a matrix-vector product
+    # the observation statistics of training are frozen into the saved policy
+    state = weights(tmp_path / "run")
+    assert not torch.equal(state["obs_mean"], torch.zeros_like(state["obs_mean"]))
+
+
+def test_a_longer_budget_resumed_equals_one_run_and_another_seed_differs(tmp_path):
+    train(job(tmp_path / "whole", 256))
+    train(job(tmp_path / "parts", 128))
+    _, summary = train(job(tmp_path / "parts", 256, resume=True))
+    assert summary["train_steps"] == 256
+    assert same_weights(tmp_path / "whole", tmp_path / "parts")
+    curves = [json.loads((tmp_path / d / "curve.json").read_text()) for d in ("whole", "parts")]
+    assert curves[0] == curves[1] and len(curves[0]) > 0
+    train(job(tmp_path / "other", 256, seed=4))
+    assert not same_weights(tmp_path / "whole", tmp_path / "other")
+    with pytest.raises(CheckpointError):
+        train(job(tmp_path / "whole", 256, resume=True))  # nothing left to train
+
+
+def test_running_norm_equals_the_statistics_of_everything_seen():
+    rng = np.random.default_rng(1)
+    parts = [rng.normal(3.0, 2.0, (n, 4)) for n in (10, 300, 7)]
+    norm = RunningNorm(4)
+    for part in parts:
+        norm.update(part)
+    seen = np.concatenate(parts)
+    assert np.allclose(norm.mean, seen.mean(axis=0), atol=1e-5) and np.allclose(norm.var, seen.var(axis=0), rtol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--sim", "stock"], ["batched simulator"]),
+        (["--sim", "batched", "--set", "batch_size=4096"], ["batch_size", "4096"]),
+        (["--sim", "batched", "--set", "n_epochs=0"], ["n_epochs"]),
+    ],
+)
+def test_bad_input_is_one_sentence(tmp_path, extra, words):
+    args = ["tactical", "train", "--algo", "ppo-batched", "--env", "highway-fast", "--steps", "64"]
+    args += ["--set", "n_envs=8", "--set", "n_steps=8", *extra, "--out", str(tmp_path / "run")]
+    assert_clean_error(run_cli(*args), 2, *words)
+    assert not (tmp_path / "run").exists()
