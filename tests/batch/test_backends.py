@@ -132,6 +132,7 @@ def test_the_sigterm_handler_leaves_forked_processes_the_default():
         signal.signal(signal.SIGTERM, previous)
 
 
+@pytest.mark.slow  # a Ray instance and three fresh workers: about 25 s; .ci/run runs it after the suite
 def test_ray_gives_the_same_results_as_the_local_pool(reference, tmp_path, monkeypatch):
     # Ray runs its workers at niceness 15; beside the suite's other test processes they would wait
     # minutes for a core. At 0 they share the cores as the local pool's workers do.
