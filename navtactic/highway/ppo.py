@@ -31,11 +31,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
+from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
 from navtactic.highway.options import PpoBatchedOptions
 from navtactic.highway.scenarios import POLICY_FREQUENCY, resolved_config, scenario
-from navtactic.highway.train import HighwayTrainJob, check_budget, episode_seed
+from navtactic.highway.train import HighwayTrainJob, check_budget, episode_seed, write_run
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run
 from navtactic.seeding import check_seed
@@ -341,36 +341,8 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
     policy = BatchedPpoPolicy(net, description)
     policy.save(out)
     atomic_write_json(out / "curve.json", curve)
-    overrides = copy.deepcopy(job.overrides)
-    summary = {
-        "algo": job.algo,
-        "env": job.env,
-        "seed": job.seed,
-        "out": str(out),
-        "train_steps": done_steps,
-        "train_seconds": round(train_seconds, 3),
-        "train_episodes": episodes,
-        "step_budget": total,
-        "minutes": job.minutes,
-        "simulator": job.simulator,
-    }
-    write_sidecar(
-        out,
-        kind=job.algo,
-        config=opts,
-        seed=job.seed,
-        metrics={},
-        extra={
-            "level": "highway",
-            "task": {"scenario": scenario(job.env).name, "overrides": overrides},
-            "model": description,
-            "train_steps": done_steps,
-            "train_seconds": summary["train_seconds"],
-            "train_episodes": episodes,
-            "step_budget": total,
-            "minutes": job.minutes,
-            "simulator": job.simulator,
-        },
+    summary = write_run(
+        job, opts, description, copy.deepcopy(job.overrides), done_steps, train_seconds, episodes, total
     )
     checkpoint()  # a longer budget goes on from here (--resume), as the SB3 learners' runs do
     return load(out, read_json(out / "policy.json", "model sidecar")), summary

@@ -405,36 +405,53 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
     out.mkdir(parents=True, exist_ok=True)
     HighwayPolicy(job.algo, model.policy, description).save(out)
     atomic_write_json(out / "curve.json", curve)
-    task = {"scenario": scenario(job.env).name, "overrides": overrides}
     train_episodes = episodes[0] if env is None else env.index
+    summary = write_run(
+        job, hyper, description, overrides, int(model.num_timesteps), train_seconds, train_episodes, total
+    )
+    return load(out, read_json(out / "policy.json", "model sidecar")), summary
+
+
+def write_run(
+    job: HighwayTrainJob,
+    config: dict,
+    description: dict,
+    overrides: dict,
+    steps: int,
+    seconds: float,
+    episodes: int,
+    total: int,
+) -> dict:
+    """The sidecar of a finished highway training in ``job.out`` (its learner's ``config`` and model
+    ``description``, the task with ``overrides``, what it trained), and the run's summary."""
     summary = {
         "algo": job.algo,
         "env": job.env,
         "seed": job.seed,
-        "out": str(out),
-        "train_steps": int(model.num_timesteps),
-        "train_seconds": round(train_seconds, 3),
-        "train_episodes": train_episodes,
+        "out": str(job.out),
+        "train_steps": steps,
+        "train_seconds": round(seconds, 3),
+        "train_episodes": episodes,
         "step_budget": total,
         "minutes": job.minutes,
         "simulator": job.simulator,
     }
     write_sidecar(
-        out,
+        job.folder(),
         kind=job.algo,
-        config=hyper,
+        config=config,
         seed=job.seed,
         metrics={},
         extra={
             "level": "highway",
-            "task": task,
+            "task": {"scenario": scenario(job.env).name, "overrides": overrides},
             "model": description,
-            "train_steps": summary["train_steps"],
+            "train_steps": steps,
             "train_seconds": summary["train_seconds"],
-            "train_episodes": train_episodes,
+            "train_episodes": episodes,
             "step_budget": total,
             "minutes": job.minutes,
             "simulator": job.simulator,
         },
     )
-    return load(out, read_json(out / "policy.json", "model sidecar")), summary
+    return summary
