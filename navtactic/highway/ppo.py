@@ -12,8 +12,11 @@ learned state-independent log standard deviation (actions clipped to [-1, 1] for
 log-probability of the unclipped sample), a separate value network, GAE(λ), advantages normalised per
 minibatch, the clipped surrogate, gradient clipping, and observations normalised by running mean and
 variance (frozen into the saved policy). An episode cut by the time limit is bootstrapped with the value of
-its last observation. Roads start from the run's episode seeds (road ``i`` from the ``i``-th) and each
-later episode of a road goes on with its generator, as on the other learners' batched runs.
+its last observation. The training curve (``curve.json``) has one row an update: the episodes that ended
+in its rollout, their mean return (tactical units) and collision rate. Roads start from the run's episode
+seeds (road ``i`` from the ``i``-th) and each later episode of a road goes on with its generator, as on the
+other learners' batched runs. ``normalize_reward`` divides the learner's rewards by the running standard
+deviation of its discounted returns.
 
 A checkpoint (every ``checkpoint_minutes`` after an update, and at the end) holds the networks, the optimiser,
 the normaliser, the simulator's whole state and the random streams, so a resumed run, or a longer budget
@@ -274,9 +277,9 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
         while done_steps < total and (deadline is None or time.perf_counter() - start < deadline):
             net.freeze(norm)
             log_std = net.log_std.detach()
-            rollout_obs = []
+            ended_returns: list[float] = []
+            ended_crashes = 0
             for t in range(horizon):
-                rollout_obs.append(obs)
                 x = torch.from_numpy(obs)
                 with torch.no_grad():
                     z = net.normalise(x)
@@ -300,16 +303,10 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
                 buf_obs[t], buf_act[t], buf_logp[t], buf_val[t] = obs, action, logp.numpy(), value.numpy()
                 buf_rew[t], buf_done[t] = reward, terminated | truncated
                 returns += info["rewards"].sum(axis=1)
-                for i in np.flatnonzero(terminated | truncated):
-                    curve.append(
-                        {
-                            "steps": done_steps + (t + 1) * n,
-                            "return": round(float(returns[i]), 5),
-                            "collision": bool(info["crashed"][i]),
-                        }
-                    )
-                    returns[i] = 0.0
-                    episodes += 1
+                ended = np.flatnonzero(terminated | truncated)
+                ended_returns += returns[ended].tolist()
+                ended_crashes += int(info["crashed"][ended].sum())
+                returns[ended] = 0.0
                 obs = nxt
             with torch.no_grad():
                 buf_val[horizon] = net.vf(net.normalise(torch.from_numpy(obs)))[:, 0].numpy()
@@ -324,8 +321,18 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
             norm.update(buf_obs.reshape(-1, inputs).astype(np.float64))
             _update(net, optimiser, opts, buf_obs, buf_act, buf_logp, advantages, targets, noise)
             done_steps += horizon * n
-            recent = [row["return"] for row in curve[-200:]]
-            bar.advance(f"return {np.mean(recent):.2f} (last {len(recent)})" if recent else "", horizon * n)
+            episodes += len(ended_returns)
+            if ended_returns:  # one row an update: a 30-minute run ends some 500,000 episodes
+                curve.append(
+                    {
+                        "steps": done_steps,
+                        "episodes": len(ended_returns),
+                        "return": round(float(np.mean(ended_returns)), 5),
+                        "collision_rate": round(ended_crashes / len(ended_returns), 5),
+                    }
+                )
+            status = f"return {curve[-1]['return']:.2f}, collisions {curve[-1]['collision_rate']:.1%}" if curve else ""
+            bar.advance(status, horizon * n)
             if time.perf_counter() - last_checkpoint >= job.checkpoint_minutes * 60 and done_steps < total:
                 checkpoint()
                 last_checkpoint = time.perf_counter()
