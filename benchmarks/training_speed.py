@@ -5,7 +5,7 @@ Run from the project root:
 
     python benchmarks/training_speed.py                  # 60 s of training per learner
     python benchmarks/training_speed.py --seconds 120
-    python benchmarks/training_speed.py --only ppo-batched
+    python benchmarks/training_speed.py --only ppo-batched   # one learner (the report then holds only it)
     python benchmarks/training_speed.py --report-only    # rebuild the .md from the JSON
 
 Each learner trains on highway-fast on the batched simulator (``--sim batched``) with its default options for
