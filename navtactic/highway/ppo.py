@@ -37,8 +37,15 @@ from torch import nn
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
 from navtactic.highway.options import PpoBatchedOptions
-from navtactic.highway.scenarios import POLICY_FREQUENCY, resolved_config, scenario
-from navtactic.highway.train import HighwayTrainJob, check_budget, episode_seed, write_run
+from navtactic.highway.train import (
+    HighwayTrainJob,
+    check_budget,
+    check_out_dir,
+    decision_rate,
+    episode_seed,
+    task_defaults,
+    write_run,
+)
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run
 from navtactic.seeding import check_seed
@@ -158,13 +165,10 @@ def resolve_options(job: HighwayTrainJob) -> dict:
         raise NavtacticError(
             f'{job.algo} trains on the batched simulator only: set simulator = "batched" (--sim batched).'
         )
-    frequency = job.overrides.get("policy_frequency", POLICY_FREQUENCY)
-    if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
-        raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
-    if opts["gamma"] is None:
-        opts["gamma"] = scenario(job.env).discount_at(frequency)
-    if opts["reward_scale"] is None:
-        opts["reward_scale"] = resolved_config(job.env, job.overrides)["duration"] * frequency
+    task = task_defaults(job.env, job.overrides, decision_rate(job.overrides))
+    for name, value in task.items():
+        if opts[name] is None:
+            opts[name] = value
     if opts["batch_size"] > opts["n_envs"] * opts["n_steps"]:
         raise NavtacticError(
             f"batch_size ({opts['batch_size']}) is more than a rollout holds (n_envs × n_steps = "
@@ -174,21 +178,13 @@ def resolve_options(job: HighwayTrainJob) -> dict:
     return opts
 
 
-def _check_out(out: Path, resume: bool) -> None:
-    if resume:
-        if not (out / CHECKPOINT / "state.pt").exists():
-            raise CheckpointError(f"{out} has no checkpoint to resume from.")
-    elif out.exists() and any(out.iterdir()):
-        raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
-
-
 def train(job: HighwayTrainJob) -> tuple[BatchedPpoPolicy, dict]:
     """Train ``job`` on the batched simulator, save the policy and its sidecar into ``job.out``."""
     check_seed(job.seed, "seed")
     check_budget(job)
     opts = resolve_options(job)
     out = job.folder()
-    _check_out(out, job.resume)
+    check_out_dir(out, job.resume, (out / CHECKPOINT / "state.pt").exists())
     with torch_run(job.seed, job.threads):
         return _train(job, opts, out)
 
@@ -277,6 +273,7 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
         while done_steps < total and (deadline is None or time.perf_counter() - start < deadline):
             net.freeze(norm)
             log_std = net.log_std.detach()
+            std = torch.exp(log_std)
             ended_returns: list[float] = []
             ended_crashes = 0
             for t in range(horizon):
@@ -284,8 +281,8 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
                 with torch.no_grad():
                     z = net.normalise(x)
                     mean, value = net.pi(z), net.vf(z)[:, 0]
-                    sample = mean + torch.exp(log_std) * torch.randn(mean.shape, generator=noise)
-                    logp = (-0.5 * ((sample - mean) / torch.exp(log_std)) ** 2 - log_std).sum(1)
+                    sample = mean + std * torch.randn(mean.shape, generator=noise)
+                    logp = (-0.5 * ((sample - mean) / std) ** 2 - log_std).sum(1)
                 action = sample.numpy()
                 nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
                 nxt = nxt.reshape(n, inputs)

@@ -155,23 +155,34 @@ class EpisodeSeeds(gym.Wrapper):
         return self.env.reset(seed=seed, options=options)
 
 
+def decision_rate(overrides: dict) -> float:
+    """The decisions a second that ``overrides`` set (the scenarios' 5 Hz unless they say otherwise), refused
+    unless a positive number."""
+    frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
+    if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
+        raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
+    return frequency
+
+
+def task_defaults(env: str, overrides: dict, frequency: float) -> dict:
+    """The options whose default the task sets, for scenario ``env`` with ``overrides`` at ``frequency``
+    decisions a second: γ (0.8 a second) and the reward scale (the steps of an episode)."""
+    return {
+        "gamma": scenario(env).discount_at(frequency),
+        "reward_scale": resolved_config(env, overrides)["duration"] * frequency,
+    }
+
+
 def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     """The learner, its hyperparameters (the task's defaults under the options) and the env overrides it trains on."""
     if job.algo not in ALGOS:
         raise NavtacticError(f"unknown highway algorithm {job.algo!r}; choose one of {', '.join([*ALGOS, 'neat'])}.")
     algo = ALGOS[job.algo]
     opts = algo.options.resolve(job.options, job.algo)
-    s = scenario(job.env)
     overrides = copy.deepcopy(algo.env) | copy.deepcopy(job.overrides)
-    frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
-    if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
-        raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
+    frequency = decision_rate(overrides)
     check_simulator(job.simulator)
-    task = {
-        "gamma": s.discount_at(frequency),
-        "reward_scale": resolved_config(job.env, overrides)["duration"] * frequency,
-        "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1,
-    }
+    task = {**task_defaults(job.env, overrides, frequency), "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
     hyper = {k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k] for k in algo.options.hyper_names()}
     if hyper["n_envs"] != 1 and job.simulator != "batched":
         raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
@@ -248,9 +259,12 @@ def load(directory: Path, sidecar: dict) -> HighwayPolicy:
     return HighwayPolicy(sidecar["kind"], sb3.rebuild_policy(directory, description), description)
 
 
-def check_out_dir(out: Path, resume: bool) -> None:
+def check_out_dir(out: Path, resume: bool, checkpointed: bool | None = None) -> None:
+    """A run starts in an empty folder, or resumes from a checkpoint in it (``checkpointed``: whether the
+    learner finds one there; by default an SB3 checkpoint)."""
     if resume:
-        if sb3.checkpoint_dir(out / CHECKPOINT) is None:
+        found = sb3.checkpoint_dir(out / CHECKPOINT) is not None if checkpointed is None else checkpointed
+        if not found:
             raise CheckpointError(f"{out} has no checkpoint to resume from.")
     elif out.exists() and any(out.iterdir()):
         raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
