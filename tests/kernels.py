@@ -1,6 +1,6 @@
 """Compile (and cache) the numba kernels once, for a test run: ``python -m tests.kernels MARKER``.
 
-A clean checkout has no numba cache, and the batched simulator's kernel takes about a minute to compile. Under
+A clean checkout has no numba cache, and the batched simulator's kernels take about 40 s to compile. Under
 pytest-xdist every worker that meets the simulator would compile it at the same time; instead the test session starts
 this in the background (tests/conftest.py), the workers run other tests meanwhile, and the simulator's tests wait for
 MARKER (tests/highway/conftest.py), which holds ``ok`` or, if compiling failed, the error (the tests then compile

@@ -261,7 +261,7 @@ def _creep(f, k, b, n, i, lt, li, exact):
     f[b, i, ACC] = max(f[b, i, ACC], min(acceleration, CREEP_SPEED - speed))
 
 
-@inline
+@jit
 def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors) -> None:
     if k[b, i, CRASHED]:
         return
