@@ -38,6 +38,7 @@ def compile_kernels() -> None:
 
     for name, overrides in (
         ("highway-fast", None),
+        ("highway-fast", {"residual": 1.0}),  # the ego's IDM+MOBIL
         ("corridor", {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}),
     ):
         sim = BatchedHighway(name, 2, overrides)

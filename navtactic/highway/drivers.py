@@ -86,10 +86,35 @@ class _ShadowDriver(Driver):
 
 
 class IDMDriver(_ShadowDriver):
-    """IDM + MOBIL (``highway_env.vehicle.behavior.IDMVehicle``) with the lane's speed limit as target."""
+    """IDM + MOBIL (``highway_env.vehicle.behavior.IDMVehicle``) with the lane's speed limit as target.
+
+    The shadow keeps its target lane and lane-change timer from decision to decision. When someone else
+    steered at the last decision (``steered``: the residual mode's correction) and the ego reached a lane the
+    shadow does not aim for, on the same road as its lane at the last decision, that lane becomes the target,
+    so that IDM+MOBIL drives on from where the car is instead of steering it back. Driving alone it never
+    does: then it is highway-env's IDMVehicle as it is (which steers back to its lane when it aborts a lane
+    change the car has already half made)."""
 
     name = "idm"
     vehicle_class = IDMVehicle
+
+    def reset(self, env) -> None:
+        super().reset(env)
+        self.last_lane = None
+        self.steered = False
+
+    def command(self) -> tuple[float, float]:
+        lane, last, shadow = self.env.vehicle.lane_index, self.last_lane, self.shadow
+        if (
+            self.steered
+            and last is not None
+            and lane != last
+            and lane[:2] == last[:2]
+            and lane != shadow.target_lane_index
+        ):
+            shadow.target_lane_index = lane
+        self.last_lane = lane
+        return super().command()
 
     def decide(self, shadow) -> tuple[float, float]:
         shadow.target_speed = shadow.lane.speed_limit
@@ -136,7 +161,7 @@ class ConstantSpeed:
     observation (its speed, its offsets to the lane), for one observation or a batch."""
 
     def __init__(self, speed: float) -> None:
-        from navtactic.highway.scenarios import FEATURES, FEATURES_RANGE
+        from navtactic.highway.observation import FEATURES, FEATURES_RANGE
 
         self.speed = float(speed)
         self.name = f"constant {self.speed:g} m/s"

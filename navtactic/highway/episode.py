@@ -24,6 +24,15 @@ class Episode:
     """The episode ran to its time limit (no crash, not off the road, no goal of its own)."""
     route_completed: bool | None = None
     """The corridor: the ego reached the end of its route (None on scenarios without a route)."""
+    lane_changes: int | None = None
+    """How the ego drove (navtactic.highway.behaviour): its lane changes, ..."""
+    lane_change_share: float | None = None
+    """... the share of its decisions spent moving across its lane, ..."""
+    overtakes: int | None = None
+    """... the vehicles it passed, ..."""
+    mean_headway_s: float | None = None
+    """... and its mean time headway to the vehicle ahead in its lane [s] (None: never one within range).
+    None in rows written before these were measured."""
 
     def to_dict(self) -> dict:
         return asdict(self)

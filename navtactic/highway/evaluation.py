@@ -34,14 +34,30 @@ def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
 
 
 def run_episode(env, policy, seed: int) -> Episode:
+    from highway_env.vehicle.kinematics import Vehicle
+
+    from navtactic.highway.behaviour import Behaviour, road_arrays, step_measures
+
     obs, info = env.reset(seed=seed)
     if isinstance(policy, Driver):
         policy.reset(env)
     total, progress, speeds, steps = 0.0, 0.0, [], 0
     collision = offroad = False
     terminated = truncated = False
+    behaviour, one = Behaviour(1), np.zeros(1, dtype=np.int64)
+    roads: dict[tuple, int] = {}
     while not (terminated or truncated):
+        x_before = road_arrays(env)[0]
         obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        x, lanes, vehicles, ego = road_arrays(env)
+        speed = np.array([info["forward_speed"]]), np.array([info["lateral_speed"]])
+        lane = env.unwrapped.vehicle.lane_index
+        behaviour.add(
+            one,
+            step_measures(x_before, x, lanes, vehicles, ego, Vehicle.LENGTH, *speed),
+            np.array([roads.setdefault(lane[:2], len(roads))]),
+            np.array([lane[2]]),
+        )
         total += reward
         progress += info["progress_m"]
         speeds.append(info["forward_speed"])
@@ -61,6 +77,7 @@ def run_episode(env, policy, seed: int) -> Episode:
         offroad=offroad,
         time_limit=bool(truncated and not terminated),
         route_completed=None if completed is None else bool(completed),
+        **behaviour.figures(0),
     )
 
 
@@ -75,6 +92,10 @@ def summarise(episodes: list[Episode]) -> dict:
     }
     if all(e.route_completed is not None for e in episodes):
         columns["route_completion_rate"] = [float(bool(e.route_completed)) for e in episodes]
+    for name in ("lane_changes", "lane_change_share", "overtakes", "mean_headway_s"):
+        values = [getattr(e, name) for e in episodes if getattr(e, name) is not None]
+        if values:  # the headway over the episodes that had a vehicle ahead
+            columns[name] = [float(v) for v in values]
     out: dict = {"episodes": len(episodes)}
     for name, values in columns.items():
         out[name] = float(np.mean(values))
@@ -121,12 +142,18 @@ def evaluate(
     check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
     if simulator == "batched":
+        from navtactic.highway.drivers import IDMDriver
+        from navtactic.highway.residual import KEY
         from navtactic.highway.sim.vector import HighwaySimEnv, run_episodes
 
-        if isinstance(policy, Driver):
+        act = policy.act
+        if isinstance(policy, IDMDriver):  # IDM+MOBIL is the residual mode's base under a correction of 0
+            overrides = {**(overrides or {}), KEY: 1.0}
+            act = _no_correction
+        elif isinstance(policy, Driver):
             raise NavtacticError("this driver reads highway-env's road itself; evaluate it with --sim stock.")
         check_fits(HighwaySimEnv(scenario, overrides), policy)
-        rows = run_episodes(scenario, lambda obs, which: policy.act(obs), seeds, overrides)
+        rows = run_episodes(scenario, lambda obs, which: act(obs), seeds, overrides)
         return rows, summarise(rows)
     env = make_env(scenario, overrides)
     check_fits(env, policy)
@@ -137,9 +164,14 @@ def evaluate(
     return rows, summarise(rows)
 
 
-INTERFACE = ("action", "observation", "policy_frequency")
+def _no_correction(obs: np.ndarray) -> np.ndarray:
+    return np.zeros((len(obs), 2), dtype=np.float32)
+
+
+INTERFACE = ("action", "observation", "policy_frequency", "residual")
 """The config keys that belong to a model rather than to its scenario: its action type (DQN's quantized
-actions, highway-env's meta-actions), what it observes, and how often it decides."""
+actions, highway-env's meta-actions), what it observes, how often it decides, and whether its action is a
+correction on IDM+MOBIL's (navtactic.highway.residual)."""
 
 
 def policy_task(sidecar: dict, env: str | None) -> tuple[str, dict]:

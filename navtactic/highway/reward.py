@@ -132,7 +132,11 @@ class TacticalReward(gym.Wrapper):
         self.steps = 0
         self.over = False
         info.update(
-            rewards=dict.fromkeys(TERMS, 0.0), forward_speed=self.forward_speed(), progress_m=0.0, offroad=False
+            rewards=dict.fromkeys(TERMS, 0.0),
+            forward_speed=self.forward_speed(),
+            lateral_speed=self.lateral_speed(),
+            progress_m=0.0,
+            offroad=False,
         )
         return obs, info
 
@@ -144,6 +148,15 @@ class TacticalReward(gym.Wrapper):
         longitudinal, _ = lane.local_coordinates(vehicle.position)
         heading = lane.heading_at(longitudinal)
         return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
+
+    def lateral_speed(self) -> float:
+        """The ego's velocity across the direction of its lane [m/s] (positive: to the right)."""
+        env: AbstractEnv = self.env.unwrapped
+        vehicle = env.vehicle
+        lane = vehicle.lane
+        longitudinal, _ = lane.local_coordinates(vehicle.position)
+        heading = lane.heading_at(longitudinal)
+        return float(vehicle.velocity @ np.array([-np.sin(heading), np.cos(heading)]))
 
     def step(self, action: np.ndarray | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.over:
@@ -163,7 +176,13 @@ class TacticalReward(gym.Wrapper):
             "offroad": OFFROAD if offroad and not crashed else 0.0,
         }
         self.steps += 1
-        info.update(rewards=rewards, forward_speed=forward, progress_m=forward * dt, offroad=offroad)
+        info.update(
+            rewards=rewards,
+            forward_speed=forward,
+            lateral_speed=self.lateral_speed(),
+            progress_m=forward * dt,
+            offroad=offroad,
+        )
         terminated = bool(terminated or crashed or offroad)
         truncated = bool(truncated or self.steps >= self.max_steps)
         self.over = terminated or truncated

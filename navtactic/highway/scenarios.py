@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, cast
 import gymnasium as gym
 
 from navtactic.errors import NavtacticError
+from navtactic.highway.observation import FEATURES, FEATURES_RANGE
 from navtactic.highway.reward import FLOOR
 
 if TYPE_CHECKING:
@@ -44,9 +45,6 @@ if TYPE_CHECKING:
 POLICY_FREQUENCY = 5  # [Hz]
 DISCOUNT_PER_SECOND = 0.8
 """highway-env's scripts train at 1 Hz with γ = 0.8; at 5 Hz the same horizon is 0.8 ** (1/5) a step."""
-FEATURES = ["presence", "x", "y", "vx", "vy", "cos_h", "sin_h", "lat_off", "ang_off"]
-FEATURES_RANGE = {"x": [-100.0, 100.0], "y": [-16.0, 16.0], "vx": [-40.0, 40.0], "vy": [-40.0, 40.0]}
-"""Relative positions [m] and velocities [m/s] mapped to [-1, 1]; lat_off [m] and ang_off [rad] stay raw."""
 
 COMMON = {
     "action": {
@@ -177,16 +175,22 @@ def scenario(name: str) -> Scenario:
 def make_env(name: str, overrides: dict | None = None, render_mode: str | None = None) -> gym.Env:
     """The scenario's environment with the tactical reward and its time limit (what ``gymnasium.make`` of
     the scenario's id gives, see :func:`register`)."""
+    from navtactic.highway.residual import ResidualAction, continuous_config, residual_bound
     from navtactic.highway.reward import TacticalReward
 
     s = scenario(name)
     config = resolved_config(name, overrides)
+    bound = residual_bound(config)
+    built = config if bound is None else continuous_config(config)
     if s.env_id in _ours():
-        env = environment_class(s.env_id)(config=config, render_mode=render_mode)
+        env = environment_class(s.env_id)(config=built, render_mode=render_mode)
     else:  # one of highway-env's own (exit-v0)
         import highway_env  # noqa: F401  (registers highway-env's environments)
 
-        env = gym.make(s.env_id, config=config, render_mode=render_mode)
+        env = gym.make(s.env_id, config=built, render_mode=render_mode)
+    if bound is not None:
+        quantized = config["action"]["type"] == "DiscreteAction"
+        env = ResidualAction(env, bound, int(config["action"].get("actions_per_axis", 3)) if quantized else None)
     return TacticalReward(env, duration=config["duration"], floor=config["progress_floor"])
 
 
@@ -237,6 +241,9 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
         raise NavtacticError(
             f"progress_floor is a share of the speed limit from 0 up to (not including) 1, not {floor!r}."
         )
+    from navtactic.highway.residual import residual_bound
+
+    residual_bound(config)
     if s.name == "corridor":
         route = config.pop("route", None)
         given = (overrides or {}).get("corridor")

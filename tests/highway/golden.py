@@ -83,6 +83,22 @@ RECORDS: dict[str, Record] = {
         {"action": {"type": "DiscreteAction", "actions_per_axis": 5}},
         {"episodes": 4, "steps": 80, "actions": "random"},
     ),
+    # the residual mode: random corrections on IDM+MOBIL's action (tests/highway/test_residual.py)
+    "trajectory-highway-fast-residual": Record(
+        "trajectory", "highway-fast", {"residual": 2.0}, {"episodes": 3, "steps": 150, "actions": "random"}
+    ),
+    "trajectory-quantized-residual": Record(
+        "trajectory",
+        "highway-fast",
+        {"action": {"type": "DiscreteAction", "actions_per_axis": 5}, "residual": 0.3},
+        {"episodes": 2, "steps": 80, "actions": "random", "first_seed": 3},
+    ),
+    "trajectory-corridor-drop-residual": Record(
+        "trajectory",
+        "corridor",
+        {**DROP, "residual": 1.5},
+        {"episodes": 2, "steps": 110, "actions": "random", "first_seed": 5},
+    ),
     "resets-highway-fast": Record("resets", "highway-fast", None, {"seeds": [11, 12, 13]}),
     "resets-highway": Record("resets", "highway", None, {"seeds": [11, 12, 13]}),
     "resets-meta": Record(

@@ -143,7 +143,7 @@ def test_eval_on_the_batched_simulator_gives_highway_envs_figures(tmp_path, algo
             ["n_envs", "batched"],
         ),
         (["train", "--algo", "neat", "--env", "merge", "--sim", "batched", "--steps", "1"], ["batched simulator"]),
-        (["eval", "--baseline", "idm", "--env", "highway-fast", "--sim", "batched"], ["stock"]),
+        (["eval", "--baseline", "lane", "--env", "highway-fast", "--sim", "batched"], ["stock"]),
     ],
 )
 def test_batched_bad_input_is_one_sentence(tmp_path, args, words):

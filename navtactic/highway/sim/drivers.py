@@ -1,6 +1,7 @@
 """The drivers in the kernels: highway-env's IDM and MOBIL (``IDMVehicle``), the corridor's mandatory merge and
-creep (navtactic's ``CorridorVehicle``), ``ControlledVehicle``'s steering control, and the ego under
-meta-actions (``MDPVehicle``)."""
+creep (navtactic's ``CorridorVehicle``), ``ControlledVehicle``'s steering control, the ego under
+meta-actions (``MDPVehicle``), and IDM+MOBIL deciding for the ego (navtactic's ``IDMDriver``, the residual
+mode's base)."""
 
 from __future__ import annotations
 
@@ -314,3 +315,42 @@ def mdp_act(f, k, b, i, lt, li, exact, errors) -> None:
         _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
     )
     f[b, i, ACC] = KP_A * (f[b, i, TARGET_SPEED] - f[b, i, SPEED])
+
+
+# --- IDM+MOBIL deciding for the ego (navtactic.highway.drivers.IDMDriver) ------------------------------------
+
+
+@jit
+def _ego_idm(f, k, b, n, e, lt, li, corridor, exact, errors, last_lane, steered, period) -> None:
+    """IDMDriver.command for ego e: its shadow IDMVehicle (the ego's slot seen as traffic, its target lane and
+    lane-change timer kept in the slot) decides in the ego's place; after a decision whose correction
+    ``steered``, a lane the ego reached (not the target, on the same road as its lane at the last decision)
+    becomes the target."""
+    lane, last = k[b, e, LANE], last_lane[b]
+    if (
+        steered[b]
+        and last >= 0
+        and lane != last
+        and li[lane, L_SEGMENT] == li[last, L_SEGMENT]
+        and lane != k[b, e, TARGET_LANE]
+    ):
+        k[b, e, TARGET_LANE] = lane
+    last_lane[b] = lane
+    kind, crashed = k[b, e, KIND], k[b, e, CRASHED]
+    k[b, e, KIND], k[b, e, CRASHED] = IDM, 0
+    f[b, e, TARGET_SPEED] = lt[lane, L_LIMIT]
+    idm_act(f, k, b, n, e, lt, li, corridor, exact, errors)
+    k[b, e, KIND], k[b, e, CRASHED] = kind, crashed
+    f[b, e, TIMER] += period
+
+
+@jit
+def idm_commands(f, k, count, ego, lt, li, corridor, active, errors, last_lane, steered, period, out) -> None:
+    """IDM+MOBIL's command for each active environment's ego, (acceleration [m/s²], steering [rad]) into ``out``;
+    ``period`` is a decision's length [s], by which the shadow's lane-change timer runs on."""
+    for b in range(f.shape[0]):
+        if not active[b]:
+            continue
+        e = ego[b]
+        _ego_idm(f, k, b, count[b], e, lt, li, corridor, corridor, errors, last_lane, steered, period)
+        out[b, 0], out[b, 1] = f[b, e, ACC], f[b, e, STEER]

@@ -226,7 +226,8 @@ def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, object
     kind an argument rather than a constant: it compiles in half the time of two specialised kernels
     (about 50 s against 95 s on one core, once per install), at the same speed on the highways and 2-3%
     fewer steps a second on the corridor. IDM+MOBIL (:func:`~navtactic.highway.sim.drivers.idm_act`) is a
-    call rather than inlined: the whole compile takes 39 s instead of 63 s, at the same speed within the
+    call rather than inlined: it is compiled once for the traffic here and for the ego's IDM+MOBIL in the
+    residual mode (the whole compile 39 s instead of 63 s plus 24 s), at the same speed within the
     machine's noise (highway-fast 83-85k against 84-87k steps a second, highway 12.1-12.2k against
     9.4-10.7k)."""
     _simulate_roads(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from typing import cast
 
@@ -13,7 +12,9 @@ from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import CorridorEnv
+from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
 from navtactic.highway.reward import TERMS, check_actions
+from navtactic.highway.sim.drivers import idm_commands
 from navtactic.highway.sim.layout import (
     ACC,
     CHECKS,
@@ -28,6 +29,7 @@ from navtactic.highway.sim.layout import (
     IMPACT_Y,
     KIND,
     LANE,
+    LANE_CHANGE_DELAY,
     LANE_LENGTH,
     MAX_SPEED,
     MDP,
@@ -83,6 +85,8 @@ class BatchedHighway:
         self.spec = spec_for(self.env_id, self.config)
         self.floor = float(self.config["progress_floor"])
         """The tactical reward's progress floor (navtactic.highway.reward)."""
+        self.residual = residual_bound(self.config)
+        """The residual mode's bound (navtactic.highway.residual), None when the mode is off."""
         self.num_envs = num_envs
         sp = self.spec
         self._setup_road()
@@ -97,6 +101,10 @@ class BatchedHighway:
         self.max_steps = int(round(sp.duration * sp.policy_frequency))
         self.dt = 1.0 / sp.simulation_frequency
         self.route = np.zeros((num_envs, 4), dtype=np.int64)
+        self.last_lane = np.full(num_envs, -1, dtype=np.int64)
+        self.steered = np.zeros(num_envs, dtype=np.bool_)
+        """The residual mode: each ego's lane at its last decision (-1: none yet) and whether that decision's
+        correction steered, as IDMDriver keeps them."""
         self.bitgens: list[np.random.PCG64 | None] = [None] * num_envs
         self.words = np.zeros((num_envs, max(1024, 20 * n + 256)), dtype=np.uint64)
         """Each environment's next raw 64-bit outputs of its PCG64, drawn into as numpy's Generator would."""
@@ -190,10 +198,8 @@ class BatchedHighway:
             self.action_table = None
             self.single_action_space = gym.spaces.Discrete(len(self.meta_codes))
         elif a["type"] == "DiscreteAction":
-            per_axis = int(a.get("actions_per_axis", 3))
-            axes = np.linspace(box.low, box.high, per_axis).T
-            self.action_table = np.array(list(itertools.product(*axes)))
-            self.single_action_space = gym.spaces.Discrete(per_axis**2)
+            self.action_table = quantized_actions(int(a.get("actions_per_axis", 3)))
+            self.single_action_space = gym.spaces.Discrete(len(self.action_table))
         else:
             self.action_table = None
             self.single_action_space = box
@@ -215,10 +221,40 @@ class BatchedHighway:
         zeros under meta-actions, whose controls the ego's controllers compute at every frame."""
         if self.meta_codes is not None:
             return np.zeros((self.num_envs, 2))
+        return self._mapped(self.points(actions))
+
+    def points(self, actions) -> np.ndarray:
+        """Each environment's action as a point of [-1, 1]² (a quantized action: its grid point), unclipped."""
         actions = np.asarray(actions)
         if self.action_table is not None:
             actions = self.action_table[actions.astype(np.int64).reshape(self.num_envs)]
-        actions = actions.reshape(self.num_envs, 2)
+        return actions.reshape(self.num_envs, 2)
+
+    def idm_actions(self, active: np.ndarray) -> np.ndarray:
+        """IDM+MOBIL's action for each active ego, in the action space's [-1, 1] as IDMDriver gives it (float32;
+        zeros for the others); its shadow's lane-change timer runs on by a decision."""
+        out = np.zeros((self.num_envs, 2))
+        idm_commands(
+            self.f,
+            self.k,
+            self.count,
+            self.ego,
+            self.lt,
+            self.li,
+            self.spec.corridor,
+            active,
+            self.errors,
+            self.last_lane,
+            self.steered,
+            1.0 / self.spec.policy_frequency,
+            out,
+        )
+        for axis, (low, high) in enumerate((self.acceleration_range, self.steering_range)):
+            out[:, axis] = -1 + (out[:, axis] - low) * (1 - -1) / (high - low)  # utils.lmap, as Driver.normalised
+        return np.clip(out.astype(np.float32), -1.0, 1.0)
+
+    def _mapped(self, actions: np.ndarray) -> np.ndarray:
+        """Points of [-1, 1]² (B, 2) as (acceleration, steering), clipped and mapped as ContinuousAction does."""
         if self.action_clip:
             actions = np.clip(actions, -1, 1)
         out = np.empty((self.num_envs, 2))
@@ -317,8 +353,20 @@ class BatchedHighway:
             index = np.clip(np.round((speed - ts[0]) / (ts[-1] - ts[0]) * (ts.size - 1)), 0, ts.size - 1)
             self.f[envs, e, TARGET_SPEED] = ts[index.astype(np.int64)]
             self.k[envs, e, KIND] = MDP
+        if self.residual is not None:
+            self._reset_shadows(envs)
         self.time[envs] = 0.0
         self.steps[envs] = 0
+
+    def _reset_shadows(self, envs: np.ndarray) -> None:
+        """IDMDriver.reset in the ego slots of ``envs``: a fresh IDMVehicle shadow at the ego (its target lane
+        the ego's, IDMVehicle's own exponent, its lane-change timer from its position), no last decision."""
+        e = self.ego[envs]
+        self.k[envs, e, TARGET_LANE] = self.k[envs, e, LANE]
+        self.f[envs, e, DELTA] = IDMVehicle.DELTA
+        self.f[envs, e, TIMER] = ((self.f[envs, e, X] + self.f[envs, e, Y]) * np.pi) % LANE_CHANGE_DELAY
+        self.last_lane[envs] = -1
+        self.steered[envs] = False
 
     def copy_from_env(self, b: int, env) -> None:
         """Copy a highway-env environment's road (its every vehicle's state) into environment b."""
@@ -362,16 +410,40 @@ class BatchedHighway:
         if self.spec.corridor:
             self.route[b] = (u.segment_index, u._last_lane, u.missed_lane, u.route_completed)
         self.count[b] = len(road.vehicles) + len(road.objects)
+        if self.residual is not None:  # the residual mode's IDM+MOBIL as a driver reset at this state
+            self._reset_shadows(np.array([b]))
         self.time[b] = env.unwrapped.time
         self.steps[b] = getattr(env, "steps", 0)
         self.errors[b] = 0
+
+    def lateral_speed(self) -> np.ndarray:
+        """Each ego's velocity across its lane [m/s] (TacticalReward.lateral_speed; every lane runs along x)."""
+        e = self.f[np.arange(self.num_envs), self.ego]
+        return e[:, SPEED] * np.sin(e[:, HEADING])
 
     def forward_speed(self) -> np.ndarray:
         """Each ego's velocity along its lane [m/s] (TacticalReward.forward_speed)."""
         e = self.f[np.arange(self.num_envs), self.ego]
         return e[:, SPEED] * np.cos(e[:, HEADING]) * 1.0 + e[:, SPEED] * np.sin(e[:, HEADING]) * 0.0
 
-    STATE = ("f", "k", "count", "ego", "time", "steps", "words", "word_pos", "has_uint32", "uint32", "route")
+    STATE = (
+        "f",
+        "k",
+        "count",
+        "ego",
+        "time",
+        "steps",
+        "words",
+        "word_pos",
+        "has_uint32",
+        "uint32",
+        "route",
+        "last_lane",
+        "steered",
+    )
+
+    OPTIONAL = ("route", "last_lane", "steered")
+    """State that files written before it existed lack (they hold its initial value)."""
 
     def save_state(self, path) -> None:
         """Everything that decides the simulator's future (every road, each generator's stream) into an .npz."""
@@ -388,7 +460,7 @@ class BatchedHighway:
 
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays = {name: data[name] for name in self.STATE if name != "route" or name in data.files}
+                arrays = {name: data[name] for name in self.STATE if name not in self.OPTIONAL or name in data.files}
                 states = json.loads(str(data["bitgens"]))
         except (OSError, ValueError, KeyError) as exc:
             raise NavtacticError(f"the simulator state {path} cannot be read ({type(exc).__name__}).") from None
@@ -428,13 +500,19 @@ class BatchedHighway:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """One policy step of every environment (or of the ``active`` ones; the others stand still):
         (obs, rewards, terminated, truncated, info), where info holds arrays (``rewards`` (B, 3): progress,
-        collision, offroad; ``forward_speed``; ``progress_m``; ``crashed``; ``offroad``; on the corridor
-        ``route_completed``, ``missed_lane`` and ``route_progress``) and, with
+        collision, offroad; ``forward_speed``; ``lateral_speed``; ``progress_m``; ``crashed``; ``offroad``; on the
+        corridor ``route_completed``, ``missed_lane`` and ``route_progress``) and, with
         ``autoreset``, ``final_obs`` (the last observation of every environment, before the resets of those
         that ended)."""
         check_actions(self.single_action_space, actions, self.num_envs)
-        controls, meta = self.controls(actions), self.meta(actions)
         active = np.ones(self.num_envs, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
+        meta = self.meta(actions)
+        if self.residual is None:
+            controls = self.controls(actions)
+        else:  # ResidualAction's arithmetic
+            correction = self.points(actions).astype(np.float32)
+            controls = self._mapped(residual_action(self.idm_actions(active), correction, self.residual))
+            self.steered[active] = correction[active, 1] != 0
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
         simulate(
@@ -496,6 +574,7 @@ class BatchedHighway:
         info = {
             "rewards": rewards,
             "forward_speed": forward,
+            "lateral_speed": self.lateral_speed(),
             "progress_m": forward * (1.0 / sp.policy_frequency),
             "crashed": crashed,
             "offroad": offroad,

@@ -18,8 +18,10 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike
 
 from navtactic.errors import EpisodeOverError, NavtacticError
+from navtactic.highway.behaviour import Behaviour, step_measures
 from navtactic.highway.episode import Episode
 from navtactic.highway.reward import EPISODE_OVER, TERMS, check_action
+from navtactic.highway.sim.layout import L_SEGMENT, LANE, LENGTH, X
 from navtactic.highway.sim.simulator import ROUTE, BatchedHighway, term_dict
 
 if TYPE_CHECKING:
@@ -99,6 +101,7 @@ class HighwaySimEnv(gym.Env):
             out = {
                 "rewards": dict.fromkeys(TERMS, 0.0),
                 "forward_speed": float(self.sim.forward_speed()[0]),
+                "lateral_speed": float(self.sim.lateral_speed()[0]),
                 "progress_m": 0.0,
                 "offroad": False,
             }
@@ -108,6 +111,7 @@ class HighwaySimEnv(gym.Env):
         out = {
             "rewards": term_dict(info["rewards"], 0),
             "forward_speed": float(info["forward_speed"][0]),
+            "lateral_speed": float(info["lateral_speed"][0]),
             "progress_m": float(info["progress_m"][0]),
             "offroad": bool(info["offroad"][0]),
             "crashed": bool(info["crashed"][0]),
@@ -150,6 +154,7 @@ def run_episodes(
     time_limit = np.zeros(len(seeds), dtype=bool)
     completed = np.zeros(len(seeds), dtype=bool)
     corridor = sim.spec.corridor
+    behaviour = Behaviour(len(seeds))
     next_episode = 0
 
     def fill(slots: np.ndarray) -> None:
@@ -168,8 +173,22 @@ def run_episodes(
         actions = neutral.copy()
         live = np.flatnonzero(active)
         actions[live] = act(obs[live], slot_episode[live])
+        x_before = sim.f[live, :, X]
         obs, reward, terminated, truncated, info = sim.step(actions, autoreset=False, active=active)
         e = slot_episode[live]
+        ego, lanes = sim.ego[live], sim.k[live, :, LANE]
+        measures = step_measures(
+            x_before,
+            sim.f[live, :, X],
+            lanes,
+            sim.count[live] - len(sim.objects),
+            ego,
+            LENGTH,
+            info["forward_speed"][live],
+            info["lateral_speed"][live],
+        )
+        ego_lane = lanes[np.arange(len(live)), ego]
+        behaviour.add(e, measures, sim.li[ego_lane, L_SEGMENT], ego_lane)
         totals[e] += reward[live]
         progress[e] += info["progress_m"][live]
         speed_sum[e] += info["forward_speed"][live]
@@ -195,6 +214,7 @@ def run_episodes(
             offroad=bool(offroad[i]),
             time_limit=bool(time_limit[i]),
             route_completed=bool(completed[i]) if corridor else None,
+            **behaviour.figures(i),
         )
         for i in range(len(seeds))
     ]

@@ -38,10 +38,22 @@ def _check_runner_rows(stock_rows: list[Episode]) -> None:
         assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
         assert row.mean_speed == pytest.approx(stock.mean_speed, abs=1e-9)
         assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
+        _check_behaviour(row, stock)
+
+
+def _check_behaviour(row: Episode, stock: Episode) -> None:
+    assert (row.lane_changes, row.overtakes) == (stock.lane_changes, stock.overtakes)
+    assert row.lane_change_share == pytest.approx(stock.lane_change_share, abs=1e-12)
+    assert (row.mean_headway_s is None) == (stock.mean_headway_s is None)
+    if stock.mean_headway_s is not None:
+        assert row.mean_headway_s == pytest.approx(stock.mean_headway_s, abs=1e-9)
 
 
 def test_episode_runner_gives_the_rows_of_stock_evaluation():
-    _check_runner_rows([Episode(**row) for row in golden.load("episodes-highway-fast-steady")["rows"]])
+    rows = [Episode(**row) for row in golden.load("episodes-highway-fast-steady")["rows"]]
+    _check_runner_rows(rows)
+    assert sum(r.lane_changes for r in rows) > 0 and sum(r.overtakes for r in rows) > 0  # something to compare
+    assert any(r.mean_headway_s is not None for r in rows)
 
 
 @pytest.mark.slow
@@ -64,6 +76,7 @@ def _check_evaluations(rows: list[Episode], summary: dict, overrides: dict) -> N
         )
         assert row.episode_return == pytest.approx(stock.episode_return, abs=1e-9)
         assert row.progress_m == pytest.approx(stock.progress_m, abs=1e-6)
+        _check_behaviour(row, stock)
     assert set(summary) == set(our_summary) and "route_completion_rate" in summary
     for key, value in summary.items():
         assert our_summary[key] == pytest.approx(value, abs=1e-9), key
