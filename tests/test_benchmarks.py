@@ -165,3 +165,20 @@ def test_a_tiny_scenario_runs_gathers_and_renders(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["tactical_learners.py", "--report-only", "--results", str(tmp_path)])
     tl.main()
     assert (tmp_path / "tactical-learners.md").read_text(encoding="utf-8") == text
+
+
+def test_safety_at_scale_rates_carry_exact_poisson_intervals_and_pool_the_seeds():
+    safety = load_benchmark("safety_at_scale")
+    assert safety.poisson_interval(0, 1.0) == pytest.approx((0.0, 3.6889), abs=1e-4)  # Garwood's table
+    assert safety.poisson_interval(10, 2.0) == pytest.approx((4.7954 / 2, 18.3904 / 2), abs=1e-4)
+    row = {"experiment": "e", "policy": "p", "episodes": 10, "offroad": 0, "mean_speed": 20.0}
+    d = {
+        "command": "python benchmarks/safety_at_scale.py",
+        "episodes": 10,
+        "seed": 0,
+        "environment": {"cpus": 2, "python": "3.11", "loadavg_1min_end": 1.0},
+        "rows": [{**row, "seed": 0, "collisions": 1, "km": 4.0}, {**row, "seed": 1, "collisions": 3, "km": 6.0}],
+    }
+    text = safety.report(d)
+    assert "| e/p | 0 | 10 | 4 | 1 | 250.00 [" in text
+    assert "| **e/p, 2 seeds pooled** | — | 20 | 10 | 4 | 400.00 [" in text

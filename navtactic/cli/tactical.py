@@ -206,6 +206,13 @@ def tactical_eval(
     ]
     if "route_completion_rate" in summary:
         rows.append(("route completion", "route_completion_rate", 100, "%"))
+    behaviour = [
+        ("lane changes", "lane_changes", 1, ""),
+        ("changing lanes", "lane_change_share", 100, "% of the time"),
+        ("overtakes", "overtakes", 1, ""),
+        ("time headway", "mean_headway_s", 1, " s"),
+    ]
+    rows.extend(row for row in behaviour if row[1] in summary)
     text = [f"{name} on {env_name}, {summary['episodes']} episodes (mean [95% interval]):"]
     for label, key, scale, unit in rows:
         text.append(f"  {label:<20} {format_interval(summary, key, scale, unit=unit)}")

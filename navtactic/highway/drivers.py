@@ -24,6 +24,9 @@ class Driver:
     """Picks actions from the environment's state; ``reset`` is called after every env reset."""
 
     name = "driver"
+    batched = False
+    """Whether the batched simulator can drive it too (it reads highway-env's road, which the batched
+    simulator does not have)."""
 
     def reset(self, env) -> None:
         self.env = env.unwrapped
@@ -97,6 +100,7 @@ class IDMDriver(_ShadowDriver):
 
     name = "idm"
     vehicle_class = IDMVehicle
+    batched = True  # as the residual mode's base under a correction of 0 (navtactic.highway.residual)
 
     def reset(self, env) -> None:
         super().reset(env)

@@ -142,12 +142,11 @@ def evaluate(
     check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
     if simulator == "batched":
-        from navtactic.highway.drivers import IDMDriver
         from navtactic.highway.residual import KEY
         from navtactic.highway.sim.vector import HighwaySimEnv, run_episodes
 
         act = policy.act
-        if isinstance(policy, IDMDriver):  # IDM+MOBIL is the residual mode's base under a correction of 0
+        if isinstance(policy, Driver) and policy.batched:  # IDM+MOBIL: the residual mode's base, no correction
             overrides = {**(overrides or {}), KEY: 1.0}
             act = _no_correction
         elif isinstance(policy, Driver):
@@ -191,8 +190,11 @@ def policy_task(sidecar: dict, env: str | None) -> tuple[str, dict]:
     return env, {k: v for k, v in overrides.items() if k in INTERFACE}
 
 
-def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None) -> None:
-    """The first evaluation episode of ``policy`` as an animated GIF at ``path`` (one frame per decision)."""
+def write_gif(
+    scenario: str, policy, path, seed: int = 0, episodes: int = 1, overrides: dict | None = None, index: int = 0
+) -> None:
+    """Evaluation episode ``index`` (the first by default) of ``policy`` as an animated GIF at ``path`` (one frame
+    per decision)."""
     from pathlib import Path
 
     from PIL import Image
@@ -204,7 +206,7 @@ def write_gif(scenario: str, policy, path, seed: int = 0, episodes: int = 1, ove
     check_fits(env, policy)
     frames = []
     try:
-        obs, _ = env.reset(seed=episode_seeds(episodes, seed)[0])
+        obs, _ = env.reset(seed=episode_seeds(episodes, seed)[index])
         if isinstance(policy, Driver):
             policy.reset(env)
         done = False

@@ -180,6 +180,10 @@ class HighwayLevel(Level):
         ("mean_speed", "mean speed [m/s]", number("mean_speed"), False),
         ("mean_return", "mean return", number("episode_return"), False),
         ("mean_progress_m", "progress [m]", number("progress_m"), False),
+        ("lane_changes", "lane changes", number("lane_changes"), False),
+        ("lane_change_share", "changing lanes", number("lane_change_share"), True),
+        ("overtakes", "overtakes", number("overtakes"), False),
+        ("mean_headway_s", "time headway [s]", number("mean_headway_s"), False),
     ]
     drives_elsewhere = True
     torch = "always"
@@ -203,8 +207,12 @@ class HighwayLevel(Level):
         }
 
     def baseline_inputs(self, env: dict, algo: str) -> dict:
-        # the drivers read highway-env's road: they drive stock highway-env whatever learners use
-        return {"level": "highway", "algo": algo, **self.task(env), "simulator": "stock"}
+        # a driver that reads highway-env's road drives stock highway-env whatever learners use; IDM+MOBIL
+        # drives the experiment's simulator (Driver.batched)
+        make = self.learner(algo).make
+        batched = make is not None and getattr(make(), "batched", False)
+        task = self.task(env)
+        return {"level": "highway", "algo": algo, **task, "simulator": task["simulator"] if batched else "stock"}
 
     def evaluation_environment(self, env: dict) -> dict:
         return self.task(env)

@@ -177,13 +177,18 @@ def test_digest_is_order_independent_and_typed():
     assert digest({"a": 1}) != digest({"a": 2}) and digest({"a": [1, 2]}) != digest({"a": [2, 1]})
 
 
-def test_learners_use_the_experiments_simulator_and_the_baselines_drive_stock_highway_env():
+def test_learners_and_idm_use_the_experiments_simulator_and_the_lane_keeper_drives_stock_highway_env():
     data = copy.deepcopy(BASE)
+    data["experiments"]["h"]["policies"]["lane"] = {"algo": "lane"}
     data["experiments"]["h"]["env"]["simulator"] = "batched"
-    (idm,), (sac,) = only(data, "h", "idm"), only(data, "h", "sac")
+    (idm,), (sac,), (lane,) = only(data, "h", "idm"), only(data, "h", "sac"), only(data, "h", "lane")
     assert sac.train["simulator"] == "batched"
-    assert idm.evaluation["baseline"]["simulator"] == "stock"  # the drivers read highway-env's road
-    assert idm.key == only(BASE, "h", "idm")[0].key  # so the simulator setting does not change their cell
+    assert idm.evaluation["baseline"]["simulator"] == "batched"  # IDM+MOBIL drives the batched simulator too
+    assert lane.evaluation["baseline"]["simulator"] == "stock"  # the lane keeper reads highway-env's road
+    stock = copy.deepcopy(data)
+    stock["experiments"]["h"]["env"]["simulator"] = "stock"
+    assert lane.key == only(stock, "h", "lane")[0].key  # so the simulator setting does not change its cell
+    assert idm.key != only(stock, "h", "idm")[0].key
 
 
 def patch_default(monkeypatch, model, key: str, value) -> None:

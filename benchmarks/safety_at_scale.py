@@ -1,0 +1,180 @@
+"""Safety at scale: collisions per 1,000 km of every policy of a batch run, over many episodes on the batched
+simulator, with exact Poisson intervals; writes results/safety-at-scale.md and .json.
+
+Run from the project root, after `navtactic run` of a highway scenario file:
+
+    python benchmarks/safety_at_scale.py --batch runs/tactical-residual --episodes 100000
+    python benchmarks/safety_at_scale.py --batch runs/tactical-residual --experiment highway-fast --episodes 1000
+    python benchmarks/safety_at_scale.py --report-only    # rebuild the .md from the JSON
+
+Every policy the run evaluated on the batched simulator (its baselines that drive it, IDM+MOBIL, and each
+trained policy, one per training seed) drives ``--episodes`` episodes of its scenario from the same
+evaluation seeds (navtactic.highway.evaluation.episode_seeds, block ``--seed``), on the batched simulator.
+The figure is collisions over the kilometres driven (forward progress along the lanes); its 95% interval is
+Garwood's exact one for a Poisson count over that exposure. A learner's row over its seeds pools their
+episodes. Every figure in the report comes from the JSON this command wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from navtactic.artifacts import measured_report
+
+STEM = "safety-at-scale"
+
+
+def poisson_interval(count: int, exposure: float) -> tuple[float, float]:
+    """Garwood's exact 95% interval of a Poisson rate: ``count`` events over ``exposure``."""
+    from scipy.stats import chi2
+
+    low = 0.0 if count == 0 else float(chi2.ppf(0.025, 2 * count)) / 2
+    high = float(chi2.ppf(0.975, 2 * count + 2)) / 2
+    return low / exposure, high / exposure
+
+
+def batch_policies(batch: Path, experiments: list[str] | None) -> list[dict]:
+    """The policies a batch run evaluated on the batched simulator: experiment, policy, seed, and where the
+    trained policy lies (None for a baseline)."""
+    found: dict[tuple, dict] = {}
+    for path in sorted((batch / "cells").glob("*.json")):
+        cell = json.loads(path.read_text(encoding="utf-8"))["cell"]
+        if cell["level"] != "highway" or (experiments and cell["experiment"] not in experiments):
+            continue
+        evaluation = cell["evaluation"]
+        if "baseline" in evaluation:
+            if evaluation["baseline"]["simulator"] != "batched":
+                continue
+            simulator = "batched"
+        else:
+            simulator = (evaluation.get("env") or cell["train"])["simulator"]
+        if simulator != "batched":
+            continue
+        key = (cell["experiment"], cell["policy"], cell["seed"])
+        found[key] = {
+            "experiment": cell["experiment"],
+            "policy": cell["policy"],
+            "algo": cell["algo"],
+            "seed": cell["seed"],
+            "folder": None if cell["train_key"] is None else str(batch / "policies" / cell["train_key"]),
+            "baseline": evaluation.get("baseline"),
+        }
+    return list(found.values())
+
+
+def drive(entry: dict, episodes: int, seed: int) -> dict:
+    from navtactic.highway.evaluation import evaluate, policy_task
+    from navtactic.registry import learner, load_policy
+
+    if entry["folder"] is None:
+        base = entry["baseline"]
+        make = learner("highway", entry["algo"]).make
+        assert make is not None  # a highway baseline is a driver made afresh
+        policy, scenario, overrides = make(), base["scenario"], base["overrides"]
+    else:
+        policy, sidecar = load_policy(Path(entry["folder"]), "highway")
+        scenario, overrides = policy_task(sidecar, None)
+    started = time.perf_counter()
+    rows, _ = evaluate(scenario, policy, episodes=episodes, seed=seed, overrides=overrides, simulator="batched")
+    return {
+        "experiment": entry["experiment"],
+        "policy": entry["policy"],
+        "seed": entry["seed"],
+        "scenario": scenario,
+        "overrides": overrides,
+        "episodes": len(rows),
+        "collisions": sum(r.collision for r in rows),
+        "offroad": sum(r.offroad for r in rows),
+        "km": sum(r.progress_m for r in rows) / 1000.0,
+        "mean_speed": sum(r.mean_speed for r in rows) / len(rows),
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+
+
+def measure(args) -> dict:
+    entries = batch_policies(Path(args.batch), args.experiment)
+    if not entries:
+        raise SystemExit(f"{args.batch} holds no highway policy evaluated on the batched simulator.")
+    rows = []
+    for entry in entries:
+        what = f"{entry['experiment']}/{entry['policy']}" + ("" if entry["seed"] is None else f" seed {entry['seed']}")
+        print(f"{what}: {args.episodes:,} episodes ...", flush=True)
+        rows.append(drive(entry, args.episodes, args.seed))
+        r = rows[-1]
+        print(f"  {r['collisions']} collisions in {r['km']:,.0f} km ({r['seconds']:.0f} s)", flush=True)
+    return {
+        "command": " ".join(["python", "benchmarks/safety_at_scale.py", *sys.argv[1:]]),
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "rows": rows,
+        "environment": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "loadavg_1min_end": round(os.getloadavg()[0], 2),
+        },
+    }
+
+
+def _rate(collisions: int, km: float) -> str:
+    low, high = poisson_interval(collisions, km / 1000.0)
+    return f"{1000.0 * collisions / km:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def report(d: dict) -> str:
+    env = d["environment"]
+    lines = [
+        "# Safety at scale: collisions per 1,000 km on the batched simulator",
+        "",
+        f"Measured by `{d['command']}`; every figure below is computed from `results/{STEM}.json`, which it "
+        f"wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at "
+        "the end.",
+        "",
+        f"Each policy drove {d['episodes']:,} episodes of its scenario from the same evaluation seeds (block "
+        f"{d['seed']}) on the batched simulator. Collisions per 1,000 km of forward progress, with Garwood's "
+        "exact 95% Poisson interval; a learner's pooled row sums its seeds' collisions and kilometres.",
+        "",
+        "| policy | seed | episodes | km | collisions | per 1,000 km [95%] | off-road | mean speed m/s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple, list[dict]] = {}
+    for r in d["rows"]:
+        groups.setdefault((r["experiment"], r["policy"]), []).append(r)
+    for (experiment, policy), rows in groups.items():
+        for r in rows:
+            seed = "—" if r["seed"] is None else str(r["seed"])
+            lines.append(
+                f"| {experiment}/{policy} | {seed} | {r['episodes']:,} | {r['km']:,.0f} | {r['collisions']} | "
+                f"{_rate(r['collisions'], r['km'])} | {r['offroad']} | {r['mean_speed']:.2f} |"
+            )
+        if len(rows) > 1:
+            collisions, km = sum(r["collisions"] for r in rows), sum(r["km"] for r in rows)
+            episodes = sum(r["episodes"] for r in rows)
+            speed = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
+            pooled = f"**{experiment}/{policy}, {len(rows)} seeds pooled**"
+            lines.append(
+                f"| {pooled} | — | {episodes:,} | {km:,.0f} | {collisions} | {_rate(collisions, km)} | "
+                f"{sum(r['offroad'] for r in rows)} | {speed:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", default="runs/tactical-residual", help="a `navtactic run` results folder")
+    parser.add_argument("--experiment", action="append", help="only this experiment of the run (repeatable)")
+    parser.add_argument("--episodes", type=int, default=100_000)
+    parser.add_argument("--seed", type=int, default=0, help="the block of evaluation seeds")
+    parser.add_argument("--report-only", action="store_true")
+    args = parser.parse_args()
+    path = measured_report(Path("results"), STEM, lambda: measure(args), report, args.report_only)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
