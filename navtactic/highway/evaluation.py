@@ -137,12 +137,14 @@ def evaluate(
 ) -> tuple[list[Episode], dict]:
     """``episodes`` episodes of ``policy`` on ``scenario``: (rows, summary). ``simulator="batched"`` runs
     them all at once on the batched simulator (a policy must then act on a batch of observations)."""
+    from navtactic.highway.residual import KEY
     from navtactic.highway.sim.spec import check_simulator
 
     check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
+    if isinstance(policy, Driver):  # a driver gives whole actions, never corrections
+        overrides = {k: v for k, v in (overrides or {}).items() if k != KEY}
     if simulator == "batched":
-        from navtactic.highway.residual import KEY
         from navtactic.highway.sim.vector import HighwaySimEnv, run_episodes
 
         act = policy.act

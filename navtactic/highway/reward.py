@@ -140,23 +140,22 @@ class TacticalReward(gym.Wrapper):
         )
         return obs, info
 
-    def forward_speed(self) -> float:
-        """The ego's velocity along the direction of its lane [m/s] (negative: against the lane)."""
+    def _velocity_and_lane_heading(self) -> tuple[np.ndarray, float]:
         env: AbstractEnv = self.env.unwrapped
         vehicle = env.vehicle
         lane = vehicle.lane
         longitudinal, _ = lane.local_coordinates(vehicle.position)
-        heading = lane.heading_at(longitudinal)
-        return float(vehicle.velocity @ np.array([np.cos(heading), np.sin(heading)]))
+        return vehicle.velocity, lane.heading_at(longitudinal)
+
+    def forward_speed(self) -> float:
+        """The ego's velocity along the direction of its lane [m/s] (negative: against the lane)."""
+        velocity, heading = self._velocity_and_lane_heading()
+        return float(velocity @ np.array([np.cos(heading), np.sin(heading)]))
 
     def lateral_speed(self) -> float:
         """The ego's velocity across the direction of its lane [m/s] (positive: to the right)."""
-        env: AbstractEnv = self.env.unwrapped
-        vehicle = env.vehicle
-        lane = vehicle.lane
-        longitudinal, _ = lane.local_coordinates(vehicle.position)
-        heading = lane.heading_at(longitudinal)
-        return float(vehicle.velocity @ np.array([-np.sin(heading), np.cos(heading)]))
+        velocity, heading = self._velocity_and_lane_heading()
+        return float(velocity @ np.array([-np.sin(heading), np.cos(heading)]))
 
     def step(self, action: np.ndarray | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.over:

@@ -16,6 +16,7 @@ from navtactic.highway.scenarios import resolved_config
 from navtactic.highway.sim.layout import LANE, TARGET_LANE, X, Y
 from navtactic.highway.sim.simulator import BatchedHighway
 from tests.highway import golden
+from tests.highway.sim.test_simulator import _assert_equal_trajectories
 
 
 @pytest.mark.parametrize(
@@ -25,8 +26,7 @@ from tests.highway import golden
 def test_corrections_drive_the_batched_simulator_as_stock_highway_env(record):
     r = golden.compare_trajectory(record)
     assert r["steps"] >= 150
-    assert r["first_event_difference_at_step"] is None
-    assert r["max_position_diff_m"] <= 1e-6 and r["max_observation_diff"] <= 1e-5
+    _assert_equal_trajectories(r, golden.RECORDS[record].args["episodes"])
 
 
 @pytest.mark.parametrize(
@@ -107,3 +107,11 @@ def test_idm_mobil_on_the_batched_simulator_drives_as_on_stock_highway_env():
         assert row.steps == len(drive["forward_speed"])
         assert abs(row.mean_speed - float(np.mean(drive["forward_speed"]))) <= 1e-6
         assert (row.collision, row.offroad) == (drive["collision"], drive["offroad"])
+
+
+def test_a_driver_in_a_residual_scenario_still_drives_whole_actions():
+    """IDM+MOBIL evaluated where the scenario sets the residual mode (for its learners) drives as itself."""
+    drive = golden.load("drives-highway-fast-idm")["drives"][0]
+    (row,), _ = evaluate("highway-fast", IDMDriver(), episodes=1, overrides={"residual": 0.5}, simulator="stock")
+    assert row.steps == len(drive["forward_speed"])
+    assert row.mean_speed == pytest.approx(float(np.mean(drive["forward_speed"])), abs=1e-9)
