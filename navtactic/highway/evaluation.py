@@ -142,14 +142,13 @@ def evaluate(
 
     check_simulator(simulator)
     seeds = episode_seeds(episodes, seed)
-    if isinstance(policy, Driver):  # a driver gives whole actions, never corrections
-        overrides = {k: v for k, v in (overrides or {}).items() if k != KEY}
+    overrides = _own_actions(policy, overrides)
     if simulator == "batched":
         from navtactic.highway.sim.vector import HighwaySimEnv, run_episodes
 
         act = policy.act
         if isinstance(policy, Driver) and policy.batched:  # IDM+MOBIL: the residual mode's base, no correction
-            overrides = {**(overrides or {}), KEY: 1.0}
+            overrides = {**overrides, KEY: 1.0}
             act = _no_correction
         elif isinstance(policy, Driver):
             raise NavtacticError("this driver reads highway-env's road itself; evaluate it with --sim stock.")
@@ -163,6 +162,13 @@ def evaluate(
     finally:
         env.close()
     return rows, summarise(rows)
+
+
+def _own_actions(policy, overrides: dict | None) -> dict:
+    """The overrides a policy drives under: a driver gives whole actions, never corrections (no residual mode)."""
+    from navtactic.highway.residual import KEY
+
+    return {k: v for k, v in (overrides or {}).items() if not (k == KEY and isinstance(policy, Driver))}
 
 
 def _no_correction(obs: np.ndarray) -> np.ndarray:
@@ -203,7 +209,7 @@ def write_gif(
 
     from navtactic.artifacts import atomic_write
 
-    env = make_env(scenario, overrides)
+    env = make_env(scenario, _own_actions(policy, overrides))
     env.unwrapped.render_mode = "rgb_array"
     check_fits(env, policy)
     frames = []
