@@ -4,7 +4,7 @@ simulator, with exact Poisson intervals; writes results/safety-at-scale.md and .
 Run from the project root, after `navtactic run` of a highway scenario file:
 
     python benchmarks/safety_at_scale.py --batch runs/tactical-residual --episodes 100000
-    python benchmarks/safety_at_scale.py --batch runs/tactical-residual --experiment highway-fast --episodes 1000
+    python benchmarks/safety_at_scale.py --batch runs/tactical-residual --policy idm --policy ppo-residual
     python benchmarks/safety_at_scale.py --report-only    # rebuild the .md from the JSON
 
 Every policy the run evaluated on the batched simulator (its baselines that drive it, IDM+MOBIL, and each
@@ -98,7 +98,12 @@ def drive(entry: dict, episodes: int, seed: int) -> dict:
 
 
 def measure(args) -> dict:
-    entries = batch_policies(Path(args.batch), args.experiment)
+    import torch
+
+    torch.set_num_threads(1)  # one core a policy: a batch of observations a step is small
+    entries = [
+        e for e in batch_policies(Path(args.batch), args.experiment) if not args.policy or e["policy"] in args.policy
+    ]
     if not entries:
         raise SystemExit(f"{args.batch} holds no highway policy evaluated on the batched simulator.")
     rows = []
@@ -168,6 +173,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", default="runs/tactical-residual", help="a `navtactic run` results folder")
     parser.add_argument("--experiment", action="append", help="only this experiment of the run (repeatable)")
+    parser.add_argument("--policy", action="append", help="only this policy of the run (repeatable)")
     parser.add_argument("--episodes", type=int, default=100_000)
     parser.add_argument("--seed", type=int, default=0, help="the block of evaluation seeds")
     parser.add_argument("--report-only", action="store_true")
