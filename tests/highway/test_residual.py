@@ -115,3 +115,14 @@ def test_a_driver_in_a_residual_scenario_still_drives_whole_actions():
     (row,), _ = evaluate("highway-fast", IDMDriver(), episodes=1, overrides={"residual": 0.5}, simulator="stock")
     assert row.steps == len(drive["forward_speed"])
     assert row.mean_speed == pytest.approx(float(np.mean(drive["forward_speed"])), abs=1e-9)
+
+
+def test_a_residual_policy_drives_as_a_residual_wherever_it_is_evaluated():
+    from navtactic.highway.evaluation import policy_task
+
+    sidecar = {
+        "kind": "ppo-batched",
+        "task": {"scenario": "highway-fast", "overrides": {"residual": 0.5, "lanes_count": 4}},
+    }
+    assert policy_task(sidecar, None) == ("highway-fast", {"residual": 0.5, "lanes_count": 4})
+    assert policy_task(sidecar, "corridor") == ("corridor", {"residual": 0.5})  # the road is the corridor's
