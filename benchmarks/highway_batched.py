@@ -19,13 +19,11 @@ termination, truncation). Every figure in the report comes from the JSON this co
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import warnings
 from pathlib import Path
 
-from navtactic.artifacts import measured_report
+from navtactic.artifacts import measured_report, run_environment
 from navtactic.highway.bench import batched_steps_per_second, compare_batched, steps_per_second
 from navtactic.highway.scenarios import make_env
 
@@ -76,11 +74,7 @@ def measure(args) -> dict:
         "size": size,
         "speed": speed,
         "fidelity": fidelity,
-        "environment": {
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "loadavg_1min_end": round(os.getloadavg()[0], 2),
-        },
+        "environment": run_environment(),
     }
 
 

@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import warnings
 from pathlib import Path
 
-from navtactic.artifacts import measured_report
+from navtactic.artifacts import measured_report, run_environment
 from navtactic.highway.bench import compare_paths
 
 SCENARIOS = ("highway-fast", "highway", "corridor", "merge")
@@ -54,11 +52,7 @@ def measure(args) -> dict:
         )
     return {
         "scenarios": [kept[n] for n in SCENARIOS if n in kept],
-        "environment": {
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "loadavg_1min_end": round(os.getloadavg()[0], 2),
-        },
+        "environment": run_environment(),
     }
 
 

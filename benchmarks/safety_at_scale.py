@@ -19,13 +19,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
 
-from navtactic.artifacts import measured_report
+from navtactic.artifacts import measured_report, run_environment
 
 STEM = "safety-at-scale"
 
@@ -118,11 +116,7 @@ def measure(args) -> dict:
         "episodes": args.episodes,
         "seed": args.seed,
         "rows": rows,
-        "environment": {
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "loadavg_1min_end": round(os.getloadavg()[0], 2),
-        },
+        "environment": run_environment(),
     }
 
 

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import warnings
 from pathlib import Path
@@ -27,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from navtactic import registry
-from navtactic.artifacts import measured_report
+from navtactic.artifacts import measured_report, run_environment
 from navtactic.highway.bench import throughput
 from navtactic.highway.drivers import HACKS, ConstantSpeed, IDMDriver, driver
 from navtactic.highway.evaluation import evaluate
@@ -130,11 +128,7 @@ def measure(args) -> dict:
     print("throughput ...", flush=True)
     out["throughput"] = throughput(seconds=args.seconds)
     out["config"] = COMMON
-    out["environment"] = {
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "loadavg_1min_end": round(os.getloadavg()[0], 2),
-    }
+    out["environment"] = run_environment()
     out["command"] = command
     return out
 

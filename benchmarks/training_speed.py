@@ -19,13 +19,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import tempfile
 from pathlib import Path
 
 from navtactic import registry
-from navtactic.artifacts import measured_report
+from navtactic.artifacts import measured_report, run_environment
 
 LEARNERS = ("sac", "td3", "ppo", "dqn", "neat", "ppo-batched")
 GOAL = 20_000
@@ -67,11 +66,7 @@ def measure(args) -> dict:
     return {
         "command": command,
         "rows": rows,
-        "environment": {
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-            "loadavg_1min_end": round(os.getloadavg()[0], 2),
-        },
+        "environment": run_environment(),
     }
 
 

@@ -79,6 +79,19 @@ def atomic_write_json(path: str | Path, data: Any) -> Path:
     return atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
+def run_environment() -> dict:
+    """The benchmarks' ``environment`` block: CPUs, Python version, and the load average as a run ends (what ran a
+    batch is navtactic.batch.store.machine)."""
+    import os
+    import platform
+
+    return {
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "loadavg_1min_end": round(os.getloadavg()[0], 2),
+    }
+
+
 def measured_report(
     results: str | Path,
     stem: str,
