@@ -19,6 +19,8 @@ TASK_DEFAULTS = ("gamma", "reward_scale", "n_envs")
 """Options whose default (None) the task sets: see the module's docstring."""
 NOT_HYPER = ("actions_per_axis", "minutes")
 """Options that are not SB3 hyperparameters: the action space's resolution, the trainer's clock."""
+OWN_HYPER = ("net_arch", "action_noise_sigma", "reward_scale", "n_envs", "double")
+"""Hyperparameters that the trainer applies itself rather than passing to the SB3 class."""
 
 
 class SB3Options(Options):
@@ -32,6 +34,9 @@ class SB3Options(Options):
 
     sb3: ClassVar[str] = ""
     """The stable-baselines3 class."""
+    later: ClassVar[tuple[str, ...]] = ()
+    """Hyperparameters added after policies had been trained without them: at their default they are left out
+    of the resolved hyperparameters, and so of the training key, so that those policies keep their keys."""
 
     @classmethod
     def hyper_names(cls) -> list[str]:
@@ -113,6 +118,12 @@ class DqnOptions(_Dqn):
     learning_starts: Annotated[int, whole(least=0)] = 1000
     target_update_interval: Annotated[int, whole(least=1)] = 250
     actions_per_axis: Annotated[int, whole(least=2)] = 5
+    n_steps: Annotated[int, whole(least=1)] = 1
+    """n-step returns (SB3's ``n_steps``): the target sums ``n_steps`` discounted rewards before it bootstraps."""
+    double: bool = False
+    """Double DQN (van Hasselt et al. 2016): the online network picks the next action, the target network
+    values it (:class:`navtactic.learn.sb3.DoubleDQN`)."""
+    later: ClassVar[tuple[str, ...]] = ("n_steps", "double")
 
 
 class DqnMetaOptions(_Dqn):

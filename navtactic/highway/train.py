@@ -39,6 +39,7 @@ from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
 from navtactic.highway.evaluation import EVAL_SEED_BASE
 from navtactic.highway.options import (
+    OWN_HYPER,
     TASK_DEFAULTS,
     DqnMetaOptions,
     DqnOptions,
@@ -183,7 +184,12 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     frequency = decision_rate(overrides)
     check_simulator(job.simulator)
     task = {**task_defaults(job.env, overrides, frequency), "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
-    hyper = {k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k] for k in algo.options.hyper_names()}
+    defaults = {k: f.default for k, f in algo.options.model_fields.items()}
+    hyper = {
+        k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k]
+        for k in algo.options.hyper_names()
+        if not (k in algo.options.later and opts[k] == defaults[k])
+    }
     if hyper["n_envs"] != 1 and job.simulator != "batched":
         raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
     action = copy.deepcopy(algo.action)
@@ -216,8 +222,8 @@ def _check_action_space(algo_name: str, algo: Algo, space: gym.Space) -> None:
 
 def build_model(algo: Algo, hyper: dict, env: gym.Env | VecEnv, seed: int) -> BaseAlgorithm:
     """The SB3 model for ``hyper`` on ``env`` (a gymnasium env or VecEnv)."""
-    cls = sb3.algorithm_class(algo.sb3)
-    kwargs = {k: v for k, v in hyper.items() if k not in ("net_arch", "action_noise_sigma", "reward_scale", "n_envs")}
+    cls = sb3.algorithm_class("DoubleDQN" if hyper.get("double") else algo.sb3)
+    kwargs = {k: v for k, v in hyper.items() if k not in OWN_HYPER}
     if "action_noise_sigma" in hyper:
         from stable_baselines3.common.noise import NormalActionNoise
 

@@ -37,6 +37,7 @@ ALGORITHMS = {
     "TD3": "stable_baselines3:TD3",
     "PPO": "stable_baselines3:PPO",
     "DQN": "stable_baselines3:DQN",
+    "DoubleDQN": "navtactic.learn.double_dqn:DoubleDQN",
 }
 WEIGHTS = "model.pt"
 
