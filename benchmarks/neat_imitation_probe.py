@@ -7,14 +7,14 @@ Run from the project root:
 
 A highway NEAT genome starts as neat.cfg makes it: every one of the 63 inputs (the Kinematics observation,
 flattened; among its features the offset from the lane's centre) linked straight to the two outputs, no hidden
-node, ``tanh(2.5 z)`` outputs. So the best start a population could be seeded with is the network of that shape closest to IDM+MOBIL's actions. This probe fits
-it by ridge regression of ``atanh(action) / 2.5`` on the observation, over states that IDM+MOBIL drives into
-on the batched simulator (``--roads`` roads, one 30 s episode each), then over more states that the fitted
-network drives into, labelled with IDM+MOBIL's action there (DAgger, Ross et al. 2011: each round the
-network drives a share ``1 - 0.5^round`` of the decisions). After each fit the network drives ``--episodes``
-evaluation episodes (the seeds every policy gets) and its collision and off-road rates and forward speed are
-recorded, beside IDM+MOBIL's on the same episodes. Every figure in the report comes from the JSON this
-command wrote.
+node, ``tanh(2.5 z)`` outputs. So the best start a population could be seeded with is the network of that shape
+closest to IDM+MOBIL's actions. This probe fits it by ridge regression of ``atanh(action) / 2.5`` on the
+observation, over states that IDM+MOBIL drives into on the batched simulator (``--roads`` roads, one 30 s episode
+each), then over more states that the fitted network drives into, labelled with IDM+MOBIL's action there (DAgger,
+Ross et al. 2011: each round the network drives a share ``1 - 0.5^round`` of the decisions). After each fit the
+network drives ``--episodes`` evaluation episodes (the seeds every policy gets) and its collision and off-road
+rates and forward speed are recorded, beside IDM+MOBIL's on the same episodes. Every figure in the report comes
+from the JSON this command wrote.
 """
 
 from __future__ import annotations
