@@ -172,6 +172,9 @@ class Options(BaseModel):
 
     about: ClassVar[dict[str, str]] = {}
     """One line per option for help texts (optional)."""
+    later: ClassVar[tuple[str, ...]] = ()
+    """Options added after policies had been trained without them: :meth:`keyed` leaves them out at their
+    default, so that those policies keep their training keys."""
 
     @classmethod
     def defaults(cls) -> dict[str, Any]:
@@ -197,6 +200,11 @@ class Options(BaseModel):
             key = ".".join(map(str, err["loc"]))
             msg = err["msg"].removeprefix("Value error, ")
             raise OptionError(f"{who} option {key} {msg}.") from None
+
+    @classmethod
+    def keyed(cls, values: dict[str, Any]) -> dict[str, Any]:
+        """Resolved options as a training key holds them: the :attr:`later` ones left out at their default."""
+        return {k: v for k, v in values.items() if not (k in cls.later and v == cls.model_fields[k].default)}
 
     @classmethod
     def resolve(cls, values: dict[str, Any], who: str) -> dict[str, Any]:

@@ -235,7 +235,7 @@ class HighwayLevel(Level):
             from navtactic.highway.neat import resolve_options
             from navtactic.learn.neat.config import shipped_config_path
 
-            opts = resolve_options(job)
+            opts = HighwayNeatOptions.keyed(resolve_options(job))
             path = opts["neat_config"] or shipped_config_path("navtactic.highway", learner.options.shipped_config)
             return {
                 "options": opts,
@@ -247,7 +247,7 @@ class HighwayLevel(Level):
             from navtactic.highway.ppo import resolve_options as resolve_ppo
 
             resolved = {
-                "options": resolve_ppo(job),
+                "options": PpoBatchedOptions.keyed(resolve_ppo(job)),
                 "steps": train["steps"] or STEPS,
                 "env": resolved_config(train["scenario"], train["overrides"]),
             }
@@ -257,7 +257,7 @@ class HighwayLevel(Level):
         algo, hyper, overrides = resolve_algo(job)
         resolved = {
             "sb3": algo.sb3,
-            "hyper": hyper,
+            "hyper": algo.options.keyed(hyper),
             "steps": train["steps"] or algo.steps,
             "env": resolved_config(train["scenario"], overrides),
         }

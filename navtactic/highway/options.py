@@ -34,9 +34,6 @@ class SB3Options(Options):
 
     sb3: ClassVar[str] = ""
     """The stable-baselines3 class."""
-    later: ClassVar[tuple[str, ...]] = ()
-    """Hyperparameters added after policies had been trained without them: at their default they are left out
-    of the resolved hyperparameters, and so of the training key, so that those policies keep their keys."""
 
     @classmethod
     def hyper_names(cls) -> list[str]:
@@ -97,9 +94,14 @@ class PpoBatchedOptions(Options):
     normalize_reward: bool = False
     """Divide the learner's rewards by the running standard deviation of its discounted returns (SB3's
     ``VecNormalize``), so a crash's penalty does not swamp the value network's targets."""
+    steer_cost: Annotated[int | float, number(least=0)] = 0.0
+    """A training cost on steering: each decision's reward, in units of a step at the speed limit, less
+    ``steer_cost`` times the action's steering magnitude (in the residual mode: the correction's), so that a
+    policy steers only where it pays. The evaluation figures do not see it."""
     net_arch: Annotated[list[int], sizes()] = [64, 64]
     reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
     minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
+    later: ClassVar[tuple[str, ...]] = ("steer_cost",)
 
 
 class _Dqn(SB3Options):

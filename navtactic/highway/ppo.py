@@ -56,6 +56,15 @@ STEPS = 20_000_000
 """The default step budget (about 15 minutes here)."""
 
 
+def training_reward(reward: np.ndarray, action: np.ndarray, scale: float, steer_cost: float) -> np.ndarray:
+    """The reward the learner sees for each road: the task's reward times ``scale``, less ``steer_cost`` times the
+    magnitude of the action's steering as the simulator applies it (clipped to [-1, 1])."""
+    out = reward * scale
+    if steer_cost:
+        out = out - steer_cost * np.abs(np.clip(action[:, 1], -1.0, 1.0))
+    return out
+
+
 class RunningNorm:
     """Running mean and variance of observations (Chan's parallel update, as SB3's ``RunningMeanStd``)."""
 
@@ -286,7 +295,7 @@ def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolic
                 action = sample.numpy()
                 nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
                 nxt = nxt.reshape(n, inputs)
-                reward = reward * scale
+                reward = training_reward(reward, action, scale, float(opts["steer_cost"]))
                 if opts["normalize_reward"]:
                     discounted[:] = discounted * gamma + reward
                     return_norm.update(discounted[:, None])

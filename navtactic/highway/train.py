@@ -184,12 +184,7 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
     frequency = decision_rate(overrides)
     check_simulator(job.simulator)
     task = {**task_defaults(job.env, overrides, frequency), "n_envs": BATCHED_ENVS if job.simulator == "batched" else 1}
-    defaults = {k: f.default for k, f in algo.options.model_fields.items()}
-    hyper = {
-        k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k]
-        for k in algo.options.hyper_names()
-        if not (k in algo.options.later and opts[k] == defaults[k])
-    }
+    hyper = {k: task[k] if k in TASK_DEFAULTS and opts[k] is None else opts[k] for k in algo.options.hyper_names()}
     if hyper["n_envs"] != 1 and job.simulator != "batched":
         raise NavtacticError("n_envs above 1 needs the batched simulator (--sim batched).")
     action = copy.deepcopy(algo.action)

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from navtactic.errors import CheckpointError
-from navtactic.highway.ppo import RunningNorm, train
+from navtactic.highway.ppo import RunningNorm, train, training_reward
 from navtactic.highway.train import HighwayTrainJob
 from navtactic.registry import load_policy
 from tests.conftest import assert_clean_error, run_cli
@@ -70,6 +70,17 @@ def test_a_longer_budget_resumed_equals_one_run_and_another_seed_differs(tmp_pat
     assert not same_weights(tmp_path / "whole", tmp_path / "other")
     with pytest.raises(CheckpointError):
         train(job(tmp_path / "whole", 256, resume=True))  # nothing left to train
+
+
+def test_the_steering_cost_charges_the_applied_steering_and_changes_what_is_learned(tmp_path):
+    reward = np.array([0.01, 0.02, -0.5], dtype=np.float32)
+    action = np.array([[0.3, 0.5], [-2.0, -3.0], [0.0, 0.0]], dtype=np.float32)
+    assert np.array_equal(training_reward(reward, action, 150.0, 0.0), reward * 150.0)
+    charged = training_reward(reward, action, 150.0, 0.2)
+    assert np.allclose(charged, reward * 150.0 - 0.2 * np.array([0.5, 1.0, 0.0]))  # clipped as the simulator does
+    train(job(tmp_path / "free", 128))
+    train(job(tmp_path / "costly", 128, steer_cost=0.5))
+    assert not same_weights(tmp_path / "free", tmp_path / "costly")
 
 
 def test_running_norm_equals_the_statistics_of_everything_seen():

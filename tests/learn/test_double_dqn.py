@@ -10,6 +10,7 @@ import pytest
 import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
 
+from navtactic.highway.options import DqnOptions
 from navtactic.highway.train import ALGOS, HighwayTrainJob, build_model, resolve_algo, train
 from navtactic.learn.double_dqn import DoubleDQN
 
@@ -50,7 +51,9 @@ def test_double_and_n_steps_reach_the_sb3_model(tmp_path):
     assert type(model) is DoubleDQN
     assert isinstance(model.replay_buffer, NStepReplayBuffer) and model.replay_buffer.n_steps == 3
     _, plain, _ = resolve_algo(HighwayTrainJob(algo="dqn", env="highway-fast", seed=0, out=tmp_path))
-    assert "double" not in plain and "n_steps" not in plain  # the keys of the policies trained before them
+    keyed = DqnOptions.keyed(plain)  # as the training key holds them: the policies trained before keep theirs
+    assert "double" not in keyed and "n_steps" not in keyed and keyed["net_arch"] == plain["net_arch"]
+    assert DqnOptions.keyed(hyper)["double"] is True
     assert type(build_model(ALGOS["dqn"], plain, Tiny(), 0)).__name__ == "DQN"
 
 
