@@ -95,25 +95,48 @@ def drive(entry: dict, episodes: int, seed: int) -> dict:
     }
 
 
-def measure(args) -> dict:
+def episode_counts(entries: list[dict], episodes: int, split: bool) -> list[int]:
+    """Each entry's episodes: ``episodes`` each, or with ``split`` ``episodes`` for each policy, shared evenly
+    (rounded up) among its training seeds."""
+    if not split:
+        return [episodes] * len(entries)
+    seeds: dict[tuple, int] = {}
+    for e in entries:
+        seeds[(e["experiment"], e["policy"])] = seeds.get((e["experiment"], e["policy"]), 0) + 1
+    return [-(-episodes // seeds[(e["experiment"], e["policy"])]) for e in entries]
+
+
+def _drive_one(job: tuple[dict, int, int]) -> dict:
     import torch
 
     torch.set_num_threads(1)  # one core a policy: a batch of observations a step is small
+    entry, episodes, seed = job
+    what = f"{entry['experiment']}/{entry['policy']}" + ("" if entry["seed"] is None else f" seed {entry['seed']}")
+    r = drive(entry, episodes, seed)
+    print(f"{what}: {r['collisions']} collisions in {r['km']:,.0f} km ({r['seconds']:.0f} s)", flush=True)
+    return r
+
+
+def measure(args) -> dict:
     entries = [
         e for e in batch_policies(Path(args.batch), args.experiment) if not args.policy or e["policy"] in args.policy
     ]
     if not entries:
         raise SystemExit(f"{args.batch} holds no highway policy evaluated on the batched simulator.")
-    rows = []
-    for entry in entries:
-        what = f"{entry['experiment']}/{entry['policy']}" + ("" if entry["seed"] is None else f" seed {entry['seed']}")
-        print(f"{what}: {args.episodes:,} episodes ...", flush=True)
-        rows.append(drive(entry, args.episodes, args.seed))
-        r = rows[-1]
-        print(f"  {r['collisions']} collisions in {r['km']:,.0f} km ({r['seconds']:.0f} s)", flush=True)
+    counts = episode_counts(entries, args.episodes, args.split_seeds)
+    jobs = [(e, n, args.seed) for e, n in zip(entries, counts, strict=True)]
+    print(f"{len(jobs)} policies, {sum(counts):,} episodes, {args.workers} at a time ...", flush=True)
+    if args.workers > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(args.workers) as pool:
+            rows = pool.map(_drive_one, jobs, chunksize=1)
+    else:
+        rows = [_drive_one(j) for j in jobs]
     return {
         "command": " ".join(["python", "benchmarks/safety_at_scale.py", *sys.argv[1:]]),
         "episodes": args.episodes,
+        "split_seeds": bool(args.split_seeds),
         "seed": args.seed,
         "rows": rows,
         "environment": run_environment(),
@@ -134,8 +157,11 @@ def report(d: dict) -> str:
         f"wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at "
         "the end.",
         "",
-        f"Each policy drove {d['episodes']:,} episodes of its scenario from the same evaluation seeds (block "
-        f"{d['seed']}) on the batched simulator. Collisions per 1,000 km of forward progress, with Garwood's "
+        f"Each policy drove {d['episodes']:,} episodes of its scenario"
+        + (", shared among its training seeds," if d.get("split_seeds") else "")
+        + f" from the same evaluation seeds (block {d['seed']}) on the batched simulator"
+        + (" (each training seed the first of them)" if d.get("split_seeds") else "")
+        + ". Collisions per 1,000 km of forward progress, with Garwood's "
         "exact 95% Poisson interval; a learner's pooled row sums its seeds' collisions and kilometres.",
         "",
         "| policy | seed | episodes | km | collisions | per 1,000 km [95%] | off-road | mean speed m/s |",
@@ -170,6 +196,10 @@ def main() -> None:
     parser.add_argument("--policy", action="append", help="only this policy of the run (repeatable)")
     parser.add_argument("--episodes", type=int, default=100_000)
     parser.add_argument("--seed", type=int, default=0, help="the block of evaluation seeds")
+    parser.add_argument(
+        "--split-seeds", action="store_true", help="--episodes for each policy, shared among its training seeds"
+    )
+    parser.add_argument("--workers", type=int, default=1, help="policies driven at once, one process each")
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
     path = measured_report(Path("results"), STEM, lambda: measure(args), report, args.report_only)
