@@ -181,7 +181,7 @@ def report(d: dict) -> str:
             "ego (highway-env spawns every vehicle ahead of it, its issue #312, so braking was always safe).",
             "",
         ]
-    lines += ["The learners on the same scenarios and seeds: `results/tactical-learners.md`.", ""]
+    lines += ["The learners on the same scenarios and seeds: `results/tactical-learners/summary.md`.", ""]
     for name in [n for n in SCENARIOS if n in d["scenarios"]]:  # the JSON's keys are sorted; report in order
         sc = d["scenarios"][name]
         route = "route_completion_rate" in sc["policies"]["idm"]
