@@ -148,12 +148,12 @@ def _rate(collisions: int, km: float) -> str:
     return f"{1000.0 * collisions / km:.2f} [{low:.2f}, {high:.2f}]"
 
 
-def report(d: dict) -> str:
+def report(d: dict, stem: str = STEM) -> str:
     env = d["environment"]
     lines = [
         "# Safety at scale: collisions per 1,000 km on the batched simulator",
         "",
-        f"Measured by `{d['command']}`; every figure below is computed from `results/{STEM}.json`, which it "
+        f"Measured by `{d['command']}`; every figure below is computed from `results/{stem}.json`, which it "
         f"wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at "
         "the end.",
         "",
@@ -200,9 +200,12 @@ def main() -> None:
         "--split-seeds", action="store_true", help="--episodes for each policy, shared among its training seeds"
     )
     parser.add_argument("--workers", type=int, default=1, help="policies driven at once, one process each")
+    parser.add_argument("--stem", default=STEM, help="the name of the report and its JSON in results/")
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
-    path = measured_report(Path("results"), STEM, lambda: measure(args), report, args.report_only)
+    path = measured_report(
+        Path("results"), args.stem, lambda: measure(args), lambda d: report(d, args.stem), args.report_only
+    )
     print(f"wrote {path}")
 
 
