@@ -313,6 +313,18 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
 
     def step(self, action: Action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)
+        self.track_route()
+        terminated = bool(terminated or self.route_completed or self.missed_lane)
+        info.update(
+            route_completed=self.route_completed,
+            missed_lane=self.missed_lane,
+            route_progress=float(min(self.vehicle.position[0], self.length) / self.length),
+        )
+        return obs, reward, terminated, truncated, info
+
+    def track_route(self) -> None:
+        """The route's bookkeeping after the ego moved: the segment it is on, whether it left the last one in a
+        lane that does not go on (``missed_lane``), whether it reached the end (``route_completed``)."""
         k = self._segment_of(self.vehicle)
         if k > self.segment_index:
             if self._last_lane not in self.continues[self.segment_index]:
@@ -321,13 +333,6 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
         self._last_lane = int(self.vehicle.lane_index[2])
         if self.vehicle.position[0] >= self.length - self.END_MARGIN:
             self.route_completed = not self.missed_lane
-        terminated = bool(terminated or self.route_completed or self.missed_lane)
-        info.update(
-            route_completed=self.route_completed,
-            missed_lane=self.missed_lane,
-            route_progress=float(min(self.vehicle.position[0], self.length) / self.length),
-        )
-        return obs, reward, terminated, truncated, info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = super().reset(seed=seed, options=options)

@@ -97,10 +97,14 @@ class ResidualAction(gym.Wrapper):
         return obs, info
 
     def step(self, action) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        return self.env.step(self.compose(action))
+
+    def compose(self, action) -> np.ndarray:
+        """The action applied for the learner's ``action``: IDM+MOBIL's on the road as it is, corrected."""
         correction = np.asarray(self.table[int(action)] if self.table is not None else action, dtype=np.float32)
         base = self.driver.act(np.zeros(0))  # IDMDriver reads the road, not the observation
         self.driver.steered = bool(correction[1] != 0)  # for its next decision
-        return self.env.step(residual_action(base, correction, self.bound))
+        return residual_action(base, correction, self.bound)
 
 
 __all__ = ["KEY", "ResidualAction", "continuous_config", "quantized_actions", "residual_action", "residual_bound"]

@@ -40,8 +40,9 @@ class Segment:
         return out
 
 
-def _lanes(graph: RoadGraph, i: int) -> list[int]:
-    """SUMO lane indices of edge ``i`` the class may use, leftmost first (highway-env's order)."""
+def usable_lanes(graph: RoadGraph, i: int) -> list[int]:
+    """SUMO lane indices of edge ``i`` the class may use, leftmost first (highway-env's order): the corridor's
+    lane ``k`` of the edge is SUMO's lane ``usable_lanes(graph, i)[k]``."""
     start, stop = int(graph.lane_ptr[i]), int(graph.lane_ptr[i + 1])
     allowed = [k for k in range(stop - start) if graph.lane_allowed[start + k]]
     return sorted(allowed, reverse=True)
@@ -54,7 +55,7 @@ def corridor(graph: RoadGraph, edges: list[str]) -> list[Segment]:
     idx = [graph.edge(e, "route edge") for e in edges]
     order = []
     for e, i in zip(edges, idx, strict=True):
-        lanes = _lanes(graph, i)
+        lanes = usable_lanes(graph, i)
         if not lanes:
             raise NavtacticError(f"route edge {e} has no lane that vehicle class {graph.vclass} may use.")
         order.append(lanes)
