@@ -71,25 +71,63 @@ def drive(
         list[str] | None, typer.Option(help="TIME:EDGE - close EDGE (all lanes) at TIME seconds; repeatable.")
     ] = None,
     traffic: Annotated[int, typer.Option(help="Background vehicles from randomTrips.py.")] = 0,
-    seed: Annotated[int, typer.Option(help="Seed of SUMO and of the background trips.")] = 0,
+    along: Annotated[
+        int, typer.Option(help="Cars that start around the ego on the route and follow it (as the corridor's).")
+    ] = 0,
+    seed: Annotated[int, typer.Option(help="Seed of SUMO, of the traffic and of the policy's start.")] = 0,
     max_time: Annotated[float, typer.Option(help="Give up after this many simulated seconds.")] = 3600.0,
+    policy: Annotated[
+        Path | None, typer.Option(help="A trained highway policy's folder: it drives the ego, one decision a step.")
+    ] = None,
+    baseline: Annotated[
+        str, typer.Option(help="Who drives without --policy: sumo (SUMO's own models), idm (IDM+MOBIL) or lane.")
+    ] = "sumo",
     out: Annotated[Path | None, typer.Option(help="Folder for ego.rou.xml, route.png and drive.json.")] = None,
     as_json: JsonFlag = False,
 ) -> None:
-    """Drive the ego car along our A* route in SUMO (libsumo), re-planning around closures."""
+    """Drive the ego car along our A* route in SUMO (libsumo), re-planning around closures; SUMO's models drive
+    it, or a tactical policy (--policy) or baseline (--baseline idm) does, seeing SUMO's traffic as its corridor."""
     check_seed(seed, "--seed")
+    from navtactic.errors import NavtacticError
     from navtactic.nav.drive import ClosureEvent
     from navtactic.nav.drive import drive as run
 
     events = [ClosureEvent.parse(c) for c in close_at or []]
-    r = run(net, from_edge, to_edge, events, traffic=traffic, seed=seed, max_time=max_time, out_dir=out)
+    if policy is not None and baseline != "sumo":
+        raise NavtacticError("--policy and --baseline name who drives: give one of them.")
+    ego = None
+    if policy is not None or baseline != "sumo":
+        from navtactic.sumo.tactical import controller
+
+        ego = controller(None if policy is None else str(policy), baseline, seed)
+    r = run(
+        net,
+        from_edge,
+        to_edge,
+        events,
+        traffic=traffic,
+        seed=seed,
+        max_time=max_time,
+        out_dir=out,
+        controller=ego,
+        along=along,
+    )
     state = "arrived" if r.arrived else f"did not arrive within {max_time:g} s"
+    if r.tactical is not None:
+        state = "arrived" if r.arrived else f"did not arrive: {r.tactical['end']}"
     text = (
-        f"ego {state}: travel time {r.travel_time:.1f} s, distance {r.distance:.1f} m, "
+        f"ego ({r.driver}) {state}: travel time {r.travel_time:.1f} s, distance {r.distance:.1f} m, "
         f"{r.replans} re-plans, {len(r.edges)} edges, {r.background} background vehicles\n  " + " ".join(r.edges)
     )
+    if r.tactical is not None:
+        f = r.tactical
+        text += (
+            f"\n  mean speed {f['mean_speed']:.2f} m/s, {f['lane_changes']} lane changes, {f['hard_brakes']} hard "
+            f"brakes, {f['imposed_hard_brakes']} imposed on cars behind, {r.teleports} teleports"
+        )
     d = r.to_dict()
-    emit({k: d[k] for k in ("arrived", "travel_time", "distance", "replans", "edges", "closed")}, as_json, text)
+    keys = ("arrived", "travel_time", "distance", "replans", "edges", "closed", "driver", "tactical", "teleports")
+    emit({k: d[k] for k in keys}, as_json, text)
     if not r.arrived:
         raise typer.Exit(1)
 

@@ -1,5 +1,9 @@
 """A libsumo drive: the ego car follows our A* route through real SUMO traffic and re-plans around closures.
 
+The ego is driven by SUMO's own models (Krauss and LC2013), or, given a tactical controller
+(:class:`navtactic.sumo.tactical.TacticalEgo`: a trained policy or a highway baseline), by that controller at its
+decision rate, SUMO's step being one decision.
+
 libsumo allows one simulation per process: :func:`drive` may run once in a process (the ``navtactic
 drive`` command is such a process); tests and batch jobs call the CLI in a child process.
 """
@@ -54,6 +58,12 @@ class DriveResult:
     routes: list[list[str]] = field(default_factory=list)
     closed: list[str] = field(default_factory=list)
     background: int = 0
+    driver: str = "sumo"
+    """Who drove the ego: ``sumo`` (SUMO's own models) or the tactical controller's name."""
+    tactical: dict | None = None
+    """The tactical controller's figures (:meth:`navtactic.sumo.tactical.Tally.figures`), None for ``sumo``."""
+    teleports: int = 0
+    """Teleports of any vehicle while the ego drove (the ego's own ends the drive as a failure)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -91,6 +101,54 @@ def random_trips(net: Path, out: Path, count: int, seed: int, end: float = 300.0
     return out
 
 
+ROUTE_TRAFFIC_BEHIND = 0.25
+"""Share of the route traffic placed behind the ego's start (the corridor's 4 of 15)."""
+
+
+def route_traffic(libsumo, graph, planned: list[str], count: int, seed: int, ego_at: float) -> int:
+    """``count`` cars on the first edge of the route, as the corridor places its traffic around the ego's start
+    ``ego_at`` [m]: a quarter behind, the rest ahead, each (12 + v) m · exp(-5/40 · lanes) · U(0.9, 1.1) after the
+    last, at v ~ U(0.7, 0.8) of the speed limit, in a random lane the class may use; they follow the route with
+    SUMO's models. Returns how many fit on the edge (the rest are not placed)."""
+    import numpy as np
+
+    from navtactic.nav.corridor import usable_lanes
+
+    rng = np.random.default_rng([seed, 1])
+    first = graph.edge(planned[0], "route edge")
+    lanes, length, limit = usable_lanes(graph, first), float(graph.length[first]), float(graph.speed[first])
+    speeds = rng.uniform(0.7, 0.8, count) * limit
+
+    def gap(v: float) -> float:
+        return (12 + v) * float(np.exp(-5 / 40 * len(lanes))) * float(rng.uniform(0.9, 1.1))
+
+    behind = int(round(count * ROUTE_TRAFFIC_BEHIND))
+    positions, at = [], ego_at
+    for v in speeds[:behind]:
+        at -= gap(v)
+        positions.append(at)
+    at = ego_at
+    for v in speeds[behind:]:
+        at += gap(v)
+        positions.append(at)
+    libsumo.route.add("traffic_route", planned)
+    placed = 0
+    for n, (pos, v) in enumerate(zip(positions, speeds, strict=True)):
+        if not 5.0 <= pos <= length - 5.0:
+            continue
+        lane = int(lanes[int(rng.integers(len(lanes)))])
+        libsumo.vehicle.add(
+            f"rt{n}",
+            "traffic_route",
+            depart="now",
+            departLane=str(lane),
+            departPos=f"{pos:.3f}",
+            departSpeed=f"{v:.3f}",
+        )
+        placed += 1
+    return placed
+
+
 def drive(
     spec: str,
     from_edge: str,
@@ -100,14 +158,23 @@ def drive(
     seed: int = 0,
     max_time: float = 3600.0,
     out_dir: Path | None = None,
+    controller=None,
+    along: int = 0,
+    situation=None,
 ) -> DriveResult:
-    """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times."""
+    """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times; with a
+    ``controller`` (:class:`~navtactic.sumo.tactical.TacticalEgo`) that drives it instead of SUMO's models.
+    ``traffic`` background trips cross the whole network; ``along`` cars start around the ego on the route and
+    follow it (:func:`route_traffic`). A ``situation`` (with a controller) stages and watches a drive: its
+    ``setup(libsumo)`` runs once the ego is in SUMO (add cars, set their speeds), its ``step(libsumo)`` after
+    every step."""
     check_seed(seed, "seed")
     global _USED
     if _USED:
         raise NavtacticError("libsumo allows one simulation per process; start a new process for another drive.")
-    if traffic < 0:
-        raise NavtacticError(f"--traffic must not be negative, not {traffic}.")
+    for name, value in (("--traffic", traffic), ("--along", along)):
+        if value < 0:
+            raise NavtacticError(f"{name} must not be negative, not {value}.")
     path = resolve_network(spec)
     graph = load_graph(path)
     router = Router(graph, "time")
@@ -116,6 +183,8 @@ def drive(
     for ev in events:
         graph.edge(ev.edge, "closed edge")
     planned = router.route(from_edge, to_edge).edges
+    if controller is not None and events:
+        raise NavtacticError("closures are not yet re-planned for a tactical controller; drive without --close-at.")
     import libsumo
 
     _USED = True
@@ -138,15 +207,23 @@ def drive(
             "0",
             *PARITY_OPTIONS,
         ]
+        if controller is not None:
+            args += ["--step-length", f"{controller.period:g}", "--collision.action", "warn"]
+            args += ["--collision.check-junctions", "true"]
         if traffic > 0:
             args += ["-r", str(random_trips(path, Path(tmp) / "trips.xml", traffic, seed))]
         tripinfo = Path(tmp) / "tripinfo.xml"
         libsumo.start([*args, "--tripinfo-output", str(tripinfo)])
         try:
-            result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
+            if controller is None:
+                if along:
+                    route_traffic(libsumo, graph, planned, along, seed, 10.0)
+                result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
+            else:
+                result = _run_controller(libsumo, controller, graph, planned, max_time, along, seed, situation)
         finally:
             libsumo.close()
-        if result.arrived:
+        if result.arrived and controller is None:
             result.travel_time, result.distance = _ego_trip(tripinfo)
     result.background = traffic
     if out_dir is not None:
@@ -214,6 +291,69 @@ def _run(
         driven.append(target)
     travel = (sim.getTime() - depart) if (arrived and depart is not None) else float("nan")
     return DriveResult(arrived, round(travel, 3), round(distance, 3), replans, driven, routes, sorted(closures.edges))
+
+
+def _run_controller(
+    libsumo, controller, graph, planned: list[str], max_time: float, along: int, seed: int, situation=None
+) -> DriveResult:
+    """The drive with the ego under ``controller``: inserted where its corridor episode starts, then one
+    decision a step until its episode ends, the corridor's time limit or ``max_time``."""
+    sim, veh = libsumo.simulation, libsumo.vehicle
+    lane, pos, speed = controller.start(libsumo, graph, planned)
+    if along:
+        route_traffic(libsumo, graph, planned, along, seed, pos)
+    libsumo.route.add("ego_route", planned)
+    veh.add(EGO, "ego_route", depart="now", departLane=str(lane), departPos=f"{pos:.3f}", departSpeed=f"{speed:.3f}")
+    veh.setColor(EGO, (255, 0, 0, 255))
+    while EGO not in veh.getIDList() and sim.getTime() < max_time:
+        sim.step()  # SUMO inserts the ego when its place is free
+    driven: list[str] = []
+    teleports = 0
+    depart = sim.getTime()
+    end = ""
+    if EGO in veh.getIDList():
+        controller.attach(libsumo)
+        if situation is not None:
+            situation.setup(libsumo)
+        limit = min(max_time, depart + controller.duration)
+        while sim.getTime() < limit:
+            road = veh.getRoadID(EGO)
+            if road and not road.startswith(":") and (not driven or driven[-1] != road):
+                driven.append(road)
+            end = controller.decide(libsumo)
+            if end:
+                break
+            sim.step()
+            if situation is not None:
+                situation.step(libsumo)
+            starting = sim.getStartingTeleportIDList()
+            teleports += len(starting)
+            if controller.collided(libsumo):
+                end = controller.end("collision")
+                break
+            if EGO in starting or EGO not in veh.getIDList():
+                end = controller.end("teleport")
+                break
+        if EGO in veh.getIDList():
+            veh.remove(EGO)
+    arrived = end == "route completed"
+    if arrived and driven[-1:] != [planned[-1]]:
+        driven.append(planned[-1])
+    figures = controller.tally.figures()
+    travel = round(sim.getTime() - depart, 3) if arrived else float("nan")
+    distance = round(figures["route_progress"] * controller.core.length, 3)
+    return DriveResult(
+        arrived,
+        travel,
+        distance,
+        0,
+        driven,
+        [planned],
+        [],
+        driver=controller.name,
+        tactical=figures,
+        teleports=teleports,
+    )
 
 
 def _ego_trip(tripinfo: Path) -> tuple[float, float]:

@@ -1,0 +1,287 @@
+"""A tactical policy driving the SUMO ego: SUMO's state seen as the corridor a policy was trained on, the policy's
+action driven as in training, the ego placed back in SUMO.
+
+Each decision (SUMO's step is the policy's decision period):
+
+1. The corridor environment the policy drives (:func:`navtactic.highway.scenarios.make_env` of ``corridor``,
+   with the policy's own action, observation, decision rate and residual mode, on the route's segments as
+   :class:`~navtactic.sumo.frame.RouteFrame` lays them, without traffic of its own) gets SUMO's vehicles near
+   the ego (libsumo's context subscription) as highway-env vehicles where the frame puts them.
+2. highway-env's own observation of that road is the policy's observation, exactly the features it was trained
+   on; IDM+MOBIL's action (the residual mode's base, or the ``idm`` baseline) is computed on the same road.
+3. The action drives the corridor's ego by highway-env's kinematics (the bicycle model it was trained with) for
+   one decision period, and ``moveToXY`` puts SUMO's ego where the frame maps it, with SUMO's angle; SUMO
+   reads its speed from the distance moved. SUMO's own driver model never drives the ego (speed mode 0, lane
+   change mode 0): the policy alone keeps or loses its lane, and SUMO checks collisions as for any vehicle.
+
+``moveToXY`` rather than SUMO's own controls (``setSpeed`` with ``changeSublane``): SUMO moves a vehicle
+sideways at a lateral speed of its own model, not by the heading the policy steered, so the same steering would
+drive a different path; placing the pose keeps the policy's meaning exactly, and SUMO's traffic still reacts to
+the ego (it follows it, yields to it, collides with it).
+
+The drive ends as a corridor episode does: the route completed, the ego off the road, the ego past the end of
+an edge in a lane that does not go on (it missed its route), or a collision (SUMO's check, or highway-env's
+box overlap with a SUMO vehicle where the frame places them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from navtactic.errors import NavtacticError
+
+RANGE = 200.0
+"""[m] The context subscription's radius: highway-env's perception distance (5 x its 40 m/s maximum speed)."""
+HARD_BRAKE = -4.5
+"""[m/s²] A deceleration at least this hard is emergency braking (SUMO's default decel of a passenger car)."""
+
+
+@dataclass
+class Tally:
+    """What one policy drive did, step by step."""
+
+    decisions: int = 0
+    speed_sum: float = 0.0
+    lane_changes: int = 0
+    hard_brakes: int = 0
+    imposed_brakes: int = 0
+    headway_sum: float = 0.0
+    headway_steps: int = 0
+    end: str = ""
+    progress: float = 0.0
+    events: list[dict] = field(default_factory=list)
+    """What happened when: lane changes and the end, with the corridor position [m] and time [s]."""
+    trace: list[tuple] = field(default_factory=list)
+
+    def figures(self) -> dict:
+        n = max(self.decisions, 1)
+        return {
+            "end": self.end or "time limit",
+            "route_completed": self.end == "route completed",
+            "collision": self.end == "collision",
+            "offroad": self.end == "off road",
+            "missed_lane": self.end == "missed lane",
+            "route_progress": round(self.progress, 6),
+            "mean_speed": round(self.speed_sum / n, 4),
+            "lane_changes": self.lane_changes,
+            "hard_brakes": self.hard_brakes,
+            "imposed_hard_brakes": self.imposed_brakes,
+            "mean_headway": round(self.headway_sum / self.headway_steps, 4) if self.headway_steps else None,
+            "events": self.events,
+        }
+
+
+class TacticalEgo:
+    """Drives the SUMO vehicle ``ego`` with ``policy`` (a saved policy's ``act``, or a highway
+    :class:`~navtactic.highway.drivers.Driver`), whose task's config keys of
+    :data:`~navtactic.highway.evaluation.INTERFACE` are ``interface``."""
+
+    core: Any
+    """The corridor environment under its wrappers (highway-env's attributes, untyped)."""
+
+    def __init__(
+        self, policy, interface: dict, seed: int, name: str, ego: str = "ego", start_lane: int | None = None
+    ) -> None:
+        from navtactic.highway.scenarios import environment_class, scenario
+
+        self.policy, self.interface, self.seed, self.name, self.ego = policy, dict(interface), int(seed), name, ego
+        self.start_lane = start_lane
+        """The corridor lane the ego starts in (counted from the left; None: the corridor's random lane)."""
+        self.tally = Tally()
+        corridor = scenario("corridor")
+        config = {**environment_class(corridor.env_id).default_config(), **corridor.env_config(self.interface)}
+        simulation, decisions = config["simulation_frequency"], config["policy_frequency"]
+        if not (isinstance(decisions, int | float) and decisions > 0 and simulation % decisions == 0):
+            raise NavtacticError(
+                f"the policy decides {decisions} times a second, which does not divide its simulation's "
+                f"{simulation} steps a second: SUMO's step cannot be one decision."
+            )
+        self.period = 1.0 / float(decisions)
+        """[s] SUMO's step length: one decision."""
+
+    # -- start ------------------------------------------------------------------------------------
+    def start(self, ls, graph, edges: list[str]) -> tuple[int, float, float]:
+        """Build the frame on the running SUMO and the corridor environment on it; the ego's SUMO lane index,
+        front position on the first edge [m] and speed [m/s] to depart with."""
+        from navtactic.highway.drivers import Driver
+        from navtactic.highway.evaluation import check_fits
+        from navtactic.highway.scenarios import make_env
+        from navtactic.nav.corridor import corridor, usable_lanes
+        from navtactic.sumo.frame import RouteFrame
+
+        segments = corridor(graph, edges)
+        order = [usable_lanes(graph, graph.edge(s.edge, "route edge")) for s in segments]
+        self.frame = RouteFrame(ls, segments, order)
+        overrides = {
+            **self.interface,
+            "corridor": self.frame.segments(),
+            "vehicles_count": 0,
+            "vehicles_behind": 0,
+            "fast_path": False,  # its caches expect highway-env's own steps; a few vehicles need no speed-up
+            "initial_lane_id": self.start_lane,
+        }
+        self.env = make_env("corridor", overrides)
+        check_fits(self.env, self.policy)
+        self.env.reset(seed=self.seed)
+        if isinstance(self.policy, Driver):
+            self.policy.reset(self.env)
+        self.core = self.env.unwrapped
+        self.frame.place(self.core.offsets, float(self.core.config["lane_width"]))
+        self.residual = _residual(self.env)
+        self.frames = int(self.core.config["simulation_frequency"] // self.core.config["policy_frequency"])
+        self.dt = 1.0 / float(self.core.config["simulation_frequency"])
+        self.duration = float(self.core.config["duration"])
+        """[s] The corridor episode's time limit on this route."""
+        car = self.core.vehicle
+        self.lane = int(car.lane_index[2])
+        pose = self._pose()
+        if pose is None:
+            raise NavtacticError("the corridor's ego starts where the route has no lane in SUMO.")
+        vars_ = [ls.VAR_LANE_ID, ls.VAR_LANEPOSITION, ls.VAR_LANEPOSITION_LAT, ls.VAR_ANGLE, ls.VAR_SPEED]
+        vars_ += [ls.VAR_LENGTH, ls.VAR_ACCELERATION]
+        self.vars = vars_
+        return order[0][self.lane], pose.pos, float(car.speed)
+
+    def attach(self, ls) -> None:
+        """Once SUMO has inserted the ego: take it away from SUMO's driver model and subscribe to its
+        surroundings."""
+        ls.vehicle.setSpeedMode(self.ego, 0)
+        ls.vehicle.setLaneChangeMode(self.ego, 0)
+        ls.vehicle.subscribeContext(self.ego, ls.CMD_GET_VEHICLE_VARIABLE, RANGE, self.vars)
+        ls.vehicle.subscribe(self.ego, [ls.VAR_LANE_ID])
+
+    def _pose(self):
+        car = self.core.vehicle
+        front = car.position + 0.5 * car.LENGTH * np.array([math.cos(car.heading), math.sin(car.heading)])
+        return self.frame.to_sumo(float(front[0]), float(front[1]), float(car.heading), self.lane)
+
+    # -- one decision -------------------------------------------------------------------------------
+    def decide(self, ls) -> str:
+        """Observe, act, move the ego; the reason the drive ends ('' while it goes on). Call before SUMO's step."""
+        from highway_env.vehicle.kinematics import Vehicle
+
+        core, car, t = self.core, self.core.vehicle, self.tally
+        road = core.road
+        others = []
+        behind_brakes = 0
+        for vid, v in (ls.vehicle.getContextSubscriptionResults(self.ego) or {}).items():
+            if vid == self.ego:
+                continue
+            placed = self.frame.to_corridor(
+                v[ls.VAR_LANE_ID], v[ls.VAR_LANEPOSITION], v[ls.VAR_LANEPOSITION_LAT], v[ls.VAR_ANGLE]
+            )
+            if placed is None:
+                continue
+            x, y, heading = placed
+            length = float(v[ls.VAR_LENGTH])
+            x -= 0.5 * length  # SUMO places a vehicle by its front, highway-env by its centre
+            other = Vehicle(road, np.array([x, y]), heading, float(v[ls.VAR_SPEED]))
+            other.LENGTH = length
+            others.append(other)
+            if x < car.position[0] and abs(y - car.position[1]) < 2.0 and v[ls.VAR_ACCELERATION] <= HARD_BRAKE:
+                behind_brakes += 1
+        road.vehicles = [car, *others]
+        for other in others:
+            car.handle_collisions(other, 0.0)
+        if car.crashed:
+            return self.end("collision")
+        for obstacle in road.objects:  # the end of a lane that does not go on: the car cannot follow its route
+            car.handle_collisions(obstacle, 0.0)
+        if car.crashed:
+            return self.end("missed lane")
+        obs = core.observation_type.observe()
+        action = self.policy.act(obs)
+        if self.residual is not None:
+            action = self.residual.compose(action)
+        before = car.speed
+        core.action_type.act(action)
+        for _ in range(self.frames):
+            car.step(self.dt)
+        t.decisions += 1
+        t.speed_sum += float(car.speed * math.cos(car.heading))
+        t.imposed_brakes += behind_brakes
+        if (car.speed - before) / self.period <= HARD_BRAKE:
+            t.hard_brakes += 1
+        front, _ = road.neighbour_vehicles(car, car.lane_index)
+        if front is not None and car.speed > 0.1:
+            t.headway_sum += (car.lane_distance_to(front) - car.LENGTH) / car.speed
+            t.headway_steps += 1
+        t.progress = float(min(car.position[0], core.length) / core.length)
+        if not car.on_road:
+            return self.end("off road")
+        segment = core.segment_index
+        core.track_route()
+        lane = int(car.lane_index[2])
+        if core.missed_lane:
+            return self.end("missed lane")
+        if core.segment_index == segment and lane != self.lane:
+            t.lane_changes += 1
+            self.note("lane change", to=lane)
+        self.lane = lane
+        if core.route_completed:
+            return self.end("route completed")
+        pose = self._pose()
+        if pose is None:
+            return self.end("missed lane")
+        ls.vehicle.moveToXY(self.ego, pose.edge, pose.index, pose.x, pose.y, pose.angle, 2)
+        t.trace.append((float(car.position[0]), float(car.position[1]), float(car.heading), pose.x, pose.y))
+        return ""
+
+    def collided(self, ls) -> bool:
+        """Whether SUMO's last step saw the ego collide (the other car is recorded with the end)."""
+        hits = [c for c in ls.simulation.getCollisions() if self.ego in (c.collider, c.victim)]
+        if hits:
+            other = hits[0].victim if hits[0].collider == self.ego else hits[0].collider
+            self.note("sumo collision", other=other, kind=hits[0].type)
+        return bool(hits)
+
+    def note(self, what: str, **extra) -> None:
+        car = self.core.vehicle
+        self.tally.events.append(
+            {
+                "event": what,
+                "t": round(self.tally.decisions * self.period, 3),
+                "x": round(float(car.position[0]), 2),
+                **extra,
+            }
+        )
+
+    def end(self, why: str) -> str:
+        """End the drive for ``why``; returns it."""
+        self.tally.end = why
+        self.note(why)
+        return why
+
+
+def _residual(env):
+    """The residual mode's wrapper of ``env`` (None when the policy drives on its own)."""
+    from navtactic.highway.residual import ResidualAction
+
+    while env is not None:
+        if isinstance(env, ResidualAction):
+            return env
+        env = getattr(env, "env", None)
+    return None
+
+
+def controller(policy_dir: str | None, baseline: str, seed: int) -> TacticalEgo:
+    """The tactical controller of a saved highway policy (``policy_dir``) or of a highway baseline that reads the
+    road (``idm``, ``lane``); a policy of another level, or a baseline that is not such a driver, is refused."""
+    from navtactic.highway.drivers import Driver
+    from navtactic.highway.evaluation import INTERFACE, policy_task
+    from navtactic.registry import learner, load_policy
+
+    if policy_dir is not None:
+        policy, sidecar = load_policy(policy_dir, "highway")
+        _, overrides = policy_task(sidecar, "corridor")
+        interface = {k: v for k, v in overrides.items() if k in INTERFACE}
+        return TacticalEgo(policy, interface, seed, str(sidecar.get("kind", "policy")))
+    made = learner("highway", baseline).make if baseline else None
+    driver = made() if made is not None else None
+    if not isinstance(driver, Driver):
+        raise NavtacticError(f"{baseline!r} is not a highway baseline that drives from the road; use idm or lane.")
+    return TacticalEgo(driver, {}, seed, baseline)

@@ -1,0 +1,101 @@
+"""Staged SUMO drives for the tests, one a process (libsumo holds one simulation): ``python -m tests.sumo.situations
+NAME`` prints one JSON line with the drive's figures and what SUMO's state was at each step.
+
+- ``slow-ahead-constant`` / ``slow-ahead-idm``: on corridor-drop (ab, bc, cd), the ego starts in the right lane of
+  ab at 25 m/s, a car at 5 m/s drives 150 m ahead of it in the same lane and keeps it; the constant-speed
+  policy (keeps its lane at 25 m/s, never looks at traffic) drives into it, IDM+MOBIL brakes or overtakes.
+- ``lane-ends-lane`` / ``lane-ends-idm``: the ego starts in the left lane of ab, which becomes bc's left lane
+  and ends at C; lane keeping drives to its end, IDM+MOBIL merges right before it.
+- ``round-trip``: IDM+MOBIL on the DRT route (curves, junctions): where the frame put the ego in SUMO and where
+  SUMO says it is, and the frame's corridor position of that SUMO state against the corridor's own.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from navtactic.highway.drivers import ConstantSpeed
+from navtactic.nav.drive import EGO, drive
+from navtactic.registry import learner
+from navtactic.sumo.tactical import TacticalEgo
+
+
+class Watch:
+    """Records the ego's SUMO lane and position, its leader and the slow car's state after every step."""
+
+    def __init__(self, slow: bool) -> None:
+        self.slow, self.rows = slow, []
+
+    def setup(self, ls) -> None:
+        if not self.slow:
+            return
+        lane = ls.vehicle.getLaneID(EGO)
+        ls.route.add("slow_route", ["ab", "bc", "cd"])
+        ls.vehicle.add(
+            "slow",
+            "slow_route",
+            depart="now",
+            departLane=lane.rsplit("_", 1)[1],
+            departPos=f"{ls.vehicle.getLanePosition(EGO) + 150:.2f}",
+            departSpeed="5",
+        )
+        ls.vehicle.setMaxSpeed("slow", 5.0)
+        ls.vehicle.setLaneChangeMode("slow", 0)
+
+    def step(self, ls) -> None:
+        if EGO not in ls.vehicle.getIDList():
+            return
+        row = {
+            "lane": ls.vehicle.getLaneID(EGO),
+            "pos": ls.vehicle.getLanePosition(EGO),
+            "speed": ls.vehicle.getSpeed(EGO),
+            "xy": ls.vehicle.getPosition(EGO),
+        }
+        if "slow" in ls.vehicle.getIDList():
+            row["slow_lane"], row["slow_pos"] = ls.vehicle.getLaneID("slow"), ls.vehicle.getLanePosition("slow")
+        self.rows.append(row)
+
+
+class RoundTrip(Watch):
+    """Also maps SUMO's ego back into the corridor after every step."""
+
+    def __init__(self, ego: TacticalEgo) -> None:
+        super().__init__(False)
+        self.ego = ego
+
+    def step(self, ls) -> None:
+        super().step(ls)
+        if not self.rows or not self.ego.tally.trace:
+            return
+        x, y, heading, px, py = self.ego.tally.trace[-1]
+        car = self.ego.core.vehicle
+        back = self.ego.frame.to_corridor(
+            ls.vehicle.getLaneID(EGO),
+            ls.vehicle.getLanePosition(EGO),
+            ls.vehicle.getLateralLanePosition(EGO),
+            ls.vehicle.getAngle(EGO),
+        )
+        sx, sy = ls.vehicle.getPosition(EGO)
+        front = (x + 0.5 * car.LENGTH * math.cos(heading), y + 0.5 * car.LENGTH * math.sin(heading))
+        self.rows[-1].update(placed=math.hypot(sx - px, sy - py), back=back, front=front, heading=heading)
+
+
+def main(name: str) -> None:
+    if name == "round-trip":
+        ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")
+        watch: Watch = RoundTrip(ego)
+        result = drive("DRT", "143308562#2", "318210389#0", controller=ego, situation=watch, along=12, seed=3)
+    else:
+        base = name.rsplit("-", 1)[1]
+        policy = ConstantSpeed(25.0) if base == "constant" else learner("highway", base).make()
+        lane = 2 if name.startswith("slow-ahead") else 0
+        ego = TacticalEgo(policy, {}, seed=0, name=base, start_lane=lane)
+        watch = Watch(name.startswith("slow-ahead"))
+        result = drive("corridor-drop", "ab", "cd", controller=ego, situation=watch)
+    print(json.dumps({"result": result.to_dict(), "rows": watch.rows}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

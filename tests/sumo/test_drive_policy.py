@@ -1,0 +1,97 @@
+"""A tactical policy driving the SUMO ego: staged situations (tests/sumo/situations.py, each in a child process, as
+libsumo holds one simulation a process) checked in SUMO's own state, the frame's round trip, and bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from navtactic.errors import NavtacticError
+from tests.conftest import ROOT, assert_clean_error, run_cli
+
+
+def situation(name: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    proc = subprocess.run(
+        [sys.executable, "-m", "tests.sumo.situations", name],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=env,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it():
+    d = situation("slow-ahead-constant")
+    figures, last = d["result"]["tactical"], d["rows"][-1]
+    assert figures["end"] == "collision" and not d["result"]["arrived"]
+    assert {"event": "sumo collision", "other": "slow"}.items() <= figures["events"][-2].items()
+    # in SUMO both stand in the same lane, the ego's front past the slow car's rear (5 m behind its front)
+    assert last["lane"] == last["slow_lane"] == "ab_1"
+    assert last["pos"] > last["slow_pos"] - 5.0
+    assert all(r["speed"] == pytest.approx(25.0, abs=0.01) for r in d["rows"])  # it never braked
+
+
+def test_idm_mobil_passes_the_slow_car_without_touching_it():
+    d = situation("slow-ahead-idm")
+    assert d["result"]["arrived"] and d["result"]["tactical"]["end"] == "route completed"
+    assert d["result"]["edges"] == ["ab", "bc", "cd"]
+    # whenever the two share a lane the ego stays behind the slow car's rear
+    shared = [r for r in d["rows"] if r.get("slow_lane") == r["lane"]]
+    assert all(r["pos"] < r["slow_pos"] - 5.0 for r in shared if r["pos"] < r["slow_pos"])
+    passed = [r for r in d["rows"] if r.get("slow_lane") and r["pos"] > r["slow_pos"] and r["lane"].startswith("ab")]
+    assert passed and all(r["lane"] != r["slow_lane"] for r in passed[:5])  # it overtook in another lane
+
+
+def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away():
+    kept = situation("lane-ends-lane")
+    assert kept["result"]["tactical"]["end"] == "missed lane"
+    assert kept["rows"][-1]["lane"] == "bc_2"  # SUMO's leftmost lane of bc, the one that ends at C
+    assert kept["rows"][-1]["pos"] > 250.0  # of 300 m
+    merged = situation("lane-ends-idm")
+    assert merged["result"]["arrived"]
+    on_bc = [r["lane"] for r in merged["rows"] if r["lane"].startswith("bc_")]
+    assert on_bc and on_bc[-1] != "bc_2" and merged["rows"][-1]["lane"].startswith("cd_")
+
+
+def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junctions():
+    d = situation("round-trip")
+    rows = [r for r in d["rows"] if "placed" in r]
+    assert len(rows) > 300 and any(r["lane"].startswith(":") for r in rows)  # it crossed junctions
+    assert max(r["placed"] for r in rows) < 0.01  # [m] SUMO stands the ego where moveToXY put it
+    for r in rows:
+        assert r["back"] is not None
+        x, y, heading = r["back"]
+        assert abs(x - r["front"][0]) < 0.05 and abs(y - r["front"][1]) < 0.05  # [m]
+        assert abs(heading - r["heading"]) < 1e-3  # [rad]
+
+
+def test_a_decision_rate_that_does_not_divide_the_simulation_is_refused():
+    from navtactic.highway.drivers import IDMDriver
+    from navtactic.sumo.tactical import TacticalEgo
+
+    with pytest.raises(NavtacticError, match="does not divide"):
+        TacticalEgo(IDMDriver(), {"policy_frequency": 3}, seed=0, name="idm")
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--policy", "results/thesis-sweeps-table-4-16/batch/policies/42789ccb70b53b47"], ["grid policy"]),
+        (["--policy", "no-such-folder"], ["no-such-folder"]),
+        (["--baseline", "ppo"], ["ppo", "baseline"]),
+        (["--baseline", "idm", "--policy", "no-such-folder"], ["--policy", "--baseline"]),
+        (["--baseline", "idm", "--close-at", "2:bc"], ["closures"]),
+        (["--baseline", "idm", "--along", "-1"], ["--along"]),
+    ],
+)
+def test_bad_drives_are_one_sentence(args, words):
+    p = run_cli("drive", "corridor-drop", "--from", "ab", "--to", "cd", *args)  # refused before SUMO starts
+    assert_clean_error(p, 2, *words)
