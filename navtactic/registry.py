@@ -4,7 +4,8 @@ runner and the policy loader know of them.
 A :class:`~navtactic.level.Learner` declares its level (``grid``, ``highway``, ``navigation``), its name, its
 role (a learner trains; a baseline or a router does not), what its budget counts, its options model (with the
 defaults, :mod:`navtactic.options`), how it trains and how a saved policy of it loads. The levels' own modules
-declare their learners (``navtactic.grid.level``, ``navtactic.highway.level``, ``navtactic.nav.level``);
+declare their learners (``navtactic.grid.level``, ``navtactic.highway.level``, ``navtactic.nav.level``; the
+``sumo`` level of ``navtactic.sumo.level`` drives the highway's);
 :func:`register` and :func:`register_level` add more (a research extension's learner or level) without editing
 navtactic.
 """
@@ -20,8 +21,9 @@ from navtactic.grid import level as _grid
 from navtactic.highway import level as _highway
 from navtactic.level import Learner, Level, Role, policy_level
 from navtactic.nav import level as _nav
+from navtactic.sumo import level as _sumo
 
-_LEVELS: dict[str, Level] = {lv.name: lv for module in (_grid, _highway, _nav) for lv in module.LEVELS}
+_LEVELS: dict[str, Level] = {lv.name: lv for module in (_grid, _highway, _nav, _sumo) for lv in module.LEVELS}
 
 
 def levels() -> dict[str, Level]:

@@ -4,8 +4,9 @@ The ego is driven by SUMO's own models (Krauss and LC2013), or, given a tactical
 (:class:`navtactic.sumo.tactical.TacticalEgo`: a trained policy or a highway baseline), by that controller at its
 decision rate, SUMO's step being one decision.
 
-libsumo allows one simulation per process: :func:`drive` may run once in a process (the ``navtactic
-drive`` command is such a process); tests and batch jobs call the CLI in a child process.
+libsumo holds one simulation at a time in a process: drives in one process run one after the other (each
+starts SUMO afresh and closes it, so a drive is the same whatever ran before it in the process); drives side
+by side need processes of their own.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from navtactic.nav.router import Closures, Router
 from navtactic.seeding import check_seed
 
 EGO = "ego"
-_USED = False
+_RUNNING = False
 
 
 @dataclass
@@ -169,9 +170,9 @@ def drive(
     ``setup(libsumo)`` runs once the ego is in SUMO (add cars, set their speeds), its ``step(libsumo)`` after
     every step."""
     check_seed(seed, "seed")
-    global _USED
-    if _USED:
-        raise NavtacticError("libsumo allows one simulation per process; start a new process for another drive.")
+    global _RUNNING
+    if _RUNNING:
+        raise NavtacticError("libsumo holds one simulation at a time; start a new process for a drive beside it.")
     for name, value in (("--traffic", traffic), ("--along", along)):
         if value < 0:
             raise NavtacticError(f"{name} must not be negative, not {value}.")
@@ -187,7 +188,48 @@ def drive(
         raise NavtacticError("closures are not yet re-planned for a tactical controller; drive without --close-at.")
     import libsumo
 
-    _USED = True
+    _RUNNING = True
+    try:
+        result = _simulate(
+            libsumo,
+            path,
+            graph,
+            router,
+            closures,
+            planned,
+            to_edge,
+            events,
+            traffic,
+            seed,
+            max_time,
+            controller,
+            along,
+            situation,
+        )
+    finally:
+        _RUNNING = False
+    result.background = traffic
+    if out_dir is not None:
+        _export(graph, result, out_dir)
+    return result
+
+
+def _simulate(
+    libsumo,
+    path,
+    graph,
+    router,
+    closures,
+    planned,
+    to_edge,
+    events,
+    traffic,
+    seed,
+    max_time,
+    controller,
+    along,
+    situation,
+) -> DriveResult:
     with tempfile.TemporaryDirectory(prefix="navtactic-drive-") as tmp:
         args = [
             "sumo",
@@ -225,9 +267,6 @@ def drive(
             libsumo.close()
         if result.arrived and controller is None:
             result.travel_time, result.distance = _ego_trip(tripinfo)
-    result.background = traffic
-    if out_dir is not None:
-        _export(graph, result, out_dir)
     return result
 
 
