@@ -184,8 +184,6 @@ def drive(
     for ev in events:
         graph.edge(ev.edge, "closed edge")
     planned = router.route(from_edge, to_edge).edges
-    if controller is not None and events:
-        raise NavtacticError("closures are not yet re-planned for a tactical controller; drive without --close-at.")
     import libsumo
 
     _RUNNING = True
@@ -262,7 +260,9 @@ def _simulate(
                     route_traffic(libsumo, graph, planned, along, seed, 10.0)
                 result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
             else:
-                result = _run_controller(libsumo, controller, graph, planned, max_time, along, seed, situation)
+                result = _run_controller(
+                    libsumo, controller, router, closures, planned, to_edge, events, max_time, along, seed, situation
+                )
         finally:
             libsumo.close()
         if result.arrived and controller is None:
@@ -304,39 +304,63 @@ def _run(
         if road and not road.startswith(":") and (not driven or driven[-1] != road):
             driven.append(road)
         distance = veh.getDistance(EGO)
-        due = [ev for ev in pending if ev.time <= now]
-        if not due:
-            continue
-        pending = [ev for ev in pending if ev.time > now]
-        for ev in due:
-            closures.add(ev.edge, router.graph)
-            for lane in range(libsumo.edge.getLaneNumber(ev.edge)):
-                libsumo.lane.setDisallowed(f"{ev.edge}_{lane}", ["passenger"])
-        route = list(veh.getRoute(EGO))
-        idx = veh.getRouteIndex(EGO)
-        ahead = set(route[idx + 1 :])
-        if not any(ev.edge in ahead for ev in due):
-            continue
-        # on a junction the car is committed to the next edge: re-plan from there
-        on_junction = road.startswith(":")
-        start = route[idx + 1] if on_junction and idx + 1 < len(route) else route[idx]
-        new = router.replan(start, target, closures).edges
-        if on_junction and start != route[idx]:
-            new = [route[idx], *new]
-        veh.setRoute(EGO, new)
-        routes.append(new)
-        replans += 1
+        pending, new = _close(libsumo, router, closures, pending, now, target)
+        if new is not None:
+            routes.append(new)
+            replans += 1
     if arrived and (not driven or driven[-1] != target):
         driven.append(target)
     travel = (sim.getTime() - depart) if (arrived and depart is not None) else float("nan")
     return DriveResult(arrived, round(travel, 3), round(distance, 3), replans, driven, routes, sorted(closures.edges))
 
 
+def _close(
+    libsumo, router: Router, closures: Closures, pending: list[ClosureEvent], now: float, target: str
+) -> tuple[list[ClosureEvent], list[str] | None]:
+    """Close the edges whose time has come (in our router and in SUMO); when one lies ahead on the ego's route,
+    re-plan from where the ego is and give SUMO the new route. The closures still to come, and the new route
+    (None: no re-plan)."""
+    veh = libsumo.vehicle
+    due = [ev for ev in pending if ev.time <= now]
+    if not due:
+        return pending, None
+    pending = [ev for ev in pending if ev.time > now]
+    for ev in due:
+        closures.add(ev.edge, router.graph)
+        for lane in range(libsumo.edge.getLaneNumber(ev.edge)):
+            libsumo.lane.setDisallowed(f"{ev.edge}_{lane}", ["passenger"])
+    route = list(veh.getRoute(EGO))
+    idx = veh.getRouteIndex(EGO)
+    ahead = set(route[idx + 1 :])
+    if not any(ev.edge in ahead for ev in due):
+        return pending, None
+    # on a junction the car is committed to the next edge: re-plan from there
+    on_junction = veh.getRoadID(EGO).startswith(":")
+    start = route[idx + 1] if on_junction and idx + 1 < len(route) else route[idx]
+    new = router.replan(start, target, closures).edges
+    if on_junction and start != route[idx]:
+        new = [route[idx], *new]
+    veh.setRoute(EGO, new)
+    return pending, new
+
+
 def _run_controller(
-    libsumo, controller, graph, planned: list[str], max_time: float, along: int, seed: int, situation=None
+    libsumo,
+    controller,
+    router: Router,
+    closures: Closures,
+    planned: list[str],
+    target: str,
+    events: list[ClosureEvent],
+    max_time: float,
+    along: int,
+    seed: int,
+    situation=None,
 ) -> DriveResult:
     """The drive with the ego under ``controller``: inserted where its corridor episode starts, then one
-    decision a step until its episode ends, the corridor's time limit or ``max_time``."""
+    decision a step until its episode ends, the corridor's time limit (renewed at a re-plan) or ``max_time``;
+    closures as for SUMO's own driver, a re-plan handing the controller the new route."""
+    graph = router.graph
     sim, veh = libsumo.simulation, libsumo.vehicle
     lane, pos, speed = controller.start(libsumo, graph, planned)
     if along:
@@ -347,6 +371,7 @@ def _run_controller(
     while EGO not in veh.getIDList() and sim.getTime() < max_time:
         sim.step()  # SUMO inserts the ego when its place is free
     driven: list[str] = []
+    routes, pending = [planned], list(events)
     teleports = 0
     depart = sim.getTime()
     end = ""
@@ -373,22 +398,26 @@ def _run_controller(
             if EGO in starting or EGO not in veh.getIDList():
                 end = controller.end("teleport")
                 break
+            pending, new = _close(libsumo, router, closures, pending, sim.getTime(), target)
+            if new is not None:
+                controller.replan(libsumo, graph, new)
+                routes.append(new)
+                limit = min(max_time, max(limit, sim.getTime() + controller.duration))
         if EGO in veh.getIDList():
             veh.remove(EGO)
     arrived = end == "route completed"
-    if arrived and driven[-1:] != [planned[-1]]:
-        driven.append(planned[-1])
+    if arrived and driven[-1:] != [target]:
+        driven.append(target)
     figures = controller.tally.figures()
     travel = round(sim.getTime() - depart, 3) if arrived else float("nan")
-    distance = round(figures["route_progress"] * controller.core.length, 3)
     return DriveResult(
         arrived,
         travel,
-        distance,
-        0,
+        figures["distance"],
+        len(routes) - 1,
         driven,
-        [planned],
-        [],
+        routes,
+        sorted(closures.edges),
         driver=controller.name,
         tactical=figures,
         teleports=teleports,

@@ -53,6 +53,8 @@ class Tally:
     headway_steps: int = 0
     end: str = ""
     progress: float = 0.0
+    distance: float = 0.0
+    """[m] Along the routes driven, in the corridor (junctions included)."""
     events: list[dict] = field(default_factory=list)
     """What happened when: lane changes and the end, with the corridor position [m] and time [s]."""
     trace: list[tuple] = field(default_factory=list)
@@ -66,6 +68,7 @@ class Tally:
             "offroad": self.end == "off road",
             "missed_lane": self.end == "missed lane",
             "route_progress": round(self.progress, 6),
+            "distance": round(self.distance, 3),
             "mean_speed": round(self.speed_sum / n, 4),
             "lane_changes": self.lane_changes,
             "hard_brakes": self.hard_brakes,
@@ -107,7 +110,21 @@ class TacticalEgo:
     def start(self, ls, graph, edges: list[str]) -> tuple[int, float, float]:
         """Build the frame on the running SUMO and the corridor environment on it; the ego's SUMO lane index,
         front position on the first edge [m] and speed [m/s] to depart with."""
-        from navtactic.highway.drivers import Driver
+        self.driven = 0.0
+        """[m] Corridor distance driven on the routes before the current one (re-plans)."""
+        order = self._build(ls, graph, edges)
+        car = self.core.vehicle
+        self.lane = int(car.lane_index[2])
+        pose = self._pose()
+        if pose is None:
+            raise NavtacticError("the corridor's ego starts where the route has no lane in SUMO.")
+        self.vars = [ls.VAR_LANE_ID, ls.VAR_LANEPOSITION, ls.VAR_LANEPOSITION_LAT, ls.VAR_ANGLE, ls.VAR_SPEED]
+        self.vars += [ls.VAR_LENGTH, ls.VAR_ACCELERATION, ls.VAR_POSITION]
+        return order[0][self.lane], pose.pos, float(car.speed)
+
+    def _build(self, ls, graph, edges: list[str]) -> list[list[int]]:
+        """The frame and the corridor environment of route ``edges``, the environment reset; each edge's SUMO
+        lanes in the corridor's order."""
         from navtactic.highway.evaluation import check_fits
         from navtactic.highway.scenarios import make_env
         from navtactic.nav.corridor import corridor, usable_lanes
@@ -127,8 +144,7 @@ class TacticalEgo:
         self.env = make_env("corridor", overrides)
         check_fits(self.env, self.policy)
         self.env.reset(seed=self.seed)
-        if isinstance(self.policy, Driver):
-            self.policy.reset(self.env)
+        self._drivers()
         self.core = self.env.unwrapped
         self.frame.place(self.core.offsets, float(self.core.config["lane_width"]))
         self.residual = _residual(self.env)
@@ -136,15 +152,39 @@ class TacticalEgo:
         self.dt = 1.0 / float(self.core.config["simulation_frequency"])
         self.duration = float(self.core.config["duration"])
         """[s] The corridor episode's time limit on this route."""
-        car = self.core.vehicle
-        self.lane = int(car.lane_index[2])
-        pose = self._pose()
-        if pose is None:
-            raise NavtacticError("the corridor's ego starts where the route has no lane in SUMO.")
-        vars_ = [ls.VAR_LANE_ID, ls.VAR_LANEPOSITION, ls.VAR_LANEPOSITION_LAT, ls.VAR_ANGLE, ls.VAR_SPEED]
-        vars_ += [ls.VAR_LENGTH, ls.VAR_ACCELERATION]
-        self.vars = vars_
-        return order[0][self.lane], pose.pos, float(car.speed)
+        return order
+
+    def _drivers(self) -> None:
+        """(Re)start the drivers that read the road (the baseline driving, the residual mode's base) from the
+        ego as it stands."""
+        from navtactic.highway.drivers import Driver
+
+        if isinstance(self.policy, Driver):
+            self.policy.reset(self.env)
+        wrapper = _residual(self.env)
+        if wrapper is not None:
+            wrapper.driver.reset(wrapper.env)
+
+    def replan(self, ls, graph, edges: list[str]) -> None:
+        """Drive on along the new route ``edges``, whose first edge is the one the ego is on (or the one it just
+        left, on the junction after it): a new corridor, the ego carried over where it stands, at its speed."""
+        old, car = self.frame, self.core.vehicle
+        k = self.core.segment_index
+        if edges[0] != old.segments_in[k].edge:
+            raise NavtacticError(f"a new route must start on the ego's edge {old.segments_in[k].edge}, not {edges[0]}.")
+        x = float(car.position[0]) - float(old.starts[k])
+        y = float(car.position[1]) - old.offsets[k]
+        heading, speed = float(car.heading), float(car.speed)
+        self.driven += float(old.starts[k])
+        self._build(ls, graph, edges)
+        ego = self.core.vehicle
+        ego.position = np.array([x, y + self.frame.offsets[0]])
+        ego.heading, ego.speed = heading, speed
+        ego.on_state_update()
+        self.core.segment_index = 0
+        self.core._last_lane = self.lane = int(ego.lane_index[2])
+        self._drivers()
+        self.note("re-plan", edges=len(edges))
 
     def attach(self, ls) -> None:
         """Once SUMO has inserted the ego: take it away from SUMO's driver model and subscribe to its
@@ -210,7 +250,8 @@ class TacticalEgo:
         if front is not None and car.speed > 0.1:
             t.headway_sum += (car.lane_distance_to(front) - car.LENGTH) / car.speed
             t.headway_steps += 1
-        t.progress = float(min(car.position[0], core.length) / core.length)
+        t.progress = float((self.driven + min(car.position[0], core.length)) / (self.driven + core.length))
+        t.distance = self.driven + float(min(car.position[0], core.length))
         if not car.on_road:
             return self.end("off road")
         segment = core.segment_index

@@ -73,6 +73,34 @@ def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junc
         assert abs(heading - r["heading"]) < 1e-3  # [rad]
 
 
+def test_a_closure_ahead_re_plans_and_the_policy_drives_on_along_the_new_route():
+    from navtactic.nav.networks import resolve_network
+
+    net = str(resolve_network("detour"))
+    p = run_cli(
+        "drive",
+        net,
+        "--from",
+        "a",
+        "--to",
+        "out",
+        "--close-at",
+        "2:d",
+        "--baseline",
+        "idm",
+        "--json",
+        fresh=True,
+        timeout=120,
+    )
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    assert r["driver"] == "idm" and r["arrived"] and r["replans"] == 1 and r["closed"] == ["d"]
+    assert r["edges"] == ["a", "b", "c", "out"]  # the fastest route went over d (as SUMO's own driver's test)
+    events = [e["event"] for e in r["tactical"]["events"]]
+    assert events == ["re-plan", "route completed"]
+    assert 300 < r["distance"] < 420  # [m] the detour's a, b, c and out with their junctions
+
+
 def test_a_decision_rate_that_does_not_divide_the_simulation_is_refused():
     from navtactic.highway.drivers import IDMDriver
     from navtactic.sumo.tactical import TacticalEgo
@@ -88,7 +116,6 @@ def test_a_decision_rate_that_does_not_divide_the_simulation_is_refused():
         (["--policy", "no-such-folder"], ["no-such-folder"]),
         (["--baseline", "ppo"], ["ppo", "baseline"]),
         (["--baseline", "idm", "--policy", "no-such-folder"], ["--policy", "--baseline"]),
-        (["--baseline", "idm", "--close-at", "2:bc"], ["closures"]),
         (["--baseline", "idm", "--along", "-1"], ["--along"]),
     ],
 )
