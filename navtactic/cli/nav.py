@@ -122,8 +122,9 @@ def drive(
     if r.tactical is not None:
         f = r.tactical
         text += (
-            f"\n  mean speed {f['mean_speed']:.2f} m/s, {f['lane_changes']} lane changes, {f['hard_brakes']} hard "
-            f"brakes, {f['imposed_hard_brakes']} imposed on cars behind, {r.teleports} teleports"
+            f"\n  mean speed {f['mean_speed']:.2f} m/s, {f['lane_changes']} lane changes, {f['overtakes']} overtakes, "
+            f"{f['near_misses']} near misses, {f['hard_brakes']} hard brakes ({f['imposed_hard_brakes']} imposed on "
+            f"cars behind), {r.teleports} teleports"
         )
     d = r.to_dict()
     keys = ("arrived", "travel_time", "distance", "replans", "edges", "closed", "driver", "tactical", "teleports")

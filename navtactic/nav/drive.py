@@ -208,7 +208,7 @@ def drive(
         _RUNNING = False
     result.background = traffic
     if out_dir is not None:
-        _export(graph, result, out_dir)
+        _export(graph, result, out_dir, controller)
     return result
 
 
@@ -435,7 +435,9 @@ def _ego_trip(tripinfo: Path) -> tuple[float, float]:
     raise NavtacticError("SUMO wrote no trip information for the ego car.")
 
 
-def _export(graph, result: DriveResult, out_dir: Path) -> None:
+def _export(graph, result: DriveResult, out_dir: Path, controller=None) -> None:
+    """ego.rou.xml, route.png and drive.json; under a tactical controller also drive.png (the ego's path and its
+    events over the network) and drive.gif (its surroundings), drawn from what the controller recorded."""
     from navtactic.artifacts import atomic_write_json, package_versions
     from navtactic.nav.export import plot_route, write_routes
 
@@ -448,4 +450,9 @@ def _export(graph, result: DriveResult, out_dir: Path) -> None:
         closed=result.closed,
         title=f"{Path(graph.source).name}: {len(result.routes) - 1} re-plans",
     )
+    if controller is not None:
+        from navtactic.sumo.picture import drive_gif, drive_png
+
+        drive_png(graph, result, controller.tally, out_dir / "drive.png")
+        drive_gif(controller.tally, out_dir / "drive.gif", title=result.driver)
     atomic_write_json(out_dir / "drive.json", {**result.to_dict(), "versions": package_versions()})

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import numpy as np
+
 from navtactic.artifacts import atomic_write, atomic_write_text
 from navtactic.nav.graph import RoadGraph
 
@@ -38,8 +40,12 @@ def plot_route(
     path: str | Path,
     closed: list[str] | None = None,
     title: str | None = None,
+    trajectory: tuple | None = None,
+    events: list[dict] | None = None,
 ) -> Path:
-    """Draw the network in grey, each route in colour (the first in red) and closed edges as black crosses."""
+    """Draw the network in grey, each route in colour (the first in red) and closed edges as black crosses; with
+    ``trajectory`` ``(xy, speeds)`` the car's path coloured by its speed, zoomed to it, and ``events`` (dicts with
+    ``event``, ``X``, ``Y``) marked where they happened."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,6 +70,22 @@ def plot_route(
             mid = shape[len(shape) // 2]
             ax.plot(mid[0], mid[1], "x", color="black", ms=12, mew=3)
     ax.autoscale()
+    if trajectory is not None and len(trajectory[0]):
+        xy, speeds = np.asarray(trajectory[0], dtype=float), np.asarray(trajectory[1], dtype=float)
+        path_ = ax.scatter(xy[:, 0], xy[:, 1], c=speeds, cmap="viridis", s=4, zorder=3)
+        fig.colorbar(path_, ax=ax, shrink=0.6, label="speed [m/s]")
+        pad = 60.0
+        ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
+        ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
+    marks = {"lane change": ("^", "#1f77b4"), "near miss": ("X", "#ff7f0e"), "re-plan": ("o", "#9467bd")}
+    shown: set[str] = set()
+    for ev in events or []:
+        if "X" not in ev:
+            continue
+        marker, color = marks.get(ev["event"], ("*", "black"))
+        tag = None if ev["event"] in shown else ev["event"]
+        shown.add(ev["event"])
+        ax.plot(ev["X"], ev["Y"], marker, color=color, ms=9, mec="black", mew=0.6, zorder=4, label=tag)
     ax.set_aspect("equal")
     ax.set_title(title or Path(graph.source).name)
     ax.legend(loc="best")

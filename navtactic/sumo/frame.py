@@ -153,6 +153,10 @@ class RouteFrame:
         self.offsets: list[float] = []
         self.width = 4.0
 
+    def paths(self) -> list[Path]:
+        """Every lane and junction chain of the frame."""
+        return [p for lanes in self.lanes for p in lanes] + [p for chains in self.chains for p in chains.values()]
+
     def segments(self) -> list[dict]:
         """The corridor's segments of this frame: each route edge with the junction after it."""
         return [

@@ -44,9 +44,12 @@ def drive_row(result) -> dict:
         "route_progress": f["route_progress"],
         "distance_m": float(result.distance),
         "lane_changes": f["lane_changes"],
+        "lane_change_share": f["lane_change_share"],
+        "overtakes": f["overtakes"],
+        "mean_headway_s": f["mean_headway_s"],
         "hard_brakes": f["hard_brakes"],
         "imposed_hard_brakes": f["imposed_hard_brakes"],
-        "mean_headway_s": f["mean_headway"],
+        "near_misses": f["near_misses"],
         "teleports": int(result.teleports),
     }
 
@@ -63,8 +66,11 @@ class SumoLevel(CorridorLevel):
         ("mean_speed", "mean speed [m/s]", number("mean_speed"), False),
         ("travel_time_s", "travel time [s]", number("travel_time", only="route_completed"), False),
         ("lane_changes", "lane changes", number("lane_changes"), False),
-        ("hard_brakes", "hard brakes", number("hard_brakes"), False),
+        ("lane_change_share", "changing lanes", number("lane_change_share"), True),
+        ("overtakes", "overtakes", number("overtakes"), False),
         ("mean_headway_s", "time headway [s]", number("mean_headway_s"), False),
+        ("hard_brakes", "hard brakes", number("hard_brakes"), False),
+        ("near_misses", "near misses", number("near_misses"), False),
     ]
 
     def evaluate(

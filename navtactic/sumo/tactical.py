@@ -38,26 +38,42 @@ RANGE = 200.0
 """[m] The context subscription's radius: highway-env's perception distance (5 x its 40 m/s maximum speed)."""
 HARD_BRAKE = -4.5
 """[m/s²] A deceleration at least this hard is emergency braking (SUMO's default decel of a passenger car)."""
+NEAR_MISS_TTC = 1.5
+"""[s] Time to collision with the car ahead in the ego's lane below which a close approach is a near miss."""
 
 
 @dataclass
 class Tally:
-    """What one policy drive did, step by step."""
+    """What one policy drive did, decision by decision."""
 
+    period: float = 0.2
+    """[s] One decision."""
     decisions: int = 0
     speed_sum: float = 0.0
-    lane_changes: int = 0
     hard_brakes: int = 0
     imposed_brakes: int = 0
-    headway_sum: float = 0.0
-    headway_steps: int = 0
     end: str = ""
     progress: float = 0.0
     distance: float = 0.0
     """[m] Along the routes driven, in the corridor (junctions included)."""
+    behaviour: Any = None
+    """Lane changes, their share of the time, overtakes and time headway, as the tactical evaluation measures
+    them (:class:`navtactic.highway.behaviour.Behaviour` of one episode)."""
     events: list[dict] = field(default_factory=list)
-    """What happened when: lane changes and the end, with the corridor position [m] and time [s]."""
+    """What happened when: lane changes, near misses, re-plans and the end, with the time [s], the corridor
+    position [m] and SUMO's point."""
     trace: list[tuple] = field(default_factory=list)
+    """Per decision: the ego's corridor (x, y, heading) and where SUMO stands it (X, Y)."""
+    snapshots: list[dict] = field(default_factory=list)
+    """Per decision, for pictures: the ego's SUMO pose and speed, and each vehicle in range (X, Y, angle,
+    length, whether the corridor sees it)."""
+    lanes: list = field(default_factory=list)
+    """The route's lane and junction polylines in SUMO's coordinates (every route driven)."""
+
+    def __post_init__(self) -> None:
+        from navtactic.highway.behaviour import Behaviour
+
+        self.behaviour = Behaviour(1)
 
     def figures(self) -> dict:
         n = max(self.decisions, 1)
@@ -70,10 +86,10 @@ class Tally:
             "route_progress": round(self.progress, 6),
             "distance": round(self.distance, 3),
             "mean_speed": round(self.speed_sum / n, 4),
-            "lane_changes": self.lane_changes,
+            **self.behaviour.figures(0),
             "hard_brakes": self.hard_brakes,
             "imposed_hard_brakes": self.imposed_brakes,
-            "mean_headway": round(self.headway_sum / self.headway_steps, 4) if self.headway_steps else None,
+            "near_misses": sum(e["event"] == "near miss" for e in self.events),
             "events": self.events,
         }
 
@@ -83,6 +99,8 @@ class TacticalEgo:
     :class:`~navtactic.highway.drivers.Driver`), whose task's config keys of
     :data:`~navtactic.highway.evaluation.INTERFACE` are ``interface``."""
 
+    env: Any
+    """The corridor environment the policy drives (its wrappers: the tactical reward, the residual mode)."""
     core: Any
     """The corridor environment under its wrappers (highway-env's attributes, untyped)."""
 
@@ -105,6 +123,7 @@ class TacticalEgo:
             )
         self.period = 1.0 / float(decisions)
         """[s] SUMO's step length: one decision."""
+        self.tally.period = self.period
 
     # -- start ------------------------------------------------------------------------------------
     def start(self, ls, graph, edges: list[str]) -> tuple[int, float, float]:
@@ -112,6 +131,10 @@ class TacticalEgo:
         front position on the first edge [m] and speed [m/s] to depart with."""
         self.driven = 0.0
         """[m] Corridor distance driven on the routes before the current one (re-plans)."""
+        self.close = False
+        self.before: dict | None = None
+        self.speeds = (0.0, 0.0)
+        self.roads: dict = {}
         order = self._build(ls, graph, edges)
         car = self.core.vehicle
         self.lane = int(car.lane_index[2])
@@ -147,6 +170,7 @@ class TacticalEgo:
         self._drivers()
         self.core = self.env.unwrapped
         self.frame.place(self.core.offsets, float(self.core.config["lane_width"]))
+        self.tally.lanes += [p.points.round(2).tolist() for p in self.frame.paths()]
         self.residual = _residual(self.env)
         self.frames = int(self.core.config["simulation_frequency"] // self.core.config["policy_frequency"])
         self.dt = 1.0 / float(self.core.config["simulation_frequency"])
@@ -184,6 +208,7 @@ class TacticalEgo:
         self.core.segment_index = 0
         self.core._last_lane = self.lane = int(ego.lane_index[2])
         self._drivers()
+        self.before = None  # the measures start afresh on the new corridor
         self.note("re-plan", edges=len(edges))
 
     def attach(self, ls) -> None:
@@ -206,7 +231,7 @@ class TacticalEgo:
 
         core, car, t = self.core, self.core.vehicle, self.tally
         road = core.road
-        others = []
+        others, keys, seen = [], [self.ego], []
         behind_brakes = 0
         for vid, v in (ls.vehicle.getContextSubscriptionResults(self.ego) or {}).items():
             if vid == self.ego:
@@ -214,6 +239,8 @@ class TacticalEgo:
             placed = self.frame.to_corridor(
                 v[ls.VAR_LANE_ID], v[ls.VAR_LANEPOSITION], v[ls.VAR_LANEPOSITION_LAT], v[ls.VAR_ANGLE]
             )
+            px, py = v[ls.VAR_POSITION]
+            seen.append((round(px, 2), round(py, 2), round(v[ls.VAR_ANGLE], 1), v[ls.VAR_LENGTH], placed is not None))
             if placed is None:
                 continue
             x, y, heading = placed
@@ -222,9 +249,11 @@ class TacticalEgo:
             other = Vehicle(road, np.array([x, y]), heading, float(v[ls.VAR_SPEED]))
             other.LENGTH = length
             others.append(other)
+            keys.append(vid)
             if x < car.position[0] and abs(y - car.position[1]) < 2.0 and v[ls.VAR_ACCELERATION] <= HARD_BRAKE:
                 behind_brakes += 1
         road.vehicles = [car, *others]
+        self._measure(keys)
         for other in others:
             car.handle_collisions(other, 0.0)
         if car.crashed:
@@ -242,14 +271,12 @@ class TacticalEgo:
         for _ in range(self.frames):
             car.step(self.dt)
         t.decisions += 1
-        t.speed_sum += float(car.speed * math.cos(car.heading))
+        self.speeds = (self.env.forward_speed(), self.env.lateral_speed())
+        t.speed_sum += self.speeds[0]
         t.imposed_brakes += behind_brakes
         if (car.speed - before) / self.period <= HARD_BRAKE:
             t.hard_brakes += 1
-        front, _ = road.neighbour_vehicles(car, car.lane_index)
-        if front is not None and car.speed > 0.1:
-            t.headway_sum += (car.lane_distance_to(front) - car.LENGTH) / car.speed
-            t.headway_steps += 1
+        self._near_miss()
         t.progress = float((self.driven + min(car.position[0], core.length)) / (self.driven + core.length))
         t.distance = self.driven + float(min(car.position[0], core.length))
         if not car.on_road:
@@ -260,7 +287,6 @@ class TacticalEgo:
         if core.missed_lane:
             return self.end("missed lane")
         if core.segment_index == segment and lane != self.lane:
-            t.lane_changes += 1
             self.note("lane change", to=lane)
         self.lane = lane
         if core.route_completed:
@@ -270,7 +296,40 @@ class TacticalEgo:
             return self.end("missed lane")
         ls.vehicle.moveToXY(self.ego, pose.edge, pose.index, pose.x, pose.y, pose.angle, 2)
         t.trace.append((float(car.position[0]), float(car.position[1]), float(car.heading), pose.x, pose.y))
+        ego = (round(pose.x, 2), round(pose.y, 2), round(pose.angle, 1), round(car.speed, 2))
+        t.snapshots.append({"ego": ego, "others": seen})
         return ""
+
+    def _measure(self, keys: list[str]) -> None:
+        """The behaviour measures of the decision that led here (navtactic.highway.behaviour, as the tactical
+        evaluation takes them): every vehicle's x before it (SUMO's vehicles by id) and now."""
+        from highway_env.vehicle.kinematics import Vehicle
+
+        from navtactic.highway.behaviour import road_arrays, step_measures
+
+        x, lanes, vehicles, ego = road_arrays(self.env)
+        keys = keys + [f"object {k}" for k in range(x.shape[1] - len(keys))]
+        if self.before is not None:
+            x_before = np.array([[self.before.get(key, x[0, j]) for j, key in enumerate(keys)]])
+            speeds = np.array([self.speeds[0]]), np.array([self.speeds[1]])
+            measures = step_measures(x_before, x, lanes, vehicles, ego, Vehicle.LENGTH, *speeds)
+            lane = self.core.vehicle.lane_index
+            road = self.roads.setdefault((len(self.tally.lanes), lane[:2]), len(self.roads))
+            self.tally.behaviour.add(np.zeros(1, dtype=np.int64), measures, np.array([road]), np.array([lane[2]]))
+        self.before = dict(zip(keys, x[0].tolist(), strict=True))
+
+    def _near_miss(self) -> None:
+        """A near miss: the time to collision with the car ahead in the ego's lane falls below NEAR_MISS_TTC
+        (once for one close approach: it must rise above twice that before the next counts)."""
+        car = self.core.vehicle
+        front, _ = self.core.road.neighbour_vehicles(car, car.lane_index)
+        ttc = math.inf
+        if front is not None and car.speed > front.speed:
+            gap = car.lane_distance_to(front) - 0.5 * (car.LENGTH + front.LENGTH)
+            ttc = max(gap, 0.0) / (car.speed - front.speed)
+        if ttc < NEAR_MISS_TTC and not self.close:
+            self.note("near miss", ttc=round(ttc, 2))
+        self.close = ttc < 2 * NEAR_MISS_TTC
 
     def collided(self, ls) -> bool:
         """Whether SUMO's last step saw the ego collide (the other car is recorded with the end)."""
@@ -281,12 +340,15 @@ class TacticalEgo:
         return bool(hits)
 
     def note(self, what: str, **extra) -> None:
-        car = self.core.vehicle
+        """Record an event where the ego is: its time, corridor position and SUMO point."""
+        car, trace = self.core.vehicle, self.tally.trace
+        where = {"X": round(trace[-1][3], 2), "Y": round(trace[-1][4], 2)} if trace else {}
         self.tally.events.append(
             {
                 "event": what,
                 "t": round(self.tally.decisions * self.period, 3),
                 "x": round(float(car.position[0]), 2),
+                **where,
                 **extra,
             }
         )

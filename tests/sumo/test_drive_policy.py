@@ -73,7 +73,9 @@ def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junc
         assert abs(heading - r["heading"]) < 1e-3  # [rad]
 
 
-def test_a_closure_ahead_re_plans_and_the_policy_drives_on_along_the_new_route():
+def test_a_closure_ahead_re_plans_and_the_policy_drives_on_along_the_new_route(tmp_path):
+    from PIL import Image
+
     from navtactic.nav.networks import resolve_network
 
     net = str(resolve_network("detour"))
@@ -89,6 +91,8 @@ def test_a_closure_ahead_re_plans_and_the_policy_drives_on_along_the_new_route()
         "--baseline",
         "idm",
         "--json",
+        "--out",
+        str(tmp_path),
         fresh=True,
         timeout=120,
     )
@@ -99,6 +103,12 @@ def test_a_closure_ahead_re_plans_and_the_policy_drives_on_along_the_new_route()
     events = [e["event"] for e in r["tactical"]["events"]]
     assert events == ["re-plan", "route completed"]
     assert 300 < r["distance"] < 420  # [m] the detour's a, b, c and out with their junctions
+    # the pictures of the drive: its path and events over the network, its surroundings a frame every 2 decisions
+    assert (tmp_path / "drive.png").read_bytes()[:4] == b"\x89PNG"
+    gif = Image.open(tmp_path / "drive.gif")
+    assert gif.n_frames == pytest.approx(r["travel_time"] / 0.2 / 2, abs=2)
+    stored = json.loads((tmp_path / "drive.json").read_text())
+    assert stored["tactical"]["events"] == r["tactical"]["events"] and stored["replans"] == 1
 
 
 def test_a_decision_rate_that_does_not_divide_the_simulation_is_refused():
