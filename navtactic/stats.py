@@ -1,5 +1,5 @@
 """Figures across seeds and episodes: the mean and standard deviation as the thesis computes them (eq. 4.1,
-4.2), and a 95% confidence interval of a mean."""
+4.2), and 95% confidence intervals of a mean and of the difference of two means."""
 
 from __future__ import annotations
 
@@ -32,4 +32,19 @@ def ci95(values: Sequence[float], resamples: int = 2000, seed: int = 0) -> tuple
     rng = np.random.default_rng(seed)
     means = x[rng.integers(len(x), size=(resamples, len(x)))].mean(axis=1)
     low, high = np.percentile(means, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def ci95_difference(
+    a: Sequence[float], b: Sequence[float], resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """95% confidence interval of ``mean(b) - mean(a)`` for two independent samples: the percentile bootstrap,
+    each sample resampled with replacement on its own (a fixed seed, so the same values give the same interval)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if not len(x) or not len(y):
+        raise ValueError("ci95_difference of no values")
+    rng = np.random.default_rng(seed)
+    mx = x[rng.integers(len(x), size=(resamples, len(x)))].mean(axis=1)
+    my = y[rng.integers(len(y), size=(resamples, len(y)))].mean(axis=1)
+    low, high = np.percentile(my - mx, [2.5, 97.5])
     return float(low), float(high)

@@ -39,3 +39,30 @@ def test_safety_at_scale_shares_a_policys_episodes_among_its_seeds_on_request():
     entries.append({"experiment": "e", "policy": "idm", "seed": None})
     assert safety.episode_counts(entries, 100, split=False) == [100, 100, 100, 100]
     assert safety.episode_counts(entries, 100, split=True) == [34, 34, 34, 100]
+
+
+def test_sumo_transfer_pairs_each_policy_s_corridor_and_sumo_rows_and_measures_the_gap(tmp_path):
+    import csv
+
+    transfer = load_benchmark("sumo_transfer")
+    fields = ["experiment", "level", "policy", "train_seed", "route_completed", "collision", "mean_speed"]
+    rows = []
+    for seed in ("0", "1"):
+        for i in range(10):  # the corridor: every route completed at 25 m/s; SUMO: 7 of 10, one collision, 20 m/s
+            rows.append(["a10", "corridor", "ppo-residual", seed, "True", "False", "25.0"])
+            rows.append(["a10-sumo", "sumo", "ppo-residual", seed, str(i < 7), str(i == 9), "20.0"])
+    rows.append(["residual", "highway", "dqn-residual", "0", "", "False", "22.0"])  # not a route: left out
+    with (tmp_path / "episodes.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(fields)
+        w.writerows(rows)
+    data = transfer.measure(tmp_path)
+    (e,) = data["routes"]["a10"].values()
+    assert list(data["routes"]) == ["a10"] and e["seeds"] == ["0", "1"]
+    assert e["corridor"]["completion"]["mean"] == 1.0 and e["sumo"]["completion"]["mean"] == pytest.approx(0.7)
+    assert e["gap"]["completion"]["mean"] == pytest.approx(-0.3) and e["gap"]["speed"]["mean"] == pytest.approx(-5.0)
+    low, high = e["gap"]["completion"]["ci"]
+    assert low < -0.3 < high < 0  # completion surely fell
+    assert e["gap"]["speed"]["ci"] == pytest.approx((-5.0, -5.0))
+    md = transfer.report(data)
+    assert "| ppo-residual | | **gap** | | -30.0% [" in md and "70.0% completed, 10.0% collisions: not met" in md

@@ -1,0 +1,145 @@
+"""The transfer from highway-env's corridor to SUMO: each policy's figures on the same route in both simulators,
+and the gap between them with 95% intervals; writes results/sumo-transfer.md and .json.
+
+Run from the project root, after the run of scenarios/sumo-transfer.toml:
+
+    navtactic run scenarios/sumo-transfer.toml --workers 2 --out results/sumo-transfer/batch \\
+        --reuse results/corridor-residual/batch --reuse results/tactical-learners/batch
+    python benchmarks/sumo_transfer.py --batch results/sumo-transfer/batch
+    python benchmarks/sumo_transfer.py --report-only    # rebuild the .md from the JSON
+
+For each route (experiments ``ROUTE`` on the corridor and ``ROUTE-sumo`` in SUMO) and policy, over its training
+seeds' episodes pooled: route completion, collisions and mean speed in each simulator, each with its bootstrap
+95% interval, and the gap (SUMO less the corridor) with the bootstrap interval of a difference of two means
+(navtactic.stats). The goal: the best learned policy completes at least 95% of the SUMO drives with at most 2%
+collisions. Every figure in the report comes from the JSON this command wrote, and that from the run's rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+from navtactic.artifacts import measured_report, run_environment
+
+STEM = "sumo-transfer"
+FIGURES = (("route_completed", "completion", True), ("collision", "collisions", True), ("mean_speed", "speed", False))
+GOAL = {"completion": 0.95, "collisions": 0.02}
+
+
+def value(row: dict, key: str) -> float:
+    v = row[key]
+    return float(v == "True") if v in ("True", "False") else float(v)
+
+
+def measure(batch: Path) -> dict:
+    from navtactic.stats import ci95, ci95_difference
+
+    with (batch / "episodes.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    routes: dict[str, dict] = {}
+    for r in rows:
+        route = r["experiment"].removesuffix("-sumo")
+        if r["level"] not in ("corridor", "sumo"):
+            continue
+        where = "sumo" if r["level"] == "sumo" else "corridor"
+        routes.setdefault(route, {}).setdefault(r["policy"], {}).setdefault(where, []).append(r)
+    out: dict = {"batch": str(batch), "routes": {}, "environment": run_environment()}
+    for route, policies in sorted(routes.items()):
+        table = {}
+        for policy, sims in sorted(policies.items()):
+            entry: dict = {"seeds": sorted({r["train_seed"] for rs in sims.values() for r in rs})}
+            for where, rs in sims.items():
+                entry[where] = {"episodes": len(rs)}
+                for key, name, _ in FIGURES:
+                    xs = [value(r, key) for r in rs]
+                    entry[where][name] = {"mean": sum(xs) / len(xs), "ci": ci95(xs)}
+            if "corridor" in sims and "sumo" in sims:
+                entry["gap"] = {}
+                for key, name, _ in FIGURES:
+                    a = [value(r, key) for r in sims["corridor"]]
+                    b = [value(r, key) for r in sims["sumo"]]
+                    entry["gap"][name] = {"mean": sum(b) / len(b) - sum(a) / len(a), "ci": ci95_difference(a, b)}
+            table[policy] = entry
+        out["routes"][route] = table
+    return out
+
+
+def cell(fig: dict | None, percent: bool) -> str:
+    if fig is None:
+        return "—"
+    k = 100.0 if percent else 1.0
+    unit = "%" if percent else ""
+    lo, hi = fig["ci"]
+    return f"{k * fig['mean']:.1f}{unit} [{k * lo:.1f}, {k * hi:.1f}]"
+
+
+def report(data: dict) -> str:
+    lines = [
+        "# From highway-env's corridor to SUMO: the same policies on the same routes",
+        "",
+        f"Measured by `python benchmarks/sumo_transfer.py --batch {data['batch']}` from the rows of that run of "
+        "`scenarios/sumo-transfer.toml`; every figure below is computed from `results/sumo-transfer.json`, which "
+        f"it wrote. Machine: {data['environment']['cpus']} CPUs, Python {data['environment']['python']}.",
+        "",
+        "Each policy's training seeds' episodes pooled; 95% bootstrap intervals in brackets; the gap is SUMO less "
+        "the corridor, with the bootstrap interval of a difference of two means. The corridor is highway-env's "
+        "(the batched simulator; lane keeping drives stock highway-env), SUMO the drive of `navtactic drive "
+        "--policy` along the same A* route, with the corridor's traffic placed alike (`along = 15`).",
+    ]
+    best: list[tuple] = []
+    for route, table in data["routes"].items():
+        lines += ["", f"## {route}", ""]
+        head = "| policy | seeds | simulator | episodes | completion | collisions | speed [m/s] |"
+        lines += [head, "|---|---|---|---|---|---|---|"]
+        for policy, e in table.items():
+            for where in ("corridor", "sumo"):
+                if where not in e:
+                    continue
+                f = e[where]
+                lines.append(
+                    f"| {policy} | {len(e['seeds']) if e['seeds'] != [''] else '—'} | {where} | {f['episodes']} | "
+                    f"{cell(f['completion'], True)} | {cell(f['collisions'], True)} | {cell(f['speed'], False)} |"
+                )
+            if "gap" in e:
+                g = e["gap"]
+                lines.append(
+                    f"| {policy} | | **gap** | | {cell(g['completion'], True)} | {cell(g['collisions'], True)} | "
+                    f"{cell(g['speed'], False)} |"
+                )
+            if "sumo" in e and policy not in ("idm", "lane"):
+                best.append((route, policy, e["sumo"]["completion"]["mean"], e["sumo"]["collisions"]["mean"]))
+    lines += ["", "## The goal", ""]
+    lines.append(
+        f"The best learned policy completes at least {GOAL['completion']:.0%} of the SUMO drives with at most "
+        f"{GOAL['collisions']:.0%} collisions, on each route:"
+    )
+    lines.append("")
+    for route in data["routes"]:
+        mine = [b for b in best if b[0] == route]
+        if not mine:
+            continue
+        r, policy, done, hit = max(mine, key=lambda b: (b[2] - b[3], b[1]))
+        met = done >= GOAL["completion"] and hit <= GOAL["collisions"]
+        lines.append(f"- {route}: {policy}, {done:.1%} completed, {hit:.1%} collisions: {'met' if met else 'not met'}.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", default="results/sumo-transfer/batch", help="the run of sumo-transfer.toml")
+    parser.add_argument("--report-only", action="store_true", help="rebuild the .md from the JSON")
+    parser.add_argument("--stem", default=STEM, help="the name of the .md and .json under results/")
+    args = parser.parse_args(argv)
+    batch = Path(args.batch)
+    if not args.report_only and not (batch / "episodes.csv").is_file():
+        print(f"error: {batch} holds no episodes.csv: run the scenario first.", file=sys.stderr)
+        return 2
+    print(measured_report("results", args.stem, lambda: measure(batch), report, args.report_only))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
