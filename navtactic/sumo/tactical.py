@@ -268,7 +268,8 @@ class TacticalEgo:
             action = self.residual.compose(action)
         before = car.speed
         core.action_type.act(action)
-        for _ in range(self.frames):
+        for _ in range(self.frames):  # as highway-env's _simulate moves its ego (road.act, then road.step)
+            car.act()  # a controls ego keeps its action; a meta-action ego's controller steers to its target
             car.step(self.dt)
         t.decisions += 1
         self.speeds = (self.env.forward_speed(), self.env.lateral_speed())
