@@ -1,5 +1,6 @@
-"""Staged SUMO drives for the tests, one a process (libsumo holds one simulation): ``python -m tests.sumo.situations
-NAME`` prints one JSON line with the drive's figures and what SUMO's state was at each step.
+"""Staged SUMO drives for the tests, in a process of their own (libsumo holds one simulation at a time, and the
+tests' own process stays free of it): ``python -m tests.sumo.situations NAME ...`` drives each in turn and prints
+one JSON line, each drive's figures and what SUMO's state was at each step by its name.
 
 - ``slow-ahead-constant`` / ``slow-ahead-idm``: on corridor-drop (ab, bc, cd), the ego starts in the right lane of
   ab at 25 m/s, a car at 5 m/s drives 150 m ahead of it in the same lane and keeps it; the constant-speed
@@ -82,7 +83,7 @@ class RoundTrip(Watch):
         self.rows[-1].update(placed=math.hypot(sx - px, sy - py), back=back, front=front, heading=heading)
 
 
-def main(name: str) -> None:
+def staged(name: str) -> dict:
     if name == "round-trip":
         ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")
         watch: Watch = RoundTrip(ego)
@@ -94,8 +95,8 @@ def main(name: str) -> None:
         ego = TacticalEgo(policy, {}, seed=0, name=base, start_lane=lane)
         watch = Watch(name.startswith("slow-ahead"))
         result = drive("corridor-drop", "ab", "cd", controller=ego, situation=watch)
-    print(json.dumps({"result": result.to_dict(), "rows": watch.rows}))
+    return {"result": result.to_dict(), "rows": watch.rows}
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    print(json.dumps({name: staged(name) for name in sys.argv[1:]}))

@@ -1,5 +1,5 @@
-"""A tactical policy driving the SUMO ego: staged situations (tests/sumo/situations.py, each in a child process, as
-libsumo holds one simulation a process) checked in SUMO's own state, the frame's round trip, and bad input."""
+"""A tactical policy driving the SUMO ego: staged situations (tests/sumo/situations.py, in one child process) checked
+in SUMO's own state, the frame's round trip, a re-plan around a closure with the drive's pictures, bad input."""
 
 from __future__ import annotations
 
@@ -13,14 +13,18 @@ import pytest
 from navtactic.errors import NavtacticError
 from tests.conftest import ROOT, assert_clean_error, run_cli
 
+NAMES = ("slow-ahead-constant", "slow-ahead-idm", "lane-ends-lane", "lane-ends-idm", "round-trip")
 
-def situation(name: str) -> dict:
+
+@pytest.fixture(scope="module")
+def staged() -> dict:
+    """Every staged drive, one after another in one child process."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     proc = subprocess.run(
-        [sys.executable, "-m", "tests.sumo.situations", name],
+        [sys.executable, "-m", "tests.sumo.situations", *NAMES],
         capture_output=True,
         text=True,
-        timeout=180,
+        timeout=300,
         env=env,
         cwd=ROOT,
     )
@@ -28,8 +32,8 @@ def situation(name: str) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it():
-    d = situation("slow-ahead-constant")
+def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it(staged):
+    d = staged["slow-ahead-constant"]
     figures, last = d["result"]["tactical"], d["rows"][-1]
     assert figures["end"] == "collision" and not d["result"]["arrived"]
     assert {"event": "sumo collision", "other": "slow"}.items() <= figures["events"][-2].items()
@@ -39,8 +43,8 @@ def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it
     assert all(r["speed"] == pytest.approx(25.0, abs=0.01) for r in d["rows"])  # it never braked
 
 
-def test_idm_mobil_passes_the_slow_car_without_touching_it():
-    d = situation("slow-ahead-idm")
+def test_idm_mobil_passes_the_slow_car_without_touching_it(staged):
+    d = staged["slow-ahead-idm"]
     assert d["result"]["arrived"] and d["result"]["tactical"]["end"] == "route completed"
     assert d["result"]["edges"] == ["ab", "bc", "cd"]
     # whenever the two share a lane the ego stays behind the slow car's rear
@@ -50,19 +54,19 @@ def test_idm_mobil_passes_the_slow_car_without_touching_it():
     assert passed and all(r["lane"] != r["slow_lane"] for r in passed[:5])  # it overtook in another lane
 
 
-def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away():
-    kept = situation("lane-ends-lane")
+def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged):
+    kept = staged["lane-ends-lane"]
     assert kept["result"]["tactical"]["end"] == "missed lane"
     assert kept["rows"][-1]["lane"] == "bc_2"  # SUMO's leftmost lane of bc, the one that ends at C
     assert kept["rows"][-1]["pos"] > 250.0  # of 300 m
-    merged = situation("lane-ends-idm")
+    merged = staged["lane-ends-idm"]
     assert merged["result"]["arrived"]
     on_bc = [r["lane"] for r in merged["rows"] if r["lane"].startswith("bc_")]
     assert on_bc and on_bc[-1] != "bc_2" and merged["rows"][-1]["lane"].startswith("cd_")
 
 
-def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junctions():
-    d = situation("round-trip")
+def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junctions(staged):
+    d = staged["round-trip"]
     rows = [r for r in d["rows"] if "placed" in r]
     assert len(rows) > 300 and any(r["lane"].startswith(":") for r in rows)  # it crossed junctions
     assert max(r["placed"] for r in rows) < 0.01  # [m] SUMO stands the ego where moveToXY put it

@@ -1,6 +1,6 @@
 """The ``sumo`` level through the batch runner: baselines and a committed A10 corridor policy (trained_in, found
-by --reuse) driven in SUMO on corridor-drop, each cell in a worker process of its own, one row a drive, the
-same seeds for every policy."""
+by --reuse) driven in SUMO on corridor-drop, one row a drive, the same seeds for every policy. The cells run in
+this process (inline): their drives one after another, as a worker runs them."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def test_sumo_experiments_drive_baselines_and_a_reused_policy_in_sumo(tmp_path):
     path.write_text(SCENARIO, encoding="utf-8")
     out = tmp_path / "out"
     reuse = ROOT / "results" / "corridor-residual" / "batch"
-    r = run_batch([path], out, workers=2, only=["drop"], reuse=[reuse], progress=False)
+    r = run_batch([path], out, backend="inline", only=["drop"], reuse=[reuse], progress=False)
     assert r["ran"] == 3
     with (out / "episodes.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
