@@ -123,8 +123,8 @@ def drive(
         f = r.tactical
         text += (
             f"\n  mean speed {f['mean_speed']:.2f} m/s, {f['lane_changes']} lane changes, {f['overtakes']} overtakes, "
-            f"{f['near_misses']} near misses, {f['hard_brakes']} hard brakes ({f['imposed_hard_brakes']} imposed on "
-            f"cars behind), {r.teleports} teleports"
+            f"{f['near_misses']} near misses, {f['red_lights']} red lights run, {f['hard_brakes']} hard brakes "
+            f"({f['imposed_hard_brakes']} imposed on cars behind), {r.teleports} teleports"
         )
     d = r.to_dict()
     keys = ("arrived", "travel_time", "distance", "replans", "edges", "closed", "driver", "tactical", "teleports")

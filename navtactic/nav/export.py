@@ -77,7 +77,12 @@ def plot_route(
         pad = 60.0
         ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
         ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
-    marks = {"lane change": ("^", "#1f77b4"), "near miss": ("X", "#ff7f0e"), "re-plan": ("o", "#9467bd")}
+    marks = {
+        "lane change": ("^", "#1f77b4"),
+        "near miss": ("X", "#ff7f0e"),
+        "re-plan": ("o", "#9467bd"),
+        "red light": ("s", "#d62728"),
+    }
     shown: set[str] = set()
     for ev in events or []:
         if "X" not in ev:

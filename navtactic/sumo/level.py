@@ -50,6 +50,7 @@ def drive_row(result) -> dict:
         "hard_brakes": f["hard_brakes"],
         "imposed_hard_brakes": f["imposed_hard_brakes"],
         "near_misses": f["near_misses"],
+        "red_lights": f["red_lights"],
         "teleports": int(result.teleports),
     }
 
@@ -71,6 +72,7 @@ class SumoLevel(CorridorLevel):
         ("mean_headway_s", "time headway [s]", number("mean_headway_s"), False),
         ("hard_brakes", "hard brakes", number("hard_brakes"), False),
         ("near_misses", "near misses", number("near_misses"), False),
+        ("red_lights", "red lights run", number("red_lights"), False),
     ]
 
     def evaluate(

@@ -60,8 +60,8 @@ class Tally:
     """Lane changes, their share of the time, overtakes and time headway, as the tactical evaluation measures
     them (:class:`navtactic.highway.behaviour.Behaviour` of one episode)."""
     events: list[dict] = field(default_factory=list)
-    """What happened when: lane changes, near misses, re-plans and the end, with the time [s], the corridor
-    position [m] and SUMO's point."""
+    """What happened when: lane changes, near misses, red lights run, re-plans and the end, with the time [s], the
+    corridor position [m] and SUMO's point."""
     trace: list[tuple] = field(default_factory=list)
     """Per decision: the ego's corridor (x, y, heading) and where SUMO stands it (X, Y)."""
     snapshots: list[dict] = field(default_factory=list)
@@ -90,6 +90,7 @@ class Tally:
             "hard_brakes": self.hard_brakes,
             "imposed_hard_brakes": self.imposed_brakes,
             "near_misses": sum(e["event"] == "near miss" for e in self.events),
+            "red_lights": sum(e["event"] == "red light" for e in self.events),
             "events": self.events,
         }
 
@@ -132,6 +133,7 @@ class TacticalEgo:
         self.driven = 0.0
         """[m] Corridor distance driven on the routes before the current one (re-plans)."""
         self.close = False
+        self.light, self.last_lane_id = "", ""
         self.before: dict | None = None
         self.speeds = (0.0, 0.0)
         self.roads: dict = {}
@@ -295,6 +297,7 @@ class TacticalEgo:
         pose = self._pose()
         if pose is None:
             return self.end("missed lane")
+        self._signals(ls, pose)
         ls.vehicle.moveToXY(self.ego, pose.edge, pose.index, pose.x, pose.y, pose.angle, 2)
         t.trace.append((float(car.position[0]), float(car.position[1]), float(car.heading), pose.x, pose.y))
         ego = (round(pose.x, 2), round(pose.y, 2), round(pose.angle, 1), round(car.speed, 2))
@@ -318,6 +321,17 @@ class TacticalEgo:
             road = self.roads.setdefault((len(self.tally.lanes), lane[:2]), len(self.roads))
             self.tally.behaviour.add(np.zeros(1, dtype=np.int64), measures, np.array([road]), np.array([lane[2]]))
         self.before = dict(zip(keys, x[0].tolist(), strict=True))
+
+    def _signals(self, ls, pose) -> None:
+        """A red light run: the ego enters a junction past a traffic light that showed red (or yellow-red) to its
+        lane at the last decision. The corridor has no lights and its policies were never shown one; SUMO's
+        traffic stops at them."""
+        entering = pose.lane.startswith(":") and not self.last_lane_id.startswith(":")
+        if entering and self.light in ("r", "R", "u"):
+            self.note("red light")
+        self.last_lane_id = pose.lane
+        ahead = ls.vehicle.getNextTLS(self.ego)
+        self.light = ahead[0][3] if ahead and ahead[0][2] < 2 * self.core.vehicle.speed * self.period + 5 else ""
 
     def _near_miss(self) -> None:
         """A near miss: the time to collision with the car ahead in the ego's lane falls below NEAR_MISS_TTC
