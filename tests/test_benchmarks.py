@@ -66,3 +66,27 @@ def test_sumo_transfer_pairs_each_policy_s_corridor_and_sumo_rows_and_measures_t
     assert e["gap"]["speed"]["ci"] == pytest.approx((-5.0, -5.0))
     md = transfer.report(data)
     assert "| ppo-residual | | **gap** | | -30.0% [" in md and "70.0% completed, 10.0% collisions: not met" in md
+
+
+def test_stock_agreement_pairs_each_stock_episode_with_its_batched_twin(tmp_path):
+    import csv
+
+    agreement = load_benchmark("stock_agreement")
+    fields = ["experiment", "policy", "train_seed", "episode", "collision", "offroad", "time_limit"]
+    fields += ["route_completed", "mean_speed"]
+    rows = []
+    for i in range(4):  # batched: 4 episodes; stock: the first 3, the third ends in a collision there only
+        rows.append(["fast", "ppo", "0", i, "False", "False", "True", "", "22.0"])
+    for i in range(3):
+        crash = str(i == 2)
+        rows.append(["stock", "ppo", "0", i, crash, "False", str(i != 2), "", "22.0" if i == 0 else "22.005"])
+    rows.append(["stock", "idm", "", 0, "False", "False", "True", "", "21.0"])  # no batched twin: left out
+    with (tmp_path / "episodes.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(fields)
+        w.writerows(rows)
+    data = agreement.measure(tmp_path, [("fast", "stock")])
+    (p,) = data["policies"]
+    assert (p["policy"], p["episodes"], p["agree"]) == ("ppo", 3, 2)  # 22.005 is within 0.01 m/s; the crash is not
+    assert p["collision_batched"] == 0.0 and p["collision_stock"] == pytest.approx(1 / 3)
+    assert "2 of 3 episodes agree (66.7%)" in agreement.report(data)
