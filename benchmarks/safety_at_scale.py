@@ -6,13 +6,16 @@ Run from the project root, after `navtactic run` of a highway scenario file:
     python benchmarks/safety_at_scale.py --batch runs/tactical-residual --episodes 100000
     python benchmarks/safety_at_scale.py --batch runs/tactical-residual --policy idm --policy ppo-residual
     python benchmarks/safety_at_scale.py --report-only    # rebuild the .md from the JSON
+    python benchmarks/safety_at_scale.py --batch runs/tactical-learners --policy dqn --split-seeds --add
 
 Every policy the run evaluated on the batched simulator (its baselines that drive it, IDM+MOBIL, and each
 trained policy, one per training seed) drives ``--episodes`` episodes of its scenario from the same
 evaluation seeds (navtactic.highway.evaluation.episode_seeds, block ``--seed``), on the batched simulator.
 The figure is collisions over the kilometres driven (forward progress along the lanes); its 95% interval is
 Garwood's exact one for a Poisson count over that exposure. A learner's row over its seeds pools their
-episodes. Every figure in the report comes from the JSON this command wrote.
+episodes. With ``--add`` the rows the JSON already holds of other policies stay (each row names the command
+that measured it), so policies trained at different times join one table. Every figure in the report comes
+from the JSON these commands wrote.
 """
 
 from __future__ import annotations
@@ -117,6 +120,18 @@ def _drive_one(job: tuple[dict, int, int]) -> dict:
     return r
 
 
+def merge_rows(before: dict, rows: list[dict]) -> list[dict]:
+    """The rows of an earlier report's JSON ``before`` whose policy and seed ``rows`` do not measure again (each
+    tagged with the command that measured it), then ``rows``."""
+    new = {(r["experiment"], r["policy"], r["seed"]) for r in rows}
+    kept = [
+        {"command": before.get("command"), "split_seeds": bool(before.get("split_seeds")), **r}
+        for r in before["rows"]
+        if (r["experiment"], r["policy"], r["seed"]) not in new
+    ]
+    return kept + rows
+
+
 def measure(args) -> dict:
     entries = [
         e for e in batch_policies(Path(args.batch), args.experiment) if not args.policy or e["policy"] in args.policy
@@ -133,10 +148,14 @@ def measure(args) -> dict:
             rows = pool.map(_drive_one, jobs, chunksize=1)
     else:
         rows = [_drive_one(j) for j in jobs]
+    command = " ".join(["python", "benchmarks/safety_at_scale.py", *sys.argv[1:]])
+    for r in rows:
+        r.update(command=command, split_seeds=bool(args.split_seeds))
+    if args.add:  # the rows measured before, of the policies not driven now, stay
+        path = Path("results") / f"{args.stem}.json"
+        rows = merge_rows(json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {"rows": []}, rows)
     return {
-        "command": " ".join(["python", "benchmarks/safety_at_scale.py", *sys.argv[1:]]),
-        "episodes": args.episodes,
-        "split_seeds": bool(args.split_seeds),
+        "commands": list(dict.fromkeys(r["command"] for r in rows)),
         "seed": args.seed,
         "rows": rows,
         "environment": run_environment(),
@@ -150,19 +169,19 @@ def _rate(collisions: int, km: float) -> str:
 
 def report(d: dict, stem: str = STEM) -> str:
     env = d["environment"]
+    commands = d.get("commands") or [d["command"]]
+    by = " and then ".join(f"`{c}`" for c in commands)
     lines = [
         "# Safety at scale: collisions per 1,000 km on the batched simulator",
         "",
-        f"Measured by `{d['command']}`; every figure below is computed from `results/{stem}.json`, which it "
-        f"wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at "
-        "the end.",
+        f"Measured by {by}; every figure below is computed from `results/{stem}.json`, which "
+        f"{'they' if len(commands) > 1 else 'it'} wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, "
+        f"load average {env['loadavg_1min_end']} at the end.",
         "",
-        f"Each policy drove {d['episodes']:,} episodes of its scenario"
-        + (", shared among its training seeds," if d.get("split_seeds") else "")
-        + f" from the same evaluation seeds (block {d['seed']}) on the batched simulator"
-        + (" (each training seed the first of them)" if d.get("split_seeds") else "")
-        + ". Collisions per 1,000 km of forward progress, with Garwood's "
-        "exact 95% Poisson interval; a learner's pooled row sums its seeds' collisions and kilometres.",
+        "Each policy drove the episodes of its row on the batched simulator, from the same evaluation seeds (block "
+        f"{d['seed']}; a training seed's share of a policy's episodes, with --split-seeds, the first of them). "
+        "Collisions per 1,000 km of forward progress, with Garwood's exact 95% Poisson interval; a learner's "
+        "pooled row sums its seeds' collisions and kilometres.",
         "",
         "| policy | seed | episodes | km | collisions | per 1,000 km [95%] | off-road | mean speed m/s |",
         "|---|---|---|---|---|---|---|---|",
@@ -202,6 +221,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="policies driven at once, one process each")
     parser.add_argument("--stem", default=STEM, help="the name of the report and its JSON in results/")
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument(
+        "--add", action="store_true", help="keep the rows the report's JSON holds of policies not driven now"
+    )
     args = parser.parse_args()
     path = measured_report(
         Path("results"), args.stem, lambda: measure(args), lambda d: report(d, args.stem), args.report_only

@@ -90,3 +90,27 @@ def test_stock_agreement_pairs_each_stock_episode_with_its_batched_twin(tmp_path
     assert (p["policy"], p["episodes"], p["agree"]) == ("ppo", 3, 2)  # 22.005 is within 0.01 m/s; the crash is not
     assert p["collision_batched"] == 0.0 and p["collision_stock"] == pytest.approx(1 / 3)
     assert "2 of 3 episodes agree (66.7%)" in agreement.report(data)
+
+
+def test_safety_at_scale_adds_new_policies_to_the_rows_it_measured_before():
+    safety = load_benchmark("safety_at_scale")
+    row = {"episodes": 10, "offroad": 0, "mean_speed": 20.0, "collisions": 1, "km": 4.0}
+    before = {
+        "command": "python benchmarks/safety_at_scale.py --policy idm",
+        "rows": [
+            {**row, "experiment": "e", "policy": "idm", "seed": None},
+            {**row, "experiment": "e", "policy": "p", "seed": 0},
+        ],
+    }
+    again = {**row, "experiment": "e", "policy": "p", "seed": 0, "collisions": 5, "command": "new", "split_seeds": True}
+    other = {**row, "experiment": "e", "policy": "q", "seed": 1, "command": "new", "split_seeds": True}
+    rows = safety.merge_rows(before, [again, other])
+    assert [(r["policy"], r["collisions"], r["command"]) for r in rows] == [
+        ("idm", 1, "python benchmarks/safety_at_scale.py --policy idm"),  # kept, named by the command that made it
+        ("p", 5, "new"),  # measured again: the new row replaces the old
+        ("q", 1, "new"),
+    ]
+    d = {"commands": ["python benchmarks/safety_at_scale.py --policy idm", "new"], "seed": 0, "rows": rows}
+    d["environment"] = {"cpus": 2, "python": "3.11", "loadavg_1min_end": 1.0}
+    md = safety.report(d)
+    assert "--policy idm` and then `new`" in md and "| e/q | 1 | 10 |" in md
