@@ -97,7 +97,7 @@ def drive(
         raise NavtacticError("--policy and --baseline name who drives: give one of them.")
     ego = None
     if policy is not None or baseline != "sumo":
-        from navtactic.sumo.tactical import controller
+        from navtactic.sumo.drivers import controller
 
         ego = controller(None if policy is None else str(policy), baseline, seed)
     r = run(
