@@ -188,85 +188,60 @@ def drive(
 
     _RUNNING = True
     try:
-        result = _simulate(
-            libsumo,
-            path,
-            graph,
-            router,
-            closures,
-            planned,
-            to_edge,
-            events,
-            traffic,
-            seed,
-            max_time,
-            controller,
-            along,
-            situation,
-        )
+        with tempfile.TemporaryDirectory(prefix="navtactic-drive-") as tmp:
+            args = [
+                "sumo",
+                "-n",
+                str(path),
+                "--seed",
+                str(seed),
+                "--no-step-log",
+                "true",
+                "--no-warnings",
+                "true",
+                "--ignore-route-errors",
+                "true",
+                "--time-to-teleport",
+                "120",
+                "--begin",
+                "0",
+                *PARITY_OPTIONS,
+            ]
+            if controller is not None:
+                args += ["--step-length", f"{controller.period:g}", "--collision.action", "warn"]
+                args += ["--collision.check-junctions", "true"]
+            if traffic > 0:
+                args += ["-r", str(random_trips(path, Path(tmp) / "trips.xml", traffic, seed))]
+            tripinfo = Path(tmp) / "tripinfo.xml"
+            libsumo.start([*args, "--tripinfo-output", str(tripinfo)])
+            try:
+                if controller is None:
+                    if along:
+                        route_traffic(libsumo, graph, planned, along, seed, 10.0)
+                    result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
+                else:
+                    result = _run_controller(
+                        libsumo,
+                        controller,
+                        router,
+                        closures,
+                        planned,
+                        to_edge,
+                        events,
+                        max_time,
+                        along,
+                        seed,
+                        situation,
+                    )
+            finally:
+                libsumo.close()
+            if result.arrived and controller is None:
+                result.travel_time, result.distance = _ego_trip(tripinfo)
     finally:
         _RUNNING = False
     result.background = traffic
     if out_dir is not None:
         _export(graph, result, out_dir, controller)
-    return result
-
-
-def _simulate(
-    libsumo,
-    path,
-    graph,
-    router,
-    closures,
-    planned,
-    to_edge,
-    events,
-    traffic,
-    seed,
-    max_time,
-    controller,
-    along,
-    situation,
-) -> DriveResult:
-    with tempfile.TemporaryDirectory(prefix="navtactic-drive-") as tmp:
-        args = [
-            "sumo",
-            "-n",
-            str(path),
-            "--seed",
-            str(seed),
-            "--no-step-log",
-            "true",
-            "--no-warnings",
-            "true",
-            "--ignore-route-errors",
-            "true",
-            "--time-to-teleport",
-            "120",
-            "--begin",
-            "0",
-            *PARITY_OPTIONS,
-        ]
-        if controller is not None:
-            args += ["--step-length", f"{controller.period:g}", "--collision.action", "warn"]
-            args += ["--collision.check-junctions", "true"]
-        if traffic > 0:
-            args += ["-r", str(random_trips(path, Path(tmp) / "trips.xml", traffic, seed))]
-        tripinfo = Path(tmp) / "tripinfo.xml"
-        libsumo.start([*args, "--tripinfo-output", str(tripinfo)])
-        try:
-            if controller is None:
-                if along:
-                    route_traffic(libsumo, graph, planned, along, seed, 10.0)
-                result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
-            else:
-                result = _run_controller(
-                    libsumo, controller, router, closures, planned, to_edge, events, max_time, along, seed, situation
-                )
-        finally:
-            libsumo.close()
-        if result.arrived and controller is None:
-            result.travel_time, result.distance = _ego_trip(tripinfo)
     return result
 
 
