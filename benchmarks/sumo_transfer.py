@@ -34,7 +34,7 @@ def value(row: dict, key: str) -> float:
     return float(v == "True") if v in ("True", "False") else float(v)
 
 
-def measure(batch: Path) -> dict:
+def measure(batch: Path, only: list[str] | None = None) -> dict:
     from navtactic.stats import ci95, ci95_difference
 
     with (batch / "episodes.csv").open(encoding="utf-8") as f:
@@ -42,11 +42,11 @@ def measure(batch: Path) -> dict:
     routes: dict[str, dict] = {}
     for r in rows:
         route = r["experiment"].removesuffix("-sumo")
-        if r["level"] not in ("corridor", "sumo"):
+        if r["level"] not in ("corridor", "sumo") or (only and route not in only):
             continue
         where = "sumo" if r["level"] == "sumo" else "corridor"
         routes.setdefault(route, {}).setdefault(r["policy"], {}).setdefault(where, []).append(r)
-    out: dict = {"batch": str(batch), "routes": {}, "environment": run_environment()}
+    out: dict = {"batch": str(batch), "only": only or [], "routes": {}, "environment": run_environment()}
     for route, policies in sorted(routes.items()):
         table = {}
         for policy, sims in sorted(policies.items()):
@@ -80,7 +80,9 @@ def report(data: dict) -> str:
     lines = [
         "# From highway-env's corridor to SUMO: the same policies on the same routes",
         "",
-        f"Measured by `python benchmarks/sumo_transfer.py --batch {data['batch']}` from the rows of that run of "
+        f"Measured by `python benchmarks/sumo_transfer.py --batch {data['batch']}"
+        + "".join(f" --route {r}" for r in data.get("only") or [])
+        + "` from the rows of that run of "
         "`scenarios/sumo-transfer.toml`; every figure below is computed from `results/sumo-transfer.json`, which "
         f"it wrote. Machine: {data['environment']['cpus']} CPUs, Python {data['environment']['python']}.",
         "",
@@ -132,12 +134,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch", default="results/sumo-transfer/batch", help="the run of sumo-transfer.toml")
     parser.add_argument("--report-only", action="store_true", help="rebuild the .md from the JSON")
     parser.add_argument("--stem", default=STEM, help="the name of the .md and .json under results/")
+    parser.add_argument("--route", action="append", help="only this route's experiments (repeatable)")
     args = parser.parse_args(argv)
     batch = Path(args.batch)
     if not args.report_only and not (batch / "episodes.csv").is_file():
         print(f"error: {batch} holds no episodes.csv: run the scenario first.", file=sys.stderr)
         return 2
-    print(measured_report("results", args.stem, lambda: measure(batch), report, args.report_only))
+    print(measured_report("results", args.stem, lambda: measure(batch, args.route), report, args.report_only))
     return 0
 
 
