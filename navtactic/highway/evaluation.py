@@ -181,6 +181,11 @@ actions, highway-env's meta-actions), what it observes, how often it decides, an
 correction on IDM+MOBIL's (navtactic.highway.residual)."""
 
 
+def interface(overrides: dict) -> dict:
+    """The keys of ``overrides`` that belong to the model (:data:`INTERFACE`)."""
+    return {k: v for k, v in overrides.items() if k in INTERFACE}
+
+
 def policy_task(sidecar: dict, env: str | None) -> tuple[str, dict]:
     """Where a saved policy drives: (scenario, overrides) from its sidecar.
 
@@ -195,7 +200,7 @@ def policy_task(sidecar: dict, env: str | None) -> tuple[str, dict]:
     trained, overrides = task["scenario"], task.get("overrides", {})
     if env is None or scenario(env).name == scenario(trained).name:
         return trained, overrides
-    return env, {k: v for k, v in overrides.items() if k in INTERFACE}
+    return env, interface(overrides)
 
 
 def write_gif(

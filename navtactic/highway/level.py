@@ -278,7 +278,7 @@ class HighwayLevel(Level):
         policy: Any,
         sidecar: dict | None,
     ) -> list[dict]:
-        from navtactic.highway.evaluation import INTERFACE, evaluate, policy_task
+        from navtactic.highway.evaluation import evaluate, interface, policy_task
 
         if policy is None:
             assert learner.make is not None  # a highway baseline is a driver made afresh
@@ -290,7 +290,7 @@ class HighwayLevel(Level):
             _, trained = policy_task(sidecar, None)
             there = evaluation["env"]
             env, simulator = there["scenario"], there["simulator"]
-            overrides = {**there["overrides"], **{k: v for k, v in trained.items() if k in INTERFACE}}
+            overrides = {**there["overrides"], **interface(trained)}
         else:
             assert sidecar is not None and train is not None  # a policy trained in this experiment
             env, overrides = policy_task(sidecar, None)

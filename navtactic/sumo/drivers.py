@@ -12,14 +12,13 @@ def controller(policy_dir: str | None, baseline: str, seed: int) -> TacticalEgo:
     """The tactical controller of a saved highway policy (``policy_dir``) or of a highway baseline that reads the
     road (``idm``, ``lane``); a policy of another level, or a baseline that is not such a driver, is refused."""
     from navtactic.highway.drivers import Driver
-    from navtactic.highway.evaluation import INTERFACE, policy_task
+    from navtactic.highway.evaluation import interface, policy_task
     from navtactic.registry import learner, load_policy
 
     if policy_dir is not None:
         policy, sidecar = load_policy(policy_dir, "highway")
         _, overrides = policy_task(sidecar, "corridor")
-        interface = {k: v for k, v in overrides.items() if k in INTERFACE}
-        return TacticalEgo(policy, interface, seed, str(sidecar.get("kind", "policy")))
+        return TacticalEgo(policy, interface(overrides), seed, str(sidecar.get("kind", "policy")))
     made = learner("highway", baseline).make if baseline else None
     driver = made() if made is not None else None
     if not isinstance(driver, Driver):

@@ -84,25 +84,24 @@ class SumoLevel(CorridorLevel):
         policy: Any,
         sidecar: dict | None,
     ) -> list[dict]:
-        from navtactic.highway.evaluation import INTERFACE, episode_seeds, policy_task
+        from navtactic.highway.evaluation import episode_seeds, interface, policy_task
         from navtactic.nav.drive import drive
         from navtactic.sumo.tactical import TacticalEgo
 
+        make = None
         if policy is None:
-            assert learner.make is not None  # a highway baseline is a driver made afresh
-            route, interface = evaluation["baseline"]["overrides"]["route"], {}
+            make = learner.make  # a highway baseline: a driver made afresh for each drive
+            assert make is not None
+            route, keys = evaluation["baseline"]["overrides"]["route"], {}
         else:
             assert sidecar is not None  # a trained policy comes with its sidecar
-            _, trained = policy_task(sidecar, None)
-            interface = {k: v for k, v in trained.items() if k in INTERFACE}
+            keys = interface(policy_task(sidecar, None)[1])
             there = evaluation.get("env") or train
             assert there is not None  # trained here (train) or elsewhere (the evaluation's env)
             route = there["overrides"]["route"]
-        make = learner.make
         rows = []
         for i, s in enumerate(episode_seeds(evaluation["episodes"], evaluation["seed"])):
-            driver = policy if make is None or policy is not None else make()  # a baseline's driver afresh
-            ego = TacticalEgo(driver, interface, s, learner.name)
+            ego = TacticalEgo(policy if make is None else make(), keys, s, learner.name)
             result = drive(
                 route["net"],
                 route["from"],

@@ -171,11 +171,11 @@ class TacticalEgo:
         self.env = make_env("corridor", overrides)
         check_fits(self.env, self.policy)
         self.env.reset(seed=self.seed)
+        self.residual = _residual(self.env)
         self._drivers()
         self.core = self.env.unwrapped
         self.frame.place(self.core.offsets, float(self.core.config["lane_width"]))
         self.tally.lanes += [p.points.round(2).tolist() for p in self.frame.paths()]
-        self.residual = _residual(self.env)
         self.frames = int(self.core.config["simulation_frequency"] // self.core.config["policy_frequency"])
         self.dt = 1.0 / float(self.core.config["simulation_frequency"])
         self.duration = float(self.core.config["duration"])
@@ -189,9 +189,8 @@ class TacticalEgo:
 
         if isinstance(self.policy, Driver):
             self.policy.reset(self.env)
-        wrapper = _residual(self.env)
-        if wrapper is not None:
-            wrapper.driver.reset(wrapper.env)
+        if self.residual is not None:
+            self.residual.driver.reset(self.residual.env)
 
     def replan(self, ls, graph, edges: list[str]) -> None:
         """Drive on along the new route ``edges``, whose first edge is the one the ego is on (or the one it just
