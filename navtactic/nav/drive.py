@@ -209,7 +209,9 @@ def drive(
             ]
             if controller is not None:
                 args += ["--step-length", f"{controller.period:g}", "--collision.action", "warn"]
-                args += ["--collision.check-junctions", "true"]
+                # a collision is contact, as highway-env's box overlap (SUMO's default registers one whenever a gap
+                # falls below the follower's minGap, 2.5 m, which its own models keep and a policy need not)
+                args += ["--collision.check-junctions", "true", "--collision.mingap-factor", "0"]
             if traffic > 0:
                 args += ["-r", str(random_trips(path, Path(tmp) / "trips.xml", traffic, seed))]
             tripinfo = Path(tmp) / "tripinfo.xml"

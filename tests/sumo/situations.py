@@ -7,6 +7,8 @@ one JSON line, each drive's figures and what SUMO's state was at each step by it
   policy (keeps its lane at 25 m/s, never looks at traffic) drives into it, IDM+MOBIL brakes or overtakes.
 - ``lane-ends-lane`` / ``lane-ends-idm``: the ego starts in the left lane of ab, which becomes bc's left lane
   and ends at C; lane keeping drives to its end, IDM+MOBIL merges right before it.
+- ``close-behind``: a car stands 100 m ahead of the ego in its lane; a scripted policy brakes to stand 1 m behind
+  it (closer than SUMO's minGap of 2.5 m, without touching it): no collision, as in highway-env.
 - ``round-trip``: IDM+MOBIL on the DRT route (curves, junctions): where the frame put the ego in SUMO and where
   SUMO says it is, and the frame's corridor position of that SUMO state against the corridor's own.
 """
@@ -26,8 +28,8 @@ from navtactic.sumo.tactical import TacticalEgo
 class Watch:
     """Records the ego's SUMO lane and position, its leader and the slow car's state after every step."""
 
-    def __init__(self, slow: bool) -> None:
-        self.slow, self.rows = slow, []
+    def __init__(self, slow: bool, ahead: float = 150.0, speed: float = 5.0) -> None:
+        self.slow, self.ahead, self.speed, self.rows = slow, ahead, speed, []
 
     def setup(self, ls) -> None:
         if not self.slow:
@@ -39,10 +41,13 @@ class Watch:
             "slow_route",
             depart="now",
             departLane=lane.rsplit("_", 1)[1],
-            departPos=f"{ls.vehicle.getLanePosition(EGO) + 150:.2f}",
-            departSpeed="5",
+            departPos=f"{ls.vehicle.getLanePosition(EGO) + self.ahead:.2f}",
+            departSpeed=f"{self.speed:g}",
         )
-        ls.vehicle.setMaxSpeed("slow", 5.0)
+        if self.speed > 0:
+            ls.vehicle.setMaxSpeed("slow", self.speed)
+        else:
+            ls.vehicle.setSpeed("slow", 0.0)
         ls.vehicle.setLaneChangeMode("slow", 0)
 
     def step(self, ls) -> None:
@@ -83,7 +88,38 @@ class RoundTrip(Watch):
         self.rows[-1].update(placed=math.hypot(sx - px, sy - py), back=back, front=front, heading=heading)
 
 
+class StopBehind(ConstantSpeed):
+    """Keeps its lane at 15 m/s and brakes (evenly, from when it needs 2.5 m/s²) to stand ``gap`` metres behind the
+    car ahead in the corridor the drive builds (``ego``, set once the drive made it)."""
+
+    def __init__(self, gap: float) -> None:
+        super().__init__(15.0)
+        self.gap, self.ego = gap, None
+
+    def act(self, obs):
+        action = super().act(obs)
+        car = self.ego.core.vehicle
+        ahead = [
+            v.position[0] - car.position[0] - (v.LENGTH + car.LENGTH) / 2
+            for v in self.ego.core.road.vehicles[1:]
+            if v.position[0] > car.position[0] and abs(v.position[1] - car.position[1]) < 2
+        ]
+        if ahead:
+            room = min(ahead) - self.gap
+            needed = car.speed**2 / (2 * room) if room > 0.05 else 5.0
+            if needed >= 2.5 or room <= 0.05:
+                action[0] = -min(needed, 5.0) / 5.0  # the action's acceleration range is ±5 m/s²
+        return action
+
+
 def staged(name: str) -> dict:
+    if name == "close-behind":
+        stop = StopBehind(1.0)
+        ego = TacticalEgo(stop, {}, seed=0, name="stop", start_lane=2)
+        stop.ego = ego
+        watch = Watch(True, ahead=100.0, speed=0.0)
+        result = drive("corridor-drop", "ab", "cd", controller=ego, situation=watch)
+        return {"result": result.to_dict(), "rows": watch.rows}
     if name == "round-trip":
         ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")
         watch: Watch = RoundTrip(ego)

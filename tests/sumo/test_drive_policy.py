@@ -13,7 +13,7 @@ import pytest
 from navtactic.errors import NavtacticError
 from tests.conftest import ROOT, assert_clean_error, run_cli
 
-NAMES = ("slow-ahead-constant", "slow-ahead-idm", "lane-ends-lane", "lane-ends-idm", "round-trip")
+NAMES = ("slow-ahead-constant", "slow-ahead-idm", "close-behind", "lane-ends-lane", "lane-ends-idm", "round-trip")
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,16 @@ def test_idm_mobil_passes_the_slow_car_without_touching_it(staged):
     assert all(r["pos"] < r["slow_pos"] - 5.0 for r in shared if r["pos"] < r["slow_pos"])
     passed = [r for r in d["rows"] if r.get("slow_lane") and r["pos"] > r["slow_pos"] and r["lane"].startswith("ab")]
     assert passed and all(r["lane"] != r["slow_lane"] for r in passed[:5])  # it overtook in another lane
+
+
+def test_standing_closer_than_sumos_min_gap_is_no_collision_touching_is(staged):
+    d = staged["close-behind"]
+    figures, last = d["result"]["tactical"], d["rows"][-1]
+    assert figures["end"] == "time limit" and not figures["collision"]
+    assert not [e for e in figures["events"] if "collision" in e["event"]]
+    # it stands behind the standing car in its lane, closer than SUMO's minGap (2.5 m) but not touching it
+    assert last["lane"] == last["slow_lane"] and last["speed"] == 0.0
+    assert 0.0 < last["slow_pos"] - 5.0 - last["pos"] < 2.5
 
 
 def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged):
