@@ -48,8 +48,12 @@ class CorridorVehicle(IDMVehicle):
     nearest lane of its segment that goes on further; MOBIL's incentive is not asked, its safety
     criterion is, for the new follower and for the car itself behind its new leader (each brakes at
     most ``LANE_CHANGE_MAX_BRAKING_IMPOSED``, up to ``MERGE_MAX_BRAKING_IMPOSED`` once the car is
-    nearly stopped, as cars queueing at a lane drop merge in turn). Elsewhere it is IDM+MOBIL as it
-    is, and traffic does not reverse."""
+    nearly stopped, as cars queueing at a lane drop merge in turn). A car that keeps to its route's lanes
+    (``route_lanes``: the ego's IDM+MOBIL, which knows its route) leaves a lane that ends as soon as that
+    is safe, wherever the end is, and MOBIL never takes it into a lane that ends before its own: MOBIL
+    sees a lane's end only from the segment before it, so a free lane that ends 200 m on looks better
+    than a queue in the lane that goes on, and the car is caught there (in SUMO at every red light).
+    Elsewhere it is IDM+MOBIL as it is, and traffic does not reverse."""
 
     MERGE_LOOKAHEAD = 150.0  # [m]
     MERGE_MAX_BRAKING_IMPOSED = 4.5  # [m/s²]
@@ -60,11 +64,16 @@ class CorridorVehicle(IDMVehicle):
     target_lane_index: tuple[str, str, int]
     timer: float
 
+    route_lanes = False
+    """Whether the car keeps to its route's lanes (the ego's IDM+MOBIL,
+    :class:`~navtactic.highway.drivers.IDMDriver`); traffic does not."""
+
     def change_lane_policy(self) -> None:
         _from, _to, here = self.lane_index
         lanes = self.road.network.graph[_from][_to]
         end = getattr(lanes[here], "ends_at", np.inf)
-        if end - self.position[0] > self.MERGE_LOOKAHEAD or self.lane_index != self.target_lane_index:
+        lookahead = np.inf if self.route_lanes else self.MERGE_LOOKAHEAD
+        if not (end < np.inf and end - self.position[0] <= lookahead) or self.lane_index != self.target_lane_index:
             return super().change_lane_policy()
         if not utils.do_every(self.LANE_CHANGE_DELAY, self.timer):
             return
@@ -84,6 +93,15 @@ class CorridorVehicle(IDMVehicle):
         ):
             return
         self.target_lane_index = side
+
+    def mobil(self, lane_index) -> bool:
+        """MOBIL's decision; never into a lane that ends before the car's own for a car that keeps to its route's
+        lanes."""
+        if self.route_lanes:
+            lanes = self.road.network.graph[lane_index[0]][lane_index[1]]
+            if getattr(lanes[lane_index[2]], "ends_at", np.inf) < getattr(lanes[self.lane_index[2]], "ends_at", np.inf):
+                return False
+        return super().mobil(lane_index)
 
     def act(self, action=None) -> None:
         """IDM+MOBIL's action; a car stopped while it changes out of a lane that ends creeps forward

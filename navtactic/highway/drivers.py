@@ -96,7 +96,8 @@ class IDMDriver(_ShadowDriver):
     shadow does not aim for, on the same road as its lane at the last decision, that lane becomes the target,
     so that IDM+MOBIL drives on from where the car is instead of steering it back. Driving alone it never
     does: then it is highway-env's IDMVehicle as it is (which steers back to its lane when it aborts a lane
-    change the car has already half made)."""
+    change the car has already half made). On the corridor the shadow keeps to the route's lanes
+    (``CorridorVehicle.route_lanes``)."""
 
     name = "idm"
     vehicle_class = IDMVehicle
@@ -106,6 +107,7 @@ class IDMDriver(_ShadowDriver):
         super().reset(env)
         self.last_lane = None
         self.steered = False
+        self.shadow.route_lanes = True  # read by CorridorVehicle only (IDMVehicle's roads have no lanes that end)
 
     def command(self) -> tuple[float, float]:
         lane, last, shadow = self.env.vehicle.lane_index, self.last_lane, self.shadow

@@ -27,6 +27,8 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "highway"
 
 DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
 """tests/highway/test_corridor.py's network: 3 lanes, then 3 of which the left one ends, then 2."""
+DRT = {"net": "DRT", "from": "143308562#2", "to": "318210389#0"}
+"""The DRT example route: 1.5 km through Berlin-Adlershof, lanes that end at junctions."""
 META = {"action": {"type": "DiscreteMetaAction"}, "policy_frequency": 1}
 """dqn-meta's action and frequency: highway-env's MDPVehicle changing lanes and target speeds at 1 Hz."""
 
@@ -97,7 +99,7 @@ RECORDS: dict[str, Record] = {
         "trajectory",
         "corridor",
         {**DROP, "residual": 1.5},
-        {"episodes": 2, "steps": 110, "actions": "random", "first_seed": 5},
+        {"episodes": 3, "steps": 110, "actions": "random", "first_seed": 5},
     ),
     "resets-highway-fast": Record("resets", "highway-fast", None, {"seeds": [11, 12, 13]}),
     "resets-highway": Record("resets", "highway", None, {"seeds": [11, 12, 13]}),
@@ -125,6 +127,9 @@ RECORDS: dict[str, Record] = {
         "trajectory", "corridor", DROP, {"episodes": 1, "steps": 110, "first_seed": 5}
     ),
     "trajectory-corridor-a10-idm": Record("trajectory", "corridor", None, {"episodes": 1, "steps": 170}),
+    "trajectory-corridor-drt-idm": Record(
+        "trajectory", "corridor", {"route": DRT}, {"episodes": 1, "steps": 600, "first_seed": 1_000_003}
+    ),
     "trajectory-corridor-meta": Record(
         "trajectory",
         "corridor",

@@ -44,6 +44,37 @@ def test_idm_completes_a_route_without_lane_drops():
     assert all(r.route_completed and not r.time_limit for r in rows)
 
 
+def test_the_egos_idm_mobil_keeps_to_the_lanes_that_go_on():
+    """The ego's IDM+MOBIL leaves a lane that ends as soon as it can (traffic's would stay until it sees the end or
+    is within MERGE_LOOKAHEAD of it), and once out does not go back into it."""
+    from navtactic.highway.corridor import CorridorVehicle
+
+    def drive(as_traffic: bool) -> tuple[list[int], list[float], float]:
+        env = make_env("corridor", DROP | {"vehicles_count": 0, "initial_lane_id": 0})
+        obs, _ = env.reset(seed=0)
+        u = env.unwrapped
+        driver = IDMDriver()
+        driver.reset(env)
+        if as_traffic:
+            driver.shadow.route_lanes = False
+        lanes, xs = [], []
+        while True:
+            obs, _, terminated, truncated, info = env.step(driver.act(obs))
+            assert not (terminated or truncated) and not info["missed_lane"]
+            if u.vehicle.lane_index[0] not in ("s0", "s1"):  # past bc, where its left lane ends
+                return lanes, xs, u.road.network.graph["s1"]["s2"][0].ends_at
+            lanes.append(u.vehicle.lane_index[2])
+            xs.append(u.vehicle.position[0])
+
+    lanes, xs, end = drive(as_traffic=False)
+    assert end - xs[0] > CorridorVehicle.MERGE_LOOKAHEAD + 50  # the end is far off at the start
+    left = next(i for i, lane in enumerate(lanes) if lane != 0)
+    assert end - xs[left] > CorridorVehicle.MERGE_LOOKAHEAD and 0 not in lanes[left:]
+    as_traffic, xs_traffic, _ = drive(as_traffic=True)
+    later = next(i for i, lane in enumerate(as_traffic) if lane != 0)
+    assert xs_traffic[later] > xs[left] + 50
+
+
 def test_leaving_a_segment_in_a_lane_that_ends_misses_the_route():
     env = make_env("corridor", DROP | {"vehicles_count": 0, "initial_lane_id": 0})
     lane = LaneDriver()

@@ -36,6 +36,7 @@ def test_corrections_drive_the_batched_simulator_as_stock_highway_env(record):
         "trajectory-highway-idm",
         "trajectory-corridor-drop-idm",
         "trajectory-corridor-a10-idm",
+        "trajectory-corridor-drt-idm",
     ],
 )
 def test_no_correction_is_idm_mobil_action_for_action(record):

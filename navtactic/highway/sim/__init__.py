@@ -13,8 +13,9 @@ corridor (``navtactic/Corridor-v0``) is a route's segments laid end to end along
   lane-change timer, politeness and the abort when another vehicle heads for the same lane, the lateral and
   heading controllers of ``ControlledVehicle`` (``follow_road`` onto the next segment's lane), the kinematic
   bicycle model of ``Vehicle``; on the corridor navtactic's ``CorridorVehicle`` on top (the mandatory merge
-  towards a lane that goes on within ``MERGE_LOOKAHEAD`` of its lane's end, creeping, ``MIN_SPEED = 0``),
-  with neighbours searched across segment boundaries;
+  towards a lane that goes on within ``MERGE_LOOKAHEAD`` of its lane's end, creeping, ``MIN_SPEED = 0``;
+  the ego's IDM+MOBIL keeps to its route's lanes, ``route_lanes``), with neighbours searched across segment
+  boundaries;
 - the ego is highway-env's ``Vehicle`` driven by ``ContinuousAction`` (or its quantized ``DiscreteAction``),
   with the speed range of the scenario's action config, or its ``MDPVehicle`` driven by
   ``DiscreteMetaAction`` (lane changes and target speeds, tracked by ``ControlledVehicle``'s controllers at

@@ -193,9 +193,12 @@ def _merge_policy(f, k, b, n, i, lt, li, exact):
 
 
 @inline
-def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact):
+def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes):
+    """CorridorVehicle.change_lane_policy (``route_lanes``: its ``route_lanes``, the ego's IDM+MOBIL)."""
     lane, target = k[b, i, LANE], k[b, i, TARGET_LANE]
-    if corridor and lane == target and not lt[lane, L_ENDS_AT] - f[b, i, X] > MERGE_LOOKAHEAD:
+    end = lt[lane, L_ENDS_AT]
+    lookahead = np.inf if route_lanes else MERGE_LOOKAHEAD
+    if corridor and lane == target and end < np.inf and end - f[b, i, X] <= lookahead:
         _merge_policy(f, k, b, n, i, lt, li, exact)
         return
     if lane != target:
@@ -226,6 +229,8 @@ def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact):
         if not reachable(f, b, i, candidate, lt, li):
             continue
         if abs(f[b, i, SPEED]) < 1:
+            continue
+        if route_lanes and lt[candidate, L_ENDS_AT] < lt[lane, L_ENDS_AT]:  # CorridorVehicle.mobil
             continue
         if _mobil(f, k, b, n, i, candidate, lt, li, exact):
             k[b, i, TARGET_LANE] = candidate
@@ -263,11 +268,13 @@ def _creep(f, k, b, n, i, lt, li, exact):
 
 
 @jit
-def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors) -> None:
+def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, route_lanes) -> None:
+    """IDMVehicle.act (CorridorVehicle's on a road with lanes that end); ``route_lanes``: the car keeps to its
+    route's lanes (the ego's IDM+MOBIL in the corridor)."""
     if k[b, i, CRASHED]:
         return
     follow_road(f, k, b, i, lt, li, errors)
-    _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact)
+    _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes)
     steering = clamp(
         _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
     )
@@ -339,7 +346,7 @@ def _ego_idm(f, k, b, n, e, lt, li, corridor, exact, errors, last_lane, steered,
     kind, crashed = k[b, e, KIND], k[b, e, CRASHED]
     k[b, e, KIND], k[b, e, CRASHED] = IDM, 0
     f[b, e, TARGET_SPEED] = lt[lane, L_LIMIT]
-    idm_act(f, k, b, n, e, lt, li, corridor, exact, errors)
+    idm_act(f, k, b, n, e, lt, li, corridor, exact, errors, corridor)
     k[b, e, KIND], k[b, e, CRASHED] = kind, crashed
     f[b, e, TIMER] += period
 

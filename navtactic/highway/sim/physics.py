@@ -195,7 +195,7 @@ def _simulate_roads(
         for _ in range(frames):
             for i in range(nv):
                 if k[b, i, KIND] == IDM:
-                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors)
+                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, False)
                 elif k[b, i, KIND] == MDP:
                     mdp_act(f, k, b, i, lt, li, exact, errors)
             for i in range(nv):
