@@ -49,8 +49,9 @@ class CorridorVehicle(IDMVehicle):
     criterion is, for the new follower and for the car itself behind its new leader (each brakes at
     most ``LANE_CHANGE_MAX_BRAKING_IMPOSED``, up to ``MERGE_MAX_BRAKING_IMPOSED`` once the car is
     nearly stopped, as cars queueing at a lane drop merge in turn). A car that keeps to its route's lanes
-    (``route_lanes``: the ego's IDM+MOBIL, which knows its route) leaves a lane that ends as soon as that
-    is safe, wherever the end is, and MOBIL never takes it into a lane that ends before its own: MOBIL
+    (``route_lanes``: the ego's IDM+MOBIL, which knows its route) follows each lane into the lane it goes
+    on into (:meth:`follow_road`), leaves a lane that ends as soon as that is safe, wherever the end is,
+    and MOBIL never takes it into a lane that ends before its own: MOBIL
     sees a lane's end only from the segment before it, so a free lane that ends 200 m on looks better
     than a queue in the lane that goes on, and the car is caught there (in SUMO at every red light).
     Elsewhere it is IDM+MOBIL as it is, and traffic does not reverse."""
@@ -93,6 +94,32 @@ class CorridorVehicle(IDMVehicle):
         ):
             return
         self.target_lane_index = side
+
+    def follow_road(self) -> None:
+        """ControlledVehicle.follow_road; a car that keeps to its route's lanes goes on into the lane of the next
+        road closest to its lane's centre. highway-env keeps the lane's index where both roads have as many
+        lanes, and on the corridor that lane may be the one beside (a lane ended on one side of the road and
+        one began on the other): traffic does so, as highway-env's own vehicles do."""
+        if not self.route_lanes:
+            return super().follow_road()
+        network = self.road.network
+        lane = network.get_lane(self.target_lane_index)
+        if not lane.after_end(self.position):
+            return None
+        _, _to, _ = self.target_lane_index
+        roads = network.graph.get(_to)
+        if not roads:  # the last road: it stays the target, as highway-env's next_lane keeps it
+            return None
+        next_to = next(iter(roads))  # the corridor's roads have one successor each
+        longitudinal, _ = lane.local_coordinates(self.position)
+        projected = lane.position(longitudinal, 0)
+        lanes = range(len(roads[next_to]))
+        self.target_lane_index = (
+            _to,
+            next_to,
+            min(lanes, key=lambda i: network.get_lane((_to, next_to, i)).distance(projected)),
+        )
+        return None
 
     def mobil(self, lane_index) -> bool:
         """MOBIL's decision; never into a lane that ends before the car's own for a car that keeps to its route's

@@ -75,6 +75,30 @@ def test_the_egos_idm_mobil_keeps_to_the_lanes_that_go_on():
     assert xs_traffic[later] > xs[left] + 50
 
 
+def test_the_egos_idm_mobil_goes_on_into_the_lane_its_lane_becomes():
+    """On DRT, 143308549#4's right lane (index 1, 4 m left of the edge's centre line) goes on as the next edge's
+    index 0, and the next edge has a new lane on the left (index 1): the same count of lanes. At the end of the
+    lane the ego's IDM+MOBIL targets the lane it goes on into; traffic, as highway-env's vehicles, the same index."""
+    from navtactic.highway.corridor import CorridorVehicle
+
+    env = make_env(
+        "corridor", {"route": {"net": "DRT", "from": "143308562#2", "to": "318210389#0"}, "vehicles_count": 0}
+    )
+    env.reset(seed=0)
+    u = env.unwrapped
+    graph = u.road.network.graph
+    k = next(k for k, s in enumerate(u.config["corridor"]) if s["edge"] == "143308549#4")
+    here, after = graph[f"s{k}"][f"s{k + 1}"], graph[f"s{k + 1}"][f"s{k + 2}"]
+    assert len(here) == len(after) == 2 and here[1].start[1] == after[0].start[1] != after[1].start[1]
+    turned = []
+    for route_lanes in (True, False):
+        car = CorridorVehicle(u.road, here[1].position(here[1].length + 1.0, 0), 0.0, 10.0, (f"s{k}", f"s{k + 1}", 1))
+        car.route_lanes = route_lanes
+        car.follow_road()
+        turned.append(car.target_lane_index)
+    assert turned == [(f"s{k + 1}", f"s{k + 2}", 0), (f"s{k + 1}", f"s{k + 2}", 1)]
+
+
 def test_leaving_a_segment_in_a_lane_that_ends_misses_the_route():
     env = make_env("corridor", DROP | {"vehicles_count": 0, "initial_lane_id": 0})
     lane = LaneDriver()

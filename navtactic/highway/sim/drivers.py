@@ -273,7 +273,7 @@ def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, route_lanes) -> None
     route's lanes (the ego's IDM+MOBIL in the corridor)."""
     if k[b, i, CRASHED]:
         return
-    follow_road(f, k, b, i, lt, li, errors)
+    follow_road(f, k, b, i, lt, li, errors, route_lanes)
     _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes)
     steering = clamp(
         _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
@@ -317,7 +317,7 @@ def meta_act(f, k, b, i, code, speeds, lt, li) -> None:
 @jit
 def mdp_act(f, k, b, i, lt, li, exact, errors) -> None:
     """ControlledVehicle.act(): follow the target lane's centre at the target speed."""
-    follow_road(f, k, b, i, lt, li, errors)
+    follow_road(f, k, b, i, lt, li, errors, False)
     f[b, i, STEER] = clamp(
         _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
     )

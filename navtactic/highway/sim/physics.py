@@ -187,7 +187,7 @@ def _simulate_roads(
         n, e = count[b], ego[b]
         nv = n - objects
         if meta[b] >= 0:
-            follow_road(f, k, b, e, lt, li, errors)
+            follow_road(f, k, b, e, lt, li, errors, False)
             meta_act(f, k, b, e, meta[b], speeds, lt, li)
         else:
             f[b, e, ACC] = actions[b, 0]

@@ -78,11 +78,12 @@ def reachable(f, b, i, lane, lt, li) -> bool:
 
 
 @jit
-def _next_lane(f, k, b, i, lt, li, errors):
+def _next_lane(f, k, b, i, lt, li, errors, closest):
     """RoadNetwork.next_lane from vehicle i's target lane, which it has come to the end of: on the next
     road (the road's one successor, which every route here follows) the same index if that road has as
-    many lanes, else the first of its lanes closest to the vehicle's position projected on the lane's
-    centre (none: the error flag, or the lane stays the target)."""
+    many lanes (unless ``closest``: CorridorVehicle.follow_road of a car that keeps to its route's lanes),
+    else the first of its lanes closest to the vehicle's position projected on the lane's centre (none:
+    the error flag, or the lane stays the target)."""
     target = k[b, i, TARGET_LANE]
     first = li[target, L_NEXT]
     if first == ROAD_END_REFUSED:
@@ -91,7 +92,7 @@ def _next_lane(f, k, b, i, lt, li, errors):
     if first < 0:
         return
     count = li[first, L_COUNT]
-    if count == li[target, L_COUNT]:
+    if count == li[target, L_COUNT] and not closest:
         k[b, i, TARGET_LANE] = first + li[target, L_INDEX]
         return
     s = f[b, i, X] - lt[target, L_X]
@@ -107,12 +108,12 @@ def _next_lane(f, k, b, i, lt, li, errors):
 
 
 @inline
-def follow_road(f, k, b, i, lt, li, errors) -> None:
+def follow_road(f, k, b, i, lt, li, errors, closest) -> None:
     """ControlledVehicle.follow_road: past the end of its target lane (StraightLane.after_end) a vehicle
     targets the next lane."""
     target = k[b, i, TARGET_LANE]
     if f[b, i, X] - lt[target, L_X] > lt[target, L_LENGTH] - VEHICLE_LENGTH / 2:
-        _next_lane(f, k, b, i, lt, li, errors)
+        _next_lane(f, k, b, i, lt, li, errors, closest)
 
 
 def lane_tables(network, connected: bool, road_end: int) -> tuple[np.ndarray, np.ndarray, dict]:
