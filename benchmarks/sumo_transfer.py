@@ -53,6 +53,11 @@ def measure(batch: Path, only: list[str] | None = None) -> dict:
             entry: dict = {"seeds": sorted({r["train_seed"] for rs in sims.values() for r in rs})}
             for where, rs in sims.items():
                 entry[where] = {"episodes": len(rs)}
+                if where == "sumo":  # how each drive ended (the drive's own reason)
+                    ends: dict[str, int] = {}
+                    for r in rs:
+                        ends[r.get("end") or "?"] = ends.get(r.get("end") or "?", 0) + 1
+                    entry[where]["ends"] = dict(sorted(ends.items(), key=lambda kv: (-kv[1], kv[0])))
                 for key, name, _ in FIGURES:
                     xs = [value(r, key) for r in rs]
                     entry[where][name] = {"mean": sum(xs) / len(xs), "ci": ci95(xs)}
@@ -113,6 +118,13 @@ def report(data: dict) -> str:
                 )
             if "sumo" in e and policy not in ("idm", "lane"):
                 best.append((route, policy, e["sumo"]["completion"]["mean"], e["sumo"]["collisions"]["mean"]))
+        ended = [
+            f"{policy} " + ", ".join(f"{n} {why}" for why, n in e["sumo"]["ends"].items())
+            for policy, e in table.items()
+            if "ends" in e.get("sumo", {})
+        ]
+        if ended:
+            lines += ["", "How the SUMO drives ended: " + "; ".join(ended) + "."]
     lines += ["", "## The goal", ""]
     lines.append(
         f"The best learned policy completes at least {GOAL['completion']:.0%} of the SUMO drives with at most "

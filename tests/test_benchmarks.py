@@ -45,13 +45,14 @@ def test_sumo_transfer_pairs_each_policy_s_corridor_and_sumo_rows_and_measures_t
     import csv
 
     transfer = load_benchmark("sumo_transfer")
-    fields = ["experiment", "level", "policy", "train_seed", "route_completed", "collision", "mean_speed"]
+    fields = ["experiment", "level", "policy", "train_seed", "route_completed", "collision", "mean_speed", "end"]
     rows = []
     for seed in ("0", "1"):
         for i in range(10):  # the corridor: every route completed at 25 m/s; SUMO: 7 of 10, one collision, 20 m/s
-            rows.append(["a10", "corridor", "ppo-residual", seed, "True", "False", "25.0"])
-            rows.append(["a10-sumo", "sumo", "ppo-residual", seed, str(i < 7), str(i == 9), "20.0"])
-    rows.append(["residual", "highway", "dqn-residual", "0", "", "False", "22.0"])  # not a route: left out
+            rows.append(["a10", "corridor", "ppo-residual", seed, "True", "False", "25.0", ""])
+            end = "route completed" if i < 7 else "collision" if i == 9 else "time limit"
+            rows.append(["a10-sumo", "sumo", "ppo-residual", seed, str(i < 7), str(i == 9), "20.0", end])
+    rows.append(["residual", "highway", "dqn-residual", "0", "", "False", "22.0", ""])  # not a route: left out
     with (tmp_path / "episodes.csv").open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(fields)
@@ -66,6 +67,7 @@ def test_sumo_transfer_pairs_each_policy_s_corridor_and_sumo_rows_and_measures_t
     assert e["gap"]["speed"]["ci"] == pytest.approx((-5.0, -5.0))
     md = transfer.report(data)
     assert "| ppo-residual | | **gap** | | -30.0% [" in md and "70.0% completed, 10.0% collisions: not met" in md
+    assert "How the SUMO drives ended: ppo-residual 14 route completed, 4 time limit, 2 collision." in md
 
 
 def test_stock_agreement_pairs_each_stock_episode_with_its_batched_twin(tmp_path):
