@@ -51,10 +51,10 @@ class CorridorVehicle(IDMVehicle):
     nearly stopped, as cars queueing at a lane drop merge in turn). A car that keeps to its route's lanes
     (``route_lanes``: the ego's IDM+MOBIL, which knows its route) follows each lane into the lane it goes
     on into (:meth:`follow_road`), leaves a lane that ends as soon as that is safe, wherever the end is,
-    and MOBIL never takes it into a lane that ends before its own: MOBIL
-    sees a lane's end only from the segment before it, so a free lane that ends 200 m on looks better
-    than a queue in the lane that goes on, and the car is caught there (in SUMO at every red light).
-    Elsewhere it is IDM+MOBIL as it is, and traffic does not reverse."""
+    and MOBIL never takes it into a lane that ends before its own: MOBIL sees a lane's end only from the
+    segment before it, so a free lane that ends 200 m on looks better than a queue in the lane that goes
+    on, and the car is caught there (in SUMO at every red light). Elsewhere it is IDM+MOBIL as it is,
+    and traffic does not reverse."""
 
     MERGE_LOOKAHEAD = 150.0  # [m]
     MERGE_MAX_BRAKING_IMPOSED = 4.5  # [m/s²]
