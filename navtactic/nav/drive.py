@@ -335,7 +335,8 @@ def _run_controller(
     situation=None,
 ) -> DriveResult:
     """The drive with the ego under ``controller``: inserted where its corridor episode starts, then one
-    decision a step until its episode ends, the corridor's time limit (renewed at a re-plan) or ``max_time``;
+    decision a step until its episode ends, the corridor's time limit (renewed at a re-plan, and longer by each
+    decision a red light held the ego) or ``max_time``;
     closures as for SUMO's own driver, a re-plan handing the controller the new route."""
     graph = router.graph
     sim, veh = libsumo.simulation, libsumo.vehicle
@@ -364,6 +365,8 @@ def _run_controller(
             end = controller.decide(libsumo)
             if end:
                 break
+            if controller.waiting:  # a red light holds it: the corridor, which has no lights, never waits
+                limit = min(max_time, limit + controller.period)
             sim.step()
             if situation is not None:
                 situation.step(libsumo)

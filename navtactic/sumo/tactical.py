@@ -43,6 +43,12 @@ HARD_BRAKE = -4.5
 """[m/s²] A deceleration at least this hard is emergency braking (SUMO's default decel of a passenger car)."""
 NEAR_MISS_TTC = 1.5
 """[s] Time to collision with the car ahead in the ego's lane below which a close approach is a near miss."""
+STOP_STATES = ("r", "R", "u")
+"""SUMO's signal states that tell a car to stand at the stop line: red, and red-yellow (green is coming); at
+yellow (``y``, ``Y``) a car stops where it can without braking harder than ``-HARD_BRAKE``, and goes on where it
+cannot."""
+STOP_LENGTH = 1.0
+"""[m] The standing vehicle that stands for a red light's stop line in the corridor."""
 
 
 @dataclass
@@ -55,6 +61,8 @@ class Tally:
     speed_sum: float = 0.0
     hard_brakes: int = 0
     imposed_brakes: int = 0
+    held: float = 0.0
+    """[s] Standing (under 1 m/s) while a red light ahead held the ego's lane: not counted against the time limit."""
     end: str = ""
     progress: float = 0.0
     distance: float = 0.0
@@ -94,6 +102,7 @@ class Tally:
             "imposed_hard_brakes": self.imposed_brakes,
             "near_misses": sum(e["event"] == "near miss" for e in self.events),
             "red_lights": sum(e["event"] == "red light" for e in self.events),
+            "light_wait_s": round(self.held, 3),
             "events": self.events,
         }
 
@@ -137,6 +146,8 @@ class TacticalEgo:
         """[m] Corridor distance driven on the routes before the current one (re-plans)."""
         self.close = False
         self.light, self.last_lane_id = "", ""
+        self.waiting = False
+        """Whether the ego stood at the last decision while a red light ahead held its lane."""
         self.before: dict | None = None
         self.speeds = (0.0, 0.0)
         self.roads: dict = {}
@@ -266,10 +277,13 @@ class TacticalEgo:
             car.handle_collisions(obstacle, 0.0)
         if car.crashed:
             return self.end("missed lane")
+        stops = self._stop_line(ls)
+        road.vehicles += stops  # seen by the policy and by IDM+MOBIL, not by the measures and checks
         obs = core.observation_type.observe()
         action = self.policy.act(obs)
         if self.residual is not None:
             action = self.residual.compose(action)
+        road.vehicles = road.vehicles[: len(road.vehicles) - len(stops)]
         before = car.speed
         core.action_type.act(action)
         for _ in range(self.frames):  # as highway-env's _simulate moves its ego (road.act, then road.step)
@@ -323,6 +337,38 @@ class TacticalEgo:
             road = self.roads.setdefault((len(self.tally.lanes), lane[:2]), len(self.roads))
             self.tally.behaviour.add(np.zeros(1, dtype=np.int64), measures, np.array([road]), np.array([lane[2]]))
         self.before = dict(zip(keys, x[0].tolist(), strict=True))
+
+    def _stop_line(self, ls) -> list:
+        """Where the next traffic light on the ego's route tells its lane to stop (:data:`STOP_STATES`), within
+        the context subscription's range: a standing vehicle on each corridor lane at the light's stop line, so
+        that a red light stops the policy and IDM+MOBIL as a standing queue does (the corridor has no lights, and
+        its policies were never shown one: a policy that ignores the line runs the light, an event). Standing
+        there, the ego waits for the light (``Tally.held``): the corridor's time limit does not count it."""
+        from highway_env.vehicle.kinematics import Vehicle
+
+        ahead = ls.vehicle.getNextTLS(self.ego)
+        car, core = self.core.vehicle, self.core
+        self.waiting = False
+        if not ahead or ahead[0][2] > RANGE:
+            return []
+        state, distance = ahead[0][3], float(ahead[0][2])
+        if state not in STOP_STATES and not (state in ("y", "Y") and distance >= car.speed**2 / (2 * -HARD_BRAKE)):
+            return []
+        x = float(car.position[0]) + 0.5 * car.LENGTH + distance + 0.5 * STOP_LENGTH
+        if x >= core.length:
+            return []
+        stops = []
+        k = int(np.searchsorted(core.ends, x, side="right"))
+        for i in range(int(core.segments()[min(k, len(core.ends) - 1)]["lanes"])):
+            index, along = core._lane_at(x, i)
+            lane = core.road.network.get_lane(index)
+            stop = Vehicle(core.road, lane.position(along, 0), lane.heading_at(along), 0.0)
+            stop.LENGTH = STOP_LENGTH
+            stops.append(stop)
+        if car.speed < 1.0:
+            self.waiting = True
+            self.tally.held += self.period
+        return stops
 
     def _signals(self, ls, pose) -> None:
         """A red light run: the ego enters a junction past a traffic light that showed red (or yellow-red) to its

@@ -13,7 +13,15 @@ import pytest
 from navtactic.errors import NavtacticError
 from tests.conftest import ROOT, assert_clean_error, run_cli
 
-NAMES = ("slow-ahead-constant", "slow-ahead-idm", "close-behind", "lane-ends-lane", "lane-ends-idm", "round-trip")
+NAMES = (
+    "slow-ahead-constant",
+    "slow-ahead-idm",
+    "close-behind",
+    "lane-ends-lane",
+    "lane-ends-idm",
+    "lights-idm",
+    "round-trip",
+)
 
 
 @pytest.fixture(scope="module")
@@ -62,6 +70,16 @@ def test_standing_closer_than_sumos_min_gap_is_no_collision_touching_is(staged):
     # it stands behind the standing car in its lane, closer than SUMO's minGap (2.5 m) but not touching it
     assert last["lane"] == last["slow_lane"] and last["speed"] == 0.0
     assert 0.0 < last["slow_pos"] - 5.0 - last["pos"] < 2.5
+
+
+def test_idm_mobil_stands_at_red_lights(staged):
+    """Alone on DRT, IDM+MOBIL stops at every red light (a standing vehicle at the stop line in its corridor; without
+    it, it ran 9 of them), waits for green and arrives."""
+    d = staged["lights-idm"]
+    figures = d["result"]["tactical"]
+    assert d["result"]["arrived"] and figures["end"] == "route completed"
+    assert figures["red_lights"] == 0 and figures["light_wait_s"] > 10.0
+    assert d["result"]["travel_time"] > figures["light_wait_s"]
 
 
 def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged):
