@@ -22,9 +22,10 @@ the ego (it follows it, yields to it, collides with it).
 The drive ends as a corridor episode does: the route completed, the ego off the road, the ego past the end of
 an edge in a lane that does not go on (it missed its route), or a collision (SUMO's check, which counts contact
 only, as highway-env does: ``--collision.mingap-factor 0``; or highway-env's box overlap with a SUMO vehicle where
-the frame places them). What the corridor does not have, the policy does not see: traffic lights (SUMO's traffic
-stops at them, the ego does not: each red light it runs is an event) and vehicles off the route (crossing a
-junction on another road).
+the frame places them). The corridor has no traffic lights: a light that tells the ego's lane to stop stands in it
+as a standing vehicle at the stop line (:meth:`TacticalEgo._stop_line`; the time it holds the ego does not count
+against the time limit), and a policy that does not stop there runs the light (an event). Vehicles off the route
+(crossing a junction on another road) the policy does not see.
 """
 
 from __future__ import annotations
