@@ -76,14 +76,14 @@ def test_the_egos_idm_mobil_keeps_to_the_lanes_that_go_on():
 
 
 def test_the_egos_idm_mobil_goes_on_into_the_lane_its_lane_becomes():
-    """On DRT, 143308549#4's right lane (index 1, 4 m left of the edge's centre line) goes on as the next edge's
-    index 0, and the next edge has a new lane on the left (index 1): the same count of lanes. At the end of the
-    lane the ego's IDM+MOBIL targets the lane it goes on into; traffic, as highway-env's vehicles, the same index."""
+    """On DRT, 143308549#4's lane of index 1 goes on as the next edge's index 0, and the next edge has a new lane
+    beside it (index 1): the same count of lanes. At the end of the lane the ego's IDM+MOBIL targets the lane it
+    goes on into; traffic, as highway-env's vehicles, the same index."""
     from navtactic.highway.corridor import CorridorVehicle
+    from tests.highway import golden
 
-    env = make_env(
-        "corridor", {"route": {"net": "DRT", "from": "143308562#2", "to": "318210389#0"}, "vehicles_count": 0}
-    )
+    drt = golden.load("trajectory-corridor-drt-idm")["overrides"]  # DRT's segments, without reading the network
+    env = make_env("corridor", {**drt, "vehicles_count": 0})
     env.reset(seed=0)
     u = env.unwrapped
     graph = u.road.network.graph
