@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from collections import Counter
 from pathlib import Path
 
 from navtactic.artifacts import measured_report, run_environment
@@ -54,9 +55,7 @@ def measure(batch: Path, only: list[str] | None = None) -> dict:
             for where, rs in sims.items():
                 entry[where] = {"episodes": len(rs)}
                 if where == "sumo":  # how each drive ended (the drive's own reason)
-                    ends: dict[str, int] = {}
-                    for r in rs:
-                        ends[r.get("end") or "?"] = ends.get(r.get("end") or "?", 0) + 1
+                    ends = Counter(r.get("end") or "?" for r in rs)
                     entry[where]["ends"] = dict(sorted(ends.items(), key=lambda kv: (-kv[1], kv[0])))
                 for key, name, _ in FIGURES:
                     xs = [value(r, key) for r in rs]

@@ -278,7 +278,8 @@ class TacticalEgo:
             car.handle_collisions(obstacle, 0.0)
         if car.crashed:
             return self.end("missed lane")
-        stops = self._stop_line(ls)
+        light = ls.vehicle.getNextTLS(self.ego)  # the next light on the route, as it stands before this decision
+        stops = self._stop_line(light)
         road.vehicles += stops  # seen by the policy and by IDM+MOBIL, not by the measures and checks
         obs = core.observation_type.observe()
         action = self.policy.act(obs)
@@ -314,7 +315,7 @@ class TacticalEgo:
         pose = self._pose()
         if pose is None:
             return self.end("missed lane")
-        self._signals(ls, pose)
+        self._signals(light, pose)
         ls.vehicle.moveToXY(self.ego, pose.edge, pose.index, pose.x, pose.y, pose.angle, 2)
         t.trace.append((float(car.position[0]), float(car.position[1]), float(car.heading), pose.x, pose.y))
         ego = (round(pose.x, 2), round(pose.y, 2), round(pose.angle, 1), round(car.speed, 2))
@@ -339,15 +340,15 @@ class TacticalEgo:
             self.tally.behaviour.add(np.zeros(1, dtype=np.int64), measures, np.array([road]), np.array([lane[2]]))
         self.before = dict(zip(keys, x[0].tolist(), strict=True))
 
-    def _stop_line(self, ls) -> list:
+    def _stop_line(self, ahead) -> list:
         """Where the next traffic light on the ego's route tells its lane to stop (:data:`STOP_STATES`), within
         the context subscription's range: a standing vehicle on each corridor lane at the light's stop line, so
         that a red light stops the policy and IDM+MOBIL as a standing queue does (the corridor has no lights, and
         its policies were never shown one: a policy that ignores the line runs the light, an event). Standing
-        there, the ego waits for the light (``Tally.held``): the corridor's time limit does not count it."""
+        there, the ego waits for the light (``Tally.held``): the corridor's time limit does not count it. ``ahead``:
+        libsumo's ``getNextTLS`` of the ego."""
         from highway_env.vehicle.kinematics import Vehicle
 
-        ahead = ls.vehicle.getNextTLS(self.ego)
         car, core = self.core.vehicle, self.core
         self.waiting = False
         if not ahead or ahead[0][2] > RANGE:
@@ -359,10 +360,8 @@ class TacticalEgo:
         if x >= core.length:
             return []
         stops = []
-        k = int(np.searchsorted(core.ends, x, side="right"))
-        for i in range(int(core.segments()[min(k, len(core.ends) - 1)]["lanes"])):
-            index, along = core._lane_at(x, i)
-            lane = core.road.network.get_lane(index)
+        (_from, _to, _), along = core._lane_at(x, 0)
+        for lane in core.road.network.graph[_from][_to]:
             stop = Vehicle(core.road, lane.position(along, 0), lane.heading_at(along), 0.0)
             stop.LENGTH = STOP_LENGTH
             stops.append(stop)
@@ -371,15 +370,13 @@ class TacticalEgo:
             self.tally.held += self.period
         return stops
 
-    def _signals(self, ls, pose) -> None:
+    def _signals(self, ahead, pose) -> None:
         """A red light run: the ego enters a junction past a traffic light that showed red (or yellow-red) to its
-        lane at the last decision. The corridor has no lights and its policies were never shown one; SUMO's
-        traffic stops at them."""
+        lane at the last decision (``ahead``: libsumo's ``getNextTLS`` of the ego at this one)."""
         entering = pose.lane.startswith(":") and not self.last_lane_id.startswith(":")
-        if entering and self.light in ("r", "R", "u"):
+        if entering and self.light in STOP_STATES:
             self.note("red light")
         self.last_lane_id = pose.lane
-        ahead = ls.vehicle.getNextTLS(self.ego)
         self.light = ahead[0][3] if ahead and ahead[0][2] < 2 * self.core.vehicle.speed * self.period + 5 else ""
 
     def _near_miss(self) -> None:
