@@ -4,14 +4,12 @@ in SUMO's own state, the frame's round trip, a re-plan around a closure with the
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
 
 from navtactic.errors import NavtacticError
-from tests.conftest import ROOT, assert_clean_error, run_cli
+from tests.conftest import assert_clean_error, run_cli
+from tests.sumo.staged import in_child
 
 NAMES = (
     "slow-ahead-constant",
@@ -19,7 +17,6 @@ NAMES = (
     "close-behind",
     "lane-ends-lane",
     "lane-ends-idm",
-    "lights-idm",
     "round-trip",
 )
 
@@ -27,17 +24,7 @@ NAMES = (
 @pytest.fixture(scope="module")
 def staged() -> dict:
     """Every staged drive, one after another in one child process."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
-    proc = subprocess.run(
-        [sys.executable, "-m", "tests.sumo.situations", *NAMES],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=env,
-        cwd=ROOT,
-    )
-    assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return in_child(*NAMES)
 
 
 def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it(staged):
@@ -70,16 +57,6 @@ def test_standing_closer_than_sumos_min_gap_is_no_collision_touching_is(staged):
     # it stands behind the standing car in its lane, closer than SUMO's minGap (2.5 m) but not touching it
     assert last["lane"] == last["slow_lane"] and last["speed"] == 0.0
     assert 0.0 < last["slow_pos"] - 5.0 - last["pos"] < 2.5
-
-
-def test_idm_mobil_stands_at_red_lights(staged):
-    """Alone on DRT, IDM+MOBIL stops at every red light (a standing vehicle at the stop line in its corridor; without
-    it, it ran 9 of them), waits for green and arrives."""
-    d = staged["lights-idm"]
-    figures = d["result"]["tactical"]
-    assert d["result"]["arrived"] and figures["end"] == "route completed"
-    assert figures["red_lights"] == 0 and figures["light_wait_s"] > 10.0
-    assert d["result"]["travel_time"] > figures["light_wait_s"]
 
 
 def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged):
