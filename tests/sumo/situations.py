@@ -9,9 +9,9 @@ one JSON line, each drive's figures and what SUMO's state was at each step by it
   and ends at C; lane keeping drives to its end, IDM+MOBIL merges right before it.
 - ``close-behind``: a car stands 100 m ahead of the ego in its lane; a scripted policy brakes to stand 1 m behind
   it (closer than SUMO's minGap of 2.5 m, without touching it): no collision, as in highway-env.
-- ``lights-idm``: IDM+MOBIL alone on the DRT route: it stands at the red
-  lights (a standing vehicle at each stop line in its corridor), runs none and arrives; the time it waited does not
-  count against the corridor's time limit.
+- ``lights-idm``: IDM+MOBIL alone on the DRT route's first 1.2 km (to 143308552#1): it stands at the red lights (a
+  standing vehicle at each stop line in its corridor), runs none and arrives; the time it waited does not count
+  against the corridor's time limit.
 - ``round-trip``: IDM+MOBIL on the DRT route (curves, junctions): where the frame put the ego in SUMO and where
   SUMO says it is, and the frame's corridor position of that SUMO state against the corridor's own.
 """
@@ -125,7 +125,7 @@ def staged(name: str) -> dict:
         return {"result": result.to_dict(), "rows": watch.rows}
     if name == "lights-idm":
         ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")
-        result = drive("DRT", "143308562#2", "318210389#0", controller=ego, seed=3)  # alone: it meets the lights
+        result = drive("DRT", "143308562#2", "143308552#1", controller=ego, seed=3)  # alone: it meets the lights
         return {"result": result.to_dict(), "rows": [], "duration": ego.duration}
     if name == "round-trip":
         ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")

@@ -8,8 +8,8 @@ from tests.sumo.staged import in_child
 
 
 def test_idm_mobil_stands_at_red_lights():
-    """Alone on DRT, IDM+MOBIL stops at every red light (without the stop line it ran 9 of them), waits for green and
-    arrives."""
+    """Alone on the DRT route's first 1.2 km, IDM+MOBIL stops at every red light (without the stop line it ran 4 of
+    them), waits for green and arrives."""
     d = in_child("lights-idm")["lights-idm"]
     figures = d["result"]["tactical"]
     assert d["result"]["arrived"] and figures["end"] == "route completed"
