@@ -8,6 +8,9 @@ lateral offset); a lane that does not continue (a lane drop, or a lane that turn
 IDM brakes before the end and MOBIL merges away. Neighbours are searched across segment boundaries
 (highway-env's ``neighbour_vehicles_connected_lanes``).
 
+With ``config["signals"]`` the route's traffic lights run their programs (segment rows' ``signal``, from
+navtactic.nav.signals): while a lane's light says stop, an obstacle stands at the lane's end (:class:`Light`).
+
 Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: it must leave a lane that ends ahead)
 following the corridor; like our highway scenarios, ``vehicles_behind`` of it starts behind the ego.
 It collides with the ego and with the lane ends, not with itself (highway-fast-v0 does the same).
@@ -18,6 +21,9 @@ missed its route), and at the time limit.
 
 from __future__ import annotations
 
+import bisect
+import itertools
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -151,6 +157,66 @@ class CorridorVehicle(IDMVehicle):
         self.action["acceleration"] = max(self.action["acceleration"], min(target, self.CREEP_SPEED - self.speed))
 
 
+SIGNAL_START = 3600.0
+"""[s] An episode starts at a time drawn in [0, SIGNAL_START) of the lights' programs (the same for all: a route's
+lights keep their coordination), so every light may show any of its phases when the car arrives."""
+YELLOW_BRAKE = 4.5
+"""[m/s²] A light that turns yellow or red holds a lane only once no car on it would have to brake harder to stop
+(the SUMO drive's rule for yellow): a car that cannot stop drives on, as it would through a yellow light."""
+STOP_ROOM = 1.0
+"""[m] The room a car that stops for a light keeps before the light's obstacle."""
+HALF_LENGTH = 2.5
+"""[m] Half a vehicle's length (highway-env's 5 m)."""
+HALF_OBSTACLE = 1.0
+"""[m] Half a road object's length (highway-env's 2 m)."""
+PARKED = 1000.0
+"""[m] How far beside its lane a light's obstacle stands while the light lets cars go: out of every neighbour
+search, observation and collision check."""
+
+
+class Light:
+    """A traffic light at the end of one corridor lane, as a lane-end obstacle that stands while the light says
+    stop. ``plan`` is its junction's signal plan (navtactic.nav.signals), ``states`` its lane's state in each
+    phase. At time ``t`` the program is ``(t - offset) mod cycle`` into its cycle (SUMO's rule); in a stop or
+    yellow state the obstacle stands at the lane's end once no vehicle within a lane's width of the lane is
+    too close to stop before it (:data:`YELLOW_BRAKE`, keeping :data:`STOP_ROOM`) and has not cleared it, and
+    stands until the light lets cars go again."""
+
+    def __init__(self, obstacle, plan: dict, states: str, width: float) -> None:
+        from navtactic.nav.signals import STOP, YELLOW
+
+        self.obstacle = obstacle
+        self.stop = np.array(obstacle.position, dtype=float)
+        self.parked = self.stop + np.array([0.0, PARKED])
+        self.width = float(width)
+        self.offset = float(plan["offset"])
+        self.ends = list(itertools.accumulate(float(d) for d in plan["durations"]))
+        self.cycle = self.ends[-1]
+        self.holds = [state in STOP + YELLOW for state in states]
+        self.standing = False
+        obstacle.position = self.parked.copy()
+
+    def phase(self, t: float) -> int:
+        at = math.fmod(t - self.offset, self.cycle)
+        if at < 0:
+            at += self.cycle
+        return min(bisect.bisect_right(self.ends, at), len(self.ends) - 1)
+
+    def set(self, t: float, vehicles) -> None:
+        if not self.holds[self.phase(t)]:
+            self.standing = False
+        elif not self.standing:
+            x, y = float(self.stop[0]), float(self.stop[1])
+            self.standing = not any(
+                abs(v.position[1] - y) < self.width
+                and v.position[0] - HALF_LENGTH < x + HALF_OBSTACLE
+                and (x - HALF_OBSTACLE) - (v.position[0] + HALF_LENGTH)
+                < v.speed * v.speed / (2 * YELLOW_BRAKE) + STOP_ROOM
+                for v in vehicles
+            )
+        self.obstacle.position = (self.stop if self.standing else self.parked).copy()
+
+
 class CorridorNetwork(RoadNetwork):
     """The corridor's road network, whose closest-lane lookup reads only the segments near a position.
 
@@ -225,6 +291,7 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
                 "simulation_frequency": 5,
                 "policy_frequency": 5,
                 "neighbour_vehicles_connected_lanes": True,
+                "signals": False,
             }
         )
         return config
@@ -239,6 +306,9 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
     def _reset(self) -> None:
         self._make_road()
         self._make_vehicles()
+        self.signal_start = float(self.np_random.uniform(0.0, SIGNAL_START)) if self.lights else 0.0
+        self.decisions = 0
+        self._set_lights()
         self._fast_road()
         self.segment_index = self._segment_of(self.vehicle)
         self._last_lane = int(self.vehicle.lane_index[2])
@@ -286,6 +356,14 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
         )
         for lane in drops:  # the end of a lane that does not go on
             self.road.objects.append(LaneObstacle(self.road, lane.position(lane.length, 0)))
+        self.lights: list[Light] = []
+        if self.config["signals"]:
+            for k, seg in enumerate(rows):
+                for i, states in sorted((seg.get("signal") or {}).get("lanes", {}).items(), key=lambda kv: int(kv[0])):
+                    lane = net.graph[node(k)][node(k + 1)][int(i)]
+                    obstacle = LaneObstacle(self.road, lane.position(lane.length, 0))
+                    self.road.objects.append(obstacle)
+                    self.lights.append(Light(obstacle, seg["signal"], states, width))
         for k in reversed(range(len(rows))):  # where each lane ends, followed along the lanes it leads to
             for i, lane in enumerate(net.graph[node(k)][node(k + 1)]):
                 if k + 1 == len(rows):
@@ -356,8 +434,19 @@ class CorridorEnv(FastPath, ForwardEgo, AbstractEnv):
     def _segment_of(self, vehicle) -> int:
         return int(vehicle.lane_index[0][1:])
 
+    def _set_lights(self) -> None:
+        """Each light's obstacle at its stop line or out of the way, for the light's state now (:class:`Light`)."""
+        if not self.lights:
+            return
+        t = self.signal_start + self.decisions * (1.0 / self.config["policy_frequency"])
+        for light in self.lights:
+            light.set(t, self.road.vehicles)
+        self.road.__dict__.pop("_fast_cache", None)  # the fast path's neighbour cache holds the old positions
+
     def step(self, action: Action) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._set_lights()
         obs, reward, terminated, truncated, info = super().step(action)
+        self.decisions += 1
         self.track_route()
         terminated = bool(terminated or self.route_completed or self.missed_lane)
         info.update(

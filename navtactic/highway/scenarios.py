@@ -252,8 +252,23 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
         if given is not None and not (isinstance(given, list) and given and all(isinstance(g, dict) for g in given)):
             raise NavtacticError("the corridor's segments (config corridor) must be a list of segment tables.")
         segments = [dict(g) for g in given] if given is not None else corridor_segments(route)
+        signals = config.get("signals", False)
+        if not isinstance(signals, bool):
+            raise NavtacticError(
+                f"signals turns the route's traffic lights on or off (true or false), not {signals!r}."
+            )
+        if signals and given is None:
+            for row, plan in zip(
+                segments, _signals(str(route["net"]), str(route["from"]), str(route["to"])), strict=True
+            ):
+                row["signal"] = plan
         config["corridor"] = segments
-        config["duration"] = round(sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0, 1)
+        duration = sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0
+        if signals:  # the longest each light may hold the car, once
+            from navtactic.nav.signals import worst_wait
+
+            duration += sum(worst_wait(g["signal"]) for g in segments if g.get("signal"))
+        config["duration"] = round(duration, 1)
     return config
 
 
@@ -277,3 +292,17 @@ def _corridor(net: str, source: str, target: str) -> tuple:
     graph = load_graph(resolve_network(net))
     route = Router(graph).route(source, target)
     return tuple(tuple(s.to_dict().items()) for s in corridor(graph, route.edges))
+
+
+@functools.lru_cache(maxsize=8)
+def _signals(net: str, source: str, target: str) -> tuple:
+    from navtactic.nav.corridor import usable_lanes
+    from navtactic.nav.graph import load_graph
+    from navtactic.nav.networks import resolve_network
+    from navtactic.nav.signals import signal_plans
+
+    path = resolve_network(net)
+    graph = load_graph(path)
+    segments = [dict(s) for s in _corridor(net, source, target)]
+    order = [usable_lanes(graph, graph.edge(s["edge"], "route edge")) for s in segments]
+    return tuple(signal_plans(path, segments, order))

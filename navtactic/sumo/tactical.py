@@ -178,6 +178,7 @@ class TacticalEgo:
             "corridor": self.frame.segments(),
             "vehicles_count": 0,
             "vehicles_behind": 0,
+            "signals": False,  # SUMO's own lights stand in the corridor (_stop_line), not the corridor's
             "fast_path": False,  # its caches expect highway-env's own steps; a few vehicles need no speed-up
             "initial_lane_id": self.start_lane,
         }

@@ -130,6 +130,9 @@ RECORDS: dict[str, Record] = {
     "trajectory-corridor-drt-idm": Record(
         "trajectory", "corridor", {"route": DRT}, {"episodes": 1, "steps": 600, "first_seed": 1_000_003}
     ),
+    "trajectory-corridor-drt-lights": Record(
+        "trajectory", "corridor", {"route": DRT, "signals": True}, {"episodes": 1, "steps": 400, "first_seed": 2002}
+    ),
     "trajectory-corridor-meta": Record(
         "trajectory",
         "corridor",

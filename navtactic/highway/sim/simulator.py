@@ -11,7 +11,7 @@ from highway_env.vehicle.controller import ControlledVehicle
 from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.corridor import CorridorEnv
+from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, YELLOW_BRAKE, CorridorEnv
 from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
 from navtactic.highway.reward import TERMS, check_actions
 from navtactic.highway.sim.drivers import idm_commands
@@ -58,6 +58,7 @@ from navtactic.highway.sim.physics import simulate
 from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
 from navtactic.highway.sim.spec import spec_for, stock_config
+from navtactic.highway.sim.streams import uniform
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
 """The corridor's info fields (CorridorEnv.step's), in :meth:`BatchedHighway.step`'s info on the corridor."""
@@ -111,6 +112,10 @@ class BatchedHighway:
         self.word_pos = np.full(num_envs, self.words.shape[1], dtype=np.int64)
         self.has_uint32 = np.zeros(num_envs, dtype=np.int64)
         self.uint32 = np.zeros(num_envs, dtype=np.uint64)
+        self.signal_start = np.zeros(num_envs)
+        self.standing = np.zeros((num_envs, len(self.lights)), dtype=np.bool_)
+        """The corridor's traffic lights (CorridorEnv's Light): each episode's start time in their programs and
+        whether each light's obstacle stands at its stop line."""
         self._setup_observation()
         self._setup_action()
 
@@ -123,6 +128,7 @@ class BatchedHighway:
             network = RoadNetwork.straight_road_network(sp.lanes, speed_limit=SPEED_LIMIT)  # HighwayEnv._create_road
             self.lt, self.li, self.lane_rows = lane_tables(network, False, ROAD_END_REFUSED)
             self.objects = np.zeros((0, 3))
+            self.lights = []
             self.road_length = LANE_LENGTH
             self.continues = np.zeros((1, 1), dtype=np.int64)
             self.lane_keys = list(self.lane_rows)
@@ -146,6 +152,19 @@ class BatchedHighway:
                 raise NavtacticError(f"the batched simulator does not model the road object {type(o).__name__}.")
             objects.append((o.position[0], o.position[1], self.lane_rows[o.lane_index]))
         self.objects = np.array(objects, dtype=float).reshape(-1, 3)
+        self.lights = [
+            (
+                next(o for o, obj in enumerate(env.road.objects) if obj is light.obstacle),
+                light.stop,
+                light.parked,
+                light.width,
+                light.offset,
+                np.array(light.ends),
+                light.cycle,
+                np.array(light.holds),
+            )
+            for light in env.lights
+        ]
         env.close()
         self.lane_keys = list(self.lane_rows)
 
@@ -344,6 +363,9 @@ class BatchedHighway:
                 self.speed_range[1],
                 self.errors,
             )
+        if self.lights:  # CorridorEnv._reset: the lights' start time, after the vehicles
+            for b in envs:
+                self.signal_start[b] = uniform(self.words, self.word_pos, b, self.errors, 0.0, SIGNAL_START)
         if (self.errors[envs] & RNG_SHORT).any():
             raise NavtacticError("the simulator ran out of buffered random numbers while drawing a road.")
         if self.meta_codes is not None:  # the action type's vehicle_class: MDPVehicle(road, position, heading, speed)
@@ -357,6 +379,39 @@ class BatchedHighway:
             self._reset_shadows(envs)
         self.time[envs] = 0.0
         self.steps[envs] = 0
+        self.standing[envs] = False
+        self._set_lights(envs)
+
+    def _set_lights(self, envs: np.ndarray) -> None:
+        """CorridorEnv._set_lights in ``envs``: each light's obstacle at its stop line or out of the way, for the
+        light's state at the environment's decision (the same arithmetic as Light.set)."""
+        if not self.lights or not len(envs):
+            return
+        sp, f = self.spec, self.f
+        t = self.signal_start[envs] + self.steps[envs] * (1.0 / sp.policy_frequency)
+        first = self.count[envs] - len(self.objects)
+        slots = np.arange(f.shape[1])
+        vehicle = slots[None, :] < first[:, None]
+        x, y, v = f[envs][:, :, X], f[envs][:, :, Y], f[envs][:, :, SPEED]
+        for n, (o, stop, parked, width, offset, ends, cycle, holds) in enumerate(self.lights):
+            at = np.fmod(t - offset, cycle)
+            at = np.where(at < 0, at + cycle, at)
+            hold = holds[np.minimum(np.searchsorted(ends, at, side="right"), len(ends) - 1)]
+            standing = self.standing[envs, n] & hold
+            need = hold & ~standing
+            if need.any():
+                xs, ys = float(stop[0]), float(stop[1])
+                near = (
+                    vehicle
+                    & (np.abs(y - ys) < width)
+                    & (x - HALF_LENGTH < xs + HALF_OBSTACLE)
+                    & ((xs - HALF_OBSTACLE) - (x + HALF_LENGTH) < v * v / (2 * YELLOW_BRAKE) + STOP_ROOM)
+                )
+                standing = standing | (need & ~near.any(axis=1))
+            self.standing[envs, n] = standing
+            at_line = np.where(standing[:, None], stop[None, :], parked[None, :])
+            f[envs, first + o, X] = at_line[:, 0]
+            f[envs, first + o, Y] = at_line[:, 1]
 
     def _reset_shadows(self, envs: np.ndarray) -> None:
         """IDMDriver.reset in the ego slots of ``envs``: a fresh IDMVehicle shadow at the ego (its target lane
@@ -414,6 +469,9 @@ class BatchedHighway:
             self._reset_shadows(np.array([b]))
         self.time[b] = env.unwrapped.time
         self.steps[b] = getattr(env, "steps", 0)
+        if self.lights:
+            self.signal_start[b], self.steps[b] = u.signal_start, u.decisions
+            self.standing[b] = [light.standing for light in u.lights]
         self.errors[b] = 0
 
     def lateral_speed(self) -> np.ndarray:
@@ -440,9 +498,11 @@ class BatchedHighway:
         "route",
         "last_lane",
         "steered",
+        "signal_start",
+        "standing",
     )
 
-    OPTIONAL = ("route", "last_lane", "steered")
+    OPTIONAL = ("route", "last_lane", "steered", "signal_start", "standing")
     """State that files written before it existed lack (they hold its initial value)."""
 
     def save_state(self, path) -> None:
@@ -513,6 +573,7 @@ class BatchedHighway:
             correction = self.points(actions).astype(np.float32)
             controls = self._mapped(residual_action(self.idm_actions(active), correction, self.residual))
             self.steered[active] = correction[active, 1] != 0
+        self._set_lights(np.flatnonzero(active))  # CorridorEnv.step, before highway-env's step
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
         simulate(

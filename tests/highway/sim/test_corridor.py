@@ -116,6 +116,7 @@ def _assert_equal_trajectories(r: dict, actions: str, episodes: int) -> None:
         "trajectory-corridor-drop-idm",  # a car stands at the lane's end at a slightly negative speed: numpy's tan & co
         "trajectory-corridor-a10-idm",  # the A10 route: 3 then 4 lanes (the 4th forbidden: it ends), neighbours across
         "trajectory-corridor-drt-idm",  # DRT's lane drops: the ego's IDM+MOBIL keeps to its route's lanes
+        "trajectory-corridor-drt-lights",  # DRT's traffic lights: the ego waits in a queue at a red light
         "trajectory-corridor-meta",
     ],
 )
