@@ -4,11 +4,12 @@ and the gap between them with 95% intervals; writes results/sumo-transfer.md and
 Run from the project root, after the run of scenarios/sumo-transfer.toml:
 
     navtactic run scenarios/sumo-transfer.toml --workers 2 --out results/sumo-transfer/batch \\
-        --reuse results/corridor-residual/batch --reuse results/tactical-learners/batch
+        --reuse results/corridor-residual/batch --reuse results/tactical-learners/batch --reuse results/drt-lights/batch
     python benchmarks/sumo_transfer.py --batch results/sumo-transfer/batch
     python benchmarks/sumo_transfer.py --report-only    # rebuild the .md from the JSON
 
-For each route (experiments ``ROUTE`` on the corridor and ``ROUTE-sumo`` in SUMO) and policy, over its training
+For each route (experiments ``ROUTE`` on the corridor, ``ROUTE-lights`` on the corridor with the route's traffic
+lights, and ``ROUTE-sumo`` in SUMO) and policy, over its training
 seeds' episodes pooled: route completion, collisions and mean speed in each simulator, each with its bootstrap
 95% interval, and the gap (SUMO less the corridor) with the bootstrap interval of a difference of two means
 (navtactic.stats). The goal: the best learned policy completes at least 95% of the SUMO drives with at most 2%
@@ -42,7 +43,7 @@ def measure(batch: Path, only: list[str] | None = None) -> dict:
         rows = list(csv.DictReader(f))
     routes: dict[str, dict] = {}
     for r in rows:
-        route = r["experiment"].removesuffix("-sumo")
+        route = r["experiment"].removesuffix("-sumo").removesuffix("-lights")  # ROUTE-lights: its corridor with lights
         if r["level"] not in ("corridor", "sumo") or (only and route not in only):
             continue
         where = "sumo" if r["level"] == "sumo" else "corridor"
@@ -93,7 +94,9 @@ def report(data: dict) -> str:
         "Each policy's training seeds' episodes pooled; 95% bootstrap intervals in brackets; the gap is SUMO less "
         "the corridor, with the bootstrap interval of a difference of two means. The corridor is highway-env's "
         "(the batched simulator; lane keeping drives stock highway-env), SUMO the drive of `navtactic drive "
-        "--policy` along the same A* route, with the corridor's traffic placed alike (`along = 15`).",
+        "--policy` along the same A* route, with the corridor's traffic placed alike (`along = 15`). A `-lights` "
+        "policy is trained and measured in the corridor with the route's traffic lights (`signals = true`, "
+        "experiment `ROUTE-lights`); in SUMO every policy meets SUMO's own lights.",
     ]
     best: list[tuple] = []
     for route, table in data["routes"].items():
@@ -118,7 +121,8 @@ def report(data: dict) -> str:
             if "sumo" in e and policy not in ("idm", "lane"):
                 best.append((route, policy, e["sumo"]["completion"]["mean"], e["sumo"]["collisions"]["mean"]))
         ended = [
-            f"{policy} " + ", ".join(f"{n} {why}" for why, n in e["sumo"]["ends"].items())
+            f"{policy} "
+            + ", ".join(f"{n} {why}" for why, n in sorted(e["sumo"]["ends"].items(), key=lambda kv: (-kv[1], kv[0])))
             for policy, e in table.items()
             if "ends" in e.get("sumo", {})
         ]
