@@ -1,10 +1,9 @@
 """The traffic lights along a route, as the corridor runs them: each light's program from the network file.
 
 A route edge whose junction at its end is a traffic light gets a signal plan: the program's phase durations, its
-offset, and for each
-corridor lane of the edge that goes on along the route the state its connection shows in each phase (SUMO's
-letters: ``G``/``g`` go, ``y``/``Y`` yellow, ``r``/``R``/``u`` stop, ``s``/``o``/``O`` as go). A lane that
-does not go on has no signal: it ends at an obstacle anyway. SUMO runs a program from its offset: at time
+offset, and for each corridor lane of the edge that goes on along the route the state its connection shows in
+each phase (SUMO's letters: ``G``/``g`` go, ``y``/``Y`` yellow, ``r``/``R``/``u`` stop, ``s``/``o``/``O`` as
+go). A lane that does not go on has no signal: it ends at an obstacle anyway. SUMO runs a program from its offset: at time
 ``t`` it is ``(t - offset) mod cycle`` into its cycle.
 
 An actuated program (the OSM networks' lights) is run as SUMO runs it when no car waits across the route: SUMO
