@@ -36,6 +36,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from navtactic.errors import NavtacticError
 from navtactic.highway.envs import ForwardEgo, LaneObstacle
 from navtactic.highway.fast import FastPath
+from navtactic.nav.signals import STOP, YELLOW, YELLOW_BRAKE
 
 if TYPE_CHECKING:
     from highway_env.envs.common.action import Action
@@ -160,9 +161,6 @@ class CorridorVehicle(IDMVehicle):
 SIGNAL_START = 3600.0
 """[s] An episode starts at a time drawn in [0, SIGNAL_START) of the lights' programs (the same for all: a route's
 lights keep their coordination), so every light may show any of its phases when the car arrives."""
-YELLOW_BRAKE = 4.5
-"""[m/s²] A light that turns yellow or red holds a lane only once no car on it would have to brake harder to stop
-(the SUMO drive's rule for yellow): a car that cannot stop drives on, as it would through a yellow light."""
 STOP_ROOM = 1.0
 """[m] The room a car that stops for a light keeps before the light's obstacle."""
 HALF_LENGTH = 2.5
@@ -179,12 +177,11 @@ class Light:
     stop. ``plan`` is its junction's signal plan (navtactic.nav.signals), ``states`` its lane's state in each
     phase. At time ``t`` the program is ``(t - offset) mod cycle`` into its cycle (SUMO's rule); in a stop or
     yellow state the obstacle stands at the lane's end once no vehicle within a lane's width of the lane is
-    too close to stop before it (:data:`YELLOW_BRAKE`, keeping :data:`STOP_ROOM`) and has not cleared it, and
-    stands until the light lets cars go again."""
+    too close to stop before it (navtactic.nav.signals.YELLOW_BRAKE, keeping :data:`STOP_ROOM`) and has not
+    cleared it (a car that cannot stop drives on, as through a yellow light), and stands until the light lets
+    cars go again."""
 
     def __init__(self, obstacle, plan: dict, states: str, width: float) -> None:
-        from navtactic.nav.signals import STOP, YELLOW
-
         self.obstacle = obstacle
         self.stop = np.array(obstacle.position, dtype=float)
         self.parked = self.stop + np.array([0.0, PARKED])

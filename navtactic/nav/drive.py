@@ -365,7 +365,7 @@ def _run_controller(
             end = controller.decide(libsumo)
             if end:
                 break
-            if controller.waiting:  # a red light holds it: the corridor, which has no lights, never waits
+            if controller.waiting:  # a red light holds it: the corridor episode's limit never counts that
                 limit = min(max_time, limit + controller.period)
             sim.step()
             if situation is not None:

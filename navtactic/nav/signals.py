@@ -3,8 +3,8 @@
 A route edge whose junction at its end is a traffic light gets a signal plan: the program's phase durations, its
 offset, and for each corridor lane of the edge that goes on along the route the state its connection shows in
 each phase (SUMO's letters: ``G``/``g`` go, ``y``/``Y`` yellow, ``r``/``R``/``u`` stop, ``s``/``o``/``O`` as
-go). A lane that does not go on has no signal: it ends at an obstacle anyway. SUMO runs a program from its offset: at time
-``t`` it is ``(t - offset) mod cycle`` into its cycle.
+go). A lane that does not go on has no signal: it ends at an obstacle anyway. SUMO runs a program from its
+offset: at time ``t`` it is ``(t - offset) mod cycle`` into its cycle.
 
 An actuated program (the OSM networks' lights) is run as SUMO runs it when no car waits across the route: SUMO
 ends an actuated phase at its minimum duration when its detectors see no car, so a phase that lets none of the
@@ -19,12 +19,15 @@ from pathlib import Path
 
 from navtactic.errors import NavtacticError
 
-GO = "GgsoO"
+GO = ("G", "g", "s", "o", "O")
 """The states that let a car go."""
-STOP = "rRu"
-"""The states that tell a car to stop at the line."""
-YELLOW = "yY"
-"""The states that tell a car to stop if it can."""
+STOP = ("r", "R", "u")
+"""The states that tell a car to stand at the stop line: red, and red-yellow (green is coming)."""
+YELLOW = ("y", "Y")
+"""The states that tell a car to stop if it can: where it would brake no harder than :data:`YELLOW_BRAKE`."""
+YELLOW_BRAKE = 4.5
+"""[m/s²] The hardest braking a yellow light asks for (SUMO's default decel of a passenger car); a car that
+would need more drives on, in the corridor and in the SUMO drive."""
 
 
 def signal_plans(net_file: str | Path, segments: list[dict], order: list[list[int]]) -> list[dict | None]:
@@ -93,4 +96,4 @@ def _net(path: str):
         raise NavtacticError(f"the network {path} cannot be read for its traffic lights ({exc}).") from None
 
 
-__all__ = ["GO", "STOP", "YELLOW", "signal_plans", "worst_wait"]
+__all__ = ["GO", "STOP", "YELLOW", "YELLOW_BRAKE", "signal_plans", "worst_wait"]

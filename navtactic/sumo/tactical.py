@@ -22,9 +22,10 @@ the ego (it follows it, yields to it, collides with it).
 The drive ends as a corridor episode does: the route completed, the ego off the road, the ego past the end of
 an edge in a lane that does not go on (it missed its route), or a collision (SUMO's check, which counts contact
 only, as highway-env does: ``--collision.mingap-factor 0``; or highway-env's box overlap with a SUMO vehicle where
-the frame places them). The corridor has no traffic lights: a light that tells the ego's lane to stop stands in it
-as a standing vehicle at the stop line (:meth:`TacticalEgo._stop_line`; the time it holds the ego does not count
-against the time limit), and a policy that does not stop there runs the light (an event). Vehicles off the route
+the frame places them). The corridor's own lights are off in a SUMO drive: SUMO's light that tells the ego's lane
+to stop stands in the corridor as a standing vehicle at the stop line (:meth:`TacticalEgo._stop_line`; the time
+it holds the ego does not count against the time limit), and a policy that does not stop there runs the light
+(an event). Vehicles off the route
 (crossing a junction on another road) the policy does not see.
 """
 
@@ -37,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from navtactic.errors import NavtacticError
+from navtactic.nav.signals import STOP, YELLOW, YELLOW_BRAKE
 
 RANGE = 200.0
 """[m] The context subscription's radius: highway-env's perception distance (5 x its 40 m/s maximum speed)."""
@@ -44,10 +46,6 @@ HARD_BRAKE = -4.5
 """[m/s²] A deceleration at least this hard is emergency braking (SUMO's default decel of a passenger car)."""
 NEAR_MISS_TTC = 1.5
 """[s] Time to collision with the car ahead in the ego's lane below which a close approach is a near miss."""
-STOP_STATES = ("r", "R", "u")
-"""SUMO's signal states that tell a car to stand at the stop line: red, and red-yellow (green is coming); at
-yellow (``y``, ``Y``) a car stops where it can without braking harder than ``-HARD_BRAKE``, and goes on where it
-cannot."""
 STOP_LENGTH = 1.0
 """[m] The standing vehicle that stands for a red light's stop line in the corridor."""
 
@@ -342,12 +340,12 @@ class TacticalEgo:
         self.before = dict(zip(keys, x[0].tolist(), strict=True))
 
     def _stop_line(self, ahead) -> list:
-        """Where the next traffic light on the ego's route tells its lane to stop (:data:`STOP_STATES`), within
-        the context subscription's range: a standing vehicle on each corridor lane at the light's stop line, so
-        that a red light stops the policy and IDM+MOBIL as a standing queue does (the corridor has no lights, and
-        its policies were never shown one: a policy that ignores the line runs the light, an event). Standing
-        there, the ego waits for the light (``Tally.held``): the corridor's time limit does not count it. ``ahead``:
-        libsumo's ``getNextTLS`` of the ego."""
+        """Where the next traffic light on the ego's route tells its lane to stop (navtactic.nav.signals: a stop
+        state, or yellow where the ego can stop braking at most ``YELLOW_BRAKE``), within the context
+        subscription's range: a standing vehicle on each corridor lane at the light's stop line, so that a red
+        light stops the policy and IDM+MOBIL as a standing queue does (a policy that ignores the line runs the
+        light, an event). Standing there, the ego waits for the light (``Tally.held``): the corridor's time limit
+        does not count it. ``ahead``: libsumo's ``getNextTLS`` of the ego."""
         from highway_env.vehicle.kinematics import Vehicle
 
         car, core = self.core.vehicle, self.core
@@ -355,7 +353,7 @@ class TacticalEgo:
         if not ahead or ahead[0][2] > RANGE:
             return []
         state, distance = ahead[0][3], float(ahead[0][2])
-        if state not in STOP_STATES and not (state in ("y", "Y") and distance >= car.speed**2 / (2 * -HARD_BRAKE)):
+        if state not in STOP and not (state in YELLOW and distance >= car.speed**2 / (2 * YELLOW_BRAKE)):
             return []
         x = float(car.position[0]) + 0.5 * car.LENGTH + distance + 0.5 * STOP_LENGTH
         if x >= core.length:
@@ -375,7 +373,7 @@ class TacticalEgo:
         """A red light run: the ego enters a junction past a traffic light that showed red (or yellow-red) to its
         lane at the last decision (``ahead``: libsumo's ``getNextTLS`` of the ego at this one)."""
         entering = pose.lane.startswith(":") and not self.last_lane_id.startswith(":")
-        if entering and self.light in STOP_STATES:
+        if entering and self.light in STOP:
             self.note("red light")
         self.last_lane_id = pose.lane
         self.light = ahead[0][3] if ahead and ahead[0][2] < 2 * self.core.vehicle.speed * self.period + 5 else ""

@@ -11,7 +11,7 @@ from highway_env.vehicle.controller import ControlledVehicle
 from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
-from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, YELLOW_BRAKE, CorridorEnv
+from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, CorridorEnv
 from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
 from navtactic.highway.reward import TERMS, check_actions
 from navtactic.highway.sim.drivers import idm_commands
@@ -59,6 +59,7 @@ from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
 from navtactic.highway.sim.spec import spec_for, stock_config
 from navtactic.highway.sim.streams import uniform
+from navtactic.nav.signals import YELLOW_BRAKE
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
 """The corridor's info fields (CorridorEnv.step's), in :meth:`BatchedHighway.step`'s info on the corridor."""
@@ -390,9 +391,7 @@ class BatchedHighway:
         sp, f = self.spec, self.f
         t = self.signal_start[envs] + self.steps[envs] * (1.0 / sp.policy_frequency)
         first = self.count[envs] - len(self.objects)
-        slots = np.arange(f.shape[1])
-        vehicle = slots[None, :] < first[:, None]
-        x, y, v = f[envs][:, :, X], f[envs][:, :, Y], f[envs][:, :, SPEED]
+        roads = None  # the vehicles of envs, read once a light needs them
         for n, (o, stop, parked, width, offset, ends, cycle, holds) in enumerate(self.lights):
             at = np.fmod(t - offset, cycle)
             at = np.where(at < 0, at + cycle, at)
@@ -400,6 +399,10 @@ class BatchedHighway:
             standing = self.standing[envs, n] & hold
             need = hold & ~standing
             if need.any():
+                if roads is None:
+                    roads = f[envs]
+                    vehicle = np.arange(f.shape[1])[None, :] < first[:, None]
+                    x, y, v = roads[:, :, X], roads[:, :, Y], roads[:, :, SPEED]
                 xs, ys = float(stop[0]), float(stop[1])
                 near = (
                     vehicle
