@@ -13,9 +13,13 @@ import time
 import traceback
 from pathlib import Path
 
-import pytest
+from navtactic.cpu import pin_numpy_kernels
 
-from navtactic.grid.world import GridWorld, shared_world
+assert pin_numpy_kernels(), "numpy was imported before the test session could pin its kernels"
+
+import pytest  # noqa: E402
+
+from navtactic.grid.world import GridWorld, shared_world  # noqa: E402
 
 
 @pytest.fixture(scope="session")
