@@ -61,7 +61,7 @@ def run_episode(env, policy, seed: int) -> Episode:
         total += reward
         progress += info["progress_m"]
         speeds.append(info["forward_speed"])
-        collision |= info["rewards"]["collision"] != 0
+        collision |= bool(env.unwrapped.vehicle.crashed)  # the simulator's state, never the reward's term
         offroad |= info["offroad"]
         steps += 1
     frequency = env.unwrapped.config["policy_frequency"]

@@ -19,6 +19,13 @@ crash step still pays. :class:`TacticalReward` replaces it with named terms, als
   drive can earn (at most 1.0).
 - ``offroad``: :data:`OFFROAD` (-2) once, and the episode ends.
 
+The terms' weights are the scenario's config keys of :data:`WEIGHTS` (a cost is paid as its negative), absent
+from a config unless set (so a scenario's resolved config, and the training keys of the batch runner, stay as
+they were): ``collision_cost`` and ``offroad_cost`` (2 each) and ``progress_weight`` (1, the progress term's
+multiplier). They change what a learner is paid, never what an evaluation counts: a collision, leaving the road
+and completing the route are read from the simulator's own state (the ego's ``crashed``, ``on_road``, the
+corridor's route), not from these terms.
+
 The floor is what makes the return rank driving well: paid from zero speed up, a drive that keeps its lane at
 a constant 18 m/s and never looks at traffic (never hit on highway-fast: the cars behind brake for it) earned
 84% of IDM+MOBIL's return there, and on the corridor one at 23 m/s finished the A10 route about 15 s after
@@ -41,7 +48,7 @@ from typing import TYPE_CHECKING, Any, cast
 import gymnasium as gym
 import numpy as np
 
-from navtactic.errors import ActionError, EpisodeOverError
+from navtactic.errors import ActionError, EpisodeOverError, NavtacticError
 
 if TYPE_CHECKING:
     from highway_env.envs.common.abstract import AbstractEnv
@@ -52,6 +59,9 @@ FLOOR = 0.6
 """The highways' ``progress_floor``: the share of the lane's speed limit below which progress costs instead of
 paying."""
 TERMS = ("progress", "collision", "offroad")
+WEIGHTS = {"progress_weight": 1.0, "collision_cost": -COLLISION, "offroad_cost": -OFFROAD}
+"""The reward's weights by config key, with their defaults: the progress term's multiplier and the costs of a
+collision and of leaving the road (each paid as its negative)."""
 EPISODE_OVER = "the episode has ended (or not begun), so reset the environment before the next step."
 
 
@@ -60,6 +70,18 @@ def progress(forward: float, limit: float, dt: float, duration: float, floor: fl
     in an episode of ``duration`` seconds with the scenario's ``floor`` (the batched simulator's kernel computes
     the same, operation for operation)."""
     return float(np.clip((forward - floor * limit) / ((1.0 - floor) * limit), -1.0, 1.0)) * dt / duration
+
+
+def reward_weights(config: dict) -> tuple[float, float, float]:
+    """(progress weight, collision cost, offroad cost) of a scenario's ``config`` (:data:`WEIGHTS`' defaults for
+    the keys it does not set); a weight that is not a number of at least 0 is a NavtacticError."""
+    out = []
+    for key, default in WEIGHTS.items():
+        value = config.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+            raise NavtacticError(f"the reward weight {key} must be a number of at least 0, not {value!r}.")
+        out.append(float(value))
+    return out[0], out[1], out[2]
 
 
 def check_action(space: gym.Space, action) -> None:
@@ -114,13 +136,20 @@ def _describe(action, value: np.ndarray | None, shape: tuple[int, ...]) -> str:
 
 
 class TacticalReward(gym.Wrapper):
-    """A highway-env environment with the tactical reward (its progress ``floor``) and a time limit of
-    ``duration`` seconds."""
+    """A highway-env environment with the tactical reward (its progress ``floor`` and its ``weights``, as
+    :func:`reward_weights` gives them) and a time limit of ``duration`` seconds."""
 
-    def __init__(self, env: gym.Env, duration: float, floor: float = FLOOR) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        duration: float,
+        floor: float = FLOOR,
+        weights: tuple[float, float, float] = (1.0, -COLLISION, -OFFROAD),
+    ) -> None:
         super().__init__(env)
         self.duration = float(duration)
         self.floor = float(floor)
+        self.weights = weights
         highway: AbstractEnv = env.unwrapped
         self.max_steps = int(round(duration * highway.config["policy_frequency"]))
         self.steps = 0
@@ -169,10 +198,11 @@ class TacticalReward(gym.Wrapper):
         limit = float(vehicle.lane.speed_limit)
         crashed = bool(vehicle.crashed)
         offroad = not vehicle.on_road and not info.get("route_completed", False)  # the corridor's end is no edge
+        weight, collision_cost, offroad_cost = self.weights
         rewards = {
-            "progress": progress(forward, limit, dt, self.duration, self.floor),
-            "collision": COLLISION if crashed else 0.0,
-            "offroad": OFFROAD if offroad and not crashed else 0.0,
+            "progress": progress(forward, limit, dt, self.duration, self.floor) * weight,
+            "collision": -collision_cost if crashed else 0.0,
+            "offroad": -offroad_cost if offroad and not crashed else 0.0,
         }
         self.steps += 1
         info.update(

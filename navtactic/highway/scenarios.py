@@ -37,7 +37,7 @@ import gymnasium as gym
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.observation import FEATURES, FEATURES_RANGE
-from navtactic.highway.reward import FLOOR
+from navtactic.highway.reward import FLOOR, reward_weights
 
 if TYPE_CHECKING:
     from highway_env.envs.common.abstract import AbstractEnv
@@ -191,7 +191,9 @@ def make_env(name: str, overrides: dict | None = None, render_mode: str | None =
     if bound is not None:
         quantized = config["action"]["type"] == "DiscreteAction"
         env = ResidualAction(env, bound, int(config["action"].get("actions_per_axis", 3)) if quantized else None)
-    return TacticalReward(env, duration=config["duration"], floor=config["progress_floor"])
+    return TacticalReward(
+        env, duration=config["duration"], floor=config["progress_floor"], weights=reward_weights(config)
+    )
 
 
 def environment_class(env_id: str) -> type[AbstractEnv]:
@@ -243,6 +245,7 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
         )
     from navtactic.highway.residual import residual_bound
 
+    reward_weights(config)
     residual_bound(config)
     if s.name == "corridor":
         route = config.pop("route", None)

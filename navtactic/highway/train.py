@@ -387,7 +387,9 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
                 returns[:] += np.asarray(self.locals["rewards"], dtype=float) / scale
                 ended = np.flatnonzero(self.locals["dones"])
                 for i in ended:
-                    crashed = self.locals["infos"][i]["rewards"]["collision"] != 0
+                    crashed = self.locals["infos"][i][
+                        "crashed"
+                    ]  # the ego's state (highway-env's info, the batched sim's)
                     curve.append(
                         {
                             "steps": int(self.num_timesteps),

@@ -239,7 +239,7 @@ def idm_drive(env, seed: int) -> dict:
     return {
         "forward_speed": np.array(speeds),
         "speed_limit": np.array(limits),
-        "collision": bool(info["rewards"]["collision"] != 0),
+        "collision": bool(env.unwrapped.vehicle.crashed),
         "offroad": bool(info["offroad"]),
     }
 

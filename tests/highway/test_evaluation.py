@@ -36,3 +36,38 @@ def test_collisions_and_leaving_the_road_are_counted_apart(simulator):
     rows, summary = evaluate("highway-fast", Steady([1.0, 0.0]), 3, simulator=simulator)  # flat out: it rear-ends
     assert [(r.offroad, r.collision) for r in rows] == [(False, True)] * 3
     assert (summary["offroad_rate"], summary["collision_rate"]) == (0.0, 1.0)
+
+
+NO_REWARD = {"collision_cost": 0.0, "offroad_cost": 0.0, "progress_weight": 0.0}
+"""Every weight of the tactical reward at 0: the reward pays nothing, for anything."""
+
+
+@pytest.mark.parametrize(
+    "scenario, action, overrides, ending",
+    [
+        ("highway-fast", [1.0, 0.0], {}, "collision"),  # flat out: it rear-ends
+        ("highway-fast", [0.0, 1.0], {"initial_lane_id": 2}, "offroad"),  # steered off the right edge
+        ("corridor", None, {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}, "completed"),  # IDM+MOBIL
+        ("corridor", [0.0, 0.0], {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}, "collision"),
+    ],
+)
+def test_what_an_evaluation_counts_is_the_simulators_state_not_the_reward(scenario, action, overrides, ending):
+    """With every reward weight at 0 both simulators still count the same collisions, off-road ends and completed
+    routes, on the same steps, as the stock simulator with the reward's default weights."""
+    from tests.highway.golden import Steady
+
+    def policy():
+        return IDMDriver() if action is None else Steady(action)
+
+    def endings(rows):
+        return [(r.collision, r.offroad, r.route_completed, r.steps) for r in rows]
+
+    paid, _ = evaluate(scenario, policy(), 2, overrides=overrides)
+    names = {"collision": (True, False), "offroad": (False, True), "completed": (False, False)}
+    assert [row[:2] for row in endings(paid)] == [names[ending]] * 2
+    assert [row[2] for row in endings(paid)] == [ending == "completed" if scenario == "corridor" else None] * 2
+    for simulator in ("stock", "batched"):
+        rows, summary = evaluate(scenario, policy(), 2, overrides={**overrides, **NO_REWARD}, simulator=simulator)
+        assert [r.episode_return for r in rows] == [0.0, 0.0], simulator
+        assert endings(rows) == endings(paid), simulator
+        assert summary["collision_rate"] == float(ending == "collision"), simulator

@@ -251,3 +251,26 @@ def test_a_progress_floor_outside_zero_to_one_is_refused(floor):
 
     with pytest.raises(NavtacticError, match="progress_floor"):
         resolved_config("highway-fast", {"progress_floor": floor})
+
+
+@pytest.mark.parametrize("simulator", ["stock", "batched"])
+def test_the_reward_weights_price_progress_and_a_crash(simulator):
+    """``progress_weight`` multiplies the progress term and ``collision_cost`` is what a crash costs, alike in
+    both simulators: a drive flat out into the car ahead returns 3 times its progress less 5."""
+    from tests.highway.golden import Steady
+
+    flat_out = Steady([1.0, 0.0])
+    (plain,), _ = evaluate("highway-fast", flat_out, 1, simulator=simulator)
+    weights = {"collision_cost": 5.0, "progress_weight": 3.0}
+    (priced,), _ = evaluate("highway-fast", flat_out, 1, overrides=weights, simulator=simulator)
+    assert plain.collision and priced.collision and priced.steps == plain.steps
+    assert priced.episode_return == pytest.approx(3.0 * (plain.episode_return - COLLISION) - 5.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("key", ["collision_cost", "offroad_cost", "progress_weight"])
+@pytest.mark.parametrize("value", [-1.0, "2", True, None])
+def test_a_reward_weight_below_zero_or_not_a_number_is_refused(key, value):
+    from navtactic.highway.scenarios import resolved_config
+
+    with pytest.raises(NavtacticError, match=f"reward weight {key} must be a number of at least 0"):
+        resolved_config("highway-fast", {key: value})

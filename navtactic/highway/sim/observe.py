@@ -135,11 +135,13 @@ def tactical(
     length,
     progress_share,
     floor,
+    weights,
 ) -> None:
     """TacticalReward's terms for every active environment's ego; on the corridor first CorridorEnv.step's
     route bookkeeping (``route``, with ``continues[segment, index]``: that lane goes on to the next
     segment) and its share of the route driven into ``progress_share``; ``floor`` is the scenario's
-    ``progress_floor`` (:mod:`navtactic.highway.reward`)."""
+    ``progress_floor`` and ``weights`` its reward's weights (progress, collision cost, off-road cost:
+    :func:`navtactic.highway.reward.reward_weights`)."""
     for b in range(f.shape[0]):
         if not active[b]:
             continue
@@ -163,6 +165,6 @@ def tactical(
         offroad[b] = not on and not (corridor and route[b, COMPLETED])
         limit = lt[lane, L_LIMIT]
         progress = clamp((forward[b] - floor * limit) / ((1.0 - floor) * limit), -1.0, 1.0) * dt / duration
-        rewards[b, 0] = progress
-        rewards[b, 1] = -2.0 if crashed[b] else 0.0
-        rewards[b, 2] = -2.0 if offroad[b] and not crashed[b] else 0.0
+        rewards[b, 0] = progress * weights[0]
+        rewards[b, 1] = -weights[1] if crashed[b] else 0.0
+        rewards[b, 2] = -weights[2] if offroad[b] and not crashed[b] else 0.0

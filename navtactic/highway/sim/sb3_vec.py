@@ -59,6 +59,7 @@ class HighwayVecEnv(VecEnv):
                 "forward_speed": float(info["forward_speed"][b]),
                 "progress_m": float(info["progress_m"][b]),
                 "offroad": bool(info["offroad"][b]),
+                "crashed": bool(info["crashed"][b]),
             }
             row.update({key: info[key][b].item() for key in ROUTE if key in info})
             if done[b]:

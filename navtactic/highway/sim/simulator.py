@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, CorridorEnv
 from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
-from navtactic.highway.reward import TERMS, check_actions
+from navtactic.highway.reward import TERMS, check_actions, reward_weights
 from navtactic.highway.sim.drivers import idm_commands
 from navtactic.highway.sim.layout import (
     ACC,
@@ -87,6 +87,8 @@ class BatchedHighway:
         self.spec = spec_for(self.env_id, self.config)
         self.floor = float(self.config["progress_floor"])
         """The tactical reward's progress floor (navtactic.highway.reward)."""
+        self.weights = np.array(reward_weights(self.config), dtype=np.float64)
+        """The tactical reward's weights: progress, the collision cost, the off-road cost (reward_weights)."""
         self.residual = residual_bound(self.config)
         """The residual mode's bound (navtactic.highway.residual), None when the mode is off."""
         self.num_envs = num_envs
@@ -625,6 +627,7 @@ class BatchedHighway:
             self.road_length,
             share,
             self.floor,
+            self.weights,
         )
         obs = self.observe()
         reward = (rewards[:, 0] + rewards[:, 1]) + rewards[:, 2]

@@ -104,6 +104,7 @@ class HighwaySimEnv(gym.Env):
                 "lateral_speed": float(self.sim.lateral_speed()[0]),
                 "progress_m": 0.0,
                 "offroad": False,
+                "crashed": False,
             }
             if self.sim.spec.corridor:
                 out.update(route_completed=False, missed_lane=False, route_progress=0.0)
@@ -193,7 +194,7 @@ def run_episodes(
         progress[e] += info["progress_m"][live]
         speed_sum[e] += info["forward_speed"][live]
         steps[e] += 1
-        collision[e] |= info["rewards"][live, 1] != 0
+        collision[e] |= info["crashed"][live]  # the ego's crash flag, never the reward's term
         offroad[e] |= info["offroad"][live]
         ended = live[(terminated | truncated)[live]]
         if len(ended):
