@@ -1,4 +1,4 @@
-"""Safety at scale: collisions per 1,000 km of every policy of a batch run, over many episodes on the batched
+"""Safety at scale: incidents per 1,000 km of every policy of a batch run, over many episodes on the batched
 simulator, with exact Poisson intervals; writes results/safety-at-scale.md and .json.
 
 Run from the project root, after `navtactic run` of a highway scenario file:
@@ -11,10 +11,14 @@ Run from the project root, after `navtactic run` of a highway scenario file:
 Every policy the run evaluated on the batched simulator (its baselines that drive it, IDM+MOBIL, and each
 trained policy, one per training seed) drives ``--episodes`` episodes of its scenario from the same
 evaluation seeds (navtactic.highway.evaluation.episode_seeds, block ``--seed``), on the batched simulator.
-The figure is collisions over the kilometres driven (forward progress along the lanes); its 95% interval is
-Garwood's exact one for a Poisson count over that exposure. A learner's row over its seeds pools their
-episodes. With ``--add`` the rows the JSON already holds of other policies stay (each row names the command
-that measured it), so policies trained at different times join one table. Every figure in the report comes
+The headline figure is incidents over the kilometres driven (forward progress along the lanes): the episodes that
+end in a collision, or off the road without one (a car that crashes as it leaves the road counts once, as a
+collision, as the reward prices it), and on a corridor in a missed lane; each kind is reported beside it, and
+the policies are ranked by incidents. Every rate's 95% interval is Garwood's exact one for a Poisson count over
+that exposure. A learner's row over its seeds pools their episodes. The episodes' ends are read from the
+simulator's state (navtactic.highway.evaluation), never from the reward. With ``--add`` the rows the JSON
+already holds of other policies stay (each row names the command that measured it), so policies trained at
+different times join one table. Every figure in the report comes
 from the JSON these commands wrote.
 """
 
@@ -27,25 +31,19 @@ import time
 from pathlib import Path
 
 from navtactic.artifacts import measured_report, run_environment
+from navtactic.stats import poisson_ci95
 
 STEM = "safety-at-scale"
-
-
-def poisson_interval(count: int, exposure: float) -> tuple[float, float]:
-    """Garwood's exact 95% interval of a Poisson rate: ``count`` events over ``exposure``."""
-    from scipy.stats import chi2
-
-    low = 0.0 if count == 0 else float(chi2.ppf(0.025, 2 * count)) / 2
-    high = float(chi2.ppf(0.975, 2 * count + 2)) / 2
-    return low / exposure, high / exposure
 
 
 def batch_policies(batch: Path, experiments: list[str] | None) -> list[dict]:
     """The policies a batch run evaluated on the batched simulator: experiment, policy, seed, and where the
     trained policy lies (None for a baseline)."""
     found: dict[tuple, dict] = {}
-    for path in sorted((batch / "cells").glob("*.json")):
-        cell = json.loads(path.read_text(encoding="utf-8"))["cell"]
+    record = batch / "batch.json"  # every cell of the batch (a committed results folder keeps only this file)
+    if not record.is_file():
+        raise SystemExit(f"{batch} is not a batch folder of `navtactic run` (it has no batch.json).")
+    for cell in json.loads(record.read_text(encoding="utf-8"))["cells"]:
         if cell["level"] != "highway" or (experiments and cell["experiment"] not in experiments):
             continue
         evaluation = cell["evaluation"]
@@ -91,7 +89,8 @@ def drive(entry: dict, episodes: int, seed: int) -> dict:
         "overrides": overrides,
         "episodes": len(rows),
         "collisions": sum(r.collision for r in rows),
-        "offroad": sum(r.offroad for r in rows),
+        "offroad": sum(r.offroad and not r.collision for r in rows),
+        "missed_lanes": sum(bool(r.missed_lane) and not (r.collision or r.offroad) for r in rows),
         "km": sum(r.progress_m for r in rows) / 1000.0,
         "mean_speed": sum(r.mean_speed for r in rows) / len(rows),
         "seconds": round(time.perf_counter() - started, 1),
@@ -116,7 +115,7 @@ def _drive_one(job: tuple[dict, int, int]) -> dict:
     entry, episodes, seed = job
     what = f"{entry['experiment']}/{entry['policy']}" + ("" if entry["seed"] is None else f" seed {entry['seed']}")
     r = drive(entry, episodes, seed)
-    print(f"{what}: {r['collisions']} collisions in {r['km']:,.0f} km ({r['seconds']:.0f} s)", flush=True)
+    print(f"{what}: {incidents(r)} incidents in {r['km']:,.0f} km ({r['seconds']:.0f} s)", flush=True)
     return r
 
 
@@ -162,17 +161,36 @@ def measure(args) -> dict:
     }
 
 
-def _rate(collisions: int, km: float) -> str:
-    low, high = poisson_interval(collisions, km / 1000.0)
-    return f"{1000.0 * collisions / km:.2f} [{low:.2f}, {high:.2f}]"
+KINDS = (("collisions", "collisions"), ("offroad", "off road"), ("missed_lanes", "missed lanes"))
+"""The kinds of incident, by the row's count and the report's name."""
+
+
+def incidents(row: dict) -> int:
+    """A row's incidents: its episodes that ended in a collision, off the road or in a missed lane."""
+    return sum(row[key] for key, _ in KINDS)
+
+
+def _rate(count: int, km: float) -> str:
+    low, high = poisson_ci95(count, km / 1000.0)
+    return f"{1000.0 * count / km:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def pooled(rows: list[dict]) -> dict:
+    """The rows of one policy's seeds as one: their episodes, kilometres and counts summed, the mean speed over
+    all their episodes."""
+    episodes = sum(r["episodes"] for r in rows)
+    out = {key: sum(r[key] for r in rows) for key in ("episodes", "km", *(k for k, _ in KINDS))}
+    out["mean_speed"] = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
+    return out
 
 
 def report(d: dict, stem: str = STEM) -> str:
     env = d["environment"]
     commands = d.get("commands") or [d["command"]]
     by = " and then ".join(f"`{c}`" for c in commands)
+    kinds = " | ".join(f"{name} | per 1,000 km" for _, name in KINDS)
     lines = [
-        "# Safety at scale: collisions per 1,000 km on the batched simulator",
+        "# Safety at scale: incidents per 1,000 km on the batched simulator",
         "",
         f"Measured by {by}; every figure below is computed from `results/{stem}.json`, which "
         f"{'they' if len(commands) > 1 else 'it'} wrote. Machine: {env['cpus']} CPUs, Python {env['python']}, "
@@ -180,30 +198,69 @@ def report(d: dict, stem: str = STEM) -> str:
         "",
         "Each policy drove the episodes of its row on the batched simulator, from the same evaluation seeds (block "
         f"{d['seed']}; a training seed's share of a policy's episodes, with --split-seeds, the first of them). "
-        "Collisions per 1,000 km of forward progress, with Garwood's exact 95% Poisson interval; a learner's "
-        "pooled row sums its seeds' collisions and kilometres.",
+        "An incident is an episode that ends in a collision, off the road without a collision, or (on a corridor) "
+        "in a lane that does not go on along the route, each read from the simulator's state; the rates are per "
+        "1,000 km of forward progress, with Garwood's exact 95% Poisson interval; a learner's pooled row sums its "
+        "seeds' counts and kilometres.",
         "",
-        "| policy | seed | episodes | km | collisions | per 1,000 km [95%] | off-road | mean speed m/s |",
-        "|---|---|---|---|---|---|---|---|",
     ]
     groups: dict[tuple, list[dict]] = {}
     for r in d["rows"]:
         groups.setdefault((r["experiment"], r["policy"]), []).append(r)
+    totals = {g: pooled(rows) for g, rows in groups.items()}
+    ranked = sorted(totals.items(), key=lambda kv: incidents(kv[1]) / kv[1]["km"])
+    base = next((t for (_, policy), t in totals.items() if policy == "idm"), None)
+    lines += [
+        "## Ranked by incidents per 1,000 km",
+        "",
+        "Each policy's seeds pooled; the ratio is its incident rate over IDM+MOBIL's"
+        + ("" if base is not None and incidents(base) else " (none here: no IDM+MOBIL row with an incident)")
+        + ".",
+        "",
+        "| rank | policy | seeds | km | incidents per 1,000 km [95%] | times IDM+MOBIL's | mean speed m/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for rank, ((experiment, policy), t) in enumerate(ranked, 1):
+        ratio = (
+            "—" if not base or not incidents(base) else f"{incidents(t) / t['km'] * base['km'] / incidents(base):.2f}"
+        )
+        seeds = sum(r["seed"] is not None for r in groups[(experiment, policy)]) or "—"
+        lines.append(
+            f"| {rank} | {experiment}/{policy} | {seeds} | {t['km']:,.0f} | {_rate(incidents(t), t['km'])} | "
+            f"{ratio} | {t['mean_speed']:.2f} |"
+        )
+    learned = [(g, t) for g, t in ranked if g[1] != "idm"]
+    if base is not None and learned:
+        (experiment, policy), best = learned[0]
+        high = 1000.0 * poisson_ci95(incidents(best), best["km"])[1]
+        rate = 1000.0 * incidents(base) / base["km"]
+        lines += [
+            "",
+            f"The learner with the fewest incidents per 1,000 km is {experiment}/{policy}; the upper end of its "
+            f"interval, {high:.2f}, is {'at or below' if high <= rate else 'above'} IDM+MOBIL's {rate:.2f} (an "
+            '"at most IDM+MOBIL\'s" goal is judged on that upper end).',
+        ]
+    lines += [
+        "",
+        "## Every row",
+        "",
+        f"| policy | seed | episodes | km | incidents | per 1,000 km [95%] | {kinds} | mean speed m/s |",
+        "|---|---|---|---|---|---|" + "---|---|" * len(KINDS) + "---|",
+    ]
+
+    def line(label: str, seed: str, r: dict) -> str:
+        counts = " | ".join(f"{r[key]} | {_rate(r[key], r['km'])}" for key, _ in KINDS)
+        return (
+            f"| {label} | {seed} | {r['episodes']:,} | {r['km']:,.0f} | {incidents(r)} | "
+            f"{_rate(incidents(r), r['km'])} | {counts} | {r['mean_speed']:.2f} |"
+        )
+
     for (experiment, policy), rows in groups.items():
         for r in rows:
-            seed = "—" if r["seed"] is None else str(r["seed"])
-            lines.append(
-                f"| {experiment}/{policy} | {seed} | {r['episodes']:,} | {r['km']:,.0f} | {r['collisions']} | "
-                f"{_rate(r['collisions'], r['km'])} | {r['offroad']} | {r['mean_speed']:.2f} |"
-            )
+            lines.append(line(f"{experiment}/{policy}", "—" if r["seed"] is None else str(r["seed"]), r))
         if len(rows) > 1:
-            collisions, km = sum(r["collisions"] for r in rows), sum(r["km"] for r in rows)
-            episodes = sum(r["episodes"] for r in rows)
-            speed = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
-            pooled = f"**{experiment}/{policy}, {len(rows)} seeds pooled**"
             lines.append(
-                f"| {pooled} | — | {episodes:,} | {km:,.0f} | {collisions} | {_rate(collisions, km)} | "
-                f"{sum(r['offroad'] for r in rows)} | {speed:.2f} |"
+                line(f"**{experiment}/{policy}, {len(rows)} seeds pooled**", "—", totals[(experiment, policy)])
             )
     return "\n".join(lines) + "\n"
 

@@ -10,10 +10,13 @@ Run from the project root, after the run of scenarios/sumo-transfer.toml:
 
 For each route (experiments ``ROUTE`` on the corridor, ``ROUTE-lights`` on the corridor with the route's traffic
 lights, and ``ROUTE-sumo`` in SUMO) and policy, over its training
-seeds' episodes pooled: route completion, collisions and mean speed in each simulator, each with its bootstrap
-95% interval, and the gap (SUMO less the corridor) with the bootstrap interval of a difference of two means
-(navtactic.stats). The goal: the best learned policy completes at least 95% of the SUMO drives with at most 2%
-collisions. Every figure in the report comes from the JSON this command wrote, and that from the run's rows.
+seeds' episodes pooled: route completion, collisions and mean speed in each simulator, each with its 95% interval,
+and the gap (SUMO less the corridor) with the interval of a difference (navtactic.stats): for the two shares
+(completion, collisions) Clopper-Pearson's exact binomial interval and, for their gap, Newcombe's interval of a
+difference of two shares; for the speed the bootstrap. The goal: the best learned policy completes at least 95%
+of the SUMO drives with at most 2% collisions, judged on the intervals (the completion's lower end at least 95%,
+the collisions' upper end at most 2%). Every figure in the report comes from the JSON this command wrote, and
+that from the run's rows.
 """
 
 from __future__ import annotations
@@ -36,8 +39,13 @@ def value(row: dict, key: str) -> float:
     return float(v == "True") if v in ("True", "False") else float(v)
 
 
+def count(fig: dict, episodes: int) -> tuple[int, int]:
+    """A share's (successes, trials) from its mean over ``episodes``."""
+    return round(fig["mean"] * episodes), episodes
+
+
 def measure(batch: Path, only: list[str] | None = None) -> dict:
-    from navtactic.stats import ci95, ci95_difference
+    from navtactic.stats import binomial_ci95, ci95, ci95_difference, share_difference_ci95
 
     with (batch / "episodes.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
@@ -58,17 +66,47 @@ def measure(batch: Path, only: list[str] | None = None) -> dict:
                 if where == "sumo":  # how each drive ended (the drive's own reason)
                     ends = Counter(r.get("end") or "?" for r in rs)
                     entry[where]["ends"] = dict(sorted(ends.items(), key=lambda kv: (-kv[1], kv[0])))
-                for key, name, _ in FIGURES:
+                for key, name, share in FIGURES:
                     xs = [value(r, key) for r in rs]
-                    entry[where][name] = {"mean": sum(xs) / len(xs), "ci": ci95(xs)}
+                    interval = binomial_ci95(int(sum(xs)), len(xs)) if share else ci95(xs)
+                    entry[where][name] = {"mean": sum(xs) / len(xs), "ci": interval}
             if "corridor" in sims and "sumo" in sims:
                 entry["gap"] = {}
-                for key, name, _ in FIGURES:
+                for key, name, share in FIGURES:
                     a = [value(r, key) for r in sims["corridor"]]
                     b = [value(r, key) for r in sims["sumo"]]
-                    entry["gap"][name] = {"mean": sum(b) / len(b) - sum(a) / len(a), "ci": ci95_difference(a, b)}
+                    interval = (
+                        share_difference_ci95((int(sum(a)), len(a)), (int(sum(b)), len(b)))
+                        if share
+                        else ci95_difference(a, b)
+                    )
+                    entry["gap"][name] = {"mean": sum(b) / len(b) - sum(a) / len(a), "ci": interval}
             table[policy] = entry
         out["routes"][route] = table
+    return out
+
+
+def exact(entry: dict) -> dict:
+    """``entry`` (a policy's figures on a route) with the intervals of its shares derived from their counts: the
+    exact binomial one in each simulator, Newcombe's for the gap (a JSON written before they were used holds
+    bootstrap intervals there; the counts are the same)."""
+    from navtactic.stats import binomial_ci95, share_difference_ci95
+
+    out = {**entry}
+    for _, name, share in FIGURES:
+        if not share:
+            continue
+        for where in ("corridor", "sumo"):
+            if where in entry:
+                n = entry[where]["episodes"]
+                out[where] = {
+                    **out[where],
+                    name: {**entry[where][name], "ci": binomial_ci95(*count(entry[where][name], n))},
+                }
+        if "gap" in entry:
+            a = count(entry["corridor"][name], entry["corridor"]["episodes"])
+            b = count(entry["sumo"][name], entry["sumo"]["episodes"])
+            out["gap"] = {**out["gap"], name: {**entry["gap"][name], "ci": share_difference_ci95(a, b)}}
     return out
 
 
@@ -91,8 +129,10 @@ def report(data: dict) -> str:
         "`scenarios/sumo-transfer.toml`; every figure below is computed from `results/sumo-transfer.json`, which "
         f"it wrote. Machine: {data['environment']['cpus']} CPUs, Python {data['environment']['python']}.",
         "",
-        "Each policy's training seeds' episodes pooled; 95% bootstrap intervals in brackets; the gap is SUMO less "
-        "the corridor, with the bootstrap interval of a difference of two means. The corridor is highway-env's "
+        "Each policy's training seeds' episodes pooled; 95% intervals in brackets: Clopper-Pearson's exact "
+        "binomial interval for completion and collisions, the bootstrap for the speed. The gap is SUMO less the "
+        "corridor, with Newcombe's interval of a difference of two shares (the bootstrap interval of a difference "
+        "of two means for the speed). The corridor is highway-env's "
         "(the batched simulator; lane keeping drives stock highway-env), SUMO the drive of `navtactic drive "
         "--policy` along the same A* route, with the corridor's traffic placed alike (`along = 15`). A `-lights` "
         "policy is trained and measured in the corridor with the route's traffic lights (`signals = true`, "
@@ -104,6 +144,7 @@ def report(data: dict) -> str:
         head = "| policy | seeds | simulator | episodes | completion | collisions | speed [m/s] |"
         lines += [head, "|---|---|---|---|---|---|---|"]
         for policy, e in table.items():
+            e = exact(e)
             for where in ("corridor", "sumo"):
                 if where not in e:
                     continue
@@ -119,7 +160,7 @@ def report(data: dict) -> str:
                     f"{cell(g['speed'], False)} |"
                 )
             if "sumo" in e and policy not in ("idm", "lane"):
-                best.append((route, policy, e["sumo"]["completion"]["mean"], e["sumo"]["collisions"]["mean"]))
+                best.append((route, policy, e["sumo"]["completion"], e["sumo"]["collisions"]))
         ended = [
             f"{policy} "
             + ", ".join(f"{n} {why}" for why, n in sorted(e["sumo"]["ends"].items(), key=lambda kv: (-kv[1], kv[0])))
@@ -131,16 +172,21 @@ def report(data: dict) -> str:
     lines += ["", "## The goal", ""]
     lines.append(
         f"The best learned policy completes at least {GOAL['completion']:.0%} of the SUMO drives with at most "
-        f"{GOAL['collisions']:.0%} collisions, on each route:"
+        f"{GOAL['collisions']:.0%} collisions, on each route, judged on the 95% intervals: the completion's lower "
+        "end at least the one, the collisions' upper end at most the other:"
     )
     lines.append("")
     for route in data["routes"]:
         mine = [b for b in best if b[0] == route]
         if not mine:
             continue
-        r, policy, done, hit = max(mine, key=lambda b: (b[2] - b[3], b[1]))
-        met = done >= GOAL["completion"] and hit <= GOAL["collisions"]
-        lines.append(f"- {route}: {policy}, {done:.1%} completed, {hit:.1%} collisions: {'met' if met else 'not met'}.")
+        r, policy, done, hit = max(mine, key=lambda b: (b[2]["mean"] - b[3]["mean"], b[1]))
+        low, high = done["ci"][0], hit["ci"][1]
+        met = low >= GOAL["completion"] and high <= GOAL["collisions"]
+        lines.append(
+            f"- {route}: {policy}, {done['mean']:.1%} completed (lower end {low:.1%}), {hit['mean']:.1%} collisions "
+            f"(upper end {high:.1%}): {'met' if met else 'not met'}."
+        )
     return "\n".join(lines) + "\n"
 
 

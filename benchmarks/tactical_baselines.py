@@ -167,7 +167,9 @@ def report(d: dict) -> str:
         "",
         "The evaluation figures do not depend on the reward: collision and off-road rates, forward speed, "
         "progress and route completion. Figures are means over the evaluation episodes (the same seeds for "
-        "every policy) with 95% bootstrap intervals in brackets; speeds are forward speeds along the lane.",
+        "every policy) with 95% intervals in brackets: Clopper-Pearson's exact binomial interval for a rate (a "
+        "share of episodes), the bootstrap interval of the mean for every other figure; speeds are forward speeds "
+        "along the lane.",
         "",
     ]
     behind = [

@@ -86,9 +86,22 @@ class Settings(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def flag(key: str) -> Callable[[dict], float | None]:
+class Share:
+    """A metric's value that is 1 or 0 for each episode row (None: the row does not count): its figure is a share
+    of episodes, whose interval in a report is Clopper-Pearson's exact binomial one
+    (:func:`navtactic.stats.binomial_ci95`) over the episodes, not a bootstrap."""
+
+    def __init__(self, value: Callable[[dict], bool | None]) -> None:
+        self.value = value
+
+    def __call__(self, row: dict) -> float | None:
+        v = self.value(row)
+        return None if v is None else float(bool(v))
+
+
+def flag(key: str) -> Share:
     """A metric's value: whether the row's ``key`` holds (None where the row has none)."""
-    return lambda r: None if r.get(key) is None else float(bool(r[key]))
+    return Share(lambda r: r.get(key))
 
 
 def number(key: str, only: str | None = None) -> Callable[[dict], float | None]:

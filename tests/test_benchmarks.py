@@ -1,4 +1,5 @@
-"""The benchmarks' own arithmetic: safety at scale's exact Poisson intervals and its pooling of the seeds."""
+"""The benchmarks' own arithmetic: safety at scale's incidents, their pooling over the seeds and their ranking;
+the SUMO transfer's pairing and the stock agreement's."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import importlib.util
 
 import pytest
 
+from navtactic.stats import binomial_ci95, poisson_ci95, share_difference_ci95
 from tests.conftest import ROOT
 
 
@@ -16,21 +18,28 @@ def load_benchmark(name: str):
     return module
 
 
-def test_safety_at_scale_rates_carry_exact_poisson_intervals_and_pool_the_seeds():
+def test_safety_at_scale_counts_incidents_of_every_kind_pools_the_seeds_and_ranks_by_incidents():
     safety = load_benchmark("safety_at_scale")
-    assert safety.poisson_interval(0, 1.0) == pytest.approx((0.0, 3.6889), abs=1e-4)  # Garwood's table
-    assert safety.poisson_interval(10, 2.0) == pytest.approx((4.7954 / 2, 18.3904 / 2), abs=1e-4)
-    row = {"experiment": "e", "policy": "p", "episodes": 10, "offroad": 0, "mean_speed": 20.0}
+    row = {"experiment": "e", "policy": "p", "episodes": 10, "mean_speed": 20.0, "missed_lanes": 0}
     d = {
         "command": "python benchmarks/safety_at_scale.py",
-        "episodes": 10,
         "seed": 0,
         "environment": {"cpus": 2, "python": "3.11", "loadavg_1min_end": 1.0},
-        "rows": [{**row, "seed": 0, "collisions": 1, "km": 4.0}, {**row, "seed": 1, "collisions": 3, "km": 6.0}],
+        "rows": [
+            {**row, "seed": 0, "collisions": 1, "offroad": 2, "km": 4.0},
+            {**row, "seed": 1, "collisions": 3, "offroad": 0, "km": 6.0, "mean_speed": 30.0},
+            {**row, "policy": "idm", "seed": None, "collisions": 1, "offroad": 0, "km": 10.0},
+        ],
     }
     text = safety.report(d)
-    assert "| e/p | 0 | 10 | 4 | 1 | 250.00 [" in text
-    assert "| **e/p, 2 seeds pooled** | — | 20 | 10 | 4 | 400.00 [" in text
+    low, high = poisson_ci95(3, 0.004)  # seed 0: 1 collision and 2 off-road ends in 4 km
+    assert f"| e/p | 0 | 10 | 4 | 3 | 750.00 [{low:.2f}, {high:.2f}] | 1 | 250.00 [" in text
+    assert "| 2 | 500.00 [" in text  # its off-road ends, each kind beside the incidents
+    # the seeds pooled: 6 incidents in 10 km, the mean speed over all 20 episodes
+    assert "| **e/p, 2 seeds pooled** | — | 20 | 10 | 6 | 600.00 [" in text and "| 25.00 |" in text
+    ranked = text[text.index("## Ranked") : text.index("## Every row")]
+    assert ranked.index("| 1 | e/idm | — | 10 | 100.00 [") < ranked.index("| 2 | e/p | 2 | 10 | 600.00 [")
+    assert "| 6.00 | 25.00 |" in ranked  # 6 times IDM+MOBIL's incidents per kilometre
 
 
 def test_safety_at_scale_shares_a_policys_episodes_among_its_seeds_on_request():
@@ -63,10 +72,20 @@ def test_sumo_transfer_pairs_each_policy_s_corridor_and_sumo_rows_and_measures_t
     assert e["corridor"]["completion"]["mean"] == 1.0 and e["sumo"]["completion"]["mean"] == pytest.approx(0.7)
     assert e["gap"]["completion"]["mean"] == pytest.approx(-0.3) and e["gap"]["speed"]["mean"] == pytest.approx(-5.0)
     low, high = e["gap"]["completion"]["ci"]
+    assert (low, high) == pytest.approx(share_difference_ci95((20, 20), (14, 20)))  # Newcombe's, for two shares
     assert low < -0.3 < high < 0  # completion surely fell
+    assert e["sumo"]["collisions"]["ci"] == pytest.approx(binomial_ci95(2, 20))  # exact: 2 collisions in 20 drives
     assert e["gap"]["speed"]["ci"] == pytest.approx((-5.0, -5.0))
     md = transfer.report(data)
-    assert "| ppo-residual | | **gap** | | -30.0% [" in md and "70.0% completed, 10.0% collisions: not met" in md
+    assert f"| ppo-residual | | **gap** | | -30.0% [{100 * low:.1f}, {100 * high:.1f}]" in md
+    up = 100 * binomial_ci95(2, 20)[1]
+    assert (
+        f"70.0% completed (lower end {100 * binomial_ci95(14, 20)[0]:.1f}%), 10.0% collisions (upper end {up:.1f}%)"
+        in md
+    )
+    # the goal is judged on the intervals: no collision in 20 drives is still up to 16.8%, more than 2%
+    (e["sumo"]["collisions"]["mean"], e["sumo"]["completion"]["mean"]) = (0.0, 1.0)
+    assert "100.0% completed (lower end 83.2%), 0.0% collisions (upper end 16.8%): not met" in transfer.report(data)
     assert "How the SUMO drives ended: ppo-residual 14 route completed, 4 time limit, 2 collision." in md
 
 
@@ -96,7 +115,7 @@ def test_stock_agreement_pairs_each_stock_episode_with_its_batched_twin(tmp_path
 
 def test_safety_at_scale_adds_new_policies_to_the_rows_it_measured_before():
     safety = load_benchmark("safety_at_scale")
-    row = {"episodes": 10, "offroad": 0, "mean_speed": 20.0, "collisions": 1, "km": 4.0}
+    row = {"episodes": 10, "offroad": 0, "missed_lanes": 0, "mean_speed": 20.0, "collisions": 1, "km": 4.0}
     before = {
         "command": "python benchmarks/safety_at_scale.py --policy idm",
         "rows": [

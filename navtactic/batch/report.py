@@ -2,9 +2,11 @@
 
 Per policy (and swept values) every metric is first computed per training seed from that seed's
 episodes; the table gives the mean and the population standard deviation over the seeds (thesis eq.
-4.2) and a 95% percentile-bootstrap interval of the mean over the seeds (navtactic.stats.ci95). A
-baseline, or a policy with one seed, has no spread over seeds: its deviation and interval are over its
-episodes.
+4.2) and a 95% interval: for a share of episodes (a collision rate, a route completion: a
+:class:`~navtactic.level.Share`) Clopper-Pearson's exact binomial interval over all the seeds' episodes
+(navtactic.stats.binomial_ci95), which a few or no events do not shrink to nothing; for every other figure the
+percentile bootstrap of the mean over the seeds (navtactic.stats.ci95). A baseline, or a policy with one
+seed, has no spread over seeds: its deviation, and the bootstrap, are over its episodes.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ from navtactic.artifacts import atomic_write, atomic_write_text
 from navtactic.batch.cells import format_value, short_key
 from navtactic.batch.store import read_batch, read_cell
 from navtactic.errors import NavtacticError
-from navtactic.level import Figure, Metric
-from navtactic.stats import ci95
+from navtactic.level import Figure, Metric, Share
+from navtactic.stats import binomial_ci95, ci95
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure as PlotFigure
@@ -203,10 +205,15 @@ def summarise(cells: list[tuple[dict, list[dict]]]) -> list[dict]:
                     per_seed.append(float(np.mean(vals)))
             if not per_seed:
                 continue
-            over = "seeds" if len(per_seed) > 1 else "episodes"
+            spread = "seeds" if len(per_seed) > 1 else "episodes"
             mean = float(np.mean(per_seed))
-            std = float(np.std(per_seed if over == "seeds" else episodes))
-            low, high = ci95(per_seed if over == "seeds" else episodes)
+            std = float(np.std(per_seed if spread == "seeds" else episodes))
+            if isinstance(value, Share):  # a share of episodes: the exact interval of all the seeds' episodes
+                over = "binomial"
+                low, high = binomial_ci95(int(sum(episodes)), len(episodes))
+            else:
+                over = spread
+                low, high = ci95(per_seed if spread == "seeds" else episodes)
             fig = anchor_figure(first.get("anchor"), first)
             shown = fig if fig is not None and fig["metric"] == name else None
             out.append(
@@ -294,9 +301,11 @@ def markdown(
         ]
     lines += [
         "Each figure is computed per training seed from its evaluation episodes; cells show the mean ± "
-        "standard deviation over the training seeds (population, thesis eq. 4.2) and the 95% bootstrap "
-        "interval of the mean [low, high] over the seeds; where a policy has one seed (baselines), both are over "
-        "its episodes. The thesis's figure, where a policy names one, is quoted beside ours.",
+        "standard deviation over the training seeds (population, thesis eq. 4.2) and a 95% interval [low, high]: "
+        "for a share of episodes (the figures in %, but for the share of time changing lanes) Clopper-Pearson's "
+        "exact binomial interval over all the seeds' episodes, for every other figure the bootstrap interval of "
+        "the mean over the seeds; where a policy has one seed (baselines), the deviation and the bootstrap are "
+        "over its episodes. The thesis's figure, where a policy names one, is quoted beside ours.",
         "",
     ]
     for (scen, exp), level, rows, metrics in _experiments(summary):

@@ -18,7 +18,7 @@ from navtactic.artifacts import read_text
 from navtactic.errors import CheckpointError, NavtacticError
 from navtactic.grid.anchors import ANCHORS
 from navtactic.grid.options import DqnOptions, DqnThesisOptions, FastNeatOptions, GridNeatOptions, HyperNeatOptions
-from navtactic.level import Learner, Level, Seed, Settings, flag, number
+from navtactic.level import Learner, Level, Seed, Settings, Share, flag, number
 
 if TYPE_CHECKING:
     from navtactic.grid.job import GridTrainJob
@@ -135,7 +135,7 @@ class GridLevel(Level):
         (
             "optimal_rate",
             "optimal steps (of solved)",
-            lambda r: float(r["extra_steps"] == 0) if r["solved"] else None,
+            Share(lambda r: r["extra_steps"] == 0 if r["solved"] else None),
             True,
         ),
         ("extra_steps", "extra steps per solved grid", number("extra_steps", only="solved"), False),

@@ -33,6 +33,9 @@ class Episode:
     mean_headway_s: float | None = None
     """... and its mean time headway to the vehicle ahead in its lane [s] (None: never one within range).
     None in rows written before these were measured."""
+    missed_lane: bool | None = None
+    """The corridor: the ego drove on from a lane that does not go on along its route (None on scenarios without a
+    route, and in rows written before it was recorded)."""
 
     def to_dict(self) -> dict:
         return asdict(self)

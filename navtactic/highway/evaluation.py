@@ -16,7 +16,7 @@ from navtactic.highway.drivers import Driver
 from navtactic.highway.episode import Episode
 from navtactic.highway.scenarios import make_env
 from navtactic.seeding import check_seed
-from navtactic.stats import ci95
+from navtactic.stats import binomial_ci95, ci95
 
 if TYPE_CHECKING:
     from highway_env.envs.common.abstract import AbstractEnv
@@ -65,7 +65,7 @@ def run_episode(env, policy, seed: int) -> Episode:
         offroad |= info["offroad"]
         steps += 1
     frequency = env.unwrapped.config["policy_frequency"]
-    completed = info.get("route_completed")
+    completed, missed = info.get("route_completed"), info.get("missed_lane")
     return Episode(
         seed=seed,
         steps=steps,
@@ -78,11 +78,18 @@ def run_episode(env, policy, seed: int) -> Episode:
         time_limit=bool(truncated and not terminated),
         route_completed=None if completed is None else bool(completed),
         **behaviour.figures(0),
+        missed_lane=None if missed is None else bool(missed),
     )
 
 
+SHARES = ("collision_rate", "offroad_rate", "route_completion_rate")
+"""The figures that are shares of episodes: their intervals are Clopper-Pearson's exact binomial ones."""
+
+
 def summarise(episodes: list[Episode]) -> dict:
-    """Mean of each figure over the episodes, with its 95% confidence interval (``<name>_ci``)."""
+    """Mean of each figure over the episodes, with its 95% confidence interval (``<name>_ci``): for a share of
+    episodes (:data:`SHARES`) Clopper-Pearson's exact binomial interval, for every other figure the bootstrap of
+    the mean."""
     columns = {
         "collision_rate": [float(e.collision) for e in episodes],
         "offroad_rate": [float(e.offroad) for e in episodes],
@@ -99,13 +106,18 @@ def summarise(episodes: list[Episode]) -> dict:
     out: dict = {"episodes": len(episodes)}
     for name, values in columns.items():
         out[name] = float(np.mean(values))
-        out[f"{name}_ci"] = list(ci95(values))
+        out[f"{name}_ci"] = list(binomial_ci95(int(sum(values)), len(values)) if name in SHARES else ci95(values))
     return out
 
 
 def format_interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2, unit: str = "") -> str:
-    """``mean<unit> [low, high]`` of a summary's figure and its 95% interval, times ``scale``."""
+    """``mean<unit> [low, high]`` of a summary's figure and its 95% interval, times ``scale``; for a share of
+    episodes (:data:`SHARES`) the exact binomial interval of its count, also where an older summary holds
+    another."""
     low, high = summary[f"{key}_ci"]
+    if key in SHARES:
+        n = summary["episodes"]
+        low, high = binomial_ci95(round(summary[key] * n), n)
     return f"{scale * summary[key]:.{digits}f}{unit} [{scale * low:.{digits}f}, {scale * high:.{digits}f}]"
 
 

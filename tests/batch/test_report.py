@@ -13,7 +13,7 @@ from navtactic.batch.cells import expand
 from navtactic.batch.report import anchor_figure, build_report
 from navtactic.batch.schema import parse_scenario
 from navtactic.batch.store import write_cell
-from navtactic.stats import ci95
+from navtactic.stats import binomial_ci95, ci95
 from tests.conftest import assert_clean_error, run_cli
 
 SWEPT = {
@@ -89,15 +89,22 @@ def test_figures_per_seed_then_mean_std_and_interval(tmp_path):
     first = value[0]
     assert json.loads(first["params"]) == {"options.hidden.0": 10, "options.hidden.1": 50}
     assert float(first["mean"]) == pytest.approx(0.75) and float(first["std"]) == pytest.approx(0.25)
-    low, high = ci95([0.5, 1.0])
+    # a share of episodes: Clopper-Pearson's exact interval of the seeds' 6 solved grids of 8, not a bootstrap
+    low, high = binomial_ci95(6, 8)
     assert (float(first["ci_low"]), float(first["ci_high"])) == pytest.approx((low, high))
-    assert first["ci_over"] == "seeds" and first["seeds"] == "2"
+    assert first["ci_over"] == "binomial" and first["seeds"] == "2"
     # the thesis's Table 4.6 figure for H1 = 10, H2 = 50 sits beside ours
     assert float(first["anchor_mean"]) == pytest.approx(0.6528) and "4.6" in first["anchor_label"]
     optimal = [s for s in summary if s["policy"] == "dqn" and s["metric"] == "optimal_rate"][0]
     assert float(optimal["mean"]) == 0.0  # every solved grid took one step more than A*
     astar = [s for s in summary if s["policy"] == "astar" and s["metric"] == "result_value"][0]
-    assert astar["ci_over"] == "episodes" and float(astar["mean"]) == 1.0
+    assert astar["ci_over"] == "binomial" and float(astar["mean"]) == 1.0
+    assert (float(astar["ci_low"]), float(astar["ci_high"])) == pytest.approx((0.025**0.25, 1.0))  # 4 of 4
+    # every other figure: the bootstrap of the mean over the seeds (dqn's extra steps: 1 a solved grid, each seed)
+    extra = [s for s in summary if s["policy"] == "dqn" and s["metric"] == "extra_steps"][0]
+    assert extra["ci_over"] == "seeds" and (float(extra["ci_low"]), float(extra["ci_high"])) == pytest.approx(
+        ci95([1.0, 1.0])
+    )
     assert "heatmap-syn-g-dqn.png" in r["plots"] and (out / "heatmap-syn-g-dqn.png").stat().st_size > 1000
     md = (out / "summary.md").read_text(encoding="utf-8")
     assert "| dqn hidden.0=10 hidden.1=50 | 2 | 4 | 75.00% ± 25.00" in md and "65.28% (thesis Table 4.6" in md

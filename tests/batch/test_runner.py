@@ -23,11 +23,12 @@ def test_a_run_stores_rows_summary_and_plots(reference):
     assert len(rows) == 3 * 60 and header.startswith("scenario,experiment,level,policy,algo,params")
     summary = text(out / "summary.csv").splitlines()
     astar = [line for line in summary if ",astar," in line and ",result_value," in line]
-    assert len(astar) == 1 and ",1.0,0.0,1.0,1.0," in astar[0]  # the oracle solves every grid
+    assert len(astar) == 1 and ",1.0,0.0,0.940371,1.0,binomial," in astar[0]  # the oracle solves all 60 grids
     dqn = [line for line in summary if ",dqn," in line and ",result_value," in line]
     assert len(dqn) == 1 and ",2,60,result_value," in dqn[0]  # two seeds, 60 test grids each
     md = text(out / "summary.md")
-    assert "| astar | — | 60 | 100.00% ± 0.00 [100.00, 100.00]" in md and "navtactic run" in md
+    # 60 of 60: Clopper-Pearson's exact interval reaches down to 94.04%, where a bootstrap would give [100, 100]
+    assert "| astar | — | 60 | 100.00% ± 0.00 [94.04, 100.00]" in md and "navtactic run" in md
     assert "torch" in md and (out / "plot-tiny-grid.png").stat().st_size > 1000
     assert len(list((out / "policies").iterdir())) == 2  # two dqn seeds; the oracle trains nothing
 

@@ -154,6 +154,7 @@ def run_episodes(
     offroad = np.zeros(len(seeds), dtype=bool)
     time_limit = np.zeros(len(seeds), dtype=bool)
     completed = np.zeros(len(seeds), dtype=bool)
+    missed = np.zeros(len(seeds), dtype=bool)
     corridor = sim.spec.corridor
     behaviour = Behaviour(len(seeds))
     next_episode = 0
@@ -201,6 +202,7 @@ def run_episodes(
             time_limit[slot_episode[ended]] = truncated[ended] & ~terminated[ended]
             if corridor:  # the last step's info, as run_episode reads it
                 completed[slot_episode[ended]] = info["route_completed"][ended]
+                missed[slot_episode[ended]] = info["missed_lane"][ended]
             fill(ended)
             obs = sim.observe()
     return [
@@ -216,6 +218,7 @@ def run_episodes(
             time_limit=bool(time_limit[i]),
             route_completed=bool(completed[i]) if corridor else None,
             **behaviour.figures(i),
+            missed_lane=bool(missed[i]) if corridor else None,
         )
         for i in range(len(seeds))
     ]
