@@ -30,6 +30,13 @@ NetOption = Annotated[
 ]
 FromOption = Annotated[str | None, typer.Option("--from", help="corridor: the route's start edge.")]
 ToOption = Annotated[str | None, typer.Option("--to", help="corridor: the route's target edge.")]
+EnvSetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        help="A highway-env config key as KEY=VALUE on top of the scenario's (e.g. vehicles_density=1.5, "
+        "signals=true on the corridor, collision_cost=5); VALUE read as JSON, else as text; repeatable."
+    ),
+]
 
 
 def route_overrides(net: str | None, from_edge: str | None, to_edge: str | None) -> dict:
@@ -72,12 +79,7 @@ def tactical_train(
         list[str] | None,
         typer.Option("--set", help="A learner option as KEY=VALUE (VALUE read as JSON, else as text); repeatable."),
     ] = None,
-    env_set: Annotated[
-        list[str] | None,
-        typer.Option(
-            help="A highway-env config key as KEY=VALUE on top of the scenario's (e.g. vehicles_density=1.5)."
-        ),
-    ] = None,
+    env_set: EnvSetOption = None,
     net: NetOption = None,
     from_edge: FromOption = None,
     to_edge: ToOption = None,
@@ -174,6 +176,7 @@ def tactical_eval(
     episodes: Annotated[int, typer.Option(help="Evaluation episodes (their seeds are disjoint from training's).")] = 20,
     seed: Annotated[int, typer.Option(help="Which block of evaluation seeds (the same for every policy).")] = 0,
     gif: Annotated[Path | None, typer.Option(help="Also write the first episode as an animated GIF.")] = None,
+    env_set: EnvSetOption = None,
     net: NetOption = None,
     from_edge: FromOption = None,
     to_edge: ToOption = None,
@@ -189,7 +192,7 @@ def tactical_eval(
     positive("--episodes", episodes)
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     name, policy, env_name, overrides = tactical_policy(model, baseline, env)
-    overrides = {**overrides, **route_overrides(net, from_edge, to_edge)}
+    overrides = {**overrides, **parse_settings(env_set or []), **route_overrides(net, from_edge, to_edge)}
     if gif is not None:
         from navtactic.highway.evaluation import write_gif
 

@@ -21,6 +21,19 @@ def test_eval_baseline_json_contract():
     assert "mean forward speed" in proc.stdout and "m/s [" in proc.stdout
 
 
+def test_eval_takes_env_settings_as_train_does():
+    """``--env-set`` changes the road it evaluates on: lane keeping on highway-fast cut to 2 s drives 50 m at its
+    25 m/s in every episode that it survives, and no reward weight changes what it counts."""
+    args = ["tactical", "eval", "--baseline", "lane", "--env", "highway-fast", "--episodes", "3", "--json"]
+    plain = json.loads(run_cli(*args).stdout.strip().splitlines()[-1])
+    short = run_cli(*args, "--env-set", "duration=2", "--env-set", "collision_cost=0")
+    assert short.returncode == 0, short.stderr
+    got = json.loads(short.stdout.strip().splitlines()[-1])
+    assert plain["mean_progress_m"] > 100 and got["mean_progress_m"] == pytest.approx(50.0)
+    assert got["collision_rate"] == 0 and got["mean_return"] > 0
+    assert_clean_error(run_cli(*args, "--env-set", "progress_floor=2"), 2, "progress_floor")
+
+
 @pytest.mark.parametrize(
     "args,words",
     [
