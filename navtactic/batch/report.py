@@ -310,6 +310,9 @@ def markdown(
     ]
     for (scen, exp), level, rows, metrics in _experiments(summary):
         lines += [f"## {scen} / {exp} ({level})", ""]
+        about = record["scenarios"].get(scen, {}).get("scenario", {}).get("experiments", {}).get(exp, {})
+        if about.get("description"):  # what the experiment is for, in its scenario file's words
+            lines += [about["description"], ""]
         head = ["policy", "seeds", "episodes", *(m[1] for m in metrics), "thesis"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         policies: dict[tuple, dict[str, dict]] = {}

@@ -162,8 +162,8 @@ def run_batch(
     """Run the scenarios of ``paths`` into ``out`` (default ``runs/<name>``, or ``runs/<name>@<experiments>``
     with ``only``): every cell not yet committed (of the experiments ``only`` names, if it names any), then
     the report; return ``{"out", "cells", "ran", "reused", "report"}``. A policy that one of the results
-    folders ``reuse`` holds under the cell's training key (the same training inputs) is copied, not
-    trained again."""
+    folders ``reuse`` (or a scenario's own ``reuse``) holds under the cell's training key (the same training
+    inputs) is copied, not trained again."""
     if workers < 1:
         raise NavtacticError(f"--workers must be at least 1, not {workers}.")
     if backend not in BACKENDS:
@@ -184,7 +184,9 @@ def run_batch(
     default = "+".join(names) + ("@" + "+".join(sorted(set(only))) if only else "")
     out = Path(out) if out is not None else Path("runs") / default
     previous = check_out_dir(out, names, sorted(set(only)) if only else None)
-    sources = tuple(str(check_reuse_dir(Path(r), out)) for r in reuse or ())
+    named = [(Path(r), "--reuse") for r in reuse or ()]
+    named += [(p.parent / r, f"{p}: reuse") for p, s in scenarios.values() for r in s.reuse]  # relative to the file
+    sources = tuple(dict.fromkeys(str(check_reuse_dir(path, out, what)) for path, what in named))
     all_cells = preflight(scenarios, all_cells)
     if backend == "ray" and ray_address is not None:
         check_ray_address(ray_address)

@@ -54,6 +54,10 @@ was not trained: ``trained_in = { experiment = "highway", policy = "ppo" }`` (wi
 nothing else) drives the policies that policy trained, one per training seed, in this experiment's
 environment: its road, traffic and simulator, with the policy's own action, observation and decision
 frequency.
+
+A scenario may name results folders whose trained policies it reuses (``reuse = ["../results/NAME/batch"]``,
+paths relative to the file): as ``navtactic run --reuse`` does, a policy a folder holds under a cell's training
+key (the same training inputs) is copied instead of trained, so a scenario can evaluate committed policies.
 """
 
 from __future__ import annotations
@@ -244,6 +248,7 @@ class ScenarioFile(Strict):
     if TYPE_CHECKING:  # the fields :func:`_scenario_model` adds
         name: str
         description: str
+        reuse: list[str]
         experiments: dict[str, _Experiment]
 
 
@@ -260,6 +265,7 @@ def _scenario_model(names: tuple[str, ...]) -> type[ScenarioFile]:
         __base__=ScenarioFile,
         name=(name, ...),
         description=(str, ""),
+        reuse=(list[str], Field(default_factory=list)),
         experiments=(dict[key, experiment], Field(min_length=1)),
     )
 

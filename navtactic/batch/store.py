@@ -71,12 +71,13 @@ def check_out_dir(out: Path, names: list[str], only: list[str] | None = None) ->
     return data
 
 
-def check_reuse_dir(path: Path, out: Path) -> Path:
-    """A results folder to copy trained policies from (``--reuse``), resolved; anything else is refused."""
+def check_reuse_dir(path: Path, out: Path, what: str = "--reuse") -> Path:
+    """A results folder to copy trained policies from (``--reuse``, or ``what`` names where it was given),
+    resolved; anything else is refused."""
     if not (path / BATCH).is_file():
-        raise NavtacticError(f"--reuse {path} is not a results folder of navtactic run (it holds no {BATCH}).")
+        raise NavtacticError(f"{what} {path} is not a results folder of navtactic run (it holds no {BATCH}).")
     if path.resolve() == out.resolve():
-        raise NavtacticError(f"--reuse {path} is the output folder itself.")
+        raise NavtacticError(f"{what} {path} is the output folder itself.")
     return path.resolve()
 
 

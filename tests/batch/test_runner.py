@@ -12,6 +12,7 @@ import pytest
 
 from navtactic.batch.runner import run_batch
 from navtactic.batch.store import checksum, read_cell
+from navtactic.errors import NavtacticError
 from tests.batch.conftest import NEAT_TINY, scenario, text
 from tests.conftest import run_cli
 
@@ -187,6 +188,29 @@ def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_polic
     assert r["ran"] == 2 and text(again / "summary.csv") == text(plain / "summary.csv")
     for key in {c.train_key for c in cells}:
         assert text(again / "policies" / key / "policy.json") == text(plain / "policies" / key / "policy.json")
+
+
+def test_a_scenario_reuses_the_folders_it_names_relative_to_itself(reference, tmp_path):
+    """``reuse`` in a scenario file copies the trained policies of the results folder it names (a path relative
+    to the file) as --reuse does: a new folder evaluates the very policies of the reference, trains none."""
+    here = tmp_path / "scenarios"
+    here.mkdir()
+    path = scenario(here)
+    rel = os.path.relpath(reference["out"], here)
+    path.write_text(
+        text(path).replace('name = "tiny"', f'name = "tiny"\nreuse = [{json.dumps(rel)}]'), encoding="utf-8"
+    )
+    out = tmp_path / "again"
+    r = run_batch([path], out, backend="inline", progress=False)
+    assert (r["cells"], r["ran"]) == (3, 3) and text(out / "summary.csv") == reference["summary"]
+    trained = sorted(p.name for p in (reference["out"] / "policies").iterdir())
+    assert sorted(p.name for p in (out / "policies").iterdir()) == trained and len(trained) == 2
+    for key in trained:  # copied, not trained again: the same file, its training time included
+        assert text(out / "policies" / key / "policy.json") == text(reference["out"] / "policies" / key / "policy.json")
+    path.write_text(text(path).replace(json.dumps(rel), '"nowhere"'), encoding="utf-8")
+    with pytest.raises(NavtacticError, match="reuse .*nowhere is not a results folder"):
+        run_batch([path], tmp_path / "third", backend="inline", progress=False)
+    assert not (tmp_path / "third").exists()  # refused before anything is written
 
 
 TRANSFER = """
