@@ -80,10 +80,10 @@ def test_the_grid_split_refuses_the_seed(value):
 
 @pytest.mark.parametrize("value", OUT_OF_RANGE)
 def test_routers_and_the_drive_refuse_the_seed(tmp_path, value):
-    from navtactic.nav.drive import drive
     from navtactic.nav.graph import load_graph
     from navtactic.nav.qlearning import QRouter
     from navtactic.nav.router import Router
+    from navtactic.sumo.drive import drive
 
     graph = load_graph("detour")
     sentence(lambda: Router(graph, landmarks=2, seed=value))

@@ -89,8 +89,8 @@ def drive(
     it, or a tactical policy (--policy) or baseline (--baseline idm) does, seeing SUMO's traffic as its corridor."""
     check_seed(seed, "--seed")
     from navtactic.errors import NavtacticError
-    from navtactic.nav.drive import ClosureEvent
-    from navtactic.nav.drive import drive as run
+    from navtactic.sumo.drive import ClosureEvent
+    from navtactic.sumo.drive import drive as run
 
     events = [ClosureEvent.parse(c) for c in close_at or []]
     if policy is not None and baseline != "sumo":

@@ -1,1 +1,2 @@
-"""The two levels in one drive: a tactical policy drives the ego through SUMO's traffic along the navigation route."""
+"""The two levels in one drive: the ego follows the navigation route through SUMO's traffic (:mod:`.drive`), driven
+by SUMO's own models or by a tactical policy (:mod:`.tactical`)."""

@@ -3,7 +3,7 @@
 A ``sumo`` experiment names a route as a ``corridor`` experiment does (``env``: net, from, to, highway-env
 settings, the simulator learners train on): its learners train on that route's corridor, exactly as in a
 corridor experiment (the same training inputs, so ``--reuse`` finds a corridor experiment's policies), and
-every policy is evaluated by drives in SUMO (:func:`navtactic.nav.drive.drive` with a
+every policy is evaluated by drives in SUMO (:func:`navtactic.sumo.drive.drive` with a
 :class:`~navtactic.sumo.tactical.TacticalEgo`). A policy trained in another experiment is driven with
 ``trained_in``. The evaluation settings add SUMO's traffic: ``along`` cars placed around the ego on the route as
 the corridor places its traffic, and ``traffic`` background trips across the network. Episode ``i`` is a drive
@@ -30,7 +30,7 @@ class EvalSumo(EvalHighway):
 
 
 def drive_row(result) -> dict:
-    """One evaluation row of a drive (:class:`~navtactic.nav.drive.DriveResult` with a tactical controller)."""
+    """One evaluation row of a drive (:class:`~navtactic.sumo.drive.DriveResult` with a tactical controller)."""
     f = result.tactical
     return {
         "route_completed": bool(result.arrived),
@@ -85,7 +85,7 @@ class SumoLevel(CorridorLevel):
         sidecar: dict | None,
     ) -> list[dict]:
         from navtactic.highway.evaluation import episode_seeds, interface, policy_task
-        from navtactic.nav.drive import drive
+        from navtactic.sumo.drive import drive
         from navtactic.sumo.tactical import TacticalEgo
 
         make = None

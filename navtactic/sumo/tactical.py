@@ -109,7 +109,8 @@ class Tally:
 class TacticalEgo:
     """Drives the SUMO vehicle ``ego`` with ``policy`` (a saved policy's ``act``, or a highway
     :class:`~navtactic.highway.drivers.Driver`), whose task's config keys of
-    :data:`~navtactic.highway.evaluation.INTERFACE` are ``interface``."""
+    :data:`~navtactic.highway.evaluation.INTERFACE` are ``interface``: the drive's
+    :class:`~navtactic.sumo.drive.Controller` (:func:`navtactic.sumo.drive.drive` calls it)."""
 
     env: Any
     """The corridor environment the policy drives (its wrappers: the tactical reward, the residual mode)."""

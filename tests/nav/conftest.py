@@ -1,4 +1,5 @@
-"""Shared fixtures for the navigation tests: the small hand-written networks, built from their recipes."""
+"""Shared fixtures for the navigation tests (and the CLI's and SUMO drive's): the small hand-written networks,
+built from their recipes."""
 
 from __future__ import annotations
 

@@ -23,8 +23,8 @@ import math
 import sys
 
 from navtactic.highway.drivers import ConstantSpeed
-from navtactic.nav.drive import EGO, drive
 from navtactic.registry import learner
+from navtactic.sumo.drive import EGO, drive
 from navtactic.sumo.tactical import TacticalEgo
 
 

@@ -1,8 +1,11 @@
-"""A libsumo drive: the ego car follows our A* route through real SUMO traffic and re-plans around closures.
+"""A libsumo drive: the ego car follows the navigation level's A* route (:mod:`navtactic.nav.router`) through real
+SUMO traffic and re-plans around closures.
 
-The ego is driven by SUMO's own models (Krauss and LC2013), or, given a tactical controller
-(:class:`navtactic.sumo.tactical.TacticalEgo`: a trained policy or a highway baseline), by that controller at its
-decision rate, SUMO's step being one decision.
+Who drives the ego is the drive's ``controller``: none, and SUMO's own models drive it (Krauss and LC2013); a
+:class:`Controller` (:class:`navtactic.sumo.tactical.TacticalEgo`: a trained policy or a highway baseline), and
+that controller drives it at its decision rate, SUMO's step being one decision. Around the ego the drive starts
+SUMO's traffic (:func:`random_trips` across the network, :func:`route_traffic` along the route) and, given a
+folder, writes what the drive did (:func:`export`).
 
 libsumo holds one simulation at a time in a process: drives in one process run one after the other (each
 starts SUMO afresh and closes it, so a drive is the same whatever ran before it in the process); drives side
@@ -17,14 +20,17 @@ import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, Protocol, cast
 
 from navtactic.errors import NavtacticError
-from navtactic.nav.graph import load_graph
+from navtactic.nav.graph import RoadGraph, load_graph
 from navtactic.nav.networks import resolve_network, sumo_home
 from navtactic.nav.reference import PARITY_OPTIONS
 from navtactic.nav.router import Closures, Router
 from navtactic.seeding import check_seed
+
+if TYPE_CHECKING:
+    from navtactic.sumo.tactical import Tally
 
 EGO = "ego"
 _RUNNING = False
@@ -68,6 +74,60 @@ class DriveResult:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+class Controller(Protocol):
+    """Who drives the SUMO ego instead of SUMO's own models (a drive without one leaves the ego to Krauss and
+    LC2013): :class:`navtactic.sumo.tactical.TacticalEgo` is one. The drive places the ego where :meth:`start`
+    says, hands it over with :meth:`attach` once SUMO has inserted it, then calls :meth:`decide` before every SUMO
+    step (one decision a step) until it returns why the drive ends, :meth:`collided` after every step, and
+    :meth:`replan` when a closure changes the route; ``ls`` is the ``libsumo`` module, ``graph`` the route's
+    :class:`~navtactic.nav.graph.RoadGraph`."""
+
+    name: str
+    """Who drives, as the drive's result records it (:attr:`DriveResult.driver`)."""
+    period: float
+    """[s] One decision: the SUMO step length of the drive."""
+    duration: float
+    """[s] The time limit of its episode on the current route (known after :meth:`start` and :meth:`replan`)."""
+    waiting: bool
+    """Whether a red light held the ego at the last decision (the time limit does not count that decision)."""
+    tally: Tally
+    """What the drive did, decision by decision: the result's figures and the pictures are drawn from it."""
+
+    def start(self, ls, graph: RoadGraph, edges: list[str]) -> tuple[int, float, float]:
+        """Get ready to drive route ``edges``; the ego's SUMO lane index, front position on the first edge [m]
+        and speed [m/s] to depart with."""
+        ...
+
+    def attach(self, ls) -> None:
+        """Take over the ego SUMO has just inserted."""
+        ...
+
+    def decide(self, ls) -> str:
+        """Observe, act and move the ego for the coming step; why the drive ends ('' while it goes on)."""
+        ...
+
+    def collided(self, ls) -> bool:
+        """Whether SUMO's last step saw the ego collide."""
+        ...
+
+    def end(self, why: str) -> str:
+        """End the drive for ``why`` (a reason the drive saw, such as ``collision``); returns it."""
+        ...
+
+    def replan(self, ls, graph: RoadGraph, edges: list[str]) -> None:
+        """Drive on along the new route ``edges`` (its first edge the one the ego is on, or the one it just left)."""
+        ...
+
+
+class Situation(Protocol):
+    """What stages and watches a drive under a controller (the tests' staged drives): :meth:`setup` once the ego
+    is in SUMO (add cars, set their speeds), :meth:`step` after every SUMO step."""
+
+    def setup(self, ls) -> None: ...
+
+    def step(self, ls) -> None: ...
 
 
 def random_trips(net: Path, out: Path, count: int, seed: int, end: float = 300.0) -> Path:
@@ -159,16 +219,16 @@ def drive(
     seed: int = 0,
     max_time: float = 3600.0,
     out_dir: Path | None = None,
-    controller=None,
+    controller: Controller | None = None,
     along: int = 0,
-    situation=None,
+    situation: Situation | None = None,
 ) -> DriveResult:
-    """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times; with a
-    ``controller`` (:class:`~navtactic.sumo.tactical.TacticalEgo`) that drives it instead of SUMO's models.
-    ``traffic`` background trips cross the whole network; ``along`` cars start around the ego on the route and
-    follow it (:func:`route_traffic`). A ``situation`` (with a controller) stages and watches a drive: its
-    ``setup(libsumo)`` runs once the ego is in SUMO (add cars, set their speeds), its ``step(libsumo)`` after
-    every step."""
+    """Drive the ego car from ``from_edge`` to ``to_edge`` in SUMO, closing edges at the given times: SUMO's own
+    models drive it, or the ``controller`` does (:class:`Controller`, such as
+    :class:`~navtactic.sumo.tactical.TacticalEgo`). ``traffic`` background trips cross the whole network
+    (:func:`random_trips`); ``along`` cars start around the ego on the route and follow it
+    (:func:`route_traffic`). A ``situation`` (with a controller) stages and watches a drive (:class:`Situation`).
+    With ``out_dir`` the drive's routes and pictures are written there (:func:`export`)."""
     check_seed(seed, "seed")
     global _RUNNING
     if _RUNNING:
@@ -220,7 +280,7 @@ def drive(
                 if controller is None:
                     if along:
                         route_traffic(libsumo, graph, planned, along, seed, 10.0)
-                    result = _run(libsumo, router, closures, planned, to_edge, events, max_time)
+                    result = _run_sumo(libsumo, router, closures, planned, to_edge, events, max_time)
                 else:
                     result = _run_controller(
                         libsumo,
@@ -243,11 +303,11 @@ def drive(
         _RUNNING = False
     result.background = traffic
     if out_dir is not None:
-        _export(graph, result, out_dir, controller)
+        export(graph, result, out_dir, controller)
     return result
 
 
-def _run(
+def _run_sumo(
     libsumo,
     router: Router,
     closures: Closures,
@@ -256,6 +316,8 @@ def _run(
     events: list[ClosureEvent],
     max_time: float,
 ) -> DriveResult:
+    """The drive with the ego under SUMO's own models: inserted at the start of the route as soon as it fits,
+    driven until it arrives or ``max_time``, re-planned around closures (:func:`_close`)."""
     sim, veh = libsumo.simulation, libsumo.vehicle
     libsumo.route.add("ego_route", planned)
     veh.add(EGO, "ego_route", depart="now", departLane="best", departSpeed="0")
@@ -323,7 +385,7 @@ def _close(
 
 def _run_controller(
     libsumo,
-    controller,
+    controller: Controller,
     router: Router,
     closures: Closures,
     planned: list[str],
@@ -332,7 +394,7 @@ def _run_controller(
     max_time: float,
     along: int,
     seed: int,
-    situation=None,
+    situation: Situation | None = None,
 ) -> DriveResult:
     """The drive with the ego under ``controller``: inserted where its corridor episode starts, then one
     decision a step until its episode ends, the corridor's time limit (renewed at a re-plan, and longer by each
@@ -415,7 +477,7 @@ def _ego_trip(tripinfo: Path) -> tuple[float, float]:
     raise NavtacticError("SUMO wrote no trip information for the ego car.")
 
 
-def _export(graph, result: DriveResult, out_dir: Path, controller=None) -> None:
+def export(graph: RoadGraph, result: DriveResult, out_dir: Path, controller: Controller | None = None) -> None:
     """ego.rou.xml, route.png and drive.json; under a tactical controller also drive.png (the ego's path and its
     events over the network) and drive.gif (its surroundings), drawn from what the controller recorded."""
     from navtactic.artifacts import atomic_write_json, package_versions

@@ -1,4 +1,5 @@
-"""A short libsumo drive (in a child process: one simulation per process) with a closure ahead of the car."""
+"""A short libsumo drive under SUMO's own models (in a child process: one simulation per process) with a closure
+ahead of the car, and a closure of an edge the network does not have."""
 
 from __future__ import annotations
 
