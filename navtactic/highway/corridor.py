@@ -9,7 +9,7 @@ IDM brakes before the end and MOBIL merges away. Neighbours are searched across 
 (highway-env's ``neighbour_vehicles_connected_lanes``).
 
 With ``config["signals"]`` the route's traffic lights run their programs (segment rows' ``signal``, from
-navtactic.nav.signals): while a lane's light says stop, an obstacle stands at the lane's end (:class:`Light`).
+navtactic.signals): while a lane's light says stop, an obstacle stands at the lane's end (:class:`Light`).
 
 Traffic is highway-env's IDM+MOBIL (:class:`CorridorVehicle`: it must leave a lane that ends ahead)
 following the corridor; like our highway scenarios, ``vehicles_behind`` of it starts behind the ego.
@@ -36,7 +36,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from navtactic.errors import NavtacticError
 from navtactic.highway.envs import ForwardEgo, LaneObstacle
 from navtactic.highway.fast import FastPath
-from navtactic.nav.signals import STOP, YELLOW, YELLOW_BRAKE
+from navtactic.signals import STOP, YELLOW, YELLOW_BRAKE
 
 if TYPE_CHECKING:
     from highway_env.envs.common.action import Action
@@ -174,10 +174,10 @@ search, observation and collision check."""
 
 class Light:
     """A traffic light at the end of one corridor lane, as a lane-end obstacle that stands while the light says
-    stop. ``plan`` is its junction's signal plan (navtactic.nav.signals), ``states`` its lane's state in each
+    stop. ``plan`` is its junction's signal plan (navtactic.signals), ``states`` its lane's state in each
     phase. At time ``t`` the program is ``(t - offset) mod cycle`` into its cycle (SUMO's rule); in a stop or
     yellow state the obstacle stands at the lane's end once no vehicle within a lane's width of the lane is
-    too close to stop before it (navtactic.nav.signals.YELLOW_BRAKE, keeping :data:`STOP_ROOM`) and has not
+    too close to stop before it (navtactic.signals.YELLOW_BRAKE, keeping :data:`STOP_ROOM`) and has not
     cleared it (a car that cannot stop drives on, as through a yellow light), and stands until the light lets
     cars go again."""
 

@@ -268,7 +268,7 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
         config["corridor"] = segments
         duration = sum(g["length"] / (0.6 * g["speed_limit"]) for g in segments) + 10.0
         if signals:  # the longest each light may hold the car, once
-            from navtactic.nav.signals import worst_wait
+            from navtactic.signals import worst_wait
 
             duration += sum(worst_wait(g["signal"]) for g in segments if g.get("signal"))
         config["duration"] = round(duration, 1)
@@ -302,7 +302,7 @@ def _signals(net: str, source: str, target: str) -> tuple:
     from navtactic.nav.corridor import usable_lanes
     from navtactic.nav.graph import load_graph
     from navtactic.nav.networks import resolve_network
-    from navtactic.nav.signals import signal_plans
+    from navtactic.signals import signal_plans
 
     path = resolve_network(net)
     graph = load_graph(path)

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from navtactic.errors import NavtacticError
-from navtactic.nav.signals import STOP, YELLOW, YELLOW_BRAKE
+from navtactic.signals import STOP, YELLOW, YELLOW_BRAKE
 
 RANGE = 200.0
 """[m] The context subscription's radius: highway-env's perception distance (5 x its 40 m/s maximum speed)."""
@@ -341,7 +341,7 @@ class TacticalEgo:
         self.before = dict(zip(keys, x[0].tolist(), strict=True))
 
     def _stop_line(self, ahead) -> list:
-        """Where the next traffic light on the ego's route tells its lane to stop (navtactic.nav.signals: a stop
+        """Where the next traffic light on the ego's route tells its lane to stop (navtactic.signals: a stop
         state, or yellow where the ego can stop braking at most ``YELLOW_BRAKE``), within the context
         subscription's range: a standing vehicle on each corridor lane at the light's stop line, so that a red
         light stops the policy and IDM+MOBIL as a standing queue does (a policy that ignores the line runs the

@@ -59,7 +59,7 @@ from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
 from navtactic.highway.sim.spec import spec_for, stock_config
 from navtactic.highway.sim.streams import uniform
-from navtactic.nav.signals import YELLOW_BRAKE
+from navtactic.signals import YELLOW_BRAKE
 
 ROUTE = ("route_completed", "missed_lane", "route_progress")
 """The corridor's info fields (CorridorEnv.step's), in :meth:`BatchedHighway.step`'s info on the corridor."""

@@ -1,4 +1,10 @@
-"""The traffic lights along a route, as the corridor runs them: each light's program from the network file.
+"""Traffic lights: the light states (SUMO's letters), the yellow rule's braking, and the lights along a route as
+the corridor runs them (each light's program from the network file).
+
+One home for what three places share: the corridor (:mod:`navtactic.highway.corridor`, its signal plans laid by
+:mod:`navtactic.highway.scenarios`), the batched simulator (:mod:`navtactic.highway.sim`) and the SUMO drive's
+stop line (:mod:`navtactic.sumo.tactical`) read the same states and the same rule. A core module: it imports
+nothing of navtactic but its errors, so every level may use it.
 
 A route edge whose junction at its end is a traffic light gets a signal plan: the program's phase durations, its
 offset, and for each corridor lane of the edge that goes on along the route the state its connection shows in
