@@ -32,7 +32,7 @@ GOAL = 20_000
 
 
 def measure(args) -> dict:
-    from navtactic.highway.train import HighwayTrainJob
+    from navtactic.highway.job import HighwayTrainJob
 
     command = " ".join(["python", "benchmarks/training_speed.py", *sys.argv[1:]])
     rows = []

@@ -59,8 +59,9 @@ def test_training_jobs_refuse_the_seed_before_writing(tmp_path, value):
     from navtactic.grid.job import GridTrainJob
     from navtactic.grid.level import train_grid_policy
     from navtactic.grid.world import GridSpec
+    from navtactic.highway.job import HighwayTrainJob
     from navtactic.highway.neat import train_neat
-    from navtactic.highway.train import HighwayTrainJob, train
+    from navtactic.highway.train import train
 
     out, small = tmp_path / "out", {"spec": GridSpec(height=4, width=4, walls=0), "train_grids": 2, "test_grids": 1}
     sentence(lambda: train_grid_policy(GridTrainJob(algo="dqn", seed=value, out=out, **small)))

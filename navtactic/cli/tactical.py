@@ -99,7 +99,7 @@ def tactical_train(
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # highway-env's "out of date" notices
     options, overrides = parse_settings(set_ or []), parse_settings(env_set or [])
     overrides.update(route_overrides(net, from_edge, to_edge))
-    from navtactic.highway.train import HighwayTrainJob
+    from navtactic.highway.job import HighwayTrainJob
     from navtactic.registry import level
 
     trainer = level("highway").trainer(algo)

@@ -20,19 +20,11 @@ from pydantic import ConfigDict, Field
 
 from navtactic.artifacts import read_text
 from navtactic.errors import NavtacticError
-from navtactic.highway.options import (
-    DqnMetaOptions,
-    DqnOptions,
-    HighwayNeatOptions,
-    PpoBatchedOptions,
-    PpoOptions,
-    SacOptions,
-    Td3Options,
-)
+from navtactic.highway.options import ALGOS, HighwayNeatOptions, PpoBatchedOptions
 from navtactic.level import Learner, Level, Seed, Settings, flag, number
 
 if TYPE_CHECKING:
-    from navtactic.highway.train import HighwayTrainJob
+    from navtactic.highway.job import HighwayTrainJob
 
 
 class HighwayEnv(Settings):
@@ -118,11 +110,7 @@ LEARNERS = (
         "highway", "idm", "baseline", "IDM+MOBIL, highway-env's own traffic model, through the ego's actions", make=_idm
     ),
     Learner("highway", "lane", "baseline", "keeps its lane at its starting speed", make=_lane),
-    _sb3("sac", "SB3's SAC, continuous actions", SacOptions),
-    _sb3("td3", "SB3's TD3, continuous actions", Td3Options),
-    _sb3("ppo", "SB3's PPO, continuous actions", PpoOptions),
-    _sb3("dqn", "the thesis's MLP-DQN (SB3's DQN) on the continuous space quantized", DqnOptions),
-    _sb3("dqn-meta", "SB3's DQN on highway-env's meta-actions at 1 Hz, as highway-env's own script", DqnMetaOptions),
+    *(_sb3(name, algo.about, algo.options) for name, algo in ALGOS.items()),  # the SB3 learners, listed once
     Learner(
         "highway",
         "ppo-batched",
@@ -149,7 +137,7 @@ LEARNERS = (
 def highway_job(train: dict, out: Path | None, resume: bool = False) -> HighwayTrainJob:
     """The highway trainer's job for training inputs ``train`` (a preflight check passes ``out`` None). The option
     ``minutes`` is the trainer's wall-time budget (as ``--minutes``), not a learner option."""
-    from navtactic.highway.train import HighwayTrainJob
+    from navtactic.highway.job import HighwayTrainJob
 
     options = dict(train["options"])
     minutes = options.pop("minutes", None)
@@ -226,8 +214,9 @@ class HighwayLevel(Level):
         resolved_config(environment["scenario"], environment["overrides"])
 
     def resolve(self, learner: Learner, train: dict) -> dict:
+        from navtactic.highway.job import check_budget
         from navtactic.highway.scenarios import resolved_config
-        from navtactic.highway.train import check_budget, resolve_algo
+        from navtactic.highway.train import resolve_algo
 
         job = highway_job(train, None)
         check_budget(job, ("budget", "options.minutes"))

@@ -28,11 +28,11 @@ from navtactic.artifacts import write_sidecar
 from navtactic.errors import NavtacticError, PolicyFileError
 from navtactic.highway.episode import Episode
 from navtactic.highway.evaluation import EVAL_SEED_BASE, run_episode
+from navtactic.highway.job import HighwayTrainJob, check_budget, check_out_dir
 from navtactic.highway.options import HighwayNeatOptions
 from navtactic.highway.reward import COLLISION, OFFROAD
 from navtactic.highway.scenarios import make_env, scenario
 from navtactic.highway.sim.spec import check_simulator
-from navtactic.highway.train import HighwayTrainJob, check_budget
 from navtactic.learn.neat import genome_io
 from navtactic.learn.neat.config import shipped_config_path
 from navtactic.learn.neat.core import Evolution, evolve
@@ -233,8 +233,7 @@ def train_neat(job: HighwayTrainJob) -> tuple[HighwayNeatPolicy, dict]:
     s = scenario(job.env)
     out = Path(job.folder())
     check_simulator(job.simulator)
-    if not job.resume and out.exists() and any(out.iterdir()):
-        raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
+    check_out_dir(out, job.resume)  # resumed: the NEAT core looks for its checkpoint
     opts = resolve_options(job)
     tasks: list[HighwayNeatTask] = []
 

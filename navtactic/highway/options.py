@@ -6,10 +6,14 @@ second at the scenario's decision rate, the steps of an episode (so a step at th
 scale SB3's defaults are tuned for), and 16 roads on the batched simulator (1 on stock highway-env).
 ``minutes`` is the trainer's wall-time budget (a scenario's ``options.minutes``; the command line's
 ``--minutes``).
+
+:data:`ALGOS` lists the SB3 learners once: the registry's entries (:mod:`navtactic.highway.level`) and their
+trainer (:mod:`navtactic.highway.train`) are both made from it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Annotated, ClassVar
 
 from navtactic.learn.neat.options import NeatOptions
@@ -149,3 +153,43 @@ class HighwayNeatOptions(NeatOptions):
     """The progress term's weight in the fitness (the collision and off-road penalties stay)."""
 
     shipped_config: ClassVar[str] = "neat.cfg"
+
+
+@dataclass(frozen=True)
+class Algo:
+    """An SB3 learner: what the registry says of it, its options (hyperparameters with their defaults, and the
+    SB3 class), its default step budget and the action type it needs."""
+
+    about: str
+    options: type[SB3Options]
+    steps: int
+    action: dict | None = None
+    """highway-env action config replacing the scenario's continuous one (None: keep it)."""
+    env: dict = field(default_factory=dict)
+    """highway-env config the learner needs on top of the scenario's (before the job's own overrides)."""
+
+    @property
+    def sb3(self) -> str:
+        return self.options.sb3
+
+
+ALGOS = {
+    "sac": Algo("SB3's SAC, continuous actions", SacOptions, steps=200_000),
+    "td3": Algo("SB3's TD3, continuous actions", Td3Options, steps=200_000),
+    "ppo": Algo("SB3's PPO, continuous actions", PpoOptions, steps=200_000),
+    "dqn": Algo(
+        "the thesis's MLP-DQN (SB3's DQN) on the continuous space quantized",
+        DqnOptions,
+        steps=100_000,
+        action={"type": "DiscreteAction"},
+    ),
+    "dqn-meta": Algo(
+        "SB3's DQN on highway-env's meta-actions at 1 Hz, as highway-env's own script",
+        DqnMetaOptions,
+        steps=20_000,
+        action={"type": "DiscreteMetaAction"},
+        env={"policy_frequency": 1},
+    ),
+}
+"""The SB3 learners by name, in the registry's order (highway NEAT is :mod:`navtactic.highway.neat`,
+``ppo-batched`` :mod:`navtactic.highway.ppo`)."""

@@ -36,8 +36,8 @@ from torch import nn
 
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
-from navtactic.highway.options import PpoBatchedOptions
-from navtactic.highway.train import (
+from navtactic.highway.job import (
+    CHECKPOINT,
     HighwayTrainJob,
     check_budget,
     check_out_dir,
@@ -46,12 +46,12 @@ from navtactic.highway.train import (
     task_defaults,
     write_run,
 )
+from navtactic.highway.options import PpoBatchedOptions
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run
 from navtactic.seeding import check_seed
 
 WEIGHTS = "policy.pt"
-CHECKPOINT = "checkpoint"
 STEPS = 20_000_000
 """The default step budget (about 15 minutes here)."""
 

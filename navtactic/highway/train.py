@@ -1,4 +1,4 @@
-"""Training the SB3 learners on a highway scenario: one job, a step or time budget, checkpoints, resume.
+"""Training the SB3 learners on a highway scenario: a step or time budget, checkpoints, resume.
 
 Every learner sees the scenario's observation and reward; only the action type differs where the
 algorithm needs it:
@@ -15,12 +15,12 @@ The learners see the tactical reward times ``reward_scale`` (by default the step
 that a step at the speed limit pays 1, the scale SB3's defaults are tuned for); every reported
 return is in the tactical reward's own units.
 
-Training episodes start from seeds drawn from the run's seed (always below the evaluation seeds of
-:mod:`navtactic.highway.evaluation`), one per episode, so a run is a function of its seed and its
-step count. With ``simulator = "batched"`` (``--sim batched``) the learner trains on ``n_envs``
-(default 16) roads of the batched simulator at once (:mod:`navtactic.highway.sim`): road ``i``
-starts from the run's ``i``-th episode seed and each later episode of it goes on with that road's
-generator, as a highway-env environment's ``reset()`` does. ``--minutes`` stops on the clock instead;
+The job, its checks and the seeds of its training episodes are every highway learner's
+(:mod:`navtactic.highway.job`): a run is a function of its seed and its step count. With
+``simulator = "batched"`` (``--sim batched``) the learner trains on ``n_envs`` (default 16) roads of the
+batched simulator at once (:mod:`navtactic.highway.sim`): road ``i`` starts from the run's ``i``-th
+episode seed and each later episode of it goes on with that road's generator, as a highway-env
+environment's ``reset()`` does. ``--minutes`` stops on the clock instead;
 the sidecar records the steps it reached, and the same ``--steps`` repeats that run exactly.
 """
 
@@ -28,27 +28,27 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, SupportsFloat, cast
+from typing import TYPE_CHECKING, SupportsFloat, cast
 
 import gymnasium as gym
 import numpy as np
 
-from navtactic.artifacts import atomic_write_json, read_json, write_sidecar
+from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
-from navtactic.highway.evaluation import EVAL_SEED_BASE
-from navtactic.highway.options import (
-    OWN_HYPER,
-    TASK_DEFAULTS,
-    DqnMetaOptions,
-    DqnOptions,
-    PpoOptions,
-    SacOptions,
-    SB3Options,
-    Td3Options,
+from navtactic.highway.job import (
+    CHECKPOINT,
+    EpisodeSeeds,
+    HighwayTrainJob,
+    check_budget,
+    check_out_dir,
+    decision_rate,
+    episode_seed,
+    task_defaults,
+    write_run,
 )
-from navtactic.highway.scenarios import POLICY_FREQUENCY, make_env, resolved_config, scenario
+from navtactic.highway.options import ALGOS, OWN_HYPER, TASK_DEFAULTS, Algo
+from navtactic.highway.scenarios import make_env
 from navtactic.highway.sim.spec import check_simulator
 from navtactic.learn import sb3
 from navtactic.learn.progress import TrainingProgress
@@ -61,67 +61,8 @@ if TYPE_CHECKING:
 
     from navtactic.highway.sim.sb3_vec import HighwayVecEnv
 
-CHECKPOINT = "checkpoint"
-
-
-@dataclass(frozen=True)
-class Algo:
-    """An SB3 learner: its options (hyperparameters with their defaults, and the SB3 class), its default step
-    budget and the action type it needs."""
-
-    options: type[SB3Options]
-    steps: int
-    action: dict | None = None
-    """highway-env action config replacing the scenario's continuous one (None: keep it)."""
-    env: dict = field(default_factory=dict)
-    """highway-env config the learner needs on top of the scenario's (before the job's own overrides)."""
-
-    @property
-    def sb3(self) -> str:
-        return self.options.sb3
-
-
-ALGOS = {
-    "sac": Algo(SacOptions, steps=200_000),
-    "td3": Algo(Td3Options, steps=200_000),
-    "ppo": Algo(PpoOptions, steps=200_000),
-    "dqn": Algo(DqnOptions, steps=100_000, action={"type": "DiscreteAction"}),
-    "dqn-meta": Algo(DqnMetaOptions, steps=20_000, action={"type": "DiscreteMetaAction"}, env={"policy_frequency": 1}),
-}
-"""The SB3 learners by name (highway NEAT is :mod:`navtactic.highway.neat`)."""
 BATCHED_ENVS = 16
 """Roads a learner trains on at once on the batched simulator, unless ``n_envs`` says otherwise."""
-
-
-@dataclass
-class HighwayTrainJob:
-    """One training run: learner, scenario, seed, budget (``steps``: environment steps, or NEAT's
-    generations), output folder and options."""
-
-    algo: str
-    env: str
-    seed: int
-    out: Path | None
-    """The folder the policy is saved into (None: a job that is only resolved, never trained)."""
-    steps: int | None = None
-    minutes: float | None = None
-    options: dict = field(default_factory=dict)
-    overrides: dict = field(default_factory=dict)
-    """highway-env config on top of the scenario's (scenario files set traffic density and the like)."""
-    simulator: str = "stock"
-    """Where the episodes run: ``stock`` (highway-env) or ``batched`` (the batched simulator)."""
-    threads: int = 1
-    workers: int = 1
-    """neat: processes evaluating genomes."""
-    progress: bool = True
-    resume: bool = False
-    checkpoint_minutes: float = 5.0
-
-    def folder(self) -> Path:
-        """:attr:`out`, which a job that trains has."""
-        if self.out is None:
-            raise ValueError("a highway training job needs an output folder")
-        return self.out
 
 
 class ScaledReward(gym.RewardWrapper):
@@ -133,45 +74,6 @@ class ScaledReward(gym.RewardWrapper):
 
     def reward(self, reward: SupportsFloat) -> float:
         return cast(float, reward) * self.scale  # the tactical reward's float
-
-
-def episode_seed(run_seed: int, index: int) -> int:
-    """The seed of training episode ``index`` of the run with seed ``run_seed``."""
-    return int(np.random.default_rng([int(run_seed), int(index)]).integers(EVAL_SEED_BASE))
-
-
-class EpisodeSeeds(gym.Wrapper):
-    """Every reset starts the next training episode of the run: its seed comes from (run seed, index)."""
-
-    def __init__(self, env: gym.Env, seed: int, start: int = 0) -> None:
-        super().__init__(env)
-        self.run_seed, self.index = int(seed), int(start)
-
-    def episode_seed(self, index: int) -> int:
-        return episode_seed(self.run_seed, index)
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        seed = self.episode_seed(self.index)
-        self.index += 1
-        return self.env.reset(seed=seed, options=options)
-
-
-def decision_rate(overrides: dict) -> float:
-    """The decisions a second that ``overrides`` set (the scenarios' 5 Hz unless they say otherwise), refused
-    unless a positive number."""
-    frequency = overrides.get("policy_frequency", POLICY_FREQUENCY)
-    if not isinstance(frequency, int | float) or isinstance(frequency, bool) or frequency <= 0:
-        raise NavtacticError(f"policy_frequency must be a positive number, not {frequency!r}.")
-    return frequency
-
-
-def task_defaults(env: str, overrides: dict, frequency: float) -> dict:
-    """The options whose default the task sets, for scenario ``env`` with ``overrides`` at ``frequency``
-    decisions a second: γ (0.8 a second) and the reward scale (the steps of an episode)."""
-    return {
-        "gamma": scenario(env).discount_at(frequency),
-        "reward_scale": resolved_config(env, overrides)["duration"] * frequency,
-    }
 
 
 def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
@@ -193,18 +95,6 @@ def resolve_algo(job: HighwayTrainJob) -> tuple[Algo, dict, dict]:
             action["actions_per_axis"] = opts["actions_per_axis"]
         overrides["action"] = {**overrides.get("action", {}), **action}
     return algo, hyper, overrides
-
-
-def check_budget(job: HighwayTrainJob, names: tuple[str, str] = ("--steps", "--minutes")) -> None:
-    """Refuse a step or wall-time budget that is not a positive number; ``names`` are the two options as the
-    caller wrote them (the command line's flags, a scenario's keys)."""
-    for name, value in zip(names, (job.steps, job.minutes), strict=True):
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise NavtacticError(f"{name} must be a number, not {value!r}.")
-        if not value > 0:
-            raise NavtacticError(f"{name} must be positive, not {value}.")
 
 
 def _check_action_space(algo_name: str, algo: Algo, space: gym.Space) -> None:
@@ -260,23 +150,13 @@ def load(directory: Path, sidecar: dict) -> HighwayPolicy:
     return HighwayPolicy(sidecar["kind"], sb3.rebuild_policy(directory, description), description)
 
 
-def check_out_dir(out: Path, resume: bool, checkpointed: bool | None = None) -> None:
-    """A run starts in an empty folder, or resumes from a checkpoint in it (``checkpointed``: whether the
-    learner finds one there; by default an SB3 checkpoint)."""
-    if resume:
-        found = sb3.checkpoint_dir(out / CHECKPOINT) is not None if checkpointed is None else checkpointed
-        if not found:
-            raise CheckpointError(f"{out} has no checkpoint to resume from.")
-    elif out.exists() and any(out.iterdir()):
-        raise NavtacticError(f"{out} already holds files; choose a new folder or pass --resume to continue a run.")
-
-
 def train(job: HighwayTrainJob) -> tuple[HighwayPolicy, dict]:
     """Train ``job``, save the policy and its sidecar into ``job.out``; return it with the summary."""
     check_seed(job.seed, "seed")
     check_budget(job)
     algo, hyper, overrides = resolve_algo(job)
-    check_out_dir(job.folder(), job.resume)
+    out = job.folder()
+    check_out_dir(out, job.resume, sb3.checkpoint_dir(out / CHECKPOINT) is not None)
     total = job.steps or algo.steps
     random_state = RunRandom(job.seed)
     numpy_outer = np.random.get_state()
@@ -427,48 +307,3 @@ def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total
         job, hyper, description, overrides, int(model.num_timesteps), train_seconds, train_episodes, total
     )
     return load(out, read_json(out / "policy.json", "model sidecar")), summary
-
-
-def write_run(
-    job: HighwayTrainJob,
-    config: dict,
-    description: dict,
-    overrides: dict,
-    steps: int,
-    seconds: float,
-    episodes: int,
-    total: int,
-) -> dict:
-    """The sidecar of a finished highway training in ``job.out`` (its learner's ``config`` and model
-    ``description``, the task with ``overrides``, what it trained), and the run's summary."""
-    summary = {
-        "algo": job.algo,
-        "env": job.env,
-        "seed": job.seed,
-        "out": str(job.out),
-        "train_steps": steps,
-        "train_seconds": round(seconds, 3),
-        "train_episodes": episodes,
-        "step_budget": total,
-        "minutes": job.minutes,
-        "simulator": job.simulator,
-    }
-    write_sidecar(
-        job.folder(),
-        kind=job.algo,
-        config=config,
-        seed=job.seed,
-        metrics={},
-        extra={
-            "level": "highway",
-            "task": {"scenario": scenario(job.env).name, "overrides": overrides},
-            "model": description,
-            "train_steps": steps,
-            "train_seconds": summary["train_seconds"],
-            "train_episodes": episodes,
-            "step_budget": total,
-            "minutes": job.minutes,
-            "simulator": job.simulator,
-        },
-    )
-    return summary

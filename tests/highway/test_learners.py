@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from navtactic.highway.train import HighwayTrainJob, train
+from navtactic.highway.job import HighwayTrainJob
+from navtactic.highway.train import train
 from navtactic.learn import sb3
 from tests.conftest import assert_clean_error, run_cli
 

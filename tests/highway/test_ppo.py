@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from navtactic.errors import CheckpointError
+from navtactic.highway.job import HighwayTrainJob
 from navtactic.highway.ppo import RunningNorm, train, training_reward
-from navtactic.highway.train import HighwayTrainJob
 from navtactic.registry import load_policy
 from tests.conftest import assert_clean_error, run_cli
 

@@ -10,8 +10,9 @@ import pytest
 import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
 
-from navtactic.highway.options import DqnOptions
-from navtactic.highway.train import ALGOS, HighwayTrainJob, build_model, resolve_algo, train
+from navtactic.highway.job import HighwayTrainJob
+from navtactic.highway.options import ALGOS, DqnOptions
+from navtactic.highway.train import build_model, resolve_algo, train
 from navtactic.learn.double_dqn import DoubleDQN
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
