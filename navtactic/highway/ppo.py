@@ -21,14 +21,19 @@ deviation of its discounted returns.
 A checkpoint (every ``checkpoint_minutes`` after an update, and at the end) holds the networks, the optimiser,
 the normaliser, the simulator's whole state and the random streams, so a resumed run, or a longer budget
 resumed from a finished one, equals the uninterrupted run.
+
+The run (:func:`_train`) reads top to bottom as CleanRL's single-file PPO does: :func:`_start` (or
+:func:`_resume` from a checkpoint), then for each update :func:`_rollout`, :func:`_advantages`, :func:`_update`
+and :func:`_record`, a :func:`_checkpoint` now and then, and :func:`_finish`, which saves the policy.
 """
 
 from __future__ import annotations
 
 import copy
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -50,6 +55,9 @@ from navtactic.highway.options import PpoBatchedOptions
 from navtactic.learn.progress import TrainingProgress
 from navtactic.learn.runscope import torch_run
 from navtactic.seeding import check_seed
+
+if TYPE_CHECKING:
+    from navtactic.highway.sim.simulator import BatchedHighway
 
 WEIGHTS = "policy.pt"
 STEPS = 20_000_000
@@ -199,165 +207,282 @@ def train(job: HighwayTrainJob) -> tuple[BatchedPpoPolicy, dict]:
 
 
 def _train(job: HighwayTrainJob, opts: dict, out: Path) -> tuple[BatchedPpoPolicy, dict]:
+    """The run: a rollout of every road, its advantages, the update on it, and a checkpoint now and then, until the
+    step budget or the clock ends it; then the saved policy."""
+    total = int(job.steps or STEPS)
+    run = _start(job, opts, out)
+    if job.resume:
+        _resume(run, total)
+    else:
+        run.sim.reset([episode_seed(job.seed, i) for i in range(run.n)])
+    run.obs = run.sim.observe().reshape(run.n, run.inputs)
+    run.start = time.perf_counter()
+    deadline = None if job.minutes is None else job.minutes * 60.0 - run.seconds_before
+    run.last_checkpoint = time.perf_counter()
+    buf = _Rollout.empty(int(opts["n_steps"]), run.n, run.inputs, run.actions)
+    gamma, lam = float(opts["gamma"]), float(opts["gae_lambda"])
+    with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=run.done_steps) as bar:
+        while run.done_steps < total and (deadline is None or time.perf_counter() - run.start < deadline):
+            ended_returns, ended_crashes = _rollout(run, buf)
+            advantages, targets = _advantages(buf, gamma, lam)
+            run.norm.update(buf.obs.reshape(-1, run.inputs).astype(np.float64))
+            _update(run.net, run.optimiser, opts, buf.obs, buf.act, buf.logp, advantages, targets, run.noise)
+            bar.advance(_record(run, ended_returns, ended_crashes, buf.transitions), buf.transitions)
+            if time.perf_counter() - run.last_checkpoint >= job.checkpoint_minutes * 60 and run.done_steps < total:
+                _checkpoint(run)
+    return _finish(run, total)
+
+
+@dataclass
+class _Rollout:
+    """One rollout: ``horizon`` steps of ``n`` roads (the values one step past its end too)."""
+
+    obs: np.ndarray
+    act: np.ndarray
+    logp: np.ndarray
+    val: np.ndarray
+    rew: np.ndarray
+    done: np.ndarray
+
+    @classmethod
+    def empty(cls, horizon: int, n: int, inputs: int, actions: int) -> _Rollout:
+        return cls(
+            obs=np.zeros((horizon, n, inputs), dtype=np.float32),
+            act=np.zeros((horizon, n, actions), dtype=np.float32),
+            logp=np.zeros((horizon, n), dtype=np.float32),
+            val=np.zeros((horizon + 1, n), dtype=np.float32),
+            rew=np.zeros((horizon, n), dtype=np.float32),
+            done=np.zeros((horizon, n), dtype=np.float32),
+        )
+
+    @property
+    def transitions(self) -> int:
+        """Its steps of all roads: the environment steps it trains on."""
+        return int(self.rew.size)
+
+
+@dataclass
+class _Run:
+    """A run under way: its job, the simulator and the networks, the random streams, what it has recorded and its
+    clock; everything a checkpoint holds."""
+
+    job: HighwayTrainJob
+    opts: dict
+    out: Path
+    sim: BatchedHighway
+    """The batched simulator's ``n_envs`` roads."""
+    net: ActorCritic
+    optimiser: torch.optim.Optimizer
+    norm: RunningNorm
+    """The running statistics of the observations (frozen into the policy at each rollout)."""
+    return_norm: RunningNorm
+    """The running variance of the discounted return, with ``normalize_reward``."""
+    discounted: np.ndarray
+    """Each road's discounted return so far, with ``normalize_reward``."""
+    noise: torch.Generator
+    """The stream of the policy's action noise and of the minibatches' order."""
+    returns: np.ndarray
+    """The return of each road's episode under way (tactical units)."""
+    obs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
+    """Each road's observation, flattened (the next rollout starts from it)."""
+    curve: list[dict] = field(default_factory=list)
+    done_steps: int = 0
+    episodes: int = 0
+    seconds_before: float = 0.0
+    """Training seconds before this process (a resumed run's)."""
+    start: float = 0.0
+    last_checkpoint: float = 0.0
+
+    @property
+    def n(self) -> int:
+        return int(self.opts["n_envs"])
+
+    @property
+    def inputs(self) -> int:
+        return int(np.prod(self.sim.single_observation_space.shape))
+
+    @property
+    def actions(self) -> int:
+        return int(np.prod(self.sim.single_action_space.shape or (1,)))
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.out / CHECKPOINT
+
+    def seconds(self) -> float:
+        """Its training seconds so far, those before a resume included."""
+        return self.seconds_before + time.perf_counter() - self.start
+
+
+def _start(job: HighwayTrainJob, opts: dict, out: Path) -> _Run:
+    """A fresh run: the simulator, the networks (initialised from the run's torch seed), the optimiser and the
+    normalisers, the action noise seeded by the run's seed."""
     from navtactic.highway.sim.simulator import BatchedHighway
 
-    total = int(job.steps or STEPS)
-    n, horizon = int(opts["n_envs"]), int(opts["n_steps"])
+    n = int(opts["n_envs"])
     sim = BatchedHighway(job.env, n, copy.deepcopy(job.overrides))
     inputs = int(np.prod(sim.single_observation_space.shape))
     actions = int(np.prod(sim.single_action_space.shape or (1,)))
-    hidden = list(opts["net_arch"])
-    net = ActorCritic(inputs, actions, hidden, float(opts["log_std_init"]))
+    net = ActorCritic(inputs, actions, list(opts["net_arch"]), float(opts["log_std_init"]))
     optimiser = torch.optim.Adam(net.parameters(), lr=float(opts["learning_rate"]), eps=1e-5)
-    norm = RunningNorm(inputs)
-    return_norm = RunningNorm(1)
-    """The running variance of the discounted return, with ``normalize_reward``."""
-    discounted = np.zeros(n)
+    norm, return_norm, discounted = RunningNorm(inputs), RunningNorm(1), np.zeros(n)
     noise = torch.Generator().manual_seed(job.seed)
-    gamma, lam, scale = float(opts["gamma"]), float(opts["gae_lambda"]), float(opts["reward_scale"])
-    done_steps, seconds_before, episodes = 0, 0.0, 0
-    curve: list[dict] = []
-    returns = np.zeros(n)
-    checkpoint_dir = out / CHECKPOINT
-    if job.resume:
-        state = torch.load(checkpoint_dir / "state.pt", map_location="cpu", weights_only=False)
-        meta = state["meta"]
-        if (meta["algo"], meta["env"], meta["seed"], meta["options"]) != (job.algo, job.env, job.seed, opts):
-            raise CheckpointError(
-                f"the checkpoint in {out} is of another run ({meta['algo']} on {meta['env']}, seed {meta['seed']})."
-            )
-        net.load_state_dict(state["net"])
-        optimiser.load_state_dict(state["optimiser"])
-        norm.load(state["norm"])
-        return_norm.load(state["return_norm"])
-        discounted[:] = meta["discounted"]
-        noise.set_state(state["noise"])
-        sim.load_state(checkpoint_dir / "simulator.npz")
-        done_steps, seconds_before, episodes = meta["steps"], meta["train_seconds"], meta["episodes"]
-        returns[:] = meta["returns"]
-        curve = read_json(checkpoint_dir / "curve.json", "training curve")
-        if done_steps >= total:
-            raise CheckpointError(f"{out} has already trained {done_steps} of {total} steps.")
-    else:
-        sim.reset([episode_seed(job.seed, i) for i in range(n)])
-    obs = sim.observe().reshape(n, inputs)
-    start = time.perf_counter()
-    deadline = None if job.minutes is None else job.minutes * 60.0 - seconds_before
-    last_checkpoint = time.perf_counter()
+    return _Run(job, opts, out, sim, net, optimiser, norm, return_norm, discounted, noise, returns=np.zeros(n))
 
-    def checkpoint() -> None:
-        checkpoint_dir.mkdir(parents=True, exist_ok=True)
-        sim.save_state(checkpoint_dir / "simulator.npz")
-        atomic_write_json(checkpoint_dir / "curve.json", curve)
-        meta = {
-            "algo": job.algo,
-            "env": job.env,
-            "seed": job.seed,
-            "options": opts,
-            "steps": done_steps,
-            "episodes": episodes,
-            "returns": returns.tolist(),
-            "discounted": discounted.tolist(),
-            "train_seconds": seconds_before + time.perf_counter() - start,
-        }
-        state = {
-            "meta": meta,
-            "net": net.state_dict(),
-            "optimiser": optimiser.state_dict(),
-            "norm": norm.state(),
-            "return_norm": return_norm.state(),
-            "noise": noise.get_state(),
-        }
-        tmp = checkpoint_dir / "state.pt.tmp"
-        torch.save(state, tmp)
-        tmp.replace(checkpoint_dir / "state.pt")  # last: a checkpoint without it is not one
 
-    buf_obs = np.zeros((horizon, n, inputs), dtype=np.float32)
-    buf_act = np.zeros((horizon, n, actions), dtype=np.float32)
-    buf_logp = np.zeros((horizon, n), dtype=np.float32)
-    buf_val = np.zeros((horizon + 1, n), dtype=np.float32)
-    buf_rew = np.zeros((horizon, n), dtype=np.float32)
-    buf_done = np.zeros((horizon, n), dtype=np.float32)
-    with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=done_steps) as bar:
-        while done_steps < total and (deadline is None or time.perf_counter() - start < deadline):
-            net.freeze(norm)
-            log_std = net.log_std.detach()
-            std = torch.exp(log_std)
-            ended_returns: list[float] = []
-            ended_crashes = 0
-            for t in range(horizon):
-                x = torch.from_numpy(obs)
-                with torch.no_grad():
-                    z = net.normalise(x)
-                    mean, value = net.pi(z), net.vf(z)[:, 0]
-                    sample = mean + std * torch.randn(mean.shape, generator=noise)
-                    logp = (-0.5 * ((sample - mean) / std) ** 2 - log_std).sum(1)
-                action = sample.numpy()
-                nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
-                nxt = nxt.reshape(n, inputs)
-                reward = training_reward(reward, action, scale, float(opts["steer_cost"]))
-                if opts["normalize_reward"]:
-                    discounted[:] = discounted * gamma + reward
-                    return_norm.update(discounted[:, None])
-                    reward = reward / np.sqrt(return_norm.var[0] + 1e-8)
-                    discounted[terminated | truncated] = 0.0
-                cut = truncated & ~terminated
-                if cut.any():  # the time limit: bootstrap from the value of the episode's last observation
-                    last = torch.from_numpy(info["final_obs"][cut].reshape(-1, inputs))
-                    with torch.no_grad():
-                        reward[cut] += gamma * net.vf(net.normalise(last))[:, 0].numpy()
-                buf_obs[t], buf_act[t], buf_logp[t], buf_val[t] = obs, action, logp.numpy(), value.numpy()
-                buf_rew[t], buf_done[t] = reward, terminated | truncated
-                returns += info["rewards"].sum(axis=1)
-                ended = np.flatnonzero(terminated | truncated)
-                ended_returns += returns[ended].tolist()
-                ended_crashes += int(info["crashed"][ended].sum())
-                returns[ended] = 0.0
-                obs = nxt
+def _resume(run: _Run, total: int) -> None:
+    """Take up the run where its checkpoint left it: networks, optimiser, normalisers, random streams, the
+    simulator's whole state, the curve and the clock; refused if it is another run's or the budget is spent."""
+    job, folder = run.job, run.checkpoint_dir
+    state = torch.load(folder / "state.pt", map_location="cpu", weights_only=False)
+    meta = state["meta"]
+    if (meta["algo"], meta["env"], meta["seed"], meta["options"]) != (job.algo, job.env, job.seed, run.opts):
+        raise CheckpointError(
+            f"the checkpoint in {run.out} is of another run ({meta['algo']} on {meta['env']}, seed {meta['seed']})."
+        )
+    run.net.load_state_dict(state["net"])
+    run.optimiser.load_state_dict(state["optimiser"])
+    run.norm.load(state["norm"])
+    run.return_norm.load(state["return_norm"])
+    run.discounted[:] = meta["discounted"]
+    run.noise.set_state(state["noise"])
+    run.sim.load_state(folder / "simulator.npz")
+    run.done_steps, run.seconds_before, run.episodes = meta["steps"], meta["train_seconds"], meta["episodes"]
+    run.returns[:] = meta["returns"]
+    run.curve = read_json(folder / "curve.json", "training curve")
+    if run.done_steps >= total:
+        raise CheckpointError(f"{run.out} has already trained {run.done_steps} of {total} steps.")
+
+
+def _checkpoint(run: _Run) -> None:
+    """Save what :func:`_resume` takes up; ``state.pt`` last, so that a checkpoint without it is not one."""
+    folder = run.checkpoint_dir
+    folder.mkdir(parents=True, exist_ok=True)
+    run.sim.save_state(folder / "simulator.npz")
+    atomic_write_json(folder / "curve.json", run.curve)
+    meta = {
+        "algo": run.job.algo,
+        "env": run.job.env,
+        "seed": run.job.seed,
+        "options": run.opts,
+        "steps": run.done_steps,
+        "episodes": run.episodes,
+        "returns": run.returns.tolist(),
+        "discounted": run.discounted.tolist(),
+        "train_seconds": run.seconds(),
+    }
+    state = {
+        "meta": meta,
+        "net": run.net.state_dict(),
+        "optimiser": run.optimiser.state_dict(),
+        "norm": run.norm.state(),
+        "return_norm": run.return_norm.state(),
+        "noise": run.noise.get_state(),
+    }
+    tmp = folder / "state.pt.tmp"
+    torch.save(state, tmp)
+    tmp.replace(folder / "state.pt")
+    run.last_checkpoint = time.perf_counter()
+
+
+def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
+    """Drive every road ``n_steps`` steps with the policy (its observation statistics frozen for the rollout) into
+    ``buf``: the learner's rewards (scaled, less the steering cost, normalised with ``normalize_reward``, a cut
+    episode bootstrapped from its last observation's value) and the values one step past the end. The returns
+    (tactical units) of the episodes that ended in it, and how many of them crashed."""
+    opts, sim, net, n, inputs = run.opts, run.sim, run.net, run.n, run.inputs
+    gamma, scale = float(opts["gamma"]), float(opts["reward_scale"])
+    net.freeze(run.norm)
+    log_std = net.log_std.detach()
+    std = torch.exp(log_std)
+    ended_returns: list[float] = []
+    ended_crashes = 0
+    obs = run.obs
+    for t in range(buf.rew.shape[0]):
+        x = torch.from_numpy(obs)
+        with torch.no_grad():
+            z = net.normalise(x)
+            mean, value = net.pi(z), net.vf(z)[:, 0]
+            sample = mean + std * torch.randn(mean.shape, generator=run.noise)
+            logp = (-0.5 * ((sample - mean) / std) ** 2 - log_std).sum(1)
+        action = sample.numpy()
+        nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
+        nxt = nxt.reshape(n, inputs)
+        reward = training_reward(reward, action, scale, float(opts["steer_cost"]))
+        if opts["normalize_reward"]:
+            run.discounted[:] = run.discounted * gamma + reward
+            run.return_norm.update(run.discounted[:, None])
+            reward = reward / np.sqrt(run.return_norm.var[0] + 1e-8)
+            run.discounted[terminated | truncated] = 0.0
+        cut = truncated & ~terminated
+        if cut.any():  # the time limit: bootstrap from the value of the episode's last observation
+            last = torch.from_numpy(info["final_obs"][cut].reshape(-1, inputs))
             with torch.no_grad():
-                buf_val[horizon] = net.vf(net.normalise(torch.from_numpy(obs)))[:, 0].numpy()
-            advantages = np.zeros((horizon, n), dtype=np.float32)
-            gae = np.zeros(n, dtype=np.float32)
-            for t in reversed(range(horizon)):
-                keep = 1.0 - buf_done[t]
-                delta = buf_rew[t] + gamma * buf_val[t + 1] * keep - buf_val[t]
-                gae = delta + gamma * lam * keep * gae
-                advantages[t] = gae
-            targets = advantages + buf_val[:horizon]
-            norm.update(buf_obs.reshape(-1, inputs).astype(np.float64))
-            _update(net, optimiser, opts, buf_obs, buf_act, buf_logp, advantages, targets, noise)
-            done_steps += horizon * n
-            episodes += len(ended_returns)
-            if ended_returns:  # one row an update: a 30-minute run ends some 500,000 episodes
-                curve.append(
-                    {
-                        "steps": done_steps,
-                        "episodes": len(ended_returns),
-                        "return": round(float(np.mean(ended_returns)), 5),
-                        "collision_rate": round(ended_crashes / len(ended_returns), 5),
-                    }
-                )
-            status = f"return {curve[-1]['return']:.2f}, collisions {curve[-1]['collision_rate']:.1%}" if curve else ""
-            bar.advance(status, horizon * n)
-            if time.perf_counter() - last_checkpoint >= job.checkpoint_minutes * 60 and done_steps < total:
-                checkpoint()
-                last_checkpoint = time.perf_counter()
-    train_seconds = seconds_before + time.perf_counter() - start
-    net.freeze(norm)
+                reward[cut] += gamma * net.vf(net.normalise(last))[:, 0].numpy()
+        buf.obs[t], buf.act[t], buf.logp[t], buf.val[t] = obs, action, logp.numpy(), value.numpy()
+        buf.rew[t], buf.done[t] = reward, terminated | truncated
+        run.returns += info["rewards"].sum(axis=1)
+        ended = np.flatnonzero(terminated | truncated)
+        ended_returns += run.returns[ended].tolist()
+        ended_crashes += int(info["crashed"][ended].sum())
+        run.returns[ended] = 0.0
+        obs = nxt
+    run.obs = obs
+    with torch.no_grad():
+        buf.val[-1] = net.vf(net.normalise(torch.from_numpy(obs)))[:, 0].numpy()
+    return ended_returns, ended_crashes
+
+
+def _advantages(buf: _Rollout, gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """GAE(λ) of the rollout, an episode's end cutting the sum: the advantages and the value targets."""
+    horizon, n = buf.rew.shape
+    advantages = np.zeros((horizon, n), dtype=np.float32)
+    gae = np.zeros(n, dtype=np.float32)
+    for t in reversed(range(horizon)):
+        keep = 1.0 - buf.done[t]
+        delta = buf.rew[t] + gamma * buf.val[t + 1] * keep - buf.val[t]
+        gae = delta + gamma * lam * keep * gae
+        advantages[t] = gae
+    return advantages, advantages + buf.val[:horizon]
+
+
+def _record(run: _Run, ended_returns: list[float], ended_crashes: int, steps: int) -> str:
+    """Count the update's ``steps`` and its episodes; one curve row an update (a 30-minute run ends some 500,000
+    episodes): the episodes that ended in its rollout, their mean return and collision rate. The progress line."""
+    run.done_steps += steps
+    run.episodes += len(ended_returns)
+    if ended_returns:
+        run.curve.append(
+            {
+                "steps": run.done_steps,
+                "episodes": len(ended_returns),
+                "return": round(float(np.mean(ended_returns)), 5),
+                "collision_rate": round(ended_crashes / len(ended_returns), 5),
+            }
+        )
+    last = run.curve[-1] if run.curve else None
+    return f"return {last['return']:.2f}, collisions {last['collision_rate']:.1%}" if last else ""
+
+
+def _finish(run: _Run, total: int) -> tuple[BatchedPpoPolicy, dict]:
+    """Save the policy (the observation statistics frozen into it), its curve and sidecar, and a checkpoint a
+    longer budget goes on from (``--resume``, as the SB3 learners' runs do); the policy loaded back, the summary."""
+    job, sim, out = run.job, run.sim, run.out
+    train_seconds = run.seconds()
+    run.net.freeze(run.norm)
     description = {
         "observation_space": {"type": "Box", "shape": list(sim.single_observation_space.shape)},
         "action_space": {"type": "Box", "shape": list(sim.single_action_space.shape or ())},
-        "inputs": inputs,
-        "actions": actions,
-        "hidden": hidden,
+        "inputs": run.inputs,
+        "actions": run.actions,
+        "hidden": list(run.opts["net_arch"]),
     }
-    policy = BatchedPpoPolicy(net, description)
-    policy.save(out)
-    atomic_write_json(out / "curve.json", curve)
+    BatchedPpoPolicy(run.net, description).save(out)
+    atomic_write_json(out / "curve.json", run.curve)
     summary = write_run(
-        job, opts, description, copy.deepcopy(job.overrides), done_steps, train_seconds, episodes, total
+        job, run.opts, description, copy.deepcopy(job.overrides), run.done_steps, train_seconds, run.episodes, total
     )
-    checkpoint()  # a longer budget goes on from here (--resume), as the SB3 learners' runs do
+    _checkpoint(run)
     return load(out, read_json(out / "policy.json", "model sidecar")), summary
 
 

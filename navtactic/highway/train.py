@@ -22,12 +22,17 @@ batched simulator at once (:mod:`navtactic.highway.sim`): road ``i`` starts from
 episode seed and each later episode of it goes on with that road's generator, as a highway-env
 environment's ``reset()`` does. ``--minutes`` stops on the clock instead;
 the sidecar records the steps it reached, and the same ``--steps`` repeats that run exactly.
+
+A run (:func:`_train`): :func:`_start` makes the roads and the model (:func:`_resume` takes up a
+checkpoint), SB3's own loop learns with :func:`_callback` (the curve, :func:`_record`; the clock; a
+:func:`_checkpoint` after an episode ends), and :func:`_finish` saves the policy.
 """
 
 from __future__ import annotations
 
 import copy
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, SupportsFloat, cast
 
@@ -57,6 +62,7 @@ from navtactic.seeding import check_seed
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecEnv
 
     from navtactic.highway.sim.sb3_vec import HighwayVecEnv
@@ -167,143 +173,202 @@ def train(job: HighwayTrainJob) -> tuple[HighwayPolicy, dict]:
             np.random.set_state(numpy_outer)
 
 
-def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total: int):
-    from stable_baselines3.common.callbacks import BaseCallback
+def _train(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict, total: int) -> tuple[HighwayPolicy, dict]:
+    """The run: the roads and the model, a resumed run's state, SB3's own learning loop with :func:`_callback`
+    (the curve, the clock, the checkpoints), then the saved policy."""
+    run = _start(job, algo, hyper, overrides)
+    if job.resume:
+        _resume(run, total)
+    run.start = time.perf_counter()
+    deadline = None if job.minutes is None else job.minutes * 60.0 - run.seconds_before
+    run.last_checkpoint = time.perf_counter()
+    description = sb3.describe(run.model, algo.sb3, policy_kwargs(algo, hyper))
+    with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=run.done_before) as bar:
+        # SB3 counts total_timesteps from the steps already done when it does not reset them
+        run.model.learn(
+            total_timesteps=total - run.done_before,
+            callback=_callback(run, bar, deadline),
+            reset_num_timesteps=not job.resume,
+            progress_bar=False,
+        )
+    return _finish(run, hyper, description, overrides, total)
+
+
+@dataclass
+class _Run:
+    """An SB3 run under way: its job, the model and its roads, what it has recorded and its clock."""
+
+    job: HighwayTrainJob
+    off_policy: bool
+    """Whether the learner keeps a replay buffer (and so resumes); PPO's rollouts span episodes."""
+    model: BaseAlgorithm
+    vec: VecEnv
+    """The roads SB3 steps (one highway-env environment, or the batched simulator's)."""
+    env: EpisodeSeeds | None
+    """highway-env's environment (``--sim stock``; None on the batched simulator)."""
+    batched: HighwayVecEnv | None
+    """The batched simulator's roads (``--sim batched``; None on highway-env)."""
+    scale: float
+    """The reward scale: the learner's rewards over it are the tactical reward's."""
+    returns: np.ndarray
+    """The return of each road's episode under way (tactical units)."""
+    curve: list[dict] = field(default_factory=list)
+    """One row per training episode: steps so far, seconds, return (tactical units), crash."""
+    episodes: int = 0
+    done_before: int = 0
+    """Steps trained before this process (a resumed run's)."""
+    seconds_before: float = 0.0
+    """Training seconds before this process."""
+    start: float = 0.0
+    last_checkpoint: float = 0.0
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.job.folder() / CHECKPOINT
+
+    def seconds(self) -> float:
+        """Its training seconds so far, those before a resume included."""
+        return self.seconds_before + time.perf_counter() - self.start
+
+
+def _start(job: HighwayTrainJob, algo: Algo, hyper: dict, overrides: dict) -> _Run:
+    """A fresh run: its roads (highway-env's environment, its episodes seeded by the run, or the batched
+    simulator's roads, road ``i`` from the run's ``i``-th episode seed) and the SB3 model on them."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    out = job.folder()
-
-    off_policy = algo.sb3 != "PPO"
     scale = float(hyper["reward_scale"])
-    batched = job.simulator == "batched"
-    batched_vec: HighwayVecEnv | None = None
-    """The batched simulator's roads (``--sim batched``; None on highway-env)."""
+    batched: HighwayVecEnv | None = None
     env: EpisodeSeeds | None = None
-    """highway-env's environment (``--sim stock``; None on the batched simulator)."""
     vec: VecEnv
-    if batched:
+    if job.simulator == "batched":
         from navtactic.highway.sim.vector import sb3_vec_env
 
-        vec = batched_vec = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
-        batched_vec.seed_each([episode_seed(job.seed, i) for i in range(batched_vec.num_envs)])
+        vec = batched = sb3_vec_env(job.env, int(hyper["n_envs"]), overrides, reward_scale=scale)
+        batched.seed_each([episode_seed(job.seed, i) for i in range(batched.num_envs)])
     else:
         env = stock = EpisodeSeeds(make_env(job.env, overrides), job.seed)
         vec = DummyVecEnv([lambda: ScaledReward(stock, scale)])
     _check_action_space(job.algo, algo, vec.action_space)
-    n = vec.num_envs
     model = build_model(algo, hyper, vec, job.seed)
-    done_before, seconds_before = 0, 0.0
-    curve: list[dict] = []
-    """One row per training episode: steps so far, seconds, return (tactical units), crash."""
-    returns = np.zeros(n)
-    """The return of each road's episode under way (tactical units)."""
-    episodes = [0]
-    checkpoint_dir = out / CHECKPOINT
-    if job.resume:
-        if not off_policy:
-            raise CheckpointError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
-        meta = sb3.load_checkpoint(model, checkpoint_dir)
-        if (
-            meta.get("algo") != job.algo
-            or meta.get("env") != job.env
-            or meta.get("seed") != job.seed
-            or meta.get("simulator", "stock") != job.simulator
-        ):
-            raise CheckpointError(
-                f"the checkpoint in {out} is of another run ({meta.get('algo')} on "
-                f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
-                f"{meta.get('simulator', 'stock')})."
-            )
-        if batched_vec is not None:
-            found = cast(Path, sb3.checkpoint_dir(checkpoint_dir))  # load_checkpoint has found it
-            batched_vec.resume(found / "simulator.npz")
-            returns[:] = meta["returns"]
-            episodes[0] = meta["episodes"]
-        elif env is not None:
-            env.index = meta["next_episode"]
-        curve[:] = meta.get("curve", [])
-        done_before, seconds_before = model.num_timesteps, meta["train_seconds"]
-        if done_before >= total:
-            raise CheckpointError(f"{out} has already trained {done_before} of {total} steps.")
-    start = time.perf_counter()
-    deadline = None if job.minutes is None else job.minutes * 60.0 - seconds_before
-    last_checkpoint = [time.perf_counter()]
-    description = sb3.describe(model, algo.sb3, policy_kwargs(algo, hyper))
+    return _Run(job, algo.sb3 != "PPO", model, vec, env, batched, scale, returns=np.zeros(vec.num_envs))
 
-    def checkpoint() -> None:
-        extra = {
-            "algo": job.algo,
-            "env": job.env,
-            "seed": job.seed,
-            "simulator": job.simulator,
-            "train_seconds": seconds_before + time.perf_counter() - start,
-            "curve": curve,
-        }
-        files = {}
-        if batched_vec is not None:
-            extra.update(returns=returns.tolist(), episodes=episodes[0])
-            files["simulator.npz"] = batched_vec.sim.save_state
-        elif env is not None:
-            extra["next_episode"] = env.index - 1
-        sb3.save_checkpoint(model, checkpoint_dir, extra, files)
-        last_checkpoint[0] = time.perf_counter()
 
-    with TrainingProgress(job.progress, f"{job.algo} on {job.env}", total, completed=done_before) as bar:
-
-        class Callback(BaseCallback):
-            """Progress, the clock, and checkpoints. A checkpoint is due after an episode ends and is
-            written when the next rollout starts: then the last transition is stored, the model has
-            trained on it, and (on highway-env) the next episode has begun from its own seed, as on resume;
-            on the batched simulator the whole simulator is saved with it."""
-
-            due = False
-
-            def _on_rollout_start(self) -> None:
-                if self.due:
-                    checkpoint()
-                    self.due = False
-
-            def _on_step(self) -> bool:
-                returns[:] += np.asarray(self.locals["rewards"], dtype=float) / scale
-                ended = np.flatnonzero(self.locals["dones"])
-                for i in ended:
-                    crashed = self.locals["infos"][i][
-                        "crashed"
-                    ]  # the ego's state (highway-env's info, the batched sim's)
-                    curve.append(
-                        {
-                            "steps": int(self.num_timesteps),
-                            "seconds": round(seconds_before + time.perf_counter() - start, 2),
-                            "return": round(float(returns[i]), 5),
-                            "collision": bool(crashed),
-                        }
-                    )
-                    returns[i] = 0.0
-                    episodes[0] += 1
-                overdue = time.perf_counter() - last_checkpoint[0] >= job.checkpoint_minutes * 60
-                if len(ended) and off_policy and overdue:
-                    self.due = True
-                status = None
-                if self.num_timesteps % 50 < n or len(ended):
-                    recent = [row["return"] for row in curve[-20:]]
-                    status = f"return {np.mean(recent):.2f} (last {len(recent)})" if recent else ""
-                bar.advance(status, n)
-                return deadline is None or time.perf_counter() - start < deadline
-
-        # SB3 counts total_timesteps from the steps already done when it does not reset them
-        model.learn(
-            total_timesteps=total - done_before,
-            callback=Callback(),
-            reset_num_timesteps=not job.resume,
-            progress_bar=False,
+def _resume(run: _Run, total: int) -> None:
+    """Take up the run where its checkpoint left it (the model with its replay buffer, the roads, the curve and
+    the clock); refused for PPO, for another run's checkpoint, or when the budget is spent."""
+    job, model, out = run.job, run.model, run.job.folder()
+    if not run.off_policy:
+        raise CheckpointError(f"{job.algo} runs cannot be resumed (its rollouts span episodes); start afresh.")
+    meta = sb3.load_checkpoint(model, run.checkpoint_dir)
+    if (
+        meta.get("algo") != job.algo
+        or meta.get("env") != job.env
+        or meta.get("seed") != job.seed
+        or meta.get("simulator", "stock") != job.simulator
+    ):
+        raise CheckpointError(
+            f"the checkpoint in {out} is of another run ({meta.get('algo')} on "
+            f"{meta.get('env')}, seed {meta.get('seed')}, simulator "
+            f"{meta.get('simulator', 'stock')})."
         )
-    train_seconds = seconds_before + time.perf_counter() - start
-    vec.close()
+    if run.batched is not None:
+        found = cast(Path, sb3.checkpoint_dir(run.checkpoint_dir))  # load_checkpoint has found it
+        run.batched.resume(found / "simulator.npz")
+        run.returns[:] = meta["returns"]
+        run.episodes = meta["episodes"]
+    elif run.env is not None:
+        run.env.index = meta["next_episode"]
+    run.curve[:] = meta.get("curve", [])
+    run.done_before, run.seconds_before = model.num_timesteps, meta["train_seconds"]
+    if run.done_before >= total:
+        raise CheckpointError(f"{out} has already trained {run.done_before} of {total} steps.")
+
+
+def _checkpoint(run: _Run) -> None:
+    """Save what :func:`_resume` takes up: the model and its replay buffer, the curve, and where the roads stand
+    (the next episode's index on highway-env; the whole simulator and its episodes' returns on the batched one)."""
+    job = run.job
+    extra = {
+        "algo": job.algo,
+        "env": job.env,
+        "seed": job.seed,
+        "simulator": job.simulator,
+        "train_seconds": run.seconds(),
+        "curve": run.curve,
+    }
+    files = {}
+    if run.batched is not None:
+        extra.update(returns=run.returns.tolist(), episodes=run.episodes)
+        files["simulator.npz"] = run.batched.sim.save_state
+    elif run.env is not None:
+        extra["next_episode"] = run.env.index - 1
+    sb3.save_checkpoint(run.model, run.checkpoint_dir, extra, files)
+    run.last_checkpoint = time.perf_counter()
+
+
+def _record(run: _Run, rewards: np.ndarray, dones: np.ndarray, infos: list[dict], steps: int) -> np.ndarray:
+    """Add a step's rewards (the learner's, scaled) to each road's return in tactical units, and a curve row for
+    each episode the step ended (at ``steps`` steps so far); the roads whose episode ended."""
+    run.returns[:] += np.asarray(rewards, dtype=float) / run.scale
+    ended = np.flatnonzero(dones)
+    for i in ended:
+        crashed = infos[i]["crashed"]  # the ego's state (highway-env's info, the batched sim's)
+        run.curve.append(
+            {
+                "steps": steps,
+                "seconds": round(run.seconds(), 2),
+                "return": round(float(run.returns[i]), 5),
+                "collision": bool(crashed),
+            }
+        )
+        run.returns[i] = 0.0
+        run.episodes += 1
+    return ended
+
+
+def _callback(run: _Run, bar: TrainingProgress, deadline: float | None) -> BaseCallback:
+    """SB3's callback of the run: the curve (:func:`_record`), the progress bar, the clock, and checkpoints.
+    A checkpoint is due after an episode ends and is written when the next rollout starts: then the last
+    transition is stored, the model has trained on it, and (on highway-env) the next episode has begun from its
+    own seed, as on resume; on the batched simulator the whole simulator is saved with it."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    n, every = run.vec.num_envs, run.job.checkpoint_minutes * 60
+
+    class Callback(BaseCallback):
+        due = False
+
+        def _on_rollout_start(self) -> None:
+            if self.due:
+                _checkpoint(run)
+                self.due = False
+
+        def _on_step(self) -> bool:
+            ended = _record(
+                run, self.locals["rewards"], self.locals["dones"], self.locals["infos"], int(self.num_timesteps)
+            )
+            if len(ended) and run.off_policy and time.perf_counter() - run.last_checkpoint >= every:
+                self.due = True
+            status = None
+            if self.num_timesteps % 50 < n or len(ended):
+                recent = [row["return"] for row in run.curve[-20:]]
+                status = f"return {np.mean(recent):.2f} (last {len(recent)})" if recent else ""
+            bar.advance(status, n)
+            return deadline is None or time.perf_counter() - run.start < deadline
+
+    return Callback()
+
+
+def _finish(run: _Run, hyper: dict, description: dict, overrides: dict, total: int) -> tuple[HighwayPolicy, dict]:
+    """Save the policy, its curve and its sidecar; the policy loaded back, and the run's summary."""
+    job, out = run.job, run.job.folder()
+    train_seconds = run.seconds()
+    run.vec.close()
     out.mkdir(parents=True, exist_ok=True)
-    HighwayPolicy(job.algo, model.policy, description).save(out)
-    atomic_write_json(out / "curve.json", curve)
-    train_episodes = episodes[0] if env is None else env.index
+    HighwayPolicy(job.algo, run.model.policy, description).save(out)
+    atomic_write_json(out / "curve.json", run.curve)
+    train_episodes = run.episodes if run.env is None else run.env.index
     summary = write_run(
-        job, hyper, description, overrides, int(model.num_timesteps), train_seconds, train_episodes, total
+        job, hyper, description, overrides, int(run.model.num_timesteps), train_seconds, train_episodes, total
     )
     return load(out, read_json(out / "policy.json", "model sidecar")), summary
