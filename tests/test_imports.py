@@ -1,4 +1,5 @@
-"""The import graph of navtactic has no circles, lazy imports included."""
+"""The import graph of navtactic, lazy imports included: each package imports only the layers below it
+(:data:`MAY_IMPORT`), and no module imports a module that imports it back."""
 
 from __future__ import annotations
 
@@ -8,6 +9,46 @@ from pathlib import Path
 import navtactic
 
 PACKAGE = Path(navtactic.__file__).resolve().parent
+
+CORE = frozenset({"errors", "artifacts", "options", "seeding", "stats", "level", "signals", "cpu"})
+"""The core modules at the package's top level (``navtactic.errors`` ...): every layer may use them."""
+
+MAY_IMPORT: dict[str, frozenset[str]] = {
+    # layer      the layers its modules may import (its own always)
+    "core": frozenset({"core"}),
+    "nav": frozenset({"core"}),
+    "learn": frozenset({"core"}),
+    "grid": frozenset({"core", "learn"}),
+    "highway": frozenset({"core", "learn", "nav"}),
+    # registry: sumo/drivers.py loads a saved highway policy through the registry; neither the registry nor the
+    # sumo level imports drivers.py, so the registry's import of the sumo level makes no circle
+    "sumo": frozenset({"core", "nav", "highway", "registry"}),
+    "registry": frozenset({"core", "nav", "grid", "highway", "sumo"}),  # core and the levels
+    "batch": frozenset({"core", "registry"}),  # and navtactic.level, the levels' interface, which is core
+    "cli": frozenset({"core", "nav", "learn", "grid", "highway", "sumo", "registry", "batch"}),  # anything
+}
+"""The package's layers: which layer may import which. A layer is a subpackage (``navtactic.nav`` ...), the
+registry (``navtactic.registry``), or the core modules (:data:`CORE`, and the package itself); ``python -m
+navtactic`` (``navtactic.__main__``) is the command line's."""
+
+
+def layer(module: str) -> str:
+    """The layer of a navtactic module (by its dotted name)."""
+    parts = module.split(".")
+    if len(parts) == 1 or parts[1] in CORE:
+        return "core"
+    return "cli" if parts[1] == "__main__" else parts[1]
+
+
+def upward(graph: dict[str, set[str]]) -> list[str]:
+    """Every import in ``graph`` (module -> the modules it imports) that :data:`MAY_IMPORT` does not allow, as
+    ``importer (layer) imports imported (layer)``."""
+    return sorted(
+        f"{name} ({layer(name)}) imports {other} ({layer(other)})"
+        for name, imported in graph.items()
+        for other in imported
+        if layer(other) != layer(name) and layer(other) not in MAY_IMPORT[layer(name)]
+    )
 
 
 def module_names() -> dict[str, Path]:
@@ -72,9 +113,58 @@ def circles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def test_no_module_imports_a_module_that_imports_it_back():
+def import_graph() -> dict[str, set[str]]:
+    """Every navtactic module and the navtactic modules it imports (in functions and under TYPE_CHECKING too)."""
     names = module_names()
-    graph = {name: imports(name, file, names) for name, file in names.items()}
+    return {name: imports(name, file, names) for name, file in names.items()}
+
+
+def test_each_package_imports_only_the_layers_below_it():
+    graph = import_graph()
+    assert {layer(name) for name in graph} <= set(MAY_IMPORT), "a module outside every layer: add it to MAY_IMPORT"
+    assert "navtactic.registry" in graph["navtactic.sumo.drivers"]  # the graph sees the imports inside functions
+    assert upward(graph) == []
+
+
+def test_the_layer_check_reports_an_import_upward():
+    assert upward({}) == []
+    synthetic = {
+        "navtactic.nav.router": {"navtactic.errors", "navtactic.highway.scenarios"},  # upward
+        "navtactic.highway.corridor": {"navtactic.signals", "navtactic.nav.corridor"},  # down: allowed
+        "navtactic.signals": {"navtactic.errors", "navtactic.nav.graph"},  # a core module using a level
+        "navtactic.batch.runner": {"navtactic.registry", "navtactic.grid.level"},  # a level: through the registry
+        "navtactic.__main__": {"navtactic.cli"},
+    }
+    assert upward(synthetic) == [
+        "navtactic.batch.runner (batch) imports navtactic.grid.level (grid)",
+        "navtactic.nav.router (nav) imports navtactic.highway.scenarios (highway)",
+        "navtactic.signals (core) imports navtactic.nav.graph (nav)",
+    ]
+    # the real graph as it was while the SUMO drive lived in nav/: nav/drive.py drew a drive's pictures with
+    # navtactic.sumo.picture, and the sumo level drove with navtactic.nav.drive
+    graph = import_graph()
+    before = {
+        **graph,
+        "navtactic.nav.drive": {
+            "navtactic.artifacts",
+            "navtactic.errors",
+            "navtactic.nav.corridor",
+            "navtactic.nav.export",
+            "navtactic.nav.graph",
+            "navtactic.nav.networks",
+            "navtactic.nav.reference",
+            "navtactic.nav.router",
+            "navtactic.seeding",
+            "navtactic.sumo.picture",
+        },
+        "navtactic.sumo.level": graph["navtactic.sumo.level"] - {"navtactic.sumo.drive"} | {"navtactic.nav.drive"},
+    }
+    del before["navtactic.sumo.drive"]
+    assert upward(before) == ["navtactic.nav.drive (nav) imports navtactic.sumo.picture (sumo)"]
+
+
+def test_no_module_imports_a_module_that_imports_it_back():
+    graph = import_graph()
     assert "navtactic.grid.hyperneat" in graph["navtactic.grid.neat"]  # the graph sees imports
     assert "navtactic.learn.neat.genome_io" in graph["navtactic.grid.neat"]  # `from package import module`
     assert "navtactic.learn.neat.report" in graph["navtactic.grid.neat"]  # and imports inside functions
