@@ -128,23 +128,63 @@ def test_single_env_passes_gymnasium_and_sb3_checkers():
     sb3_check_env(env, warn=False)
 
 
-def test_sb3_learner_trains_on_the_vec_env():
-    from stable_baselines3 import SAC
+def test_sb3_vec_env_runs_the_batched_simulators_episodes():
+    """navtactic's SB3 VecEnv is the batched simulator's episodes from SB3's seeds (``seed(s)``: road i from
+    ``s + i``): the same observations, the rewards times ``reward_scale`` (the reward terms in the infos
+    unscaled), an episode done where it is terminated or truncated and the next one's first observation in its
+    place; ``terminal_observation`` the ended episode's last one; ``TimeLimit.truncated`` exactly for the
+    episodes that reached the 20-step limit on the road and uncrashed; ``crashed`` and ``offroad`` the state of
+    the simulator's ego (its crash flag; its centre off the road's lanes). The simulator beside it is stepped
+    without its own resets; an ended road is reset as the simulator does (its generator goes on)."""
     from stable_baselines3.common.vec_env import VecEnv
 
-    vec = sb3_vec_env("highway-fast", 4)
-    assert isinstance(vec, VecEnv) and vec.num_envs == 4
-    vec.seed(3)
-    first = vec.reset()
-    vec.seed(3)
-    np.testing.assert_array_equal(vec.reset(), first)
-    model = SAC("MlpPolicy", vec, learning_starts=20, batch_size=16, seed=0, device="cpu")
-    model.learn(80)
-    assert model.num_timesteps >= 80 and model.replay_buffer.size() > 0
-    vec.step_async(np.zeros((4, 2), dtype=np.float32))
-    obs, rewards, dones, infos = vec.step_wait()
-    assert obs.shape == (4, 7, 9) and rewards.dtype == np.float32 and len(infos) == 4
-    assert all(set(info) >= {"rewards", "forward_speed"} for info in infos)
+    from navtactic.highway.reward import TERMS
+    from navtactic.highway.sim.layout import CRASHED, L_WIDTH, L_Y, Y
+    from navtactic.highway.sim.simulator import BatchedHighway
+
+    overrides, n, scale = {"duration": 4.0}, 6, 0.25  # 4 s at 5 Hz: a time limit of 20 steps
+    vec = sb3_vec_env("highway-fast", n, overrides, reward_scale=scale)
+    assert isinstance(vec, VecEnv) and vec.num_envs == n
+    assert vec.observation_space == vec.sim.single_observation_space and vec.action_space.shape == (2,)
+    sim = BatchedHighway("highway-fast", n, overrides)
+    vec.seed(11)
+    np.testing.assert_array_equal(vec.reset(), sim.reset([11 + i for i in range(n)]))
+    road = (
+        float((sim.lt[:, L_Y] - sim.lt[:, L_WIDTH] / 2).min()),
+        float((sim.lt[:, L_Y] + sim.lt[:, L_WIDTH] / 2).max()),
+    )
+    rng = np.random.default_rng(0)
+    steps = np.zeros(n, dtype=np.int64)
+    ends = {"time limit": 0, "crashed": 0, "offroad": 0, "offroad at the time limit": 0}
+    for _ in range(60):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        vec.step_async(actions)
+        obs, rewards, dones, infos = vec.step_wait()
+        last, reward, terminated, truncated, _ = sim.step(actions, autoreset=False)
+        steps += 1
+        ego = sim.f[np.arange(n), sim.ego]
+        crashed = sim.k[np.arange(n), sim.ego, CRASHED] != 0
+        offroad = (ego[:, Y] < road[0]) | (ego[:, Y] > road[1])
+        assert rewards.dtype == np.float32 and len(infos) == n
+        np.testing.assert_array_equal(rewards, reward.astype(np.float32) * np.float32(scale))
+        np.testing.assert_array_equal(dones, terminated | truncated)
+        for b, info in enumerate(infos):
+            assert (info["crashed"], info["offroad"]) == (bool(crashed[b]), bool(offroad[b])), b
+            assert set(info["rewards"]) == set(TERMS)
+            assert sum(info["rewards"].values()) * scale == pytest.approx(float(rewards[b]), rel=1e-6, abs=1e-7)
+            assert dones[b] == (steps[b] == 20 or crashed[b] or offroad[b]), (b, steps[b])
+            assert ("terminal_observation" in info) == ("TimeLimit.truncated" in info) == dones[b]
+            if dones[b]:
+                np.testing.assert_array_equal(info["terminal_observation"], last[b])
+                limit = steps[b] == 20 and not crashed[b] and not offroad[b]
+                assert info["TimeLimit.truncated"] is bool(limit), (b, steps[b])
+                kind = "time limit" if limit else "crashed" if crashed[b] else "offroad"
+                ends[kind + (" at the time limit" if kind == "offroad" and steps[b] == 20 else "")] += 1
+        done = np.flatnonzero(dones)
+        sim.reset_envs(done, [None] * len(done))
+        steps[done] = 0
+        np.testing.assert_array_equal(obs, sim.observe())
+    assert all(ends.values()), ends  # every way an episode ends happened
 
 
 def test_vector_env_spaces_are_gymnasiums():
