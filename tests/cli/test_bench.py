@@ -1,68 +1,191 @@
 """The bench commands through the real CLI: each measures both sides and checks their agreement; bad input is
-one sentence. Tiny budgets: the figures are measured, never asserted."""
+one sentence.
+
+A benchmark's figures are rates of what it ran. To check that they are (and not just that they are positive),
+the benchmark module's clock is a :class:`Clock` that only the measured calls move: each call of a measured
+step (a Gymnasium env's ``step``, the batched world's or the batched simulator's, a rollout) is counted by the
+test and advances the clock by a time of its own, a power of two so that every figure is exact. A rate must
+then be the steps counted outside the benchmark over the time they were given, and a ratio the ratio of those
+rates. The steps themselves are real."""
 
 from __future__ import annotations
 
 import json
-
-import pytest
+from collections import Counter
 
 from tests.conftest import assert_clean_error, run_cli, wait_for_kernels
 
 
-def test_bench_grid_json():
-    proc = run_cli("bench", "grid", "--seconds", "0.05", "--batch", "512", "--json")
+class Clock:
+    """A stand-in for the ``time`` module of a benchmark: ``perf_counter`` reads a clock that only ``tick`` moves."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def tick(self, seconds: float) -> None:
+        self.now += seconds
+
+
+def timed(clock: Clock, step, seconds: float, calls: Counter, key, size=None, when=None):
+    """``step`` that first advances ``clock`` by ``seconds`` and counts the call in ``calls[key]`` (and the
+    batch it was given, ``size(args)``, in ``calls[key, "items"]``); only the calls for which ``when(args)``
+    holds, if given."""
+
+    def run(*args, **kwargs):
+        if when is None or when(args):
+            clock.tick(seconds)
+            calls[key] += 1
+            if size is not None:
+                calls[key, "items"] += size(args)
+        return step(*args, **kwargs)
+
+    return run
+
+
+def last_json(proc) -> dict:
     assert proc.returncode == 0, proc.stderr
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert got["batched_steps_per_s"] > 0 and got["gym_steps_per_s"] > 0
-    assert got["ratio"] == pytest.approx(got["batched_steps_per_s"] / got["gym_steps_per_s"])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def test_bench_neat_eval_reports_agreement_with_neat_python():
-    r = run_cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json")
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    # agreement is the test; the speed-up is a benchmark figure, measured, not asserted
+def test_bench_grid_rates_are_the_steps_it_ran(monkeypatch):
+    from navtactic.grid import bench
+    from navtactic.grid.env import GridEnv
+    from navtactic.grid.world import GridWorld
+
+    clock, calls = Clock(), Counter()
+    monkeypatch.setattr(bench, "time", clock)
+    # a batched step of 512 grids takes 1/64 s, a Gymnasium step 1/16 s (GridEnv steps the world one grid at a
+    # time: those steps are its own)
+    batched = timed(clock, GridWorld.step, 1 / 64, calls, "batched", lambda a: len(a[3]), lambda a: len(a[1]) > 1)
+    monkeypatch.setattr(GridWorld, "step", batched)
+    monkeypatch.setattr(GridEnv, "step", timed(clock, GridEnv.step, 1 / 16, calls, "gym"))
+    got = last_json(run_cli("bench", "grid", "--seconds", "0.25", "--batch", "512", "--json"))
+    # each side steps until 0.25 s have passed: 16 batched steps of 512 grids, 4 Gymnasium steps
+    assert calls == {"batched": 16, ("batched", "items"): 16 * 512, "gym": 4}
+    assert got["batched_steps_per_s"] == 16 * 512 / 0.25
+    assert got["gym_steps_per_s"] == 4 / 0.25
+    assert got["ratio"] == (16 * 512 / 0.25) / (4 / 0.25)
+    assert (got["batch"], got["seconds"]) == (512, 0.25)
+
+
+def test_bench_neat_eval_reports_agreement_with_neat_python(monkeypatch):
+    from navtactic.grid import neat_bench
+
+    clock, calls = Clock(), Counter()
+    monkeypatch.setattr(neat_bench, "time", clock)
+    monkeypatch.setattr(
+        neat_bench, "grid_rollout", timed(clock, neat_bench.grid_rollout, 1 / 16, calls, "batched", lambda a: len(a[2]))
+    )
+    genomes, states = [], []
+
+    def reference(genome, config, encoding, grids):
+        clock.tick(1.0)
+        genomes.append((genome, config, len(grids)))
+        out = original(genome, config, encoding, grids)
+        states.append(len(out[2]))
+        return out
+
+    original = neat_bench.reference_rollout
+    monkeypatch.setattr(neat_bench, "reference_rollout", reference)
+    result = last_json(run_cli("bench", "neat-eval", "--genomes", "3", "--grids", "300", "--json"))
+    # agreement is the test; the speed-up is a benchmark figure
     assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
-    assert result["hidden_nodes_max"] > 0 and result["disabled_links_max"] > 0 and result["genomes"] == 3
+    # the loop played 3 distinct genomes on 300 grids each; the batched side the same grids, 3 times over
+    # (its best of three) and once to load its kernel
+    assert len({id(g) for g, _, _ in genomes}) == 3 and [n for _, _, n in genomes] == [300] * 3
+    assert calls == {"batched": 1 + 3 * 3, ("batched", "items"): (1 + 3 * 3) * 300}
+    assert (result["genomes"], result["grids"], result["states"]) == (3, 300, sum(states))
+    assert (result["batched_s"], result["loop_s"], result["speedup"]) == (3 / 16, 3.0, 16.0)
+    # the evolved genomes' structure, counted here: nodes that are not outputs (inputs have no node genes),
+    # connections switched off
+    config = genomes[0][1].genome_config
+    hidden = [len(set(g.nodes) - set(config.output_keys)) for g, _, _ in genomes]
+    disabled = [sum(not c.enabled for c in g.connections.values()) for g, _, _ in genomes]
+    assert (result["hidden_nodes_max"], result["disabled_links_max"]) == (max(hidden), max(disabled))
+    assert max(hidden) > 0 and max(disabled) > 0  # the evaluator met hidden nodes and disabled links
 
 
-def test_bench_highway_measures_ours_and_stock():
+def tick_envs(monkeypatch, bench, clock: Clock, calls: Counter, seconds: dict[str, float]) -> None:
+    """The highway benchmark's environments with timed steps: ``seconds["ours"]`` a step of navtactic's
+    (the fast path), ``seconds["stock"]`` one of highway-env's own code, ``seconds["reference"]`` one of the
+    stock reference environment (gymnasium.make)."""
+    import gymnasium
+
+    make_env, make = bench.make_env, gymnasium.make
+
+    def wrap(env, kind: str):
+        env.step = timed(clock, env.step, seconds[kind], calls, kind)
+        return env
+
+    def made(name, overrides=None, *args, **kwargs):
+        env = make_env(name, overrides, *args, **kwargs)
+        return wrap(env, "ours" if (overrides or {}).get("fast_path", True) else "stock")
+
+    monkeypatch.setattr(bench, "make_env", made)
+    monkeypatch.setattr(gymnasium, "make", lambda *args, **kwargs: wrap(make(*args, **kwargs), "reference"))
+
+
+def test_bench_highway_measures_ours_and_stock(monkeypatch):
+    from navtactic.highway import bench
+
+    clock, calls = Clock(), Counter()
+    monkeypatch.setattr(bench, "time", clock)
+    tick_envs(monkeypatch, bench, clock, calls, {"ours": 1 / 64, "stock": 1 / 16, "reference": 1 / 4})
     proc = run_cli(
         "bench",
         "highway",
         "--env",
         "merge",
         "--seconds",
-        "0.05",
+        "0.25",
         "--compare-episodes",
         "1",
         "--compare-steps",
         "30",
         "--json",
     )
-    assert proc.returncode == 0, proc.stderr
-    (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
+    (row,) = last_json(proc)["scenarios"]
     assert row["scenario"] == "merge" and row["reference_id"] == "merge-v0"
-    assert row["navtactic_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0 and row["reference_steps_per_s"] > 0
+    # 0.25 s of each: 16 steps of ours, 4 of highway-env's code, 1 of merge-v0's; then 30 steps on each path
+    assert calls == {"ours": 16 + 30, "stock": 4 + 30, "reference": 1}
+    assert (row["navtactic_steps_per_s"], row["stock_steps_per_s"], row["reference_steps_per_s"]) == (64, 16, 4)
     fast = row["fast_path"]
     assert fast["steps"] == 30 and fast["first_difference_at_step"] is None and fast["max_position_diff_m"] == 0
-    assert fast["fast_path_steps_per_s"] > 0 and fast["stock_path_steps_per_s"] > 0
+    assert (fast["fast_path_steps_per_s"], fast["stock_path_steps_per_s"], fast["fast_path_speedup"]) == (64, 16, 4)
     assert row["fast_steps_per_s"] is None and row["speedup"] is None  # the batched simulator has no merge
     assert_clean_error(run_cli("bench", "highway", "--compare-episodes", "-1"), 2, "--compare-episodes")
     assert_clean_error(run_cli("bench", "highway", "--batch", "0"), 2, "--batch")
     assert_clean_error(run_cli("bench", "highway", "--env", "autobahn"), 2, "unknown highway scenario")
 
 
-def test_bench_highway_measures_the_batched_simulator():
+def test_bench_highway_measures_the_batched_simulator(monkeypatch):
     wait_for_kernels()
+    from navtactic.highway import bench
+    from navtactic.highway.sim.simulator import BatchedHighway
+
+    clock, calls = Clock(), Counter()
+    monkeypatch.setattr(bench, "time", clock)
+    tick_envs(monkeypatch, bench, clock, calls, {"ours": 1 / 64, "stock": 1 / 16, "reference": 1 / 4})
+    step = BatchedHighway.step
+
+    def batched(sim, actions, *args, **kwargs):
+        if sim.num_envs == 8:  # the timed simulator (the comparison's has one environment)
+            assert len(actions) == 8
+            clock.tick(1 / 256)
+            calls["batched"] += 1
+        return step(sim, actions, *args, **kwargs)
+
+    monkeypatch.setattr(BatchedHighway, "step", batched)
     proc = run_cli(
         "bench",
         "highway",
         "--env",
         "highway-fast",
         "--seconds",
-        "0.05",
+        "0.25",
         "--batch",
         "8",
         "--compare-episodes",
@@ -71,9 +194,10 @@ def test_bench_highway_measures_the_batched_simulator():
         "25",
         "--json",
     )
-    assert proc.returncode == 0, proc.stderr
-    (row,) = json.loads(proc.stdout.strip().splitlines()[-1])["scenarios"]
-    assert row["batch"] == 8 and row["fast_steps_per_s"] > 0 and row["stock_steps_per_s"] > 0
-    assert row["speedup"] == row["fast_steps_per_s"] / row["stock_steps_per_s"]
+    (row,) = last_json(proc)["scenarios"]
+    # one untimed step (the kernels load), then 0.25 s of steps of 1/256 s
+    assert calls["batched"] == 1 + 64
+    assert row["batch"] == 8 and row["fast_steps_per_s"] == 8 * 256
+    assert row["stock_steps_per_s"] == 16 and row["speedup"] == 8 * 256 / 16
     assert row["batched"]["steps"] == 25 and row["batched"]["first_event_difference_at_step"] is None
     assert row["max_position_diff_m"] == row["batched"]["max_position_diff_m"] <= 1e-6
