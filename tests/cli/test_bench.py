@@ -76,9 +76,17 @@ def test_bench_neat_eval_reports_agreement_with_neat_python(monkeypatch):
 
     clock, calls = Clock(), Counter()
     monkeypatch.setattr(neat_bench, "time", clock)
-    monkeypatch.setattr(
-        neat_bench, "grid_rollout", timed(clock, neat_bench.grid_rollout, 1 / 16, calls, "batched", lambda a: len(a[2]))
-    )
+    rollout = neat_bench.grid_rollout
+
+    def batched(net, encoding, grids):
+        # a genome's batched rollout takes 1/16 s: twice that in the first of the three timed passes, four times
+        # in the last (call 1 loads the kernel; calls 2-4, 5-7 and 8-10 are the passes over the 3 genomes)
+        calls["batched"] += 1
+        calls["batched", "items"] += len(grids)
+        clock.tick({2: 2 / 16, 3: 1 / 16, 4: 4 / 16}.get((calls["batched"] + 4) // 3, 1 / 16))
+        return rollout(net, encoding, grids)
+
+    monkeypatch.setattr(neat_bench, "grid_rollout", batched)
     genomes, states = [], []
 
     def reference(genome, config, encoding, grids):
@@ -94,7 +102,7 @@ def test_bench_neat_eval_reports_agreement_with_neat_python(monkeypatch):
     # agreement is the test; the speed-up is a benchmark figure
     assert result["max_abs_diff"] <= 1e-9 and result["returns_equal"] is True
     # the loop played 3 distinct genomes on 300 grids each; the batched side the same grids, 3 times over
-    # (its best of three) and once to load its kernel
+    # (its best of three: the middle pass) and once to load its kernel
     assert len({id(g) for g, _, _ in genomes}) == 3 and [n for _, _, n in genomes] == [300] * 3
     assert calls == {"batched": 1 + 3 * 3, ("batched", "items"): (1 + 3 * 3) * 300}
     assert (result["genomes"], result["grids"], result["states"]) == (3, 300, sum(states))
