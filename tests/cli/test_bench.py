@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 from collections import Counter
 
+import pytest
+
 from tests.conftest import assert_clean_error, run_cli, wait_for_kernels
 
 
@@ -209,3 +211,84 @@ def test_bench_highway_measures_the_batched_simulator(monkeypatch):
     assert row["stock_steps_per_s"] == 16 and row["speedup"] == 8 * 256 / 16
     assert row["batched"]["steps"] == 25 and row["batched"]["first_event_difference_at_step"] is None
     assert row["max_position_diff_m"] == row["batched"]["max_position_diff_m"] <= 1e-6
+
+
+def test_bench_routing_times_and_counts_what_it_routed(monkeypatch):
+    """navtactic's routers and sumolib in this process on the reference's clock (libsumo runs in a child of
+    its own, on the real one); sumolib's answer for one pair is a metre off, which the counts must show."""
+    import sumolib
+
+    from navtactic.nav import bench, reference
+    from navtactic.nav.router import Router
+
+    clock, calls = Clock(), Counter()
+    monkeypatch.setattr(reference, "time", clock)
+    # a query's time by router metric and algorithm, four times as long in the first timed pass (the best pass
+    # counts); sumolib's 1/16 s, so that its passes stop at the 1 s budget
+    seconds = {("time", "alt"): 1 / 1024, ("time", "astar"): 1 / 512, ("time", "dijkstra"): 1 / 256}
+    seconds[("length", "alt")] = 1 / 2048
+    warm = {("time", "alt"): 5, ("time", "astar"): 5, ("time", "dijkstra"): 0, ("length", "alt"): 5}
+    route = Router.route
+
+    def timed_route(self, source, target, algo="astar", *args, **kwargs):
+        key = (self.metric, algo)
+        calls[key] += 1
+        clock.tick(seconds[key] * (4 if warm[key] < calls[key] <= warm[key] + 20 else 1))
+        return route(self, source, target, algo, *args, **kwargs)
+
+    monkeypatch.setattr(Router, "route", timed_route)
+    monkeypatch.setattr(
+        sumolib.net.Net, "getShortestPath", timed(clock, sumolib.net.Net.getShortestPath, 1 / 16, calls, "sumolib")
+    )
+    asked: dict[str, list] = {}
+    libsumo_routes, sumolib_routes = bench.libsumo_routes, bench.sumolib_routes
+
+    def libsumo_side(path, pairs, algorithm):
+        asked[algorithm] = list(pairs)
+        return libsumo_routes(path, pairs, algorithm)
+
+    def sumolib_side(net, pairs):
+        asked["sumolib"] = list(pairs)
+        out = sumolib_routes(net, pairs)
+        out["costs"][2] += 1.0
+        return out
+
+    monkeypatch.setattr(bench, "libsumo_routes", libsumo_side)
+    monkeypatch.setattr(bench, "sumolib_routes", sumolib_side)
+    proc = run_cli(
+        "bench", "routing", "detour", "--queries", "20", "--sumolib-queries", "8", "--landmarks", "2", "--json"
+    )
+    r = last_json(proc)
+    assert (r["queries"], r["sumolib_queries"], r["landmarks"]) == (20, 8, 2)
+    assert (
+        len(asked["dijkstra"]) == 20 and asked["astar"] == asked["dijkstra"] and asked["sumolib"] == asked["astar"][:8]
+    )
+    # 5 warm-up queries of three kinds, then 5 timed passes of each kind over the 20 pairs (all five inside the
+    # 1 s budget); sumolib's passes of 8 queries take 0.5 s: two, then the budget is spent
+    assert calls == {
+        ("time", "alt"): 5 + 5 * 20,
+        ("time", "astar"): 5 + 5 * 20,
+        ("length", "alt"): 5 + 5 * 20,
+        ("time", "dijkstra"): 5 * 20,
+        "sumolib": 2 * 8,
+    }
+    assert (r["navtactic_passes"], r["sumolib_passes"]) == (5, 2)
+    ms = {key: 1e3 * value for key, value in seconds.items()}  # per query
+    assert r["navtactic_ms"] == pytest.approx(ms["time", "alt"], rel=1e-12)
+    assert r["navtactic_astar_ms"] == pytest.approx(ms["time", "astar"], rel=1e-12)
+    assert r["navtactic_dijkstra_ms"] == pytest.approx(ms["time", "dijkstra"], rel=1e-12)
+    assert r["navtactic_length_ms"] == pytest.approx(ms["length", "alt"], rel=1e-12)
+    assert r["sumolib_ms"] == pytest.approx(1e3 / 16, rel=1e-12)
+    assert r["ratio_sumolib"] == pytest.approx(ms["length", "alt"] / (1e3 / 16), rel=1e-12)
+    for reference_ms in ("libsumo_dijkstra_ms", "libsumo_astar_ms"):  # libsumo's own times, from its child
+        name = reference_ms.removesuffix("_ms")
+        assert r[f"ratio_{name}"] == pytest.approx(ms["time", "alt"] / r[reference_ms], rel=1e-12)
+        assert r[f"ratio_astar_{name}"] == pytest.approx(ms["time", "astar"] / r[reference_ms], rel=1e-12)
+    # the metre sumolib is off on one pair is one length mismatch; the rest agree
+    assert (r["length_mismatches"], r["time_mismatches"], r["internal_mismatches"], r["cost_mismatches"]) == (
+        1,
+        0,
+        0,
+        1,
+    )
+    assert r["libsumo_astar_better"] == 0
