@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 import shutil
 import socket
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -175,11 +178,93 @@ algo = "idm"
     assert not list((out / "cells").glob("*.json")) and not (out / "summary.csv").exists()
 
 
+def expected_cells(path: Path) -> list[tuple[str, str, dict, int | None]]:
+    """The cells a scenario file asks for, worked out from its TOML: (experiment, policy, swept values, seed)
+    in file order, experiments and policies as written; a policy's sweeps (the experiment's and its own, a key
+    once, the policy's value list winning) in their cartesian product, the first key outermost, each with the
+    policy's seeds (its own, else the experiment's, else 0, 1 and 2) when its learner trains, once (seed
+    None) when it does not; a policy ``trained_in`` another gives for each of its own sweep's values every
+    cell of that one (its swept values and seeds). Presets (``extends``, ``preset``) merged in, table by
+    table."""
+    from navtactic import registry
+
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    extends = data.get("extends", [])
+    presets: dict = {}
+    for name in [extends] if isinstance(extends, str) else extends:
+        presets |= tomllib.loads((path.parent / name).read_text(encoding="utf-8"))["presets"]
+
+    def merged(base: dict, own: dict) -> dict:
+        out = dict(base)
+        for k, v in own.items():
+            out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        return out
+
+    def resolved(table: dict) -> dict:
+        own = {k: v for k, v in table.items() if k != "preset"}
+        return merged(resolved(presets[table["preset"]]), own) if "preset" in table else own
+
+    def values(sweep: dict, prefix: str = "") -> dict[str, list]:
+        out: dict[str, list] = {}
+        for k, v in sweep.items():
+            key = f"{prefix}.{k}" if prefix else k
+            if isinstance(v, dict) and not {"start", "stop", "step"} & set(v):
+                out |= values(v, key)
+            elif isinstance(v, dict):  # a range, its stop included when reached
+                n = int(math.floor((v["stop"] - v["start"]) / v["step"] + 1e-9)) + 1
+                out[key] = [round(v["start"] + i * v["step"], 12) for i in range(n)]
+            else:
+                out[key] = list(v)
+        return out
+
+    def cells(ename: str, pname: str) -> list[tuple[dict, int | None]]:
+        exp = data["experiments"][ename]
+        pol = resolved(exp["policies"][pname])
+        sweeps = values(exp.get("sweep", {})) | values(pol.get("sweep", {}))
+        combos = [dict(zip(sweeps, combo, strict=True)) for combo in itertools.product(*sweeps.values())]
+        if "trained_in" in pol:
+            source = cells(pol["trained_in"]["experiment"], pol["trained_in"]["policy"])
+            return [({**params, **own}, seed) for own in combos for params, seed in source]
+        if not registry.learner(exp["level"], pol["algo"]).trains:
+            return [(own, None) for own in combos]
+        return [(own, seed) for own in combos for seed in pol.get("seeds") or exp.get("seeds", [0, 1, 2])]
+
+    return [
+        (ename, pname, params, seed)
+        for ename, exp in data["experiments"].items()
+        for pname in exp["policies"]
+        for params, seed in cells(ename, pname)
+    ]
+
+
 def test_every_shipped_scenario_passes_the_checks_before_a_run():
+    """Every shipped scenario passes the checks a run makes before anything trains (learner options, networks,
+    edges and closures), and gives the cells its file asks for: the experiments, policies, swept values and
+    training seeds in order and number; each training cell comes back with its own learner's resolved
+    configuration (worked out here once per distinct training input)."""
+    from navtactic.batch.worker import resolved_training
+
     for path in sorted((ROOT / "scenarios").glob("*.toml")):
         scenarios, cells = load_cells([path])
-        preflight(scenarios, cells)  # learner options, networks, edges and closures: nothing trains
-        assert cells, path
+        checked = preflight(scenarios, cells)
+        name = tomllib.loads(path.read_text(encoding="utf-8"))["name"]
+        assert list(scenarios) == [name] and {c.scenario for c in cells} == {name}, path
+        assert [(c.experiment, c.policy, c.params, c.seed) for c in cells] == expected_cells(path), path
+        assert len(checked) == len(cells), path
+        own: dict[str, dict] = {}
+        for before, after in zip(cells, checked, strict=True):
+            assert (after.experiment, after.policy, after.params, after.seed) == (
+                before.experiment,
+                before.policy,
+                before.params,
+                before.seed,
+            ), path
+            assert (after.train is None) == (before.train is None) == (before.seed is None), (path, before.label)
+            if after.train is not None:
+                inputs = json.dumps([before.level, before.train], sort_keys=True)
+                if inputs not in own:
+                    own[inputs] = resolved_training(before)
+                assert after.train == {**before.train, "resolved": own[inputs]}, (path, before.label)
 
 
 def test_only_runs_the_named_experiments_in_a_folder_of_their_own(tmp_path):
