@@ -40,11 +40,15 @@ def same_weights(a: Path, b: Path) -> bool:
 
 def test_sac_on_the_batched_simulator_resumed_equals_one_run(tmp_path):
     _, summary = train(job(tmp_path / "whole", 400))
-    assert summary["simulator"] == "batched" and summary["train_steps"] == 400 and summary["train_episodes"] > 0
+    assert summary["simulator"] == "batched" and summary["train_steps"] == 400
     train(job(tmp_path / "parts", 200))
-    train(job(tmp_path / "parts", 400, resume=True))
+    _, parts = train(job(tmp_path / "parts", 400, resume=True))
     assert same_weights(tmp_path / "whole", tmp_path / "parts")
     curves = [json.loads((tmp_path / d / "curve.json").read_text()) for d in ("whole", "parts")]
+    # the curve has a row for each episode that ended; the summary counts them, the resumed run's too
+    assert summary["train_episodes"] == parts["train_episodes"] == len(curves[0]) > 0
+    assert [row["steps"] for row in curves[0]] == sorted(row["steps"] for row in curves[0])
+    assert curves[0][-1]["steps"] <= 400
     assert curves[0] == [{**r, "seconds": curves[0][i]["seconds"]} for i, r in enumerate(curves[1])]
     other = job(tmp_path / "other", 400)
     other.seed = 6

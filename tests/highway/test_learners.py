@@ -56,7 +56,11 @@ def test_each_learner_trains_and_evaluates_through_the_cli(tmp_path, algo):
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert summary["train_seconds"] > 0 and summary["train_steps"] >= (1 if algo == "neat" else 80)
+    assert summary["train_seconds"] > 0
+    if algo == "neat":  # two generations of one episode per genome
+        assert summary["train_steps"] >= 1
+    else:  # SB3's steps on one environment: the 80 asked, PPO's in whole rollouts of 64
+        assert summary["train_steps"] == (128 if algo == "ppo" else 80)
     sidecar = json.loads((out / "policy.json").read_text())
     assert (sidecar["kind"], sidecar["level"], sidecar["task"]["scenario"]) == (algo, "highway", "highway-fast")
     proc = run_cli("tactical", "eval", out, "--episodes", "2", "--json")

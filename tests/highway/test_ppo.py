@@ -59,13 +59,17 @@ def test_a_run_saves_a_policy_that_acts_as_it_did_in_training(tmp_path):
 
 
 def test_a_longer_budget_resumed_equals_one_run_and_another_seed_differs(tmp_path):
-    train(job(tmp_path / "whole", 256))
+    _, whole = train(job(tmp_path / "whole", 256))
     train(job(tmp_path / "parts", 128))
     _, summary = train(job(tmp_path / "parts", 256, resume=True))
     assert summary["train_steps"] == 256
     assert same_weights(tmp_path / "whole", tmp_path / "parts")
     curves = [json.loads((tmp_path / d / "curve.json").read_text()) for d in ("whole", "parts")]
-    assert curves[0] == curves[1] and len(curves[0]) > 0
+    assert curves[0] == curves[1]
+    # one row an update of 64 transitions that ended episodes: at most the 4 updates, their episodes the run's
+    steps = [row["steps"] for row in curves[0]]
+    assert curves[0] and steps == sorted(set(steps)) and set(steps) <= {64, 128, 192, 256}
+    assert whole["train_episodes"] == summary["train_episodes"] == sum(row["episodes"] for row in curves[0])
     train(job(tmp_path / "other", 256, seed=4))
     assert not same_weights(tmp_path / "whole", tmp_path / "other")
     with pytest.raises(CheckpointError):
