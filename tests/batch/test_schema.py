@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -314,10 +315,30 @@ def test_range_includes_its_stop_and_keeps_whole_numbers():
 
 
 def test_shipped_scenarios_load():
+    """Each shipped file loads as the scenario it writes: its name, its experiments in order with their levels
+    and seeds, each experiment's policies in order with their learners (a preset's where the policy names
+    none)."""
     files = sorted((ROOT / "scenarios").glob("*.toml"))
     assert files, "no shipped scenarios"
     for f in files:
-        assert load_scenario(f).experiments
+        raw = tomllib.loads(f.read_text(encoding="utf-8"))
+        extends = raw.get("extends", [])
+        presets: dict = {}
+        for name in [extends] if isinstance(extends, str) else extends:
+            presets |= tomllib.loads((f.parent / name).read_text(encoding="utf-8"))["presets"]
+
+        def algo(table: dict, presets: dict = presets) -> str:
+            return table["algo"] if "algo" in table else algo(presets[table["preset"]], presets)
+
+        s = load_scenario(f)
+        assert s.name == raw["name"] and list(s.experiments) == list(raw["experiments"]), f
+        for ename, exp in raw["experiments"].items():
+            got = s.experiments[ename]
+            assert (got.level, got.seeds) == (exp["level"], exp.get("seeds", [0, 1, 2])), (f, ename)
+            assert {p: pol.algo for p, pol in got.policies.items()} == {
+                p: algo(pol) for p, pol in exp["policies"].items()
+            }, (f, ename)
+            assert list(got.policies) == list(exp["policies"]), (f, ename)
 
 
 # -- fuzzing: whatever the content, the loader gives a Scenario or one NavtacticError sentence ----------------
