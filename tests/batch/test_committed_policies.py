@@ -32,7 +32,7 @@ def test_the_scenario_resolves_to_the_committed_policies(batch):
 
 def test_the_quickstart_drives_its_committed_policy_and_trains_only_its_smoke_tests():
     """The quickstart's ``trained`` experiment resolves to a policy of the folder its ``reuse`` names (so the main
-    job copies it, never trains 130 NEAT generations), and every other policy it trains is a tiny one."""
+    job copies it, never trains 15 M steps of ppo-batched), and every other policy it trains is a tiny one."""
     path = ROOT / "scenarios" / "quickstart.toml"
     scenarios, cells = load_cells([path])
     ((_, quickstart),) = scenarios.values()
