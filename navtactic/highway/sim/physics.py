@@ -194,8 +194,9 @@ def _simulate_roads(
             f[b, e, STEER] = actions[b, 1]
         for _ in range(frames):
             for i in range(nv):
-                if k[b, i, KIND] == IDM:
-                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, False)
+                if k[b, i, KIND] == IDM:  # np.bool_(False): typed bool as the ego's route_lanes is, not the
+                    # literal False, so that idm_act compiles once for the traffic and for the ego (not twice)
+                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, np.bool_(False))
                 elif k[b, i, KIND] == MDP:
                     mdp_act(f, k, b, i, lt, li, exact, errors)
             for i in range(nv):
