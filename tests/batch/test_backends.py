@@ -17,6 +17,7 @@ from tests.batch.conftest import NEAT_TINY, scenario, text
 from tests.conftest import ROOT, run_cli
 
 
+@pytest.mark.slow  # a real batch killed and rerun in fresh processes: about 20 s; .ci/run runs it after the suite
 def test_killed_mid_way_resumes_to_the_same_summary(reference, tmp_path):
     path = scenario(tmp_path)
     out = tmp_path / "out"
@@ -67,6 +68,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow  # two batches killed in fresh processes: about 15 s; .ci/run runs it after the suite
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "kill-9"])
 def test_a_batch_killed_alone_leaves_no_worker_training(tmp_path, sig):

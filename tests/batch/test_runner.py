@@ -157,6 +157,7 @@ budget = 1
     assert "| dijkstra | — | 3 | 100.00%" in text(out / "summary.md")
 
 
+@pytest.mark.slow  # three NEAT batches, about 11 s; .ci/run runs it after the suite
 def test_a_rerun_batch_resumes_a_killed_training_and_reuse_copies_finished_policies(tmp_path):
     """The runner keeps a training folder a kill left and the rerun goes on from its checkpoint; --reuse
     copies a policy of the same training inputs from another results folder instead of training it."""

@@ -162,6 +162,7 @@ def test_report_of_an_unfinished_batch_names_what_is_missing(tmp_path, good_run)
     assert record["scenarios"]["good"]["scenario"]["name"] == "good"
 
 
+@pytest.mark.slow  # a batch in a fresh process with a worker pool, about 8 s; .ci/run runs it after the suite
 def test_a_cell_that_fails_in_its_worker_is_one_sentence(tmp_path):
     body = """
 name = "fails"

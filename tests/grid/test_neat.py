@@ -122,6 +122,7 @@ def test_same_seed_same_result(neat_runs):
     assert ga != gc
 
 
+@pytest.mark.slow  # a training killed in a fresh process and resumed there: about 10 s; .ci/run runs it
 def test_killed_run_resumes_with_its_generation_count_and_best(tmp_path):
     out = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

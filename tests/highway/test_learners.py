@@ -154,6 +154,7 @@ def test_training_leaves_nothing_in_the_temporary_folder(tmp_path, monkeypatch):
     assert [p.name for p in scratch.iterdir() if p.name.startswith("SB3-")] == []
 
 
+@pytest.mark.slow  # two trainings on stock highway-env, about 5 s; .ci/run runs it after the suite
 def test_a_longer_budget_resumed_from_a_checkpoint_equals_one_run(tmp_path):
     """SAC's updates do not depend on the budget: 150 steps (learning from step 30 on), then resumed to 300, is one
     300-step run."""
@@ -167,6 +168,7 @@ def test_a_longer_budget_resumed_from_a_checkpoint_equals_one_run(tmp_path):
     assert [r["return"] for r in curve] == [r["return"] for r in whole]
 
 
+@pytest.mark.slow  # two trainings on stock highway-env, about 5 s; .ci/run runs it after the suite
 def test_an_interrupted_dqn_run_resumed_equals_the_uninterrupted_one(tmp_path):
     """DQN's exploration follows the budget: stopped early by the clock (as by a kill: the policy
     folder holds the checkpoint of the last episode end), the same command resumed finishes the same run."""

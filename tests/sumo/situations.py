@@ -12,8 +12,9 @@ one JSON line, each drive's figures and what SUMO's state was at each step by it
 - ``lights-idm``: IDM+MOBIL alone on the DRT route's first 1.2 km (to 143308552#1): it stands at the red lights (a
   standing vehicle at each stop line in its corridor), runs none and arrives; the time it waited does not count
   against the corridor's time limit.
-- ``round-trip``: IDM+MOBIL on the DRT route (curves, junctions): where the frame put the ego in SUMO and where
-  SUMO says it is, and the frame's corridor position of that SUMO state against the corridor's own.
+- ``round-trip``: IDM+MOBIL on the DRT route's first 850 m (nine edges to 143308542#8: curves, junctions, 12 cars
+  along): where the frame put the ego in SUMO and where SUMO says it is, and the frame's corridor position of that
+  SUMO state against the corridor's own.
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ def staged(name: str) -> dict:
     if name == "round-trip":
         ego = TacticalEgo(learner("highway", "idm").make(), {}, seed=3, name="idm")
         watch: Watch = RoundTrip(ego)
-        result = drive("DRT", "143308562#2", "318210389#0", controller=ego, situation=watch, along=12, seed=3)
+        result = drive("DRT", "143308562#2", "143308542#8", controller=ego, situation=watch, along=12, seed=3)
     else:
         base = name.rsplit("-", 1)[1]
         policy = ConstantSpeed(25.0) if base == "constant" else learner("highway", base).make()

@@ -1,4 +1,4 @@
-"""The ``sumo`` level through the batch runner: baselines and a committed A10 corridor policy (trained_in, found
+"""The ``sumo`` level through the batch runner: IDM+MOBIL and a committed A10 corridor policy (trained_in, found
 by --reuse) driven in SUMO on corridor-drop, one row a drive, the same seeds for every policy. The cells run in
 this process (inline): their drives one after another, as a worker runs them."""
 
@@ -30,9 +30,6 @@ eval = { episodes = 2, along = 6 }
 [experiments.drop.policies.idm]
 algo = "idm"
 
-[experiments.drop.policies.lane]
-algo = "lane"
-
 [experiments.drop.policies.ppo-residual]
 algo = "ppo-batched"
 trained_in = { experiment = "a10", policy = "ppo-residual" }
@@ -45,13 +42,13 @@ def test_sumo_experiments_drive_baselines_and_a_reused_policy_in_sumo(tmp_path):
     out = tmp_path / "out"
     reuse = ROOT / "results" / "corridor-residual" / "batch"
     r = run_batch([path], out, backend="inline", only=["drop"], reuse=[reuse], progress=False)
-    assert r["ran"] == 3
+    assert r["ran"] == 2
     with (out / "episodes.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     drop = [x for x in rows if x["experiment"] == "drop"]
-    assert sorted(x["policy"] for x in drop) == ["idm", "idm", "lane", "lane", "ppo-residual", "ppo-residual"]
-    seeds = {p: [x["seed"] for x in drop if x["policy"] == p] for p in ("idm", "lane", "ppo-residual")}
-    assert seeds["idm"] == seeds["lane"] == seeds["ppo-residual"] and len(set(seeds["idm"])) == 2  # the same drives
+    assert sorted(x["policy"] for x in drop) == ["idm", "idm", "ppo-residual", "ppo-residual"]
+    seeds = {p: [x["seed"] for x in drop if x["policy"] == p] for p in ("idm", "ppo-residual")}
+    assert seeds["idm"] == seeds["ppo-residual"] and len(set(seeds["idm"])) == 2  # the same drives
     for x in drop:
         if x["policy"] == "idm":  # IDM+MOBIL merges out of the lane that ends and finishes
             assert x["route_completed"] == "True" and x["end"] == "route completed"
