@@ -119,6 +119,7 @@ def test_thesis_network_shape():
     assert all(float(m.bias.detach().abs().sum()) == 0 for m in net.layers if isinstance(m, torch.nn.Linear))
 
 
+@pytest.mark.slow  # four trainings, two of the thesis's DQN: about 8 s; .ci/run runs it after the suite
 @pytest.mark.parametrize("algo,options", [("dqn", {**FAST, "updates": 60}), ("dqn-thesis", {"curve_every": 100})])
 def test_runs_in_one_process_do_not_influence_each_other_or_the_process(tmp_path, algo, options):
     """Seed 1, then seed 2, then seed 1 again: the first and the last run are the same (same seed, same

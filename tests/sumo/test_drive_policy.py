@@ -27,6 +27,7 @@ def staged() -> dict:
     return in_child(*NAMES)
 
 
+@pytest.mark.slow  # a staged SUMO drive (the six run in one child process, about 25 s); .ci/run runs them
 def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it(staged):
     d = staged["slow-ahead-constant"]
     figures, last = d["result"]["tactical"], d["rows"][-1]
@@ -38,6 +39,7 @@ def test_a_policy_that_ignores_traffic_drives_into_the_slow_car_and_sumo_sees_it
     assert all(r["speed"] == pytest.approx(25.0, abs=0.01) for r in d["rows"])  # it never braked
 
 
+@pytest.mark.slow  # a staged SUMO drive (the six run in one child process, about 25 s); .ci/run runs them
 def test_idm_mobil_passes_the_slow_car_without_touching_it(staged):
     d = staged["slow-ahead-idm"]
     assert d["result"]["arrived"] and d["result"]["tactical"]["end"] == "route completed"
@@ -49,6 +51,7 @@ def test_idm_mobil_passes_the_slow_car_without_touching_it(staged):
     assert passed and all(r["lane"] != r["slow_lane"] for r in passed[:5])  # it overtook in another lane
 
 
+@pytest.mark.slow  # a staged SUMO drive (the six run in one child process, about 25 s); .ci/run runs them
 def test_standing_closer_than_sumos_min_gap_is_no_collision_touching_is(staged):
     d = staged["close-behind"]
     figures, last = d["result"]["tactical"], d["rows"][-1]
@@ -59,6 +62,7 @@ def test_standing_closer_than_sumos_min_gap_is_no_collision_touching_is(staged):
     assert 0.0 < last["slow_pos"] - 5.0 - last["pos"] < 2.5
 
 
+@pytest.mark.slow  # a staged SUMO drive (the six run in one child process, about 25 s); .ci/run runs them
 def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged):
     kept = staged["lane-ends-lane"]
     assert kept["result"]["tactical"]["end"] == "missed lane"
@@ -70,6 +74,7 @@ def test_lane_keeping_drives_to_the_end_of_its_lane_idm_mobil_merges_away(staged
     assert on_bc and on_bc[-1] != "bc_2" and merged["rows"][-1]["lane"].startswith("cd_")
 
 
+@pytest.mark.slow  # a staged SUMO drive (the six run in one child process, about 25 s); .ci/run runs them
 def test_the_frame_puts_the_ego_where_sumo_then_finds_it_through_curves_and_junctions(staged):
     d = staged["round-trip"]
     rows = [r for r in d["rows"] if "placed" in r]
