@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from navtactic.artifacts import measured_report, run_environment
-from navtactic.stats import poisson_ci95
+from navtactic.highway.evaluation import INCIDENTS, incidents, per_1000_km, pool_counts
 
 STEM = "safety-at-scale"
 
@@ -68,7 +68,7 @@ def batch_policies(batch: Path, experiments: list[str] | None) -> list[dict]:
 
 
 def drive(entry: dict, episodes: int, seed: int) -> dict:
-    from navtactic.highway.evaluation import evaluate, policy_task
+    from navtactic.highway.evaluation import evaluate, incident_counts, policy_task
     from navtactic.registry import learner, load_policy
 
     if entry["folder"] is None:
@@ -87,12 +87,7 @@ def drive(entry: dict, episodes: int, seed: int) -> dict:
         "seed": entry["seed"],
         "scenario": scenario,
         "overrides": overrides,
-        "episodes": len(rows),
-        "collisions": sum(r.collision for r in rows),
-        "offroad": sum(r.offroad and not r.collision for r in rows),
-        "missed_lanes": sum(bool(r.missed_lane) and not (r.collision or r.offroad) for r in rows),
-        "km": sum(r.progress_m for r in rows) / 1000.0,
-        "mean_speed": sum(r.mean_speed for r in rows) / len(rows),
+        **incident_counts(rows),
         "seconds": round(time.perf_counter() - started, 1),
     }
 
@@ -161,34 +156,16 @@ def measure(args) -> dict:
     }
 
 
-KINDS = (("collisions", "collisions"), ("offroad", "off road"), ("missed_lanes", "missed lanes"))
-"""The kinds of incident, by the row's count and the report's name."""
-
-
-def incidents(row: dict) -> int:
-    """A row's incidents: its episodes that ended in a collision, off the road or in a missed lane."""
-    return sum(row[key] for key, _ in KINDS)
-
-
 def _rate(count: int, km: float) -> str:
-    low, high = poisson_ci95(count, km / 1000.0)
-    return f"{1000.0 * count / km:.2f} [{low:.2f}, {high:.2f}]"
-
-
-def pooled(rows: list[dict]) -> dict:
-    """The rows of one policy's seeds as one: their episodes, kilometres and counts summed, the mean speed over
-    all their episodes."""
-    episodes = sum(r["episodes"] for r in rows)
-    out = {key: sum(r[key] for r in rows) for key in ("episodes", "km", *(k for k, _ in KINDS))}
-    out["mean_speed"] = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
-    return out
+    rate, low, high = per_1000_km(count, km)
+    return f"{rate:.2f} [{low:.2f}, {high:.2f}]"
 
 
 def report(d: dict, stem: str = STEM) -> str:
     env = d["environment"]
     commands = d.get("commands") or [d["command"]]
     by = " and then ".join(f"`{c}`" for c in commands)
-    kinds = " | ".join(f"{name} | per 1,000 km" for _, name in KINDS)
+    kinds = " | ".join(f"{name} | per 1,000 km" for _, name in INCIDENTS)
     lines = [
         "# Safety at scale: incidents per 1,000 km on the batched simulator",
         "",
@@ -207,7 +184,7 @@ def report(d: dict, stem: str = STEM) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in d["rows"]:
         groups.setdefault((r["experiment"], r["policy"]), []).append(r)
-    totals = {g: pooled(rows) for g, rows in groups.items()}
+    totals = {g: pool_counts(rows) for g, rows in groups.items()}
     ranked = sorted(totals.items(), key=lambda kv: incidents(kv[1]) / kv[1]["km"])
     base = next((t for (_, policy), t in totals.items() if policy == "idm"), None)
     lines += [
@@ -232,7 +209,7 @@ def report(d: dict, stem: str = STEM) -> str:
     learned = [(g, t) for g, t in ranked if g[1] != "idm"]
     if base is not None and learned:
         (experiment, policy), best = learned[0]
-        high = 1000.0 * poisson_ci95(incidents(best), best["km"])[1]
+        high = per_1000_km(incidents(best), best["km"])[2]
         rate = 1000.0 * incidents(base) / base["km"]
         lines += [
             "",
@@ -245,11 +222,11 @@ def report(d: dict, stem: str = STEM) -> str:
         "## Every row",
         "",
         f"| policy | seed | episodes | km | incidents | per 1,000 km [95%] | {kinds} | mean speed m/s |",
-        "|---|---|---|---|---|---|" + "---|---|" * len(KINDS) + "---|",
+        "|---|---|---|---|---|---|" + "---|---|" * len(INCIDENTS) + "---|",
     ]
 
     def line(label: str, seed: str, r: dict) -> str:
-        counts = " | ".join(f"{r[key]} | {_rate(r[key], r['km'])}" for key, _ in KINDS)
+        counts = " | ".join(f"{r[key]} | {_rate(r[key], r['km'])}" for key, _ in INCIDENTS)
         return (
             f"| {label} | {seed} | {r['episodes']:,} | {r['km']:,.0f} | {incidents(r)} | "
             f"{_rate(incidents(r), r['km'])} | {counts} | {r['mean_speed']:.2f} |"

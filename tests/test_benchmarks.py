@@ -135,3 +135,38 @@ def test_safety_at_scale_adds_new_policies_to_the_rows_it_measured_before():
     d["environment"] = {"cpus": 2, "python": "3.11", "loadavg_1min_end": 1.0}
     md = safety.report(d)
     assert "--policy idm` and then `new`" in md and "| e/q | 1 | 10 |" in md
+
+
+def test_the_frontier_is_read_between_its_points_and_a_seed_is_beyond_it_only_with_the_intervals_apart():
+    frontier = load_benchmark("frontier")
+    point = {"episodes": 1000, "offroad": 0, "missed_lanes": 0}
+    points = [
+        {**point, "correction": 0.0, "collisions": 10, "km": 1000.0, "mean_speed": 20.0},
+        {**point, "correction": 0.5, "collisions": 1000, "km": 1000.0, "mean_speed": 22.0},
+    ]
+    rate, low, high = frontier.frontier_at(points, 21.0)
+    assert rate == pytest.approx(100.0)  # halfway in speed: the geometric mean of 10 and 1,000 per 1,000 km
+    lows = [poisson_ci95(n, 1.0)[0] for n in (10, 1000)]
+    assert low == pytest.approx((lows[0] * lows[1]) ** 0.5)
+    assert frontier.frontier_at(points, 19.0) is None and frontier.frontier_at(points, 22.5) is None
+    seed = {"episodes": 1000, "offroad": 0, "missed_lanes": 0, "km": 1000.0, "mean_speed": 21.0}
+    assert frontier.verdict(points, {**seed, "collisions": 20}) == "beyond"  # 20 per 1,000 km, the frontier 100
+    assert frontier.verdict(points, {**seed, "collisions": 95}) == "on it (the intervals overlap)"
+    assert frontier.verdict(points, {**seed, "collisions": 400}) == "behind"
+    assert frontier.verdict(points, {**seed, "collisions": 1, "mean_speed": 25.0}) == "outside the frontier's speeds"
+
+
+def test_an_episode_ends_in_one_incident_at_most():
+    from navtactic.highway.episode import Episode
+    from navtactic.highway.evaluation import incident_counts, incidents, pool_counts
+
+    def episode(collision=False, offroad=False, missed=None, speed=20.0):
+        return Episode(0, 10, 2.0, 0.0, 100.0, speed, collision, offroad, False, missed_lane=missed)
+
+    rows = [episode(True, True), episode(offroad=True), episode(missed=True), episode(True, missed=True), episode()]
+    counts = incident_counts(rows)
+    assert (counts["collisions"], counts["offroad"], counts["missed_lanes"], incidents(counts)) == (2, 1, 1, 4)
+    assert counts["km"] == pytest.approx(0.5) and counts["episodes"] == 5
+    other = incident_counts([episode(speed=30.0)])
+    both = pool_counts([counts, other])
+    assert incidents(both) == 4 and both["episodes"] == 6 and both["mean_speed"] == pytest.approx((5 * 20 + 30) / 6)

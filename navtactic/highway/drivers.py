@@ -182,6 +182,20 @@ class ConstantSpeed:
         return np.stack([acceleration, steering], axis=-1).astype(np.float32)
 
 
+class ConstantAction:
+    """Holds one action (acceleration, steering in [-1, 1]) whatever it sees, for one observation or a batch: in the
+    residual mode a constant correction on IDM+MOBIL's action, what no learning reaches beyond (the frontier of
+    ``benchmarks/frontier.py``)."""
+
+    def __init__(self, action: list[float] | tuple[float, float]) -> None:
+        self.action = np.asarray(action, dtype=np.float32)
+        self.name = f"constant action {self.action.tolist()}"
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        return self.action.copy() if obs.ndim == 2 else np.tile(self.action, (len(obs), 1))
+
+
 def driver(name: str) -> Driver:
     """An audit policy of :data:`HACKS` by name (the baselines ``idm`` and ``lane`` are the registry's:
     ``navtactic.registry.learner("highway", "idm").make()``)."""

@@ -110,6 +110,48 @@ def summarise(episodes: list[Episode]) -> dict:
     return out
 
 
+INCIDENTS = (("collisions", "collisions"), ("offroad", "off road"), ("missed_lanes", "missed lanes"))
+"""The kinds of incident, by their count's key and their name: each episode's end is counted once, as a collision,
+else off the road, else (on a corridor) in a lane that does not go on along the route."""
+
+
+def incident_counts(episodes: list[Episode]) -> dict:
+    """What safety at scale counts of evaluation episodes: their number, their kilometres of forward progress, the
+    mean forward speed over them, and each kind of incident (:data:`INCIDENTS`), all read from the simulator's
+    state."""
+    return {
+        "episodes": len(episodes),
+        "km": sum(e.progress_m for e in episodes) / 1000.0,
+        "mean_speed": sum(e.mean_speed for e in episodes) / len(episodes),
+        "collisions": sum(e.collision for e in episodes),
+        "offroad": sum(e.offroad and not e.collision for e in episodes),
+        "missed_lanes": sum(bool(e.missed_lane) and not (e.collision or e.offroad) for e in episodes),
+    }
+
+
+def incidents(counts: dict) -> int:
+    """The incidents of :func:`incident_counts` (or of :func:`pool_counts`), every kind together."""
+    return sum(counts[key] for key, _ in INCIDENTS)
+
+
+def pool_counts(rows: list[dict]) -> dict:
+    """Rows of :func:`incident_counts` as one (a policy's training seeds): their counts and kilometres summed, the
+    mean speed over all their episodes."""
+    episodes = sum(r["episodes"] for r in rows)
+    out = {key: sum(r[key] for r in rows) for key in ("episodes", "km", *(k for k, _ in INCIDENTS))}
+    out["mean_speed"] = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
+    return out
+
+
+def per_1000_km(count: int, km: float) -> tuple[float, float, float]:
+    """A count of events over ``km`` kilometres as (rate, low, high) per 1,000 km, with Garwood's exact 95% Poisson
+    interval."""
+    from navtactic.stats import poisson_ci95
+
+    low, high = poisson_ci95(count, km / 1000.0)
+    return 1000.0 * count / km, low, high
+
+
 def format_interval(summary: dict, key: str, scale: float = 1.0, digits: int = 2, unit: str = "") -> str:
     """``mean<unit> [low, high]`` of a summary's figure and its 95% interval, times ``scale``; for a share of
     episodes (:data:`SHARES`) the exact binomial interval of its count, also where an older summary holds

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from navtactic.highway.drivers import ConstantAction
+
 DATA = Path(__file__).resolve().parents[1] / "data" / "highway"
 
 DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
@@ -157,15 +159,8 @@ RECORDS: dict[str, Record] = {
 """Every golden file by name (``tests/data/highway/NAME.npz``)."""
 
 
-class Steady:
-    """A policy that holds one action (acceleration, steering), on one observation or a batch of them."""
-
-    def __init__(self, action: list[float]) -> None:
-        self.action = np.array(action, dtype=np.float32)
-
-    def act(self, obs):
-        obs = np.asarray(obs)
-        return self.action if obs.ndim == 2 else np.tile(self.action, (len(obs), 1))
+Steady = ConstantAction
+"""A policy that holds one action (acceleration, steering), on one observation or a batch of them."""
 
 
 def highway_state(env) -> dict:

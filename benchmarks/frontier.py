@@ -1,0 +1,253 @@
+"""The frontier that no learning reaches: IDM+MOBIL with constant corrections, incidents per 1,000 km against forward
+speed on highway-fast, beside every learner of results/safety-at-scale.json; writes results/frontier.md, .json, .png.
+
+Run from the project root:
+
+    python benchmarks/frontier.py --episodes 100000                 # every correction of the default grid
+    python benchmarks/frontier.py --episodes 100000 --add --correction 0.6    # one more point, the rest kept
+    python benchmarks/frontier.py --report-only                     # rebuild the .md and the plot from the JSON
+
+Each point is IDM+MOBIL driving highway-fast in the residual mode (``residual = 1``) with one constant correction
+d of its acceleration (``ConstantAction([d, 0])``: IDM+MOBIL's action plus d, clipped to the action's [-1, 1],
+so d = 0.1 adds 0.5 m/s² of the +-5 m/s² range; d = 0 is IDM+MOBIL itself). The residual learners correct at most
+0.5 (``residual = 0.5``): the points up to d = 0.5 are what a constant correction in their range reaches, the
+others carry the frontier to lower and higher speeds. Each drives ``--episodes`` batched episodes from the
+evaluation seeds every policy of safety at scale drives (navtactic.highway.evaluation.episode_seeds, block
+``--seed``). A larger correction drives faster and closer; the points, joined by speed, are the frontier. A learner
+lies beyond it only where its incidents per 1,000 km are below the frontier's at its speed with the intervals apart:
+the upper end of the learner's interval under the lower end of the frontier's, both read at the learner's speed
+(the frontier's between its two neighbouring points, linearly in speed). The learners' points are the per-seed rows
+of results/safety-at-scale.json (a policy's episodes there are shared among its seeds). Every figure in the report
+comes from the two JSON files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from navtactic.artifacts import atomic_write, measured_report, run_environment
+from navtactic.highway.evaluation import INCIDENTS, incidents, per_1000_km
+
+STEM = "frontier"
+SAFETY = Path("results") / "safety-at-scale.json"
+BOUND = 1.0
+"""The residual bound under which a correction d is added to IDM+MOBIL's action as it is."""
+CORRECTIONS = (-0.75, -0.5, -0.25, -0.125, 0.0, 0.125, 0.25, 0.375, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0)
+"""The default grid of constant acceleration corrections, in the action's units ([-1, 1] is +-5 m/s²)."""
+
+
+def drive(correction: float, episodes: int, seed: int) -> dict:
+    """IDM+MOBIL with the constant ``correction`` of its acceleration on highway-fast: :func:`incident_counts`."""
+    from navtactic.highway.drivers import ConstantAction
+    from navtactic.highway.evaluation import evaluate, incident_counts
+
+    started = time.perf_counter()
+    rows, _ = evaluate(
+        "highway-fast",
+        ConstantAction([correction, 0.0]),
+        episodes=episodes,
+        seed=seed,
+        overrides={"residual": BOUND},
+        simulator="batched",
+    )
+    return {"correction": correction, **incident_counts(rows), "seconds": round(time.perf_counter() - started, 1)}
+
+
+def frontier_at(points: list[dict], speed: float) -> tuple[float, float, float] | None:
+    """The frontier's (rate, low, high) per 1,000 km at ``speed``, between the two points around it: geometric in
+    speed where both values are above 0 (the rates grow by orders of magnitude over a few m/s), else linear; None
+    outside the points' speeds."""
+    import math
+
+    ordered = sorted(points, key=lambda p: p["mean_speed"])
+    for a, b in zip(ordered, ordered[1:], strict=False):
+        if a["mean_speed"] <= speed <= b["mean_speed"]:
+            span = b["mean_speed"] - a["mean_speed"]
+            w = 0.0 if span == 0 else (speed - a["mean_speed"]) / span
+            ra, rb = per_1000_km(incidents(a), a["km"]), per_1000_km(incidents(b), b["km"])
+            out = [
+                math.exp((1 - w) * math.log(x) + w * math.log(y)) if x > 0 and y > 0 else (1 - w) * x + w * y
+                for x, y in zip(ra, rb, strict=True)
+            ]
+            return out[0], out[1], out[2]
+    return None
+
+
+def verdict(points: list[dict], row: dict) -> str:
+    """Where a learner's row lies against the frontier: beyond it, on it (the intervals overlap), behind it, or
+    outside the frontier's speeds."""
+    at = frontier_at(points, row["mean_speed"])
+    if at is None:
+        return "outside the frontier's speeds"
+    _, low, high = per_1000_km(incidents(row), row["km"])
+    if high < at[1]:
+        return "beyond"
+    return "behind" if low > at[2] else "on it (the intervals overlap)"
+
+
+def measure(args) -> dict:
+    corrections = args.correction or list(CORRECTIONS)
+    print(f"{len(corrections)} corrections, {args.episodes:,} episodes each ...", flush=True)
+    points = []
+    for c in corrections:
+        p = drive(c, args.episodes, args.seed)
+        print(
+            f"correction {c:g}: {incidents(p)} incidents in {p['km']:,.0f} km at {p['mean_speed']:.2f} m/s", flush=True
+        )
+        points.append(p)
+    command = " ".join(["python", "benchmarks/frontier.py", *args.argv])
+    for p in points:
+        p["command"] = command
+    if args.add:  # the points measured before, of the corrections not driven now, stay
+        path = Path("results") / f"{STEM}.json"
+        before = json.loads(path.read_text(encoding="utf-8"))["points"] if path.is_file() else []
+        points = [p for p in before if p["correction"] not in corrections] + points
+    points.sort(key=lambda p: p["correction"])
+    return {
+        "commands": list(dict.fromkeys(p["command"] for p in points)),
+        "seed": args.seed,
+        "bound": BOUND,
+        "points": points,
+        "environment": run_environment(),
+    }
+
+
+def _rate(counts: dict) -> str:
+    rate, low, high = per_1000_km(incidents(counts), counts["km"])
+    return f"{rate:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def learners(safety: dict) -> list[dict]:
+    """The learners' per-seed rows of safety at scale (its baselines left out)."""
+    return [r for r in safety["rows"] if r["seed"] is not None]
+
+
+def report(d: dict, safety: dict) -> str:
+    env = d["environment"]
+    by = " and then ".join(f"`{c}`" for c in d["commands"])
+    points = d["points"]
+    base = next((p for p in points if p["correction"] == 0.0), None)
+    lines = [
+        "# The frontier of constant corrections: incidents per 1,000 km against speed on highway-fast",
+        "",
+        f"Measured by {by}; every figure below is computed from `results/{STEM}.json`, which "
+        f"{'they' if len(d['commands']) > 1 else 'it'} wrote, and the learners' from `results/safety-at-scale.json`."
+        f" Machine: {env['cpus']} CPUs, Python {env['python']}, load average {env['loadavg_1min_end']} at the end.",
+        "",
+        f"IDM+MOBIL in the residual mode (bound {d['bound']:g}) with a constant correction d of its acceleration in "
+        "the action's units (d = 0.1 is 0.5 m/s²; d = 0 is IDM+MOBIL itself; the residual learners reach up to "
+        "0.5), on the evaluation seeds of safety at scale (block "
+        f"{d['seed']}), on the batched simulator. An incident is an episode that ends in a collision, or off the "
+        "road without one; rates per 1,000 km of forward progress with Garwood's exact 95% Poisson interval.",
+        "",
+        "| correction d | episodes | km | incidents | per 1,000 km [95%] | times d = 0 | "
+        + " | ".join(name for _, name in INCIDENTS)
+        + " | mean speed m/s | speed over d = 0 m/s |",
+        "|---|---|---|---|---|---|" + "---|" * len(INCIDENTS) + "---|---|",
+    ]
+    for p in points:
+        ratio = "—"
+        if base is not None and incidents(base):
+            ratio = f"{incidents(p) / p['km'] * base['km'] / incidents(base):.2f}"
+        gain = "—" if base is None else f"{p['mean_speed'] - base['mean_speed']:+.2f}"
+        lines.append(
+            f"| {p['correction']:g} | {p['episodes']:,} | {p['km']:,.0f} | {incidents(p)} | {_rate(p)} | {ratio} | "
+            + " | ".join(str(p[key]) for key, _ in INCIDENTS)
+            + f" | {p['mean_speed']:.2f} | {gain} |"
+        )
+    rows = learners(safety)
+    lines += [
+        "",
+        "## Each learner's seeds against the frontier",
+        "",
+        "A seed lies beyond the frontier where the upper end of its interval is under the lower end of the "
+        "frontier's at its speed (the frontier's interval read linearly in speed between its two neighbouring "
+        "points); behind it where its lower end is over the frontier's upper end.",
+        "",
+        "| policy | seed | km | incidents per 1,000 km [95%] | mean speed m/s | the frontier at its speed [95%] "
+        "| verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        at = frontier_at(points, r["mean_speed"])
+        there = "—" if at is None else f"{at[0]:.2f} [{at[1]:.2f}, {at[2]:.2f}]"
+        lines.append(
+            f"| {r['experiment']}/{r['policy']} | {r['seed']} | {r['km']:,.0f} | {_rate(r)} | {r['mean_speed']:.2f} | "
+            f"{there} | {verdict(points, r)} |"
+        )
+    beyond = [r for r in rows if verdict(points, r) == "beyond"]
+    lines += [
+        "",
+        f"Seeds beyond the frontier: {len(beyond)} of {len(rows)}"
+        + (": " + ", ".join(f"{r['experiment']}/{r['policy']} seed {r['seed']}" for r in beyond) if beyond else "")
+        + ".",
+        "",
+        f"![{STEM}.png]({STEM}.png)",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def plot(d: dict, safety: dict, path: Path) -> None:
+    """Forward speed against incidents per 1,000 km (log scale): the frontier as a line with its intervals, each
+    learner's seeds as points with theirs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    points = sorted(d["points"], key=lambda p: p["mean_speed"])
+
+    def xy(rows: list[dict]) -> tuple[list, list, list]:
+        rates = [per_1000_km(incidents(r), r["km"]) for r in rows]
+        y = [max(r[0], 1e-3) for r in rates]
+        err = [[y[i] - max(r[1], 1e-3) for i, r in enumerate(rates)], [r[2] - y[i] for i, r in enumerate(rates)]]
+        return [r["mean_speed"] for r in rows], y, err
+
+    x, y, err = xy(points)
+    ax.errorbar(x, y, yerr=err, color="black", marker="s", ms=4, capsize=2, label="IDM+MOBIL + constant correction")
+    for p, px, py in zip(points, x, y, strict=True):
+        ax.annotate(f"d={p['correction']:g}", (px, py), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    groups: dict[str, list[dict]] = {}
+    for r in learners(safety):
+        groups.setdefault(f"{r['experiment']}/{r['policy']}", []).append(r)
+    for i, (name, rows) in enumerate(sorted(groups.items())):
+        gx, gy, gerr = xy(rows)
+        ax.errorbar(gx, gy, yerr=gerr, ls="none", marker="o", ms=5, capsize=2, color=f"C{i}", label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("mean forward speed [m/s]")
+    ax.set_ylabel("incidents per 1,000 km (95% interval)")
+    ax.set_title("highway-fast: learners' seeds against the constant-correction frontier", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
+    plt.close(fig)
+
+
+def main() -> None:
+    import sys
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=100_000)
+    parser.add_argument("--seed", type=int, default=0, help="the block of evaluation seeds")
+    parser.add_argument("--correction", type=float, action="append", help="only this correction (repeatable)")
+    parser.add_argument("--add", action="store_true", help="keep the points the JSON holds of other corrections")
+    parser.add_argument("--report-only", action="store_true")
+    args = parser.parse_args()
+    args.argv = sys.argv[1:]
+    safety = json.loads(SAFETY.read_text(encoding="utf-8"))
+    path = measured_report(Path("results"), STEM, lambda: measure(args), lambda d: report(d, safety), args.report_only)
+    plot(
+        json.loads((Path("results") / f"{STEM}.json").read_text(encoding="utf-8")),
+        safety,
+        Path("results") / f"{STEM}.png",
+    )
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
