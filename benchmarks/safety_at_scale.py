@@ -217,6 +217,28 @@ def report(d: dict, stem: str = STEM) -> str:
             f"interval, {high:.2f}, is {'at or below' if high <= rate else 'above'} IDM+MOBIL's {rate:.2f} (an "
             '"at most IDM+MOBIL\'s" goal is judged on that upper end).',
         ]
+    counted = [(g, t) for g, t in ranked if "collision_kinds" in t]
+    if counted:
+        from navtactic.highway.behaviour import COLLISION_KINDS
+
+        lines += [
+            "",
+            "## Who hit whom",
+            "",
+            "Each collision by where the other stood when they touched, from the road's state at the crash "
+            "(navtactic.highway.behaviour.collision_kind): the ego ran into the car ahead in its lane (rear-end), a "
+            "car behind ran into the ego (rear-ended), side to side in a lane change of the ego's or of the other's, "
+            "or into a road object; counts, and per 1,000 km.",
+            "",
+            "| policy | km | collisions | " + " | ".join(COLLISION_KINDS) + " |",
+            "|---|---|---|" + "---|" * len(COLLISION_KINDS),
+        ]
+        for (experiment, policy), t in counted:
+            cells = [
+                f"{t['collision_kinds'].get(k, 0)} ({per_1000_km(t['collision_kinds'].get(k, 0), t['km'])[0]:.2f})"
+                for k in COLLISION_KINDS
+            ]
+            lines.append(f"| {experiment}/{policy} | {t['km']:,.0f} | {t['collisions']} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Every row",

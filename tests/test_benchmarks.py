@@ -160,13 +160,30 @@ def test_an_episode_ends_in_one_incident_at_most():
     from navtactic.highway.episode import Episode
     from navtactic.highway.evaluation import incident_counts, incidents, pool_counts
 
-    def episode(collision=False, offroad=False, missed=None, speed=20.0):
-        return Episode(0, 10, 2.0, 0.0, 100.0, speed, collision, offroad, False, missed_lane=missed)
+    def episode(collision=False, offroad=False, missed=None, speed=20.0, kind=None):
+        return Episode(
+            0, 10, 2.0, 0.0, 100.0, speed, collision, offroad, False, missed_lane=missed, collision_kind=kind
+        )
 
-    rows = [episode(True, True), episode(offroad=True), episode(missed=True), episode(True, missed=True), episode()]
+    rows = [
+        episode(True, True, kind="rear-end"),
+        episode(offroad=True),
+        episode(missed=True),
+        episode(True, missed=True, kind="rear-ended"),
+        episode(),
+    ]
     counts = incident_counts(rows)
     assert (counts["collisions"], counts["offroad"], counts["missed_lanes"], incidents(counts)) == (2, 1, 1, 4)
+    assert counts["collision_kinds"] == {"rear-end": 1, "rear-ended": 1}
     assert counts["km"] == pytest.approx(0.5) and counts["episodes"] == 5
-    other = incident_counts([episode(speed=30.0)])
+    other = incident_counts([episode(speed=30.0), episode(True, kind="rear-end")])
     both = pool_counts([counts, other])
-    assert incidents(both) == 4 and both["episodes"] == 6 and both["mean_speed"] == pytest.approx((5 * 20 + 30) / 6)
+    assert incidents(both) == 5 and both["episodes"] == 7 and both["mean_speed"] == pytest.approx((6 * 20 + 30) / 7)
+    assert both["collision_kinds"] == {"rear-end": 2, "rear-ended": 1}
+    safety = load_benchmark("safety_at_scale")
+    d = {"commands": ["c"], "seed": 0, "environment": {"cpus": 2, "python": "3.11", "loadavg_1min_end": 1.0}}
+    row = {"experiment": "e", "policy": "idm", "seed": None, **both}
+    text = safety.report({**d, "rows": [row]})
+    assert "| e/idm | 1 | 3 | 2 (2857.14) | 1 (1428.57) | 0 (0.00) | 0 (0.00) | 0 (0.00) |" in text  # in 0.7 km
+    old = {k: v for k, v in row.items() if k != "collision_kinds"}  # a row measured before kinds were counted
+    assert "## Who hit whom" not in safety.report({**d, "rows": [old]})

@@ -13,6 +13,14 @@ simulator hands its own):
 - **time headway**: the gap from the ego's front to the rear of the nearest vehicle ahead in its lane, over
   the ego's forward speed, when one is within :data:`HEADWAY_RANGE` and the ego moves faster than
   :data:`MOVING`; its mean over the decisions that have one (none: NaN).
+
+And, for an episode that ends in a collision, who hit whom (:func:`collision_kind`, from the road's state at the
+step of the crash, the same arrays from both simulators): the nearest other slot that crashed with the ego is
+a road object (``obstacle``: a lane's end, a red light's stop line), or a vehicle that touched the ego end to end
+(their centres further apart along the road, in vehicle lengths, than across it, in vehicle widths: ``rear-end``
+where it is ahead, the ego ran into it; ``rear-ended`` where it is behind, it ran into the ego), or side to side
+(``side, the ego's move`` where the ego moved towards it across the road faster than it moved towards the ego,
+else ``side, the other's move``). The lanes of every scenario run along x, so across the road is y.
 """
 
 from __future__ import annotations
@@ -25,6 +33,57 @@ HEADWAY_RANGE = 100.0
 """[m] A vehicle ahead further than this (the observation's range) gives no headway."""
 MOVING = 1.0
 """[m/s] Below this forward speed the ego has no time headway."""
+COLLISION_KINDS = ("rear-end", "rear-ended", "side, the ego's move", "side, the other's move", "obstacle")
+"""Who hit whom in a collision (:func:`collision_kind`)."""
+
+
+def collision_kind(
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    crashed: np.ndarray,
+    vehicles: int,
+    ego: int,
+    length: float = 5.0,
+    width: float = 2.0,
+) -> str:
+    """Who hit whom on one road at the step its ego crashed: one of :data:`COLLISION_KINDS` (``unknown`` where no
+    other slot crashed). ``x``, ``y``, ``heading``, ``speed`` and ``crashed`` hold each slot's state (vehicles,
+    then road objects, no empty slot), the first ``vehicles`` of them vehicles, ``ego`` the ego's slot; ``length``
+    and ``width`` a vehicle's (highway-env's 5 m and 2 m)."""
+    others = [i for i in range(len(x)) if i != ego and crashed[i]]
+    if not others:
+        return "unknown"
+    other = min(others, key=lambda i: (x[i] - x[ego]) ** 2 + (y[i] - y[ego]) ** 2)
+    if other >= vehicles:
+        return "obstacle"
+    dx, dy = x[other] - x[ego], y[other] - y[ego]
+    if abs(dx) / length >= abs(dy) / width:
+        return "rear-end" if dx > 0 else "rear-ended"
+    towards = np.sign(dy)
+    ego_move = towards * speed[ego] * np.sin(heading[ego])
+    other_move = -towards * speed[other] * np.sin(heading[other])
+    return "side, the ego's move" if ego_move > other_move else "side, the other's move"
+
+
+def stock_collision_kind(env) -> str:
+    """:func:`collision_kind` of stock highway-env's road as it stands."""
+    road = env.unwrapped.road
+    slots = [*road.vehicles, *road.objects]
+
+    def column(read) -> np.ndarray:
+        return np.array([float(read(o)) for o in slots])
+
+    return collision_kind(
+        column(lambda o: o.position[0]),
+        column(lambda o: o.position[1]),
+        column(lambda o: o.heading),
+        column(lambda o: getattr(o, "speed", 0.0)),
+        column(lambda o: o.crashed),
+        len(road.vehicles),
+        road.vehicles.index(env.unwrapped.vehicle),
+    )
 
 
 def step_measures(
@@ -104,4 +163,14 @@ def road_arrays(env) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return x, lanes, np.array([len(road.vehicles)]), np.array([road.vehicles.index(env.unwrapped.vehicle)])
 
 
-__all__ = ["HEADWAY_RANGE", "LATERAL_SPEED", "MOVING", "Behaviour", "road_arrays", "step_measures"]
+__all__ = [
+    "COLLISION_KINDS",
+    "HEADWAY_RANGE",
+    "LATERAL_SPEED",
+    "MOVING",
+    "Behaviour",
+    "collision_kind",
+    "road_arrays",
+    "stock_collision_kind",
+    "step_measures",
+]

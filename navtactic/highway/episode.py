@@ -36,6 +36,9 @@ class Episode:
     missed_lane: bool | None = None
     """The corridor: the ego drove on from a lane that does not go on along its route (None on scenarios without a
     route, and in rows written before it was recorded)."""
+    collision_kind: str | None = None
+    """Who hit whom, for an episode that ended in a collision (navtactic.highway.behaviour.collision_kind; None
+    without a collision, and in rows written before it was recorded)."""
 
     def to_dict(self) -> dict:
         return asdict(self)

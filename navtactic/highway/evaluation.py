@@ -36,7 +36,7 @@ def episode_seeds(episodes: int, seed: int = 0) -> list[int]:
 def run_episode(env, policy, seed: int) -> Episode:
     from highway_env.vehicle.kinematics import Vehicle
 
-    from navtactic.highway.behaviour import Behaviour, road_arrays, step_measures
+    from navtactic.highway.behaviour import Behaviour, road_arrays, step_measures, stock_collision_kind
 
     obs, info = env.reset(seed=seed)
     if isinstance(policy, Driver):
@@ -79,6 +79,7 @@ def run_episode(env, policy, seed: int) -> Episode:
         route_completed=None if completed is None else bool(completed),
         **behaviour.figures(0),
         missed_lane=None if missed is None else bool(missed),
+        collision_kind=stock_collision_kind(env) if collision else None,
     )
 
 
@@ -117,8 +118,8 @@ else off the road, else (on a corridor) in a lane that does not go on along the 
 
 def incident_counts(episodes: list[Episode]) -> dict:
     """What safety at scale counts of evaluation episodes: their number, their kilometres of forward progress, the
-    mean forward speed over them, and each kind of incident (:data:`INCIDENTS`), all read from the simulator's
-    state."""
+    mean forward speed over them, each kind of incident (:data:`INCIDENTS`) and the collisions by who hit whom
+    (``collision_kinds``, navtactic.highway.behaviour.collision_kind), all read from the simulator's state."""
     return {
         "episodes": len(episodes),
         "km": sum(e.progress_m for e in episodes) / 1000.0,
@@ -126,6 +127,10 @@ def incident_counts(episodes: list[Episode]) -> dict:
         "collisions": sum(e.collision for e in episodes),
         "offroad": sum(e.offroad and not e.collision for e in episodes),
         "missed_lanes": sum(bool(e.missed_lane) and not (e.collision or e.offroad) for e in episodes),
+        "collision_kinds": {
+            kind: sum(e.collision_kind == kind for e in episodes)
+            for kind in sorted({e.collision_kind for e in episodes if e.collision_kind is not None})
+        },
     }
 
 
@@ -140,6 +145,12 @@ def pool_counts(rows: list[dict]) -> dict:
     episodes = sum(r["episodes"] for r in rows)
     out = {key: sum(r[key] for r in rows) for key in ("episodes", "km", *(k for k, _ in INCIDENTS))}
     out["mean_speed"] = sum(r["mean_speed"] * r["episodes"] for r in rows) / episodes
+    if all("collision_kinds" in r for r in rows):  # rows measured before it was counted have none
+        kinds: dict[str, int] = {}
+        for r in rows:
+            for kind, n in r["collision_kinds"].items():
+                kinds[kind] = kinds.get(kind, 0) + n
+        out["collision_kinds"] = dict(sorted(kinds.items()))
     return out
 
 

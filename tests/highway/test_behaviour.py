@@ -51,3 +51,46 @@ def test_lane_changes_count_changes_within_a_road_not_a_new_road():
     first, second = b.figures(0), b.figures(1)
     assert first == {"lane_changes": 2, "lane_change_share": 0.0, "overtakes": 0, "mean_headway_s": 2.0}
     assert second == {"lane_changes": 1, "lane_change_share": 1.0, "overtakes": 4, "mean_headway_s": None}
+
+
+DROP = {"route": {"net": "corridor-drop", "from": "ab", "to": "cd"}}
+
+
+def _kind(ego, other, vehicles=2):
+    """collision_kind of the ego (slot 0) and one other slot that crashed with it, each (x, y, heading, speed)."""
+    from navtactic.highway.behaviour import collision_kind
+
+    x, y, heading, speed = (np.array([e, o], dtype=float) for e, o in zip(ego, other, strict=True))
+    return collision_kind(x, y, heading, speed, np.array([1, 1]), vehicles, 0)
+
+
+def test_who_hit_whom_from_where_the_two_stand_and_who_moved_across():
+    assert _kind((100, 4, 0, 25), (104.5, 4.3, 0, 20)) == "rear-end"  # ahead in the ego's lane: the ego ran into it
+    assert _kind((100, 4, 0, 20), (95.5, 3.9, 0, 28)) == "rear-ended"  # behind in the ego's lane: it ran into the ego
+    # side contact: the ego steers right (y grows) towards a car a lane over, which keeps its lane
+    assert _kind((100, 4, 0.05, 25), (101, 6.5, 0, 24)) == "side, the ego's move"
+    assert _kind((100, 4, 0, 25), (101, 6.5, -0.05, 24)) == "side, the other's move"  # it moved over onto the ego
+    assert _kind((100, 4, 0, 25), (104, 4, 0, 0), vehicles=1) == "obstacle"  # slot 1 is a road object
+    from navtactic.highway.behaviour import collision_kind
+
+    lone = collision_kind(*(np.array([1.0, 2.0]) for _ in range(4)), np.array([1, 0]), 2, 0)
+    assert lone == "unknown"  # no other slot crashed
+
+
+@pytest.mark.parametrize(
+    "scenario, action, overrides, kind",
+    [
+        ("highway-fast", [1.0, 0.0], {}, ["rear-end"] * 3),  # flat out in its lane
+        # at 25 m/s in the lane that ends, on an empty road: into the lane's end
+        ("corridor", [0.0, 0.0], {**DROP, "initial_lane_id": 0, "vehicles_count": 0}, ["obstacle"] * 3),
+        # in traffic: other cars changing lanes run into its side (one seed rear-ends a car ahead)
+        ("corridor", [0.0, 0.0], {**DROP, "initial_lane_id": 0}, ["rear-end", *["side, the other's move"] * 2]),
+    ],
+)
+def test_both_simulators_say_who_hit_whom_alike(scenario, action, overrides, kind):
+    from navtactic.highway.drivers import ConstantAction
+    from navtactic.highway.evaluation import evaluate
+
+    stock, _ = evaluate(scenario, ConstantAction(action), 3, overrides=overrides)
+    batched, _ = evaluate(scenario, ConstantAction(action), 3, overrides=overrides, simulator="batched")
+    assert [r.collision_kind for r in stock] == [r.collision_kind for r in batched] == kind

@@ -18,10 +18,10 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike
 
 from navtactic.errors import EpisodeOverError, NavtacticError
-from navtactic.highway.behaviour import Behaviour, step_measures
+from navtactic.highway.behaviour import Behaviour, collision_kind, step_measures
 from navtactic.highway.episode import Episode
 from navtactic.highway.reward import EPISODE_OVER, TERMS, check_action
-from navtactic.highway.sim.layout import L_SEGMENT, LANE, LENGTH, X
+from navtactic.highway.sim.layout import CRASHED, HEADING, L_SEGMENT, LANE, LENGTH, SPEED, X, Y
 from navtactic.highway.sim.simulator import ROUTE, BatchedHighway, term_dict
 
 if TYPE_CHECKING:
@@ -155,6 +155,7 @@ def run_episodes(
     time_limit = np.zeros(len(seeds), dtype=bool)
     completed = np.zeros(len(seeds), dtype=bool)
     missed = np.zeros(len(seeds), dtype=bool)
+    kinds: list[str | None] = [None] * len(seeds)
     corridor = sim.spec.corridor
     behaviour = Behaviour(len(seeds))
     next_episode = 0
@@ -198,6 +199,17 @@ def run_episodes(
         collision[e] |= info["crashed"][live]  # the ego's crash flag, never the reward's term
         offroad[e] |= info["offroad"][live]
         ended = live[(terminated | truncated)[live]]
+        for b in ended[collision[slot_episode[ended]]]:  # who hit whom, before the road is drawn anew
+            n = int(sim.count[b])
+            kinds[slot_episode[b]] = collision_kind(
+                sim.f[b, :n, X],
+                sim.f[b, :n, Y],
+                sim.f[b, :n, HEADING],
+                sim.f[b, :n, SPEED],
+                sim.k[b, :n, CRASHED],
+                n - len(sim.objects),
+                int(sim.ego[b]),
+            )
         if len(ended):
             time_limit[slot_episode[ended]] = truncated[ended] & ~terminated[ended]
             if corridor:  # the last step's info, as run_episode reads it
@@ -219,6 +231,7 @@ def run_episodes(
             route_completed=bool(completed[i]) if corridor else None,
             **behaviour.figures(i),
             missed_lane=bool(missed[i]) if corridor else None,
+            collision_kind=kinds[i],
         )
         for i in range(len(seeds))
     ]
