@@ -26,9 +26,11 @@ from pathlib import Path
 from navtactic import registry
 from navtactic.artifacts import measured_report, run_environment
 
-LEARNERS = ("sac", "td3", "ppo", "dqn", "neat", "ppo-batched")
+LEARNERS = ("sac", "td3", "ppo", "dqn", "neat", "ppo-batched", "dqn-batched")
 GOAL = 20_000
-"""Steps a second of training the fast learner must reach on this two-core machine (issue 31)."""
+"""Steps a second of training the batched learners must reach on this two-core machine (issues 31 and 41)."""
+GOALS = {"ppo-batched": "issue 31", "dqn-batched": "issue 41"}
+"""The learners a goal is set for, and where it was set."""
 
 
 def measure(args) -> dict:
@@ -82,11 +84,11 @@ def report(d: dict) -> str:
         "highway-fast on the batched simulator, each learner with its default options and seed 0, for a "
         "wall-clock budget; environment steps the learner consumed per second of training.",
         "",
-        "| learner | steps | seconds | steps/s | steps in 30 minutes at this rate | goal (issue 31) |",
+        "| learner | steps | seconds | steps/s | steps in 30 minutes at this rate | goal |",
         "|---|---|---|---|---|---|",
     ]
     for r in d["rows"]:
-        goal = f"≥ {GOAL:,}/s" if r["learner"] == "ppo-batched" else "—"
+        goal = f"≥ {GOAL:,}/s ({GOALS[r['learner']]})" if r["learner"] in GOALS else "—"
         lines.append(
             f"| {r['learner']} | {r['steps']:,} | {r['seconds']:.0f} | {r['steps_per_s']:,.0f} | "
             f"{r['steps_per_s'] * 1800 / 1e6:,.1f} M | {goal} |"

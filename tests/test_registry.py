@@ -128,7 +128,8 @@ def test_loading_refuses_a_folder_of_another_level_or_kind_with_a_type(tmp_path)
         registry.load_policy(folder, "grid")
     (folder / "policy.json").write_text(json.dumps({"kind": "ghost", "level": "highway"}), encoding="utf-8")
     with pytest.raises(
-        PolicyFileError, match="kind 'ghost', which is not one of sac, td3, ppo, dqn, dqn-meta, ppo-batched, neat"
+        PolicyFileError,
+        match="kind .ghost., which is not one of sac, td3, ppo, dqn, dqn-meta, ppo-batched, dqn-batched, neat",
     ):
         registry.load_policy(folder)
     (folder / "policy.json").write_text(json.dumps({"kind": "astar", "level": "navigation"}), encoding="utf-8")

@@ -20,7 +20,7 @@ from pydantic import ConfigDict, Field
 
 from navtactic.artifacts import read_text
 from navtactic.errors import NavtacticError
-from navtactic.highway.options import ALGOS, HighwayNeatOptions, PpoBatchedOptions
+from navtactic.highway.options import ALGOS, DqnBatchedOptions, HighwayNeatOptions, PpoBatchedOptions
 from navtactic.level import Learner, Level, Seed, Settings, flag, number
 
 if TYPE_CHECKING:
@@ -69,6 +69,18 @@ def _train_ppo_batched(job):
     from navtactic.highway.ppo import train
 
     return train(job)
+
+
+def _train_dqn_batched(job):
+    from navtactic.highway.dqn import train
+
+    return train(job)
+
+
+def _load_dqn_batched(directory: Path, sidecar: dict):
+    from navtactic.highway.dqn import load
+
+    return load(directory, sidecar)
 
 
 def _load_ppo_batched(directory: Path, sidecar: dict):
@@ -120,6 +132,16 @@ LEARNERS = (
         "steps",
         _train_ppo_batched,
         _load_ppo_batched,
+    ),
+    Learner(
+        "highway",
+        "dqn-batched",
+        "learner",
+        "the thesis's MLP-DQN on hundreds of roads of the batched simulator at once, a replay buffer of arrays",
+        DqnBatchedOptions,
+        "steps",
+        _train_dqn_batched,
+        _load_dqn_batched,
     ),
     Learner(
         "highway",
@@ -231,6 +253,19 @@ class HighwayLevel(Level):
                 "neat_config": read_text(path, "NEAT config"),
                 "env": resolved_config(train["scenario"], train["overrides"]),
             }
+        if issubclass(learner.options, DqnBatchedOptions):
+            from navtactic.highway.dqn import STEPS
+            from navtactic.highway.dqn import resolve as resolve_dqn
+
+            opts, overrides = resolve_dqn(job)
+            resolved = {
+                "options": DqnBatchedOptions.keyed(opts),
+                "steps": train["steps"] or STEPS,
+                "env": resolved_config(train["scenario"], overrides),
+            }
+            if job.minutes is not None:
+                resolved["minutes"] = job.minutes
+            return resolved
         if issubclass(learner.options, PpoBatchedOptions):
             from navtactic.highway.ppo import STEPS
             from navtactic.highway.ppo import resolve_options as resolve_ppo

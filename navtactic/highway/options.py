@@ -108,6 +108,36 @@ class PpoBatchedOptions(Options):
     later: ClassVar[tuple[str, ...]] = ("steer_cost",)
 
 
+class DqnBatchedOptions(Options):
+    """``dqn-batched`` (:mod:`navtactic.highway.dqn`): the thesis's MLP-DQN on ``n_envs`` roads of the batched
+    simulator at once, ``gradient_steps`` minibatches of ``batch_size`` each step of every road (so a transition is
+    sampled ``gradient_steps × batch_size / n_envs`` times on average), on the continuous space quantized to
+    ``actions_per_axis`` values per axis. ``target_update_interval``, ``learning_starts`` and ``exploration_steps``
+    count environment steps, as SB3's; ``gamma`` and ``reward_scale`` default to the task's, as the SB3 learners'."""
+
+    n_envs: Annotated[int, whole(least=1)] = 256
+    actions_per_axis: Annotated[int, whole(least=2)] = 5
+    net_arch: Annotated[list[int], sizes()] = [256, 256]
+    learning_rate: Annotated[int | float, number(above=0)] = 5e-4
+    buffer_size: Annotated[int, whole(least=1)] = 1_000_000
+    batch_size: Annotated[int, whole(least=1)] = 256
+    gradient_steps: Annotated[int, whole(least=1)] = 1
+    learning_starts: Annotated[int, whole(least=0)] = 20_000
+    target_update_interval: Annotated[int, whole(least=1)] = 10_000
+    exploration_steps: Annotated[int, whole(least=0)] = 2_000_000
+    """Environment steps over which ε falls from 1 to ``exploration_final_eps`` (a count of steps, not a share of
+    the budget, so that a longer budget resumed from a finished run explores as one run)."""
+    exploration_final_eps: Annotated[int | float, number(least=0, most=1)] = 0.05
+    max_grad_norm: Annotated[int | float, number(above=0)] = 10.0
+    n_steps: Annotated[int, whole(least=1)] = 1
+    """n-step returns: the target sums ``n_steps`` discounted rewards before it bootstraps."""
+    double: bool = False
+    """Double DQN: the online network picks the next action, the target network values it."""
+    gamma: Annotated[int | float | None, number(least=0, most=1, optional=True)] = None
+    reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
+    minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
+
+
 class _Dqn(SB3Options):
     learning_rate: Annotated[int | float, number(above=0)] = 5e-4
     buffer_size: Annotated[int, whole(least=1)] = 15_000
