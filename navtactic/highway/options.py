@@ -102,10 +102,17 @@ class PpoBatchedOptions(Options):
     """A training cost on steering: each decision's reward, in units of a step at the speed limit, less
     ``steer_cost`` times the action's steering magnitude (in the residual mode: the correction's), so that a
     policy steers only where it pays. The evaluation figures do not see it."""
+    incident_target: Annotated[int | float | None, number(above=0, optional=True)] = None
+    """A constrained learner: the incidents per 1,000 km (collisions and off-road ends) that a Lagrange multiplier
+    holds the training to. Each incident costs the learner the multiplier (in units of a whole episode at the speed
+    limit) beside the reward's own cost; after each rollout the multiplier grows by ``lagrange_lr`` times the
+    running incident rate over the target, less 1 (it shrinks below the target, never under 0). None: off."""
+    lagrange_lr: Annotated[int | float, number(above=0)] = 0.05
+    """How fast the multiplier follows the incident rate (see ``incident_target``)."""
     net_arch: Annotated[list[int], sizes()] = [64, 64]
     reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
     minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
-    later: ClassVar[tuple[str, ...]] = ("steer_cost",)
+    later: ClassVar[tuple[str, ...]] = ("steer_cost", "incident_target", "lagrange_lr")
 
 
 class DqnBatchedOptions(Options):

@@ -286,6 +286,12 @@ class _Run:
     obs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.float32))
     """Each road's observation, flattened (the next rollout starts from it)."""
     curve: list[dict] = field(default_factory=list)
+    lagrange: float = 0.0
+    """With ``incident_target``: what an incident costs the learner now (tactical units)."""
+    incidents: float = 0.0
+    km: float = 0.0
+    """With ``incident_target``: the incidents and kilometres of the rollouts so far, each rollout's half of the
+    running sums the one before (the multiplier's incident rate)."""
     done_steps: int = 0
     episodes: int = 0
     seconds_before: float = 0.0
@@ -349,6 +355,7 @@ def _resume(run: _Run, total: int) -> None:
     run.sim.load_state(folder / "simulator.npz")
     run.done_steps, run.seconds_before, run.episodes = meta["steps"], meta["train_seconds"], meta["episodes"]
     run.returns[:] = meta["returns"]
+    run.lagrange, run.incidents, run.km = meta.get("lagrange", [0.0, 0.0, 0.0])
     run.curve = read_json(folder / "curve.json", "training curve")
     if run.done_steps >= total:
         raise CheckpointError(f"{run.out} has already trained {run.done_steps} of {total} steps.")
@@ -370,6 +377,7 @@ def _checkpoint(run: _Run) -> None:
         "returns": run.returns.tolist(),
         "discounted": run.discounted.tolist(),
         "train_seconds": run.seconds(),
+        "lagrange": [run.lagrange, run.incidents, run.km],
     }
     state = {
         "meta": meta,
@@ -397,6 +405,7 @@ def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
     std = torch.exp(log_std)
     ended_returns: list[float] = []
     ended_crashes = 0
+    rollout_incidents, rollout_km = 0, 0.0
     obs = run.obs
     for t in range(buf.rew.shape[0]):
         x = torch.from_numpy(obs)
@@ -409,6 +418,11 @@ def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
         nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
         nxt = nxt.reshape(n, inputs)
         reward = training_reward(reward, action, scale, float(opts["steer_cost"]))
+        if opts["incident_target"] is not None:  # the constrained learner: each incident at the multiplier's price
+            incident = info["crashed"] | info["offroad"]
+            reward = reward - scale * run.lagrange * incident
+            rollout_incidents += int(incident.sum())
+            rollout_km += float(info["progress_m"].sum()) / 1000.0
         if opts["normalize_reward"]:
             run.discounted[:] = run.discounted * gamma + reward
             run.return_norm.update(run.discounted[:, None])
@@ -430,7 +444,19 @@ def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
     run.obs = obs
     with torch.no_grad():
         buf.val[-1] = net.vf(net.normalise(torch.from_numpy(obs)))[:, 0].numpy()
+    if opts["incident_target"] is not None:
+        _price_incidents(run, rollout_incidents, rollout_km)
     return ended_returns, ended_crashes
+
+
+def _price_incidents(run: _Run, incidents: int, km: float) -> None:
+    """The constrained learner's multiplier after a rollout with ``incidents`` in ``km``: the running rate (each
+    rollout halves the weight of those before) over ``incident_target``, less 1, times ``lagrange_lr`` is added to
+    it, and it stays at 0 or more (dual ascent on the incident rate)."""
+    run.incidents, run.km = 0.5 * run.incidents + incidents, 0.5 * run.km + km
+    rate = 1000.0 * run.incidents / max(run.km, 1e-9)
+    step = float(run.opts["lagrange_lr"]) * (rate / float(run.opts["incident_target"]) - 1.0)
+    run.lagrange = max(0.0, run.lagrange + step)
 
 
 def _advantages(buf: _Rollout, gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
@@ -452,14 +478,16 @@ def _record(run: _Run, ended_returns: list[float], ended_crashes: int, steps: in
     run.done_steps += steps
     run.episodes += len(ended_returns)
     if ended_returns:
-        run.curve.append(
-            {
-                "steps": run.done_steps,
-                "episodes": len(ended_returns),
-                "return": round(float(np.mean(ended_returns)), 5),
-                "collision_rate": round(ended_crashes / len(ended_returns), 5),
-            }
-        )
+        row = {
+            "steps": run.done_steps,
+            "episodes": len(ended_returns),
+            "return": round(float(np.mean(ended_returns)), 5),
+            "collision_rate": round(ended_crashes / len(ended_returns), 5),
+        }
+        if run.opts["incident_target"] is not None:
+            row["incident_price"] = round(run.lagrange, 5)
+            row["incidents_per_1000_km"] = round(1000.0 * run.incidents / max(run.km, 1e-9), 5)
+        run.curve.append(row)
     last = run.curve[-1] if run.curve else None
     return f"return {last['return']:.2f}, collisions {last['collision_rate']:.1%}" if last else ""
 

@@ -110,3 +110,31 @@ def test_bad_input_is_one_sentence(tmp_path, extra, words):
     args += ["--set", "n_envs=8", "--set", "n_steps=8", *extra, "--out", str(tmp_path / "run")]
     assert_clean_error(run_cli(*args), 2, *words)
     assert not (tmp_path / "run").exists()
+
+
+def test_the_incident_price_rises_above_its_target_and_falls_below_it_never_under_zero():
+    from types import SimpleNamespace
+
+    from navtactic.highway.ppo import _price_incidents
+
+    run = SimpleNamespace(lagrange=0.0, incidents=0.0, km=0.0, opts={"incident_target": 1.0, "lagrange_lr": 0.1})
+    _price_incidents(run, 3, 1000.0)  # 3 per 1,000 km against 1: the price rises by 0.1 x (3 - 1)
+    assert run.lagrange == pytest.approx(0.2) and (run.incidents, run.km) == (3, 1000.0)
+    _price_incidents(run, 0, 1000.0)  # the running rate: 1.5 incidents in 1,500 km, on the target
+    assert run.lagrange == pytest.approx(0.2) and (run.incidents, run.km) == (1.5, 1500.0)
+    for _ in range(20):  # no incident for long: the price falls to 0 and stays there
+        _price_incidents(run, 0, 1000.0)
+    assert run.lagrange == 0.0
+
+
+def test_a_constrained_run_records_its_price_and_resumed_equals_one_run(tmp_path):
+    price = {"incident_target": 0.5, "lagrange_lr": 0.5}
+    _, whole = train(job(tmp_path / "whole", 256, **price))
+    train(job(tmp_path / "parts", 128, **price))
+    train(job(tmp_path / "parts", 256, resume=True, **price))
+    assert same_weights(tmp_path / "whole", tmp_path / "parts")
+    curve = json.loads((tmp_path / "whole" / "curve.json").read_text())
+    assert curve == json.loads((tmp_path / "parts" / "curve.json").read_text())
+    assert all("incident_price" in row for row in curve) and max(row["incident_price"] for row in curve) > 0
+    train(job(tmp_path / "free", 256))  # the same run unpriced learns something else
+    assert not same_weights(tmp_path / "whole", tmp_path / "free")
