@@ -5,6 +5,8 @@ Run from the project root:
 
     python benchmarks/frontier.py --episodes 100000                 # every correction of the default grid
     python benchmarks/frontier.py --episodes 100000 --add --correction 0.6    # one more point, the rest kept
+    python benchmarks/frontier.py --episodes 100000 --add          # go on after an interruption: each point is
+                                                                   # written when measured, and kept when met again
     python benchmarks/frontier.py --report-only                     # rebuild the .md and the plot from the JSON
 
 Each point is IDM+MOBIL driving highway-fast in the residual mode (``residual = 1``) with one constant correction
@@ -28,7 +30,7 @@ import json
 import time
 from pathlib import Path
 
-from navtactic.artifacts import atomic_write, measured_report, run_environment
+from navtactic.artifacts import atomic_write, atomic_write_json, measured_report, run_environment
 from navtactic.highway.evaluation import INCIDENTS, incidents, per_1000_km
 
 STEM = "frontier"
@@ -90,22 +92,32 @@ def verdict(points: list[dict], row: dict) -> str:
 
 def measure(args) -> dict:
     corrections = args.correction or list(CORRECTIONS)
+    path = Path("results") / f"{STEM}.json"
+    before = json.loads(path.read_text(encoding="utf-8"))["points"] if path.is_file() and args.add else []
+    kept = [p for p in before if p["correction"] not in corrections]
+    done = {  # with --add, the points of this grid already measured with these episodes and seeds are not driven again
+        p["correction"]: p for p in before if p.get("episodes") == args.episodes and p.get("seed", 0) == args.seed
+    }
+    command = " ".join(["python", "benchmarks/frontier.py", *args.argv])
     print(f"{len(corrections)} corrections, {args.episodes:,} episodes each ...", flush=True)
     points = []
     for c in corrections:
-        p = drive(c, args.episodes, args.seed)
+        if c in done:
+            points.append(done[c])
+            print(f"correction {c:g}: measured before, kept", flush=True)
+            continue
+        p = {**drive(c, args.episodes, args.seed), "seed": args.seed, "command": command}
         print(
             f"correction {c:g}: {incidents(p)} incidents in {p['km']:,.0f} km at {p['mean_speed']:.2f} m/s", flush=True
         )
         points.append(p)
-    command = " ".join(["python", "benchmarks/frontier.py", *args.argv])
-    for p in points:
-        p["command"] = command
-    if args.add:  # the points measured before, of the corrections not driven now, stay
-        path = Path("results") / f"{STEM}.json"
-        before = json.loads(path.read_text(encoding="utf-8"))["points"] if path.is_file() else []
-        points = [p for p in before if p["correction"] not in corrections] + points
-    points.sort(key=lambda p: p["correction"])
+        if args.add:  # each point is written as it is measured, so an interrupted run goes on where it stopped
+            atomic_write_json(path, _data(args, kept + points))
+    return _data(args, kept + points)
+
+
+def _data(args, points: list[dict]) -> dict:
+    points = sorted(points, key=lambda p: p["correction"])
     return {
         "commands": list(dict.fromkeys(p["command"] for p in points)),
         "seed": args.seed,
@@ -235,7 +247,11 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100_000)
     parser.add_argument("--seed", type=int, default=0, help="the block of evaluation seeds")
     parser.add_argument("--correction", type=float, action="append", help="only this correction (repeatable)")
-    parser.add_argument("--add", action="store_true", help="keep the points the JSON holds of other corrections")
+    parser.add_argument(
+        "--add",
+        action="store_true",
+        help="keep the points the JSON holds: of other corrections, and of these measured with these episodes",
+    )
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
     args.argv = sys.argv[1:]
