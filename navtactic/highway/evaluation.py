@@ -230,20 +230,23 @@ def evaluate(
 
 
 def _own_actions(policy, overrides: dict | None) -> dict:
-    """The overrides a policy drives under: a driver gives whole actions, never corrections (no residual mode)."""
+    """The overrides a policy drives under: a driver gives whole actions, never corrections (no residual mode),
+    from the road, not the observation (no observation extras)."""
+    from navtactic.highway import extras
     from navtactic.highway.residual import KEY
 
-    return {k: v for k, v in (overrides or {}).items() if not (k == KEY and isinstance(policy, Driver))}
+    mine = (KEY, extras.KEY)
+    return {k: v for k, v in (overrides or {}).items() if not (k in mine and isinstance(policy, Driver))}
 
 
 def _no_correction(obs: np.ndarray) -> np.ndarray:
     return np.zeros((len(obs), 2), dtype=np.float32)
 
 
-INTERFACE = ("action", "observation", "policy_frequency", "residual")
+INTERFACE = ("action", "observation", "observation_extras", "policy_frequency", "residual")
 """The config keys that belong to a model rather than to its scenario: its action type (DQN's quantized
-actions, highway-env's meta-actions), what it observes, how often it decides, and whether its action is a
-correction on IDM+MOBIL's (navtactic.highway.residual)."""
+actions, highway-env's meta-actions), what it observes (with its extras, navtactic.highway.extras), how often
+it decides, and whether its action is a correction on IDM+MOBIL's (navtactic.highway.residual)."""
 
 
 def interface(overrides: dict) -> dict:

@@ -10,7 +10,8 @@ where ``correction`` is the learner's action: a point of [-1, 1]² (``Continuous
 quantized grid's points (``DiscreteAction``, whose index the learner picks as it would pick a control). A
 correction of 0 drives exactly as IDM+MOBIL; ``residual = 2`` lets a correction reach any action from any
 base. The observation, the reward and the episode are the scenario's own: only what an action means changes,
-so every learner trains and evaluates in residual mode unchanged, and its policy's sidecar records the key.
+so every learner trains and evaluates in residual mode unchanged, and its policy's sidecar records the key. The
+observation extra ``idm_action`` (:mod:`navtactic.highway.extras`) shows the learner the base it corrects.
 
 Stock highway-env gets the mode from :class:`ResidualAction` (a wrapper, built by
 :func:`~navtactic.highway.scenarios.make_env`); the batched simulator computes IDM+MOBIL's base for every
@@ -90,19 +91,34 @@ class ResidualAction(gym.Wrapper):
         if self.table is not None:
             self.action_space = gym.spaces.Discrete(len(self.table))
         self.driver = IDMDriver()
+        self._base: np.ndarray | None = None
 
     def reset(self, **kwargs) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        self.driver.reset(self.env)
+        self.restart()
         return obs, info
+
+    def restart(self) -> None:
+        """IDM+MOBIL starts afresh from the road as it stands (after a reset, or where a drive placed the ego)."""
+        self.driver.reset(self.env)
+        self._base = None
 
     def step(self, action) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         return self.env.step(self.compose(action))
 
+    def base(self) -> np.ndarray:
+        """IDM+MOBIL's action for the coming decision, on the road as it is: computed once per decision (a
+        decision moves its shadow's lane-change timer on), at the first ask, and kept until :meth:`compose`
+        uses it; the ``idm_action`` observation extra asks when the observation is made, which changes
+        nothing, since nothing moves between an observation and the next decision."""
+        if self._base is None:
+            self._base = self.driver.act(np.zeros(0))  # IDMDriver reads the road, not the observation
+        return self._base
+
     def compose(self, action) -> np.ndarray:
         """The action applied for the learner's ``action``: IDM+MOBIL's on the road as it is, corrected."""
         correction = np.asarray(self.table[int(action)] if self.table is not None else action, dtype=np.float32)
-        base = self.driver.act(np.zeros(0))  # IDMDriver reads the road, not the observation
+        base, self._base = self.base(), None
         self.driver.steered = bool(correction[1] != 0)  # for its next decision
         return residual_action(base, correction, self.bound)
 

@@ -16,7 +16,9 @@ otherwise):
 - Observation: Kinematics of the ego and the 6 nearest vehicles, ahead and behind, relative to the
   ego, with heading and the offsets to the lane (what continuous steering needs); the ranges are
   fixed, so a feature means the same on every road (highway-env's default range follows the lane
-  count of the first road it sees).
+  count of the first road it sees). ``observation_extras`` appends rows to it (IDM+MOBIL's action in the
+  residual mode, the gaps ahead and behind in the ego's and its neighbouring lanes): see
+  :mod:`navtactic.highway.extras`.
 - Traffic: in the highway scenarios a quarter of the vehicles start behind the ego (highway-env
   spawns all of them ahead, its issue #312, so that braking is always safe); see
   :mod:`navtactic.highway.envs`.
@@ -175,12 +177,14 @@ def scenario(name: str) -> Scenario:
 def make_env(name: str, overrides: dict | None = None, render_mode: str | None = None) -> gym.Env:
     """The scenario's environment with the tactical reward and its time limit (what ``gymnasium.make`` of
     the scenario's id gives, see :func:`register`)."""
+    from navtactic.highway.extras import ObservationExtras, observation_extras
     from navtactic.highway.residual import ResidualAction, continuous_config, residual_bound
     from navtactic.highway.reward import TacticalReward
 
     s = scenario(name)
     config = resolved_config(name, overrides)
     bound = residual_bound(config)
+    extras = observation_extras(config)
     built = config if bound is None else continuous_config(config)
     if s.env_id in _ours():
         env = environment_class(s.env_id)(config=built, render_mode=render_mode)
@@ -191,6 +195,8 @@ def make_env(name: str, overrides: dict | None = None, render_mode: str | None =
     if bound is not None:
         quantized = config["action"]["type"] == "DiscreteAction"
         env = ResidualAction(env, bound, int(config["action"].get("actions_per_axis", 3)) if quantized else None)
+    if extras:
+        env = ObservationExtras(env, extras, env if bound is not None else None)
     return TacticalReward(
         env, duration=config["duration"], floor=config["progress_floor"], weights=reward_weights(config)
     )
@@ -243,10 +249,12 @@ def resolved_config(name: str, overrides: dict | None = None) -> dict:
         raise NavtacticError(
             f"progress_floor is a share of the speed limit from 0 up to (not including) 1, not {floor!r}."
         )
+    from navtactic.highway.extras import observation_extras
     from navtactic.highway.residual import residual_bound
 
     reward_weights(config)
     residual_bound(config)
+    observation_extras(config)
     if s.name == "corridor":
         route = config.pop("route", None)
         given = (overrides or {}).get("corridor")

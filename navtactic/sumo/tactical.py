@@ -8,7 +8,8 @@ Each decision (SUMO's step is the policy's decision period):
    :class:`~navtactic.sumo.frame.RouteFrame` lays them, without traffic of its own) gets SUMO's vehicles near
    the ego (libsumo's context subscription) as highway-env vehicles where the frame puts them.
 2. highway-env's own observation of that road is the policy's observation, exactly the features it was trained
-   on; IDM+MOBIL's action (the residual mode's base, or the ``idm`` baseline) is computed on the same road.
+   on, with its observation extras (:mod:`navtactic.highway.extras`); IDM+MOBIL's action (the residual mode's
+   base, or the ``idm`` baseline) is computed on the same road.
 3. The action drives the corridor's ego by highway-env's kinematics (the bicycle model it was trained with) for
    one decision period, and ``moveToXY`` puts SUMO's ego where the frame maps it, with SUMO's angle; SUMO
    reads its speed from the distance moved. SUMO's own driver model never drives the ego (speed mode 0, lane
@@ -165,6 +166,7 @@ class TacticalEgo:
         """The frame and the corridor environment of route ``edges``, the environment reset; each edge's SUMO
         lanes in the corridor's order."""
         from navtactic.highway.evaluation import check_fits
+        from navtactic.highway.extras import extras_wrapper
         from navtactic.highway.scenarios import make_env
         from navtactic.nav.corridor import corridor, usable_lanes
         from navtactic.sumo.frame import RouteFrame
@@ -185,6 +187,7 @@ class TacticalEgo:
         check_fits(self.env, self.policy)
         self.env.reset(seed=self.seed)
         self.residual = _residual(self.env)
+        self.extras = extras_wrapper(self.env)
         self._drivers()
         self.core = self.env.unwrapped
         self.frame.place(self.core.offsets, float(self.core.config["lane_width"]))
@@ -203,7 +206,7 @@ class TacticalEgo:
         if isinstance(self.policy, Driver):
             self.policy.reset(self.env)
         if self.residual is not None:
-            self.residual.driver.reset(self.residual.env)
+            self.residual.restart()
 
     def replan(self, ls, graph, edges: list[str]) -> None:
         """Drive on along the new route ``edges``, whose first edge is the one the ego is on (or the one it just
@@ -282,6 +285,8 @@ class TacticalEgo:
         stops = self._stop_line(light)
         road.vehicles += stops  # seen by the policy and by IDM+MOBIL, not by the measures and checks
         obs = core.observation_type.observe()
+        if self.extras is not None:  # the policy's observation extras, on the same road
+            obs = self.extras.observation(obs)
         action = self.policy.act(obs)
         if self.residual is not None:
             action = self.residual.compose(action)

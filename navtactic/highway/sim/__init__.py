@@ -26,8 +26,9 @@ corridor (``navtactic/Corridor-v0``) is a route's segments laid end to end along
   ``road.vehicles + road.objects``, so neighbour searches and the observation meet them in highway-env's
   order;
 - the observation is the scenario's Kinematics observation (road objects included, as
-  ``LaneObstacle.to_dict`` describes them), and the reward, termination and time limit are
-  :class:`~navtactic.highway.reward.TacticalReward`'s with each lane's speed limit; on the corridor also
+  ``LaneObstacle.to_dict`` describes them) with its extras (:mod:`navtactic.highway.extras`), and the reward,
+  termination and time limit are :class:`~navtactic.highway.reward.TacticalReward`'s with each lane's speed
+  limit; on the corridor also
   ``CorridorEnv.step``'s route (``route_completed``, ``missed_lane``, ``route_progress``).
 
 Initial states are drawn as highway-env draws them (``Vehicle.create_random`` and

@@ -1,10 +1,12 @@
 """What the ego sees and earns: the Kinematics observation (``KinematicObservation.observe``, road objects
-included) and the tactical reward's terms, with the corridor's route bookkeeping."""
+included), the ``lane_gaps`` observation extra (:mod:`navtactic.highway.extras`) and the tactical reward's
+terms, with the corridor's route bookkeeping."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from navtactic.highway.sim.drivers import _neighbours
 from navtactic.highway.sim.exact import clamp, wrap_to_pi
 from navtactic.highway.sim.layout import (
     COMPLETED,
@@ -12,6 +14,8 @@ from navtactic.highway.sim.layout import (
     END_MARGIN,
     HEADING,
     KIND,
+    L_COUNT,
+    L_FIRST,
     L_INDEX,
     L_LIMIT,
     L_SEGMENT,
@@ -21,6 +25,7 @@ from navtactic.highway.sim.layout import (
     LAST_LANE,
     LENGTH,
     MISSED,
+    OBJECT_LENGTH,
     OBSTACLE,
     PERCEPTION_DISTANCE,
     SEGMENT,
@@ -113,6 +118,40 @@ def kinematics(f, k, count, ego, lt, rows, columns, scaled, low, high, clip, see
                 if scaled[c]:
                     value = -1 + (out[b, r, c] - low[c]) * (1 - -1) / (high[c] - low[c])
                     out[b, r, c] = clamp(value, -1.0, 1.0) if clip else value
+
+
+@jit
+def _gap_figures(gap, closing, scale, least):
+    """navtactic.highway.extras.gap_figures: a neighbour's gap and closing rate as the observation holds them."""
+    return min(max(gap / scale, -1.0), 1.0), min(max(closing / max(gap, least), -1.0), 1.0)
+
+
+@jit
+def lane_gaps(f, k, count, ego, lt, li, scale, least, out) -> None:
+    """The ``lane_gaps`` rows of every environment's ego into ``out`` (B, 3, width): per lane (left, own,
+    right) whether the ego's road has it and the gap and closing rate to the nearest vehicle ahead and behind
+    in it (``Road.neighbour_vehicles``, as IDM and MOBIL search), as :func:`navtactic.highway.extras.lane_gap_rows`
+    computes them; ``scale`` and ``least`` are its GAP_SCALE and MIN_GAP."""
+    for b in range(f.shape[0]):
+        e = ego[b]
+        lane = k[b, e, LANE]
+        index, first, lanes = li[lane, L_INDEX], li[lane, L_FIRST], li[lane, L_COUNT]
+        for r in range(3):
+            out[b, r, :] = 0.0
+            j = index - 1 + r
+            if j < 0 or j > lanes - 1:
+                continue
+            front, rear = _neighbours(f, k, b, count[b], e, first + j, lt, li)
+            out[b, r, 0] = 1.0
+            out[b, r, 1], out[b, r, 3] = 1.0, 1.0
+            if front >= 0:
+                length = OBJECT_LENGTH if k[b, front, KIND] == OBSTACLE else LENGTH
+                gap = lane_distance(f, k, b, e, front, lt) - (LENGTH + length) / 2
+                out[b, r, 1], out[b, r, 2] = _gap_figures(gap, f[b, e, SPEED] - f[b, front, SPEED], scale, least)
+            if rear >= 0:
+                length = OBJECT_LENGTH if k[b, rear, KIND] == OBSTACLE else LENGTH
+                gap = -lane_distance(f, k, b, e, rear, lt) - (LENGTH + length) / 2
+                out[b, r, 3], out[b, r, 4] = _gap_figures(gap, f[b, rear, SPEED] - f[b, e, SPEED], scale, least)
 
 
 @jit

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, CorridorEnv
+from navtactic.highway.extras import GAP_SCALE, MIN_GAP, WIDTH, extra_rows, observation_extras
 from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
 from navtactic.highway.reward import TERMS, check_actions, reward_weights
 from navtactic.highway.sim.drivers import idm_commands
@@ -53,7 +54,7 @@ from navtactic.highway.sim.layout import (
     X,
     Y,
 )
-from navtactic.highway.sim.observe import FEATURES, kinematics, tactical
+from navtactic.highway.sim.observe import FEATURES, kinematics, lane_gaps, tactical
 from navtactic.highway.sim.physics import simulate
 from navtactic.highway.sim.road import lane_tables
 from navtactic.highway.sim.spawn import draw_corridor, draw_vehicles
@@ -91,6 +92,8 @@ class BatchedHighway:
         """The tactical reward's weights: progress, the collision cost, the off-road cost (reward_weights)."""
         self.residual = residual_bound(self.config)
         """The residual mode's bound (navtactic.highway.residual), None when the mode is off."""
+        self.extras = observation_extras(self.config)
+        """The observation extras (navtactic.highway.extras), in their row order."""
         self.num_envs = num_envs
         sp = self.spec
         self._setup_road()
@@ -109,6 +112,10 @@ class BatchedHighway:
         self.steered = np.zeros(num_envs, dtype=np.bool_)
         """The residual mode: each ego's lane at its last decision (-1: none yet) and whether that decision's
         correction steered, as IDMDriver keeps them."""
+        self.idm_base = np.zeros((num_envs, 2), dtype=np.float32)
+        self.idm_ready = np.zeros(num_envs, dtype=np.bool_)
+        """The residual mode: IDM+MOBIL's action for each ego's coming decision and whether it is computed yet
+        (ResidualAction.base: once per decision, at the observation with the extra idm_action, else at the step)."""
         self.bitgens: list[np.random.PCG64 | None] = [None] * num_envs
         self.words = np.zeros((num_envs, max(1024, 20 * n + 256)), dtype=np.uint64)
         """Each environment's next raw 64-bit outputs of its PCG64, drawn into as numpy's Generator would."""
@@ -184,6 +191,8 @@ class BatchedHighway:
         self.clip = bool(o.get("clip", True))
         self.see_behind = bool(o.get("see_behind", False))
         self._obs = np.zeros((self.num_envs, self.rows, len(self.features)))
+        self.extra_rows = extra_rows(self.extras)
+        """The rows the observation extras append after the Kinematics rows."""
 
     def _setup_action(self) -> None:
         import gymnasium as gym
@@ -226,7 +235,7 @@ class BatchedHighway:
             self.action_table = None
             self.single_action_space = box
         self.single_observation_space = gym.spaces.Box(
-            -np.inf, np.inf, shape=(self.rows, len(self.features)), dtype=np.float32
+            -np.inf, np.inf, shape=(self.rows + self.extra_rows, len(self.features)), dtype=np.float32
         )
 
     def meta(self, actions) -> np.ndarray:
@@ -274,6 +283,15 @@ class BatchedHighway:
         for axis, (low, high) in enumerate((self.acceleration_range, self.steering_range)):
             out[:, axis] = -1 + (out[:, axis] - low) * (1 - -1) / (high - low)  # utils.lmap, as Driver.normalised
         return np.clip(out.astype(np.float32), -1.0, 1.0)
+
+    def idm_bases(self, envs: np.ndarray) -> np.ndarray:
+        """The residual mode's base for each ego's coming decision (B, 2): IDM+MOBIL's action, computed for those
+        of ``envs`` (a mask) that have none yet since their last decision or reset, kept for the others."""
+        need = np.asarray(envs, dtype=np.bool_) & ~self.idm_ready
+        if need.any():
+            self.idm_base[need] = self.idm_actions(need)[need]
+            self.idm_ready[need] = True
+        return self.idm_base
 
     def _mapped(self, actions: np.ndarray) -> np.ndarray:
         """Points of [-1, 1]² (B, 2) as (acceleration, steering), clipped and mapped as ContinuousAction does."""
@@ -427,6 +445,7 @@ class BatchedHighway:
         self.f[envs, e, TIMER] = ((self.f[envs, e, X] + self.f[envs, e, Y]) * np.pi) % LANE_CHANGE_DELAY
         self.last_lane[envs] = -1
         self.steered[envs] = False
+        self.idm_ready[envs] = False
 
     def copy_from_env(self, b: int, env) -> None:
         """Copy a highway-env environment's road (its every vehicle's state) into environment b."""
@@ -503,11 +522,13 @@ class BatchedHighway:
         "route",
         "last_lane",
         "steered",
+        "idm_base",
+        "idm_ready",
         "signal_start",
         "standing",
     )
 
-    OPTIONAL = ("route", "last_lane", "steered", "signal_start", "standing")
+    OPTIONAL = ("route", "last_lane", "steered", "idm_base", "idm_ready", "signal_start", "standing")
     """State that files written before it existed lack (they hold its initial value)."""
 
     def save_state(self, path) -> None:
@@ -532,6 +553,7 @@ class BatchedHighway:
         for name, values in arrays.items():
             if getattr(self, name).shape != values.shape:
                 raise NavtacticError(f"the simulator state {path} is of another batch or scenario.")
+        self.idm_ready[...] = False  # a file without it was saved with no base computed ahead
         for name, values in arrays.items():
             getattr(self, name)[...] = values
         for b, state in enumerate(states):
@@ -543,6 +565,8 @@ class BatchedHighway:
 
     # stepping
     def observe(self) -> np.ndarray:
+        """Every environment's observation (B, rows, features), float32: the Kinematics rows, then the
+        observation extras' (the residual mode's base, computed here with ``idm_action``, is kept for the step)."""
         kinematics(
             self.f,
             self.k,
@@ -558,7 +582,18 @@ class BatchedHighway:
             self.see_behind,
             self._obs,
         )
-        return self._obs.astype(np.float32)
+        if not self.extras:
+            return self._obs.astype(np.float32)
+        extra = np.zeros((self.num_envs, self.extra_rows, len(self.features)))
+        row = 0
+        if "idm_action" in self.extras:
+            extra[:, row, : WIDTH["idm_action"]] = self.idm_bases(np.ones(self.num_envs, dtype=np.bool_))
+            row += 1
+        if "lane_gaps" in self.extras:
+            gaps = np.zeros((self.num_envs, 3, len(self.features)))
+            lane_gaps(self.f, self.k, self.count, self.ego, self.lt, self.li, GAP_SCALE, MIN_GAP, gaps)
+            extra[:, row : row + 3] = gaps
+        return np.concatenate([self._obs, extra], axis=1).astype(np.float32)
 
     def step(
         self, actions: ArrayLike, autoreset: bool = True, active: np.ndarray | None = None
@@ -576,8 +611,10 @@ class BatchedHighway:
             controls = self.controls(actions)
         else:  # ResidualAction's arithmetic
             correction = self.points(actions).astype(np.float32)
-            controls = self._mapped(residual_action(self.idm_actions(active), correction, self.residual))
+            base = np.where(active[:, None], self.idm_bases(active), np.float32(0.0))
+            controls = self._mapped(residual_action(base, correction, self.residual))
             self.steered[active] = correction[active, 1] != 0
+            self.idm_ready[active] = False  # used: the next decision's base is computed on the road it meets
         self._set_lights(np.flatnonzero(active))  # CorridorEnv.step, before highway-env's step
         sp = self.spec
         self.time[active] += 1 / sp.policy_frequency
