@@ -156,6 +156,26 @@ def test_the_frontier_is_read_between_its_points_and_a_seed_is_beyond_it_only_wi
     assert frontier.verdict(points, {**seed, "collisions": 1, "mean_speed": 25.0}) == "outside the frontier's speeds"
 
 
+def test_the_frontier_is_the_points_no_other_beats_and_a_tuning_is_checked():
+    import argparse
+
+    frontier = load_benchmark("frontier")
+    point = {"episodes": 1000, "offroad": 0, "missed_lanes": 0, "km": 1000.0}
+    slow_safe = {**point, "correction": 0.0, "collisions": 10, "mean_speed": 20.0}
+    fast = {**point, "correction": 0.5, "collisions": 1000, "mean_speed": 22.0}
+    beaten = {**point, "correction": 0.0, "ego_idm": {"politeness": 0.3}, "collisions": 50, "mean_speed": 19.5}
+    better = {**point, "correction": 0.0, "ego_idm": {"time_wanted": 1.0}, "collisions": 30, "mean_speed": 21.0}
+    assert frontier.efficient([fast, beaten, slow_safe, better]) == [slow_safe, better, fast]
+    # the frontier at 20.5 m/s is now read between 10 at 20 m/s and 30 at 21 m/s, not towards 1,000 at 22
+    assert frontier.frontier_at([slow_safe, beaten, fast, better], 20.5)[0] == pytest.approx((10 * 30) ** 0.5)
+    assert frontier.label(better) == "time_wanted 1" and frontier.label(fast) == "d = 0.5"
+    assert frontier.key(slow_safe) != frontier.key(beaten)
+    assert frontier.parse_tune("time_wanted=1.0, politeness=0.3") == {"time_wanted": 1.0, "politeness": 0.3}
+    for bad, words in (("time_wanted", "NAME=NUMBER"), ("gap=1", "no parameter 'gap'"), ("politeness=2", "up to 1")):
+        with pytest.raises(argparse.ArgumentTypeError, match=words):
+            frontier.parse_tune(bad)
+
+
 def test_an_episode_ends_in_one_incident_at_most():
     from navtactic.highway.episode import Episode
     from navtactic.highway.evaluation import incident_counts, incidents, pool_counts

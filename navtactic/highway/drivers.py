@@ -88,6 +88,49 @@ class _ShadowDriver(Driver):
         raise NotImplementedError
 
 
+EGO_IDM: dict[str, tuple[str | None, float, float | None]] = {
+    "time_wanted": ("TIME_WANTED", 0.0, None),
+    "distance_wanted": ("DISTANCE_WANTED", 0.0, None),
+    "politeness": ("POLITENESS", 0.0, 1.0),
+    "lane_change_min_acc_gain": ("LANE_CHANGE_MIN_ACC_GAIN", 0.0, None),
+    "target_share": (None, 0.0, 1.0),
+}
+"""The keys of the scenario config key ``ego_idm``, which re-tunes the ego's IDM+MOBIL (the baseline ``idm`` and the
+residual mode's base; the traffic keeps highway-env's): the IDMVehicle attribute each sets on the shadow, and its
+range (above the first bound, up to the second). ``time_wanted`` [s] and ``distance_wanted`` [m, the jam distance
+plus a car's length] are IDM's time gap and minimum gap, ``politeness`` and ``lane_change_min_acc_gain`` [m/s²]
+MOBIL's, ``target_share`` the target speed as a share of the lane's speed limit (IDM caps a target at the limit,
+so a share is at most 1)."""
+
+
+def ego_idm(config: dict) -> dict[str, float]:
+    """The ego's IDM+MOBIL parameters of a scenario config (:data:`EGO_IDM`): highway-env's IDMVehicle's where the
+    key ``ego_idm`` does not set them; an unknown key or a value out of range is a NavtacticError."""
+    from navtactic.errors import NavtacticError
+
+    given = config.get("ego_idm") or {}
+    if not isinstance(given, dict):
+        raise NavtacticError(f"ego_idm is a table of IDM+MOBIL's parameters ({', '.join(EGO_IDM)}), not {given!r}.")
+    unknown = sorted(set(given) - set(EGO_IDM))
+    if unknown:
+        raise NavtacticError(f"ego_idm has no parameter {unknown[0]!r}; its parameters are {', '.join(EGO_IDM)}.")
+    out = {}
+    for key, (attr, low, high) in EGO_IDM.items():
+        value = given.get(key, 1.0 if attr is None else getattr(IDMVehicle, attr))
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (low < value or (key != "target_share" and value == low))
+            or (high is not None and value > high)
+        ):
+            span = (f"above {low:g}" if key == "target_share" else f"at least {low:g}") + (
+                f" up to {high:g}" if high is not None else ""
+            )
+            raise NavtacticError(f"ego_idm's {key} is a number {span}, not {value!r}.")
+        out[key] = float(value)
+    return out
+
+
 class IDMDriver(_ShadowDriver):
     """IDM + MOBIL (``highway_env.vehicle.behavior.IDMVehicle``) with the lane's speed limit as target.
 
@@ -97,7 +140,7 @@ class IDMDriver(_ShadowDriver):
     so that IDM+MOBIL drives on from where the car is instead of steering it back. Driving alone it never
     does: then it is highway-env's IDMVehicle as it is (which steers back to its lane when it aborts a lane
     change the car has already half made). On the corridor the shadow keeps to the route's lanes
-    (``CorridorVehicle.route_lanes``)."""
+    (``CorridorVehicle.route_lanes``). The scenario config key ``ego_idm`` re-tunes the shadow (:func:`ego_idm`)."""
 
     name = "idm"
     vehicle_class = IDMVehicle
@@ -108,6 +151,10 @@ class IDMDriver(_ShadowDriver):
         self.last_lane = None
         self.steered = False
         self.shadow.route_lanes = True  # read by CorridorVehicle only (IDMVehicle's roads have no lanes that end)
+        self.tuning = ego_idm(self.env.config)
+        for key, (attr, _, _) in EGO_IDM.items():
+            if attr is not None:  # an instance attribute: IDMVehicle's methods read them from self
+                setattr(self.shadow, attr, self.tuning[key])
 
     def command(self) -> tuple[float, float]:
         lane, last, shadow = self.env.vehicle.lane_index, self.last_lane, self.shadow
@@ -123,7 +170,8 @@ class IDMDriver(_ShadowDriver):
         return super().command()
 
     def decide(self, shadow) -> tuple[float, float]:
-        shadow.target_speed = shadow.lane.speed_limit
+        share = self.tuning["target_share"]
+        shadow.target_speed = shadow.lane.speed_limit if share == 1.0 else shadow.lane.speed_limit * share
         shadow.act()  # follow the road, MOBIL, steering control, IDM: fills shadow.action
         shadow.timer += 1.0 / self.env.config["policy_frequency"]  # its lane-change delay runs on
         return shadow.action["acceleration"], shadow.action["steering"]

@@ -17,7 +17,6 @@ from navtactic.highway.sim.layout import (
     CREEP_ROOM,
     CREEP_SPEED,
     DELTA,
-    DISTANCE_WANTED,
     FASTER,
     HEADING,
     IDM,
@@ -40,7 +39,6 @@ from navtactic.highway.sim.layout import (
     LANE,
     LANE_CHANGE_DELAY,
     LANE_CHANGE_MAX_BRAKING_IMPOSED,
-    LANE_CHANGE_MIN_ACC_GAIN,
     LANE_LEFT,
     LANE_RIGHT,
     LENGTH,
@@ -49,14 +47,17 @@ from navtactic.highway.sim.layout import (
     MERGE_LOOKAHEAD,
     MERGE_MAX_BRAKING_IMPOSED,
     OBSTACLE,
+    P_DISTANCE_WANTED,
+    P_MIN_GAIN,
+    P_POLITENESS,
+    P_TARGET_SHARE,
+    P_TIME_WANTED,
     PI,
-    POLITENESS,
     SLOWER,
     SPEED,
     STEER,
     TARGET_LANE,
     TARGET_SPEED,
-    TIME_WANTED,
     TIMER,
     VEHICLE_LENGTH,
     X,
@@ -113,19 +114,22 @@ def _neighbours(f, k, b, n, i, lane, lt, li):
 
 
 @inline
-def _desired_gap(f, b, j, k_):
-    """IDMVehicle.desired_gap(ego j, front k_), velocities projected on j's direction."""
+def _desired_gap(f, b, j, k_, p):
+    """IDMVehicle.desired_gap(ego j, front k_) with the deciding vehicle's parameters ``p`` (a row of
+    :data:`~navtactic.highway.sim.layout.NP` values: its TIME_WANTED, DISTANCE_WANTED, ...), velocities projected
+    on j's direction."""
     cj, sj = np.cos(f[b, j, HEADING]), np.sin(f[b, j, HEADING])
     ck, sk = np.cos(f[b, k_, HEADING]), np.sin(f[b, k_, HEADING])
     vj, vk = f[b, j, SPEED], f[b, k_, SPEED]
     dv = (vj * cj - vk * ck) * cj + (vj * sj - vk * sk) * sj
     ab = -COMFORT_ACC_MAX * COMFORT_ACC_MIN
-    return DISTANCE_WANTED + vj * TIME_WANTED + vj * dv / (2 * np.sqrt(ab))
+    return p[P_DISTANCE_WANTED] + vj * p[P_TIME_WANTED] + vj * dv / (2 * np.sqrt(ab))
 
 
 @inline
-def _acceleration(f, k, b, i, j, front, lt, exact):
-    """IDMVehicle.acceleration as vehicle i computes it (its DELTA) for vehicle j behind ``front`` (-1: None)."""
+def _acceleration(f, k, b, i, j, front, lt, exact, p):
+    """IDMVehicle.acceleration as vehicle i computes it (its DELTA, its parameters ``p``) for vehicle j behind
+    ``front`` (-1: None)."""
     if j < 0:
         return 0.0
     kind = k[b, j, KIND]
@@ -139,33 +143,33 @@ def _acceleration(f, k, b, i, j, front, lt, exact):
     )
     if front >= 0:
         d = lane_distance(f, k, b, j, front, lt)
-        ratio = _desired_gap(f, b, j, front) / not_zero(d)
+        ratio = _desired_gap(f, b, j, front, p) / not_zero(d)
         acceleration -= COMFORT_ACC_MAX * (np_power(ratio, 2.0) if exact else np.power(ratio, 2))
     return acceleration
 
 
 @jit
-def _mobil(f, k, b, n, i, lane, lt, li, exact):
+def _mobil(f, k, b, n, i, lane, lt, li, exact, p):
     new_preceding, new_following = _neighbours(f, k, b, n, i, lane, lt, li)
-    new_following_a = _acceleration(f, k, b, i, new_following, new_preceding, lt, exact)
-    new_following_pred_a = _acceleration(f, k, b, i, new_following, i, lt, exact)
+    new_following_a = _acceleration(f, k, b, i, new_following, new_preceding, lt, exact, p)
+    new_following_pred_a = _acceleration(f, k, b, i, new_following, i, lt, exact, p)
     if new_following_pred_a < -LANE_CHANGE_MAX_BRAKING_IMPOSED:
         return False
     old_preceding, old_following = _neighbours(f, k, b, n, i, k[b, i, LANE], lt, li)
-    self_pred_a = _acceleration(f, k, b, i, i, new_preceding, lt, exact)
-    self_a = _acceleration(f, k, b, i, i, old_preceding, lt, exact)
-    old_following_a = _acceleration(f, k, b, i, old_following, i, lt, exact)
-    old_following_pred_a = _acceleration(f, k, b, i, old_following, old_preceding, lt, exact)
+    self_pred_a = _acceleration(f, k, b, i, i, new_preceding, lt, exact, p)
+    self_a = _acceleration(f, k, b, i, i, old_preceding, lt, exact, p)
+    old_following_a = _acceleration(f, k, b, i, old_following, i, lt, exact, p)
+    old_following_pred_a = _acceleration(f, k, b, i, old_following, old_preceding, lt, exact, p)
     jerk = (
         self_pred_a
         - self_a
-        + POLITENESS * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+        + p[P_POLITENESS] * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
     )
-    return not jerk < LANE_CHANGE_MIN_ACC_GAIN
+    return not jerk < p[P_MIN_GAIN]
 
 
 @inline
-def _merge_policy(f, k, b, n, i, lt, li, exact):
+def _merge_policy(f, k, b, n, i, lt, li, exact, p):
     """CorridorVehicle.change_lane_policy within MERGE_LOOKAHEAD of its lane's end: one lane towards the
     nearest lane of its road that goes on further, if that is safe for the new follower and for itself."""
     if not LANE_CHANGE_DELAY < f[b, i, TIMER]:
@@ -183,23 +187,24 @@ def _merge_policy(f, k, b, n, i, lt, li, exact):
     side = first + here + (1 if goal > here else -1)
     limit = LANE_CHANGE_MAX_BRAKING_IMPOSED if abs(f[b, i, SPEED]) >= 1 else MERGE_MAX_BRAKING_IMPOSED
     preceding, following = _neighbours(f, k, b, n, i, side, lt, li)
-    if following >= 0 and _acceleration(f, k, b, i, following, i, lt, exact) < -limit:
+    if following >= 0 and _acceleration(f, k, b, i, following, i, lt, exact, p) < -limit:
         return
     if preceding >= 0 and (
-        lane_distance(f, k, b, i, preceding, lt) < LENGTH or _acceleration(f, k, b, i, i, preceding, lt, exact) < -limit
+        lane_distance(f, k, b, i, preceding, lt) < LENGTH
+        or _acceleration(f, k, b, i, i, preceding, lt, exact, p) < -limit
     ):
         return
     k[b, i, TARGET_LANE] = side
 
 
 @inline
-def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes):
+def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes, p):
     """CorridorVehicle.change_lane_policy (``route_lanes``: its ``route_lanes``, the ego's IDM+MOBIL)."""
     lane, target = k[b, i, LANE], k[b, i, TARGET_LANE]
     end = lt[lane, L_ENDS_AT]
     lookahead = np.inf if route_lanes else MERGE_LOOKAHEAD
     if corridor and lane == target and end < np.inf and end - f[b, i, X] <= lookahead:
-        _merge_policy(f, k, b, n, i, lt, li, exact)
+        _merge_policy(f, k, b, n, i, lt, li, exact, p)
         return
     if lane != target:
         if li[lane, L_SEGMENT] != li[target, L_SEGMENT]:  # on another road than its target: no abort
@@ -212,7 +217,7 @@ def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes):
                 and k[b, v, TARGET_LANE] == target
             ):
                 d = lane_distance(f, k, b, i, v, lt)
-                d_star = _desired_gap(f, b, i, v)
+                d_star = _desired_gap(f, b, i, v, p)
                 if 0 < d < d_star:
                     k[b, i, TARGET_LANE] = lane
                     break
@@ -232,7 +237,7 @@ def _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes):
             continue
         if route_lanes and lt[candidate, L_ENDS_AT] < lt[lane, L_ENDS_AT]:  # CorridorVehicle.mobil
             continue
-        if _mobil(f, k, b, n, i, candidate, lt, li, exact):
+        if _mobil(f, k, b, n, i, candidate, lt, li, exact, p):
             k[b, i, TARGET_LANE] = candidate
 
 
@@ -251,7 +256,7 @@ def _steering_control(f, b, i, target_lane, lt, exact):
 
 
 @jit
-def _creep(f, k, b, n, i, lt, li, exact):
+def _creep(f, k, b, n, i, lt, li, exact, p):
     """CorridorVehicle.act's addition: a car nearly stopped while it changes out of a lane that ends
     creeps forward while its lane has room ahead and the target lane lets it."""
     lane, target, speed = k[b, i, LANE], k[b, i, TARGET_LANE], f[b, i, SPEED]
@@ -263,32 +268,33 @@ def _creep(f, k, b, n, i, lt, li, exact):
     if room - LENGTH < CREEP_ROOM:
         return
     front, _ = _neighbours(f, k, b, n, i, target, lt, li)
-    acceleration = _acceleration(f, k, b, i, i, front, lt, exact)
+    acceleration = _acceleration(f, k, b, i, i, front, lt, exact, p)
     f[b, i, ACC] = max(f[b, i, ACC], min(acceleration, CREEP_SPEED - speed))
 
 
 @jit
-def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, route_lanes) -> None:
-    """IDMVehicle.act (CorridorVehicle's on a road with lanes that end); ``route_lanes``: the car keeps to its
+def idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, route_lanes, p) -> None:
+    """IDMVehicle.act (CorridorVehicle's on a road with lanes that end) with the parameters ``p`` (a row of the
+    simulator's ``idm_params``: the traffic's, or the ego's IDM+MOBIL's); ``route_lanes``: the car keeps to its
     route's lanes (the ego's IDM+MOBIL in the corridor)."""
     if k[b, i, CRASHED]:
         return
     follow_road(f, k, b, i, lt, li, errors, route_lanes)
-    _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes)
+    _change_lane_policy(f, k, b, n, i, lt, li, corridor, exact, route_lanes, p)
     steering = clamp(
         _steering_control(f, b, i, k[b, i, TARGET_LANE], lt, exact), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE
     )
     front, _ = _neighbours(f, k, b, n, i, k[b, i, LANE], lt, li)
-    acceleration = _acceleration(f, k, b, i, i, front, lt, exact)
+    acceleration = _acceleration(f, k, b, i, i, front, lt, exact, p)
     if k[b, i, LANE] != k[b, i, TARGET_LANE]:
         front, _ = _neighbours(f, k, b, n, i, k[b, i, TARGET_LANE], lt, li)
-        target_acceleration = _acceleration(f, k, b, i, i, front, lt, exact)
+        target_acceleration = _acceleration(f, k, b, i, i, front, lt, exact, p)
         if target_acceleration < acceleration:
             acceleration = target_acceleration
     f[b, i, STEER] = steering
     f[b, i, ACC] = clamp(acceleration, -ACC_MAX, ACC_MAX)
     if corridor and k[b, i, LANE] != k[b, i, TARGET_LANE] and f[b, i, SPEED] < CREEP_SPEED:
-        _creep(f, k, b, n, i, lt, li, exact)
+        _creep(f, k, b, n, i, lt, li, exact, p)
 
 
 # --- the ego under meta-actions (highway_env.vehicle.controller.MDPVehicle) ----------------------------------
@@ -328,11 +334,12 @@ def mdp_act(f, k, b, i, lt, li, exact, errors) -> None:
 
 
 @jit
-def _ego_idm(f, k, b, n, e, lt, li, corridor, exact, errors, last_lane, steered, period) -> None:
+def _ego_idm(f, k, b, n, e, lt, li, corridor, exact, errors, last_lane, steered, period, p) -> None:
     """IDMDriver.command for ego e: its shadow IDMVehicle (the ego's slot seen as traffic, its target lane and
     lane-change timer kept in the slot) decides in the ego's place; after a decision whose correction
     ``steered``, a lane the ego reached (not the target, on the same road as its lane at the last decision)
-    becomes the target."""
+    becomes the target. ``p``: its parameters (the ego's row of ``idm_params``), its target speed that share of
+    the lane's speed limit."""
     lane, last = k[b, e, LANE], last_lane[b]
     if (
         steered[b]
@@ -345,19 +352,20 @@ def _ego_idm(f, k, b, n, e, lt, li, corridor, exact, errors, last_lane, steered,
     last_lane[b] = lane
     kind, crashed = k[b, e, KIND], k[b, e, CRASHED]
     k[b, e, KIND], k[b, e, CRASHED] = IDM, 0
-    f[b, e, TARGET_SPEED] = lt[lane, L_LIMIT]
-    idm_act(f, k, b, n, e, lt, li, corridor, exact, errors, corridor)
+    f[b, e, TARGET_SPEED] = lt[lane, L_LIMIT] * p[P_TARGET_SHARE]
+    idm_act(f, k, b, n, e, lt, li, corridor, exact, errors, corridor, p)
     k[b, e, KIND], k[b, e, CRASHED] = kind, crashed
     f[b, e, TIMER] += period
 
 
 @jit
-def idm_commands(f, k, count, ego, lt, li, corridor, active, errors, last_lane, steered, period, out) -> None:
+def idm_commands(f, k, count, ego, lt, li, corridor, active, errors, last_lane, steered, period, params, out) -> None:
     """IDM+MOBIL's command for each active environment's ego, (acceleration [m/s²], steering [rad]) into ``out``;
-    ``period`` is a decision's length [s], by which the shadow's lane-change timer runs on."""
+    ``period`` is a decision's length [s], by which the shadow's lane-change timer runs on; ``params`` is the
+    simulator's ``idm_params`` (its row 1 the ego's IDM+MOBIL's)."""
     for b in range(f.shape[0]):
         if not active[b]:
             continue
         e = ego[b]
-        _ego_idm(f, k, b, count[b], e, lt, li, corridor, corridor, errors, last_lane, steered, period)
+        _ego_idm(f, k, b, count[b], e, lt, li, corridor, corridor, errors, last_lane, steered, period, params[1])
         out[b, 0], out[b, 1] = f[b, e, ACC], f[b, e, STEER]

@@ -58,6 +58,13 @@ DELTA_LOW, DELTA_HIGH = (float(d) for d in IDMVehicle.DELTA_RANGE)
 # Columns of the float state (B, N, NF) and the integer state (B, N, NI).
 X, Y, HEADING, SPEED, TARGET_SPEED, TIMER, DELTA, ACC, STEER, IMPACT_X, IMPACT_Y, VMAX, VMIN = range(13)
 NF = 13
+P_TIME_WANTED, P_DISTANCE_WANTED, P_POLITENESS, P_MIN_GAIN, P_TARGET_SHARE = range(5)
+NP = 5
+"""Columns of a row of IDM+MOBIL's parameters (the simulator's ``idm_params``, row 0 the traffic's, row 1 the
+ego's IDM+MOBIL's): IDMVehicle's TIME_WANTED [s], DISTANCE_WANTED [m], POLITENESS and LANE_CHANGE_MIN_ACC_GAIN
+[m/s²], and the target speed as a share of the lane's speed limit (the ego's only; the traffic has its own)."""
+TRAFFIC_IDM = (TIME_WANTED, DISTANCE_WANTED, POLITENESS, LANE_CHANGE_MIN_ACC_GAIN, 1.0)
+"""highway-env's IDMVehicle's parameters as a row of ``idm_params``."""
 LANE, TARGET_LANE, KIND, CRASHED, CHECKS, HAS_IMPACT = range(6)
 NI = 6
 L_Y, L_X, L_LENGTH, L_LIMIT, L_WIDTH, L_ENDS_AT = range(6)

@@ -172,12 +172,13 @@ def _handle_collisions(f, k, b, i, j, dt, pa, pb):
 
 @inline
 def _simulate_roads(
-    f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, exact, active, errors
+    f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, exact, active, errors, idm
 ):
     """AbstractEnv._simulate for every active environment: the ego's action at the first frame (the
     controls ``actions``, or the meta-action ``meta`` with the target ``speeds``), then ``frames`` times
     Road.act and Road.step; the last ``objects`` slots of each road are its road objects. ``exact``
-    calls numpy's own loops for tan & co (both constants in each of the two kernels below)."""
+    calls numpy's own loops for tan & co (both constants in each of the two kernels below); the traffic drives
+    with the parameters of ``idm``'s row 0 (the simulator's ``idm_params``)."""
     pa = np.empty((5, 2))
     pb = np.empty((5, 2))
     checkers = np.empty(f.shape[1], dtype=np.int64)
@@ -196,7 +197,7 @@ def _simulate_roads(
             for i in range(nv):
                 if k[b, i, KIND] == IDM:  # np.bool_(False): typed bool as the ego's route_lanes is, not the
                     # literal False, so that idm_act compiles once for the traffic and for the ego (not twice)
-                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, np.bool_(False))
+                    idm_act(f, k, b, n, i, lt, li, corridor, exact, errors, np.bool_(False), idm[0])
                 elif k[b, i, KIND] == MDP:
                     mdp_act(f, k, b, i, lt, li, exact, errors)
             for i in range(nv):
@@ -221,7 +222,9 @@ def _simulate_roads(
 
 
 @jit
-def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, active, errors) -> None:
+def simulate(
+    f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, active, errors, idm
+) -> None:
     """:func:`_simulate_roads` for the highways (``corridor`` false: IDMVehicle traffic, numba's tan & co) and
     for the corridor (true: CorridorVehicle traffic, numpy's own tan & co). One kernel for both, the road
     kind an argument rather than a constant: it compiles in half the time of two specialised kernels
@@ -232,5 +235,5 @@ def simulate(f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, object
     machine's noise (highway-fast 83-85k against 84-87k steps a second, highway 12.1-12.2k against
     9.4-10.7k)."""
     _simulate_roads(
-        f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, corridor, active, errors
+        f, k, count, ego, actions, meta, speeds, frames, dt, lt, li, objects, corridor, corridor, active, errors, idm
     )

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from navtactic.errors import NavtacticError
 from navtactic.highway.corridor import HALF_LENGTH, HALF_OBSTACLE, SIGNAL_START, STOP_ROOM, CorridorEnv
+from navtactic.highway.drivers import ego_idm
 from navtactic.highway.residual import quantized_actions, residual_action, residual_bound
 from navtactic.highway.reward import TERMS, check_actions, reward_weights
 from navtactic.highway.sim.drivers import idm_commands
@@ -48,6 +49,7 @@ from navtactic.highway.sim.layout import (
     TARGET_LANE,
     TARGET_SPEED,
     TIMER,
+    TRAFFIC_IDM,
     VMAX,
     VMIN,
     X,
@@ -91,6 +93,10 @@ class BatchedHighway:
         """The tactical reward's weights: progress, the collision cost, the off-road cost (reward_weights)."""
         self.residual = residual_bound(self.config)
         """The residual mode's bound (navtactic.highway.residual), None when the mode is off."""
+        ego_row = list(ego_idm(self.config).values())  # EGO_IDM's order, the layout's P_ columns
+        self.idm_params = np.array([TRAFFIC_IDM, ego_row], dtype=np.float64)
+        """IDM+MOBIL's parameters (navtactic.highway.sim.layout.NP columns): row 0 the traffic's, row 1 the ego's
+        IDM+MOBIL's (the baseline ``idm`` and the residual mode's base; the config key ``ego_idm``)."""
         self.num_envs = num_envs
         sp = self.spec
         self._setup_road()
@@ -269,6 +275,7 @@ class BatchedHighway:
             self.last_lane,
             self.steered,
             1.0 / self.spec.policy_frequency,
+            self.idm_params,
             out,
         )
         for axis, (low, high) in enumerate((self.acceleration_range, self.steering_range)):
@@ -597,6 +604,7 @@ class BatchedHighway:
             sp.corridor,
             active,
             self.errors,
+            self.idm_params,
         )
         if self.errors.any():
             raise NavtacticError(
