@@ -109,10 +109,23 @@ class PpoBatchedOptions(Options):
     running incident rate over the target, less 1 (it shrinks below the target, never under 0). None: off."""
     lagrange_lr: Annotated[int | float, number(above=0)] = 0.05
     """How fast the multiplier follows the incident rate (see ``incident_target``)."""
+    headway_cost: Annotated[int | float, number(least=0)] = 0.0
+    """A training cost on following close, a dense signal where a collision is a rare one: each decision's reward
+    (in units of a step at the speed limit) less ``headway_cost`` times the share by which the ego's time headway to
+    the vehicle ahead in its lane falls short of ``headway_target`` (0 at the target or beyond, 1 bumper to bumper;
+    navtactic.highway.behaviour.step_measures' headway). The evaluation figures do not see it."""
+    headway_target: Annotated[int | float, number(above=0)] = 1.0
+    """[s] The time headway under which ``headway_cost`` is charged."""
     net_arch: Annotated[list[int], sizes()] = [64, 64]
     reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
     minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
-    later: ClassVar[tuple[str, ...]] = ("steer_cost", "incident_target", "lagrange_lr")
+    later: ClassVar[tuple[str, ...]] = (
+        "steer_cost",
+        "incident_target",
+        "lagrange_lr",
+        "headway_cost",
+        "headway_target",
+    )
 
 
 class DqnBatchedOptions(Options):

@@ -73,6 +73,20 @@ def training_reward(reward: np.ndarray, action: np.ndarray, scale: float, steer_
     return out
 
 
+def headway_shortfall(sim: BatchedHighway, forward_speed: np.ndarray, target: float) -> np.ndarray:
+    """For each road, the share by which the ego's time headway to the vehicle ahead in its lane falls short of
+    ``target`` [s]: 1 - headway / target, clipped to [0, 1]; 0 with no vehicle ahead in range or standing still
+    (the headway of navtactic.highway.behaviour.step_measures, on the simulator's state)."""
+    from navtactic.highway.behaviour import step_measures
+    from navtactic.highway.sim.layout import LANE, LENGTH, X
+
+    x = sim.f[:, :, X]
+    _, _, headway = step_measures(
+        x, x, sim.k[:, :, LANE], sim.count - len(sim.objects), sim.ego, LENGTH, forward_speed, forward_speed * 0.0
+    )
+    return np.where(np.isnan(headway), 0.0, np.clip(1.0 - headway / target, 0.0, 1.0))
+
+
 class RunningNorm:
     """Running mean and variance of observations (Chan's parallel update, as SB3's ``RunningMeanStd``)."""
 
@@ -418,6 +432,9 @@ def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
         nxt, reward, terminated, truncated, info = sim.step(np.clip(action, -1.0, 1.0))
         nxt = nxt.reshape(n, inputs)
         reward = training_reward(reward, action, scale, float(opts["steer_cost"]))
+        if opts["headway_cost"]:  # the roads that ended are already reset: no cost on their last step
+            short = headway_shortfall(sim, info["forward_speed"], float(opts["headway_target"]))
+            reward = reward - float(opts["headway_cost"]) * short * ~(terminated | truncated)
         if opts["incident_target"] is not None:  # the constrained learner: each incident at the multiplier's price
             incident = info["crashed"] | info["offroad"]
             reward = reward - scale * run.lagrange * incident

@@ -11,7 +11,7 @@ import torch
 
 from navtactic.errors import CheckpointError
 from navtactic.highway.job import HighwayTrainJob
-from navtactic.highway.ppo import RunningNorm, train, training_reward
+from navtactic.highway.ppo import RunningNorm, headway_shortfall, train, training_reward
 from navtactic.registry import load_policy
 from tests.conftest import assert_clean_error, run_cli
 
@@ -84,6 +84,27 @@ def test_the_steering_cost_charges_the_applied_steering_and_changes_what_is_lear
     assert np.allclose(charged, reward * 150.0 - 0.2 * np.array([0.5, 1.0, 0.0]))  # clipped as the simulator does
     train(job(tmp_path / "free", 128))
     train(job(tmp_path / "costly", 128, steer_cost=0.5))
+    assert not same_weights(tmp_path / "free", tmp_path / "costly")
+
+
+def test_the_headway_cost_charges_following_closer_than_the_target_and_changes_what_is_learned(tmp_path):
+    from navtactic.highway.sim.layout import LANE, LENGTH, X
+    from navtactic.highway.sim.simulator import BatchedHighway
+
+    sim = BatchedHighway("highway-fast", 3)
+    sim.reset([0, 1, 2])
+    for b in range(3):
+        e, n = int(sim.ego[b]), int(sim.count[b]) - len(sim.objects)
+        others = [v for v in range(n) if v != e]
+        sim.f[b, others, X] = sim.f[b, e, X] - 200.0  # everyone far behind ...
+        if b < 2:  # ... but one vehicle 10 m (bumper to bumper) ahead in the ego's lane, on roads 0 and 1
+            sim.f[b, others[0], X] = sim.f[b, e, X] + 10.0 + LENGTH
+            sim.k[b, others[0], LANE] = sim.k[b, e, LANE]
+    short = headway_shortfall(sim, np.array([20.0, 5.0, 20.0]), 1.0)
+    assert np.allclose(short, [0.5, 0.0, 0.0])  # 0.5 s against 1 s; 2 s; no one ahead
+    assert np.allclose(headway_shortfall(sim, np.array([20.0, 5.0, 20.0]), 4.0), [0.875, 0.5, 0.0])
+    train(job(tmp_path / "free", 128))
+    train(job(tmp_path / "costly", 128, headway_cost=5.0, headway_target=3.0))
     assert not same_weights(tmp_path / "free", tmp_path / "costly")
 
 
