@@ -13,10 +13,11 @@ continuous acceleration x steering space quantized to ``actions_per_axis`` value
 the SB3 ``dqn``). As DQN is run today (Mnih et al. 2015, SB3's ``DQN``): ReLU hidden layers, the Huber loss,
 gradients clipped to ``max_grad_norm``, the target network copied every ``target_update_interval`` environment
 steps, ε falling linearly from 1 to ``exploration_final_eps`` over the first ``exploration_steps``. Options:
-``double`` (van Hasselt et al. 2016: the online network picks the next action, the target network values it) and
-``n_steps`` (the target sums ``n_steps`` discounted rewards before it bootstraps; shorter at an episode's end). An
-episode cut by the time limit bootstraps from its last observation; one that ended (a crash, off the road, the
-route's end) does not.
+``double`` (van Hasselt et al. 2016: the online network picks the next action, the target network values it),
+``n_steps`` (the target sums ``n_steps`` discounted rewards before it bootstraps; shorter at an episode's end) and
+``encoder`` (ego-attention or deep sets over the vehicles' rows instead of the MLP over the flattened observation:
+:mod:`navtactic.highway.encoders`). An episode cut by the time limit bootstraps from its last observation; one
+that ended (a crash, off the road, the route's end) does not.
 
 A checkpoint (every ``checkpoint_minutes``, and at the end) holds the networks, the optimiser, the replay buffer,
 the transitions under way of the n-step windows, the simulator's whole state and the random streams, so a resumed
@@ -42,6 +43,7 @@ from torch import nn
 
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
+from navtactic.highway.encoders import HEADS, Layout, describe, encoder, from_description
 from navtactic.highway.job import (
     CHECKPOINT,
     HighwayTrainJob,
@@ -74,10 +76,26 @@ def discrete_actions(space: gym.Space) -> int:
     return int(space.n)
 
 
-def q_network(inputs: int, hidden: list[int], actions: int) -> nn.Sequential:
-    """The MLP: ReLU hidden layers, one value per action (PyTorch's default initialisation, as SB3's DQN)."""
-    sizes = [inputs, *hidden]
+def q_network(
+    inputs: int,
+    hidden: list[int],
+    actions: int,
+    encoder_name: str = "mlp",
+    layout: Layout | None = None,
+    embed: list[int] | None = None,
+    heads: int = HEADS,
+) -> nn.Sequential:
+    """The MLP: ReLU hidden layers, one value per action (PyTorch's default initialisation, as SB3's DQN); with an
+    ``encoder`` other than ``mlp`` (:mod:`navtactic.highway.encoders`, on observations of ``layout``) the hidden
+    layers read the observation through it."""
     layers: list[nn.Module] = []
+    if encoder_name != "mlp":
+        if layout is None or layout.inputs != inputs:
+            raise ValueError(f"the {encoder_name} encoder needs the layout of the {inputs} inputs")
+        reads = encoder(encoder_name, layout, embed, heads)
+        layers.append(reads)
+        inputs = reads.out
+    sizes = [inputs, *hidden]
     for a, b in zip(sizes[:-1], sizes[1:], strict=True):
         layers += [nn.Linear(a, b), nn.ReLU()]
     return nn.Sequential(*layers, nn.Linear(sizes[-1], actions))
@@ -112,7 +130,9 @@ def load(directory: Path, sidecar: dict) -> BatchedDqnPolicy:
     description = sidecar.get("model")
     if not isinstance(description, dict) or "hidden" not in description or "n" not in description:
         raise PolicyFileError(f"{directory}'s sidecar does not describe a dqn-batched model.")
-    net = q_network(int(description["inputs"]), list(description["hidden"]), int(description["n"]))
+    name, layout, embed, heads = from_description(description, directory, "dqn-batched")
+    inputs, hidden, actions = int(description["inputs"]), list(description["hidden"]), int(description["n"])
+    net = q_network(inputs, hidden, actions, name, layout, embed, heads)
     path = Path(directory) / WEIGHTS
     try:
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
@@ -330,7 +350,8 @@ def _start(job: HighwayTrainJob, opts: dict, overrides: dict, out: Path) -> _Run
     n = int(opts["n_envs"])
     sim = BatchedHighway(job.env, n, copy.deepcopy(overrides))
     inputs = int(np.prod(sim.single_observation_space.shape))
-    net = q_network(inputs, list(opts["net_arch"]), discrete_actions(sim.single_action_space))
+    actions = discrete_actions(sim.single_action_space)
+    net = q_network(inputs, list(opts["net_arch"]), actions, opts["encoder"], Layout.of(sim))
     target = copy.deepcopy(net)
     optimiser = torch.optim.Adam(net.parameters(), lr=float(opts["learning_rate"]))
     replay = _Replay.empty(int(opts["buffer_size"]), inputs)
@@ -471,7 +492,9 @@ def _resume(run: _Run, total: int) -> None:
     job, folder = run.job, run.checkpoint_dir
     state = torch.load(folder / "state.pt", map_location="cpu", weights_only=False)
     meta = state["meta"]
-    if (meta["algo"], meta["env"], meta["seed"], meta["options"]) != (job.algo, job.env, job.seed, run.opts):
+    # as training keys compare them: an option added since the checkpoint was written counts at its default
+    given, options = DqnBatchedOptions.keyed(meta["options"]), DqnBatchedOptions.keyed(run.opts)
+    if (meta["algo"], meta["env"], meta["seed"], given) != (job.algo, job.env, job.seed, options):
         raise CheckpointError(
             f"the checkpoint in {run.out} is of another run ({meta['algo']} on {meta['env']}, seed {meta['seed']})."
         )
@@ -508,7 +531,10 @@ def _finish(run: _Run, total: int) -> tuple[BatchedDqnPolicy, dict]:
         "inputs": run.inputs,
         "n": run.actions,
         "hidden": list(run.opts["net_arch"]),
+        "encoder": run.opts["encoder"],
     }
+    if run.opts["encoder"] != "mlp":
+        description["encoder_layout"] = describe(Layout.of(sim))
     BatchedDqnPolicy(run.net, description).save(out)
     atomic_write_json(out / "curve.json", run.curve)
     summary = write_run(

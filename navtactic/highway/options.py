@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Annotated, ClassVar
 
 from navtactic.learn.neat.options import NeatOptions
-from navtactic.options import Options, number, sizes, whole
+from navtactic.options import Options, number, sizes, whole, word
 
 TASK_DEFAULTS = ("gamma", "reward_scale", "n_envs")
 """Options whose default (None) the task sets: see the module's docstring."""
@@ -117,6 +117,11 @@ class PpoBatchedOptions(Options):
     headway_target: Annotated[int | float, number(above=0)] = 1.0
     """[s] The time headway under which ``headway_cost`` is charged."""
     net_arch: Annotated[list[int], sizes()] = [64, 64]
+    encoder: Annotated[str, word("mlp", "attention", "deepsets")] = "mlp"
+    """How the network reads the observation (:mod:`navtactic.highway.encoders`): ``mlp``, the flattened rows;
+    ``attention``, the ego's embedding attending to every vehicle's (rl-agents' ego-attention); ``deepsets``, the
+    other vehicles' embeddings averaged; the last two do not depend on the order of the other vehicles' rows. The
+    observation extras' rows go beside them into ``net_arch``'s layers."""
     reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
     minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
     later: ClassVar[tuple[str, ...]] = (
@@ -125,6 +130,7 @@ class PpoBatchedOptions(Options):
         "lagrange_lr",
         "headway_cost",
         "headway_target",
+        "encoder",
     )
 
 
@@ -138,6 +144,11 @@ class DqnBatchedOptions(Options):
     n_envs: Annotated[int, whole(least=1)] = 256
     actions_per_axis: Annotated[int, whole(least=2)] = 5
     net_arch: Annotated[list[int], sizes()] = [256, 256]
+    encoder: Annotated[str, word("mlp", "attention", "deepsets")] = "mlp"
+    """How the network reads the observation (:mod:`navtactic.highway.encoders`): ``mlp``, the flattened rows;
+    ``attention``, the ego's embedding attending to every vehicle's (rl-agents' ego-attention); ``deepsets``, the
+    other vehicles' embeddings averaged; the last two do not depend on the order of the other vehicles' rows. The
+    observation extras' rows go beside them into ``net_arch``'s layers."""
     learning_rate: Annotated[int | float, number(above=0)] = 5e-4
     buffer_size: Annotated[int, whole(least=1)] = 1_000_000
     batch_size: Annotated[int, whole(least=1)] = 256
@@ -156,6 +167,7 @@ class DqnBatchedOptions(Options):
     gamma: Annotated[int | float | None, number(least=0, most=1, optional=True)] = None
     reward_scale: Annotated[int | float | None, number(above=0, optional=True)] = None
     minutes: Annotated[int | float | None, number(above=0, optional=True)] = None
+    later: ClassVar[tuple[str, ...]] = ("encoder",)
 
 
 class _Dqn(SB3Options):

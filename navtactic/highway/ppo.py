@@ -16,7 +16,9 @@ its last observation. The training curve (``curve.json``) has one row an update:
 in its rollout, their mean return (tactical units) and collision rate. Roads start from the run's episode
 seeds (road ``i`` from the ``i``-th) and each later episode of a road goes on with its generator, as on the
 other learners' batched runs. ``normalize_reward`` divides the learner's rewards by the running standard
-deviation of its discounted returns.
+deviation of its discounted returns. ``encoder`` reads the observation through ego-attention or deep sets, which
+do not depend on the order of the other vehicles' rows, instead of the MLP over the flattened rows
+(:mod:`navtactic.highway.encoders`).
 
 A checkpoint (every ``checkpoint_minutes`` after an update, and at the end) holds the networks, the optimiser,
 the normaliser, the simulator's whole state and the random streams, so a resumed run, or a longer budget
@@ -41,6 +43,7 @@ from torch import nn
 
 from navtactic.artifacts import atomic_write_json, read_json
 from navtactic.errors import CheckpointError, NavtacticError, PolicyFileError
+from navtactic.highway.encoders import HEADS, Layout, describe, encoder, from_description, shared_statistics
 from navtactic.highway.job import (
     CHECKPOINT,
     HighwayTrainJob,
@@ -124,15 +127,36 @@ def mlp(sizes: list[int], out: int, gain: float) -> nn.Sequential:
 
 
 class ActorCritic(nn.Module):
-    """The policy (mean of a Gaussian, log standard deviation per action) and the value network, apart."""
+    """The policy (mean of a Gaussian, log standard deviation per action) and the value network, apart; with an
+    ``encoder`` other than ``mlp`` (:mod:`navtactic.highway.encoders`, on observations of ``layout``) each of them
+    reads the observation through its own encoder before its hidden layers."""
 
     obs_mean: torch.Tensor
     obs_std: torch.Tensor
 
-    def __init__(self, inputs: int, actions: int, hidden: list[int], log_std: float) -> None:
+    def __init__(
+        self,
+        inputs: int,
+        actions: int,
+        hidden: list[int],
+        log_std: float,
+        encoder_name: str = "mlp",
+        layout: Layout | None = None,
+        embed: list[int] | None = None,
+        heads: int = HEADS,
+    ) -> None:
         super().__init__()
-        self.pi = mlp([inputs, *hidden], actions, 0.01)
-        self.vf = mlp([inputs, *hidden], 1, 1.0)
+        self.layout = None if encoder_name == "mlp" else layout
+        if self.layout is None:
+            self.pi = mlp([inputs, *hidden], actions, 0.01)
+            self.vf = mlp([inputs, *hidden], 1, 1.0)
+        else:
+            if self.layout.inputs != inputs:
+                raise ValueError(f"a layout of {self.layout.inputs} inputs for {inputs}")
+            reads = encoder(encoder_name, self.layout, embed, heads)
+            self.pi = nn.Sequential(reads, *mlp([reads.out, *hidden], actions, 0.01))
+            reads = encoder(encoder_name, self.layout, embed, heads)
+            self.vf = nn.Sequential(reads, *mlp([reads.out, *hidden], 1, 1.0))
         self.log_std = nn.Parameter(torch.full((actions,), float(log_std)))
         self.register_buffer("obs_mean", torch.zeros(inputs))
         self.register_buffer("obs_std", torch.ones(inputs))
@@ -141,10 +165,15 @@ class ActorCritic(nn.Module):
         return torch.clamp((x - self.obs_mean) / self.obs_std, -10.0, 10.0)
 
     def freeze(self, norm: RunningNorm) -> None:
-        """Take the observation statistics of ``norm`` (the policy normalises with them until the next call)."""
+        """Take the observation statistics of ``norm`` (the policy normalises with them until the next call); an
+        encoder's shared among the other vehicles' rows (:func:`~navtactic.highway.encoders.shared_statistics`)."""
+        if self.layout is None:
+            mean, std = norm.mean, np.sqrt(norm.var + 1e-8)
+        else:
+            mean, std = shared_statistics(self.layout, norm.mean, norm.var)
         with torch.no_grad():
-            self.obs_mean.copy_(torch.as_tensor(norm.mean, dtype=torch.float32))
-            self.obs_std.copy_(torch.as_tensor(np.sqrt(norm.var + 1e-8), dtype=torch.float32))
+            self.obs_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+            self.obs_std.copy_(torch.as_tensor(std, dtype=torch.float32))
 
 
 class BatchedPpoPolicy:
@@ -176,7 +205,9 @@ def load(directory: Path, sidecar: dict) -> BatchedPpoPolicy:
     description = sidecar.get("model")
     if not isinstance(description, dict) or "hidden" not in description:
         raise PolicyFileError(f"{directory}'s sidecar does not describe a ppo-batched model.")
-    net = ActorCritic(int(description["inputs"]), int(description["actions"]), list(description["hidden"]), 0.0)
+    name, layout, embed, heads = from_description(description, directory, "ppo-batched")
+    inputs, actions, hidden = int(description["inputs"]), int(description["actions"]), list(description["hidden"])
+    net = ActorCritic(inputs, actions, hidden, 0.0, name, layout, embed, heads)
     path = Path(directory) / WEIGHTS
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
@@ -343,7 +374,8 @@ def _start(job: HighwayTrainJob, opts: dict, out: Path) -> _Run:
     sim = BatchedHighway(job.env, n, copy.deepcopy(job.overrides))
     inputs = int(np.prod(sim.single_observation_space.shape))
     actions = int(np.prod(sim.single_action_space.shape or (1,)))
-    net = ActorCritic(inputs, actions, list(opts["net_arch"]), float(opts["log_std_init"]))
+    hidden, layout = list(opts["net_arch"]), Layout.of(sim)
+    net = ActorCritic(inputs, actions, hidden, float(opts["log_std_init"]), opts["encoder"], layout)
     optimiser = torch.optim.Adam(net.parameters(), lr=float(opts["learning_rate"]), eps=1e-5)
     norm, return_norm, discounted = RunningNorm(inputs), RunningNorm(1), np.zeros(n)
     noise = torch.Generator().manual_seed(job.seed)
@@ -356,7 +388,9 @@ def _resume(run: _Run, total: int) -> None:
     job, folder = run.job, run.checkpoint_dir
     state = torch.load(folder / "state.pt", map_location="cpu", weights_only=False)
     meta = state["meta"]
-    if (meta["algo"], meta["env"], meta["seed"], meta["options"]) != (job.algo, job.env, job.seed, run.opts):
+    # as training keys compare them: an option added since the checkpoint was written counts at its default
+    given, options = PpoBatchedOptions.keyed(meta["options"]), PpoBatchedOptions.keyed(run.opts)
+    if (meta["algo"], meta["env"], meta["seed"], given) != (job.algo, job.env, job.seed, options):
         raise CheckpointError(
             f"the checkpoint in {run.out} is of another run ({meta['algo']} on {meta['env']}, seed {meta['seed']})."
         )
@@ -521,7 +555,10 @@ def _finish(run: _Run, total: int) -> tuple[BatchedPpoPolicy, dict]:
         "inputs": run.inputs,
         "actions": run.actions,
         "hidden": list(run.opts["net_arch"]),
+        "encoder": run.opts["encoder"],
     }
+    if run.net.layout is not None:
+        description["encoder_layout"] = describe(run.net.layout)
     BatchedPpoPolicy(run.net, description).save(out)
     atomic_write_json(out / "curve.json", run.curve)
     summary = write_run(

@@ -150,6 +150,17 @@ def test_the_saved_policy_acts_as_the_trained_network_and_evaluates_on_its_quant
     assert summary["episodes"] == 4 and all(r.steps > 0 for r in rows)
 
 
+def test_an_attention_q_network_saves_and_loads_back_as_it_trained(tmp_path):
+    from navtactic.registry import load_policy
+
+    policy, _ = train(job(tmp_path / "p", 800, options={"encoder": "attention"}))
+    again, sidecar = load_policy(tmp_path / "p", "highway")
+    assert sidecar["model"]["encoder"] == "attention" and sidecar["model"]["encoder_layout"]["heads"] == 4
+    obs = np.random.default_rng(0).uniform(-1, 1, (20, 7, 9)).astype(np.float32)
+    obs[:, :, 0] = obs[:, :, 0] > 0
+    assert np.array_equal(policy.act(obs), again.act(obs))
+
+
 def test_the_batch_runner_keys_its_resolved_options():
     from navtactic.registry import level
 
@@ -167,6 +178,7 @@ def test_the_batch_runner_keys_its_resolved_options():
         (["--sim", "stock"], ["batched simulator only"]),
         (["--sim", "batched", "--set", "batch_size=5000", "--set", "buffer_size=100"], ["batch_size", "buffer"]),
         (["--sim", "batched", "--set", "n_steps=0"], ["n_steps"]),
+        (["--sim", "batched", "--set", "encoder=transformer"], ["encoder", "deepsets", "transformer"]),
     ],
 )
 def test_bad_input_is_one_sentence(tmp_path, extra, words):

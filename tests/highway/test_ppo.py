@@ -19,7 +19,9 @@ TINY = {"n_envs": 8, "n_steps": 8, "batch_size": 32, "n_epochs": 2, "net_arch": 
 """64 transitions an update, two minibatches of 32 twice over."""
 
 
-def job(out: Path, steps: int, seed: int = 3, resume: bool = False, **options) -> HighwayTrainJob:
+def job(
+    out: Path, steps: int, seed: int = 3, resume: bool = False, overrides: dict | None = None, **options
+) -> HighwayTrainJob:
     return HighwayTrainJob(
         algo="ppo-batched",
         env="highway-fast",
@@ -27,6 +29,7 @@ def job(out: Path, steps: int, seed: int = 3, resume: bool = False, **options) -
         out=out,
         steps=steps,
         options={**TINY, **options},
+        overrides=dict(overrides or {}),
         progress=False,
         simulator="batched",
         resume=resume,
@@ -56,6 +59,32 @@ def test_a_run_saves_a_policy_that_acts_as_it_did_in_training(tmp_path):
     # the observation statistics of training are frozen into the saved policy
     state = weights(tmp_path / "run")
     assert not torch.equal(state["obs_mean"], torch.zeros_like(state["obs_mean"]))
+
+
+def test_an_attention_run_with_extras_saves_a_policy_that_loads_back_as_it_trained(tmp_path):
+    lane_gaps = {"observation_extras": ["lane_gaps"]}  # rows beside the attention, not in it
+    policy, _ = train(job(tmp_path / "run", 1024, overrides=lane_gaps, encoder="attention"))
+    sidecar = json.loads((tmp_path / "run" / "policy.json").read_text())
+    model = sidecar["model"]
+    assert sidecar["config"]["encoder"] == model["encoder"] == "attention"
+    assert model["encoder_layout"]["vehicles"] == 7 and model["encoder_layout"]["extras"] == 3
+    loaded, _ = load_policy(tmp_path / "run")
+    obs = np.random.default_rng(0).uniform(-1, 1, (5, 10, 9)).astype(np.float32)
+    obs[:, :, 0] = obs[:, :, 0] > 0
+    a = policy.act(obs)
+    assert a.shape == (5, 2) and np.array_equal(a, loaded.act(obs))
+    assert any(k.startswith("pi.0.") for k in weights(tmp_path / "run"))  # the encoder's weights were saved
+
+
+def test_a_policy_saved_before_the_encoder_option_loads_as_the_mlp(tmp_path):
+    policy, _ = train(job(tmp_path / "run", 64))
+    path = tmp_path / "run" / "policy.json"
+    sidecar = json.loads(path.read_text())
+    assert sidecar["model"].pop("encoder") == sidecar["config"].pop("encoder") == "mlp"
+    path.write_text(json.dumps(sidecar))
+    loaded, _ = load_policy(tmp_path / "run")
+    obs = np.random.default_rng(0).uniform(-1, 1, (5, 7, 9)).astype(np.float32)
+    assert np.array_equal(policy.act(obs), loaded.act(obs))
 
 
 def test_a_longer_budget_resumed_equals_one_run_and_another_seed_differs(tmp_path):
@@ -124,6 +153,7 @@ def test_running_norm_equals_the_statistics_of_everything_seen():
         (["--sim", "stock"], ["batched simulator"]),
         (["--sim", "batched", "--set", "batch_size=4096"], ["batch_size", "4096"]),
         (["--sim", "batched", "--set", "n_epochs=0"], ["n_epochs"]),
+        (["--sim", "batched", "--set", "encoder=transformer"], ["encoder", "attention", "transformer"]),
     ],
 )
 def test_bad_input_is_one_sentence(tmp_path, extra, words):
