@@ -29,6 +29,8 @@ from navtactic.artifacts import measured_report, run_environment
 ENDS = ("collision", "offroad", "time_limit", "route_completed")
 SPEED = 0.01
 """[m/s] Mean speeds closer than this agree."""
+STEM = "tactical-learners/agreement"
+"""The report's default name under results/."""
 
 
 def share(twins: list[tuple[dict, dict]], side: int, key: str) -> float:
@@ -86,6 +88,7 @@ def report(data: dict) -> str:
         "",
         f"Measured by `python benchmarks/stock_agreement.py --batch {data['batch']} "
         + " ".join(f"--pair {a}:{b}" for a, b in data["pairs"])
+        + (f" --stem {data['stem']}" if data.get("stem", STEM) != STEM else "")
         + "` from that run's rows; every figure below is computed from the JSON it wrote.",
         "",
         "A pair agrees when the episode ends the same way in both simulators (collision, off road, time limit, "
@@ -111,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", default="runs/tactical-learners", help="a `navtactic run` results folder")
     parser.add_argument("--pair", action="append", default=[], help="BATCHED:STOCK, two experiments of the run")
-    parser.add_argument("--stem", default="tactical-learners/agreement", help="the report's name under results/")
+    parser.add_argument("--stem", default=STEM, help="the report's name under results/")
     parser.add_argument("--report-only", action="store_true", help="rebuild the .md from the JSON")
     args = parser.parse_args(argv)
     pairs = [tuple(p.split(":", 1)) for p in args.pair]
@@ -122,7 +125,11 @@ def main(argv: list[str] | None = None) -> int:
         if not (Path(args.batch) / "episodes.csv").is_file():
             print(f"error: {args.batch} holds no episodes.csv: run the scenario first.", file=sys.stderr)
             return 2
-    print(measured_report("results", args.stem, lambda: measure(Path(args.batch), pairs), report, args.report_only))
+
+    def measured() -> dict:
+        return {**measure(Path(args.batch), pairs), "stem": args.stem}
+
+    print(measured_report("results", args.stem, measured, report, args.report_only))
     return 0
 
 

@@ -111,6 +111,10 @@ def test_stock_agreement_pairs_each_stock_episode_with_its_batched_twin(tmp_path
     assert (p["policy"], p["episodes"], p["agree"]) == ("ppo", 3, 2)  # 22.005 is within 0.01 m/s; the crash is not
     assert p["collision_batched"] == 0.0 and p["collision_stock"] == pytest.approx(1 / 3)
     assert "2 of 3 episodes agree (66.7%)" in agreement.report(data)
+    data["batch"], data["pairs"], data["stem"] = "runs/x", [("fast", "stock")], "x/agreement"  # the command as run
+    assert "`python benchmarks/stock_agreement.py --batch runs/x --pair fast:stock --stem x/agreement`" in (
+        agreement.report(data)
+    )
 
 
 def test_safety_at_scale_adds_new_policies_to_the_rows_it_measured_before():
