@@ -24,8 +24,9 @@ frontier is the points no other point beats (none is as fast or faster with fewe
 with as few), joined by speed. A learner lies beyond it only where its incidents per 1,000 km are below the
 frontier's at its speed with the intervals apart: the upper end of the learner's interval under the lower end of the
 frontier's, both read at the learner's speed (the frontier's between its two neighbouring points, geometrically in
-speed). The learners' points are the per-seed rows of results/safety-at-scale.json (a policy's episodes there are
-shared among its seeds). Every figure in the report comes from the two JSON files.
+speed; below its slowest point, that point's, since a rule as fast or faster drives with it). The learners' points
+are the per-seed rows of results/safety-at-scale.json (a policy's episodes there are shared among its seeds). Every
+figure in the report comes from the two JSON files.
 """
 
 from __future__ import annotations
@@ -135,10 +136,13 @@ def drive(correction: float, episodes: int, seed: int, tuning: dict | None = Non
 def frontier_at(points: list[dict], speed: float) -> tuple[float, float, float] | None:
     """The frontier's (rate, low, high) per 1,000 km at ``speed``, between the two :func:`efficient` points around
     it: geometric in speed where both values are above 0 (the rates grow by orders of magnitude over a few m/s),
-    else linear; None outside the efficient points' speeds."""
+    else linear; below the slowest efficient point, that point's (a rule as fast or faster drives with its rate);
+    None above the fastest (no rule that fast was measured)."""
     import math
 
     ordered = efficient(points)
+    if ordered and speed < ordered[0]["mean_speed"]:
+        return per_1000_km(incidents(ordered[0]), ordered[0]["km"])
     for a, b in zip(ordered, ordered[1:], strict=False):
         if a["mean_speed"] <= speed <= b["mean_speed"]:
             span = b["mean_speed"] - a["mean_speed"]
@@ -154,10 +158,10 @@ def frontier_at(points: list[dict], speed: float) -> tuple[float, float, float] 
 
 def verdict(points: list[dict], row: dict) -> str:
     """Where a learner's row lies against the frontier: beyond it, on it (the intervals overlap), behind it, or
-    outside the frontier's speeds."""
+    faster than every rule measured."""
     at = frontier_at(points, row["mean_speed"])
     if at is None:
-        return "outside the frontier's speeds"
+        return "faster than the frontier's points"
     _, low, high = per_1000_km(incidents(row), row["km"])
     if high < at[1]:
         return "beyond"
@@ -259,7 +263,8 @@ def report(d: dict, safety: dict) -> str:
         "",
         "A seed lies beyond the frontier where the upper end of its interval is under the lower end of the "
         "frontier's at its speed (the frontier's interval read between its two neighbouring points, geometrically in "
-        "speed); behind it where its lower end is over the frontier's upper end.",
+        "speed; below the frontier's slowest point, that point's, since a rule as fast or faster drives with it); "
+        "behind it where its lower end is over the frontier's upper end.",
         "",
         "| policy | seed | km | incidents per 1,000 km [95%] | mean speed m/s | the frontier at its speed [95%] "
         "| verdict |",
@@ -284,15 +289,21 @@ def report(d: dict, safety: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+ZOOM = ((21.5, 23.0), (0.3, 20.0))
+"""The right panel's speeds [m/s] and incidents per 1,000 km: IDM+MOBIL, the residual learners and the frontier
+between them."""
+
+
 def plot(d: dict, safety: dict, path: Path) -> None:
     """Forward speed against incidents per 1,000 km (log scale): the frontier as a line with its intervals, each
-    learner's seeds as points with theirs."""
+    learner's seeds as points with theirs; on the left every point, on the right the speeds of IDM+MOBIL and the
+    residual learners (:data:`ZOOM`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, axes = plt.subplots(1, 2, figsize=(14, 6))
     points = sorted(d["points"], key=lambda p: p["mean_speed"])
 
     def xy(rows: list[dict]) -> tuple[list, list, list]:
@@ -303,31 +314,47 @@ def plot(d: dict, safety: dict, path: Path) -> None:
 
     corrected = [p for p in points if not p.get("ego_idm")]
     tuned = [p for p in points if p.get("ego_idm")]
-    x, y, _ = xy(efficient(points))
-    ax.plot(x, y, color="black", lw=1.5, label="the frontier (no point beats these)", zorder=1)
-    x, y, err = xy(corrected)
-    ax.errorbar(
-        x, y, yerr=err, color="gray", ls="none", marker="s", ms=4, capsize=2, label="IDM+MOBIL + constant correction"
-    )
-    for p, px, py in zip(corrected, x, y, strict=True):
-        ax.annotate(label(p).replace(" ", ""), (px, py), textcoords="offset points", xytext=(4, -10), fontsize=7)
-    if tuned:
-        x, y, err = xy(tuned)
-        ax.errorbar(x, y, yerr=err, color="black", ls="none", marker="D", ms=4, capsize=2, label="IDM+MOBIL re-tuned")
-        for p, px, py in zip(tuned, x, y, strict=True):
-            ax.annotate(label(p), (px, py), textcoords="offset points", xytext=(4, 4), fontsize=6)
     groups: dict[str, list[dict]] = {}
     for r in learners(safety):
         groups.setdefault(f"{r['experiment']}/{r['policy']}", []).append(r)
-    for i, (name, rows) in enumerate(sorted(groups.items())):
-        gx, gy, gerr = xy(rows)
-        ax.errorbar(gx, gy, yerr=gerr, ls="none", marker="o", ms=5, capsize=2, color=f"C{i}", label=name)
-    ax.set_yscale("log")
-    ax.set_xlabel("mean forward speed [m/s]")
-    ax.set_ylabel("incidents per 1,000 km (95% interval)")
-    ax.set_title("highway-fast: learners' seeds against the frontier of un-learned rules", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    for ax, zoom in zip(axes, (False, True), strict=True):
+        x, y, _ = xy(efficient(points))
+        ax.plot(x, y, color="black", lw=1.5, label="the frontier (no point beats these)", zorder=1)
+        x, y, err = xy(corrected)
+        ax.errorbar(
+            x,
+            y,
+            yerr=err,
+            color="gray",
+            ls="none",
+            marker="s",
+            ms=4,
+            capsize=2,
+            label="IDM+MOBIL + constant correction",
+        )
+        for p, px, py in zip(corrected, x, y, strict=True):
+            ax.annotate(label(p).replace(" ", ""), (px, py), textcoords="offset points", xytext=(4, -10), fontsize=7)
+        if tuned:
+            x, y, err = xy(tuned)
+            ax.errorbar(
+                x, y, yerr=err, color="black", ls="none", marker="D", ms=4, capsize=2, label="IDM+MOBIL re-tuned"
+            )
+            for p, px, py in zip(tuned, x, y, strict=True):
+                ax.annotate(label(p), (px, py), textcoords="offset points", xytext=(4, 4), fontsize=6)
+        for i, (name, rows) in enumerate(sorted(groups.items())):
+            gx, gy, gerr = xy(rows)
+            ax.errorbar(gx, gy, yerr=gerr, ls="none", marker="o", ms=5, capsize=2, color=f"C{i}", label=name)
+        ax.set_yscale("log")
+        ax.set_xlabel("mean forward speed [m/s]")
+        ax.set_ylabel("incidents per 1,000 km (95% interval)")
+        ax.grid(True, which="both", alpha=0.3)
+        if zoom:
+            ax.set_xlim(*ZOOM[0])
+            ax.set_ylim(*ZOOM[1])
+            ax.set_title("the speeds of IDM+MOBIL and the residual learners", fontsize=10)
+        else:
+            ax.set_title("highway-fast: learners' seeds against the frontier of un-learned rules", fontsize=10)
+            ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
     plt.close(fig)

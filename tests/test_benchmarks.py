@@ -143,6 +143,10 @@ def test_safety_at_scale_adds_new_policies_to_the_rows_it_measured_before():
 
 def test_the_frontier_is_read_between_its_points_and_a_seed_is_beyond_it_only_with_the_intervals_apart():
     frontier = load_benchmark("frontier")
+
+    def seed_at(speed: float) -> dict:
+        return {"episodes": 1000, "offroad": 0, "missed_lanes": 0, "km": 1000.0, "mean_speed": speed}
+
     point = {"episodes": 1000, "offroad": 0, "missed_lanes": 0}
     points = [
         {**point, "correction": 0.0, "collisions": 10, "km": 1000.0, "mean_speed": 20.0},
@@ -152,12 +156,17 @@ def test_the_frontier_is_read_between_its_points_and_a_seed_is_beyond_it_only_wi
     assert rate == pytest.approx(100.0)  # halfway in speed: the geometric mean of 10 and 1,000 per 1,000 km
     lows = [poisson_ci95(n, 1.0)[0] for n in (10, 1000)]
     assert low == pytest.approx((lows[0] * lows[1]) ** 0.5)
-    assert frontier.frontier_at(points, 19.0) is None and frontier.frontier_at(points, 22.5) is None
+    assert frontier.frontier_at(points, 22.5) is None  # faster than every point: no rule to compare with
+    slower = frontier.frontier_at(points, 19.0)  # a rule as fast or faster, the slowest point, holds 10 per 1,000 km
+    assert slower == pytest.approx((10.0, *poisson_ci95(10, 1.0)))
+    assert frontier.verdict(points, {**seed_at(19.0), "collisions": 40}) == "behind"
     seed = {"episodes": 1000, "offroad": 0, "missed_lanes": 0, "km": 1000.0, "mean_speed": 21.0}
     assert frontier.verdict(points, {**seed, "collisions": 20}) == "beyond"  # 20 per 1,000 km, the frontier 100
     assert frontier.verdict(points, {**seed, "collisions": 95}) == "on it (the intervals overlap)"
     assert frontier.verdict(points, {**seed, "collisions": 400}) == "behind"
-    assert frontier.verdict(points, {**seed, "collisions": 1, "mean_speed": 25.0}) == "outside the frontier's speeds"
+    assert (
+        frontier.verdict(points, {**seed, "collisions": 1, "mean_speed": 25.0}) == "faster than the frontier's points"
+    )
 
 
 def test_the_frontier_is_the_points_no_other_beats_and_a_tuning_is_checked():
