@@ -254,37 +254,20 @@ class HighwayLevel(Level):
                 "env": resolved_config(train["scenario"], train["overrides"]),
             }
         if issubclass(learner.options, DqnBatchedOptions):
-            from navtactic.highway.dqn import STEPS
-            from navtactic.highway.dqn import resolve as resolve_dqn
+            from navtactic.highway import dqn
 
-            opts, overrides = resolve_dqn(job)
-            resolved = {
-                "options": DqnBatchedOptions.keyed(opts),
-                "steps": train["steps"] or STEPS,
-                "env": resolved_config(train["scenario"], overrides),
-            }
-            if job.minutes is not None:
-                resolved["minutes"] = job.minutes
-            return resolved
-        if issubclass(learner.options, PpoBatchedOptions):
-            from navtactic.highway.ppo import STEPS
-            from navtactic.highway.ppo import resolve_options as resolve_ppo
+            opts, overrides = dqn.resolve(job)
+            fields: dict[str, Any] = {"options": DqnBatchedOptions.keyed(opts)}
+            steps = dqn.STEPS
+        elif issubclass(learner.options, PpoBatchedOptions):
+            from navtactic.highway import ppo
 
-            resolved = {
-                "options": PpoBatchedOptions.keyed(resolve_ppo(job)),
-                "steps": train["steps"] or STEPS,
-                "env": resolved_config(train["scenario"], train["overrides"]),
-            }
-            if job.minutes is not None:
-                resolved["minutes"] = job.minutes
-            return resolved
-        algo, hyper, overrides = resolve_algo(job)
-        resolved = {
-            "sb3": algo.sb3,
-            "hyper": algo.options.keyed(hyper),
-            "steps": train["steps"] or algo.steps,
-            "env": resolved_config(train["scenario"], overrides),
-        }
+            overrides = train["overrides"]
+            fields, steps = {"options": PpoBatchedOptions.keyed(ppo.resolve_options(job))}, ppo.STEPS
+        else:
+            algo, hyper, overrides = resolve_algo(job)
+            fields, steps = {"sb3": algo.sb3, "hyper": algo.options.keyed(hyper)}, algo.steps
+        resolved = {**fields, "steps": train["steps"] or steps, "env": resolved_config(train["scenario"], overrides)}
         if job.minutes is not None:  # only then: step-budgeted policies keep their keys
             resolved["minutes"] = job.minutes
         return resolved

@@ -500,13 +500,17 @@ def _rollout(run: _Run, buf: _Rollout) -> tuple[list[float], int]:
     return ended_returns, ended_crashes
 
 
+def _incident_rate(run: _Run) -> float:
+    """With ``incident_target``: the running incidents per 1,000 km that the multiplier follows."""
+    return 1000.0 * run.incidents / max(run.km, 1e-9)
+
+
 def _price_incidents(run: _Run, incidents: int, km: float) -> None:
     """The constrained learner's multiplier after a rollout with ``incidents`` in ``km``: the running rate (each
     rollout halves the weight of those before) over ``incident_target``, less 1, times ``lagrange_lr`` is added to
     it, and it stays at 0 or more (dual ascent on the incident rate)."""
     run.incidents, run.km = 0.5 * run.incidents + incidents, 0.5 * run.km + km
-    rate = 1000.0 * run.incidents / max(run.km, 1e-9)
-    step = float(run.opts["lagrange_lr"]) * (rate / float(run.opts["incident_target"]) - 1.0)
+    step = float(run.opts["lagrange_lr"]) * (_incident_rate(run) / float(run.opts["incident_target"]) - 1.0)
     run.lagrange = max(0.0, run.lagrange + step)
 
 
@@ -537,7 +541,7 @@ def _record(run: _Run, ended_returns: list[float], ended_crashes: int, steps: in
         }
         if run.opts["incident_target"] is not None:
             row["incident_price"] = round(run.lagrange, 5)
-            row["incidents_per_1000_km"] = round(1000.0 * run.incidents / max(run.km, 1e-9), 5)
+            row["incidents_per_1000_km"] = round(_incident_rate(run), 5)
         run.curve.append(row)
     last = run.curve[-1] if run.curve else None
     return f"return {last['return']:.2f}, collisions {last['collision_rate']:.1%}" if last else ""
